@@ -1,0 +1,59 @@
+//! FMI 2.0 Co-Simulation FMU of the spherical-robot plant (model identifier
+//! `SphericalRobot`).
+//!
+//! * [`vars`]: the one table of variables; the model description XML, the
+//!   GUID and the binary's value-reference lookup all come from it.
+//! * [`instance`]: the FMI state machine (a mask of legal states per
+//!   function) and the instance logic over [`spherebot_plant::Plant`], safe Rust.
+//! * [`state_bytes`]: the versioned serialized FMU state.
+//! * `ffi`: every `extern "C"` symbol (the 34 FMI 2.0 CS and common
+//!   functions), each inside `catch_unwind`.
+#![warn(missing_docs)]
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks, clippy::missing_safety_doc)]
+
+#[allow(non_snake_case)]
+mod ffi;
+pub mod instance;
+pub mod state_bytes;
+pub mod vars;
+
+pub use vars::{guid, model_description_xml, MODEL_IDENTIFIER};
+
+/// The 34 functions this FMU exports, as a master looks them up.
+pub const EXPORTED_FUNCTIONS: [&str; 34] = [
+    "fmi2GetTypesPlatform",
+    "fmi2GetVersion",
+    "fmi2SetDebugLogging",
+    "fmi2Instantiate",
+    "fmi2FreeInstance",
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2Terminate",
+    "fmi2Reset",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+    "fmi2GetString",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    "fmi2GetFMUstate",
+    "fmi2SetFMUstate",
+    "fmi2FreeFMUstate",
+    "fmi2SerializedFMUstateSize",
+    "fmi2SerializeFMUstate",
+    "fmi2DeSerializeFMUstate",
+    "fmi2GetDirectionalDerivative",
+    "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives",
+    "fmi2DoStep",
+    "fmi2CancelStep",
+    "fmi2GetStatus",
+    "fmi2GetRealStatus",
+    "fmi2GetIntegerStatus",
+    "fmi2GetBooleanStatus",
+    "fmi2GetStringStatus",
+];
