@@ -1,0 +1,55 @@
+//! `spherebot`: simulate the plant, run it through its FMU, serve it on a bus, drive it.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cosim;
+mod output;
+mod serve;
+mod simulate;
+
+/// Pendulum-driven spherical robot: exact plant, FMU and bus.
+#[derive(Parser)]
+#[command(name = "spherebot", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a scenario with the plant library; write CSV and a PNG plot.
+    Simulate(simulate::SimulateArgs),
+    /// Run a scenario through the FMU with the project's own FMI 2.0 master.
+    Cosim(cosim::CosimArgs),
+    /// Serve the plant on a bus (iceoryx2 or Zenoh), stepped in lockstep by a controller.
+    Serve(serve::ServeArgs),
+    /// Drive a served plant through a scenario; write the same CSV as `simulate`.
+    Drive(serve::DriveArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Simulate(a) => simulate::run(a),
+        Command::Cosim(a) => cosim::run(a),
+        Command::Serve(a) => serve::run_serve(a),
+        Command::Drive(a) => serve::run_drive(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            let mut src = e.source();
+            while let Some(s) = src {
+                eprintln!("  caused by: {s}");
+                src = s.source();
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Errors of the command line: a message for the user.
+pub type CliResult = Result<(), Box<dyn std::error::Error>>;

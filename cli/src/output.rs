@@ -1,0 +1,192 @@
+//! CSV files and PNG plots of runs, shared by `simulate`, `cosim` and `drive`.
+
+use std::io::Write;
+use std::path::Path;
+
+use plotters::prelude::*;
+use spherebot_plant::{Outputs, N_OUTPUTS};
+
+/// The CSV header: `t` and then MODEL.md's public names, in order.
+pub fn csv_header() -> String {
+    let mut h = String::from("t");
+    for n in Outputs::names() {
+        h.push(',');
+        h.push_str(n);
+    }
+    h
+}
+
+/// Writes rows as they come; numbers in Rust's shortest round-trip form, so
+/// a CSV read back gives the very same f64 values.
+pub struct CsvWriter<W: Write> {
+    out: W,
+}
+
+impl<W: Write> CsvWriter<W> {
+    /// Start a CSV (writes the header).
+    pub fn new(mut out: W) -> std::io::Result<Self> {
+        writeln!(out, "{}", csv_header())?;
+        Ok(CsvWriter { out })
+    }
+
+    /// One row.
+    pub fn row(&mut self, t: f64, o: &Outputs) -> std::io::Result<()> {
+        write!(self.out, "{t}")?;
+        for v in o.to_array() {
+            write!(self.out, ",{v}")?;
+        }
+        writeln!(self.out)
+    }
+
+    /// Flush and finish.
+    pub fn finish(mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+}
+
+/// Write a whole run to a CSV file.
+pub fn write_csv(path: &Path, rows: &[(f64, Outputs)]) -> Result<(), String> {
+    let f = std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    let mut w =
+        CsvWriter::new(std::io::BufWriter::new(f)).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    for (t, o) in rows {
+        w.row(*t, o).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    w.finish().map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// Read a CSV written by [`CsvWriter`].
+#[allow(dead_code)]
+pub fn read_csv(path: &Path) -> Result<Vec<(f64, Outputs)>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    if lines.next() != Some(csv_header().as_str()) {
+        return Err(format!("{}: header is not `{}`", path.display(), csv_header()));
+    }
+    let mut rows = Vec::new();
+    for (k, line) in lines.enumerate() {
+        let vals: Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
+        let vals = vals.map_err(|e| format!("{} line {}: {e}", path.display(), k + 2))?;
+        if vals.len() != N_OUTPUTS + 1 {
+            return Err(format!(
+                "{} line {}: {} columns, expected {}",
+                path.display(),
+                k + 2,
+                vals.len(),
+                N_OUTPUTS + 1
+            ));
+        }
+        let arr: [f64; N_OUTPUTS] = vals[1..].try_into().expect("length checked");
+        rows.push((vals[0], Outputs::from_array(&arr)));
+    }
+    Ok(rows)
+}
+
+fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-6);
+    (lo - pad, hi + pad)
+}
+
+/// Plot a run as the paper's figures do: the x–y path, the posture angles
+/// over time, and the gimbal swing rate, plus the contact force.
+pub fn plot(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), String> {
+    plot_inner(path, title, rows).map_err(|e| format!("cannot draw {}: {e}", path.display()))
+}
+
+fn plot_inner(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::new(path, (1400, 1000)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 28))?;
+    let panels = root.split_evenly((2, 2));
+    let t_end = rows.last().map(|r| r.0).unwrap_or(1.0).max(1e-9);
+
+    // (a) path of the shell centre on the ground.
+    {
+        let (x0, x1) = range(rows.iter().map(|r| r.1.x));
+        let (y0, y1) = range(rows.iter().map(|r| r.1.y));
+        // Equal scales on both axes, so the path's shape is true.
+        let span = (x1 - x0).max(y1 - y0);
+        let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+        let mut ch = ChartBuilder::on(&panels[0])
+            .caption("path of the shell centre", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(cx - span / 2.0..cx + span / 2.0, cy - span / 2.0..cy + span / 2.0)?;
+        ch.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw()?;
+        ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.1.x, r.1.y)), BLUE.stroke_width(2)))?;
+        if let Some(first) = rows.first() {
+            ch.draw_series(std::iter::once(Circle::new((first.1.x, first.1.y), 5, GREEN.filled())))?
+                .label("start")
+                .legend(|(x, y)| Circle::new((x, y), 5, GREEN.filled()));
+        }
+        if let Some(last) = rows.last() {
+            ch.draw_series(std::iter::once(Circle::new((last.1.x, last.1.y), 5, RED.filled())))?
+                .label("end")
+                .legend(|(x, y)| Circle::new((x, y), 5, RED.filled()));
+        }
+        ch.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    }
+
+    // (b) posture angles.
+    {
+        type Get = fn(&Outputs) -> f64;
+        let series: [(&str, Get, RGBColor); 4] = [
+            ("lean u", |o| o.lean, BLUE),
+            ("heading phi", |o| o.heading, RED),
+            ("swing alpha", |o| o.swing, GREEN),
+            ("tilt beta", |o| o.tilt, MAGENTA),
+        ];
+        let (lo, hi) = range(rows.iter().flat_map(|r| series.iter().map(|s| (s.1)(&r.1)).collect::<Vec<_>>()));
+        let mut ch = ChartBuilder::on(&panels[1])
+            .caption("posture angles", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..t_end, lo..hi)?;
+        ch.configure_mesh().x_desc("t [s]").y_desc("angle [rad]").draw()?;
+        for (name, get, color) in series {
+            ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, get(&r.1))), color.stroke_width(2)))?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        }
+        ch.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    }
+
+    // (c) gimbal swing rate.
+    {
+        let (lo, hi) = range(rows.iter().map(|r| r.1.swing_rate));
+        let mut ch = ChartBuilder::on(&panels[2])
+            .caption("gimbal swing rate", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..t_end, lo..hi)?;
+        ch.configure_mesh().x_desc("t [s]").y_desc("swing_rate [rad/s]").draw()?;
+        ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, r.1.swing_rate)), BLUE.stroke_width(2)))?;
+    }
+
+    // (d) contact normal force and energy, to judge the model's validity.
+    {
+        let (lo, hi) = range(rows.iter().map(|r| r.1.contact_fz));
+        let lo = lo.min(0.0);
+        let mut ch = ChartBuilder::on(&panels[3])
+            .caption("normal contact force (must stay > 0)", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..t_end, lo..hi)?;
+        ch.configure_mesh().x_desc("t [s]").y_desc("contact_fz [N]").draw()?;
+        ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, r.1.contact_fz)), RED.stroke_width(2)))?;
+    }
+    root.present()?;
+    Ok(())
+}

@@ -1,0 +1,191 @@
+//! `spherebot simulate`: run a scenario with the plant library.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use spherebot_plant::{Integrator, Outputs, Scenario};
+
+use crate::output;
+
+/// Options shared by every command that runs a scenario.
+#[derive(Args, Clone, Debug)]
+pub struct ScenarioArgs {
+    /// A built-in scenario (paper-fig3, paper-fig4) or the path of a scenario .toml file.
+    #[arg(long, short, default_value = "paper-fig3")]
+    pub scenario: String,
+    /// Override the scenario's duration, s.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Override the scenario's output interval, s.
+    #[arg(long)]
+    pub output_interval: Option<f64>,
+    /// Integrator: dopri5 (adaptive, default) or rk4 (fixed step = --max-step).
+    #[arg(long, value_parser = parse_integrator)]
+    pub integrator: Option<Integrator>,
+    /// Relative tolerance of the adaptive integrator.
+    #[arg(long)]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance of the adaptive integrator.
+    #[arg(long)]
+    pub atol: Option<f64>,
+    /// Largest internal step, s (the RK4 step).
+    #[arg(long)]
+    pub max_step: Option<f64>,
+}
+
+fn parse_integrator(s: &str) -> Result<Integrator, String> {
+    Integrator::from_name(s).ok_or_else(|| format!("unknown integrator `{s}`: use dopri5 or rk4"))
+}
+
+impl ScenarioArgs {
+    /// The scenario with the command-line overrides applied and validated.
+    pub fn load(&self) -> Result<Scenario, String> {
+        let mut sc = load_scenario(&self.scenario)?;
+        if let Some(d) = self.duration {
+            sc.duration = d;
+        }
+        if let Some(d) = self.output_interval {
+            sc.output_interval = d;
+        }
+        if let Some(i) = self.integrator {
+            sc.solver.integrator = i;
+        }
+        if let Some(v) = self.rtol {
+            sc.solver.rtol = v;
+        }
+        if let Some(v) = self.atol {
+            sc.solver.atol = v;
+        }
+        if let Some(v) = self.max_step {
+            sc.solver.max_step = v;
+        }
+        sc.validate().map_err(|e| format!("{e}"))?;
+        Ok(sc)
+    }
+}
+
+/// A built-in scenario or a TOML file.
+pub fn load_scenario(name: &str) -> Result<Scenario, String> {
+    if let Some(sc) = Scenario::builtin(name) {
+        return Ok(sc);
+    }
+    let path = Path::new(name);
+    if !path.exists() {
+        return Err(format!(
+            "unknown scenario `{name}`: give a built-in name ({}) or the path of a scenario .toml file",
+            spherebot_plant::scenario::BUILTIN.join(", ")
+        ));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read scenario {}: {e}", path.display()))?;
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
+    Scenario::from_toml(&text, stem).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Options of `spherebot simulate`.
+#[derive(Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Write the run as CSV (`t` and MODEL.md's public names).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Draw the run as a PNG (path, posture angles, swing rate, contact force).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// No progress bar and no summary.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// A progress bar that shows itself only once a run has taken over a second.
+pub struct Progress {
+    bar: ProgressBar,
+    start: Instant,
+    shown: bool,
+    quiet: bool,
+}
+
+impl Progress {
+    /// For a run to simulated time `end`, s.
+    pub fn new(end: f64, quiet: bool) -> Self {
+        let bar = ProgressBar::with_draw_target(Some((end * 1000.0).ceil() as u64), ProgressDrawTarget::hidden());
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} simulated {msg} [{bar:40}] {percent:>3}%  elapsed {elapsed}, eta {eta}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        Progress { bar, start: Instant::now(), shown: false, quiet }
+    }
+
+    /// Simulated time reached, s.
+    pub fn set(&mut self, t: f64) {
+        if !self.shown && !self.quiet && self.start.elapsed() > Duration::from_secs(1) {
+            self.bar.set_draw_target(ProgressDrawTarget::stderr());
+            self.shown = true;
+        }
+        self.bar.set_position((t * 1000.0) as u64);
+        if self.shown {
+            self.bar.set_message(format!("{t:.2} s"));
+        }
+    }
+
+    /// Done.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// Run `spherebot simulate`.
+pub fn run(a: SimulateArgs) -> crate::CliResult {
+    let sc = a.scenario.load()?;
+    let mut rows: Vec<(f64, Outputs)> = Vec::new();
+    let mut progress = Progress::new(sc.duration, a.quiet);
+    let wall = Instant::now();
+    let result = sc.run(|t, o| rows.push((t, *o)), |t| progress.set(t));
+    progress.finish();
+    let elapsed = wall.elapsed();
+    // Write what was computed even when the run stopped early, so nothing is lost.
+    if let Some(p) = &a.out {
+        output::write_csv(p, &rows)?;
+    }
+    if let Some(p) = &a.plot {
+        output::plot(p, &format!("spherebot: {}", sc.name), &rows)?;
+    }
+    let summary = match result {
+        Ok(s) => s,
+        Err(e) => {
+            let saved = a
+                .out
+                .as_ref()
+                .map(|p| format!(" (rows up to the failure written to {})", p.display()))
+                .unwrap_or_default();
+            return Err(format!("{e}{saved}").into());
+        }
+    };
+    if !a.quiet {
+        eprintln!(
+            "{}: {} s simulated in {:.3} s ({:.0}x real time), {} rows, {} internal steps ({})",
+            sc.name,
+            summary.final_time,
+            elapsed.as_secs_f64(),
+            summary.final_time / elapsed.as_secs_f64().max(1e-9),
+            summary.rows,
+            summary.internal_steps,
+            sc.solver.integrator.name(),
+        );
+        if let Some(c) = summary.first_contact_warning {
+            eprintln!("warning: {c} ({} output intervals affected)", summary.contact_warnings);
+        }
+        if let Some(p) = &a.out {
+            eprintln!("wrote {}", p.display());
+        }
+        if let Some(p) = &a.plot {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,19 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod dynamics;
+pub mod error;
+pub mod params;
+pub mod plant;
+pub mod scenario;
+pub mod solver;
+pub mod state;
+
+pub use dynamics::Model;
+pub use error::{BuildError, ParamError, SolverError, StepError};
+pub use params::Params;
+pub use plant::{Plant, Snapshot, SnapshotError, StepReport};
+pub use scenario::{InputRow, InputSchedule, RunError, RunSummary, Scenario, ScenarioError};
+pub use solver::{Integrator, SolverMemory, SolverSettings};
+pub use state::{ContactViolation, InitialConditions, Inputs, Outputs, State, N_OUTPUTS, N_STATES};

@@ -1,0 +1,335 @@
+//! Scenarios: parameters, initial conditions, duration, output interval,
+//! inputs (constant or a piecewise-constant time table) and solver settings.
+//! Built in: the paper's `paper-fig3` and `paper-fig4`; others come from TOML.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{BuildError, StepError};
+use crate::params::Params;
+use crate::plant::Plant;
+use crate::solver::SolverSettings;
+use crate::state::{ContactViolation, InitialConditions, Inputs, Outputs};
+
+/// One row of an input table: from time `t` on, these torques.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputRow {
+    /// Switch time, s.
+    pub t: f64,
+    /// Drive torque from `t` on, N·m.
+    #[serde(default)]
+    pub tau_drive: f64,
+    /// Steer torque from `t` on, N·m.
+    #[serde(default)]
+    pub tau_steer: f64,
+}
+
+/// The inputs of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum InputSchedule {
+    /// The same torques throughout.
+    Constant(Inputs),
+    /// Piecewise constant: row k applies on [t_k, t_{k+1}). The first row is at t = 0.
+    Table(Vec<InputRow>),
+}
+
+impl InputSchedule {
+    /// The inputs in force at time `t` (the row switched on at or before `t`).
+    pub fn at(&self, t: f64) -> Inputs {
+        match self {
+            InputSchedule::Constant(i) => *i,
+            InputSchedule::Table(rows) => {
+                let mut cur = Inputs::default();
+                for r in rows {
+                    if r.t <= t {
+                        cur = Inputs::new(r.tau_drive, r.tau_steer);
+                    } else {
+                        break;
+                    }
+                }
+                cur
+            }
+        }
+    }
+
+    /// Switch times after 0, in order.
+    pub fn switch_times(&self) -> Vec<f64> {
+        match self {
+            InputSchedule::Constant(_) => Vec::new(),
+            InputSchedule::Table(rows) => rows.iter().map(|r| r.t).filter(|&t| t > 0.0).collect(),
+        }
+    }
+}
+
+/// A complete run description.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Name (for logs and plots).
+    pub name: String,
+    /// Physical parameters.
+    pub params: Params,
+    /// Initial conditions.
+    pub initial: InitialConditions,
+    /// Duration, s.
+    pub duration: f64,
+    /// Output interval, s.
+    pub output_interval: f64,
+    /// Inputs.
+    pub inputs: InputSchedule,
+    /// Solver settings.
+    pub solver: SolverSettings,
+}
+
+/// A scenario file could not be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    /// Not valid TOML or not the schema.
+    #[error("scenario file is not valid: {0}")]
+    Parse(String),
+    /// A value out of range.
+    #[error("scenario field `{field}` = {value} is invalid: it {bound}")]
+    Invalid {
+        /// Field path, e.g. `inputs.table[2].t`.
+        field: String,
+        /// The value.
+        value: f64,
+        /// The bound.
+        bound: String,
+    },
+    /// Constant torques and a table given together.
+    #[error("scenario `[inputs]` gives both constant torques and a `table`; give one or the other")]
+    AmbiguousInputs,
+    /// Parameters, solver settings or initial conditions invalid.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// Unknown built-in name.
+    #[error("unknown scenario `{0}`: give a built-in name (paper-fig3, paper-fig4) or the path of a .toml file")]
+    Unknown(String),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    name: Option<String>,
+    duration: f64,
+    #[serde(default = "default_output_interval")]
+    output_interval: f64,
+    #[serde(default)]
+    params: Params,
+    #[serde(default)]
+    initial: InitialConditions,
+    #[serde(default)]
+    solver: SolverSettings,
+    #[serde(default)]
+    inputs: InputsFile,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InputsFile {
+    tau_drive: Option<f64>,
+    tau_steer: Option<f64>,
+    table: Option<Vec<InputRow>>,
+}
+
+fn default_output_interval() -> f64 {
+    0.01
+}
+
+/// Names of the built-in scenarios.
+pub const BUILTIN: [&str; 2] = ["paper-fig3", "paper-fig4"];
+
+impl Scenario {
+    /// A built-in scenario by name.
+    pub fn builtin(name: &str) -> Option<Scenario> {
+        let (tau, duration) = match name {
+            "paper-fig3" => (1.0, 10.0),
+            "paper-fig4" => (0.1, 30.0),
+            _ => return None,
+        };
+        Some(Scenario {
+            name: name.to_string(),
+            params: Params::default(),
+            initial: InitialConditions { lean0: std::f64::consts::FRAC_PI_4, ..Default::default() },
+            duration,
+            output_interval: 0.01,
+            inputs: InputSchedule::Constant(Inputs::new(tau, 0.0)),
+            solver: SolverSettings::default(),
+        })
+    }
+
+    /// Parse a scenario file (TOML; schema in the README) and validate it.
+    pub fn from_toml(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> {
+        let f: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+        let inputs = match (f.inputs.table, f.inputs.tau_drive, f.inputs.tau_steer) {
+            (Some(_), Some(_), _) | (Some(_), _, Some(_)) => return Err(ScenarioError::AmbiguousInputs),
+            (Some(rows), None, None) => InputSchedule::Table(rows),
+            (None, d, s) => InputSchedule::Constant(Inputs::new(d.unwrap_or(0.0), s.unwrap_or(0.0))),
+        };
+        let sc = Scenario {
+            name: f.name.unwrap_or_else(|| default_name.to_string()),
+            params: f.params,
+            initial: f.initial,
+            duration: f.duration,
+            output_interval: f.output_interval,
+            inputs,
+            solver: f.solver,
+        };
+        sc.validate()?;
+        Ok(sc)
+    }
+
+    /// Check every field; the error names it and its bound.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let invalid = |field: &str, value: f64, bound: &str| ScenarioError::Invalid {
+            field: field.to_string(),
+            value,
+            bound: bound.to_string(),
+        };
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            return Err(invalid("duration", self.duration, "must be finite and > 0"));
+        }
+        if !(self.output_interval.is_finite() && self.output_interval > 0.0) {
+            return Err(invalid("output_interval", self.output_interval, "must be finite and > 0"));
+        }
+        if self.duration / self.output_interval > 1e8 {
+            return Err(invalid(
+                "output_interval",
+                self.output_interval,
+                "gives more than 1e8 output rows; make it larger",
+            ));
+        }
+        match &self.inputs {
+            InputSchedule::Constant(i) => {
+                for (n, v) in [("inputs.tau_drive", i.tau_drive), ("inputs.tau_steer", i.tau_steer)] {
+                    if !v.is_finite() {
+                        return Err(invalid(n, v, "must be finite"));
+                    }
+                }
+            }
+            InputSchedule::Table(rows) => {
+                if rows.is_empty() {
+                    return Err(ScenarioError::Parse("`inputs.table` is empty; give at least one row at t = 0".into()));
+                }
+                for (k, r) in rows.iter().enumerate() {
+                    for (n, v) in [("t", r.t), ("tau_drive", r.tau_drive), ("tau_steer", r.tau_steer)] {
+                        if !v.is_finite() {
+                            return Err(invalid(&format!("inputs.table[{k}].{n}"), v, "must be finite"));
+                        }
+                    }
+                    if k == 0 && r.t != 0.0 {
+                        return Err(invalid("inputs.table[0].t", r.t, "must be 0 (the table starts at t = 0)"));
+                    }
+                    if k > 0 && r.t <= rows[k - 1].t {
+                        return Err(invalid(
+                            &format!("inputs.table[{k}].t"),
+                            r.t,
+                            "must be greater than the previous row's t",
+                        ));
+                    }
+                }
+            }
+        }
+        // Builds the plant once, which validates params, solver and initial conditions.
+        Plant::new(self.params, self.initial, self.solver)?;
+        Ok(())
+    }
+
+    /// A plant at this scenario's initial state.
+    pub fn plant(&self) -> Result<Plant, BuildError> {
+        Plant::new(self.params, self.initial, self.solver)
+    }
+
+    /// Every time an integration step must end at: the output times and the
+    /// input switch times, merged and sorted, ending at `duration`. Each
+    /// entry says whether a row is written there.
+    pub fn event_times(&self) -> Vec<(f64, bool)> {
+        let n = (self.duration / self.output_interval * (1.0 - 1e-12)).ceil() as u64;
+        let mut ev: Vec<(f64, bool)> =
+            (1..=n).map(|k| ((k as f64 * self.output_interval).min(self.duration), true)).collect();
+        for t in self.inputs.switch_times() {
+            if t < self.duration {
+                ev.push((t, false));
+            }
+        }
+        ev.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Merge coincident times (a switch that falls on an output time).
+        let mut out: Vec<(f64, bool)> = Vec::with_capacity(ev.len());
+        for (t, row) in ev {
+            match out.last_mut() {
+                Some(last) if (t - last.0).abs() <= 1e-12 * t.abs().max(1.0) => last.1 |= row,
+                _ => out.push((t, row)),
+            }
+        }
+        out
+    }
+
+    /// Run the scenario. `row` gets (t, outputs) at t = 0 and every output
+    /// time; at a switch time the outputs show the input applied from then
+    /// on. `progress` gets the simulated time after each step.
+    pub fn run(
+        &self,
+        mut row: impl FnMut(f64, &Outputs),
+        mut progress: impl FnMut(f64),
+    ) -> Result<RunSummary, RunError> {
+        let mut plant = self.plant().map_err(|e| RunError::Build(e.into()))?;
+        let mut summary = RunSummary::default();
+        plant.set_inputs(self.inputs.at(0.0)).map_err(|e| RunError::Step { time: 0.0, error: e })?;
+        row(0.0, &plant.outputs());
+        summary.rows += 1;
+        let mut t = 0.0;
+        for (target, write) in self.event_times() {
+            let inputs = self.inputs.at(t);
+            let rep = plant.step(target - t, inputs).map_err(|e| RunError::Step { time: t, error: e })?;
+            summary.internal_steps += rep.internal_steps;
+            if let Some(c) = rep.contact {
+                summary.contact_warnings += 1;
+                summary.first_contact_warning.get_or_insert(c);
+            }
+            t = target;
+            // From here on the next row's inputs apply; outputs show them.
+            let next = self.inputs.at(t);
+            if next != inputs {
+                plant.set_inputs(next).map_err(|e| RunError::Step { time: t, error: e })?;
+            }
+            if write {
+                row(t, &plant.outputs());
+                summary.rows += 1;
+            }
+            progress(t);
+        }
+        summary.final_time = t;
+        Ok(summary)
+    }
+}
+
+/// What a run reports.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunSummary {
+    /// Rows written.
+    pub rows: u64,
+    /// Internal integrator steps.
+    pub internal_steps: u64,
+    /// Number of output intervals in which the contact check failed.
+    pub contact_warnings: u64,
+    /// The first contact violation.
+    pub first_contact_warning: Option<ContactViolation>,
+    /// Time reached, s.
+    pub final_time: f64,
+}
+
+/// A run failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunError {
+    /// The scenario is invalid.
+    #[error(transparent)]
+    Build(#[from] ScenarioError),
+    /// A step failed.
+    #[error("step from t = {time} s failed: {error}")]
+    Step {
+        /// Start time of the failed step, s.
+        time: f64,
+        /// Why.
+        error: StepError,
+    },
+}
