@@ -1,0 +1,195 @@
+//! The plant on a bus: `spherebot serve` and `spherebot drive`.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use clap::{Args, ValueEnum};
+use spherebot_bus::{Client, Clock, ConnectOptions, ServeControl, ServeOptions, Transport, ZenohMode, ZenohOptions};
+use spherebot_plant::Outputs;
+
+use crate::output;
+use crate::simulate::{Progress, ScenarioArgs};
+
+/// Which bus.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TransportName {
+    /// iceoryx2 shared memory (same host).
+    Iceoryx2,
+    /// Zenoh (TCP).
+    Zenoh,
+}
+
+/// Zenoh session mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ZenohModeName {
+    /// Plant listens on the endpoint; controllers connect to it.
+    Peer,
+    /// Both connect to a Zenoh router at the endpoint.
+    Client,
+}
+
+/// The plant's clock.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ClockName {
+    /// One step per command, of the command's dt.
+    Lockstep,
+    /// Wall-clock steps at --rate with the latest torques held.
+    Realtime,
+}
+
+/// Options shared by `serve` and `drive`: which bus and how to reach it.
+#[derive(Args, Clone, Debug)]
+pub struct BusArgs {
+    /// The bus.
+    #[arg(long, value_enum)]
+    pub transport: TransportName,
+    /// Robot name (services / key expressions `spherebot/<robot>/...`).
+    #[arg(long)]
+    pub robot: String,
+    /// iceoryx2: poll instead of blocking on events (lowest latency, one core busy).
+    #[arg(long)]
+    pub spin: bool,
+    /// iceoryx2: override the config's `global.prefix` (isolates test runs).
+    #[arg(long)]
+    pub iox_prefix: Option<String>,
+    /// Zenoh endpoint: the plant's listen endpoint (peer) or the router (client).
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    pub endpoint: String,
+    /// Zenoh mode.
+    #[arg(long, value_enum, default_value = "peer")]
+    pub zenoh_mode: ZenohModeName,
+    /// A Zenoh config file (json5), used as it is instead of --endpoint/--zenoh-mode.
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+}
+
+impl BusArgs {
+    fn transport(&self) -> Transport {
+        match self.transport {
+            TransportName::Iceoryx2 => Transport::Iceoryx2 { prefix: self.iox_prefix.clone(), spin: self.spin },
+            TransportName::Zenoh => Transport::Zenoh(ZenohOptions {
+                endpoint: self.endpoint.clone(),
+                mode: match self.zenoh_mode {
+                    ZenohModeName::Peer => ZenohMode::Peer,
+                    ZenohModeName::Client => ZenohMode::Client,
+                },
+                config_file: self.zenoh_config.clone(),
+            }),
+        }
+    }
+}
+
+/// Options of `spherebot serve`.
+#[derive(Args)]
+pub struct ServeArgs {
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// Serve N independent plants NAME-0 … NAME-(N-1), stepped in parallel.
+    #[arg(long, default_value_t = 1)]
+    pub robots: usize,
+    /// Lockstep (one step per command) or realtime (wall clock).
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub clock: ClockName,
+    /// Realtime clock: steps and state publications per second.
+    #[arg(long, default_value_t = 100.0)]
+    pub rate: f64,
+    /// No per-event log lines.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Options of `spherebot drive`.
+#[derive(Args)]
+pub struct DriveArgs {
+    #[command(flatten)]
+    pub bus: BusArgs,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Write the run as CSV (same format as `simulate`).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Draw the run as a PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Longest wait for the plant (and for one reply), s.
+    #[arg(long, default_value_t = 30.0)]
+    pub timeout: f64,
+    /// No progress bar and no summary.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Run `spherebot serve`.
+pub fn run_serve(a: ServeArgs) -> crate::CliResult {
+    if a.robots == 0 {
+        return Err("--robots must be at least 1".into());
+    }
+    let clock = match a.clock {
+        ClockName::Lockstep => Clock::Lockstep,
+        ClockName::Realtime if a.rate.is_finite() && a.rate > 0.0 => Clock::Realtime { rate: a.rate },
+        ClockName::Realtime => return Err(format!("--rate must be finite and > 0, got {}", a.rate).into()),
+    };
+    let opts = ServeOptions { transport: a.bus.transport(), robot: a.bus.robot.clone(), robots: a.robots, clock };
+    let ctl = ServeControl::new(a.quiet);
+    spherebot_bus::serve(&opts, &ctl).map_err(|e| -> Box<dyn std::error::Error> { e.to_string().into() })
+}
+
+/// Run `spherebot drive`: the scenario's steps over the bus, as `simulate` runs them.
+pub fn run_drive(a: DriveArgs) -> crate::CliResult {
+    let sc = a.scenario.load()?;
+    if !(a.timeout.is_finite() && a.timeout > 0.0) {
+        return Err("--timeout must be finite and > 0".into());
+    }
+    let mut opts = ConnectOptions::new(a.bus.transport(), &a.bus.robot);
+    opts.timeout = Duration::from_secs_f64(a.timeout);
+    let mut client = Client::connect(&opts)?;
+    client.reset(&sc.params, &sc.initial, &sc.solver)?;
+    let wall = Instant::now();
+    let mut rows: Vec<(f64, Outputs)> = Vec::new();
+    let mut progress = Progress::new(sc.duration, a.quiet);
+    let mut warnings = 0u64;
+    let result = (|| -> Result<(), spherebot_bus::ClientError> {
+        // As Scenario::run: outputs at t = 0 with the first inputs, then each event time.
+        let s = client.set_inputs(sc.inputs.at(0.0))?;
+        rows.push((0.0, s.outputs()));
+        let mut t = 0.0;
+        for (target, write) in sc.event_times() {
+            let inputs = sc.inputs.at(t);
+            let mut s = client.step(target - t, inputs)?;
+            if s.status == spherebot_bus::Status::WarningContact as u16 {
+                warnings += 1;
+            }
+            t = target;
+            let next = sc.inputs.at(t);
+            if next != inputs {
+                s = client.set_inputs(next)?;
+            }
+            if write {
+                rows.push((t, s.outputs()));
+            }
+            progress.set(t);
+        }
+        Ok(())
+    })();
+    progress.finish();
+    if let Some(p) = &a.out {
+        output::write_csv(p, &rows)?;
+    }
+    if let Some(p) = &a.plot {
+        output::plot(p, &format!("{} over {:?}", sc.name, a.bus.transport), &rows)?;
+    }
+    result?;
+    if !a.quiet {
+        eprintln!(
+            "{}: {} rows over {:?} (robot {}, session {:016x}) in {:.3} s wall, {} contact warnings",
+            sc.name,
+            rows.len(),
+            a.bus.transport,
+            a.bus.robot,
+            client.session(),
+            wall.elapsed().as_secs_f64(),
+            warnings
+        );
+    }
+    Ok(())
+}
