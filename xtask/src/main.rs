@@ -1,0 +1,101 @@
+//! Project tasks.
+//!
+//! * `cargo xtask fmu`: build the release cdylib and write `target/fmu/SphericalRobot.fmu`.
+//! * `cargo xtask model-description`: regenerate `modelDescription/modelDescription.xml`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+use spherebot_fmu::vars::{documentation_html, model_description_xml, MODEL_IDENTIFIER};
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask lives in the workspace").to_path_buf()
+}
+
+fn target_dir() -> PathBuf {
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(d) => {
+            let d = PathBuf::from(d);
+            if d.is_absolute() {
+                d
+            } else {
+                workspace_root().join(d)
+            }
+        }
+        None => workspace_root().join("target"),
+    }
+}
+
+fn build_cdylib() -> Result<PathBuf, String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .args(["build", "--release", "-p", "spherebot-fmu"])
+        .current_dir(workspace_root())
+        .status()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !status.success() {
+        return Err(format!("cargo build --release -p spherebot-fmu failed ({status})"));
+    }
+    let so = target_dir().join("release").join("libspherebot_fmu.so");
+    if !so.exists() {
+        return Err(format!("{} was not built", so.display()));
+    }
+    Ok(so)
+}
+
+fn write_fmu(so: &Path, out: &Path) -> Result<(), String> {
+    let so_bytes = std::fs::read(so).map_err(|e| format!("cannot read {}: {e}", so.display()))?;
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    // Write to a temporary name and rename, so a reader never sees half a zip.
+    let tmp = out.with_extension(format!("fmu.tmp{}", std::process::id()));
+    let file = std::fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let entries: [(String, &[u8], u32); 3] = [
+        ("modelDescription.xml".into(), model_description_xml().into_bytes().leak(), 0o644),
+        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &so_bytes, 0o755),
+        ("documentation/index.html".into(), documentation_html().into_bytes().leak(), 0o644),
+    ];
+    for (name, bytes, mode) in entries {
+        zip.start_file(name.as_str(), opts.unix_permissions(mode)).map_err(|e| format!("zip {name}: {e}"))?;
+        zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))?;
+    }
+    zip.finish().map_err(|e| format!("cannot finish {}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, out).map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), out.display()))?;
+    Ok(())
+}
+
+fn run(args: &[String]) -> Result<(), String> {
+    match args.first().map(String::as_str) {
+        Some("fmu") => {
+            let so = build_cdylib()?;
+            let out = target_dir().join("fmu").join(format!("{MODEL_IDENTIFIER}.fmu"));
+            write_fmu(&so, &out)?;
+            eprintln!("wrote {}", out.display());
+            Ok(())
+        }
+        Some("model-description") => {
+            let out = workspace_root().join("modelDescription").join("modelDescription.xml");
+            std::fs::create_dir_all(out.parent().expect("has a parent")).map_err(|e| e.to_string())?;
+            std::fs::write(&out, model_description_xml())
+                .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+            eprintln!("wrote {}", out.display());
+            Ok(())
+        }
+        _ => Err("usage: cargo xtask fmu | cargo xtask model-description".into()),
+    }
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
