@@ -1,0 +1,211 @@
+//! Lockstep over both transports, with the plant served in-process on a
+//! thread: bit-identical to `Plant` run directly, and the protocol's answers
+//! to malformed, duplicate, stale and foreign-session commands and to a
+//! stalling controller. Every test runs under a watchdog.
+
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use spherebot_bus::zenoh_bus::{self, ZenohMode, ZenohOptions};
+use spherebot_bus::{Client, ClientError, Clock, Command, ConnectOptions, ServeControl, Status, Transport};
+use spherebot_plant::{Inputs, Plant, Scenario, SolverSettings};
+
+static N: AtomicU32 = AtomicU32::new(0);
+
+/// Abort the whole test binary if a test hangs.
+fn watchdog(secs: u64, name: &'static str) -> std::sync::mpsc::Sender<()> {
+    let (tx, rx) = std::sync::mpsc::channel::<()>();
+    std::thread::spawn(move || {
+        if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(Duration::from_secs(secs)) {
+            eprintln!("watchdog: {name} still running after {secs} s, aborting");
+            std::process::abort();
+        }
+    });
+    tx
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
+}
+
+struct Served {
+    ctl: ServeControl,
+    handle: Option<JoinHandle<()>>,
+    transport: Transport,
+    robot: String,
+}
+
+impl Drop for Served {
+    fn drop(&mut self) {
+        self.ctl.stop();
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+/// Serve one robot on a thread; a unique iceoryx2 prefix / Zenoh port per call.
+fn serve(zenoh: bool, spin: bool) -> Served {
+    let n = N.fetch_add(1, Ordering::SeqCst);
+    let robot = format!("lockstep-{}-{n}", std::process::id());
+    let ctl = ServeControl::new(true);
+    let c2 = ctl.clone();
+    let r2 = robot.clone();
+    if zenoh {
+        let z = ZenohOptions { endpoint: format!("tcp/127.0.0.1:{}", free_port()), mode: ZenohMode::Peer, config_file: None };
+        let z2 = z.clone();
+        let handle = std::thread::spawn(move || zenoh_bus::serve(&z2, &[r2], Clock::Lockstep, &c2).expect("zenoh serve"));
+        Served { ctl, handle: Some(handle), transport: Transport::Zenoh(z), robot }
+    } else {
+        let prefix = format!("sbt{}x{n}_", std::process::id());
+        let p2 = prefix.clone();
+        let handle = std::thread::spawn(move || {
+            spherebot_bus::ipc::serve_robot(&r2, Some(&p2), spin, Clock::Lockstep, &c2).expect("iceoryx2 serve")
+        });
+        Served { ctl, handle: Some(handle), transport: Transport::Iceoryx2 { prefix: Some(prefix), spin }, robot }
+    }
+}
+
+fn connect(s: &Served) -> Client {
+    let mut o = ConnectOptions::new(s.transport.clone(), &s.robot);
+    o.timeout = Duration::from_secs(20);
+    o.resend = Duration::from_millis(100);
+    Client::connect(&o).expect("connect")
+}
+
+fn inputs(k: u32) -> Inputs {
+    let t = k as f64;
+    Inputs::new(1.0 + 0.5 * (0.1 * t).sin(), 0.2 * (0.07 * t).cos())
+}
+
+fn dt(k: u32) -> f64 {
+    [0.001, 0.0025, 0.01, 0.004][k as usize % 4]
+}
+
+fn bit_identical(zenoh: bool, spin: bool, solver: SolverSettings) {
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    let served = serve(zenoh, spin);
+    let mut client = connect(&served);
+    let r = client.reset(&sc.params, &sc.initial, &solver).expect("reset");
+    let mut plant = Plant::new(sc.params, sc.initial, solver).expect("plant");
+    assert_eq!(r.outputs, plant.outputs().to_array(), "initial outputs");
+    for k in 0..400 {
+        let s = client.step(dt(k), inputs(k)).expect("step");
+        plant.step(dt(k), inputs(k)).expect("direct step");
+        assert_eq!(s.seq, k as u64 + 1);
+        assert_eq!(s.time.to_bits(), plant.time().to_bits(), "time at step {k}");
+        let want = plant.outputs().to_array();
+        for (i, (a, b)) in s.outputs.iter().zip(want.iter()).enumerate() {
+            assert_eq!(a.to_bits(), b.to_bits(), "output {i} at step {k}: {a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn iceoryx2_blocking_lockstep_is_bit_identical() {
+    let _w = watchdog(120, "iceoryx2 blocking");
+    bit_identical(false, false, SolverSettings::default());
+}
+
+#[test]
+fn iceoryx2_spin_lockstep_is_bit_identical_rk4() {
+    let _w = watchdog(120, "iceoryx2 spin");
+    bit_identical(false, true, SolverSettings::rk4(5e-4));
+}
+
+#[test]
+fn zenoh_lockstep_is_bit_identical() {
+    let _w = watchdog(120, "zenoh");
+    bit_identical(true, false, SolverSettings::dopri5(1e-9, 1e-9));
+}
+
+fn protocol_faults(zenoh: bool) {
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    let served = serve(zenoh, false);
+    let mut client = connect(&served);
+    let mut plant = Plant::new(sc.params, sc.initial, sc.solver).expect("plant");
+    client.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
+    let (id, session) = (client.id(), client.session());
+    for k in 0..5 {
+        client.step(0.01, inputs(k)).expect("step");
+        plant.step(0.01, inputs(k)).expect("direct");
+    }
+    // Duplicate of the last step: the stored reply, not a second step.
+    let last = Command::step(5, session, id, 0.01, inputs(4));
+    let dup = client.exchange_raw(&last).expect("duplicate");
+    assert_eq!(dup.status, Status::Ok as u16);
+    assert_eq!(dup.time.to_bits(), plant.time().to_bits(), "duplicate must not step again");
+    // Stale sequence number.
+    let stale = client.exchange_raw(&Command::step(3, session, id, 0.01, inputs(0))).expect("stale");
+    assert_eq!(stale.status, Status::StaleSeq as u16);
+    // Out of order (skips ahead).
+    let gap = client.exchange_raw(&Command::step(9, session, id, 0.01, inputs(0))).expect("gap");
+    assert_eq!(gap.status, Status::SeqGap as u16);
+    // Wrong session: what a controller of a restarted plant would send.
+    let foreign = client.exchange_raw(&Command::step(6, session ^ 1, id, 0.01, inputs(0))).expect("foreign");
+    assert_eq!(foreign.status, Status::SessionMismatch as u16);
+    assert_eq!(Status::SessionMismatch.describe(), "plant restarted: state lost, reset needed");
+    // Malformed over the typed transport: bad magic; bad version.
+    let bad_magic = client.exchange_raw(&Command { magic: 0, seq: 6, client: id, session, ..Default::default() });
+    assert_eq!(bad_magic.expect("malformed").status, Status::Malformed as u16);
+    let bad_version = Command { version: 99, ..Command::step(6, session, id, 0.01, inputs(0)) };
+    assert_eq!(client.exchange_raw(&bad_version).expect("version").status, Status::BadVersion as u16);
+    // A plant error is reported and the state stays.
+    match client.step(-1.0, inputs(0)) {
+        Err(ClientError::Plant { status: Some(Status::InvalidDt), .. }) => {}
+        other => panic!("expected InvalidDt, got {other:?}"),
+    }
+    match client.step(0.01, Inputs::new(f64::NAN, 0.0)) {
+        Err(ClientError::Plant { status: Some(Status::NonFinite), .. }) => {}
+        other => panic!("expected NonFinite, got {other:?}"),
+    }
+    // A stalling controller: the plant waits and loses no step.
+    std::thread::sleep(Duration::from_millis(1500));
+    let s = client.step(0.01, inputs(5)).expect("after stall");
+    plant.step(0.01, inputs(5)).expect("direct");
+    assert_eq!(s.time.to_bits(), plant.time().to_bits());
+    assert_eq!(s.outputs, plant.outputs().to_array());
+    // A second controller without a reset is told to reset; the first goes on.
+    let mut other = connect(&served);
+    let r = other.exchange_raw(&Command::step(1, session, other.id(), 0.01, inputs(0))).expect("other");
+    assert_eq!(r.status, Status::NeedsReset as u16);
+    let s = client.step(0.01, inputs(6)).expect("first goes on");
+    plant.step(0.01, inputs(6)).expect("direct");
+    assert_eq!(s.outputs, plant.outputs().to_array());
+}
+
+#[test]
+fn iceoryx2_protocol_faults() {
+    let _w = watchdog(120, "iceoryx2 faults");
+    protocol_faults(false);
+}
+
+#[test]
+fn zenoh_protocol_faults() {
+    let _w = watchdog(120, "zenoh faults");
+    protocol_faults(true);
+}
+
+#[test]
+fn zenoh_malformed_bytes_get_an_error_reply() {
+    use zenoh::Wait;
+    let _w = watchdog(60, "zenoh malformed");
+    let served = serve(true, false);
+    // Wait until the plant is up (a normal client waits for its liveliness token).
+    let mut client = connect(&served);
+    let Transport::Zenoh(z) = &served.transport else { unreachable!() };
+    let session = zenoh::open(zenoh_bus::config(z, false).expect("config")).wait().expect("open");
+    for payload in [vec![1u8, 2, 3], vec![0u8; spherebot_bus::COMMAND_SIZE]] {
+        let replies =
+            session.get(zenoh_bus::cmd_key(&served.robot)).payload(payload).timeout(Duration::from_secs(10)).wait().expect("get");
+        let reply = replies.recv_timeout(Duration::from_secs(10)).expect("recv").expect("a reply");
+        let bytes = reply.result().expect("ok reply").payload().to_bytes().to_vec();
+        let s = spherebot_bus::StateMsg::decode(&bytes).expect("state");
+        assert_eq!(s.status, Status::Malformed as u16);
+    }
+    // The plant keeps serving.
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    client.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
+    client.step(0.01, inputs(0)).expect("step");
+}
