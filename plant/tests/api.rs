@@ -117,12 +117,13 @@ fn invalid_initial_conditions_and_solver_settings() {
         }
     }
     for (s, name) in [
-        (SolverSettings::rk4(0.0), "max_step"),
         (SolverSettings::rk4(f64::NAN), "max_step"),
         (SolverSettings::rk4(-1e-3), "max_step"),
         (SolverSettings::dopri5(f64::NAN, 1e-10), "rtol"),
         (SolverSettings::dopri5(1e-10, 0.0), "atol"),
         (SolverSettings { max_steps: 0, ..SolverSettings::default() }, "max_steps"),
+        (SolverSettings { min_step: 1.0, ..SolverSettings::default() }, "min_step"),
+        (SolverSettings::dopri5(1e-15, 1e-15), "rtol"),
     ] {
         match Plant::new(p, InitialConditions::default(), s) {
             Err(BuildError::Solver(e)) => assert_eq!(e.name, name),
@@ -313,6 +314,10 @@ fn rk4_takes_fewest_equal_substeps() {
         let rep = plant.step(dt, Inputs::new(1.0, 0.0)).unwrap();
         assert_eq!(rep.internal_steps, n, "dt = {dt}");
     }
+    // max_step = 0 means RK4's default step, 1 ms.
+    let mut plant = fig3_plant(SolverSettings::rk4(0.0));
+    assert_eq!(plant.step(0.01, Inputs::default()).unwrap().internal_steps, 10);
+    assert_eq!(plant.step(0.0105, Inputs::default()).unwrap().internal_steps, 11);
     // Equal sub-steps: one step of 0.0105 (11 sub-steps) is 11 steps of 0.0105/11.
     let h = 0.0105 / 11.0;
     let mut a = fig3_plant(SolverSettings::rk4(1e-3));

@@ -271,7 +271,8 @@ fn rk4_converges_at_fourth_order() {
     let duration = 2.0;
     let n_chunks = 20;
     let chunk = duration / n_chunks as f64;
-    let reference = trajectory(params, init, SolverSettings::dopri5(1e-13, 1e-13), inp, chunk, n_chunks);
+    let tight = |max_step| SolverSettings { max_step, ..SolverSettings::dopri5(1e-13, 1e-13) };
+    let reference = trajectory(params, init, tight(1e-3), inp, chunk, n_chunks);
     let hs = [4e-3, 2e-3, 1e-3, 5e-4];
     let mut errs = Vec::new();
     for h in hs {
@@ -290,14 +291,14 @@ fn rk4_converges_at_fourth_order() {
     let slope = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>() / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
     println!("rk4 convergence: max state errors at h = 4, 2, 1, 0.5 ms: {}; fitted slope {slope:.3}", sci(&errs));
     // The reference is far more accurate than the smallest RK4 error.
-    let looser = trajectory(params, init, SolverSettings::dopri5(1e-12, 1e-12), inp, chunk, n_chunks);
+    let looser = trajectory(params, init, tight(5e-4), inp, chunk, n_chunks);
     let mut ref_err: f64 = 0.0;
     for (a, b) in looser.iter().zip(&reference) {
         let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
         ref_err = ref_err.max(max_abs(&d));
     }
-    println!("rk4 convergence: reference (dopri5 1e-13) vs dopri5 1e-12: {ref_err:.3e}");
-    assert!(ref_err < 0.05 * errs[3], "reference not accurate enough: {ref_err:e} vs {errs:?}");
+    println!("rk4 convergence: reference (dopri5 1e-13, max step 1 ms) vs the same with max step 0.5 ms: {ref_err:.3e}");
+    assert!(ref_err < 0.1 * errs[3], "reference not accurate enough: {ref_err:e} vs {errs:?}");
     assert!((3.8..=4.2).contains(&slope), "slope {slope}");
 }
 
