@@ -39,11 +39,16 @@ fn main() {
         sc.solver = s;
         let (rows, t, n) = run(&sc);
         let mut worst = 0.0f64;
-        for (a, b) in rows.iter().zip(&reference) {
+        let mut first_over = None;
+        for (i, (a, b)) in rows.iter().zip(&reference).enumerate() {
             for k in 0..7 {
                 worst = worst.max((a[k] - b[k]).abs());
             }
+            if worst > 1e-6 && first_over.is_none() {
+                first_over = Some(i as f64 * base.output_interval);
+            }
         }
-        println!("{label:40}: max error {worst:.3e}, {t:.4} s wall, {n} internal steps");
+        let over = first_over.map(|t| format!(", above 1e-6 from t = {t:.2} s")).unwrap_or_default();
+        println!("{label:40}: max error {worst:.3e}{over}, {t:.4} s wall, {n} internal steps");
     }
 }

@@ -245,8 +245,19 @@ impl Scenario {
     /// entry says whether a row is written there.
     pub fn event_times(&self) -> Vec<(f64, bool)> {
         let n = (self.duration / self.output_interval * (1.0 - 1e-12)).ceil() as u64;
-        let mut ev: Vec<(f64, bool)> =
-            (1..=n).map(|k| ((k as f64 * self.output_interval).min(self.duration), true)).collect();
+        // With an interval of 1/N s (0.01, 0.001, ...), k/N is the double
+        // nearest to the exact time, so a CSV shows 0.35 rather than 0.35000000000000003.
+        let per_second = (1.0 / self.output_interval).round();
+        let exact_rate =
+            per_second >= 1.0 && (1.0 / per_second - self.output_interval).abs() <= 1e-15 * self.output_interval;
+        let output_time = |k: u64| {
+            if exact_rate {
+                k as f64 / per_second
+            } else {
+                k as f64 * self.output_interval
+            }
+        };
+        let mut ev: Vec<(f64, bool)> = (1..=n).map(|k| (output_time(k).min(self.duration), true)).collect();
         for t in self.inputs.switch_times() {
             if t < self.duration {
                 ev.push((t, false));
