@@ -75,6 +75,17 @@ fn energetic_states() -> Vec<(&'static str, InitialConditions)> {
             },
         ),
         (
+            "lean near -pi/2",
+            InitialConditions {
+                lean0: -(FRAC_PI_2 - 0.02),
+                heading0: -1.0,
+                spin_rate0: -2.0,
+                heading_rate0: 1.0,
+                tilt_rate0: 2.0,
+                ..Default::default()
+            },
+        ),
+        (
             "paper-fig3 start, spinning",
             InitialConditions { lean0: FRAC_PI_4, spin_rate0: 5.0, ..Default::default() },
         ),
@@ -389,4 +400,90 @@ fn contact_force_is_total_momentum_rate_plus_weight() {
     println!("contact force vs sum m a + W e_z: max |difference| = {worst:.3e} N (weight {w:.2} N, fz in [{:.2}, {:.2}] N)", fz_range.0, fz_range.1);
     assert!(fz_range.1 - fz_range.0 > 1.0, "the force must vary");
     assert!(worst < 1e-5 * w, "contact force mismatch {worst:e} N");
+}
+
+// --------------------------------------------------------- outputs, by MODEL.md
+
+fn rot_x(a: f64) -> [[f64; 3]; 3] {
+    let (s, c) = a.sin_cos();
+    [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+}
+fn rot_y(a: f64) -> [[f64; 3]; 3] {
+    let (s, c) = a.sin_cos();
+    [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+}
+fn rot_z(a: f64) -> [[f64; 3]; 3] {
+    let (s, c) = a.sin_cos();
+    [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+}
+fn mat_mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let mut o = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            o[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    o
+}
+/// Rotation matrix of a unit Hamilton quaternion (w, x, y, z).
+fn quat_matrix(q: [f64; 4]) -> [[f64; 3]; 3] {
+    let [w, x, y, z] = q;
+    [
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ]
+}
+
+#[test]
+fn outputs_follow_model_md() {
+    let mut rng = common::Rng::new(77);
+    for _ in 0..200 {
+        let params = common::random_params(&mut rng);
+        let model = Model::new(params);
+        let mut y = [0.0; 12];
+        for (i, v) in y.iter_mut().enumerate() {
+            *v = if i == 2 { rng.range(-1.3, 1.3) } else { rng.range(-7.0, 7.0) };
+        }
+        let inp = Inputs::new(rng.range(-3.0, 3.0), rng.range(-3.0, 3.0));
+        let o = model.outputs(&y, inp).unwrap();
+        let (u, v, phi, a, b) = (y[2], y[3], y[4], y[5], y[6]);
+        let r = params.R;
+        // Names map to the right states.
+        let named = [o.x, o.y, o.lean, o.spin, o.heading, o.swing, o.tilt, o.lean_rate, o.spin_rate, o.heading_rate, o.swing_rate, o.tilt_rate];
+        assert_eq!(named, y);
+        // Rolling velocity.
+        assert!((o.vx - r * (y[7] * phi.sin() + y[8] * phi.cos() * u.cos())).abs() < 1e-12 * (1.0 + o.vx.abs()));
+        assert!((o.vy - r * (-y[7] * phi.cos() + y[8] * phi.sin() * u.cos())).abs() < 1e-12 * (1.0 + o.vy.abs()));
+        // Pendulum centre of mass p = C + l·R_P·(0, 0, −1).
+        let rp = mat_mul(&mat_mul(&mat_mul(&rot_z(phi), &rot_x(u)), &rot_y(a)), &rot_x(b));
+        let pp = [y[0] - params.l * rp[0][2], y[1] - params.l * rp[1][2], r - params.l * rp[2][2]];
+        for (got, want) in [o.pendulum_x, o.pendulum_y, o.pendulum_z].iter().zip(pp) {
+            assert!((got - want).abs() < 1e-12 * (1.0 + want.abs()), "{got} vs {want}");
+        }
+        let zp = r + params.l * (u.sin() * b.sin() - u.cos() * a.cos() * b.cos());
+        assert!((o.pendulum_z - zp).abs() < 1e-13);
+        // Shell quaternion: unit, rotates like Rz(φ)Rx(u)Ry(v), and is the
+        // product of the half-angle quaternions (checked at the identity pose).
+        let q = [o.q_w, o.q_x, o.q_y, o.q_z];
+        assert!((common::norm(&q) - 1.0).abs() < 1e-14);
+        let rs = mat_mul(&mat_mul(&rot_z(phi), &rot_x(u)), &rot_y(v));
+        let rq = quat_matrix(q);
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((rs[i][j] - rq[i][j]).abs() < 1e-13, "quaternion rotation differs");
+            }
+        }
+        assert_eq!(o.energy, model.energy(&y));
+        assert_eq!((o.tau_drive, o.tau_steer), (inp.tau_drive, inp.tau_steer));
+        let f = model.contact_force(&y, inp).unwrap();
+        assert_eq!([o.contact_fx, o.contact_fy, o.contact_fz], f);
+    }
+    // Continuity of the quaternion: a full turn of spin gives −q, not q.
+    let model = Model::new(Params::default());
+    let mut y = [0.0; 12];
+    let q0 = model.outputs(&y, Inputs::default()).unwrap();
+    y[3] = 2.0 * PI;
+    let q1 = model.outputs(&y, Inputs::default()).unwrap();
+    assert!((q0.q_w - 1.0).abs() < 1e-15 && (q1.q_w + 1.0).abs() < 1e-15);
 }
