@@ -237,6 +237,7 @@ impl Model {
     /// used) by an unrolled Cholesky factorization; `None` if M is not
     /// positive definite (which happens only at the lean singularity).
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // index loops read as the textbook factorization
     fn solve(m: &[[f64; 5]; 5], f: &[f64; 5]) -> Option<Vector5<f64>> {
         let mut l = [[0.0f64; 5]; 5];
         for j in 0..5 {
@@ -244,7 +245,7 @@ impl Model {
             for k in 0..j {
                 d -= l[j][k] * l[j][k];
             }
-            if !(d > 0.0) {
+            if d.is_nan() || d <= 0.0 {
                 return None;
             }
             let dj = d.sqrt();
@@ -280,7 +281,7 @@ impl Model {
     /// Accelerations ẇ = (ü, v̈, φ̈, α̈, β̈) at state `y` under inputs `inp`.
     pub fn accelerations(&self, y: &[f64; N_STATES], inp: Inputs) -> Result<(Kinematics, Vector5<f64>), Singular> {
         let k = self.kinematics(y);
-        if !(k.trig[1].abs() >= COS_LEAN_MIN) {
+        if k.trig[1].is_nan() || k.trig[1].abs() < COS_LEAN_MIN {
             return Err(Singular { lean: y[2] });
         }
         let (m, f) = self.mass_and_forces_raw(&k, inp);
