@@ -21,7 +21,9 @@ pub enum ClientError {
     #[error("transport error: {0}")]
     Transport(String),
     /// No plant answered.
-    #[error("no reply from plant `{robot}` within {secs} s (is `spherebot serve --robot {robot}` running on this bus?)")]
+    #[error(
+        "no reply from plant `{robot}` within {secs} s (is `spherebot serve --robot {robot}` running on this bus?)"
+    )]
     Timeout {
         /// Robot name.
         robot: String,
@@ -86,7 +88,12 @@ pub struct ConnectOptions {
 impl ConnectOptions {
     /// Defaults: 30 s timeout, 200 ms re-send.
     pub fn new(transport: Transport, robot: &str) -> Self {
-        ConnectOptions { transport, robot: robot.to_string(), timeout: Duration::from_secs(30), resend: Duration::from_millis(200) }
+        ConnectOptions {
+            transport,
+            robot: robot.to_string(),
+            timeout: Duration::from_secs(30),
+            resend: Duration::from_millis(200),
+        }
     }
 }
 
@@ -135,7 +142,12 @@ impl Client {
     }
 
     /// Start a fresh run.
-    pub fn reset(&mut self, params: &Params, init: &InitialConditions, solver: &SolverSettings) -> Result<State, ClientError> {
+    pub fn reset(
+        &mut self,
+        params: &Params,
+        init: &InitialConditions,
+        solver: &SolverSettings,
+    ) -> Result<State, ClientError> {
         self.seq = 0;
         let cmd = Command::reset(0, self.id, params, init, solver);
         let r = self.exchange(&cmd)?;
@@ -175,17 +187,33 @@ impl Client {
         let deadline = Instant::now() + self.timeout;
         self.ex.send_command(cmd)?;
         let mut last_send = Instant::now();
+        let mut was_gone = false;
         loop {
-            if self.ex.plant_gone() {
-                return Err(ClientError::PlantGone(self.robot.clone()));
-            }
+            // A plant that left (Zenoh liveliness) may come back within the timeout
+            // (a restart): then the command is sent again and the reply says so.
+            let gone = self.ex.plant_gone();
             let now = Instant::now();
             if now >= deadline {
+                if gone {
+                    return Err(ClientError::PlantGone(self.robot.clone()));
+                }
                 return Err(ClientError::Timeout { robot: self.robot.clone(), secs: self.timeout.as_secs_f64() });
+            }
+            if gone {
+                was_gone = true;
+                std::thread::sleep(Duration::from_millis(10));
+                continue;
+            }
+            if was_gone {
+                was_gone = false;
+                self.ex.send_command(cmd)?;
+                last_send = Instant::now();
             }
             let wait = (last_send + self.resend).saturating_duration_since(now).min(deadline - now);
             match self.ex.recv_state(wait)? {
-                Some(s) if s.flags & STATE_FLAG_PERIODIC == 0 && s.client == cmd.client && s.seq == cmd.seq => return Ok(s),
+                Some(s) if s.flags & STATE_FLAG_PERIODIC == 0 && s.client == cmd.client && s.seq == cmd.seq => {
+                    return Ok(s)
+                }
                 Some(_) => {}
                 None => {
                     if Instant::now() >= last_send + self.resend {
@@ -218,7 +246,9 @@ impl Client {
             Some(Status::NeedsReset) if self.session != 0 && r.session != self.session => {
                 Err(ClientError::PlantRestarted { old: self.session, new: r.session })
             }
-            status => Err(ClientError::Plant { status, code: r.status, seq: r.seq, value: r.value, reply: Box::new(r) }),
+            status => {
+                Err(ClientError::Plant { status, code: r.status, seq: r.seq, value: r.value, reply: Box::new(r) })
+            }
         }
     }
 }

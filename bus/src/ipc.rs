@@ -5,11 +5,13 @@
 
 use std::time::{Duration, Instant};
 
+use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
 
 use crate::client::{ClientError, Exchange};
 use crate::core::PlantServer;
@@ -63,14 +65,20 @@ fn event_service(
         .map_err(err(name))
 }
 
-fn ports<Tx, Rx>(config: &Config, tx: &str, rx: &str, with_listener: bool) -> Result<Ports<Tx, Rx>, E>
+fn ports<Tx, Rx>(
+    config: &Config,
+    tx: &str,
+    rx: &str,
+    with_listener: bool,
+    signals: SignalHandlingMode,
+) -> Result<Ports<Tx, Rx>, E>
 where
     Tx: core::fmt::Debug + ZeroCopySend + 'static,
     Rx: core::fmt::Debug + ZeroCopySend + 'static,
 {
     let node = NodeBuilder::new()
         .config(config)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .signal_handling_mode(signals)
         .create::<ipc::Service>()
         .map_err(err("node"))?;
     let tx_ps = node
@@ -108,6 +116,10 @@ fn send<T: core::fmt::Debug + ZeroCopySend + 'static>(
 /// The iceoryx2 config: the global one, or one with its `global.prefix` replaced
 /// (tests use a unique prefix so parallel runs and crash leftovers never meet).
 pub fn config(prefix: Option<&str>) -> Result<Config, E> {
+    // iceoryx2 logs warnings (e.g. "no config file was loaded") to stderr;
+    // keep errors only unless IOX2_LOG_LEVEL says otherwise.
+    static LOG: std::sync::Once = std::sync::Once::new();
+    LOG.call_once(|| set_log_level_from_env_or(LogLevel::Error));
     let mut cfg = Config::global_config().clone();
     if let Some(p) = prefix {
         cfg.global.prefix = FileName::new(p.as_bytes()).map_err(err("prefix"))?;
@@ -119,12 +131,13 @@ pub fn config(prefix: Option<&str>) -> Result<Config, E> {
 pub fn serve_robot(robot: &str, prefix: Option<&str>, spin: bool, clock: Clock, ctl: &ServeControl) -> Result<(), E> {
     let cfg = config(prefix)?;
     let [cmd, _, state, _] = service_names(robot);
-    let p: Ports<StateMsg, Command> = ports(&cfg, &state, &cmd, !spin)?;
+    // SIGINT/SIGTERM end the loop, so the plant removes its resources on the way out.
+    let p: Ports<StateMsg, Command> = ports(&cfg, &state, &cmd, !spin, SignalHandlingMode::HandleTerminationRequests)?;
     let mut server = PlantServer::new();
     server.realtime = matches!(clock, Clock::Realtime { .. });
     ctl.started(robot, server.session());
     let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
         .map_err(err("waitset"))?;
     let _guard = match &p.listener {
@@ -141,9 +154,13 @@ pub fn serve_robot(robot: &str, prefix: Option<&str>, spin: bool, clock: Clock, 
             wait = wait.min(d);
         }
         if let Some(listener) = &p.listener {
-            waitset
+            let r = waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, wait)
                 .map_err(err("wait"))?;
+            if r == WaitSetRunResult::TerminationRequest {
+                ctl.log(robot, "termination requested");
+                ctl.stop();
+            }
             listener
                 .try_wait(|ev| match ev.id.as_value() {
                     EV_CREATED => ctl.log(robot, "a controller connected"),
@@ -166,6 +183,10 @@ pub fn serve_robot(robot: &str, prefix: Option<&str>, spin: bool, clock: Clock, 
         }
         if last_housekeeping.elapsed() >= housekeeping {
             last_housekeeping = Instant::now();
+            if let Err(NodeWaitFailure::TerminationRequest) = p.node.wait(Duration::ZERO) {
+                ctl.log(robot, "termination requested");
+                ctl.stop();
+            }
             let c = p.node.try_cleanup_dead_nodes();
             if c.cleanups > 0 {
                 ctl.log(robot, &format!("cleaned up {} dead node(s) (a peer process died)", c.cleanups));
@@ -174,6 +195,18 @@ pub fn serve_robot(robot: &str, prefix: Option<&str>, spin: bool, clock: Clock, 
     }
     ctl.finished(robot, &server);
     Ok(())
+}
+
+/// Remove the resources of dead nodes (crashed plants or controllers) under
+/// a prefix; returns how many nodes were cleaned up.
+pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<u64, E> {
+    let cfg = config(prefix)?;
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(err("node"))?;
+    Ok(node.try_cleanup_dead_nodes().cleanups)
 }
 
 /// The controller side of one robot over iceoryx2.
@@ -187,7 +220,8 @@ impl IpcExchange {
     pub fn connect(robot: &str, prefix: Option<&str>, spin: bool) -> Result<Self, ClientError> {
         let cfg = config(prefix).map_err(|e| ClientError::Transport(e.to_string()))?;
         let [cmd, _, state, _] = service_names(robot);
-        let p = ports(&cfg, &cmd, &state, !spin).map_err(|e| ClientError::Transport(e.to_string()))?;
+        let p = ports(&cfg, &cmd, &state, !spin, SignalHandlingMode::Disabled)
+            .map_err(|e| ClientError::Transport(e.to_string()))?;
         Ok(IpcExchange { p, spin })
     }
 }

@@ -73,6 +73,8 @@ pub fn config(o: &ZenohOptions, plant: bool) -> Result<zenoh::Config, E> {
             set(&mut c, "mode", "\"peer\"")?;
             set(&mut c, "listen/endpoints", "[]")?;
             set(&mut c, "connect/endpoints", &ep)?;
+            // Reconnect quickly to a restarted plant (defaults: 1 s, backing off to 4 s).
+            set(&mut c, "connect/retry", "{period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2}")?;
         }
         (ZenohMode::Client, _) => {
             set(&mut c, "mode", "\"client\"")?;

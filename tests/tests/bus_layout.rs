@@ -23,13 +23,45 @@ macro_rules! fields {
 
 fn rust_layout() -> BTreeMap<String, usize> {
     let mut m = fields!(
-        Command, "command", magic, version, kind, flags, _pad0, seq, session, client, dt, tau_drive, tau_steer,
-        initial, params, solver_integrator, _pad1, solver_rtol, solver_atol, solver_max_step, solver_min_step,
+        Command,
+        "command",
+        magic,
+        version,
+        kind,
+        flags,
+        _pad0,
+        seq,
+        session,
+        client,
+        dt,
+        tau_drive,
+        tau_steer,
+        initial,
+        params,
+        solver_integrator,
+        _pad1,
+        solver_rtol,
+        solver_atol,
+        solver_max_step,
+        solver_min_step,
         solver_max_steps
     );
     m.extend(fields!(
-        StateMsg, "state", magic, version, status, detail, flags, seq, session, client, time, internal_steps,
-        overruns, outputs, value
+        StateMsg,
+        "state",
+        magic,
+        version,
+        status,
+        detail,
+        flags,
+        seq,
+        session,
+        client,
+        time,
+        internal_steps,
+        overruns,
+        outputs,
+        value
     ));
     m
 }
@@ -48,7 +80,8 @@ fn c_header_matches_rust_layout() {
     let rust = rust_layout();
     let dir = std::env::temp_dir().join(format!("spherebot-layout-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("tmp dir");
-    let mut c = String::from("#include <stdio.h>\n#include <stddef.h>\n#include \"spherebot_bus.h\"\nint main(void) {\n");
+    let mut c =
+        String::from("#include <stdio.h>\n#include <stddef.h>\n#include \"spherebot_bus.h\"\nint main(void) {\n");
     for k in rust.keys() {
         let (s, f) = k.split_once('.').expect("dotted");
         let ty = format!("spherebot_{s}");

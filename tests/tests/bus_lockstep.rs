@@ -53,9 +53,14 @@ fn serve(zenoh: bool, spin: bool) -> Served {
     let c2 = ctl.clone();
     let r2 = robot.clone();
     if zenoh {
-        let z = ZenohOptions { endpoint: format!("tcp/127.0.0.1:{}", free_port()), mode: ZenohMode::Peer, config_file: None };
+        let z = ZenohOptions {
+            endpoint: format!("tcp/127.0.0.1:{}", free_port()),
+            mode: ZenohMode::Peer,
+            config_file: None,
+        };
         let z2 = z.clone();
-        let handle = std::thread::spawn(move || zenoh_bus::serve(&z2, &[r2], Clock::Lockstep, &c2).expect("zenoh serve"));
+        let handle =
+            std::thread::spawn(move || zenoh_bus::serve(&z2, &[r2], Clock::Lockstep, &c2).expect("zenoh serve"));
         Served { ctl, handle: Some(handle), transport: Transport::Zenoh(z), robot }
     } else {
         let prefix = format!("sbt{}x{n}_", std::process::id());
@@ -197,8 +202,12 @@ fn zenoh_malformed_bytes_get_an_error_reply() {
     let Transport::Zenoh(z) = &served.transport else { unreachable!() };
     let session = zenoh::open(zenoh_bus::config(z, false).expect("config")).wait().expect("open");
     for payload in [vec![1u8, 2, 3], vec![0u8; spherebot_bus::COMMAND_SIZE]] {
-        let replies =
-            session.get(zenoh_bus::cmd_key(&served.robot)).payload(payload).timeout(Duration::from_secs(10)).wait().expect("get");
+        let replies = session
+            .get(zenoh_bus::cmd_key(&served.robot))
+            .payload(payload)
+            .timeout(Duration::from_secs(10))
+            .wait()
+            .expect("get");
         let reply = replies.recv_timeout(Duration::from_secs(10)).expect("recv").expect("a reply");
         let bytes = reply.result().expect("ok reply").payload().to_bytes().to_vec();
         let s = spherebot_bus::StateMsg::decode(&bytes).expect("state");
