@@ -179,6 +179,10 @@ pub struct Advance {
     pub contact: Option<ContactViolation>,
 }
 
+/// |cos(lean)| below which a collapsing adaptive step is reported as the
+/// lean singularity rather than as a tolerance failure.
+const NEAR_SINGULAR: f64 = 1e-3;
+
 fn singular_err(t: f64, lean: f64) -> StepError {
     StepError::Singularity { time: t, lean, cos_lean: lean.cos() }
 }
@@ -419,7 +423,10 @@ fn dopri5(
             h = hs * fac;
             last_rejected = true;
             if h < s.min_step {
-                if stage_failed || crossed(&cur, &next) {
+                // The step size collapsed. Next to the singularity (the heading
+                // and spin rates grow like 1/cos(lean)) that is the singularity's
+                // doing, not a tolerance the user could loosen.
+                if stage_failed || crossed(&cur, &next) || cur[2].cos().abs() < NEAR_SINGULAR {
                     return Err(singular_err(t, cur[2]));
                 }
                 return Err(StepError::ToleranceNotMet { time: t, step: h, lean: cur[2] });

@@ -184,14 +184,9 @@ fn lean_singularity_is_reported_and_state_kept() {
                     assert!(e.is_terminal());
                     println!("singularity ({:?}, sign {sign}): {e}", solver.integrator);
                 }
-                // MODEL.md also allows the adaptive integrator to stop because it
-                // cannot keep its tolerance next to cos(lean) = 0, with an error
-                // naming the lean angle.
-                Err(e @ StepError::ToleranceNotMet { lean, .. }) if solver.integrator == Integrator::Dopri5 => {
-                    assert!(lean.cos().abs() < 1e-3, "lean {lean}");
-                    assert!(e.to_string().contains("lean"), "{e}");
-                    println!("singularity ({:?}, sign {sign}) reported as ToleranceNotMet, cos(lean) = {:e}: {e}", solver.integrator, lean.cos());
-                }
+                // Regression: a collapsing adaptive step next to cos(lean) = 0 was
+                // reported as ToleranceNotMet, whose advice (loosen the tolerance)
+                // cannot help there.
                 r => panic!("{:?} sign {sign}: expected Singularity, got {r:?}", solver.integrator),
             }
             // The plant is still usable: outputs are finite.
