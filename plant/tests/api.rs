@@ -7,7 +7,7 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
 use spherebot_plant::plant::{SNAPSHOT_LEN, SNAPSHOT_VERSION};
 use spherebot_plant::{
-    BuildError, InitialConditions, Inputs, Integrator, ParamError, Params, Plant, Snapshot, SnapshotError, SolverSettings, StepError,
+    BuildError, InitialConditions, Inputs, ParamError, Params, Plant, Snapshot, SnapshotError, SolverSettings, StepError,
 };
 
 type Setter = fn(&mut Params, f64);
