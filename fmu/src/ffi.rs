@@ -63,29 +63,13 @@ fn emit(
         // SAFETY: the logger is the master's callback with the fmi2CallbackLogger signature; every
         // string passed is a valid NUL-terminated C string that outlives the call, and the format
         // "%s" consumes exactly the one string argument given.
-        unsafe {
-            log(
-                env,
-                name.as_ptr(),
-                code(status),
-                cat.as_ptr(),
-                c"%s".as_ptr(),
-                msg.as_ptr(),
-            )
-        };
+        unsafe { log(env, name.as_ptr(), code(status), cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr()) };
     }
 }
 
 fn flush(comp: &mut Component) {
     for m in comp.inst.take_messages() {
-        emit(
-            comp.logger,
-            comp.env,
-            &comp.cname,
-            m.status,
-            m.category.name(),
-            &m.text,
-        );
+        emit(comp.logger, comp.env, &comp.cname, m.status, m.category.name(), &m.text);
     }
 }
 
@@ -94,11 +78,7 @@ fn flush(comp: &mut Component) {
 /// # Safety
 /// `c` must be null or a pointer returned by [`fmi2Instantiate`] and not yet freed, with no other
 /// call on the same instance running concurrently.
-unsafe fn with(
-    c: fmi2Component,
-    fname: &str,
-    f: impl FnOnce(&mut Component) -> Status,
-) -> fmi2Status {
+unsafe fn with(c: fmi2Component, fname: &str, f: impl FnOnce(&mut Component) -> Status) -> fmi2Status {
     if c.is_null() {
         return ERROR;
     }
@@ -113,10 +93,7 @@ unsafe fn with(
     let status = match result {
         Ok(s) => s,
         Err(p) => {
-            comp.inst.poison(&format!(
-                "{fname}: internal error (panic: {})",
-                panic_text(p.as_ref())
-            ));
+            comp.inst.poison(&format!("{fname}: internal error (panic: {})", panic_text(p.as_ref())));
             Status::Error
         }
     };
@@ -242,20 +219,14 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     let body = |comp: &mut Component| {
         // SAFETY: `categories` holds `n` pointers when non-null, per the contract.
         let Some(cats) = (unsafe { slice(categories, n) }) else {
-            return comp
-                .inst
-                .fail("fmi2SetDebugLogging: categories is a null pointer with nCategories > 0");
+            return comp.inst.fail("fmi2SetDebugLogging: categories is a null pointer with nCategories > 0");
         };
         let mut names = Vec::with_capacity(n);
         for p in cats {
             // SAFETY: each entry is a valid C string or null, per the contract.
             match unsafe { string(*p) } {
                 Some(s) => names.push(s),
-                None => {
-                    return comp
-                        .inst
-                        .fail("fmi2SetDebugLogging: a category name is a null pointer")
-                }
+                None => return comp.inst.fail("fmi2SetDebugLogging: a category name is a null pointer"),
             }
         }
         comp.inst.set_debug_logging(on != 0, &names)
@@ -287,23 +258,10 @@ pub unsafe extern "C" fn fmi2Instantiate(
         // SAFETY: non-null and valid for the duration of the call per the contract; copied here.
         let cb = unsafe { *functions };
         // SAFETY: null or valid C strings per the contract; all are copied.
-        let (name, guid, resources) = unsafe {
-            (
-                string(instanceName),
-                string(fmuGUID),
-                string(fmuResourceLocation),
-            )
-        };
+        let (name, guid, resources) = unsafe { (string(instanceName), string(fmuGUID), string(fmuResourceLocation)) };
         let cname = c_text(name.as_deref().unwrap_or(""));
         let fail = |msg: &str| {
-            emit(
-                cb.logger,
-                cb.componentEnvironment,
-                &cname,
-                Status::Error,
-                "logStatusError",
-                msg,
-            );
+            emit(cb.logger, cb.componentEnvironment, &cname, Status::Error, "logStatusError", msg);
             ptr::null_mut()
         };
         let Some(name) = name else {
@@ -312,20 +270,9 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let Some(guid) = guid else {
             return fail("fmi2Instantiate: fmuGUID is a null pointer");
         };
-        match Instance::new(
-            &name,
-            &guid,
-            fmuType == fmi2Type_fmi2CoSimulation,
-            resources.as_deref(),
-            loggingOn != 0,
-        ) {
+        match Instance::new(&name, &guid, fmuType == fmi2Type_fmi2CoSimulation, resources.as_deref(), loggingOn != 0) {
             Ok(inst) => {
-                let mut comp = Box::new(Component {
-                    inst,
-                    logger: cb.logger,
-                    env: cb.componentEnvironment,
-                    cname,
-                });
+                let mut comp = Box::new(Component { inst, logger: cb.logger, env: cb.componentEnvironment, cname });
                 flush(&mut comp);
                 Box::into_raw(comp).cast()
             }
@@ -347,11 +294,7 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     let _ = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: `c` came from Box::into_raw in fmi2Instantiate and is freed once, per the contract.
         let mut comp = unsafe { Box::from_raw(c.cast::<Component>()) };
-        comp.inst.log(
-            Status::Ok,
-            crate::instance::Category::Calls,
-            "fmi2FreeInstance",
-        );
+        comp.inst.log(Status::Ok, crate::instance::Category::Calls, "fmi2FreeInstance");
         flush(&mut comp);
     }));
 }
@@ -387,11 +330,7 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
     // SAFETY: `c` per this function's contract.
-    unsafe {
-        with(c, "fmi2EnterInitializationMode", |comp| {
-            comp.inst.enter_initialization_mode()
-        })
-    }
+    unsafe { with(c, "fmi2EnterInitializationMode", |comp| comp.inst.enter_initialization_mode()) }
 }
 
 /// Leave initialization mode.
@@ -401,11 +340,7 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2St
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     // SAFETY: `c` per this function's contract.
-    unsafe {
-        with(c, "fmi2ExitInitializationMode", |comp| {
-            comp.inst.exit_initialization_mode()
-        })
-    }
+    unsafe { with(c, "fmi2ExitInitializationMode", |comp| comp.inst.exit_initialization_mode()) }
 }
 
 /// Terminate.
@@ -465,9 +400,7 @@ pub unsafe extern "C" fn fmi2GetInteger(
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
         match unsafe { (slice(vr, nvr), slice_mut(value, nvr)) } {
             (Some(v), Some(out)) => comp.inst.get_integer(v, out),
-            _ => comp
-                .inst
-                .fail("fmi2GetInteger: vr or value is a null pointer"),
+            _ => comp.inst.fail("fmi2GetInteger: vr or value is a null pointer"),
         }
     };
     // SAFETY: `c` per this function's contract.
@@ -489,9 +422,7 @@ pub unsafe extern "C" fn fmi2GetBoolean(
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
         match unsafe { (slice(vr, nvr), slice_mut(value, nvr)) } {
             (Some(v), Some(_)) => comp.inst.get_none(v, "fmi2GetBoolean"),
-            _ => comp
-                .inst
-                .fail("fmi2GetBoolean: vr or value is a null pointer"),
+            _ => comp.inst.fail("fmi2GetBoolean: vr or value is a null pointer"),
         }
     };
     // SAFETY: `c` per this function's contract.
@@ -513,9 +444,7 @@ pub unsafe extern "C" fn fmi2GetString(
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
         match unsafe { (slice(vr, nvr), slice_mut(value, nvr)) } {
             (Some(v), Some(_)) => comp.inst.get_none(v, "fmi2GetString"),
-            _ => comp
-                .inst
-                .fail("fmi2GetString: vr or value is a null pointer"),
+            _ => comp.inst.fail("fmi2GetString: vr or value is a null pointer"),
         }
     };
     // SAFETY: `c` per this function's contract.
@@ -559,9 +488,7 @@ pub unsafe extern "C" fn fmi2SetInteger(
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
         match unsafe { (slice(vr, nvr), slice(value, nvr)) } {
             (Some(v), Some(x)) => comp.inst.set_integer(v, x),
-            _ => comp
-                .inst
-                .fail("fmi2SetInteger: vr or value is a null pointer"),
+            _ => comp.inst.fail("fmi2SetInteger: vr or value is a null pointer"),
         }
     };
     // SAFETY: `c` per this function's contract.
@@ -583,9 +510,7 @@ pub unsafe extern "C" fn fmi2SetBoolean(
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
         match unsafe { (slice(vr, nvr), slice(value, nvr)) } {
             (Some(v), Some(_)) => comp.inst.set_none(v, "fmi2SetBoolean"),
-            _ => comp
-                .inst
-                .fail("fmi2SetBoolean: vr or value is a null pointer"),
+            _ => comp.inst.fail("fmi2SetBoolean: vr or value is a null pointer"),
         }
     };
     // SAFETY: `c` per this function's contract.
@@ -607,9 +532,7 @@ pub unsafe extern "C" fn fmi2SetString(
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
         match unsafe { (slice(vr, nvr), slice(value, nvr)) } {
             (Some(v), Some(_)) => comp.inst.set_none(v, "fmi2SetString"),
-            _ => comp
-                .inst
-                .fail("fmi2SetString: vr or value is a null pointer"),
+            _ => comp.inst.fail("fmi2SetString: vr or value is a null pointer"),
         }
     };
     // SAFETY: `c` per this function's contract.
@@ -634,10 +557,7 @@ unsafe fn store(comp: &mut Component, state: *mut fmi2FMUstate, core: Core, fnam
     // SAFETY: `state` is non-null per the contract.
     let cur = unsafe { *state };
     if cur.is_null() {
-        let b = Box::new(StateBox {
-            tag: STATE_TAG,
-            core,
-        });
+        let b = Box::new(StateBox { tag: STATE_TAG, core });
         // SAFETY: `state` is non-null and writable per the contract.
         unsafe { *state = Box::into_raw(b).cast() };
         Status::Ok
@@ -648,9 +568,7 @@ unsafe fn store(comp: &mut Component, state: *mut fmi2FMUstate, core: Core, fnam
                 b.core = core;
                 Status::Ok
             }
-            None => comp
-                .inst
-                .fail(format!("{fname}: *FMUstate is not a state of this FMU")),
+            None => comp.inst.fail(format!("{fname}: *FMUstate is not a state of this FMU")),
         }
     }
 }
@@ -663,9 +581,7 @@ unsafe fn store(comp: &mut Component, state: *mut fmi2FMUstate, core: Core, fnam
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     let body = |comp: &mut Component| {
         if state.is_null() {
-            return comp
-                .inst
-                .fail("fmi2GetFMUstate: FMUstate is a null pointer");
+            return comp.inst.fail("fmi2GetFMUstate: FMUstate is a null pointer");
         }
         match comp.inst.get_state() {
             // SAFETY: `state` is non-null; `*state` null or live per the contract.
@@ -685,16 +601,12 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     let body = |comp: &mut Component| {
         if state.is_null() {
-            return comp
-                .inst
-                .fail("fmi2SetFMUstate: FMUstate is a null pointer");
+            return comp.inst.fail("fmi2SetFMUstate: FMUstate is a null pointer");
         }
         // SAFETY: non-null and live per the contract.
         match unsafe { state_box(state) } {
             Some(b) => comp.inst.set_state(&b.core),
-            None => comp
-                .inst
-                .fail("fmi2SetFMUstate: FMUstate is not a state of this FMU"),
+            None => comp.inst.fail("fmi2SetFMUstate: FMUstate is not a state of this FMU"),
         }
     };
     // SAFETY: `c` per this function's contract.
@@ -706,18 +618,13 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) 
 /// # Safety
 /// `c` is null or a live instance; `state` is null or points to null or to a live state.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2FreeFMUstate(
-    c: fmi2Component,
-    state: *mut fmi2FMUstate,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     let body = |comp: &mut Component| {
         if let Err(s) = comp.inst.guard(Func::FreeFMUstate, "fmi2FreeFMUstate") {
             return s;
         }
         if state.is_null() {
-            return comp
-                .inst
-                .fail("fmi2FreeFMUstate: FMUstate is a null pointer");
+            return comp.inst.fail("fmi2FreeFMUstate: FMUstate is a null pointer");
         }
         // SAFETY: non-null per the check above.
         let cur = unsafe { *state };
@@ -726,9 +633,7 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
         }
         // SAFETY: `cur` is a live state per the contract.
         if unsafe { state_box(cur) }.is_none() {
-            return comp
-                .inst
-                .fail("fmi2FreeFMUstate: *FMUstate is not a state of this FMU");
+            return comp.inst.fail("fmi2FreeFMUstate: *FMUstate is not a state of this FMU");
         }
         // SAFETY: `cur` came from Box::into_raw and is freed once; the caller's pointer is nulled.
         unsafe {
@@ -752,16 +657,11 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     size: *mut usize,
 ) -> fmi2Status {
     let body = |comp: &mut Component| {
-        if let Err(s) = comp
-            .inst
-            .guard(Func::SerializedFMUstateSize, "fmi2SerializedFMUstateSize")
-        {
+        if let Err(s) = comp.inst.guard(Func::SerializedFMUstateSize, "fmi2SerializedFMUstateSize") {
             return s;
         }
         if state.is_null() || size.is_null() {
-            return comp
-                .inst
-                .fail("fmi2SerializedFMUstateSize: FMUstate or size is a null pointer");
+            return comp.inst.fail("fmi2SerializedFMUstateSize: FMUstate or size is a null pointer");
         }
         // SAFETY: non-null and live per the contract.
         match unsafe { state_box(state) } {
@@ -770,9 +670,7 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
                 unsafe { *size = state_bytes::to_bytes(&b.core).len() };
                 Status::Ok
             }
-            None => comp
-                .inst
-                .fail("fmi2SerializedFMUstateSize: FMUstate is not a state of this FMU"),
+            None => comp.inst.fail("fmi2SerializedFMUstateSize: FMUstate is not a state of this FMU"),
         }
     };
     // SAFETY: `c` per this function's contract.
@@ -791,29 +689,21 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     let body = |comp: &mut Component| {
-        if let Err(s) = comp
-            .inst
-            .guard(Func::SerializeFMUstate, "fmi2SerializeFMUstate")
-        {
+        if let Err(s) = comp.inst.guard(Func::SerializeFMUstate, "fmi2SerializeFMUstate") {
             return s;
         }
         if state.is_null() || buf.is_null() {
-            return comp
-                .inst
-                .fail("fmi2SerializeFMUstate: FMUstate or serializedState is a null pointer");
+            return comp.inst.fail("fmi2SerializeFMUstate: FMUstate or serializedState is a null pointer");
         }
         // SAFETY: non-null and live per the contract.
         let Some(b) = (unsafe { state_box(state) }) else {
-            return comp
-                .inst
-                .fail("fmi2SerializeFMUstate: FMUstate is not a state of this FMU");
+            return comp.inst.fail("fmi2SerializeFMUstate: FMUstate is not a state of this FMU");
         };
         let bytes = state_bytes::to_bytes(&b.core);
         if size < bytes.len() {
-            return comp.inst.fail(format!(
-                "fmi2SerializeFMUstate: buffer of {size} bytes is too small, {} needed",
-                bytes.len()
-            ));
+            return comp
+                .inst
+                .fail(format!("fmi2SerializeFMUstate: buffer of {size} bytes is too small, {} needed", bytes.len()));
         }
         // SAFETY: `buf` holds `size` >= bytes.len() writable bytes per the contract.
         let out = unsafe { std::slice::from_raw_parts_mut(buf.cast::<u8>(), bytes.len()) };
@@ -837,22 +727,15 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     let body = |comp: &mut Component| {
-        if let Err(s) = comp
-            .inst
-            .guard(Func::DeSerializeFMUstate, "fmi2DeSerializeFMUstate")
-        {
+        if let Err(s) = comp.inst.guard(Func::DeSerializeFMUstate, "fmi2DeSerializeFMUstate") {
             return s;
         }
         if state.is_null() {
-            return comp
-                .inst
-                .fail("fmi2DeSerializeFMUstate: FMUstate is a null pointer");
+            return comp.inst.fail("fmi2DeSerializeFMUstate: FMUstate is a null pointer");
         }
         // SAFETY: `size` readable bytes when non-null per the contract.
         let Some(bytes) = (unsafe { slice(buf.cast::<u8>(), size) }) else {
-            return comp
-                .inst
-                .fail("fmi2DeSerializeFMUstate: serializedState is a null pointer");
+            return comp.inst.fail("fmi2DeSerializeFMUstate: serializedState is a null pointer");
         };
         match state_bytes::from_bytes(bytes) {
             // SAFETY: `state` non-null; `*state` null or live per the contract.
@@ -947,11 +830,7 @@ pub unsafe extern "C" fn fmi2DoStep(
     noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
     let body = |comp: &mut Component| {
-        comp.inst.do_step(
-            currentCommunicationPoint,
-            communicationStepSize,
-            noSetFMUStatePriorToCurrentPoint != 0,
-        )
+        comp.inst.do_step(currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint != 0)
     };
     // SAFETY: `c` per this function's contract.
     unsafe { with(c, "fmi2DoStep", body) }
@@ -972,11 +851,7 @@ pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
 /// # Safety
 /// `c` is null or a live instance; `value` is null or writable.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetStatus(
-    c: fmi2Component,
-    s: fmi2StatusKind,
-    value: *mut fmi2Status,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
     let body = |comp: &mut Component| {
         if value.is_null() {
             return comp.inst.fail("fmi2GetStatus: value is a null pointer");
@@ -999,11 +874,7 @@ pub unsafe extern "C" fn fmi2GetStatus(
 /// # Safety
 /// `c` is null or a live instance; `value` is null or writable.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealStatus(
-    c: fmi2Component,
-    s: fmi2StatusKind,
-    value: *mut fmi2Real,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
     let body = |comp: &mut Component| {
         if value.is_null() {
             return comp.inst.fail("fmi2GetRealStatus: value is a null pointer");
@@ -1033,9 +904,7 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
 ) -> fmi2Status {
     let body = |comp: &mut Component| {
         if value.is_null() {
-            return comp
-                .inst
-                .fail("fmi2GetIntegerStatus: value is a null pointer");
+            return comp.inst.fail("fmi2GetIntegerStatus: value is a null pointer");
         }
         comp.inst.status_unavailable("fmi2GetIntegerStatus", s)
     };
@@ -1055,9 +924,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
 ) -> fmi2Status {
     let body = |comp: &mut Component| {
         if value.is_null() {
-            return comp
-                .inst
-                .fail("fmi2GetBooleanStatus: value is a null pointer");
+            return comp.inst.fail("fmi2GetBooleanStatus: value is a null pointer");
         }
         match comp.inst.get_boolean_status(s) {
             Ok(v) => {
@@ -1084,9 +951,7 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
 ) -> fmi2Status {
     let body = |comp: &mut Component| {
         if value.is_null() {
-            return comp
-                .inst
-                .fail("fmi2GetStringStatus: value is a null pointer");
+            return comp.inst.fail("fmi2GetStringStatus: value is a null pointer");
         }
         comp.inst.status_unavailable("fmi2GetStringStatus", s)
     };

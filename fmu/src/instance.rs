@@ -2,9 +2,7 @@
 //! Log messages are queued here; the `ffi` module hands them to the master's
 //! logger after each call.
 
-use spherebot_plant::{
-    InitialConditions, Inputs, Integrator, Outputs, Params, Plant, SolverSettings,
-};
+use spherebot_plant::{InitialConditions, Inputs, Integrator, Outputs, Params, Plant, SolverSettings};
 
 use crate::vars::{self, Target, Var};
 
@@ -171,13 +169,8 @@ impl Category {
             Category::Calls => "logCalls",
         }
     }
-    const ALL: [Category; 5] = [
-        Category::Warning,
-        Category::Discard,
-        Category::Error,
-        Category::Fatal,
-        Category::Calls,
-    ];
+    const ALL: [Category; 5] =
+        [Category::Warning, Category::Discard, Category::Error, Category::Fatal, Category::Calls];
     fn bit(self) -> u8 {
         1 << (self as u8)
     }
@@ -318,15 +311,12 @@ impl Instance {
             return Err(format!("fmi2Instantiate: GUID mismatch: got \"{guid}\", this binary is \"{expected}\" (the modelDescription.xml does not belong to this binary)"));
         }
         if !cosim {
-            return Err("fmi2Instantiate: this FMU supports Co-Simulation only (fmuType must be fmi2CoSimulation)".into());
+            return Err(
+                "fmi2Instantiate: this FMU supports Co-Simulation only (fmuType must be fmi2CoSimulation)".into()
+            );
         }
         let mut enabled = 0;
-        for c in [
-            Category::Warning,
-            Category::Discard,
-            Category::Error,
-            Category::Fatal,
-        ] {
+        for c in [Category::Warning, Category::Discard, Category::Error, Category::Fatal] {
             enabled |= c.bit();
         }
         if logging_on {
@@ -349,11 +339,7 @@ impl Instance {
     /// Queue a message if its category is enabled.
     pub fn log(&mut self, status: Status, category: Category, text: impl AsRef<str>) {
         if self.enabled & category.bit() != 0 {
-            self.pending.push(LogMessage {
-                status,
-                category,
-                text: escape_hash(text.as_ref()),
-            });
+            self.pending.push(LogMessage { status, category, text: escape_hash(text.as_ref()) });
         }
     }
 
@@ -403,26 +389,16 @@ impl Instance {
     pub fn check(&mut self, f: Func, fname: &str) -> Result<(), Fail> {
         self.trace(fname);
         if self.poisoned && !matches!(f, Func::Reset | Func::FreeInstance | Func::SetDebugLogging) {
-            return Err(err(format!(
-                "{fname}: the instance panicked earlier; call fmi2Reset or fmi2FreeInstance"
-            )));
+            return Err(err(format!("{fname}: the instance panicked earlier; call fmi2Reset or fmi2FreeInstance")));
         }
         if f.mask() & (self.core.mode as u16) == 0 {
-            return Err(err(format!(
-                "{fname}: illegal call sequence: not allowed in state {:?}",
-                self.core.mode
-            )));
+            return Err(err(format!("{fname}: illegal call sequence: not allowed in state {:?}", self.core.mode)));
         }
         Ok(())
     }
 
     /// Run `body` after the state check; log and return its failure.
-    pub fn call(
-        &mut self,
-        f: Func,
-        fname: &str,
-        body: impl FnOnce(&mut Self) -> Result<Status, Fail>,
-    ) -> Status {
+    pub fn call(&mut self, f: Func, fname: &str, body: impl FnOnce(&mut Self) -> Result<Status, Fail>) -> Status {
         match self.check(f, fname).and_then(|()| body(self)) {
             Ok(s) => s,
             Err(e) => self.report(e),
@@ -442,9 +418,7 @@ impl Instance {
                 } else if let Some(c) = Category::ALL.iter().find(|c| c.name() == name) {
                     bits |= c.bit();
                 } else {
-                    return Err(err(format!(
-                        "fmi2SetDebugLogging: unknown log category {name:?}"
-                    )));
+                    return Err(err(format!("fmi2SetDebugLogging: unknown log category {name:?}")));
                 }
             }
             if on {
@@ -457,24 +431,15 @@ impl Instance {
     }
 
     /// fmi2SetupExperiment.
-    pub fn setup_experiment(
-        &mut self,
-        tolerance: Option<f64>,
-        start: f64,
-        stop: Option<f64>,
-    ) -> Status {
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Status {
         self.call(Func::SetupExperiment, "fmi2SetupExperiment", |s| {
             if let Some(t) = tolerance {
                 if !(t.is_finite() && t > 0.0) {
-                    return Err(err(format!(
-                        "fmi2SetupExperiment: tolerance {t} must be finite and > 0"
-                    )));
+                    return Err(err(format!("fmi2SetupExperiment: tolerance {t} must be finite and > 0")));
                 }
             }
             if !start.is_finite() {
-                return Err(err(format!(
-                    "fmi2SetupExperiment: startTime {start} must be finite"
-                )));
+                return Err(err(format!("fmi2SetupExperiment: startTime {start} must be finite")));
             }
             if let Some(e) = stop {
                 if !(e.is_finite() && e >= start) {
@@ -483,26 +448,16 @@ impl Instance {
                     )));
                 }
             }
-            s.core.setup = Setup {
-                tolerance,
-                start,
-                stop,
-            };
+            s.core.setup = Setup { tolerance, start, stop };
             s.core.time = start;
             Ok(Status::Ok)
         })
     }
 
     fn build_plant(&mut self) -> Result<(), Fail> {
-        let mut plant = Plant::new(
-            self.core.params,
-            self.core.initial,
-            self.core.effective_solver(),
-        )
-        .map_err(|e| err(format!("cannot build the plant: {e}")))?;
-        plant
-            .set_inputs(self.core.inputs)
-            .map_err(|e| err(e.to_string()))?;
+        let mut plant = Plant::new(self.core.params, self.core.initial, self.core.effective_solver())
+            .map_err(|e| err(format!("cannot build the plant: {e}")))?;
+        plant.set_inputs(self.core.inputs).map_err(|e| err(e.to_string()))?;
         self.core.plant = Some(plant);
         self.outputs = None;
         Ok(())
@@ -510,33 +465,23 @@ impl Instance {
 
     /// fmi2EnterInitializationMode.
     pub fn enter_initialization_mode(&mut self) -> Status {
-        self.call(
-            Func::EnterInitializationMode,
-            "fmi2EnterInitializationMode",
-            |s| {
-                s.build_plant()
-                    .map_err(|(st, m)| (st, format!("fmi2EnterInitializationMode: {m}")))?;
-                s.core.mode = Mode::InitializationMode;
-                s.core.time = s.core.setup.start;
-                Ok(Status::Ok)
-            },
-        )
+        self.call(Func::EnterInitializationMode, "fmi2EnterInitializationMode", |s| {
+            s.build_plant().map_err(|(st, m)| (st, format!("fmi2EnterInitializationMode: {m}")))?;
+            s.core.mode = Mode::InitializationMode;
+            s.core.time = s.core.setup.start;
+            Ok(Status::Ok)
+        })
     }
 
     /// fmi2ExitInitializationMode.
     pub fn exit_initialization_mode(&mut self) -> Status {
-        self.call(
-            Func::ExitInitializationMode,
-            "fmi2ExitInitializationMode",
-            |s| {
-                if s.core.plant.is_none() {
-                    s.build_plant()
-                        .map_err(|(st, m)| (st, format!("fmi2ExitInitializationMode: {m}")))?;
-                }
-                s.core.mode = Mode::StepComplete;
-                Ok(Status::Ok)
-            },
-        )
+        self.call(Func::ExitInitializationMode, "fmi2ExitInitializationMode", |s| {
+            if s.core.plant.is_none() {
+                s.build_plant().map_err(|(st, m)| (st, format!("fmi2ExitInitializationMode: {m}")))?;
+            }
+            s.core.mode = Mode::StepComplete;
+            Ok(Status::Ok)
+        })
     }
 
     /// fmi2Terminate.
@@ -558,9 +503,7 @@ impl Instance {
     }
 
     fn var(&self, vr: u32, fname: &str) -> Result<Var, Fail> {
-        vars::lookup(&self.table, vr)
-            .copied()
-            .ok_or_else(|| err(format!("{fname}: unknown value reference {vr}")))
+        vars::lookup(&self.table, vr).copied().ok_or_else(|| err(format!("{fname}: unknown value reference {vr}")))
     }
 
     fn current_outputs(&mut self) -> Result<Outputs, Fail> {
@@ -570,12 +513,7 @@ impl Instance {
         if self.core.plant.is_none() {
             self.build_plant()?;
         }
-        let o = self
-            .core
-            .plant
-            .as_ref()
-            .map(Plant::outputs)
-            .unwrap_or_default();
+        let o = self.core.plant.as_ref().map(Plant::outputs).unwrap_or_default();
         self.outputs = Some(o);
         Ok(o)
     }
@@ -600,14 +538,9 @@ impl Instance {
             for (vr, o) in vrs.iter().zip(out.iter_mut()) {
                 let v = s.var(*vr, "fmi2GetReal")?;
                 if v.is_integer() {
-                    return Err(err(format!(
-                        "fmi2GetReal: value reference {vr} ({}) is an Integer",
-                        v.name
-                    )));
+                    return Err(err(format!("fmi2GetReal: value reference {vr} ({}) is an Integer", v.name)));
                 }
-                *o = s
-                    .real_value(&v)
-                    .map_err(|(st, m)| (st, format!("fmi2GetReal: {m}")))?;
+                *o = s.real_value(&v).map_err(|(st, m)| (st, format!("fmi2GetReal: {m}")))?;
             }
             Ok(Status::Ok)
         })
@@ -619,10 +552,7 @@ impl Instance {
             for (vr, o) in vrs.iter().zip(out.iter_mut()) {
                 let v = s.var(*vr, "fmi2GetInteger")?;
                 if v.target != Target::Integrator {
-                    return Err(err(format!(
-                        "fmi2GetInteger: value reference {vr} ({}) is a Real",
-                        v.name
-                    )));
+                    return Err(err(format!("fmi2GetInteger: value reference {vr} ({}) is a Real", v.name)));
                 }
                 *o = s.core.solver.integrator.code();
             }
@@ -634,9 +564,9 @@ impl Instance {
     pub fn get_none(&mut self, vrs: &[u32], fname: &str) -> Status {
         self.call(Func::GetValues, fname, |_| match vrs.first() {
             None => Ok(Status::Ok),
-            Some(vr) => Err(err(format!(
-                "{fname}: unknown value reference {vr} (the FMU has no variables of this type)"
-            ))),
+            Some(vr) => {
+                Err(err(format!("{fname}: unknown value reference {vr} (the FMU has no variables of this type)")))
+            }
         })
     }
 
@@ -644,9 +574,9 @@ impl Instance {
     pub fn set_none(&mut self, vrs: &[u32], fname: &str) -> Status {
         self.call(Func::SetValues, fname, |_| match vrs.first() {
             None => Ok(Status::Ok),
-            Some(vr) => Err(err(format!(
-                "{fname}: unknown value reference {vr} (the FMU has no variables of this type)"
-            ))),
+            Some(vr) => {
+                Err(err(format!("{fname}: unknown value reference {vr} (the FMU has no variables of this type)")))
+            }
         })
     }
 
@@ -664,16 +594,10 @@ impl Instance {
         } else {
             let why = match v.causality {
                 Output => "it is an output".to_string(),
-                Parameter => format!(
-                    "it is a fixed parameter and cannot be changed in state {:?}",
-                    self.core.mode
-                ),
+                Parameter => format!("it is a fixed parameter and cannot be changed in state {:?}", self.core.mode),
                 Input => format!("inputs cannot be set in state {:?}", self.core.mode),
             };
-            Err(err(format!(
-                "{fname}: cannot set {} (value reference {}): {why}",
-                v.name, v.vr
-            )))
+            Err(err(format!("{fname}: cannot set {} (value reference {}): {why}", v.name, v.vr)))
         }
     }
 
@@ -684,17 +608,11 @@ impl Instance {
             for (vr, val) in vrs.iter().zip(vals) {
                 let v = s.var(*vr, "fmi2SetReal")?;
                 if v.is_integer() {
-                    return Err(err(format!(
-                        "fmi2SetReal: value reference {vr} ({}) is an Integer",
-                        v.name
-                    )));
+                    return Err(err(format!("fmi2SetReal: value reference {vr} ({}) is an Integer", v.name)));
                 }
                 s.check_set(&v, "fmi2SetReal")?;
                 if !val.is_finite() {
-                    return Err(err(format!(
-                        "fmi2SetReal: {} = {val} is not finite; not applied",
-                        v.name
-                    )));
+                    return Err(err(format!("fmi2SetReal: {} = {val} is not finite; not applied", v.name)));
                 }
                 found.push((v, *val));
             }
@@ -708,8 +626,7 @@ impl Instance {
                             s.core.inputs.tau_steer = val;
                         }
                         if let Some(p) = s.core.plant.as_mut() {
-                            p.set_inputs(s.core.inputs)
-                                .map_err(|e| err(format!("fmi2SetReal: {e}")))?;
+                            p.set_inputs(s.core.inputs).map_err(|e| err(format!("fmi2SetReal: {e}")))?;
                         }
                         s.outputs = None;
                     }
@@ -757,16 +674,11 @@ impl Instance {
             for (vr, val) in vrs.iter().zip(vals) {
                 let v = s.var(*vr, "fmi2SetInteger")?;
                 if v.target != Target::Integrator {
-                    return Err(err(format!(
-                        "fmi2SetInteger: value reference {vr} ({}) is a Real",
-                        v.name
-                    )));
+                    return Err(err(format!("fmi2SetInteger: value reference {vr} ({}) is a Real", v.name)));
                 }
                 s.check_set(&v, "fmi2SetInteger")?;
                 let i = Integrator::from_code(*val).ok_or_else(|| {
-                    err(format!(
-                        "fmi2SetInteger: integrator = {val} is invalid: use 0 (dopri5) or 1 (rk4)"
-                    ))
+                    err(format!("fmi2SetInteger: integrator = {val} is invalid: use 0 (dopri5) or 1 (rk4)"))
                 })?;
                 found.push(i);
             }
@@ -854,9 +766,7 @@ impl Instance {
             }
             _ => Err((
                 Status::Discard,
-                format!(
-                    "fmi2GetStatus: status kind {kind} is not available (no asynchronous steps)"
-                ),
+                format!("fmi2GetStatus: status kind {kind} is not available (no asynchronous steps)"),
             )),
         });
         if st == Status::Ok {
@@ -874,7 +784,10 @@ impl Instance {
                 out = s.core.time;
                 Ok(Status::Ok)
             }
-            _ => Err((Status::Discard, format!("fmi2GetRealStatus: status kind {kind} is not available (only fmi2LastSuccessfulTime)"))),
+            _ => Err((
+                Status::Discard,
+                format!("fmi2GetRealStatus: status kind {kind} is not available (only fmi2LastSuccessfulTime)"),
+            )),
         });
         if st == Status::Ok {
             Ok(out)
@@ -891,7 +804,10 @@ impl Instance {
                 out = s.core.terminated;
                 Ok(Status::Ok)
             }
-            _ => Err((Status::Discard, format!("fmi2GetBooleanStatus: status kind {kind} is not available (only fmi2Terminated)"))),
+            _ => Err((
+                Status::Discard,
+                format!("fmi2GetBooleanStatus: status kind {kind} is not available (only fmi2Terminated)"),
+            )),
         });
         if st == Status::Ok {
             Ok(out)
@@ -903,18 +819,13 @@ impl Instance {
     /// fmi2GetIntegerStatus / fmi2GetStringStatus: nothing to report.
     pub fn status_unavailable(&mut self, fname: &str, kind: u32) -> Status {
         self.call(Func::GetStatus, fname, |_| {
-            Err((
-                Status::Discard,
-                format!("{fname}: status kind {kind} is not available from this FMU"),
-            ))
+            Err((Status::Discard, format!("{fname}: status kind {kind} is not available from this FMU")))
         })
     }
 
     /// A function whose capability is false.
     pub fn unsupported(&mut self, f: Func, fname: &str, why: &str) -> Status {
-        self.call(f, fname, |_| {
-            Err(err(format!("{fname}: not supported ({why})")))
-        })
+        self.call(f, fname, |_| Err(err(format!("{fname}: not supported ({why})"))))
     }
 
     /// fmi2GetFMUstate: a copy of the state.

@@ -5,9 +5,7 @@
 //! parameters, initial conditions, solver settings, step status) and, when a
 //! plant exists, the plant's own versioned [`Snapshot`] bytes.
 
-use spherebot_plant::{
-    InitialConditions, Inputs, Integrator, Params, Plant, Snapshot, SolverSettings,
-};
+use spherebot_plant::{InitialConditions, Inputs, Integrator, Params, Plant, Snapshot, SolverSettings};
 
 use crate::instance::{Core, Mode, Setup, Status};
 
@@ -89,10 +87,7 @@ struct R<'a> {
 impl R<'_> {
     fn take(&mut self, n: usize) -> Result<&[u8], String> {
         if self.off + n > self.b.len() {
-            return Err(format!(
-                "serialized FMU state is truncated at byte {}",
-                self.off
-            ));
+            return Err(format!("serialized FMU state is truncated at byte {}", self.off));
         }
         let s = &self.b[self.off..self.off + n];
         self.off += n;
@@ -102,19 +97,13 @@ impl R<'_> {
         Ok(self.take(1)?[0])
     }
     fn u32(&mut self) -> Result<u32, String> {
-        Ok(u32::from_le_bytes(
-            self.take(4)?.try_into().expect("4 bytes"),
-        ))
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
     }
     fn u64(&mut self) -> Result<u64, String> {
-        Ok(u64::from_le_bytes(
-            self.take(8)?.try_into().expect("8 bytes"),
-        ))
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
     }
     fn f(&mut self) -> Result<f64, String> {
-        Ok(f64::from_le_bytes(
-            self.take(8)?.try_into().expect("8 bytes"),
-        ))
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
     }
     fn opt(&mut self) -> Result<Option<f64>, String> {
         let some = self.u8()? != 0;
@@ -126,26 +115,21 @@ impl R<'_> {
 /// Read a state written by [`to_bytes`]; foreign, truncated or inconsistent buffers are refused.
 pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
     if b.len() < 20 || b[0..4] != MAGIC {
-        return Err(
-            "not a serialized SphericalRobot FMU state (bad magic number or too short)".into(),
-        );
+        return Err("not a serialized SphericalRobot FMU state (bad magic number or too short)".into());
     }
     let mut r = R { b, off: 4 };
     let version = r.u32()?;
     if version != VERSION {
-        return Err(format!("serialized FMU state version {version} is not supported (this build reads version {VERSION})"));
+        return Err(format!(
+            "serialized FMU state version {version} is not supported (this build reads version {VERSION})"
+        ));
     }
     let len = r.u32()? as usize;
     if len != b.len() {
-        return Err(format!(
-            "serialized FMU state says it has {len} bytes, but {} were given",
-            b.len()
-        ));
+        return Err(format!("serialized FMU state says it has {len} bytes, but {} were given", b.len()));
     }
     if r.u64()? != crate::vars::fingerprint() {
-        return Err(
-            "serialized FMU state was written by an FMU with a different variable table".into(),
-        );
+        return Err("serialized FMU state was written by an FMU with a different variable table".into());
     }
     let mode = Mode::from_code(r.u8()?).ok_or("serialized FMU state has an invalid mode")?;
     let time = r.f()?;
@@ -167,8 +151,7 @@ pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
     for f in InitialConditions::FIELDS {
         (f.set)(&mut initial, r.f()?);
     }
-    let integrator = Integrator::from_code(r.u32()? as i32)
-        .ok_or("serialized FMU state has an invalid integrator")?;
+    let integrator = Integrator::from_code(r.u32()? as i32).ok_or("serialized FMU state has an invalid integrator")?;
     let solver = SolverSettings {
         integrator,
         rtol: r.f()?,
@@ -178,8 +161,7 @@ pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
         max_steps: r.u64()?,
     };
     let rtol_set = r.u8()? != 0;
-    let last_step = Status::from_code(r.u8()? as u32)
-        .ok_or("serialized FMU state has an invalid step status")?;
+    let last_step = Status::from_code(r.u8()? as u32).ok_or("serialized FMU state has an invalid step status")?;
     let terminated = r.u8()? != 0;
     let plant_len = r.u32()? as usize;
     let mut core = Core {
@@ -190,11 +172,7 @@ pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
         initial,
         solver,
         rtol_set,
-        setup: Setup {
-            tolerance,
-            start,
-            stop,
-        },
+        setup: Setup { tolerance, start, stop },
         plant: None,
         last_step,
         terminated,
@@ -210,10 +188,7 @@ pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
         core.plant = Some(plant);
     }
     if r.off != b.len() {
-        return Err(format!(
-            "serialized FMU state has {} trailing bytes",
-            b.len() - r.off
-        ));
+        return Err(format!("serialized FMU state has {} trailing bytes", b.len() - r.off));
     }
     Ok(core)
 }

@@ -238,22 +238,10 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
 
 /// Log categories: (name, description).
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
-    (
-        "logStatusWarning",
-        "warnings: the contact force says the model's assumptions are violated",
-    ),
-    (
-        "logStatusDiscard",
-        "a step was discarded: integrator failure or the lean singularity",
-    ),
-    (
-        "logStatusError",
-        "errors: illegal calls, bad arguments, invalid parameters",
-    ),
-    (
-        "logStatusFatal",
-        "fatal errors (never raised: a panic is confined to its instance and reported as an error)",
-    ),
+    ("logStatusWarning", "warnings: the contact force says the model's assumptions are violated"),
+    ("logStatusDiscard", "a step was discarded: integrator failure or the lean singularity"),
+    ("logStatusError", "errors: illegal calls, bad arguments, invalid parameters"),
+    ("logStatusFatal", "fatal errors (never raised: a panic is confined to its instance and reported as an error)"),
     ("logCalls", "a trace of every FMI call (debug)"),
     ("logAll", "all of the above"),
 ];
@@ -271,15 +259,7 @@ fn fnv1a(seed: u64, bytes: &[u8]) -> u64 {
 fn canonical() -> String {
     let mut s = format!("fmi2;{MODEL_IDENTIFIER};");
     for v in variables() {
-        s.push_str(&format!(
-            "{}|{}|{:?}|{}|{}|{:?};",
-            v.name,
-            v.vr,
-            v.causality,
-            v.variability(),
-            v.unit,
-            v.start
-        ));
+        s.push_str(&format!("{}|{}|{:?}|{}|{}|{:?};", v.name, v.vr, v.causality, v.variability(), v.unit, v.start));
     }
     s
 }
@@ -305,10 +285,7 @@ pub fn fingerprint() -> u64 {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 fn real(v: f64) -> String {
@@ -345,18 +322,12 @@ pub fn model_description_xml() -> String {
                 attrs.push_str(&format!(" {k}=\"{e}\""));
             }
         }
-        x.push_str(&format!(
-            "    <Unit name=\"{}\">\n      <BaseUnit{attrs}/>\n    </Unit>\n",
-            esc(name)
-        ));
+        x.push_str(&format!("    <Unit name=\"{}\">\n      <BaseUnit{attrs}/>\n    </Unit>\n", esc(name)));
     }
     x.push_str("  </UnitDefinitions>\n");
     x.push_str("  <LogCategories>\n");
     for (name, desc) in LOG_CATEGORIES {
-        x.push_str(&format!(
-            "    <Category name=\"{name}\" description=\"{}\"/>\n",
-            esc(desc)
-        ));
+        x.push_str(&format!("    <Category name=\"{name}\" description=\"{}\"/>\n", esc(desc)));
     }
     x.push_str("  </LogCategories>\n");
     x.push_str(&format!(
@@ -380,14 +351,8 @@ pub fn model_description_xml() -> String {
             esc(v.description)
         ));
         match v.start {
-            Start::Integer(s) => x.push_str(&format!(
-                "      <Integer start=\"{s}\" min=\"0\" max=\"1\"/>\n"
-            )),
-            Start::Real(s) => x.push_str(&format!(
-                "      <Real unit=\"{}\" start=\"{}\"/>\n",
-                esc(v.unit),
-                real(s)
-            )),
+            Start::Integer(s) => x.push_str(&format!("      <Integer start=\"{s}\" min=\"0\" max=\"1\"/>\n")),
+            Start::Real(s) => x.push_str(&format!("      <Real unit=\"{}\" start=\"{}\"/>\n", esc(v.unit), real(s))),
             Start::None => x.push_str(&format!("      <Real unit=\"{}\"/>\n", esc(v.unit))),
         }
         x.push_str("    </ScalarVariable>\n");
@@ -401,29 +366,14 @@ pub fn model_description_xml() -> String {
         .map(|(i, _)| (i + 1).to_string())
         .collect();
     let inputs = inputs.join(" ");
-    for (i, v) in vars
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.causality == Causality::Output)
-    {
-        let deps = if v.depends_on_inputs {
-            inputs.as_str()
-        } else {
-            ""
-        };
-        x.push_str(&format!(
-            "      <Unknown index=\"{}\" dependencies=\"{deps}\"/>\n",
-            i + 1
-        ));
+    for (i, v) in vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output) {
+        let deps = if v.depends_on_inputs { inputs.as_str() } else { "" };
+        x.push_str(&format!("      <Unknown index=\"{}\" dependencies=\"{deps}\"/>\n", i + 1));
     }
     x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
     // Outputs with initial = calculated (all of them); no calculated parameters,
     // no Derivatives element. Dependencies omitted: may depend on every parameter.
-    for (i, _) in vars
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.causality == Causality::Output)
-    {
+    for (i, _) in vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output) {
         x.push_str(&format!("      <Unknown index=\"{}\"/>\n", i + 1));
     }
     x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
@@ -440,7 +390,10 @@ pub fn documentation_html() -> String {
          motors) rolling without slipping on the plane Z = 0. Exact constrained Lagrangian dynamics with 5 degrees \
          of freedom and 12 states; see the project's MODEL.md for the equations.</p>\n",
     );
-    h.push_str(&format!("<p>GUID <code>{}</code>; model identifier <code>{MODEL_IDENTIFIER}</code>; platform linux64.</p>\n", guid()));
+    h.push_str(&format!(
+        "<p>GUID <code>{}</code>; model identifier <code>{MODEL_IDENTIFIER}</code>; platform linux64.</p>\n",
+        guid()
+    ));
     h.push_str("<h2>Conventions</h2>\n<ul>\n");
     for li in [
         "SI units, angles in radians, continuous in time (never wrapped). Right-handed frames, Z up, gravity -g Z.",
@@ -513,12 +466,7 @@ mod tests {
     fn every_unit_is_declared() {
         for v in variables() {
             if !v.is_integer() {
-                assert!(
-                    UNITS.iter().any(|u| u.0 == v.unit),
-                    "unit {} of {} not declared",
-                    v.unit,
-                    v.name
-                );
+                assert!(UNITS.iter().any(|u| u.0 == v.unit), "unit {} of {} not declared", v.unit, v.name);
             }
         }
     }

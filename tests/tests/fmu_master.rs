@@ -23,12 +23,40 @@ fn exactly_the_34_functions_are_exported() {
         ($($n:ident),*) => { $( assert!(lib.$n.is_ok(), "{} missing", stringify!($n)); )* };
     }
     ok!(
-        fmi2GetTypesPlatform, fmi2GetVersion, fmi2SetDebugLogging, fmi2Instantiate, fmi2FreeInstance, fmi2SetupExperiment,
-        fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2Terminate, fmi2Reset, fmi2GetReal, fmi2GetInteger,
-        fmi2GetBoolean, fmi2GetString, fmi2SetReal, fmi2SetInteger, fmi2SetBoolean, fmi2SetString, fmi2GetFMUstate,
-        fmi2SetFMUstate, fmi2FreeFMUstate, fmi2SerializedFMUstateSize, fmi2SerializeFMUstate, fmi2DeSerializeFMUstate,
-        fmi2GetDirectionalDerivative, fmi2SetRealInputDerivatives, fmi2GetRealOutputDerivatives, fmi2DoStep,
-        fmi2CancelStep, fmi2GetStatus, fmi2GetRealStatus, fmi2GetIntegerStatus, fmi2GetBooleanStatus, fmi2GetStringStatus
+        fmi2GetTypesPlatform,
+        fmi2GetVersion,
+        fmi2SetDebugLogging,
+        fmi2Instantiate,
+        fmi2FreeInstance,
+        fmi2SetupExperiment,
+        fmi2EnterInitializationMode,
+        fmi2ExitInitializationMode,
+        fmi2Terminate,
+        fmi2Reset,
+        fmi2GetReal,
+        fmi2GetInteger,
+        fmi2GetBoolean,
+        fmi2GetString,
+        fmi2SetReal,
+        fmi2SetInteger,
+        fmi2SetBoolean,
+        fmi2SetString,
+        fmi2GetFMUstate,
+        fmi2SetFMUstate,
+        fmi2FreeFMUstate,
+        fmi2SerializedFMUstateSize,
+        fmi2SerializeFMUstate,
+        fmi2DeSerializeFMUstate,
+        fmi2GetDirectionalDerivative,
+        fmi2SetRealInputDerivatives,
+        fmi2GetRealOutputDerivatives,
+        fmi2DoStep,
+        fmi2CancelStep,
+        fmi2GetStatus,
+        fmi2GetRealStatus,
+        fmi2GetIntegerStatus,
+        fmi2GetBooleanStatus,
+        fmi2GetStringStatus
     );
     // And nothing else: the dynamic symbol table (`nm -D --defined-only`), when nm is installed.
     if let Ok(out) = std::process::Command::new("nm").args(["-D", "--defined-only"]).arg(so_path()).output() {
@@ -83,7 +111,9 @@ fn paper_fig3_lockstep_bit_identical() {
 
 #[test]
 fn paper_fig4_variable_steps_and_changing_inputs_bit_identical() {
-    lockstep("paper-fig4", &[0.01, 0.003, 0.037, 1e-4, 0.02], 200, |k| Inputs::new(0.1 + 0.01 * (k % 7) as f64, 0.05 * ((k % 5) as f64 - 2.0)));
+    lockstep("paper-fig4", &[0.01, 0.003, 0.037, 1e-4, 0.02], 200, |k| {
+        Inputs::new(0.1 + 0.01 * (k % 7) as f64, 0.05 * ((k % 5) as f64 - 2.0))
+    });
 }
 
 #[test]
@@ -299,7 +329,15 @@ fn illegal_call_sequences_are_errors_with_a_message() {
         let mut out = [0.0];
         assert_eq!(f!(m.lib, fmi2GetRealOutputDerivatives)(m.c, vr0.as_ptr(), 1, o.as_ptr(), out.as_mut_ptr()), ERROR);
         assert_eq!(
-            f!(m.lib, fmi2GetDirectionalDerivative)(m.c, vr0.as_ptr(), 1, vr0.as_ptr(), 1, v.as_ptr(), out.as_mut_ptr()),
+            f!(m.lib, fmi2GetDirectionalDerivative)(
+                m.c,
+                vr0.as_ptr(),
+                1,
+                vr0.as_ptr(),
+                1,
+                v.as_ptr(),
+                out.as_mut_ptr()
+            ),
             ERROR
         );
         let mut st = 0;
@@ -342,11 +380,18 @@ fn bad_value_references_null_pointers_and_non_finite_values() {
         assert_eq!(f!(m.lib, fmi2GetReal)(m.c, std::ptr::null(), 1, out.as_mut_ptr()), ERROR);
         assert_eq!(f!(m.lib, fmi2GetReal)(m.c, v.as_ptr(), 1, std::ptr::null_mut()), ERROR);
         assert_eq!(f!(m.lib, fmi2SetReal)(m.c, v.as_ptr(), 1, std::ptr::null()), ERROR);
-        assert_eq!(f!(m.lib, fmi2GetReal)(m.c, std::ptr::null(), 0, std::ptr::null_mut()), OK, "nvr == 0 with null arrays");
+        assert_eq!(
+            f!(m.lib, fmi2GetReal)(m.c, std::ptr::null(), 0, std::ptr::null_mut()),
+            OK,
+            "nvr == 0 with null arrays"
+        );
         assert_eq!(f!(m.lib, fmi2SetReal)(m.c, std::ptr::null(), 0, std::ptr::null()), OK);
         assert_eq!(f!(m.lib, fmi2GetBoolean)(m.c, std::ptr::null(), 0, std::ptr::null_mut()), OK);
         assert_eq!(f!(m.lib, fmi2GetString)(m.c, v.as_ptr(), 1, [std::ptr::null(); 1].as_mut_ptr()), ERROR);
-        assert_eq!(f!(m.lib, fmi2GetRealStatus)(m.c, fmi2StatusKind_fmi2LastSuccessfulTime, std::ptr::null_mut()), ERROR);
+        assert_eq!(
+            f!(m.lib, fmi2GetRealStatus)(m.c, fmi2StatusKind_fmi2LastSuccessfulTime, std::ptr::null_mut()),
+            ERROR
+        );
         assert_eq!(f!(m.lib, fmi2GetFMUstate)(m.c, std::ptr::null_mut()), ERROR);
         assert_eq!(f!(m.lib, fmi2SetFMUstate)(m.c, std::ptr::null_mut()), ERROR);
         assert_eq!(f!(m.lib, fmi2FreeFMUstate)(m.c, std::ptr::null_mut()), ERROR);
@@ -374,7 +419,8 @@ fn invalid_parameters_are_refused_at_initialization() {
 
 #[test]
 fn instantiate_checks_guid_type_and_name() {
-    let (_lib, c) = Fmu::try_new("wrong-guid", "{00000000-0000-0000-0000-000000000000}", fmi2Type_fmi2CoSimulation, false);
+    let (_lib, c) =
+        Fmu::try_new("wrong-guid", "{00000000-0000-0000-0000-000000000000}", fmi2Type_fmi2CoSimulation, false);
     assert!(c.is_null());
     assert!(messages("wrong-guid").iter().any(|t| t.contains("GUID mismatch")));
     let (_lib, c) = Fmu::try_new("model-exchange", &spherebot_fmu::guid(), fmi2Type_fmi2ModelExchange, false);

@@ -11,9 +11,14 @@ const REGENERATE: &str = "run `cargo xtask model-description` to regenerate it, 
 #[test]
 fn committed_model_description_is_up_to_date() {
     let path = workspace_root().join("modelDescription/modelDescription.xml");
-    let committed = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}; {REGENERATE}", path.display()));
+    let committed =
+        std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}; {REGENERATE}", path.display()));
     let generated = spherebot_fmu::model_description_xml();
-    assert!(committed == generated, "{} is out of date with the variable table in fmu/src/vars.rs: {REGENERATE}", path.display());
+    assert!(
+        committed == generated,
+        "{} is out of date with the variable table in fmu/src/vars.rs: {REGENERATE}",
+        path.display()
+    );
 }
 
 #[test]

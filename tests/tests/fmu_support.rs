@@ -135,7 +135,16 @@ impl Fmu {
 
     pub fn setup(&self, tol: Option<f64>, stop: Option<f64>) -> fmi2Status {
         // SAFETY: live component.
-        unsafe { f!(self.lib, fmi2SetupExperiment)(self.c, tol.is_some() as i32, tol.unwrap_or(0.0), 0.0, stop.is_some() as i32, stop.unwrap_or(0.0)) }
+        unsafe {
+            f!(self.lib, fmi2SetupExperiment)(
+                self.c,
+                tol.is_some() as i32,
+                tol.unwrap_or(0.0),
+                0.0,
+                stop.is_some() as i32,
+                stop.unwrap_or(0.0),
+            )
+        }
     }
     pub fn enter_init(&self) -> fmi2Status {
         // SAFETY: live component.
