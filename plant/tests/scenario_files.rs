@@ -175,3 +175,32 @@ fn default_settings_are_the_documented_ones() {
     assert_eq!(s.step_limit(), SolverSettings::DOPRI5_DEFAULT_MAX_STEP);
     assert_eq!(SolverSettings::rk4(0.002).step_limit(), 0.002);
 }
+
+/// The defaults are accurate: `paper-fig3` with the default solver settings
+/// stays within 1e-6 (m and rad) of a run at a far tighter tolerance, in x, y
+/// and the five angles, over the whole 10 s.
+#[test]
+fn default_settings_reproduce_a_far_tighter_run_of_fig3_to_1e_6() {
+    let base = Scenario::builtin("paper-fig3").unwrap();
+    let pose = |o: &spherebot_plant::Outputs| [o.x, o.y, o.heading, o.lean, o.spin, o.swing, o.tilt];
+    let mut default_rows = Vec::new();
+    base.run(|_, o| default_rows.push(pose(o)), |_| {}).unwrap();
+    let mut tight = base.clone();
+    tight.solver = SolverSettings { rtol: 1e-13, atol: 1e-13, max_step: 1e-3, ..SolverSettings::default() };
+    let mut tight_rows = Vec::new();
+    tight.run(|_, o| tight_rows.push(pose(o)), |_| {}).unwrap();
+    // The tight run itself is converged: RK4 at 0.25 ms (an independent integrator) agrees with it.
+    let mut rk = base.clone();
+    rk.solver = SolverSettings::rk4(2.5e-4);
+    let mut rk_rows = Vec::new();
+    rk.run(|_, o| rk_rows.push(pose(o)), |_| {}).unwrap();
+    let max_diff = |a: &[[f64; 7]], b: &[[f64; 7]]| {
+        assert_eq!(a.len(), b.len());
+        a.iter().zip(b).flat_map(|(p, q)| p.iter().zip(q).map(|(u, v)| (u - v).abs())).fold(0.0, f64::max)
+    };
+    let reference_check = max_diff(&tight_rows, &rk_rows);
+    assert!(reference_check < 1e-9, "reference not converged: {reference_check:e}");
+    let err = max_diff(&default_rows, &tight_rows);
+    println!("paper-fig3 defaults vs tight: {err:e} (tight vs rk4 0.25 ms: {reference_check:e})");
+    assert!(err < 1e-6, "default settings off by {err:e}");
+}
