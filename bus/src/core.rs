@@ -16,6 +16,11 @@ pub fn random_id() -> u64 {
     h.finish().max(1)
 }
 
+/// The reply of a bare ping-pong server (benchmarks): Ok, echoing seq and client.
+pub fn bare_reply(cmd: &Command, session: u64) -> StateMsg {
+    StateMsg { seq: cmd.seq, client: cmd.client, session, ..Default::default() }
+}
+
 struct Run {
     plant: Plant,
     client: u64,

@@ -129,6 +129,23 @@ pub fn config(prefix: Option<&str>) -> Result<Config, E> {
 
 /// Serve one robot until `ctl` says stop. Runs on the calling thread.
 pub fn serve_robot(robot: &str, prefix: Option<&str>, spin: bool, clock: Clock, ctl: &ServeControl) -> Result<(), E> {
+    serve_impl(robot, prefix, spin, clock, ctl, false)
+}
+
+/// Benchmarks: the same loop and messages, but every command is answered at
+/// once with a reply echoing its seq and client, without a plant (bare ping-pong).
+pub fn serve_bare(robot: &str, prefix: Option<&str>, spin: bool, ctl: &ServeControl) -> Result<(), E> {
+    serve_impl(robot, prefix, spin, Clock::Lockstep, ctl, true)
+}
+
+fn serve_impl(
+    robot: &str,
+    prefix: Option<&str>,
+    spin: bool,
+    clock: Clock,
+    ctl: &ServeControl,
+    bare: bool,
+) -> Result<(), E> {
     let cfg = config(prefix)?;
     let [cmd, _, state, _] = service_names(robot);
     // SIGINT/SIGTERM end the loop, so the plant removes its resources on the way out.
@@ -175,7 +192,7 @@ pub fn serve_robot(robot: &str, prefix: Option<&str>, spin: bool, clock: Clock, 
         while let Some(sample) = p.subscriber.receive().map_err(err("receive"))? {
             let cmd = *sample.payload();
             drop(sample);
-            let reply = server.handle(&cmd);
+            let reply = if bare { crate::core::bare_reply(&cmd, server.session()) } else { server.handle(&cmd) };
             send(&p.publisher, &p.notifier, reply)?;
         }
         if let Some(state) = ticker.tick(&mut server) {

@@ -121,7 +121,17 @@ pub fn serve(o: &ZenohOptions, names: &[String], clock: Clock, ctl: &ServeContro
     first
 }
 
+/// Benchmarks: serve one robot name with bare replies (no plant), same loop and messages.
+pub fn serve_bare(o: &ZenohOptions, robot: &str, ctl: &ServeControl) -> Result<(), E> {
+    let session = zenoh::open(config(o, true)?).wait().map_err(zerr("open"))?;
+    serve_impl(&session, robot, Clock::Lockstep, ctl, true)
+}
+
 fn serve_robot(session: &Session, robot: &str, clock: Clock, ctl: &ServeControl) -> Result<(), E> {
+    serve_impl(session, robot, clock, ctl, false)
+}
+
+fn serve_impl(session: &Session, robot: &str, clock: Clock, ctl: &ServeControl, bare: bool) -> Result<(), E> {
     let queryable = session.declare_queryable(cmd_key(robot)).wait().map_err(zerr("queryable"))?;
     let publisher = session
         .declare_publisher(format!("spherebot/{robot}/state"))
@@ -157,6 +167,7 @@ fn serve_robot(session: &Session, robot: &str, clock: Clock, ctl: &ServeControl)
                 Some(p) => {
                     let bytes = p.to_bytes();
                     match Command::decode(&bytes) {
+                        Ok(cmd) if bare => crate::core::bare_reply(&cmd, server.session()),
                         Ok(cmd) => server.handle(&cmd),
                         Err(_) => server.malformed(&bytes),
                     }

@@ -1,0 +1,202 @@
+//! `cargo bench -p spherebot-bus`: lockstep round trip (command, one 1 ms
+//! plant step, reply) against a bare ping-pong of the same messages over the
+//! same library and loop, and the plant step alone; then total steps/s with
+//! N = 1, 10, 100 robots (one client thread per robot, one process).
+//! Plant and controller run on threads of this process; iceoryx2 still goes
+//! through shared memory and its event sockets, Zenoh through loopback TCP.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use spherebot_bus::zenoh_bus::{self, ZenohMode, ZenohOptions};
+use spherebot_bus::{Client, Clock, ConnectOptions, ServeControl, Transport};
+use spherebot_plant::{Inputs, Plant, Scenario};
+
+const DT: f64 = 1e-3;
+
+struct Stats {
+    median: f64,
+    p99: f64,
+}
+
+fn stats(mut v: Vec<f64>) -> Stats {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+    Stats { median: at(0.5), p99: at(0.99) }
+}
+
+fn us(s: f64) -> String {
+    format!("{:8.2} µs", s * 1e6)
+}
+
+fn inputs(k: usize) -> Inputs {
+    Inputs::new(1.0 + 0.1 * (k as f64 * 0.01).sin(), 0.0)
+}
+
+fn plant_step_alone(n: usize) -> Stats {
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    let mut p: Plant = sc.plant().expect("plant");
+    let mut v = Vec::with_capacity(n);
+    for k in 0..n + n / 10 {
+        let t0 = Instant::now();
+        p.step(DT, inputs(k)).expect("step");
+        if k >= n / 10 {
+            v.push(t0.elapsed().as_secs_f64());
+        }
+    }
+    stats(v)
+}
+
+fn round_trips(client: &mut Client, n: usize) -> Stats {
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    client.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
+    let mut v = Vec::with_capacity(n);
+    for k in 0..n + n / 10 {
+        let t0 = Instant::now();
+        client.step(DT, inputs(k)).expect("step");
+        if k >= n / 10 {
+            v.push(t0.elapsed().as_secs_f64());
+        }
+    }
+    stats(v)
+}
+
+fn connect(t: &Transport, robot: &str) -> Client {
+    let mut o = ConnectOptions::new(t.clone(), robot);
+    o.timeout = Duration::from_secs(30);
+    Client::connect(&o).expect("connect")
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
+}
+
+fn zopts() -> ZenohOptions {
+    ZenohOptions { endpoint: format!("tcp/127.0.0.1:{}", free_port()), mode: ZenohMode::Peer, config_file: None }
+}
+
+/// (bare, lockstep) round trips for one transport.
+fn measure(name: &str, t: Transport, n: usize, step: &Stats) {
+    let ctl = ServeControl::new(true);
+    let robot = format!("bench-{}-{name}", std::process::id());
+    let (bare_t, lock_t, handles) = match &t {
+        Transport::Iceoryx2 { prefix, spin } => {
+            let (c1, c2, r1, r2, p1, p2, s) = (
+                ctl.clone(),
+                ctl.clone(),
+                format!("{robot}-bare"),
+                robot.clone(),
+                prefix.clone(),
+                prefix.clone(),
+                *spin,
+            );
+            let h1 =
+                std::thread::spawn(move || spherebot_bus::ipc::serve_bare(&r1, p1.as_deref(), s, &c1).expect("bare"));
+            let h2 = std::thread::spawn(move || {
+                spherebot_bus::ipc::serve_robot(&r2, p2.as_deref(), s, Clock::Lockstep, &c2).expect("serve")
+            });
+            (t.clone(), t.clone(), vec![h1, h2])
+        }
+        Transport::Zenoh(_) => {
+            let (zb, zl) = (zopts(), zopts());
+            let (c1, c2, r1, r2, zb2, zl2) =
+                (ctl.clone(), ctl.clone(), format!("{robot}-bare"), robot.clone(), zb.clone(), zl.clone());
+            let h1 = std::thread::spawn(move || zenoh_bus::serve_bare(&zb2, &r1, &c1).expect("bare"));
+            let h2 = std::thread::spawn(move || zenoh_bus::serve(&zl2, &[r2], Clock::Lockstep, &c2).expect("serve"));
+            (Transport::Zenoh(zb), Transport::Zenoh(zl), vec![h1, h2])
+        }
+    };
+    let mut bare_client = connect(&bare_t, &format!("{robot}-bare"));
+    let bare = round_trips(&mut bare_client, n);
+    let mut lock_client = connect(&lock_t, &robot);
+    let lock = round_trips(&mut lock_client, n);
+    let ratio = lock.median / (bare.median + step.median);
+    println!(
+        "{name:18} bare RTT median {} p99 {} | lockstep RTT median {} p99 {} | RTT/(bare+step) = {ratio:.3}",
+        us(bare.median),
+        us(bare.p99),
+        us(lock.median),
+        us(lock.p99)
+    );
+    drop((bare_client, lock_client));
+    ctl.stop();
+    for h in handles {
+        let _ = h.join();
+    }
+}
+
+fn throughput(name: &str, t: Transport, robots: usize, secs: f64) {
+    let ctl = ServeControl::new(true);
+    let robot = format!("tp-{}-{name}-{robots}", std::process::id());
+    let names: Vec<String> = (0..robots).map(|i| format!("{robot}-{i}")).collect();
+    let mut handles = Vec::new();
+    match &t {
+        Transport::Iceoryx2 { prefix, spin } => {
+            for n in &names {
+                let (c, n, p, s) = (ctl.clone(), n.clone(), prefix.clone(), *spin);
+                handles.push(std::thread::spawn(move || {
+                    spherebot_bus::ipc::serve_robot(&n, p.as_deref(), s, Clock::Lockstep, &c).expect("serve")
+                }));
+            }
+        }
+        Transport::Zenoh(z) => {
+            let (c, z, ns) = (ctl.clone(), z.clone(), names.clone());
+            handles.push(std::thread::spawn(move || zenoh_bus::serve(&z, &ns, Clock::Lockstep, &c).expect("serve")));
+        }
+    }
+    let total = Arc::new(AtomicU64::new(0));
+    let start = Arc::new(std::sync::Barrier::new(robots + 1));
+    let clients: Vec<_> = names
+        .iter()
+        .cloned()
+        .map(|n| {
+            let (t, total, start) = (t.clone(), total.clone(), start.clone());
+            std::thread::spawn(move || {
+                let sc = Scenario::builtin("paper-fig3").expect("builtin");
+                let mut c = connect(&t, &n);
+                c.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
+                start.wait();
+                let t0 = Instant::now();
+                let mut k = 0;
+                while t0.elapsed().as_secs_f64() < secs {
+                    c.step(DT, inputs(k)).expect("step");
+                    k += 1;
+                }
+                total.fetch_add(k as u64, Ordering::Relaxed);
+            })
+        })
+        .collect();
+    start.wait();
+    let t0 = Instant::now();
+    for c in clients {
+        c.join().expect("client");
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let steps = total.load(Ordering::Relaxed);
+    println!("{name:18} N = {robots:3}: {steps:8} steps in {wall:.2} s = {:9.0} steps/s", steps as f64 / wall);
+    ctl.stop();
+    for h in handles {
+        let _ = h.join();
+    }
+}
+
+fn main() {
+    // `cargo bench` passes --bench; `cargo test --benches` runs this as a quick smoke test.
+    let quick = !std::env::args().any(|a| a == "--bench");
+    let n = if quick { 200 } else { 20_000 };
+    let nz = if quick { 200 } else { 5_000 };
+    let secs = if quick { 0.2 } else { 2.0 };
+    let prefix = Some(format!("sbbench{}_", std::process::id()));
+    let step = plant_step_alone(n);
+    println!("plant step alone (dt = 1 ms)   median {} p99 {}", us(step.median), us(step.p99));
+    measure("iceoryx2 spin", Transport::Iceoryx2 { prefix: prefix.clone(), spin: true }, n, &step);
+    measure("iceoryx2 blocking", Transport::Iceoryx2 { prefix: prefix.clone(), spin: false }, n, &step);
+    measure("zenoh", Transport::Zenoh(ZenohOptions::default()), nz, &step);
+    for robots in [1, 10, 100] {
+        throughput("iceoryx2 blocking", Transport::Iceoryx2 { prefix: prefix.clone(), spin: false }, robots, secs);
+    }
+    for robots in [1, 10, 100] {
+        throughput("zenoh", Transport::Zenoh(zopts()), robots, secs);
+    }
+}
