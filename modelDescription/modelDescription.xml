@@ -303,7 +303,7 @@
       <Real unit="1" start="1e-10"/>
     </ScalarVariable>
     <!-- index 59 -->
-    <ScalarVariable name="max_step" valueReference="402" causality="parameter" variability="fixed" initial="exact" description="largest internal integrator step (the rk4 step), independent of the communication step">
+    <ScalarVariable name="max_step" valueReference="402" causality="parameter" variability="fixed" initial="exact" description="largest internal integrator step (the rk4 step), independent of the communication step; 0 = the integrator's default (rk4: 1 ms, dopri5: 50 ms)">
       <Real unit="s" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>

@@ -193,7 +193,7 @@ pub fn variables() -> Vec<Var> {
             "max_step",
             VR_MAX_STEP,
             "s",
-            "largest internal integrator step (the rk4 step), independent of the communication step",
+            "largest internal integrator step (the rk4 step), independent of the communication step; 0 = the integrator's default (rk4: 1 ms, dopri5: 50 ms)",
             Start::Real(s.max_step),
             Target::MaxStep,
         ),
