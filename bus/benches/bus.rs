@@ -34,13 +34,16 @@ fn inputs(k: usize) -> Inputs {
     Inputs::new(1.0 + 0.1 * (k as f64 * 0.01).sin(), 0.0)
 }
 
-fn plant_step_alone(n: usize) -> Stats {
+fn plant_step_alone(n: usize, with_outputs: bool) -> Stats {
     let sc = Scenario::builtin("paper-fig3").expect("builtin");
     let mut p: Plant = sc.plant().expect("plant");
     let mut v = Vec::with_capacity(n);
     for k in 0..n + n / 10 {
         let t0 = Instant::now();
         p.step(DT, inputs(k)).expect("step");
+        if with_outputs {
+            std::hint::black_box(p.outputs());
+        }
         if k >= n / 10 {
             v.push(t0.elapsed().as_secs_f64());
         }
@@ -77,8 +80,8 @@ fn zopts() -> ZenohOptions {
 }
 
 /// (bare, lockstep) round trips for one transport.
-fn measure(name: &str, t: Transport, n: usize, step: &Stats) {
-    let ctl = ServeControl::new(true);
+fn measure(name: &str, t: Transport, n: usize, step: &Stats, step_out: &Stats) {
+    let ctl = ServeControl::silent();
     let robot = format!("bench-{}-{name}", std::process::id());
     let (bare_t, lock_t, handles) = match &t {
         Transport::Iceoryx2 { prefix, spin } => {
@@ -112,8 +115,9 @@ fn measure(name: &str, t: Transport, n: usize, step: &Stats) {
     let mut lock_client = connect(&lock_t, &robot);
     let lock = round_trips(&mut lock_client, n);
     let ratio = lock.median / (bare.median + step.median);
+    let ratio_out = lock.median / (bare.median + step_out.median);
     println!(
-        "{name:18} bare RTT median {} p99 {} | lockstep RTT median {} p99 {} | RTT/(bare+step) = {ratio:.3}",
+        "{name:18} bare RTT median {} p99 {} | lockstep RTT median {} p99 {} | RTT/(bare+step) = {ratio:.3}, RTT/(bare+step+outputs) = {ratio_out:.3}",
         us(bare.median),
         us(bare.p99),
         us(lock.median),
@@ -127,7 +131,7 @@ fn measure(name: &str, t: Transport, n: usize, step: &Stats) {
 }
 
 fn throughput(name: &str, t: Transport, robots: usize, secs: f64) {
-    let ctl = ServeControl::new(true);
+    let ctl = ServeControl::silent();
     let robot = format!("tp-{}-{name}-{robots}", std::process::id());
     let names: Vec<String> = (0..robots).map(|i| format!("{robot}-{i}")).collect();
     let mut handles = Vec::new();
@@ -145,18 +149,35 @@ fn throughput(name: &str, t: Transport, robots: usize, secs: f64) {
             handles.push(std::thread::spawn(move || zenoh_bus::serve(&z, &ns, Clock::Lockstep, &c).expect("serve")));
         }
     }
+    // One Zenoh session for all clients of this controller process.
+    let zsession = match &t {
+        Transport::Zenoh(z) => Some(zenoh_bus::ZenohExchange::open(z, Duration::from_secs(30)).expect("zenoh session")),
+        _ => None,
+    };
     let total = Arc::new(AtomicU64::new(0));
-    let start = Arc::new(std::sync::Barrier::new(robots + 1));
+    // Connect and reset every client first, then all step for the same window.
+    let go = Arc::new(AtomicU64::new(0));
+    let ready = Arc::new(AtomicU64::new(0));
     let clients: Vec<_> = names
         .iter()
         .cloned()
         .map(|n| {
-            let (t, total, start) = (t.clone(), total.clone(), start.clone());
+            let (t, total, go, ready, zs) = (t.clone(), total.clone(), go.clone(), ready.clone(), zsession.clone());
             std::thread::spawn(move || {
                 let sc = Scenario::builtin("paper-fig3").expect("builtin");
-                let mut c = connect(&t, &n);
+                let mut c = match (&t, zs) {
+                    (Transport::Zenoh(z), Some(s)) => {
+                        let ex = zenoh_bus::ZenohExchange::with_session(s, &z.endpoint, &n, Duration::from_secs(30))
+                            .expect("connect");
+                        Client::with_exchange(Box::new(ex), &n, Duration::from_secs(30), Duration::from_millis(200))
+                    }
+                    _ => connect(&t, &n),
+                };
                 c.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
-                start.wait();
+                ready.fetch_add(1, Ordering::SeqCst);
+                while go.load(Ordering::SeqCst) == 0 {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
                 let t0 = Instant::now();
                 let mut k = 0;
                 while t0.elapsed().as_secs_f64() < secs {
@@ -167,7 +188,11 @@ fn throughput(name: &str, t: Transport, robots: usize, secs: f64) {
             })
         })
         .collect();
-    start.wait();
+    let wait0 = Instant::now();
+    while ready.load(Ordering::SeqCst) < robots as u64 && wait0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    go.store(1, Ordering::SeqCst);
     let t0 = Instant::now();
     for c in clients {
         c.join().expect("client");
@@ -188,11 +213,13 @@ fn main() {
     let nz = if quick { 200 } else { 5_000 };
     let secs = if quick { 0.2 } else { 2.0 };
     let prefix = Some(format!("sbbench{}_", std::process::id()));
-    let step = plant_step_alone(n);
-    println!("plant step alone (dt = 1 ms)   median {} p99 {}", us(step.median), us(step.p99));
-    measure("iceoryx2 spin", Transport::Iceoryx2 { prefix: prefix.clone(), spin: true }, n, &step);
-    measure("iceoryx2 blocking", Transport::Iceoryx2 { prefix: prefix.clone(), spin: false }, n, &step);
-    measure("zenoh", Transport::Zenoh(ZenohOptions::default()), nz, &step);
+    let step = plant_step_alone(n, false);
+    println!("plant step alone (dt = 1 ms)            median {} p99 {}", us(step.median), us(step.p99));
+    let step_out = plant_step_alone(n, true);
+    println!("plant step + outputs() (what a reply carries) median {} p99 {}", us(step_out.median), us(step_out.p99));
+    measure("iceoryx2 spin", Transport::Iceoryx2 { prefix: prefix.clone(), spin: true }, n, &step, &step_out);
+    measure("iceoryx2 blocking", Transport::Iceoryx2 { prefix: prefix.clone(), spin: false }, n, &step, &step_out);
+    measure("zenoh", Transport::Zenoh(ZenohOptions::default()), nz, &step, &step_out);
     for robots in [1, 10, 100] {
         throughput("iceoryx2 blocking", Transport::Iceoryx2 { prefix: prefix.clone(), spin: false }, robots, secs);
     }

@@ -161,6 +161,7 @@ fn serve_impl(
         Some(l) => Some(waitset.attach_notification(l).map_err(err("attach"))?),
         None => None,
     };
+    let housekeeper = ctl.claim_housekeeping();
     let housekeeping = Duration::from_millis(250);
     let mut last_housekeeping = Instant::now();
     let mut ticker = crate::serve::Ticker::new(clock);
@@ -204,9 +205,9 @@ fn serve_impl(
                 ctl.log(robot, "termination requested");
                 ctl.stop();
             }
-            let c = p.node.try_cleanup_dead_nodes();
-            if c.cleanups > 0 {
-                ctl.log(robot, &format!("cleaned up {} dead node(s) (a peer process died)", c.cleanups));
+            let cleanups = if housekeeper { p.node.try_cleanup_dead_nodes().cleanups } else { 0 };
+            if cleanups > 0 {
+                ctl.log(robot, &format!("cleaned up {cleanups} dead node(s) (a peer process died)"));
             }
         }
     }

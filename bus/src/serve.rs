@@ -65,13 +65,24 @@ impl ServeOptions {
 #[derive(Clone, Default)]
 pub struct ServeControl {
     stop: Arc<AtomicBool>,
+    housekeeper: Arc<AtomicBool>,
     quiet: bool,
+    silent: bool,
 }
 
 impl ServeControl {
     /// Quiet: no per-event log lines (the `serving` lines are still printed).
     pub fn new(quiet: bool) -> Self {
-        ServeControl { stop: Arc::default(), quiet }
+        ServeControl { stop: Arc::default(), housekeeper: Arc::default(), quiet, silent: false }
+    }
+    /// No output at all (benchmarks).
+    pub fn silent() -> Self {
+        ServeControl { silent: true, ..Self::new(true) }
+    }
+    /// True for exactly one robot thread: the one that cleans up dead nodes
+    /// for the whole process (one sweep per process, not one per robot).
+    pub fn claim_housekeeping(&self) -> bool {
+        self.housekeeper.compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst).is_ok()
     }
     /// Ask every robot thread to stop.
     pub fn stop(&self) {
@@ -83,6 +94,9 @@ impl ServeControl {
     }
     /// A robot is up: prints `serving <robot> session <hex>` on stdout.
     pub fn started(&self, robot: &str, session: u64) {
+        if self.silent {
+            return;
+        }
         println!("serving {robot} session {session:016x}");
     }
     /// An event worth a line on stderr.
@@ -93,6 +107,9 @@ impl ServeControl {
     }
     /// A robot stopped.
     pub fn finished(&self, robot: &str, s: &PlantServer) {
+        if self.silent {
+            return;
+        }
         eprintln!("[{robot}] stopped after {} replies, {} steps, {} overruns", s.replies, s.steps, s.overruns);
     }
 }

@@ -92,7 +92,7 @@ pub fn cmd_key(robot: &str) -> String {
 /// Serve robots over one Zenoh session, one thread per robot.
 pub fn serve(o: &ZenohOptions, names: &[String], clock: Clock, ctl: &ServeControl) -> Result<(), E> {
     let session = zenoh::open(config(o, true)?).wait().map_err(zerr("open"))?;
-    eprintln!("zenoh plant session {} ({:?}, endpoint {})", session.zid(), o.mode, o.endpoint);
+    ctl.log("zenoh", &format!("plant session {} ({:?}, endpoint {})", session.zid(), o.mode, o.endpoint));
     let handles: Vec<_> = names
         .iter()
         .cloned()
@@ -200,9 +200,14 @@ impl ZenohExchange {
     /// Open a session, wait (at most `timeout`) for the plant's liveliness
     /// token, declare this controller's token and the querier.
     pub fn connect(o: &ZenohOptions, robot: &str, timeout: Duration) -> Result<Self, ClientError> {
-        let t = |e: E| ClientError::Transport(e.to_string());
+        let session = Self::open(o, timeout)?;
+        Self::with_session(session, &o.endpoint, robot, timeout)
+    }
+
+    /// Open a controller-side session (client mode: retried while the router is not up, bounded).
+    pub fn open(o: &ZenohOptions, timeout: Duration) -> Result<Session, ClientError> {
         let start = Instant::now();
-        let cfg = config(o, false).map_err(t)?;
+        let cfg = config(o, false).map_err(|e| ClientError::Transport(e.to_string()))?;
         // A client-mode session fails at once while the router is not up: retry, bounded.
         let session = loop {
             match zenoh::open(cfg.clone()).wait() {
@@ -214,6 +219,13 @@ impl ZenohExchange {
                 Err(e) => return Err(ClientError::Transport(format!("zenoh open: {e}"))),
             }
         };
+        Ok(session)
+    }
+
+    /// Over an open session (many robots' clients may share one session).
+    pub fn with_session(session: Session, endpoint: &str, robot: &str, timeout: Duration) -> Result<Self, ClientError> {
+        let t = |e: E| ClientError::Transport(e.to_string());
+        let start = Instant::now();
         let plant_alive = session
             .liveliness()
             .declare_subscriber(format!("spherebot/{robot}/alive/plant"))
@@ -227,7 +239,7 @@ impl ZenohExchange {
                 return Err(ClientError::Timeout { robot: robot.into(), secs: timeout.as_secs_f64() });
             }
             if !told && start.elapsed() > Duration::from_millis(500) {
-                eprintln!("waiting for plant `{robot}` on {} (up to {:.0} s)…", o.endpoint, timeout.as_secs_f64());
+                eprintln!("waiting for plant `{robot}` on {endpoint} (up to {:.0} s)…", timeout.as_secs_f64());
                 told = true;
             }
             match plant_alive.recv_timeout(left.min(Duration::from_millis(500))) {
