@@ -218,3 +218,64 @@ fn zenoh_malformed_bytes_get_an_error_reply() {
     client.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
     client.step(0.01, inputs(0)).expect("step");
 }
+
+fn realtime(zenoh: bool) {
+    let n = N.fetch_add(1, Ordering::SeqCst);
+    let robot = format!("realtime-{}-{n}", std::process::id());
+    let ctl = ServeControl::new(true);
+    let (c2, r2) = (ctl.clone(), robot.clone());
+    let clock = Clock::Realtime { rate: 200.0 };
+    let (transport, handle) = if zenoh {
+        let z = ZenohOptions {
+            endpoint: format!("tcp/127.0.0.1:{}", free_port()),
+            mode: ZenohMode::Peer,
+            config_file: None,
+        };
+        let z2 = z.clone();
+        (Transport::Zenoh(z), std::thread::spawn(move || zenoh_bus::serve(&z2, &[r2], clock, &c2).expect("serve")))
+    } else {
+        let prefix = format!("sbt{}x{n}_", std::process::id());
+        let p2 = prefix.clone();
+        (
+            Transport::Iceoryx2 { prefix: Some(prefix), spin: false },
+            std::thread::spawn(move || {
+                spherebot_bus::ipc::serve_robot(&r2, Some(&p2), false, clock, &c2).expect("serve")
+            }),
+        )
+    };
+    let served = Served { ctl, handle: Some(handle), transport, robot };
+    let mut client = connect(&served);
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    client.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
+    // A Step command only sets the held torques; the clock steps the plant.
+    let r = client.step(0.01, Inputs::new(0.7, 0.0)).expect("set torques");
+    assert_eq!(r.outputs[25], 0.7, "tau_drive held");
+    let mut last = r.time;
+    let mut seen = 0;
+    let t0 = std::time::Instant::now();
+    while seen < 5 {
+        assert!(t0.elapsed() < Duration::from_secs(20), "no realtime publications");
+        if let Some(s) = client.poll_periodic(Duration::from_millis(200)).expect("poll") {
+            assert_ne!(s.flags & spherebot_bus::msg::STATE_FLAG_PERIODIC, 0);
+            assert!(s.time > last, "time advances: {} after {last}", s.time);
+            assert_eq!(s.outputs[25], 0.7);
+            last = s.time;
+            seen += 1;
+        }
+    }
+    // Steps are whole clock periods.
+    let periods = last / 0.005;
+    assert!((periods - periods.round()).abs() < 1e-6, "time {last} is not a multiple of 1/rate");
+}
+
+#[test]
+fn iceoryx2_realtime_clock_holds_torques_and_publishes() {
+    let _w = watchdog(60, "iceoryx2 realtime");
+    realtime(false);
+}
+
+#[test]
+fn zenoh_realtime_clock_holds_torques_and_publishes() {
+    let _w = watchdog(60, "zenoh realtime");
+    realtime(true);
+}
