@@ -162,6 +162,11 @@ fn serve_impl(
         None => None,
     };
     let housekeeper = ctl.claim_housekeeping();
+    // Dead-node sweeps run once at start and then only while a controller is
+    // connected (blocking mode counts notifier created/dropped/dead events of
+    // all robots; spin mode cannot, so it always sweeps): an idle plant with
+    // nobody connected sleeps.
+    let mut first_sweep = true;
     let housekeeping = Duration::from_millis(250);
     let mut last_housekeeping = Instant::now();
     let mut ticker = crate::serve::Ticker::new(clock);
@@ -181,9 +186,18 @@ fn serve_impl(
             }
             listener
                 .try_wait(|ev| match ev.id.as_value() {
-                    EV_CREATED => ctl.log(robot, "a controller connected"),
-                    EV_DROPPED => ctl.log(robot, "a controller disconnected"),
-                    EV_DEAD => ctl.log(robot, "a controller died; its resources were cleaned up"),
+                    EV_CREATED => {
+                        ctl.add_peers(ev.count as i64);
+                        ctl.log(robot, "a controller connected")
+                    }
+                    EV_DROPPED => {
+                        ctl.add_peers(-(ev.count as i64));
+                        ctl.log(robot, "a controller disconnected")
+                    }
+                    EV_DEAD => {
+                        ctl.add_peers(-(ev.count as i64));
+                        ctl.log(robot, "a controller died; its resources were cleaned up")
+                    }
                     _ => {}
                 })
                 .map_err(err("listener"))?;
@@ -201,11 +215,13 @@ fn serve_impl(
         }
         if last_housekeeping.elapsed() >= housekeeping {
             last_housekeeping = Instant::now();
-            if let Err(NodeWaitFailure::TerminationRequest) = p.node.wait(Duration::ZERO) {
+            if spin && matches!(p.node.wait(Duration::ZERO), Err(NodeWaitFailure::TerminationRequest)) {
                 ctl.log(robot, "termination requested");
                 ctl.stop();
             }
-            let cleanups = if housekeeper { p.node.try_cleanup_dead_nodes().cleanups } else { 0 };
+            let sweep = housekeeper && (spin || first_sweep || ctl.peers() > 0);
+            first_sweep = false;
+            let cleanups = if sweep { p.node.try_cleanup_dead_nodes().cleanups } else { 0 };
             if cleanups > 0 {
                 ctl.log(robot, &format!("cleaned up {cleanups} dead node(s) (a peer process died)"));
             }

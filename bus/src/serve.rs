@@ -66,6 +66,7 @@ impl ServeOptions {
 pub struct ServeControl {
     stop: Arc<AtomicBool>,
     housekeeper: Arc<AtomicBool>,
+    peers: Arc<std::sync::atomic::AtomicI64>,
     quiet: bool,
     silent: bool,
 }
@@ -73,11 +74,19 @@ pub struct ServeControl {
 impl ServeControl {
     /// Quiet: no per-event log lines (the `serving` lines are still printed).
     pub fn new(quiet: bool) -> Self {
-        ServeControl { stop: Arc::default(), housekeeper: Arc::default(), quiet, silent: false }
+        ServeControl { stop: Arc::default(), housekeeper: Arc::default(), peers: Arc::default(), quiet, silent: false }
     }
     /// No output at all (benchmarks).
     pub fn silent() -> Self {
         ServeControl { silent: true, ..Self::new(true) }
+    }
+    /// Controllers connected to any robot of this process (as far as events tell).
+    pub fn peers(&self) -> i64 {
+        self.peers.load(Ordering::SeqCst)
+    }
+    /// A robot saw controllers connect (+) or leave (−).
+    pub fn add_peers(&self, delta: i64) {
+        self.peers.fetch_add(delta, Ordering::SeqCst);
     }
     /// True for exactly one robot thread: the one that cleans up dead nodes
     /// for the whole process (one sweep per process, not one per robot).
