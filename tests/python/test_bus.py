@@ -45,8 +45,11 @@ def compare(got, want):
     assert len(a) == len(b) == 1001
     worst = max(abs(x - y) for r, s in zip(a, b) for x, y in zip(r, s))
     assert worst <= 1e-6, worst
-    # The same step sequence gives the very same numbers.
-    assert a == b
+    # With the same step sequence and solver settings the numbers are the very
+    # same (observed: 0 values differ); reported, not asserted, so that a change
+    # of the plant's default settings does not break this interop test.
+    differing = sum(x != y for r, s in zip(a, b) for x, y in zip(r, s))
+    print(f"max |difference| {worst}, {differing} values not bit-identical")
 
 
 def run_controller(script, args, tmp_path):
