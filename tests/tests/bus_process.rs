@@ -360,3 +360,9 @@ fn many_robots_in_one_process_are_independent() {
     }
     drop(plant);
 }
+
+#[test]
+fn iceoryx2_drive_started_before_the_plant_matches_simulate() {
+    let _w = watchdog(120, "iceoryx2 drive first");
+    drive_matches_simulate(false, true);
+}
