@@ -27,15 +27,8 @@ pub struct CosimArgs {
     /// communication point; input switch times are additional communication points.
     #[arg(long)]
     pub step: Option<f64>,
-    /// Write the run as CSV (the same columns as `spherebot simulate`).
-    #[arg(long, short)]
-    pub out: Option<PathBuf>,
-    /// Draw the run as a PNG.
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
-    /// No progress bar and no summary.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub output: output::RunOutput,
 }
 
 struct Logger;
@@ -273,22 +266,14 @@ pub fn run(a: CosimArgs) -> crate::CliResult {
     }
     let dir = unzip(&a.fmu)?;
     let mut rows = Vec::new();
-    let mut progress = Progress::new(sc.duration, a.quiet);
+    let out = &a.output;
+    let mut progress = Progress::new(sc.duration, out.quiet);
     let wall = std::time::Instant::now();
     let result = run_fmu(&dir.0, &sc, step, &mut rows, &mut progress);
     progress.finish();
-    if let Some(p) = &a.out {
-        output::write_csv(p, &rows)?;
-    }
-    if let Some(p) = &a.plot {
-        output::plot(p, &format!("spherebot cosim: {}", sc.name), &rows)?;
-    }
-    let warnings = result.map_err(|e| {
-        let saved =
-            a.out.as_ref().map(|p| format!(" (rows up to the failure written to {})", p.display())).unwrap_or_default();
-        format!("{e}{saved}")
-    })?;
-    if !a.quiet {
+    out.write(&format!("spherebot cosim: {}", sc.name), &rows)?;
+    let warnings = result.map_err(|e| format!("{e}{}", out.saved_note()))?;
+    if !out.quiet {
         eprintln!(
             "{}: {} s co-simulated through {} in {:.3} s, {} rows, communication step {step} s{}",
             sc.name,
@@ -298,9 +283,7 @@ pub fn run(a: CosimArgs) -> crate::CliResult {
             rows.len(),
             if warnings > 0 { format!(", {warnings} steps with a contact warning") } else { String::new() }
         );
-        for p in [&a.out, &a.plot].into_iter().flatten() {
-            eprintln!("wrote {}", p.display());
-        }
     }
+    out.report();
     Ok(())
 }

@@ -1,10 +1,52 @@
 //! CSV files and PNG plots of runs, shared by `simulate`, `cosim` and `drive`.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 use spherebot_plant::{Outputs, N_OUTPUTS};
+
+/// Where a run goes, for every command that runs a scenario.
+#[derive(clap::Args, Clone, Debug)]
+pub struct RunOutput {
+    /// Write the run as CSV (`t` and MODEL.md's public names).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Draw the run as a PNG (path, posture angles, swing rate, contact force).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// No progress bar and no summary.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+impl RunOutput {
+    /// Write the CSV and the plot of `rows`. Called after a failed run too,
+    /// so that nothing computed is lost.
+    pub fn write(&self, title: &str, rows: &[(f64, Outputs)]) -> Result<(), String> {
+        if let Some(p) = &self.out {
+            write_csv(p, rows)?;
+        }
+        if let Some(p) = &self.plot {
+            plot(p, title, rows)?;
+        }
+        Ok(())
+    }
+
+    /// For an error message: where the rows computed before the failure went.
+    pub fn saved_note(&self) -> String {
+        self.out.as_ref().map(|p| format!(" (rows up to the failure written to {})", p.display())).unwrap_or_default()
+    }
+
+    /// Say which files were written (unless quiet).
+    pub fn report(&self) {
+        if !self.quiet {
+            for p in [&self.out, &self.plot].into_iter().flatten() {
+                eprintln!("wrote {}", p.display());
+            }
+        }
+    }
+}
 
 /// The CSV header: `t` and then MODEL.md's public names, in order.
 pub fn csv_header() -> String {

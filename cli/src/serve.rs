@@ -105,18 +105,11 @@ pub struct DriveArgs {
     pub bus: BusArgs,
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Write the run as CSV (same format as `simulate`).
-    #[arg(long, short)]
-    pub out: Option<PathBuf>,
-    /// Draw the run as a PNG.
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub output: output::RunOutput,
     /// Longest wait for the plant (and for one reply), s.
     #[arg(long, default_value_t = 30.0)]
     pub timeout: f64,
-    /// No progress bar and no summary.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// Run `spherebot serve`.
@@ -146,7 +139,8 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
     client.reset(&sc.params, &sc.initial, &sc.solver)?;
     let wall = Instant::now();
     let mut rows: Vec<(f64, Outputs)> = Vec::new();
-    let mut progress = Progress::new(sc.duration, a.quiet);
+    let out = &a.output;
+    let mut progress = Progress::new(sc.duration, out.quiet);
     let mut warnings = 0u64;
     let result = (|| -> Result<(), spherebot_bus::ClientError> {
         // As Scenario::run: outputs at t = 0 with the first inputs, then each event time.
@@ -172,14 +166,9 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
         Ok(())
     })();
     progress.finish();
-    if let Some(p) = &a.out {
-        output::write_csv(p, &rows)?;
-    }
-    if let Some(p) = &a.plot {
-        output::plot(p, &format!("{} over {:?}", sc.name, a.bus.transport), &rows)?;
-    }
-    result?;
-    if !a.quiet {
+    out.write(&format!("{} over {:?}", sc.name, a.bus.transport), &rows)?;
+    result.map_err(|e| format!("{e}{}", out.saved_note()))?;
+    if !out.quiet {
         eprintln!(
             "{}: {} rows over {:?} (robot {}, session {:016x}) in {:.3} s wall, {} contact warnings",
             sc.name,
@@ -191,5 +180,6 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
             warnings
         );
     }
+    out.report();
     Ok(())
 }

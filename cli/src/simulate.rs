@@ -1,6 +1,6 @@
 //! `spherebot simulate`: run a scenario with the plant library.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use clap::Args;
@@ -88,15 +88,8 @@ pub fn load_scenario(name: &str) -> Result<Scenario, String> {
 pub struct SimulateArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Write the run as CSV (`t` and MODEL.md's public names).
-    #[arg(long, short)]
-    pub out: Option<PathBuf>,
-    /// Draw the run as a PNG (path, posture angles, swing rate, contact force).
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
-    /// No progress bar and no summary.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub output: output::RunOutput,
 }
 
 /// A progress bar that shows itself only once a run has taken over a second.
@@ -142,31 +135,17 @@ impl Progress {
 /// Run `spherebot simulate`.
 pub fn run(a: SimulateArgs) -> crate::CliResult {
     let sc = a.scenario.load()?;
+    let out = &a.output;
     let mut rows: Vec<(f64, Outputs)> = Vec::new();
-    let mut progress = Progress::new(sc.duration, a.quiet);
+    let mut progress = Progress::new(sc.duration, out.quiet);
     let wall = Instant::now();
     let result = sc.run(|t, o| rows.push((t, *o)), |t| progress.set(t));
     progress.finish();
     let elapsed = wall.elapsed();
     // Write what was computed even when the run stopped early, so nothing is lost.
-    if let Some(p) = &a.out {
-        output::write_csv(p, &rows)?;
-    }
-    if let Some(p) = &a.plot {
-        output::plot(p, &format!("spherebot: {}", sc.name), &rows)?;
-    }
-    let summary = match result {
-        Ok(s) => s,
-        Err(e) => {
-            let saved = a
-                .out
-                .as_ref()
-                .map(|p| format!(" (rows up to the failure written to {})", p.display()))
-                .unwrap_or_default();
-            return Err(format!("{e}{saved}").into());
-        }
-    };
-    if !a.quiet {
+    out.write(&format!("spherebot: {}", sc.name), &rows)?;
+    let summary = result.map_err(|e| format!("{e}{}", out.saved_note()))?;
+    if !out.quiet {
         eprintln!(
             "{}: {} s simulated in {:.3} s ({:.0}x real time), {} rows, {} internal steps ({})",
             sc.name,
@@ -180,12 +159,7 @@ pub fn run(a: SimulateArgs) -> crate::CliResult {
         if let Some(c) = summary.first_contact_warning {
             eprintln!("warning: {c} ({} output intervals affected)", summary.contact_warnings);
         }
-        if let Some(p) = &a.out {
-            eprintln!("wrote {}", p.display());
-        }
-        if let Some(p) = &a.plot {
-            eprintln!("wrote {}", p.display());
-        }
     }
+    out.report();
     Ok(())
 }
