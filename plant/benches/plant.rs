@@ -105,8 +105,17 @@ fn ratios() {
     let ratio = |t: Duration, sim: f64| sim / t.as_secs_f64();
     println!();
     println!("spherebot-plant timings (fastest / median of repeated runs), simulated : wall clock from the fastest:");
-    println!("  derivative evaluation           {:>9.1} / {:>9.1} ns                                  (target < 300 ns)", ns(d_min), ns(d_med));
-    println!("  RK4 step of 1 ms                {:>9.1} / {:>9.1} ns   {:>6.0}x real time", ns(s_min), ns(s_med), ratio(s_min, 1e-3));
+    println!(
+        "  derivative evaluation           {:>9.1} / {:>9.1} ns                                  (target < 300 ns)",
+        ns(d_min),
+        ns(d_med)
+    );
+    println!(
+        "  RK4 step of 1 ms                {:>9.1} / {:>9.1} ns   {:>6.0}x real time",
+        ns(s_min),
+        ns(s_med),
+        ratio(s_min, 1e-3)
+    );
     println!(
         "  paper-fig3 10 s, RK4 1 ms       {:>9.3} / {:>9.3} ms   {:>6.0}x real time, {steps_rk4} steps   (target < 15 ms)",
         ms(r_min),

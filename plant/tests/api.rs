@@ -7,7 +7,8 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
 use spherebot_plant::plant::{SNAPSHOT_LEN, SNAPSHOT_VERSION};
 use spherebot_plant::{
-    BuildError, InitialConditions, Inputs, ParamError, Params, Plant, Snapshot, SnapshotError, SolverSettings, StepError,
+    BuildError, InitialConditions, Inputs, ParamError, Params, Plant, Snapshot, SnapshotError, SolverSettings,
+    StepError,
 };
 
 type Setter = fn(&mut Params, f64);
@@ -229,7 +230,13 @@ fn unreachable_tolerance_errors_and_keeps_state() {
 fn bits(p: &Plant) -> Vec<u64> {
     let s = p.snapshot();
     let mut v: Vec<u64> = s.state.to_array().iter().map(|x| x.to_bits()).collect();
-    v.extend([s.time.to_bits(), s.solver.h_next.to_bits(), s.solver.err_prev.to_bits(), s.solver.accepted, s.solver.rejected]);
+    v.extend([
+        s.time.to_bits(),
+        s.solver.h_next.to_bits(),
+        s.solver.err_prev.to_bits(),
+        s.solver.accepted,
+        s.solver.rejected,
+    ]);
     v
 }
 
@@ -305,7 +312,17 @@ fn snapshot_bytes_round_trip_and_rejections() {
 #[test]
 fn rk4_takes_fewest_equal_substeps() {
     let mut plant = fig3_plant(SolverSettings::rk4(1e-3));
-    for (dt, n) in [(0.01, 10), (0.0105, 11), (0.0005, 1), (0.003, 3), (1e-3, 1), (0.1, 100), (0.0010001, 2), (0.7, 700), (0.03, 30)] {
+    for (dt, n) in [
+        (0.01, 10),
+        (0.0105, 11),
+        (0.0005, 1),
+        (0.003, 3),
+        (1e-3, 1),
+        (0.1, 100),
+        (0.0010001, 2),
+        (0.7, 700),
+        (0.03, 30),
+    ] {
         let rep = plant.step(dt, Inputs::new(1.0, 0.0)).unwrap();
         assert_eq!(rep.internal_steps, n, "dt = {dt}");
     }
@@ -343,7 +360,11 @@ fn chunked_rk4_runs_agree() {
     for i in 0..12 {
         worst = worst.max((ya[i] - yb[i]).abs() / (1.0 + ya[i].abs()));
     }
-    println!("rk4 3 s in 0.01 s chunks vs 1 ms chunks: max relative difference {worst:.3e}; times {} / {}", a.time(), b.time());
+    println!(
+        "rk4 3 s in 0.01 s chunks vs 1 ms chunks: max relative difference {worst:.3e}; times {} / {}",
+        a.time(),
+        b.time()
+    );
     assert!(worst < 1e-12, "{worst:e}");
     assert!((a.time() - 3.0).abs() < 1e-12 && (b.time() - 3.0).abs() < 1e-12);
 }

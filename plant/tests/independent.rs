@@ -146,18 +146,9 @@ enum Axis {
 fn rot(axis: Axis, a: D) -> (M3, M3) {
     let (s, c) = (a.sin(), a.cos());
     match axis {
-        Axis::X => (
-            [[ONE, Z, Z], [Z, c, -s], [Z, s, c]],
-            [[Z, Z, Z], [Z, -s, -c], [Z, c, -s]],
-        ),
-        Axis::Y => (
-            [[c, Z, s], [Z, ONE, Z], [-s, Z, c]],
-            [[-s, Z, c], [Z, Z, Z], [-c, Z, -s]],
-        ),
-        Axis::Z => (
-            [[c, -s, Z], [s, c, Z], [Z, Z, ONE]],
-            [[-s, -c, Z], [c, -s, Z], [Z, Z, Z]],
-        ),
+        Axis::X => ([[ONE, Z, Z], [Z, c, -s], [Z, s, c]], [[Z, Z, Z], [Z, -s, -c], [Z, c, -s]]),
+        Axis::Y => ([[c, Z, s], [Z, ONE, Z], [-s, Z, c]], [[-s, Z, c], [Z, Z, Z], [-c, Z, -s]]),
+        Axis::Z => ([[c, -s, Z], [s, c, Z], [Z, Z, ONE]], [[-s, -c, Z], [c, -s, Z], [Z, Z, Z]]),
     }
 }
 

@@ -12,14 +12,19 @@ use common::{max_abs, sci};
 use spherebot_plant::{InitialConditions, Inputs, Model, Params, Plant, SolverSettings, State};
 
 /// Run a plant for `n` steps of `dt`, returning the state array at t = 0, dt, …, n·dt.
-fn trajectory(params: Params, init: InitialConditions, solver: SolverSettings, inp: Inputs, dt: f64, n: usize) -> Vec<[f64; 12]> {
+fn trajectory(
+    params: Params,
+    init: InitialConditions,
+    solver: SolverSettings,
+    inp: Inputs,
+    dt: f64,
+    n: usize,
+) -> Vec<[f64; 12]> {
     let mut plant = Plant::new(params, init, solver).expect("valid plant");
     let mut out = Vec::with_capacity(n + 1);
     out.push(plant.state().to_array());
     for k in 0..n {
-        plant
-            .step(dt, inp)
-            .unwrap_or_else(|e| panic!("step {k} (t = {}) failed: {e}", plant.time()));
+        plant.step(dt, inp).unwrap_or_else(|e| panic!("step {k} (t = {}) failed: {e}", plant.time()));
         out.push(plant.state().to_array());
     }
     out
@@ -85,10 +90,7 @@ fn energetic_states() -> Vec<(&'static str, InitialConditions)> {
                 ..Default::default()
             },
         ),
-        (
-            "paper-fig3 start, spinning",
-            InitialConditions { lean0: FRAC_PI_4, spin_rate0: 5.0, ..Default::default() },
-        ),
+        ("paper-fig3 start, spinning", InitialConditions { lean0: FRAC_PI_4, spin_rate0: 5.0, ..Default::default() }),
     ]
 }
 
@@ -152,7 +154,9 @@ fn energy_change_equals_integrated_power() {
         // Power written from MODEL.md, against the model's.
         for y in &traj {
             let rel = y[8] - y[10];
-            let ours = inp.tau_drive * rel + inp.tau_steer * y[11] - params.damping_drive * rel * rel - params.damping_steer * y[11] * y[11];
+            let ours = inp.tau_drive * rel + inp.tau_steer * y[11]
+                - params.damping_drive * rel * rel
+                - params.damping_steer * y[11] * y[11];
             assert!((ours - model.power(y, inp)).abs() <= 1e-12 * (1.0 + ours.abs()));
         }
         let e0 = model.energy(&traj[0]);
@@ -237,7 +241,15 @@ fn no_lean_no_steer_runs_straight() {
 /// v and α) is unchanged and the steer torque (on β) changes sign.
 #[test]
 fn mirror_lean_mirrors_path() {
-    let params = Params { I_gimbal_x: 0.12, I_gimbal_y: 0.08, I_gimbal_z: 0.15, I_pendulum_x: 0.05, I_pendulum_y: 0.09, I_pendulum_z: 0.07, ..Params::default() };
+    let params = Params {
+        I_gimbal_x: 0.12,
+        I_gimbal_y: 0.08,
+        I_gimbal_z: 0.15,
+        I_pendulum_x: 0.05,
+        I_pendulum_y: 0.09,
+        I_pendulum_z: 0.07,
+        ..Params::default()
+    };
     let flip = [1.0, -1.0, -1.0, 1.0, -1.0, 1.0, -1.0, -1.0, 1.0, -1.0, 1.0, -1.0];
     let base = InitialConditions {
         lean0: 0.5,
@@ -299,7 +311,8 @@ fn rk4_converges_at_fourth_order() {
     let xs: Vec<f64> = hs.iter().map(|h| h.ln()).collect();
     let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
     let (mx, my) = (xs.iter().sum::<f64>() / 4.0, ys.iter().sum::<f64>() / 4.0);
-    let slope = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>() / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    let slope = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>()
+        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
     println!("rk4 convergence: max state errors at h = 4, 2, 1, 0.5 ms: {}; fitted slope {slope:.3}", sci(&errs));
     // The reference is far more accurate than the smallest RK4 error.
     let looser = trajectory(params, init, tight(5e-4), inp, chunk, n_chunks);
@@ -308,7 +321,9 @@ fn rk4_converges_at_fourth_order() {
         let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
         ref_err = ref_err.max(max_abs(&d));
     }
-    println!("rk4 convergence: reference (dopri5 1e-13, max step 1 ms) vs the same with max step 0.5 ms: {ref_err:.3e}");
+    println!(
+        "rk4 convergence: reference (dopri5 1e-13, max step 1 ms) vs the same with max step 0.5 ms: {ref_err:.3e}"
+    );
     assert!(ref_err < 0.1 * errs[3], "reference not accurate enough: {ref_err:e} vs {errs:?}");
     assert!((3.8..=4.2).contains(&slope), "slope {slope}");
 }
@@ -328,7 +343,10 @@ fn positive_drive_rolls_forward() {
     let s2 = *plant.state();
     assert!(s2.x > s.x && s2.x > 1e-3, "x {} after 1.05 s", s2.x);
     assert!(s2.y.abs() < 1e-12);
-    println!("drive sign: after 0.05 s spin_rate = {:.4} rad/s, x = {:.3e} m; after 1.05 s x = {:.4} m", s.spin_rate, s.x, s2.x);
+    println!(
+        "drive sign: after 0.05 s spin_rate = {:.4} rad/s, x = {:.3e} m; after 1.05 s x = {:.4} m",
+        s.spin_rate, s.x, s2.x
+    );
 }
 
 #[test]
@@ -349,14 +367,19 @@ fn positive_steer_tilts_towards_plus_m() {
     let h_x = p1[0] - s.x;
     let along_m = -s.heading.sin() * h_x + s.heading.cos() * h_y;
     assert!((along_m - m_comp).abs() < 1e-12, "{along_m} vs {m_comp}");
-    println!("steer sign: after 0.05 s tilt = {:.4e} rad, lean = {:.4e} rad, pendulum y = {:.4e} m", s.tilt, s.lean, p1[1]);
+    println!(
+        "steer sign: after 0.05 s tilt = {:.4e} rad, lean = {:.4e} rad, pendulum y = {:.4e} m",
+        s.tilt, s.lean, p1[1]
+    );
 }
 
 // ------------------------------------------------------------ 8. contact force
 
 #[test]
 fn contact_force_at_rest_is_the_weight() {
-    for params in [Params::default(), Params { m_pendulum: 2.0, m_shell: 3.0, m_gimbal: 1.5, g: 3.7, ..Params::default() }] {
+    for params in
+        [Params::default(), Params { m_pendulum: 2.0, m_shell: 3.0, m_gimbal: 1.5, g: 3.7, ..Params::default() }]
+    {
         let model = Model::new(params);
         let w = (params.m_shell + params.m_gimbal + params.m_pendulum) * params.g;
         for (heading, swing) in [(0.0, 0.0), (1.2, 0.0), (-0.4, PI)] {
@@ -397,7 +420,10 @@ fn contact_force_is_total_momentum_rate_plus_weight() {
         }
         fz_range = (fz_range.0.min(f[2]), fz_range.1.max(f[2]));
     }
-    println!("contact force vs sum m a + W e_z: max |difference| = {worst:.3e} N (weight {w:.2} N, fz in [{:.2}, {:.2}] N)", fz_range.0, fz_range.1);
+    println!(
+        "contact force vs sum m a + W e_z: max |difference| = {worst:.3e} N (weight {w:.2} N, fz in [{:.2}, {:.2}] N)",
+        fz_range.0, fz_range.1
+    );
     assert!(fz_range.1 - fz_range.0 > 1.0, "the force must vary");
     assert!(worst < 1e-5 * w, "contact force mismatch {worst:e} N");
 }
@@ -450,7 +476,20 @@ fn outputs_follow_model_md() {
         let (u, v, phi, a, b) = (y[2], y[3], y[4], y[5], y[6]);
         let r = params.R;
         // Names map to the right states.
-        let named = [o.x, o.y, o.lean, o.spin, o.heading, o.swing, o.tilt, o.lean_rate, o.spin_rate, o.heading_rate, o.swing_rate, o.tilt_rate];
+        let named = [
+            o.x,
+            o.y,
+            o.lean,
+            o.spin,
+            o.heading,
+            o.swing,
+            o.tilt,
+            o.lean_rate,
+            o.spin_rate,
+            o.heading_rate,
+            o.swing_rate,
+            o.tilt_rate,
+        ];
         assert_eq!(named, y);
         // Rolling velocity.
         assert!((o.vx - r * (y[7] * phi.sin() + y[8] * phi.cos() * u.cos())).abs() < 1e-12 * (1.0 + o.vx.abs()));
