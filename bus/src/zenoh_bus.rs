@@ -9,7 +9,7 @@ use std::cell::Cell;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use zenoh::handlers::FifoChannelHandler;
+use zenoh::handlers::{FifoChannelHandler, RingChannel, RingChannelHandler};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Subscriber;
 use zenoh::qos::CongestionControl;
@@ -133,9 +133,12 @@ fn serve_robot(session: &Session, robot: &str, clock: Clock, ctl: &ServeControl)
 
 fn serve_impl(session: &Session, robot: &str, clock: Clock, ctl: &ServeControl, bare: bool) -> Result<(), E> {
     let queryable = session.declare_queryable(cmd_key(robot)).wait().map_err(zerr("queryable"))?;
+    // Publications are the realtime clock's (and observers' copies): a slow
+    // subscriber must not stall the plant, so congestion drops them; lockstep
+    // replies travel as query replies, which are not dropped.
     let publisher = session
         .declare_publisher(format!("spherebot/{robot}/state"))
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(CongestionControl::Drop)
         .express(true)
         .wait()
         .map_err(zerr("publisher"))?;
@@ -191,7 +194,11 @@ pub struct ZenohExchange {
     querier: Querier<'static>,
     pending: Option<FifoChannelHandler<Reply>>,
     plant_alive: Subscriber<FifoChannelHandler<Sample>>,
-    periodic: Subscriber<FifoChannelHandler<Sample>>,
+    /// State publications (the realtime clock's, or observers' copies), in a
+    /// ring that drops the oldest: a controller busy with its own commands
+    /// must never back up Zenoh's receive task (which would stall the
+    /// replies it waits for).
+    periodic: Subscriber<RingChannelHandler<Sample>>,
     gone: Cell<bool>,
     _token: LivelinessToken,
 }
@@ -250,6 +257,7 @@ impl ZenohExchange {
         }
         let periodic = session
             .declare_subscriber(format!("spherebot/{robot}/state"))
+            .with(RingChannel::new(64))
             .wait()
             .map_err(|e| t(zerr("subscriber")(e)))?;
         let querier = session

@@ -375,13 +375,13 @@ fn realtime_clock_overruns_are_counted_and_reported() {
     );
 }
 
-/// The Rust client against a 1 MHz realtime plant (ignored: fails, see the
-/// report). Its state subscriber is a bounded FIFO (Zenoh's default, 256) that
+/// Regression: the Rust client against a 1 MHz realtime plant timed out. Its
+/// state subscriber was a bounded FIFO (Zenoh's default, 256) that
 /// `Client::step`/`get` do not drain while waiting for a reply; once full, the
-/// subscriber callback blocks the session's RX task, so the reply never comes
-/// and the call times out.
+/// subscriber callback blocked the session's RX task, so the reply never came.
+/// The subscriber is now a ring that drops the oldest publication, and the
+/// plant publishes with congestion control Drop.
 #[test]
-#[ignore]
 fn rust_client_survives_a_1_mhz_realtime_plant() {
     let _w = watchdog(120, "client at 1 MHz");
     let (step, pubs, _, get, _plant) = realtime_run("1000000", 0.5);
