@@ -36,7 +36,11 @@ def fmu():
 
 @pytest.fixture(scope="session")
 def cli():
-    subprocess.run(["cargo", "build", "--release", "-p", "spherebot-cli"], cwd=ROOT, check=True)
+    # The test command builds the whole workspace first; build here only when
+    # the binary is missing (building one package alone unifies other
+    # features and would rebuild half the dependency tree).
+    if not CLI.exists():
+        subprocess.run(["cargo", "build", "--release", "-p", "spherebot-cli"], cwd=ROOT, check=True)
     return str(CLI)
 
 
