@@ -3,6 +3,7 @@
 //! to malformed, duplicate, stale and foreign-session commands and to a
 //! stalling controller. Every test runs under a watchdog.
 
+use spherebot_tests::{free_port, watchdog};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
@@ -12,22 +13,6 @@ use spherebot_bus::{Client, ClientError, Clock, Command, ConnectOptions, ServeCo
 use spherebot_plant::{Inputs, Plant, Scenario, SolverSettings};
 
 static N: AtomicU32 = AtomicU32::new(0);
-
-/// Abort the whole test binary if a test hangs.
-fn watchdog(secs: u64, name: &'static str) -> std::sync::mpsc::Sender<()> {
-    let (tx, rx) = std::sync::mpsc::channel::<()>();
-    std::thread::spawn(move || {
-        if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(Duration::from_secs(secs)) {
-            eprintln!("watchdog: {name} still running after {secs} s, aborting");
-            std::process::abort();
-        }
-    });
-    tx
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
-}
 
 struct Served {
     ctl: ServeControl,

@@ -3,8 +3,9 @@
 //! restarted plant is noticed (new session, clear error). Needs the release
 //! binary: `cargo build --release -p spherebot-cli` (built here if missing).
 
+use spherebot_tests::{free_port, scratch, spherebot_bin as bin, watchdog};
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command as Proc, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
@@ -14,45 +15,6 @@ use spherebot_bus::{Client, ClientError, ConnectOptions, Transport, ZenohMode, Z
 use spherebot_plant::{Inputs, Scenario};
 
 static N: AtomicU32 = AtomicU32::new(0);
-
-fn watchdog(secs: u64, name: &'static str) -> std::sync::mpsc::Sender<()> {
-    let (tx, rx) = std::sync::mpsc::channel::<()>();
-    std::thread::spawn(move || {
-        if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(Duration::from_secs(secs)) {
-            eprintln!("watchdog: {name} still running after {secs} s, aborting");
-            std::process::abort();
-        }
-    });
-    tx
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace").to_path_buf()
-}
-
-fn bin() -> PathBuf {
-    let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target"));
-    let exe = target.join("release/spherebot");
-    if !exe.exists() {
-        let st = Proc::new(env!("CARGO"))
-            .args(["build", "--release", "-p", "spherebot-cli"])
-            .current_dir(root())
-            .status()
-            .expect("cargo build");
-        assert!(st.success(), "building spherebot failed");
-    }
-    exe
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("spherebot-bus-{}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("tmp");
-    d.join(name)
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
-}
 
 /// A child process killed on drop, with its stderr collected.
 struct Proc_ {
@@ -168,7 +130,7 @@ fn read_csv(p: &Path) -> Vec<Vec<f64>> {
 }
 
 fn simulate_csv() -> Vec<Vec<f64>> {
-    let out = tmp("simulate.csv");
+    let out = scratch("spherebot-bus", "simulate.csv");
     let st = Proc::new(bin())
         .args(["simulate", "--scenario", "paper-fig3", "-q", "--out"])
         .arg(&out)
@@ -180,7 +142,7 @@ fn simulate_csv() -> Vec<Vec<f64>> {
 
 fn drive_matches_simulate(zenoh: bool, controller_first: bool) {
     let b = bus(zenoh);
-    let out = tmp(&format!("drive-{}.csv", b.robot));
+    let out = scratch("spherebot-bus", &format!("drive-{}.csv", b.robot));
     let mut args: Vec<String> = vec!["drive".into()];
     args.extend(b.args.iter().cloned());
     args.extend(["--scenario", "paper-fig3", "-q", "--timeout", "30", "--out"].map(String::from));

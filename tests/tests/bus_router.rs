@@ -3,8 +3,8 @@
 //! missing). Everything on 127.0.0.1, multicast scouting off, each test under
 //! a watchdog.
 
+use spherebot_tests::{free_port, spherebot_bin as bin, watchdog};
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Proc, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
@@ -17,40 +17,6 @@ use spherebot_plant::{Inputs, Plant, Scenario, SolverSettings};
 use zenoh::Wait;
 
 static N: AtomicU32 = AtomicU32::new(0);
-
-/// Abort the whole test binary if a test hangs.
-fn watchdog(secs: u64, name: &'static str) -> std::sync::mpsc::Sender<()> {
-    let (tx, rx) = std::sync::mpsc::channel::<()>();
-    std::thread::spawn(move || {
-        if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(Duration::from_secs(secs)) {
-            eprintln!("watchdog: {name} still running after {secs} s, aborting");
-            std::process::abort();
-        }
-    });
-    tx
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace").to_path_buf()
-}
-
-fn bin() -> PathBuf {
-    let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target"));
-    let exe = target.join("release/spherebot");
-    if !exe.exists() {
-        let st = Proc::new(env!("CARGO"))
-            .args(["build", "--release", "-p", "spherebot-cli"])
-            .current_dir(root())
-            .status()
-            .expect("cargo build");
-        assert!(st.success(), "building spherebot failed");
-    }
-    exe
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
-}
 
 fn robot_name(what: &str) -> String {
     format!("router-{what}-{}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst))

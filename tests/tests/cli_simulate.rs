@@ -1,31 +1,18 @@
 //! `spherebot simulate`: the CSV it writes is the library's run to the last
 //! bit, the plot is a PNG, and bad input gets a clear message and exit 1.
 
+use spherebot_tests::{scratch, spherebot_bin as bin};
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
 use spherebot_plant::{Outputs, Scenario};
-
-fn bin() -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/release/spherebot");
-    if !p.exists() {
-        let st = Command::new(env!("CARGO"))
-            .args(["build", "--release", "-p", "spherebot-cli"])
-            .status()
-            .expect("cargo runs");
-        assert!(st.success(), "building spherebot failed");
-    }
-    p
-}
 
 fn run(args: &[&str]) -> Output {
     Command::new(bin()).args(args).output().expect("spherebot runs")
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("spherebot-cli-test-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    scratch("spherebot-cli-test", name)
 }
 
 #[test]
