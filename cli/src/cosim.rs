@@ -10,7 +10,7 @@ use std::ptr;
 
 use clap::Args;
 use fmi_sys::fmi2::*;
-use spherebot_plant::{InitialConditions, Inputs, Outputs, Params, Scenario, N_OUTPUTS};
+use spherebot_plant::{InitialConditions, Inputs, Outputs, Params, Scenario, Stepper, N_OUTPUTS};
 
 use crate::output;
 use crate::simulate::{Progress, ScenarioArgs};
@@ -190,32 +190,49 @@ fn run_fmu(
     call!(s, fmi2SetInteger(ivr.as_ptr(), 1, ival.as_ptr()))?;
     call!(s, fmi2EnterInitializationMode())?;
     let in_vr = [vr(&vrs, "tau_drive")?, vr(&vrs, "tau_steer")?];
-    let set_inputs = |i: Inputs| s.set_real(&in_vr, &[i.tau_drive, i.tau_steer]);
-    set_inputs(sc.inputs.at(0.0))?;
+    let i0 = sc.inputs.at(0.0);
+    s.set_real(&in_vr, &[i0.tau_drive, i0.tau_steer])?;
     call!(s, fmi2ExitInitializationMode())?;
     // Every public output: the FMU's outputs plus the inputs in force.
     let mut out_vr = Vec::with_capacity(N_OUTPUTS);
     for n in Outputs::names() {
         out_vr.push(vr(&vrs, n)?);
     }
-    let read = |s: &Slave| -> Result<Outputs, String> {
-        let mut v = [0.0; N_OUTPUTS];
-        call!(s, fmi2GetReal(out_vr.as_ptr(), out_vr.len(), v.as_mut_ptr()))?;
-        Ok(Outputs::from_array(&v))
-    };
-    rows.push((0.0, read(&s)?));
-    let mut warnings = 0;
-    let mut t = 0.0;
     let mut plan = sc.clone();
     plan.output_interval = step;
-    for (target, write) in plan.event_times() {
-        let inputs = sc.inputs.at(t);
+    let mut stepper = FmuStepper { s: &s, in_vr, out_vr, t: 0.0, warnings: 0 };
+    plan.drive(&mut stepper, |t, o| rows.push((t, *o)), |t| progress.set(t)).map_err(|e| e.error)?;
+    let warnings = stepper.warnings;
+    call!(s, fmi2Terminate())?;
+    Ok(warnings)
+}
+
+/// The FMU instance as a scenario stepper (communication points at the
+/// scenario's event times).
+struct FmuStepper<'a> {
+    s: &'a Slave,
+    in_vr: [u32; 2],
+    out_vr: Vec<u32>,
+    t: f64,
+    warnings: u64,
+}
+
+impl Stepper for FmuStepper<'_> {
+    type Error = String;
+
+    fn set_inputs(&mut self, i: Inputs) -> Result<(), String> {
+        self.s.set_real(&self.in_vr, &[i.tau_drive, i.tau_steer]).map(|_| ())
+    }
+
+    /// The inputs are already in force: `drive` sets them at t = 0 and at every switch.
+    fn step(&mut self, dt: f64, _inputs: Inputs) -> Result<(), String> {
+        let (s, t) = (self.s, self.t);
         let f = s.lib.fmi2DoStep.as_ref().map_err(|e| format!("fmi2DoStep: {e}"))?;
         // SAFETY: live component; scalar arguments only.
-        let st = unsafe { f(s.c, t, target - t, 1) };
+        let st = unsafe { f(s.c, t, dt, 1) };
         match st {
             0 => {}
-            1 => warnings += 1,
+            1 => self.warnings += 1,
             2 => {
                 let mut last = f64::NAN;
                 let mut term: fmi2Boolean = 0;
@@ -229,18 +246,16 @@ fn run_fmu(
             }
             _ => return Err(format!("fmi2DoStep from t = {t} s returned {}", status_name(st))),
         }
-        t = target;
-        let next = sc.inputs.at(t);
-        if next != inputs {
-            set_inputs(next)?;
-        }
-        if write {
-            rows.push((t, read(&s)?));
-        }
-        progress.set(t);
+        self.t = t + dt;
+        Ok(())
     }
-    call!(s, fmi2Terminate())?;
-    Ok(warnings)
+
+    fn outputs(&mut self) -> Result<Outputs, String> {
+        let mut v = [0.0; N_OUTPUTS];
+        let s = self.s;
+        call!(s, fmi2GetReal(self.out_vr.as_ptr(), self.out_vr.len(), v.as_mut_ptr()))?;
+        Ok(Outputs::from_array(&v))
+    }
 }
 
 /// `file:///abs/path` for a directory, percent-encoding what a URI needs.

@@ -4,8 +4,10 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
-use spherebot_bus::{Client, Clock, ConnectOptions, ServeControl, ServeOptions, Transport, ZenohMode, ZenohOptions};
-use spherebot_plant::Outputs;
+use spherebot_bus::{
+    Client, ClientError, Clock, ConnectOptions, ServeControl, ServeOptions, Transport, ZenohMode, ZenohOptions,
+};
+use spherebot_plant::{Inputs, Outputs, Stepper};
 
 use crate::output;
 use crate::simulate::{Progress, ScenarioArgs};
@@ -141,33 +143,12 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
     let mut rows: Vec<(f64, Outputs)> = Vec::new();
     let out = &a.output;
     let mut progress = Progress::new(sc.duration, out.quiet);
-    let mut warnings = 0u64;
-    let result = (|| -> Result<(), spherebot_bus::ClientError> {
-        // As Scenario::run: outputs at t = 0 with the first inputs, then each event time.
-        let s = client.set_inputs(sc.inputs.at(0.0))?;
-        rows.push((0.0, s.outputs()));
-        let mut t = 0.0;
-        for (target, write) in sc.event_times() {
-            let inputs = sc.inputs.at(t);
-            let mut s = client.step(target - t, inputs)?;
-            if s.status == spherebot_bus::Status::WarningContact as u16 {
-                warnings += 1;
-            }
-            t = target;
-            let next = sc.inputs.at(t);
-            if next != inputs {
-                s = client.set_inputs(next)?;
-            }
-            if write {
-                rows.push((t, s.outputs()));
-            }
-            progress.set(t);
-        }
-        Ok(())
-    })();
+    let mut stepper = BusStepper { client: &mut client, last: Outputs::default(), warnings: 0 };
+    let result = sc.drive(&mut stepper, |t, o| rows.push((t, *o)), |t| progress.set(t));
+    let warnings = stepper.warnings;
     progress.finish();
     out.write(&format!("{} over {:?}", sc.name, a.bus.transport), &rows)?;
-    result.map_err(|e| format!("{e}{}", out.saved_note()))?;
+    result.map_err(|e| format!("step from t = {} s failed: {}{}", e.time, e.error, out.saved_note()))?;
     if !out.quiet {
         eprintln!(
             "{}: {} rows over {:?} (robot {}, session {:016x}) in {:.3} s wall, {} contact warnings",
@@ -182,4 +163,33 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
     }
     out.report();
     Ok(())
+}
+
+/// A served plant as a scenario stepper: the outputs come with every reply.
+struct BusStepper<'a> {
+    client: &'a mut Client,
+    last: Outputs,
+    warnings: u64,
+}
+
+impl Stepper for BusStepper<'_> {
+    type Error = ClientError;
+
+    fn set_inputs(&mut self, inputs: Inputs) -> Result<(), ClientError> {
+        self.last = self.client.set_inputs(inputs)?.outputs();
+        Ok(())
+    }
+
+    fn step(&mut self, dt: f64, inputs: Inputs) -> Result<(), ClientError> {
+        let s = self.client.step(dt, inputs)?;
+        if s.status == spherebot_bus::Status::WarningContact as u16 {
+            self.warnings += 1;
+        }
+        self.last = s.outputs();
+        Ok(())
+    }
+
+    fn outputs(&mut self) -> Result<Outputs, ClientError> {
+        Ok(self.last)
+    }
 }

@@ -14,6 +14,6 @@ pub use dynamics::Model;
 pub use error::{BuildError, ParamError, SolverError, StepError};
 pub use params::Params;
 pub use plant::{Plant, Snapshot, SnapshotError, StepReport};
-pub use scenario::{InputRow, InputSchedule, RunError, RunSummary, Scenario, ScenarioError};
+pub use scenario::{DriveError, InputRow, InputSchedule, RunError, RunSummary, Scenario, ScenarioError, Stepper};
 pub use solver::{Integrator, SolverMemory, SolverSettings};
 pub use state::{ContactViolation, InitialConditions, Inputs, Outputs, State, N_OUTPUTS, N_STATES};

@@ -275,42 +275,104 @@ impl Scenario {
         out
     }
 
-    /// Run the scenario. `row` gets (t, outputs) at t = 0 and every output
-    /// time; at a switch time the outputs show the input applied from then
-    /// on. `progress` gets the simulated time after each step.
-    pub fn run(
+    /// Step anything that can be stepped (the plant here, the FMU, a plant
+    /// on a bus) through this scenario: outputs at t = 0 with the first
+    /// inputs, then a step to every event time with the inputs held, so that
+    /// steps end exactly at output and switch times; at a switch time the
+    /// new inputs are put in force before the row is taken, so the row
+    /// shows the state there and the input applied from then on. `progress`
+    /// gets the time after each step. Returns the time reached.
+    pub fn drive<S: Stepper>(
         &self,
+        stepper: &mut S,
         mut row: impl FnMut(f64, &Outputs),
         mut progress: impl FnMut(f64),
-    ) -> Result<RunSummary, RunError> {
-        let mut plant = self.plant().map_err(|e| RunError::Build(e.into()))?;
-        let mut summary = RunSummary::default();
-        plant.set_inputs(self.inputs.at(0.0)).map_err(|e| RunError::Step { time: 0.0, error: e })?;
-        row(0.0, &plant.outputs());
-        summary.rows += 1;
+    ) -> Result<f64, DriveError<S::Error>> {
+        let at = |time: f64| move |error| DriveError { time, error };
+        stepper.set_inputs(self.inputs.at(0.0)).map_err(at(0.0))?;
+        row(0.0, &stepper.outputs().map_err(at(0.0))?);
         let mut t = 0.0;
         for (target, write) in self.event_times() {
             let inputs = self.inputs.at(t);
-            let rep = plant.step(target - t, inputs).map_err(|e| RunError::Step { time: t, error: e })?;
-            summary.internal_steps += rep.internal_steps;
-            if let Some(c) = rep.contact {
-                summary.contact_warnings += 1;
-                summary.first_contact_warning.get_or_insert(c);
-            }
+            stepper.step(target - t, inputs).map_err(at(t))?;
             t = target;
-            // From here on the next row's inputs apply; outputs show them.
             let next = self.inputs.at(t);
             if next != inputs {
-                plant.set_inputs(next).map_err(|e| RunError::Step { time: t, error: e })?;
+                stepper.set_inputs(next).map_err(at(t))?;
             }
             if write {
-                row(t, &plant.outputs());
-                summary.rows += 1;
+                row(t, &stepper.outputs().map_err(at(t))?);
             }
             progress(t);
         }
-        summary.final_time = t;
-        Ok(summary)
+        Ok(t)
+    }
+
+    /// Run the scenario with the plant library. `row` gets (t, outputs) at
+    /// t = 0 and every output time (see [`Scenario::drive`]).
+    pub fn run(&self, mut row: impl FnMut(f64, &Outputs), progress: impl FnMut(f64)) -> Result<RunSummary, RunError> {
+        let plant = self.plant().map_err(|e| RunError::Build(e.into()))?;
+        let mut stepper = PlantStepper { plant, summary: RunSummary::default() };
+        let mut rows = 0;
+        let end = self
+            .drive(
+                &mut stepper,
+                |t, o| {
+                    rows += 1;
+                    row(t, o)
+                },
+                progress,
+            )
+            .map_err(|e| RunError::Step { time: e.time, error: e.error })?;
+        Ok(RunSummary { rows, final_time: end, ..stepper.summary })
+    }
+}
+
+/// What [`Scenario::drive`] steps: the plant itself, an FMU, a plant on a bus.
+pub trait Stepper {
+    /// Why a call failed.
+    type Error;
+    /// Put these inputs in force without stepping (the outputs show them).
+    fn set_inputs(&mut self, inputs: Inputs) -> Result<(), Self::Error>;
+    /// Advance exactly `dt` with `inputs` held.
+    fn step(&mut self, dt: f64, inputs: Inputs) -> Result<(), Self::Error>;
+    /// Every public output now.
+    fn outputs(&mut self) -> Result<Outputs, Self::Error>;
+}
+
+/// A [`Scenario::drive`] call failed at `time`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DriveError<E> {
+    /// Time of the last good state (the start of the failed step), s.
+    pub time: f64,
+    /// The stepper's error.
+    pub error: E,
+}
+
+struct PlantStepper {
+    plant: Plant,
+    summary: RunSummary,
+}
+
+impl Stepper for PlantStepper {
+    type Error = StepError;
+
+    fn set_inputs(&mut self, inputs: Inputs) -> Result<(), StepError> {
+        self.plant.set_inputs(inputs)
+    }
+
+    fn step(&mut self, dt: f64, inputs: Inputs) -> Result<(), StepError> {
+        let rep = self.plant.step(dt, inputs)?;
+        self.summary.internal_steps += rep.internal_steps;
+        if let Some(c) = rep.contact {
+            self.summary.contact_warnings += 1;
+            self.summary.first_contact_warning.get_or_insert(c);
+        }
+        Ok(())
+    }
+
+    fn outputs(&mut self) -> Result<Outputs, StepError> {
+        Ok(self.plant.outputs())
     }
 }
 
