@@ -2,6 +2,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod chartfree;
 pub mod dynamics;
 pub mod error;
 pub mod params;
