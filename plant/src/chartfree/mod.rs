@@ -20,3 +20,52 @@ pub mod ode;
 pub use euler::{EulerTracker, TrackerBytesError};
 pub use model::{ChartFreeOutputs, NonFiniteState, QuatModel, N_QSTATES};
 pub use ode::{Dense, Dopri5, Dopri5Memory, OdeError, OdeSystem};
+pub use euler::StepTrack;
+
+use crate::state::Inputs;
+use model::{QState, IQ};
+
+/// The robot with its inputs held (zero-order hold) as an [`OdeSystem`] of
+/// the 13 states. After each accepted step the quaternion is renormalised
+/// (and the FSAL derivative's quaternion part scaled alike), unless
+/// `renormalise` is false; see [`ode`] for why this leaves the trajectory
+/// unchanged beyond rounding.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldInputs {
+    /// The model.
+    pub model: QuatModel,
+    /// The inputs in force.
+    pub inputs: Inputs,
+    /// Renormalise the quaternion after each accepted step (default use: true).
+    pub renormalise: bool,
+}
+
+impl HeldInputs {
+    /// The model with these inputs held, renormalising.
+    pub fn new(model: QuatModel, inputs: Inputs) -> Self {
+        HeldInputs { model, inputs, renormalise: true }
+    }
+}
+
+impl OdeSystem<N_QSTATES> for HeldInputs {
+    type Error = NonFiniteState;
+
+    #[inline]
+    fn rhs(&self, y: &QState) -> Result<QState, NonFiniteState> {
+        self.model.derivative(y, self.inputs)
+    }
+
+    fn project(&self, y: &mut QState, dy: &mut QState) {
+        if !self.renormalise {
+            return;
+        }
+        let n = (y[IQ] * y[IQ] + y[IQ + 1] * y[IQ + 1] + y[IQ + 2] * y[IQ + 2] + y[IQ + 3] * y[IQ + 3]).sqrt();
+        if n.is_finite() && n > 0.0 {
+            let s = 1.0 / n;
+            for i in IQ..IQ + 4 {
+                y[i] *= s;
+                dy[i] *= s;
+            }
+        }
+    }
+}
