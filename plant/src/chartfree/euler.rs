@@ -52,7 +52,8 @@ const TAU: f64 = std::f64::consts::TAU;
 /// What tracking one step found.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepTrack {
-    /// Smallest |m_h| found on the step (sampled unless a pass was searched).
+    /// Smallest |m_h| found on the step: searched where a pass is possible,
+    /// else the smallest of the step's ends and middle.
     pub min_mh: f64,
     /// Where it was, s.
     pub t_min: f64,
@@ -353,19 +354,30 @@ impl EulerTracker {
     pub fn advance(&mut self, t0: f64, t1: f64, mut orientation: impl FnMut(f64) -> [f64; 4]) -> StepTrack {
         let mut evals = 0u32;
         let q0 = orientation(t0);
-        evals += 1;
-        let (t_min, min_mh) = Self::pass_search(&mut orientation, t0, t1, &mut evals);
+        let q1 = orientation(t1);
+        let qm = orientation(0.5 * (t0 + t1));
+        evals += 3;
+        let (a0, am, a1) = (axle(q0), axle(qm), axle(q1));
+        let dist = |a: &Axle, b: &Axle| {
+            let d = [a.m[0] - b.m[0], a.m[1] - b.m[1], a.m[2] - b.m[2]];
+            (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+        };
+        // |m_h| is 1-Lipschitz in m: far from the pole compared with the axle's
+        // motion over the step, no pass is possible and no search is needed.
+        let low = a0.mh.min(am.mh).min(a1.mh);
+        let (t_min, min_mh) = if low > 2.0 * (dist(&a0, &am) + dist(&am, &a1)) + 1e-3 {
+            let t = if low == a0.mh { t0 } else if low == am.mh { 0.5 * (t0 + t1) } else { t1 };
+            (t, low)
+        } else {
+            Self::pass_search(&mut orientation, t0, t1, &mut evals)
+        };
         let exact = min_mh < EXACT_PASS;
         if exact && t_min > t0 && t_min < t1 {
             let qs = orientation(t_min);
             evals += 1;
             self.walk(t0, q0, t_min, qs, &mut orientation, 0, &mut evals);
-            let q1 = orientation(t1);
-            evals += 1;
             self.walk(t_min, qs, t1, q1, &mut orientation, 0, &mut evals);
         } else {
-            let q1 = orientation(t1);
-            evals += 1;
             self.walk(t0, q0, t1, q1, &mut orientation, 0, &mut evals);
         }
         StepTrack { min_mh, t_min, exact_pass: exact, evaluations: evals }
