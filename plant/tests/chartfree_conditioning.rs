@@ -12,6 +12,8 @@
 //! (u̇, v̇, φ̇, α̇, β̇) is printed beside it: its condition number grows like
 //! 1/cos²(lean).
 
+#![allow(clippy::needless_range_loop)] // index loops over small fixed arrays read as the formulas
+
 mod common;
 
 use std::f64::consts::FRAC_PI_2;
@@ -83,12 +85,15 @@ fn the_reduced_mass_matrix_is_well_conditioned_everywhere() {
 
     // Today's chart near the pole, for comparison.
     let old = Model::new(p);
-    for c in [1e-1, 1e-2, 1e-3, 1e-4] {
-        let lean = (c as f64).acos();
+    for c in [1e-1f64, 1e-2, 1e-3, 1e-4] {
+        let lean = c.acos();
         let y = [0.0, 0.0, lean, 0.3, 0.2, 0.4, -0.3, 0.0, 0.0, 0.0, 0.0, 0.0];
         let (m, _) = old.mass_and_forces(&old.kinematics(&y), Inputs::default());
         let k = cond(&m);
-        println!("  Euler-angle chart at cos(lean) = {c:.0e}: condition number {k:.3e} (cos^2 * cond = {:.3})", k * c * c);
+        println!(
+            "  Euler-angle chart at cos(lean) = {c:.0e}: condition number {k:.3e} (cos^2 * cond = {:.3})",
+            k * c * c
+        );
     }
 }
 
@@ -102,7 +107,12 @@ fn the_bounds_hold_for_random_parameters() {
         let y = config(&mut rng, k % 3 == 0);
         let m = model.mass_matrix(&y);
         let e = m.symmetric_eigen().eigenvalues;
-        assert!(e.min() >= model.lambda_min_bound() * (1.0 - 1e-12), "lambda_min {} < bound {}", e.min(), model.lambda_min_bound());
+        assert!(
+            e.min() >= model.lambda_min_bound() * (1.0 - 1e-12),
+            "lambda_min {} < bound {}",
+            e.min(),
+            model.lambda_min_bound()
+        );
         assert!(m.trace() <= model.trace_bound() * (1.0 + 1e-12));
         worst_ratio = worst_ratio.max(cond(&m) / (model.trace_bound() / model.lambda_min_bound()));
     }

@@ -5,6 +5,8 @@
 //! heading swinging by about π; the history is serializable; the dense
 //! output and the Hermite interpolant have their orders.
 
+#![allow(clippy::needless_range_loop)] // index loops over small fixed arrays read as the formulas
+
 mod chartfree_common;
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
@@ -103,7 +105,10 @@ fn exact_pass_runs_the_lean_through_the_pole_with_heading_and_spin_held() {
         }
         println!("steer from rest 10 s: lean passes -k pi/2 at {crossings:?}; {} exact-pass steps", r.exact_passes);
         let ks: Vec<i32> = crossings.iter().map(|c| c.0).collect();
-        assert!(ks.len() >= 4 && ks.windows(2).all(|w| w[1] == w[0] + 1), "the lean turns -pi/2, -pi, -3pi/2, -2pi in turn: {ks:?}");
+        assert!(
+            ks.len() >= 4 && ks.windows(2).all(|w| w[1] == w[0] + 1),
+            "the lean turns -pi/2, -pi, -3pi/2, -2pi in turn: {ks:?}"
+        );
     }
     // The two integrators agree on the lean (RK4 1 ms vs dopri5 1e-10).
     let e = a.rows.iter().zip(&b.rows).map(|(x, y)| (x.angles[1] - y.angles[1]).abs()).fold(0.0, f64::max);
@@ -118,17 +123,40 @@ fn near_pass_follows_the_euler_coordinate_solution() {
     // 2 s from the reversed state: the pass is at t = 1 s.
     let p = Params::default();
     let lean0 = FRAC_PI_2 - 1e-3;
-    let tp = InitialConditions { lean0, spin0: 0.3, swing0: 0.2, tilt0: 0.4, heading_rate0: 1.0 / lean0.cos(), spin_rate0: 2.0 - lean0.tan(), swing_rate0: 0.5 - lean0.tan(), ..Default::default() };
+    let tp = InitialConditions {
+        lean0,
+        spin0: 0.3,
+        swing0: 0.2,
+        tilt0: 0.4,
+        heading_rate0: 1.0 / lean0.cos(),
+        spin_rate0: 2.0 - lean0.tan(),
+        swing_rate0: 0.5 - lean0.tan(),
+        ..Default::default()
+    };
     let mut old = Plant::new(p, tp, SolverSettings::dopri5(1e-12, 1e-12)).unwrap();
     for _ in 0..100 {
         old.step(0.01, Inputs::default()).unwrap();
     }
     let s = *old.state();
-    let rev = State { lean_rate: -s.lean_rate, spin_rate: -s.spin_rate, heading_rate: -s.heading_rate, swing_rate: -s.swing_rate, tilt_rate: -s.tilt_rate, ..s };
+    let rev = State {
+        lean_rate: -s.lean_rate,
+        spin_rate: -s.spin_rate,
+        heading_rate: -s.heading_rate,
+        swing_rate: -s.swing_rate,
+        tilt_rate: -s.tilt_rate,
+        ..s
+    };
     let mut old = Plant::new(p, InitialConditions::from_state(&rev), SolverSettings::dopri5(1e-12, 1e-12)).unwrap();
     let y0 = from_chart(&rev.to_array());
     let tr = EulerTracker::new(rev.heading, rev.lean, rev.spin);
-    let r = run(&held(QuatModel::new(p), Inputs::default()), &Method::Dopri5(Dopri5::with_tolerances(1e-12, 1e-12)), y0, tr, 2.0, 0.01);
+    let r = run(
+        &held(QuatModel::new(p), Inputs::default()),
+        &Method::Dopri5(Dopri5::with_tolerances(1e-12, 1e-12)),
+        y0,
+        tr,
+        2.0,
+        0.01,
+    );
     let mut worst: f64 = 0.0;
     let mut worst_free: f64 = 0.0;
     for (k, row) in r.rows.iter().enumerate() {
@@ -297,7 +325,11 @@ fn dense_outputs_have_their_orders() {
     };
     let (d1, d2) = (err(true, 0.04), err(true, 0.02));
     let (h1, h2) = (err(false, 0.04), err(false, 0.02));
-    println!("dense output error ratio for h -> h/2: dopri5 {:.1} (order 4: 32), Hermite after RK4 {:.1} (order 3: 16)", d1 / d2, h1 / h2);
+    println!(
+        "dense output error ratio for h -> h/2: dopri5 {:.1} (order 4: 32), Hermite after RK4 {:.1} (order 3: 16)",
+        d1 / d2,
+        h1 / h2
+    );
     assert!(d1 / d2 > 26.0 && d1 / d2 < 40.0);
     assert!(h1 / h2 > 13.0 && h1 / h2 < 20.0);
     let _ = Dopri5::default();

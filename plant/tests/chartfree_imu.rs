@@ -3,6 +3,8 @@
 //! (built here independently, by rotating the basis vectors with q ⊗ v ⊗ q*),
 //! the accelerometer (`imu_a*`) against the shell centre's velocity (vx, vy, 0).
 
+#![allow(clippy::needless_range_loop)] // index loops over small fixed arrays read as the formulas
+
 mod chartfree_common;
 
 use chartfree_common::quat;
@@ -114,7 +116,15 @@ fn imu_at_rest_reads_gravity_and_no_rotation() {
     assert_eq!([o.imu_wx, o.imu_wy, o.imu_wz], [0.0; 3]);
     assert!((o.imu_ax).abs() < 1e-15 && (o.imu_ay).abs() < 1e-15 && (o.imu_az - 9.81).abs() < 1e-14, "{o:?}");
     // The gyro formula of MODEL.md: Ry(drive_angle)·ω_S(shell axes) − drive_rate·e_y.
-    let ic = InitialConditions { lean0: 0.5, spin0: 1.1, swing0: -0.4, spin_rate0: 2.0, swing_rate0: 0.5, heading_rate0: 0.3, ..Default::default() };
+    let ic = InitialConditions {
+        lean0: 0.5,
+        spin0: 1.1,
+        swing0: -0.4,
+        spin_rate0: 2.0,
+        swing_rate0: 0.5,
+        heading_rate0: 0.3,
+        ..Default::default()
+    };
     let y = from_initial(&ic);
     let o = model.outputs(&y, Inputs::default()).unwrap();
     let g = gimbal(&y);
@@ -128,5 +138,9 @@ fn imu_at_rest_reads_gravity_and_no_rotation() {
     let (sa, ca) = ic.swing0.sin_cos();
     let b = [ic.lean_rate0, ic.heading_rate0 * su + ic.swing_rate0, ic.heading_rate0 * cu];
     let expect = [ca * b[0] - sa * b[2], b[1], sa * b[0] + ca * b[2]];
-    assert!((expect[0] - o.imu_wx).abs() < 1e-14 && (expect[1] - o.imu_wy).abs() < 1e-14 && (expect[2] - o.imu_wz).abs() < 1e-14);
+    assert!(
+        (expect[0] - o.imu_wx).abs() < 1e-14
+            && (expect[1] - o.imu_wy).abs() < 1e-14
+            && (expect[2] - o.imu_wz).abs() < 1e-14
+    );
 }

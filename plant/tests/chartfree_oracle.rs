@@ -5,6 +5,8 @@
 //! world axes, d = v − α) and the chart accelerations to the derivative of
 //! the new speeds exactly (ω̇ = R_B(ω̇_B + ω_B-frame × ω_B)).
 
+#![allow(clippy::needless_range_loop)] // index loops over small fixed arrays read as the formulas
+
 mod common;
 
 use common::{norm, random_params, Rng};
@@ -38,7 +40,8 @@ fn accelerations_match_the_euler_angle_oracle() {
     let mut rng = Rng::new(0xC4A2_7F00_0001);
     let pi = std::f64::consts::PI;
     let n = 3000;
-    let (mut worst_acc, mut worst_xy, mut worst_e, mut worst_f, mut worst_p, mut worst_q) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut worst_acc, mut worst_xy, mut worst_e, mut worst_f, mut worst_p, mut worst_q) =
+        (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for case in 0..n {
         let p = if case % 10 == 0 { Params::default() } else { random_params(&mut rng) };
         // Both branches of the chart: |u| < 1.3 and u beyond π/2.

@@ -4,6 +4,8 @@
 //! rounding. Runs pass exactly through the axle vertical (lean0 = π/2) and
 //! within 1e-6 of it; steering from rest runs 20 s through the pole.
 
+#![allow(clippy::needless_range_loop)] // index loops over small fixed arrays read as the formulas
+
 mod chartfree_common;
 mod common;
 
@@ -58,9 +60,8 @@ fn invariants(model: &QuatModel, inp: Inputs, r: &Run, work_of: impl Fn(usize) -
 fn coast_exactly_through_the_pole_conserves_energy() {
     let model = QuatModel::new(Params::default());
     let inp = Inputs::default();
-    for (k, (lr, hr, sr, wr, tr)) in [(0.8, 0.0, 1.5, -0.5, 0.3), (-1.2, 2.0, -0.7, 0.4, -1.0), (0.0, 0.0, 0.0, 0.0, 0.0)]
-        .into_iter()
-        .enumerate()
+    for (k, (lr, hr, sr, wr, tr)) in
+        [(0.8, 0.0, 1.5, -0.5, 0.3), (-1.2, 2.0, -0.7, 0.4, -1.0), (0.0, 0.0, 0.0, 0.0, 0.0)].into_iter().enumerate()
     {
         let ic = InitialConditions {
             lean0: FRAC_PI_2,
@@ -224,7 +225,16 @@ fn steering_from_rest_runs_20_s_through_the_pole() {
             "steer from rest, tau_steer = {tau}: 20 s in {} steps ({} accepted, {} rejected), {} exact passes, \
              lean reaches -pi/2 at t = {:?} s and {:.4} rad at its lowest; max |heading|, |spin| {:.1e}; \
              energy balance {:.3e}, |q| - 1 {:.3e}, rolling {:.3e}",
-            r.steps, r.accepted, r.rejected, r.exact_passes, first_pole, lean_min, max_hs, inv.energy, inv.norm, inv.rolling
+            r.steps,
+            r.accepted,
+            r.rejected,
+            r.exact_passes,
+            first_pole,
+            lean_min,
+            max_hs,
+            inv.energy,
+            inv.norm,
+            inv.rolling
         );
         assert!(first_pole.is_some(), "the axle reaches vertical");
         assert!(r.exact_passes >= 1);
@@ -250,7 +260,8 @@ fn renormalising_does_not_alter_the_trajectory() {
         for (ra, rb) in a.rows.iter().zip(&b.rows) {
             let (na, nb) = (qnorm(&ra.y), qnorm(&rb.y));
             for i in 0..13 {
-                let (va, vb) = if (IQ..IQ + 4).contains(&i) { (ra.y[i] / na, rb.y[i] / nb) } else { (ra.y[i], rb.y[i]) };
+                let (va, vb) =
+                    if (IQ..IQ + 4).contains(&i) { (ra.y[i] / na, rb.y[i] / nb) } else { (ra.y[i], rb.y[i]) };
                 worst = worst.max((va - vb).abs() / (1.0 + va.abs()));
             }
         }

@@ -231,6 +231,7 @@ impl EulerTracker {
     }
 
     /// Move the tracker from `ta` (where it is) to `tb` on the interpolant.
+    #[allow(clippy::too_many_arguments)] // one recursive helper: the piece's ends and the shared counters
     fn walk(
         &mut self,
         ta: f64,
@@ -366,7 +367,13 @@ impl EulerTracker {
         // motion over the step, no pass is possible and no search is needed.
         let low = a0.mh.min(am.mh).min(a1.mh);
         let (t_min, min_mh) = if low > 2.0 * (dist(&a0, &am) + dist(&am, &a1)) + 1e-3 {
-            let t = if low == a0.mh { t0 } else if low == am.mh { 0.5 * (t0 + t1) } else { t1 };
+            let t = if low == a0.mh {
+                t0
+            } else if low == am.mh {
+                0.5 * (t0 + t1)
+            } else {
+                t1
+            };
             (t, low)
         } else {
             Self::pass_search(&mut orientation, t0, t1, &mut evals)
@@ -414,7 +421,13 @@ impl EulerTracker {
         if flags & !3 != 0 {
             return Err(TrackerBytesError::Flags(flags));
         }
-        let t = EulerTracker { inverted: flags & 1 != 0, pending: flags & 2 != 0, heading: f(12), lean: f(20), spin: f(28) };
+        let t = EulerTracker {
+            inverted: flags & 1 != 0,
+            pending: flags & 2 != 0,
+            heading: f(12),
+            lean: f(20),
+            spin: f(28),
+        };
         if !(t.heading.is_finite() && t.lean.is_finite() && t.spin.is_finite()) {
             return Err(TrackerBytesError::NonFinite);
         }

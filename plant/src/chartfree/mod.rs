@@ -17,10 +17,10 @@ pub mod euler;
 pub mod model;
 pub mod ode;
 
+pub use euler::StepTrack;
 pub use euler::{EulerTracker, TrackerBytesError};
 pub use model::{ChartFreeOutputs, NonFiniteState, QuatModel, N_QSTATES};
 pub use ode::{Dense, Dopri5, Dopri5Memory, OdeError, OdeSystem};
-pub use euler::StepTrack;
 
 use crate::state::Inputs;
 use model::{QState, IQ};

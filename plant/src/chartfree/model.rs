@@ -518,7 +518,11 @@ impl QuatModel {
 
     /// The state derivative and every chart-free output together (the
     /// contact force and the accelerometer depend on the inputs).
-    pub fn derivative_and_outputs(&self, y: &QState, inp: Inputs) -> Result<(QState, ChartFreeOutputs), NonFiniteState> {
+    pub fn derivative_and_outputs(
+        &self,
+        y: &QState,
+        inp: Inputs,
+    ) -> Result<(QState, ChartFreeOutputs), NonFiniteState> {
         let p = &self.p;
         let fr = self.frame(y);
         let (xi, b) = self.solve_frame(&fr, inp)?;

@@ -48,14 +48,7 @@ pub fn omega(y: &QState) -> [f64; 3] {
 }
 
 /// Run from (y0, tracker) for `t_end` seconds, recording every `dt_out`.
-pub fn run(
-    sys: &HeldInputs,
-    method: &Method,
-    y0: QState,
-    tracker: EulerTracker,
-    t_end: f64,
-    dt_out: f64,
-) -> Run {
+pub fn run(sys: &HeldInputs, method: &Method, y0: QState, tracker: EulerTracker, t_end: f64, dt_out: f64) -> Run {
     let mut y = y0;
     let mut tr = tracker;
     let mut mem = Dopri5Memory::default();
