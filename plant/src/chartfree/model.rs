@@ -34,7 +34,7 @@
 //! * centre C (shell + gimbal masses): v_C = ω̃ × (R·z); bias 0.
 //! * shell: angular velocity ω̃; bias 0; no gyroscopic term (isotropic).
 //! * gimbal (own axes): ω_G = ω̃ − ḋ·e_y; bias b_G = ḋ·e_y × ω_G (from
-//!   d/dt R_Gᵀ = −[ω_G]× R_Gᵀ).
+//!   d/dt R_Gᵀ = −(ω_G×) R_Gᵀ).
 //! * pendulum, angular (own axes): ω_P = Rx(β)ᵀ(ω_G + β̇·e_x); bias
 //!   Rx(β)ᵀ(b_G + β̇·ω_G × e_x).
 //! * pendulum centre of mass (gimbal axes): with r = Rx(β)·(0, 0, −l) and
