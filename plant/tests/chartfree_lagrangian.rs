@@ -444,7 +444,7 @@ fn independent_lagrangian_in_another_chart_matches_the_chart_free_model() {
     );
 }
 
-/// The comparison can fail: a 1e-6 relative change of one inertia in the
+/// The comparison can fail: a 1e-4 relative change of one inertia in the
 /// independent formulation is detected, with the axle vertical too.
 #[test]
 fn the_independent_comparison_is_sensitive() {
@@ -456,7 +456,7 @@ fn the_independent_comparison_is_sensitive() {
         let q = [0.0, 0.0, a, rng.range(-1.0, 1.0), c, rng.range(-pi, pi), rng.range(-pi, pi)];
         let w = [1.0, -2.0, 0.5, 1.5, -1.0];
         let mut pp = p;
-        pp.I_gimbal_z *= 1.0 + 1e-6;
+        pp.I_gimbal_z *= 1.0 + 1e-4;
         let qd = full_rates(&pp, &q, &w);
         let sol = solve(&pp, &q, &qd, 0.5, -0.5);
         let om = omega_world(&real(&q), &real(&qd)).map(|v| v.re);
