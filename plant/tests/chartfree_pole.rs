@@ -288,3 +288,39 @@ fn renormalising_does_not_alter_the_trajectory() {
         assert!(drift > 1e-13, "without renormalising the norm drifts (so the comparison means something)");
     }
 }
+
+/// Bad states give clear errors and leave the state untouched: a zero
+/// quaternion, a NaN, an overflowing speed.
+#[test]
+fn failures_are_errors_and_keep_the_state() {
+    use spherebot_plant::chartfree::OdeError;
+    let model = QuatModel::new(Params::default());
+    let sys = HeldInputs::new(model, Inputs::new(1.0, 0.0));
+    let (good, _) = start(&InitialConditions::default());
+    let mut zero_q = good;
+    zero_q[IQ] = 0.0;
+    let mut nan = good;
+    nan[IB] = f64::NAN;
+    let mut huge = good;
+    huge[IW] = 1e200;
+    for bad in [zero_q, nan, huge] {
+        assert_eq!(model.derivative(&bad, Inputs::default()), Err(NonFiniteState));
+        let mut y = bad;
+        let mut mem = Dopri5Memory::default();
+        let e = Dopri5::default().integrate(&sys, &mut mem, 0.0, 0.01, &mut y, |_| {}).unwrap_err();
+        assert!(matches!(e, OdeError::Rhs { time, .. } if time == 0.0), "{e}");
+        assert!(e.to_string().contains("t = 0 s"), "{e}");
+        assert!(std::error::Error::source(&e).is_some());
+        assert_eq!(y.map(f64::to_bits), bad.map(f64::to_bits), "the state is kept");
+        assert_eq!(mem, Dopri5Memory::default());
+        let e = spherebot_plant::chartfree::ode::rk4(&sys, 1e-3, 0.0, 0.01, &mut y, |_| {}).unwrap_err();
+        assert!(matches!(e, OdeError::Rhs { .. }));
+    }
+    // A tolerance that cannot be met within the smallest step.
+    let mut y = good;
+    let mut mem = Dopri5Memory::default();
+    let s = Dopri5 { rtol: 1e-14, atol: 1e-300, h_max: 0.05, h_min: 1e-3, max_steps: 1000 };
+    let e = s.integrate(&sys, &mut mem, 0.0, 1.0, &mut y, |_| {}).unwrap_err();
+    assert!(matches!(e, OdeError::ToleranceNotMet { .. }), "{e}");
+    assert_eq!(y, good);
+}
