@@ -324,3 +324,49 @@ fn failures_are_errors_and_keep_the_state() {
     assert!(matches!(e, OdeError::ToleranceNotMet { .. }), "{e}");
     assert_eq!(y, good);
 }
+
+/// The defaults (dopri5, rtol = atol = 1e-10) keep paper-fig3 and
+/// steer-from-rest within 1e-6 of a far tighter run (rtol = atol = 1e-13),
+/// compared on the chart-free state (and on the Euler angles for fig3,
+/// which stays far from the pole).
+#[test]
+fn the_defaults_are_accurate_against_a_far_tighter_run() {
+    let model = QuatModel::new(Params::default());
+    for (name, ic, inp) in [
+        (
+            "paper-fig3",
+            InitialConditions { lean0: std::f64::consts::FRAC_PI_4, ..Default::default() },
+            Inputs::new(1.0, 0.0),
+        ),
+        ("steer-from-rest", InitialConditions::default(), Inputs::new(0.0, 1.0)),
+    ] {
+        let (y0, tr) = start(&ic);
+        let a = run(&held(model, inp), &dopri(1e-10), y0, tr, 10.0, 0.01);
+        let b = run(
+            &held(model, inp),
+            &Method::Dopri5(Dopri5 { h_max: 0.01, ..Dopri5::with_tolerances(1e-13, 1e-13) }),
+            y0,
+            tr,
+            10.0,
+            0.01,
+        );
+        let mut worst: f64 = 0.0;
+        let mut worst_angles: f64 = 0.0;
+        for (ra, rb) in a.rows.iter().zip(&b.rows) {
+            for i in 0..13 {
+                worst = worst.max((ra.y[i] - rb.y[i]).abs());
+            }
+            for i in 0..3 {
+                worst_angles = worst_angles.max((ra.angles[i] - rb.angles[i]).abs());
+            }
+        }
+        println!(
+            "{name} 10 s: defaults ({} steps) vs rtol = atol = 1e-13 ({} steps): chart-free state {worst:.2e}, Euler angles {worst_angles:.2e}",
+            a.steps, b.steps
+        );
+        assert!(worst < 1e-6, "{name}: {worst:e}");
+        if name == "paper-fig3" {
+            assert!(worst_angles < 1e-6);
+        }
+    }
+}

@@ -13,6 +13,18 @@
 //! | [`ode`] | RK4 and Dormand–Prince 5(4) with dense output, generic over the state length |
 //! | [`euler`] | [`EulerTracker`]: heading, lean, spin and their rates as a continuous branch, through exact and near passes |
 
+//!
+//! **Wiring notes (for the plant, the FMU and the bus).** Initial state:
+//! [`model::from_initial`] (any lean0) and [`EulerTracker::new`] with the
+//! given angles. Step: [`Dopri5::integrate`] or [`ode::rk4`] on
+//! [`HeldInputs`], calling [`EulerTracker::advance`] from the `on_step`
+//! callback with `dense.eval_slice::<4>(t, model::IQ)`. Outputs:
+//! [`QuatModel::outputs`] (chart-free), [`EulerTracker::angles`] and
+//! [`EulerTracker::rates`] (with `shell_w*`), swing = spin − drive_angle,
+//! swing_rate = spin_rate − drive_rate. History for snapshots and the FMU
+//! state: [`Dopri5Memory`] and [`EulerTracker::to_bytes`] (36 bytes,
+//! versioned).
+
 pub mod euler;
 pub mod model;
 pub mod ode;
