@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Matrix5, SMatrix, Vector3, Vector5};
 
 use crate::params::Params;
-use crate::state::{Inputs, Outputs, N_STATES};
+use crate::state::{ix, Inputs, Outputs, N_STATES};
 
 type Mat35 = SMatrix<f64, 3, 5>;
 
@@ -76,10 +76,10 @@ impl Model {
     /// Jacobians and bias accelerations at state `y` (order of [`crate::State::to_array`]).
     pub fn kinematics(&self, y: &[f64; N_STATES]) -> Kinematics {
         let (r, l) = (self.p.R, self.p.l);
-        let (su, cu) = y[2].sin_cos();
-        let (sa, ca) = y[5].sin_cos();
-        let (sb, cb) = y[6].sin_cos();
-        let (ud, vd, pd, ad, bd) = (y[7], y[8], y[9], y[10], y[11]);
+        let (su, cu) = y[ix::LEAN].sin_cos();
+        let (sa, ca) = y[ix::SWING].sin_cos();
+        let (sb, cb) = y[ix::TILT].sin_cos();
+        let (ud, vd, pd, ad, bd) = (y[ix::LEAN_RATE], y[ix::SPIN_RATE], y[ix::HEADING_RATE], y[ix::SWING_RATE], y[ix::TILT_RATE]);
         let w = Vector5::new(ud, vd, pd, ad, bd);
 
         // Centre C (H frame): v_C = R (v̇ cos u, −u̇, 0).
@@ -282,12 +282,12 @@ impl Model {
     pub fn accelerations(&self, y: &[f64; N_STATES], inp: Inputs) -> Result<(Kinematics, Vector5<f64>), Singular> {
         let k = self.kinematics(y);
         if k.trig[1].is_nan() || k.trig[1].abs() < COS_LEAN_MIN {
-            return Err(Singular { lean: y[2] });
+            return Err(Singular { lean: y[ix::LEAN] });
         }
         let (m, f) = self.mass_and_forces_raw(&k, inp);
-        let wd = Self::solve(&m, &f).ok_or(Singular { lean: y[2] })?;
+        let wd = Self::solve(&m, &f).ok_or(Singular { lean: y[ix::LEAN] })?;
         if !wd.iter().all(|v| v.is_finite()) {
-            return Err(Singular { lean: y[2] });
+            return Err(Singular { lean: y[ix::LEAN] });
         }
         Ok((k, wd))
     }
@@ -312,16 +312,16 @@ impl Model {
     #[inline(always)]
     fn assemble(&self, y: &[f64; N_STATES], cu: f64, wd: &Vector5<f64>) -> [f64; N_STATES] {
         let r = self.p.R;
-        let (su_phi, cu_phi) = y[4].sin_cos();
-        let (ud, vd) = (y[7], y[8]);
+        let (su_phi, cu_phi) = y[ix::HEADING].sin_cos();
+        let (ud, vd) = (y[ix::LEAN_RATE], y[ix::SPIN_RATE]);
         [
             r * (ud * su_phi + vd * cu_phi * cu),
             r * (-ud * cu_phi + vd * su_phi * cu),
-            y[7],
-            y[8],
-            y[9],
-            y[10],
-            y[11],
+            y[ix::LEAN_RATE],
+            y[ix::SPIN_RATE],
+            y[ix::HEADING_RATE],
+            y[ix::SWING_RATE],
+            y[ix::TILT_RATE],
             wd[0],
             wd[1],
             wd[2],
@@ -335,7 +335,7 @@ impl Model {
         let a_c = k.jc * wd + k.bc;
         let a_p = k.q * (k.jv * wd + k.bv);
         let f_h = a_c * (p.m_shell + p.m_gimbal) + a_p * p.m_pendulum;
-        let (sp, cp) = y[4].sin_cos();
+        let (sp, cp) = y[ix::HEADING].sin_cos();
         [cp * f_h.x - sp * f_h.y, sp * f_h.x + cp * f_h.y, f_h.z + p.total_mass() * p.g]
     }
 
@@ -367,43 +367,43 @@ impl Model {
 
     /// Power into the system by the motors less the damping losses, W (MODEL.md's dE/dt).
     pub fn power(&self, y: &[f64; N_STATES], inp: Inputs) -> f64 {
-        let rel = y[8] - y[10];
-        let bd = y[11];
+        let rel = y[ix::SPIN_RATE] - y[ix::SWING_RATE];
+        let bd = y[ix::TILT_RATE];
         inp.tau_drive * rel + inp.tau_steer * bd - self.p.damping_drive * rel * rel - self.p.damping_steer * bd * bd
     }
 
     /// Pendulum centre of mass, world frame, m.
     pub fn pendulum_position(&self, y: &[f64; N_STATES]) -> [f64; 3] {
         let (l, r) = (self.p.l, self.p.R);
-        let (su, cu) = y[2].sin_cos();
-        let (sa, ca) = y[5].sin_cos();
-        let (sb, cb) = y[6].sin_cos();
-        let (sp, cp) = y[4].sin_cos();
+        let (su, cu) = y[ix::LEAN].sin_cos();
+        let (sa, ca) = y[ix::SWING].sin_cos();
+        let (sb, cb) = y[ix::TILT].sin_cos();
+        let (sp, cp) = y[ix::HEADING].sin_cos();
         // q·(0, 0, −l) in H.
         let h = [-l * sa * cb, l * (cu * sb + su * ca * cb), l * (su * sb - cu * ca * cb)];
-        [y[0] + cp * h[0] - sp * h[1], y[1] + sp * h[0] + cp * h[1], r + h[2]]
+        [y[ix::X] + cp * h[0] - sp * h[1], y[ix::Y] + sp * h[0] + cp * h[1], r + h[2]]
     }
 
     /// Every public output at state `y` with inputs `inp` in force.
     pub fn outputs(&self, y: &[f64; N_STATES], inp: Inputs) -> Result<Outputs, Singular> {
         let (yd, f) = self.derivative_and_contact(y, inp)?;
         let pp = self.pendulum_position(y);
-        let qt = shell_quaternion(y[4], y[2], y[3]);
+        let qt = shell_quaternion(y[ix::HEADING], y[ix::LEAN], y[ix::SPIN]);
         Ok(Outputs {
-            x: y[0],
-            y: y[1],
-            heading: y[4],
-            lean: y[2],
-            spin: y[3],
-            swing: y[5],
-            tilt: y[6],
-            heading_rate: y[9],
-            lean_rate: y[7],
-            spin_rate: y[8],
-            swing_rate: y[10],
-            tilt_rate: y[11],
-            vx: yd[0],
-            vy: yd[1],
+            x: y[ix::X],
+            y: y[ix::Y],
+            heading: y[ix::HEADING],
+            lean: y[ix::LEAN],
+            spin: y[ix::SPIN],
+            swing: y[ix::SWING],
+            tilt: y[ix::TILT],
+            heading_rate: y[ix::HEADING_RATE],
+            lean_rate: y[ix::LEAN_RATE],
+            spin_rate: y[ix::SPIN_RATE],
+            swing_rate: y[ix::SWING_RATE],
+            tilt_rate: y[ix::TILT_RATE],
+            vx: yd[ix::X],
+            vy: yd[ix::Y],
             q_w: qt[0],
             q_x: qt[1],
             q_y: qt[2],

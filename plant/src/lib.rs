@@ -4,6 +4,7 @@
 
 pub mod dynamics;
 pub mod error;
+pub mod names;
 pub mod params;
 pub mod plant;
 pub mod scenario;
@@ -16,4 +17,5 @@ pub use params::Params;
 pub use plant::{Plant, Snapshot, SnapshotError, StepReport};
 pub use scenario::{DriveError, InputRow, InputSchedule, RunError, RunSummary, Scenario, ScenarioError, Stepper};
 pub use solver::{Integrator, SolverMemory, SolverSettings};
+pub use names::{Bounds, Causality, Depends, Field, Limit, N_INITIAL, N_INPUTS, N_PARAMS, N_SOLVER};
 pub use state::{ContactViolation, InitialConditions, Inputs, Outputs, State, N_OUTPUTS, N_STATES};

@@ -4,7 +4,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{Model, Singular, COS_LEAN_MIN};
 use crate::error::{SolverError, StepError};
-use crate::state::{check_contact, ContactViolation, Inputs, N_STATES};
+pub use crate::names::SolverSettings;
+use crate::state::{check_contact, ix, ContactViolation, Inputs, N_STATES};
 
 type Y = [f64; N_STATES];
 
@@ -51,41 +52,6 @@ impl Integrator {
             0 => Some(Integrator::Dopri5),
             1 => Some(Integrator::Rk4),
             _ => None,
-        }
-    }
-}
-
-/// Solver settings. The defaults are accurate (MODEL.md's `paper-fig3` to
-/// better than 1e-6 over 10 s) without tuning.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SolverSettings {
-    /// Integrator, default `dopri5`.
-    pub integrator: Integrator,
-    /// Relative tolerance of the adaptive integrator, default 1e-10.
-    pub rtol: f64,
-    /// Absolute tolerance of the adaptive integrator (m, rad, rad/s alike), default 1e-10.
-    pub atol: f64,
-    /// Largest internal step, s; 0 (the default) means the integrator's own
-    /// default: 1 ms for RK4, 50 ms for dopri5 (see [`SolverSettings::step_limit`]).
-    /// RK4 takes the smallest number of equal sub-steps no longer than this;
-    /// the adaptive integrator never steps further.
-    pub max_step: f64,
-    /// Smallest step the adaptive integrator may take before it gives up, s, default 1e-12.
-    pub min_step: f64,
-    /// Most internal steps (accepted or rejected) in one call of `step`, default 10 000 000.
-    pub max_steps: u64,
-}
-
-impl Default for SolverSettings {
-    fn default() -> Self {
-        SolverSettings {
-            integrator: Integrator::Dopri5,
-            rtol: 1e-10,
-            atol: 1e-10,
-            max_step: 0.0,
-            min_step: 1e-12,
-            max_steps: 10_000_000,
         }
     }
 }
@@ -189,7 +155,7 @@ fn singular_err(t: f64, lean: f64) -> StepError {
 
 /// cos(lean) changed sign or became too small between two states.
 fn crossed(y0: &Y, y1: &Y) -> bool {
-    let (c0, c1) = (y0[2].cos(), y1[2].cos());
+    let (c0, c1) = (y0[ix::LEAN].cos(), y1[ix::LEAN].cos());
     c0.signum() != c1.signum() || c1.abs() < COS_LEAN_MIN
 }
 
@@ -245,7 +211,7 @@ fn rk4(
 ) -> Result<Advance, StepError> {
     let n = rk4_substeps(dt, s.step_limit());
     if n > s.max_steps {
-        return Err(StepError::TooManySteps { max: s.max_steps, time: t0, lean: y[2] });
+        return Err(StepError::TooManySteps { max: s.max_steps, time: t0, lean: y[ix::LEAN] });
     }
     let h = dt / n as f64;
     let mut cur = *y;
@@ -259,7 +225,7 @@ fn rk4(
         let k4 = f(&axpy(&cur, h, &[(1.0, &k3)]), t)?;
         let next = axpy(&cur, h / 6.0, &[(1.0, &k1), (2.0, &k2), (2.0, &k3), (1.0, &k4)]);
         if crossed(&cur, &next) {
-            return Err(singular_err(t, next[2]));
+            return Err(singular_err(t, next[ix::LEAN]));
         }
         let t_next = if i + 1 == n { t0 + dt } else { t0 + h * (i + 1) as f64 };
         let (kn, fc) = model.derivative_and_contact(&next, inp).map_err(|Singular { lean }| singular_err(t, lean))?;
@@ -369,7 +335,7 @@ fn dopri5(
             break;
         }
         if steps >= s.max_steps {
-            return Err(StepError::TooManySteps { max: s.max_steps, time: t, lean: cur[2] });
+            return Err(StepError::TooManySteps { max: s.max_steps, time: t, lean: cur[ix::LEAN] });
         }
         h = h.min(max_step);
         // Land exactly on t_end; stretch by up to 1 % rather than leave a sliver.
@@ -388,7 +354,7 @@ fn dopri5(
         };
         if err <= 1.0 {
             if crossed(&cur, &next) {
-                return Err(singular_err(t, next[2]));
+                return Err(singular_err(t, next[ix::LEAN]));
             }
             let t_next = if truncated { t_end } else { t + hs };
             // Contact check at the step's end, from the FSAL stage (same point, same inputs).
@@ -426,10 +392,10 @@ fn dopri5(
                 // The step size collapsed. Next to the singularity (the heading
                 // and spin rates grow like 1/cos(lean)) that is the singularity's
                 // doing, not a tolerance the user could loosen.
-                if stage_failed || crossed(&cur, &next) || cur[2].cos().abs() < NEAR_SINGULAR {
-                    return Err(singular_err(t, cur[2]));
+                if stage_failed || crossed(&cur, &next) || cur[ix::LEAN].cos().abs() < NEAR_SINGULAR {
+                    return Err(singular_err(t, cur[ix::LEAN]));
                 }
-                return Err(StepError::ToleranceNotMet { time: t, step: h, lean: cur[2] });
+                return Err(StepError::ToleranceNotMet { time: t, step: h, lean: cur[ix::LEAN] });
             }
         }
     }

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::names::{InitialConditions, InitialField, Inputs, OutputField, Outputs, N_INPUTS, N_OUTPUTS};
+
 /// The 12 states of MODEL.md: q = (X, Y, u, v, φ, α, β) and the five
 /// independent rates q̇2 = (u̇, v̇, φ̇, α̇, β̇). SI units, angles in rad,
 /// continuous in time (never wrapped).
@@ -36,136 +38,82 @@ pub struct State {
 /// Number of states.
 pub const N_STATES: usize = 12;
 
+/// Indices into the integrator's state vector ([`State::to_array`]). These
+/// are the plant's own layout, not public names: they change with the state
+/// (an output's [`crate::names::Depends::states`] refers to them).
+pub mod ix {
+    /// `x`, m.
+    pub const X: usize = 0;
+    /// `y`, m.
+    pub const Y: usize = 1;
+    /// `lean` u, rad.
+    pub const LEAN: usize = 2;
+    /// `spin` v, rad.
+    pub const SPIN: usize = 3;
+    /// `heading` φ, rad.
+    pub const HEADING: usize = 4;
+    /// `swing` α, rad.
+    pub const SWING: usize = 5;
+    /// `tilt` β, rad.
+    pub const TILT: usize = 6;
+    /// `lean_rate` u̇, rad/s.
+    pub const LEAN_RATE: usize = 7;
+    /// `spin_rate` v̇, rad/s.
+    pub const SPIN_RATE: usize = 8;
+    /// `heading_rate` φ̇, rad/s.
+    pub const HEADING_RATE: usize = 9;
+    /// `swing_rate` α̇, rad/s.
+    pub const SWING_RATE: usize = 10;
+    /// `tilt_rate` β̇, rad/s.
+    pub const TILT_RATE: usize = 11;
+    /// Index of the first of the five independent rates (u̇, v̇, φ̇, α̇, β̇).
+    pub const RATES: usize = LEAN_RATE;
+}
+
 impl State {
     /// As a vector in the paper's order (X, Y, u, v, φ, α, β, u̇, v̇, φ̇, α̇, β̇).
     pub fn to_array(&self) -> [f64; N_STATES] {
-        [
-            self.x,
-            self.y,
-            self.lean,
-            self.spin,
-            self.heading,
-            self.swing,
-            self.tilt,
-            self.lean_rate,
-            self.spin_rate,
-            self.heading_rate,
-            self.swing_rate,
-            self.tilt_rate,
-        ]
+        let mut a = [0.0; N_STATES];
+        a[ix::X] = self.x;
+        a[ix::Y] = self.y;
+        a[ix::LEAN] = self.lean;
+        a[ix::SPIN] = self.spin;
+        a[ix::HEADING] = self.heading;
+        a[ix::SWING] = self.swing;
+        a[ix::TILT] = self.tilt;
+        a[ix::LEAN_RATE] = self.lean_rate;
+        a[ix::SPIN_RATE] = self.spin_rate;
+        a[ix::HEADING_RATE] = self.heading_rate;
+        a[ix::SWING_RATE] = self.swing_rate;
+        a[ix::TILT_RATE] = self.tilt_rate;
+        a
     }
 
     /// From a vector in the order of [`State::to_array`].
     pub fn from_array(a: &[f64; N_STATES]) -> Self {
         State {
-            x: a[0],
-            y: a[1],
-            lean: a[2],
-            spin: a[3],
-            heading: a[4],
-            swing: a[5],
-            tilt: a[6],
-            lean_rate: a[7],
-            spin_rate: a[8],
-            heading_rate: a[9],
-            swing_rate: a[10],
-            tilt_rate: a[11],
+            x: a[ix::X],
+            y: a[ix::Y],
+            lean: a[ix::LEAN],
+            spin: a[ix::SPIN],
+            heading: a[ix::HEADING],
+            swing: a[ix::SWING],
+            tilt: a[ix::TILT],
+            lean_rate: a[ix::LEAN_RATE],
+            spin_rate: a[ix::SPIN_RATE],
+            heading_rate: a[ix::HEADING_RATE],
+            swing_rate: a[ix::SWING_RATE],
+            tilt_rate: a[ix::TILT_RATE],
         }
     }
 
-    /// True when every component is finite.
+/// True when every component is finite.
     pub fn is_finite(&self) -> bool {
         self.to_array().iter().all(|v| v.is_finite())
     }
 }
 
-/// Initial conditions, named with MODEL.md's `0` suffix (all 0 by default).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct InitialConditions {
-    /// `x0`, m.
-    pub x0: f64,
-    /// `y0`, m.
-    pub y0: f64,
-    /// `heading0`, rad.
-    pub heading0: f64,
-    /// `lean0`, rad.
-    pub lean0: f64,
-    /// `spin0`, rad.
-    pub spin0: f64,
-    /// `swing0`, rad.
-    pub swing0: f64,
-    /// `tilt0`, rad.
-    pub tilt0: f64,
-    /// `heading_rate0`, rad/s.
-    pub heading_rate0: f64,
-    /// `lean_rate0`, rad/s.
-    pub lean_rate0: f64,
-    /// `spin_rate0`, rad/s.
-    pub spin_rate0: f64,
-    /// `swing_rate0`, rad/s.
-    pub swing_rate0: f64,
-    /// `tilt_rate0`, rad/s.
-    pub tilt_rate0: f64,
-}
-
-/// One row of the initial-condition table.
-#[derive(Clone, Copy)]
-pub struct InitialField {
-    /// Public name (`lean0`, ...).
-    pub name: &'static str,
-    /// Unit.
-    pub unit: &'static str,
-    /// Description.
-    pub description: &'static str,
-    /// Read.
-    pub get: fn(&InitialConditions) -> f64,
-    /// Write.
-    pub set: fn(&mut InitialConditions, f64),
-}
-
-impl std::fmt::Debug for InitialField {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("InitialField").field("name", &self.name).finish()
-    }
-}
-
-macro_rules! initial_fields {
-    ($( $field:ident, $unit:expr, $desc:expr; )*) => {
-        /// Every initial condition, in MODEL.md's order.
-        pub const FIELDS: &'static [InitialField] = &[
-            $( InitialField {
-                name: stringify!($field),
-                unit: $unit,
-                description: $desc,
-                get: |p| p.$field,
-                set: |p, v| p.$field = v,
-            }, )*
-        ];
-    };
-}
-
 impl InitialConditions {
-    initial_fields! {
-        x0, "m", "initial x of the shell centre";
-        y0, "m", "initial y of the shell centre";
-        heading0, "rad", "initial heading";
-        lean0, "rad", "initial lean";
-        spin0, "rad", "initial spin of the shell about the axle";
-        swing0, "rad", "initial swing of the gimbal about the axle";
-        tilt0, "rad", "initial tilt of the pendulum relative to the gimbal";
-        heading_rate0, "rad/s", "initial heading rate";
-        lean_rate0, "rad/s", "initial lean rate";
-        spin_rate0, "rad/s", "initial spin rate";
-        swing_rate0, "rad/s", "initial swing rate";
-        tilt_rate0, "rad/s", "initial tilt rate";
-    }
-
-    /// Look a field up by its public name.
-    pub fn field(name: &str) -> Option<&'static InitialField> {
-        Self::FIELDS.iter().find(|f| f.name == name)
-    }
-
     /// The state these conditions describe.
     pub fn state(&self) -> State {
         State {
@@ -203,16 +151,6 @@ impl InitialConditions {
     }
 }
 
-/// The two motor torques, held constant over a step (zero-order hold).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Inputs {
-    /// `tau_drive`: drive torque, N·m (paper τ_α): +τ on the shell, −τ on the gimbal, about the axle.
-    pub tau_drive: f64,
-    /// `tau_steer`: steer torque, N·m (paper τ_β): +τ on the pendulum, −τ on the gimbal, about the gimbal's x axis.
-    pub tau_steer: f64,
-}
-
 impl Inputs {
     /// Both torques.
     pub fn new(tau_drive: f64, tau_steer: f64) -> Self {
@@ -220,198 +158,15 @@ impl Inputs {
     }
 
     /// Public names of the inputs, in order.
-    pub const NAMES: [&'static str; 2] = ["tau_drive", "tau_steer"];
-}
-
-/// Every public output of MODEL.md, at one instant.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Outputs {
-    /// `x`, m.
-    pub x: f64,
-    /// `y`, m.
-    pub y: f64,
-    /// `heading`, rad.
-    pub heading: f64,
-    /// `lean`, rad.
-    pub lean: f64,
-    /// `spin`, rad.
-    pub spin: f64,
-    /// `swing`, rad.
-    pub swing: f64,
-    /// `tilt`, rad.
-    pub tilt: f64,
-    /// `heading_rate`, rad/s.
-    pub heading_rate: f64,
-    /// `lean_rate`, rad/s.
-    pub lean_rate: f64,
-    /// `spin_rate`, rad/s.
-    pub spin_rate: f64,
-    /// `swing_rate`, rad/s.
-    pub swing_rate: f64,
-    /// `tilt_rate`, rad/s.
-    pub tilt_rate: f64,
-    /// `vx`: velocity of C, m/s.
-    pub vx: f64,
-    /// `vy`: velocity of C, m/s.
-    pub vy: f64,
-    /// `q_w`: shell orientation quaternion, scalar part.
-    pub q_w: f64,
-    /// `q_x`.
-    pub q_x: f64,
-    /// `q_y`.
-    pub q_y: f64,
-    /// `q_z`.
-    pub q_z: f64,
-    /// `pendulum_x`: pendulum centre of mass, m.
-    pub pendulum_x: f64,
-    /// `pendulum_y`, m.
-    pub pendulum_y: f64,
-    /// `pendulum_z`, m.
-    pub pendulum_z: f64,
-    /// `energy`: T + P, J (zero at rest with the pendulum's centre of mass at the height of C).
-    pub energy: f64,
-    /// `contact_fx`: ground force on the shell, N.
-    pub contact_fx: f64,
-    /// `contact_fy`, N.
-    pub contact_fy: f64,
-    /// `contact_fz`, N.
-    pub contact_fz: f64,
-    /// `tau_drive`: the input in force, N·m.
-    pub tau_drive: f64,
-    /// `tau_steer`: the input in force, N·m.
-    pub tau_steer: f64,
-}
-
-/// Number of public outputs.
-pub const N_OUTPUTS: usize = 27;
-
-/// One row of the output table.
-#[derive(Debug, Clone, Copy)]
-pub struct OutputField {
-    /// Public name.
-    pub name: &'static str,
-    /// Unit ("1" for dimensionless).
-    pub unit: &'static str,
-    /// Description.
-    pub description: &'static str,
-}
-
-impl Outputs {
-    /// Every public output in MODEL.md's order (the CSV column order after `t`).
-    pub const FIELDS: [OutputField; N_OUTPUTS] = [
-        OutputField { name: "x", unit: "m", description: "x of the shell centre C (paper X_c)" },
-        OutputField { name: "y", unit: "m", description: "y of the shell centre C (paper Y_c)" },
-        OutputField { name: "heading", unit: "rad", description: "heading (paper phi)" },
-        OutputField { name: "lean", unit: "rad", description: "lean (paper u)" },
-        OutputField { name: "spin", unit: "rad", description: "shell spin about the axle (paper v)" },
-        OutputField { name: "swing", unit: "rad", description: "gimbal swing about the axle, from B (paper alpha)" },
-        OutputField { name: "tilt", unit: "rad", description: "pendulum tilt relative to the gimbal (paper beta)" },
-        OutputField { name: "heading_rate", unit: "rad/s", description: "heading rate" },
-        OutputField { name: "lean_rate", unit: "rad/s", description: "lean rate" },
-        OutputField { name: "spin_rate", unit: "rad/s", description: "spin rate" },
-        OutputField { name: "swing_rate", unit: "rad/s", description: "swing rate" },
-        OutputField { name: "tilt_rate", unit: "rad/s", description: "tilt rate" },
-        OutputField { name: "vx", unit: "m/s", description: "x velocity of the shell centre" },
-        OutputField { name: "vy", unit: "m/s", description: "y velocity of the shell centre" },
-        OutputField {
-            name: "q_w",
-            unit: "1",
-            description: "shell orientation quaternion Rz(heading)Rx(lean)Ry(spin), w",
-        },
-        OutputField { name: "q_x", unit: "1", description: "shell orientation quaternion, x" },
-        OutputField { name: "q_y", unit: "1", description: "shell orientation quaternion, y" },
-        OutputField { name: "q_z", unit: "1", description: "shell orientation quaternion, z" },
-        OutputField { name: "pendulum_x", unit: "m", description: "x of the pendulum's centre of mass" },
-        OutputField { name: "pendulum_y", unit: "m", description: "y of the pendulum's centre of mass" },
-        OutputField { name: "pendulum_z", unit: "m", description: "height of the pendulum's centre of mass" },
-        OutputField {
-            name: "energy",
-            unit: "J",
-            description: "total energy T + P (zero at rest with the pendulum at the height of C)",
-        },
-        OutputField { name: "contact_fx", unit: "N", description: "ground force on the shell, x" },
-        OutputField { name: "contact_fy", unit: "N", description: "ground force on the shell, y" },
-        OutputField { name: "contact_fz", unit: "N", description: "ground force on the shell, z (normal force)" },
-        OutputField { name: "tau_drive", unit: "N.m", description: "drive torque in force" },
-        OutputField { name: "tau_steer", unit: "N.m", description: "steer torque in force" },
-    ];
-
-    /// The public names, in order.
-    pub fn names() -> impl Iterator<Item = &'static str> {
-        Self::FIELDS.iter().map(|f| f.name)
-    }
-
-    /// The values in the order of [`Outputs::FIELDS`].
-    pub fn to_array(&self) -> [f64; N_OUTPUTS] {
-        [
-            self.x,
-            self.y,
-            self.heading,
-            self.lean,
-            self.spin,
-            self.swing,
-            self.tilt,
-            self.heading_rate,
-            self.lean_rate,
-            self.spin_rate,
-            self.swing_rate,
-            self.tilt_rate,
-            self.vx,
-            self.vy,
-            self.q_w,
-            self.q_x,
-            self.q_y,
-            self.q_z,
-            self.pendulum_x,
-            self.pendulum_y,
-            self.pendulum_z,
-            self.energy,
-            self.contact_fx,
-            self.contact_fy,
-            self.contact_fz,
-            self.tau_drive,
-            self.tau_steer,
-        ]
-    }
-
-    /// The inverse of [`Outputs::to_array`].
-    pub fn from_array(a: &[f64; N_OUTPUTS]) -> Self {
-        Outputs {
-            x: a[0],
-            y: a[1],
-            heading: a[2],
-            lean: a[3],
-            spin: a[4],
-            swing: a[5],
-            tilt: a[6],
-            heading_rate: a[7],
-            lean_rate: a[8],
-            spin_rate: a[9],
-            swing_rate: a[10],
-            tilt_rate: a[11],
-            vx: a[12],
-            vy: a[13],
-            q_w: a[14],
-            q_x: a[15],
-            q_y: a[16],
-            q_z: a[17],
-            pendulum_x: a[18],
-            pendulum_y: a[19],
-            pendulum_z: a[20],
-            energy: a[21],
-            contact_fx: a[22],
-            contact_fy: a[23],
-            contact_fz: a[24],
-            tau_drive: a[25],
-            tau_steer: a[26],
+    pub const NAMES: [&'static str; N_INPUTS] = {
+        let mut n = [""; N_INPUTS];
+        let mut i = 0;
+        while i < N_INPUTS {
+            n[i] = Self::FIELDS[i].name;
+            i += 1;
         }
-    }
-
-    /// Value of one output by public name.
-    pub fn get(&self, name: &str) -> Option<f64> {
-        let i = Self::FIELDS.iter().position(|f| f.name == name)?;
-        Some(self.to_array()[i])
-    }
+        n
+    };
 }
 
 /// How the contact force says the model's assumptions are violated.
