@@ -4,8 +4,12 @@
 //! are in memory; Zenoh sends [`Command::encode`] / [`StateMsg::encode`] bytes.
 //! `bus/README.md` documents every field's offset, type and unit.
 
+use core::mem::{offset_of, size_of};
+
 use iceoryx2::prelude::ZeroCopySend;
-use spherebot_plant::{InitialConditions, Inputs, Integrator, Outputs, Params, SolverSettings, N_OUTPUTS};
+use spherebot_plant::{InitialConditions, Inputs, Integrator, Outputs, Params, SolverSettings};
+
+pub use spherebot_plant::{N_INITIAL, N_OUTPUTS, N_PARAMS};
 
 /// `Command::magic`: the bytes `SBCM` read as a little-endian u32.
 pub const COMMAND_MAGIC: u32 = u32::from_le_bytes(*b"SBCM");
@@ -14,16 +18,168 @@ pub const STATE_MAGIC: u32 = u32::from_le_bytes(*b"SBST");
 /// Format version of both messages. A plant answers any other version with
 /// [`Status::BadVersion`].
 pub const FORMAT_VERSION: u16 = 1;
-/// Number of parameters in a reset (MODEL.md order, [`Params::FIELDS`]).
-pub const N_PARAMS: usize = 16;
-/// Number of initial conditions in a reset ([`InitialConditions::FIELDS`]).
-pub const N_INITIAL: usize = 12;
 /// `StateMsg::flags` bit: a realtime-clock publication (not a reply to a command).
 pub const STATE_FLAG_PERIODIC: u32 = 1;
 /// Size of [`Command`] in bytes.
 pub const COMMAND_SIZE: usize = 336;
 /// Size of [`StateMsg`] in bytes.
 pub const STATE_SIZE: usize = 288;
+
+/// The wire type of one message field (little-endian on the wire).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WireType {
+    /// `uint16_t`.
+    U16,
+    /// `uint32_t`.
+    U32,
+    /// `uint64_t`.
+    U64,
+    /// `int32_t`.
+    I32,
+    /// IEEE 754 `double`.
+    F64,
+}
+
+impl WireType {
+    /// Size in bytes.
+    pub fn size(self) -> usize {
+        match self {
+            WireType::U16 => 2,
+            WireType::U32 | WireType::I32 => 4,
+            WireType::U64 | WireType::F64 => 8,
+        }
+    }
+
+    /// The C type (`<stdint.h>`).
+    pub fn c_type(self) -> &'static str {
+        match self {
+            WireType::U16 => "uint16_t",
+            WireType::U32 => "uint32_t",
+            WireType::U64 => "uint64_t",
+            WireType::I32 => "int32_t",
+            WireType::F64 => "double",
+        }
+    }
+
+    /// The Python ctypes type.
+    pub fn ctypes_type(self) -> &'static str {
+        match self {
+            WireType::U16 => "ctypes.c_uint16",
+            WireType::U32 => "ctypes.c_uint32",
+            WireType::U64 => "ctypes.c_uint64",
+            WireType::I32 => "ctypes.c_int32",
+            WireType::F64 => "ctypes.c_double",
+        }
+    }
+}
+
+/// One field of a message's layout, as the generated bindings and the codec see it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WireField {
+    /// Rust field name (`_pad0` for padding).
+    pub name: &'static str,
+    /// Element type.
+    pub ty: WireType,
+    /// Number of elements (1 for a scalar).
+    pub count: usize,
+    /// For an array, the name of its length constant (`N_OUTPUTS`, ...).
+    pub len: Option<&'static str>,
+    /// Byte offset in the message.
+    pub offset: usize,
+    /// The field's documentation.
+    pub doc: &'static str,
+}
+
+/// A field type that has a little-endian wire form.
+trait Wire: Copy {
+    const TYPE: WireType;
+    const COUNT: usize;
+    /// Write at the start of `b`.
+    fn put(&self, b: &mut [u8]);
+    /// Read from the start of `b` (long enough: the message size was checked).
+    fn take(b: &[u8]) -> Self;
+}
+
+macro_rules! scalar_wire {
+    ($($t:ty => $w:ident),*) => {$(
+        impl Wire for $t {
+            const TYPE: WireType = WireType::$w;
+            const COUNT: usize = 1;
+            fn put(&self, b: &mut [u8]) {
+                b[..size_of::<$t>()].copy_from_slice(&self.to_le_bytes());
+            }
+            fn take(b: &[u8]) -> Self {
+                <$t>::from_le_bytes(b[..size_of::<$t>()].try_into().expect("message size checked"))
+            }
+        }
+    )*};
+}
+scalar_wire!(u16 => U16, u32 => U32, u64 => U64, i32 => I32, f64 => F64);
+
+impl<const N: usize> Wire for [f64; N] {
+    const TYPE: WireType = WireType::F64;
+    const COUNT: usize = N;
+    fn put(&self, b: &mut [u8]) {
+        for (k, v) in self.iter().enumerate() {
+            v.put(&mut b[8 * k..]);
+        }
+    }
+    fn take(b: &[u8]) -> Self {
+        core::array::from_fn(|k| f64::take(&b[8 * k..]))
+    }
+}
+
+macro_rules! len_name {
+    () => {
+        None
+    };
+    ($n:ident) => {
+        Some(stringify!($n))
+    };
+}
+
+/// Declares a message struct once; its layout table (for the bindings), and
+/// its little-endian writer and reader (for the codec) follow from it.
+macro_rules! wire_struct {
+    (
+        $(#[$meta:meta])*
+        pub struct $name:ident, $table:ident {
+            $(
+                $(#[doc = $doc:literal])*
+                pub $f:ident : $t:ty $(=> $n:ident)?,
+            )*
+        }
+    ) => {
+        $(#[$meta])*
+        pub struct $name {
+            $( $(#[doc = $doc])* pub $f: $t, )*
+        }
+
+        #[doc = concat!("The layout of [`", stringify!($name), "`]: every field in order, with its wire type and byte offset.")]
+        pub const $table: &[WireField] = &[
+            $( WireField {
+                name: stringify!($f),
+                ty: <$t as Wire>::TYPE,
+                count: <$t as Wire>::COUNT,
+                len: len_name!($($n)?),
+                offset: offset_of!($name, $f),
+                doc: concat!($($doc),*),
+            }, )*
+        ];
+
+        impl $name {
+            /// Write every field at its offset, little-endian.
+            fn write_le(&self, b: &mut [u8]) {
+                $( Wire::put(&self.$f, &mut b[offset_of!($name, $f)..]); )*
+            }
+
+            /// Read every field from its offset (`b` has the message's size).
+            fn read_le(b: &[u8]) -> Self {
+                $name { $( $f: Wire::take(&b[offset_of!($name, $f)..]), )* }
+            }
+        }
+    };
+}
 
 /// What a command asks for (`Command::kind`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,14 +197,21 @@ pub enum Kind {
 }
 
 impl Kind {
+    /// Every kind, in wire-value order.
+    pub const ALL: [Kind; 4] = [Kind::Step, Kind::Reset, Kind::SetInputs, Kind::Get];
+
     /// From the wire value.
     pub fn from_u16(v: u16) -> Option<Kind> {
-        match v {
-            1 => Some(Kind::Step),
-            2 => Some(Kind::Reset),
-            3 => Some(Kind::SetInputs),
-            4 => Some(Kind::Get),
-            _ => None,
+        Kind::ALL.into_iter().find(|k| *k as u16 == v)
+    }
+
+    /// The name the bindings use (`step`, `reset`, `set_inputs`, `get`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Step => "step",
+            Kind::Reset => "reset",
+            Kind::SetInputs => "set_inputs",
+            Kind::Get => "get",
         }
     }
 }
@@ -90,8 +253,8 @@ pub enum Status {
 }
 
 impl Status {
-    /// From the wire value.
-    pub fn from_u16(v: u16) -> Option<Status> {
+    /// Every status, in wire-value order.
+    pub const ALL: [Status; 14] = {
         use Status::*;
         [
             Ok,
@@ -109,8 +272,31 @@ impl Status {
             NeedsReset,
             BadReset,
         ]
-        .into_iter()
-        .find(|s| *s as u16 == v)
+    };
+
+    /// From the wire value.
+    pub fn from_u16(v: u16) -> Option<Status> {
+        Status::ALL.into_iter().find(|s| *s as u16 == v)
+    }
+
+    /// The name the bindings use (`ok`, `warning_contact`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::WarningContact => "warning_contact",
+            Status::Malformed => "malformed",
+            Status::BadVersion => "bad_version",
+            Status::NonFinite => "non_finite",
+            Status::InvalidDt => "invalid_dt",
+            Status::Singularity => "singularity",
+            Status::Tolerance => "tolerance",
+            Status::TooManySteps => "too_many_steps",
+            Status::StaleSeq => "stale_seq",
+            Status::SeqGap => "seq_gap",
+            Status::SessionMismatch => "session_mismatch",
+            Status::NeedsReset => "needs_reset",
+            Status::BadReset => "bad_reset",
+        }
     }
 
     /// Ok or a warning: the command was carried out.
@@ -139,11 +325,12 @@ impl Status {
     }
 }
 
+wire_struct! {
 /// Controller → plant. 336 bytes, alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("spherebot::Command")]
 #[repr(C)]
-pub struct Command {
+pub struct Command, COMMAND_FIELDS {
     /// [`COMMAND_MAGIC`].
     pub magic: u32,
     /// [`FORMAT_VERSION`].
@@ -167,9 +354,9 @@ pub struct Command {
     /// Steer torque, N·m (Step, SetInputs).
     pub tau_steer: f64,
     /// Initial conditions in [`InitialConditions::FIELDS`] order (Reset).
-    pub initial: [f64; N_INITIAL],
+    pub initial: [f64; N_INITIAL] => N_INITIAL,
     /// Parameters in [`Params::FIELDS`] order (Reset).
-    pub params: [f64; N_PARAMS],
+    pub params: [f64; N_PARAMS] => N_PARAMS,
     /// Integrator code (`Integrator::code`: see README) (Reset).
     pub solver_integrator: i32,
     /// Explicit padding, 0.
@@ -185,12 +372,14 @@ pub struct Command {
     /// Most internal steps per step (Reset).
     pub solver_max_steps: u64,
 }
+}
 
+wire_struct! {
 /// Plant → controller: the reply to one command. 288 bytes, alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("spherebot::State")]
 #[repr(C)]
-pub struct StateMsg {
+pub struct StateMsg, STATE_FIELDS {
     /// [`STATE_MAGIC`].
     pub magic: u32,
     /// [`FORMAT_VERSION`].
@@ -214,9 +403,10 @@ pub struct StateMsg {
     /// Realtime clock: steps that overran their period so far; lockstep 0.
     pub overruns: u64,
     /// Every public output of MODEL.md, in [`Outputs::FIELDS`] order.
-    pub outputs: [f64; N_OUTPUTS],
+    pub outputs: [f64; N_OUTPUTS] => N_OUTPUTS,
     /// Status value (see [`Status`]), else 0.
     pub value: f64,
+}
 }
 
 impl Default for Command {
@@ -266,33 +456,6 @@ impl Default for StateMsg {
     }
 }
 
-/// A fixed-layout reader/writer of little-endian fields.
-struct Le<'a> {
-    b: &'a [u8],
-    at: usize,
-}
-
-impl Le<'_> {
-    fn u16(&mut self) -> u16 {
-        let v = u16::from_le_bytes(self.b[self.at..self.at + 2].try_into().expect("2 bytes"));
-        self.at += 2;
-        v
-    }
-    fn u32(&mut self) -> u32 {
-        let v = u32::from_le_bytes(self.b[self.at..self.at + 4].try_into().expect("4 bytes"));
-        self.at += 4;
-        v
-    }
-    fn u64(&mut self) -> u64 {
-        let v = u64::from_le_bytes(self.b[self.at..self.at + 8].try_into().expect("8 bytes"));
-        self.at += 8;
-        v
-    }
-    fn f64(&mut self) -> f64 {
-        f64::from_bits(self.u64())
-    }
-}
-
 /// Why bytes are not a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum DecodeError {
@@ -332,12 +495,8 @@ impl Command {
     /// A reset command carrying everything a fresh run needs.
     pub fn reset(seq: u64, client: u64, params: &Params, init: &InitialConditions, solver: &SolverSettings) -> Self {
         let mut c = Command { kind: Kind::Reset as u16, seq, session: 0, client, ..Default::default() };
-        for (i, f) in InitialConditions::FIELDS.iter().enumerate() {
-            c.initial[i] = (f.get)(init);
-        }
-        for (i, f) in Params::FIELDS.iter().enumerate() {
-            c.params[i] = (f.get)(params);
-        }
+        c.initial = init.to_array();
+        c.params = params.to_array();
         c.solver_integrator = solver.integrator.code();
         c.solver_rtol = solver.rtol;
         c.solver_atol = solver.atol;
@@ -355,14 +514,8 @@ impl Command {
     /// The reset's parameters, initial conditions and solver settings
     /// (`None` for an unknown integrator code).
     pub fn reset_contents(&self) -> Option<(Params, InitialConditions, SolverSettings)> {
-        let mut init = InitialConditions::default();
-        for (i, f) in InitialConditions::FIELDS.iter().enumerate() {
-            (f.set)(&mut init, self.initial[i]);
-        }
-        let mut params = Params::default();
-        for (i, f) in Params::FIELDS.iter().enumerate() {
-            (f.set)(&mut params, self.params[i]);
-        }
+        let init = InitialConditions::from_array(&self.initial);
+        let params = Params::from_array(&self.params);
         let solver = SolverSettings {
             integrator: Integrator::from_code(self.solver_integrator)?,
             rtol: self.solver_rtol,
@@ -377,32 +530,7 @@ impl Command {
     /// Little-endian bytes (the Zenoh payload).
     pub fn encode(&self) -> [u8; COMMAND_SIZE] {
         let mut b = [0u8; COMMAND_SIZE];
-        let mut at = 0;
-        let mut put = |x: &[u8]| {
-            b[at..at + x.len()].copy_from_slice(x);
-            at += x.len();
-        };
-        put(&self.magic.to_le_bytes());
-        put(&self.version.to_le_bytes());
-        put(&self.kind.to_le_bytes());
-        put(&self.flags.to_le_bytes());
-        put(&self._pad0.to_le_bytes());
-        put(&self.seq.to_le_bytes());
-        put(&self.session.to_le_bytes());
-        put(&self.client.to_le_bytes());
-        put(&self.dt.to_le_bytes());
-        put(&self.tau_drive.to_le_bytes());
-        put(&self.tau_steer.to_le_bytes());
-        for v in self.initial.iter().chain(self.params.iter()) {
-            put(&v.to_le_bytes());
-        }
-        put(&self.solver_integrator.to_le_bytes());
-        put(&self._pad1.to_le_bytes());
-        for v in [self.solver_rtol, self.solver_atol, self.solver_max_step, self.solver_min_step] {
-            put(&v.to_le_bytes());
-        }
-        put(&self.solver_max_steps.to_le_bytes());
-        debug_assert_eq!(at, COMMAND_SIZE);
+        self.write_le(&mut b);
         b
     }
 
@@ -412,38 +540,10 @@ impl Command {
         if b.len() != COMMAND_SIZE {
             return Err(DecodeError::Size { got: b.len(), want: COMMAND_SIZE });
         }
-        let mut r = Le { b, at: 0 };
-        let magic = r.u32();
-        if magic != COMMAND_MAGIC {
-            return Err(DecodeError::Magic(magic));
+        let c = Command::read_le(b);
+        if c.magic != COMMAND_MAGIC {
+            return Err(DecodeError::Magic(c.magic));
         }
-        let mut c = Command {
-            magic,
-            version: r.u16(),
-            kind: r.u16(),
-            flags: r.u32(),
-            _pad0: r.u32(),
-            seq: r.u64(),
-            session: r.u64(),
-            client: r.u64(),
-            dt: r.f64(),
-            tau_drive: r.f64(),
-            tau_steer: r.f64(),
-            ..Default::default()
-        };
-        for v in c.initial.iter_mut() {
-            *v = r.f64();
-        }
-        for v in c.params.iter_mut() {
-            *v = r.f64();
-        }
-        c.solver_integrator = r.u32() as i32;
-        c._pad1 = r.u32();
-        c.solver_rtol = r.f64();
-        c.solver_atol = r.f64();
-        c.solver_max_step = r.f64();
-        c.solver_min_step = r.f64();
-        c.solver_max_steps = r.u64();
         Ok(c)
     }
 }
@@ -462,27 +562,7 @@ impl StateMsg {
     /// Little-endian bytes (the Zenoh payload).
     pub fn encode(&self) -> [u8; STATE_SIZE] {
         let mut b = [0u8; STATE_SIZE];
-        let mut at = 0;
-        let mut put = |x: &[u8]| {
-            b[at..at + x.len()].copy_from_slice(x);
-            at += x.len();
-        };
-        put(&self.magic.to_le_bytes());
-        put(&self.version.to_le_bytes());
-        put(&self.status.to_le_bytes());
-        put(&self.detail.to_le_bytes());
-        put(&self.flags.to_le_bytes());
-        put(&self.seq.to_le_bytes());
-        put(&self.session.to_le_bytes());
-        put(&self.client.to_le_bytes());
-        put(&self.time.to_le_bytes());
-        put(&self.internal_steps.to_le_bytes());
-        put(&self.overruns.to_le_bytes());
-        for v in self.outputs {
-            put(&v.to_le_bytes());
-        }
-        put(&self.value.to_le_bytes());
-        debug_assert_eq!(at, STATE_SIZE);
+        self.write_le(&mut b);
         b
     }
 
@@ -491,32 +571,16 @@ impl StateMsg {
         if b.len() != STATE_SIZE {
             return Err(DecodeError::Size { got: b.len(), want: STATE_SIZE });
         }
-        let mut r = Le { b, at: 0 };
-        let magic = r.u32();
-        if magic != STATE_MAGIC {
-            return Err(DecodeError::Magic(magic));
+        let s = StateMsg::read_le(b);
+        if s.magic != STATE_MAGIC {
+            return Err(DecodeError::Magic(s.magic));
         }
-        let mut s = StateMsg {
-            magic,
-            version: r.u16(),
-            status: r.u16(),
-            detail: r.u32(),
-            flags: r.u32(),
-            seq: r.u64(),
-            session: r.u64(),
-            client: r.u64(),
-            time: r.f64(),
-            internal_steps: r.u64(),
-            overruns: r.u64(),
-            ..Default::default()
-        };
-        for v in s.outputs.iter_mut() {
-            *v = r.f64();
-        }
-        s.value = r.f64();
         Ok(s)
     }
 }
+
+// The sizes the README and the bindings state are the Rust layout's.
+const _: () = assert!(size_of::<Command>() == COMMAND_SIZE && size_of::<StateMsg>() == STATE_SIZE);
 
 #[cfg(test)]
 mod tests {
@@ -546,6 +610,36 @@ mod tests {
     }
 
     #[test]
+    fn layout_tables_are_the_rust_layout() {
+        for (table, size) in [(COMMAND_FIELDS, COMMAND_SIZE), (STATE_FIELDS, STATE_SIZE)] {
+            // Contiguous: each field starts where the previous one ends, the last ends at the size.
+            let mut at = 0;
+            for f in table {
+                assert_eq!(f.offset, at, "{} is not where the previous field ends", f.name);
+                at += f.ty.size() * f.count;
+            }
+            assert_eq!(at, size);
+        }
+        let find = |t: &[WireField], n: &str| *t.iter().find(|f| f.name == n).expect(n);
+        assert_eq!(find(COMMAND_FIELDS, "initial").offset, offset_of!(Command, initial));
+        assert_eq!(find(STATE_FIELDS, "outputs").count, N_OUTPUTS);
+        assert_eq!(find(STATE_FIELDS, "outputs").len, Some("N_OUTPUTS"));
+        assert_eq!(find(COMMAND_FIELDS, "solver_integrator").ty, WireType::I32);
+    }
+
+    #[test]
+    fn command_carries_the_declared_inputs_and_solver_settings_in_order() {
+        // The inputs are the fields after `dt`, in the declaration's order.
+        let names: Vec<&str> = COMMAND_FIELDS.iter().map(|f| f.name).collect();
+        let dt = names.iter().position(|n| *n == "dt").expect("dt");
+        assert_eq!(&names[dt + 1..dt + 1 + Inputs::NAMES.len()], &Inputs::NAMES[..]);
+        // Every declared solver setting, in order, as `solver_<name>`.
+        let solver: Vec<String> = names.iter().filter_map(|n| n.strip_prefix("solver_")).map(String::from).collect();
+        let declared: Vec<String> = SolverSettings::FIELDS.iter().map(|f| f.name.to_string()).collect();
+        assert_eq!(solver, declared);
+    }
+
+    #[test]
     fn encode_equals_memory_layout_and_round_trips() {
         let sc = spherebot_plant::Scenario::builtin("paper-fig3").expect("builtin");
         let c = Command::reset(7, 99, &sc.params, &sc.initial, &sc.solver);
@@ -558,7 +652,7 @@ mod tests {
         }
         assert_eq!(Command::decode(&bytes), Ok(c));
         let mut s = StateMsg { seq: 3, session: 5, client: 9, time: 0.25, value: -1.5, ..Default::default() };
-        s.outputs[26] = 42.0;
+        s.outputs[spherebot_plant::names::output::tau_steer] = 42.0;
         assert_eq!(StateMsg::decode(&s.encode()), Ok(s));
         assert!(matches!(Command::decode(&bytes[..10]), Err(DecodeError::Size { .. })));
     }

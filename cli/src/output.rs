@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
-use spherebot_plant::{Outputs, N_OUTPUTS};
+use spherebot_plant::Outputs;
 
 /// Where a run goes, for every command that runs a scenario.
 #[derive(clap::Args, Clone, Debug)]
@@ -97,33 +97,6 @@ pub fn write_csv(path: &Path, rows: &[(f64, Outputs)]) -> Result<(), String> {
     w.finish().map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-/// Read a CSV written by [`CsvWriter`].
-#[allow(dead_code)]
-pub fn read_csv(path: &Path) -> Result<Vec<(f64, Outputs)>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    if lines.next() != Some(csv_header().as_str()) {
-        return Err(format!("{}: header is not `{}`", path.display(), csv_header()));
-    }
-    let mut rows = Vec::new();
-    for (k, line) in lines.enumerate() {
-        let vals: Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
-        let vals = vals.map_err(|e| format!("{} line {}: {e}", path.display(), k + 2))?;
-        if vals.len() != N_OUTPUTS + 1 {
-            return Err(format!(
-                "{} line {}: {} columns, expected {}",
-                path.display(),
-                k + 2,
-                vals.len(),
-                N_OUTPUTS + 1
-            ));
-        }
-        let arr: [f64; N_OUTPUTS] = vals[1..].try_into().expect("length checked");
-        rows.push((vals[0], Outputs::from_array(&arr)));
-    }
-    Ok(rows)
-}
-
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals {
@@ -138,7 +111,7 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Plot a run as the paper's figures do: the x–y path, the posture angles
-/// over time, and the gimbal swing rate, plus the contact force.
+/// over time, and the gimbal swing rate, plus the normal contact force.
 pub fn plot(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), String> {
     plot_inner(path, title, rows).map_err(|e| format!("cannot draw {}: {e}", path.display()))
 }
@@ -216,7 +189,7 @@ fn plot_inner(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), B
         ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, r.1.swing_rate)), BLUE.stroke_width(2)))?;
     }
 
-    // (d) contact normal force and energy, to judge the model's validity.
+    // (d) contact normal force, to judge the model's validity.
     {
         let (lo, hi) = range(rows.iter().map(|r| r.1.contact_fz));
         let lo = lo.min(0.0);

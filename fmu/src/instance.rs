@@ -520,8 +520,7 @@ impl Instance {
 
     fn real_value(&mut self, v: &Var) -> Result<f64, Fail> {
         Ok(match v.target {
-            Target::Input(0) => self.core.inputs.tau_drive,
-            Target::Input(_) => self.core.inputs.tau_steer,
+            Target::Input(k) => (Inputs::FIELDS[k].get)(&self.core.inputs),
             Target::Output(k) => self.current_outputs()?.to_array()[k],
             Target::Param(k) => (Params::FIELDS[k].get)(&self.core.params),
             Target::Initial(k) => (InitialConditions::FIELDS[k].get)(&self.core.initial),
@@ -620,11 +619,7 @@ impl Instance {
             for (v, val) in found {
                 match v.target {
                     Target::Input(k) => {
-                        if k == 0 {
-                            s.core.inputs.tau_drive = val;
-                        } else {
-                            s.core.inputs.tau_steer = val;
-                        }
+                        (Inputs::FIELDS[k].set)(&mut s.core.inputs, val);
                         if let Some(p) = s.core.plant.as_mut() {
                             p.set_inputs(s.core.inputs).map_err(|e| err(format!("fmi2SetReal: {e}")))?;
                         }

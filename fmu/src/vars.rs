@@ -2,31 +2,50 @@
 //! the binary's value-reference lookup are all derived from [`variables`], so
 //! they cannot disagree.
 
-use spherebot_plant::{InitialConditions, Outputs, Params, SolverSettings};
+use spherebot_plant::names::{input, output, param, solver, Field, Limit, Value};
+use spherebot_plant::{InitialConditions, Inputs, Outputs, Params, SolverSettings};
 
 /// The model identifier: the name of the shared library inside the FMU.
 pub const MODEL_IDENTIFIER: &str = "SphericalRobot";
 
-/// First value reference of the inputs (`tau_drive`, `tau_steer`).
-pub const VR_INPUT: u32 = 0;
-/// First value reference of the outputs (MODEL.md order).
-pub const VR_OUTPUT: u32 = 100;
-/// First value reference of the physical parameters (`Params::FIELDS` order).
-pub const VR_PARAM: u32 = 200;
-/// First value reference of the initial conditions (`InitialConditions::FIELDS` order).
-pub const VR_INITIAL: u32 = 300;
-/// Value reference of the solver parameter `rtol`.
-pub const VR_RTOL: u32 = 400;
-/// Value reference of the solver parameter `atol`.
-pub const VR_ATOL: u32 = 401;
-/// Value reference of the solver parameter `max_step`.
-pub const VR_MAX_STEP: u32 = 402;
-/// Value reference of the Integer solver parameter `integrator` (0 dopri5, 1 rk4).
-pub const VR_INTEGRATOR: u32 = 403;
+const fn vr_of(vr: Option<u32>) -> u32 {
+    match vr {
+        Some(v) => v,
+        None => panic!("a name the FMU needs has no value reference"),
+    }
+}
 
-/// Number of outputs the FMU exposes: every public output except the two
-/// input echoes `tau_drive` and `tau_steer`, which are the inputs themselves.
-pub const N_FMU_OUTPUTS: usize = spherebot_plant::N_OUTPUTS - 2;
+/// First value reference of the inputs (`tau_drive`, `tau_steer`).
+pub const VR_INPUT: u32 = vr_of(Inputs::FIELDS[input::tau_drive].vr);
+/// First value reference of the outputs (declaration order).
+pub const VR_OUTPUT: u32 = vr_of(Outputs::FIELDS[output::x].vr);
+/// First value reference of the physical parameters (`Params::FIELDS` order).
+pub const VR_PARAM: u32 = vr_of(Params::FIELDS[param::R].vr);
+/// First value reference of the initial conditions (`InitialConditions::FIELDS` order).
+pub const VR_INITIAL: u32 = vr_of(InitialConditions::FIELDS[spherebot_plant::names::initial::x0].vr);
+/// Value reference of the solver parameter `rtol`.
+pub const VR_RTOL: u32 = vr_of(SolverSettings::FIELDS[solver::rtol].vr);
+/// Value reference of the solver parameter `atol`.
+pub const VR_ATOL: u32 = vr_of(SolverSettings::FIELDS[solver::atol].vr);
+/// Value reference of the solver parameter `max_step`.
+pub const VR_MAX_STEP: u32 = vr_of(SolverSettings::FIELDS[solver::max_step].vr);
+/// Value reference of the Integer solver parameter `integrator` (0 dopri5, 1 rk4).
+pub const VR_INTEGRATOR: u32 = vr_of(SolverSettings::FIELDS[solver::integrator].vr);
+
+/// Number of outputs the FMU exposes: every declared output with a value
+/// reference (all but the two input echoes `tau_drive` and `tau_steer`, which
+/// are the inputs themselves).
+pub const N_FMU_OUTPUTS: usize = {
+    let mut n = 0;
+    let mut i = 0;
+    while i < Outputs::FIELDS.len() {
+        if Outputs::FIELDS[i].vr.is_some() {
+            n += 1;
+        }
+        i += 1;
+    }
+    n
+};
 
 /// FMI causality.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,7 +61,7 @@ pub enum Causality {
 /// What a value reference addresses inside the instance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Target {
-    /// Input k of `Inputs::NAMES`.
+    /// Input k of `Inputs::FIELDS`.
     Input(usize),
     /// Output k of `Outputs::FIELDS`.
     Output(usize),
@@ -88,9 +107,11 @@ pub struct Var {
     pub start: Start,
     /// What it addresses.
     pub target: Target,
-    /// Indices (1-based, into the variable list) of the inputs this output
-    /// depends on directly; only for outputs.
-    pub depends_on_inputs: bool,
+    /// Indices into `Inputs::FIELDS` of the inputs this output depends on
+    /// directly (direct feedthrough); empty for other causalities.
+    pub input_dependencies: &'static [usize],
+    /// For an Integer: its declared (min, max).
+    pub integer_range: Option<(i64, i64)>,
 }
 
 impl Var {
@@ -107,107 +128,75 @@ impl Var {
     }
 }
 
-/// The contact force depends on the accelerations, which depend on the
-/// torques at the same instant: a direct feedthrough.
-fn feedthrough(name: &str) -> bool {
-    name.starts_with("contact_")
+fn integer_limit(l: Limit) -> Option<i64> {
+    match l {
+        Limit::None => None,
+        Limit::Inclusive(v) => Some(v as i64),
+        Limit::Exclusive(v) => Some(v as i64 + 1),
+    }
 }
 
-/// Every variable, in ModelVariables order (index = position + 1).
+/// The variables of one `f64` group of the declaration: every field with a
+/// value reference, in declaration order.
+fn group<T>(
+    v: &mut Vec<Var>,
+    fields: &'static [Field<T>],
+    causality: Causality,
+    target: fn(usize) -> Target,
+) {
+    for (k, f) in fields.iter().enumerate() {
+        let Some(vr) = f.vr else { continue };
+        v.push(Var {
+            name: f.name,
+            vr,
+            causality,
+            unit: f.unit,
+            description: f.description,
+            start: f.default.map_or(Start::None, Start::Real),
+            target: target(k),
+            input_dependencies: f.depends.inputs,
+            integer_range: None,
+        });
+    }
+}
+
+/// Every variable, in ModelVariables order (index = position + 1), derived
+/// from the plant's declaration of its public names
+/// ([`spherebot_plant::names`]).
 pub fn variables() -> Vec<Var> {
     let mut v = Vec::new();
-    let input_desc = [
-        "drive torque, N.m (paper tau_alpha): +tau on the shell, -tau on the gimbal, about the axle",
-        "steer torque, N.m (paper tau_beta): +tau on the pendulum, -tau on the gimbal, about the gimbal's x axis",
-    ];
-    for (k, name) in spherebot_plant::Inputs::NAMES.iter().enumerate() {
-        v.push(Var {
-            name,
-            vr: VR_INPUT + k as u32,
-            causality: Causality::Input,
-            unit: "N.m",
-            description: input_desc[k],
-            start: Start::Real(0.0),
-            target: Target::Input(k),
-            depends_on_inputs: false,
-        });
-    }
-    for (k, f) in Outputs::FIELDS.iter().enumerate().take(N_FMU_OUTPUTS) {
-        v.push(Var {
-            name: f.name,
-            vr: VR_OUTPUT + k as u32,
-            causality: Causality::Output,
-            unit: f.unit,
-            description: f.description,
-            start: Start::None,
-            target: Target::Output(k),
-            depends_on_inputs: feedthrough(f.name),
-        });
-    }
-    let p = Params::default();
-    for (k, f) in Params::FIELDS.iter().enumerate() {
+    group(&mut v, Inputs::FIELDS, Causality::Input, Target::Input);
+    group(&mut v, Outputs::FIELDS, Causality::Output, Target::Output);
+    group(&mut v, Params::FIELDS, Causality::Parameter, Target::Param);
+    group(&mut v, InitialConditions::FIELDS, Causality::Parameter, Target::Initial);
+    for (k, f) in SolverSettings::FIELDS.iter().enumerate() {
+        let Some(vr) = f.vr else { continue };
+        let target = match k {
+            solver::integrator => Target::Integrator,
+            solver::rtol => Target::Rtol,
+            solver::atol => Target::Atol,
+            solver::max_step => Target::MaxStep,
+            _ => unreachable!("solver setting {} has a value reference but no FMU target", f.name),
+        };
+        let (start, integer_range) = match f.default_value() {
+            Value::Real(x) => (Start::Real(x), None),
+            Value::Integer(i) => {
+                let c = i32::try_from(i).expect("an Integer start fits in fmi2Integer");
+                let lo = integer_limit(f.bounds.min).unwrap_or(i32::MIN as i64);
+                let hi = integer_limit(f.bounds.max).unwrap_or(i32::MAX as i64);
+                (Start::Integer(c), Some((lo, hi)))
+            }
+        };
         v.push(Var {
             name: f.name,
-            vr: VR_PARAM + k as u32,
-            causality: Causality::Parameter,
-            unit: f.unit,
-            description: f.description,
-            start: Start::Real((f.get)(&p)),
-            target: Target::Param(k),
-            depends_on_inputs: false,
-        });
-    }
-    let ic = InitialConditions::default();
-    for (k, f) in InitialConditions::FIELDS.iter().enumerate() {
-        v.push(Var {
-            name: f.name,
-            vr: VR_INITIAL + k as u32,
-            causality: Causality::Parameter,
-            unit: f.unit,
-            description: f.description,
-            start: Start::Real((f.get)(&ic)),
-            target: Target::Initial(k),
-            depends_on_inputs: false,
-        });
-    }
-    let s = SolverSettings::default();
-    let solver: [(&str, u32, &str, &str, Start, Target); 4] = [
-        (
-            "integrator",
-            VR_INTEGRATOR,
-            "",
-            "integrator: 0 = dopri5 (adaptive Dormand-Prince 5(4), default), 1 = rk4 (fixed step max_step)",
-            Start::Integer(s.integrator.code()),
-            Target::Integrator,
-        ),
-        (
-            "rtol",
-            VR_RTOL,
-            "1",
-            "relative tolerance of dopri5; a tolerance given to fmi2SetupExperiment replaces it unless rtol was set",
-            Start::Real(s.rtol),
-            Target::Rtol,
-        ),
-        ("atol", VR_ATOL, "1", "absolute tolerance of dopri5 (m, rad, rad/s alike)", Start::Real(s.atol), Target::Atol),
-        (
-            "max_step",
-            VR_MAX_STEP,
-            "s",
-            "largest internal integrator step (the rk4 step), independent of the communication step; 0 = the integrator's default (rk4: 1 ms, dopri5: 50 ms)",
-            Start::Real(s.max_step),
-            Target::MaxStep,
-        ),
-    ];
-    for (name, vr, unit, description, start, target) in solver {
-        v.push(Var {
-            name,
             vr,
             causality: Causality::Parameter,
-            unit,
-            description,
+            unit: f.unit,
+            description: f.description,
             start,
             target,
-            depends_on_inputs: false,
+            input_dependencies: &[],
+            integer_range,
         });
     }
     v
@@ -351,7 +340,10 @@ pub fn model_description_xml() -> String {
             esc(v.description)
         ));
         match v.start {
-            Start::Integer(s) => x.push_str(&format!("      <Integer start=\"{s}\" min=\"0\" max=\"1\"/>\n")),
+            Start::Integer(s) => {
+                let (lo, hi) = v.integer_range.unwrap_or((i32::MIN as i64, i32::MAX as i64));
+                x.push_str(&format!("      <Integer start=\"{s}\" min=\"{lo}\" max=\"{hi}\"/>\n"))
+            }
             Start::Real(s) => x.push_str(&format!("      <Real unit=\"{}\" start=\"{}\"/>\n", esc(v.unit), real(s))),
             Start::None => x.push_str(&format!("      <Real unit=\"{}\"/>\n", esc(v.unit))),
         }
@@ -359,15 +351,14 @@ pub fn model_description_xml() -> String {
     }
     x.push_str("  </ModelVariables>\n");
     x.push_str("  <ModelStructure>\n    <Outputs>\n");
-    let inputs: Vec<String> = vars
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.causality == Causality::Input)
-        .map(|(i, _)| (i + 1).to_string())
-        .collect();
-    let inputs = inputs.join(" ");
+    // The 1-based variable index of each input of `Inputs::FIELDS`.
+    let input_index = |k: usize| -> String {
+        let i = vars.iter().position(|v| v.target == Target::Input(k)).expect("every input is a variable");
+        (i + 1).to_string()
+    };
     for (i, v) in vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output) {
-        let deps = if v.depends_on_inputs { inputs.as_str() } else { "" };
+        let deps: Vec<String> = v.input_dependencies.iter().map(|&k| input_index(k)).collect();
+        let deps = deps.join(" ");
         x.push_str(&format!("      <Unknown index=\"{}\" dependencies=\"{deps}\"/>\n", i + 1));
     }
     x.push_str("    </Outputs>\n    <InitialUnknowns>\n");

@@ -134,3 +134,108 @@ fn rust_type_names_are_explicit() {
     assert_eq!(c, "spherebot::Command");
     assert_eq!(s, "spherebot::State");
 }
+
+const REGENERATE: &str = "run `cargo xtask bindings` to regenerate it, and commit the result";
+
+fn assert_committed(rel: &str, generated: &str) {
+    let path = root().join(rel);
+    let committed =
+        std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}; {REGENERATE}", path.display()));
+    assert!(
+        committed == generated,
+        "{} is out of date with bus/src/msg.rs and the plant's declaration of its names: {REGENERATE}",
+        path.display()
+    );
+}
+
+#[test]
+fn committed_c_header_is_up_to_date() {
+    use spherebot_bus::bindings::{c_header, C_HEADER_PATH};
+    assert_committed(C_HEADER_PATH, &c_header());
+}
+
+#[test]
+fn committed_python_module_is_up_to_date() {
+    use spherebot_bus::bindings::{python_module, PYTHON_MODULE_PATH};
+    assert_committed(PYTHON_MODULE_PATH, &python_module());
+}
+
+/// What the Rust side says the Python module must hold, one `key value` per line.
+fn rust_description() -> BTreeMap<String, String> {
+    use spherebot_bus::msg::*;
+    use spherebot_plant::{InitialConditions, Outputs, Params};
+    let mut m = BTreeMap::new();
+    let join = |it: &mut dyn Iterator<Item = &'static str>| it.collect::<Vec<_>>().join(",");
+    m.insert("OUTPUT_NAMES".into(), join(&mut Outputs::names()));
+    m.insert("PARAM_NAMES".into(), join(&mut Params::names()));
+    m.insert("INITIAL_NAMES".into(), join(&mut InitialConditions::names()));
+    for (k, v) in [
+        ("COMMAND_MAGIC", COMMAND_MAGIC as usize),
+        ("STATE_MAGIC", STATE_MAGIC as usize),
+        ("FORMAT_VERSION", FORMAT_VERSION as usize),
+        ("N_INITIAL", N_INITIAL),
+        ("N_PARAMS", N_PARAMS),
+        ("N_OUTPUTS", N_OUTPUTS),
+        ("STATE_FLAG_PERIODIC", STATE_FLAG_PERIODIC as usize),
+        ("COMMAND_SIZE", COMMAND_SIZE),
+        ("STATE_SIZE", STATE_SIZE),
+    ] {
+        m.insert(k.into(), v.to_string());
+    }
+    for s in Status::ALL {
+        m.insert(format!("status.{}", s as u16), s.name().into());
+    }
+    for k in Kind::ALL {
+        m.insert(format!("kind.{}", k.name()), (k as u16).to_string());
+    }
+    for (t, fields) in [("command", COMMAND_FIELDS), ("state", STATE_FIELDS)] {
+        for f in fields {
+            m.insert(format!("{t}.{}", f.name), format!("{} {} {}", f.offset, f.ty.size() * f.count, f.count));
+        }
+    }
+    m
+}
+
+/// The generated Python module's names, codes, constants, sizes and offsets
+/// are the Rust side's (regression: nothing checked the Python names or the
+/// status codes before; a renamed output or a renumbered status fails here).
+#[test]
+fn python_module_names_and_codes_match_rust() {
+    let py = r#"
+import sys, ctypes
+sys.path.insert(0, sys.argv[1])
+import spherebot_msgs as m
+print("OUTPUT_NAMES " + ",".join(m.OUTPUT_NAMES))
+print("PARAM_NAMES " + ",".join(m.PARAM_NAMES))
+print("INITIAL_NAMES " + ",".join(m.INITIAL_NAMES))
+for k in ("COMMAND_MAGIC", "STATE_MAGIC", "FORMAT_VERSION", "N_INITIAL", "N_PARAMS", "N_OUTPUTS",
+          "STATE_FLAG_PERIODIC"):
+    print(k, getattr(m, k))
+print("COMMAND_SIZE", ctypes.sizeof(m.Command))
+print("STATE_SIZE", ctypes.sizeof(m.State))
+for code, name in m.STATUS.items():
+    print(f"status.{code} {name}")
+    assert getattr(m, "STATUS_" + name.upper()) == code, name
+for k in dir(m):
+    if k.startswith("KIND_"):
+        print(f"kind.{k[5:].lower()} {getattr(m, k)}")
+for name, t in (("command", m.Command), ("state", m.State)):
+    for f, ty in t._fields_:
+        d = getattr(t, f)
+        n = getattr(ty, "_length_", 1)
+        print(f"{name}.{f} {d.offset} {d.size} {n}")
+"#;
+    let out = Proc::new("python3").arg("-c").arg(py).arg(root().join("bus/python")).output().expect("run python3");
+    assert!(out.status.success(), "python failed: {}", String::from_utf8_lossy(&out.stderr));
+    let got: BTreeMap<String, String> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.split_once(' ').map(|(k, v)| (k.to_string(), v.trim().to_string())))
+        .collect();
+    let want = rust_description();
+    for (k, v) in &want {
+        assert_eq!(got.get(k), Some(v), "Python module disagrees with Rust on {k}");
+    }
+    assert_eq!(got.len(), want.len(), "Python module has entries Rust does not: {:?}", {
+        got.keys().filter(|k| !want.contains_key(*k)).collect::<Vec<_>>()
+    });
+}

@@ -2,6 +2,9 @@
 //!
 //! * `cargo xtask fmu`: build the release cdylib and write `target/fmu/SphericalRobot.fmu`.
 //! * `cargo xtask model-description`: regenerate `modelDescription/modelDescription.xml`.
+//! * `cargo xtask bindings`: regenerate the bus's C header `bus/include/spherebot_bus.h` and Python
+//!   module `bus/python/spherebot_msgs.py` (runs the bus crate's `bindings` example, so that
+//!   xtask itself does not depend on the bus and its transports).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -85,7 +88,20 @@ fn run(args: &[String]) -> Result<(), String> {
             eprintln!("wrote {}", out.display());
             Ok(())
         }
-        _ => Err("usage: cargo xtask fmu | cargo xtask model-description".into()),
+        Some("bindings") => {
+            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+            let status = Command::new(cargo)
+                .args(["run", "--release", "-p", "spherebot-bus", "--example", "bindings", "--"])
+                .arg(workspace_root())
+                .current_dir(workspace_root())
+                .status()
+                .map_err(|e| format!("cannot run cargo: {e}"))?;
+            if !status.success() {
+                return Err(format!("cargo run -p spherebot-bus --example bindings failed ({status})"));
+            }
+            Ok(())
+        }
+        _ => Err("usage: cargo xtask fmu | cargo xtask model-description | cargo xtask bindings".into()),
     }
 }
 
