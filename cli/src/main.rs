@@ -1,10 +1,12 @@
 //! `spherebot`: simulate the plant, run it through its FMU, serve it on a bus, drive it.
+#![deny(unsafe_code)]
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 mod cosim;
+mod error;
 mod output;
 mod serve;
 mod simulate;
@@ -41,7 +43,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            let mut src = e.source();
+            let mut src = std::error::Error::source(&e);
             while let Some(s) = src {
                 eprintln!("  caused by: {s}");
                 src = s.source();
@@ -51,5 +53,7 @@ fn main() -> ExitCode {
     }
 }
 
-/// Errors of the command line: a message for the user.
-pub type CliResult = Result<(), Box<dyn std::error::Error>>;
+pub use error::CliError;
+
+/// The result of a command: its error keeps the cause chain.
+pub type CliResult = Result<(), CliError>;

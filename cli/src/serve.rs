@@ -126,7 +126,7 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
     };
     let opts = ServeOptions { transport: a.bus.transport(), robot: a.bus.robot.clone(), robots: a.robots, clock };
     let ctl = ServeControl::new(a.quiet);
-    spherebot_bus::serve(&opts, &ctl).map_err(|e| -> Box<dyn std::error::Error> { e.to_string().into() })
+    spherebot_bus::serve(&opts, &ctl).map_err(|e| crate::CliError::caused("serving the plant failed", e))
 }
 
 /// Run `spherebot drive`: the scenario's steps over the bus, as `simulate` runs them.
@@ -148,7 +148,8 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
     let warnings = stepper.warnings;
     progress.finish();
     out.write(&format!("{} over {:?}", sc.name, a.bus.transport), &rows)?;
-    result.map_err(|e| format!("step from t = {} s failed: {}{}", e.time, e.error, out.saved_note()))?;
+    let note = out.saved_note();
+    result.map_err(|e| crate::CliError::caused(format!("step from t = {} s failed{note}", e.time), e.error))?;
     if !out.quiet {
         eprintln!(
             "{}: {} rows over {:?} (robot {}, session {:016x}) in {:.3} s wall, {} contact warnings",

@@ -8,6 +8,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use spherebot_plant::{Integrator, Outputs, Scenario};
 
 use crate::output;
+use crate::CliError;
 
 /// Options shared by every command that runs a scenario.
 #[derive(Args, Clone, Debug)]
@@ -41,7 +42,7 @@ fn parse_integrator(s: &str) -> Result<Integrator, String> {
 
 impl ScenarioArgs {
     /// The scenario with the command-line overrides applied and validated.
-    pub fn load(&self) -> Result<Scenario, String> {
+    pub fn load(&self) -> Result<Scenario, CliError> {
         let mut sc = load_scenario(&self.scenario)?;
         if let Some(d) = self.duration {
             sc.duration = d;
@@ -61,26 +62,28 @@ impl ScenarioArgs {
         if let Some(v) = self.max_step {
             sc.solver.max_step = v;
         }
-        sc.validate().map_err(|e| format!("{e}"))?;
+        sc.validate().map_err(|e| CliError::caused(format!("invalid scenario `{}`", sc.name), e))?;
         Ok(sc)
     }
 }
 
 /// A built-in scenario or a TOML file.
-pub fn load_scenario(name: &str) -> Result<Scenario, String> {
+pub fn load_scenario(name: &str) -> Result<Scenario, CliError> {
     if let Some(sc) = Scenario::builtin(name) {
         return Ok(sc);
     }
     let path = Path::new(name);
     if !path.exists() {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "unknown scenario `{name}`: give a built-in name ({}) or the path of a scenario .toml file",
             spherebot_plant::scenario::BUILTIN.join(", ")
-        ));
+        )));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read scenario {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::caused(format!("cannot read scenario {}", path.display()), e))?;
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
-    Scenario::from_toml(&text, stem).map_err(|e| format!("{}: {e}", path.display()))
+    Scenario::from_toml(&text, stem)
+        .map_err(|e| CliError::caused(format!("invalid scenario file {}", path.display()), e))
 }
 
 /// Options of `spherebot simulate`.
@@ -144,7 +147,7 @@ pub fn run(a: SimulateArgs) -> crate::CliResult {
     let elapsed = wall.elapsed();
     // Write what was computed even when the run stopped early, so nothing is lost.
     out.write(&format!("spherebot: {}", sc.name), &rows)?;
-    let summary = result.map_err(|e| format!("{e}{}", out.saved_note()))?;
+    let summary = result.map_err(|e| CliError::caused(format!("the simulation failed{}", out.saved_note()), e))?;
     if !out.quiet {
         eprintln!(
             "{}: {} s simulated in {:.3} s ({:.0}x real time), {} rows, {} internal steps ({})",

@@ -1,13 +1,15 @@
 //! One fmi2DoStep of 1 ms through the loaded .so versus `Plant::step(1e-3)`
 //! in the same run. Build the .so first: `cargo build --release -p spherebot-fmu`
-//! (`cargo bench -p spherebot-fmu` does, as the crate's own cdylib).
+//! (`cargo bench -p spherebot-fmu` does, as the crate's own cdylib). The .so is
+//! driven through the project's master, `spherebot-master`.
+#![deny(unsafe_code)]
 
-use std::ffi::CString;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use fmi_sys::fmi2::*;
+use spherebot_master::fmi2::{Instance, InstanceConfig, Interface};
+use spherebot_master::Library;
 use spherebot_plant::{Inputs, Scenario};
 
 fn so() -> PathBuf {
@@ -17,50 +19,36 @@ fn so() -> PathBuf {
     target.join("release").join("libspherebot_fmu.so")
 }
 
+/// Setup, lean0 = pi/4, initialization, tau_drive = 1: the same start every time.
+fn initialise(m: &Instance, vr_lean: &[u32], vr_in: &[u32]) {
+    m.setup_experiment(None, 0.0, None).unwrap();
+    m.set_real(vr_lean, &[std::f64::consts::FRAC_PI_4]).unwrap();
+    m.enter_initialization_mode().unwrap();
+    m.exit_initialization_mode().unwrap();
+    m.set_real(vr_in, &[1.0]).unwrap();
+}
+
 fn bench(c: &mut Criterion) {
-    // SAFETY: loading the FMU's own library.
-    let lib =
-        unsafe { Fmi2Binding::new(so()) }.expect("build the cdylib first: cargo build --release -p spherebot-fmu");
-    let cb = fmi2CallbackFunctions {
-        logger: None,
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
+    // The crate's own cdylib, driven through the project's master (`spherebot-master`).
+    let lib = Library::load(so()).expect("build the cdylib first: cargo build --release -p spherebot-fmu");
+    let cfg = InstanceConfig {
+        name: "bench".into(),
+        guid: spherebot_fmu::guid(),
+        resource_uri: None,
+        interface: Interface::CoSimulation,
+        visible: false,
+        logging_on: false,
     };
-    let name = CString::new("bench").unwrap();
-    let guid = CString::new(spherebot_fmu::guid()).unwrap();
-    let lean = [std::f64::consts::FRAC_PI_4];
+    let m = Instance::instantiate(&lib, &cfg).unwrap();
     let (vr_lean, vr_in) = ([300 + 3u32], [0u32]);
-    let comp;
-    // SAFETY: valid strings and callbacks; the component is used only in this function.
-    unsafe {
-        comp = lib.fmi2Instantiate.as_ref().unwrap()(
-            name.as_ptr(),
-            fmi2Type_fmi2CoSimulation,
-            guid.as_ptr(),
-            std::ptr::null(),
-            &cb,
-            0,
-            0,
-        );
-        assert!(!comp.is_null());
-        lib.fmi2SetupExperiment.as_ref().unwrap()(comp, 0, 0.0, 0.0, 0, 0.0);
-        assert_eq!(lib.fmi2SetReal.as_ref().unwrap()(comp, vr_lean.as_ptr(), 1, lean.as_ptr()), 0);
-        lib.fmi2EnterInitializationMode.as_ref().unwrap()(comp);
-        lib.fmi2ExitInitializationMode.as_ref().unwrap()(comp);
-        assert_eq!(lib.fmi2SetReal.as_ref().unwrap()(comp, vr_in.as_ptr(), 1, [1.0].as_ptr()), 0);
-    }
-    let do_step = *lib.fmi2DoStep.as_ref().unwrap();
+    initialise(&m, &vr_lean, &vr_in);
     let mut plant = Scenario::builtin("paper-fig3").unwrap().plant().unwrap();
     let inputs = Inputs::new(1.0, 0.0);
     let mut t = 0.0;
     let mut g = c.benchmark_group("one 1 ms step");
     g.bench_function("fmi2DoStep via .so", |b| {
         b.iter(|| {
-            // SAFETY: live component.
-            let st = unsafe { do_step(comp, t, 1e-3, 1) };
-            assert!(st <= 1);
+            m.do_step(t, 1e-3, true).unwrap();
             t += 1e-3;
         })
     });
@@ -81,19 +69,12 @@ fn bench(c: &mut Criterion) {
         let tp = measure(&mut || {
             p.step(1e-3, inputs).unwrap();
         });
-        // SAFETY: live component; Reset and re-initialise it to the same start.
-        unsafe {
-            lib.fmi2Reset.as_ref().unwrap()(comp);
-            lib.fmi2SetupExperiment.as_ref().unwrap()(comp, 0, 0.0, 0.0, 0, 0.0);
-            lib.fmi2SetReal.as_ref().unwrap()(comp, vr_lean.as_ptr(), 1, lean.as_ptr());
-            lib.fmi2EnterInitializationMode.as_ref().unwrap()(comp);
-            lib.fmi2ExitInitializationMode.as_ref().unwrap()(comp);
-            lib.fmi2SetReal.as_ref().unwrap()(comp, vr_in.as_ptr(), 1, [1.0].as_ptr());
-        }
+        // Reset and re-initialise to the same start.
+        m.reset().unwrap();
+        initialise(&m, &vr_lean, &vr_in);
         let mut tf = 0.0;
         let tfmu = measure(&mut || {
-            // SAFETY: live component.
-            unsafe { do_step(comp, tf, 1e-3, 1) };
+            let _ = m.do_step(tf, 1e-3, true);
             tf += 1e-3;
         });
         best = (best.0.min(tfmu), best.1.min(tp));
@@ -105,8 +86,7 @@ fn bench(c: &mut Criterion) {
         best.0.as_secs_f64() / best.1.as_secs_f64(),
         (best.0.as_secs_f64() / best.1.as_secs_f64() - 1.0) * 100.0
     );
-    // SAFETY: freed once.
-    unsafe { lib.fmi2FreeInstance.as_ref().unwrap()(comp) };
+    // The instance is freed when `m` drops.
 }
 
 criterion_group!(benches, bench);

@@ -17,10 +17,18 @@ fn set_lean(m: &Fmu) {
 
 #[test]
 fn exactly_the_34_functions_are_exported() {
+    // Loading resolves every function of the table; a missing one is an error naming it.
     let lib = lib();
-    // Every field of the binding resolved.
+    let table = lib.functions();
     macro_rules! ok {
-        ($($n:ident),*) => { $( assert!(lib.$n.is_ok(), "{} missing", stringify!($n)); )* };
+        ($($n:ident),*) => {
+            $( let _ = table.$n; )*
+            let mut listed = vec![$(stringify!($n)),*];
+            let mut resolved = spherebot_master::FMI2_CS_FUNCTIONS.to_vec();
+            listed.sort();
+            resolved.sort();
+            assert_eq!(listed, resolved, "the master resolves exactly the 34 FMI 2.0 CS functions");
+        };
     }
     ok!(
         fmi2GetTypesPlatform,
@@ -74,11 +82,8 @@ fn exactly_the_34_functions_are_exported() {
         want.sort();
         assert_eq!(funcs, want, "the .so must export exactly the 34 FMI 2.0 CS functions");
     }
-    // SAFETY: no arguments; the returned strings are static.
-    unsafe {
-        assert_eq!(std::ffi::CStr::from_ptr(f!(lib, fmi2GetTypesPlatform)()).to_str().unwrap(), "default");
-        assert_eq!(std::ffi::CStr::from_ptr(f!(lib, fmi2GetVersion)()).to_str().unwrap(), "2.0");
-    }
+    assert_eq!(lib.types_platform(), "default");
+    assert_eq!(lib.version(), "2.0");
 }
 
 /// Step the FMU and the library plant with the same (variable) steps; every output bit-identical.
@@ -100,7 +105,7 @@ fn lockstep(name: &str, steps: &[f64], n: usize, inputs: impl Fn(usize) -> Input
         t += h;
         assert_eq!(bits(&outputs(&m)), bits(&p.outputs()), "outputs differ after step {k} at t = {t}");
     }
-    assert_eq!(m.real_status(fmi2StatusKind_fmi2LastSuccessfulTime), (OK, t));
+    assert_eq!(m.real_status(StatusKind::LastSuccessfulTime), (OK, t));
     assert_eq!(m.terminate(), OK);
 }
 
@@ -165,10 +170,10 @@ fn get_set_serialize_deserialize_rollback() {
         assert!(m.do_step(t, 0.02) <= WARNING);
         t += 0.02;
     }
-    let mut s: fmi2FMUstate = std::ptr::null_mut();
-    assert_eq!(m.get_state(&mut s), OK);
-    assert!(!s.is_null());
-    let (st, bytes) = m.serialize(s);
+    let (st, s) = m.get_state();
+    assert_eq!(st, OK);
+    let mut s = s.expect("a non-null state");
+    let (st, bytes) = m.serialize(&s);
     assert_eq!(st, OK);
     // The reference continuation, with changing torques.
     let cont = |m: &Fmu, t0: f64| -> Vec<Vec<u64>> {
@@ -184,52 +189,60 @@ fn get_set_serialize_deserialize_rollback() {
     };
     let a = cont(&m, t);
     // Restore and step again: bit-identical.
-    assert_eq!(m.set_state(s), OK);
-    assert_eq!(m.real_status(fmi2StatusKind_fmi2LastSuccessfulTime), (OK, t));
+    assert_eq!(m.set_state(&s), OK);
+    assert_eq!(m.real_status(StatusKind::LastSuccessfulTime), (OK, t));
     assert_eq!(cont(&m, t), a);
     // GetFMUstate with *state non-null overwrites in place.
-    let before = s;
-    assert_eq!(m.get_state(&mut s), OK);
-    assert_eq!(s, before);
+    let before = s.as_raw();
+    assert_eq!(m.update_state(&mut s), OK);
+    assert_eq!(s.as_raw(), before);
     // Deserialize into a new state of another instance and continue there.
     let m2 = Fmu::new("rollback-2");
-    let mut s2: fmi2FMUstate = std::ptr::null_mut();
-    assert_eq!(m2.deserialize(&bytes, &mut s2), OK);
-    assert_eq!(m2.set_state(s2), OK);
+    let (st, s2) = m2.deserialize(&bytes);
+    assert_eq!(st, OK);
+    let mut s2 = s2.expect("a non-null state");
+    assert_eq!(m2.set_state(&s2), OK);
     assert_eq!(cont(&m2, t), a);
     // Deserialize in place over an existing state.
-    let before = s2;
-    assert_eq!(m2.deserialize(&bytes, &mut s2), OK);
-    assert_eq!(s2, before);
+    let before = s2.as_raw();
+    assert_eq!(m2.deserialize_into(&bytes, &mut s2), OK);
+    assert_eq!(s2.as_raw(), before);
     // Foreign and truncated buffers are refused.
-    assert_eq!(m2.deserialize(&bytes[..bytes.len() - 1], &mut s2), ERROR);
+    assert_eq!(m2.deserialize_into(&bytes[..bytes.len() - 1], &mut s2), ERROR);
     let mut foreign = bytes.clone();
     foreign[0] ^= 0xff;
-    assert_eq!(m2.deserialize(&foreign, &mut s2), ERROR);
+    assert_eq!(m2.deserialize_into(&foreign, &mut s2), ERROR);
     let mut version = bytes.clone();
     version[4] = 99;
-    assert_eq!(m2.deserialize(&version, &mut s2), ERROR);
-    assert_eq!(m2.deserialize(&[], &mut s2), ERROR);
+    assert_eq!(m2.deserialize_into(&version, &mut s2), ERROR);
+    assert_eq!(m2.deserialize_into(&[], &mut s2), ERROR);
     assert!(m2.messages().iter().any(|t| t.contains("version 99")), "{:?}", m2.messages());
+    // The same refusals into a new state: an error and no state.
+    assert_eq!(m2.deserialize(&bytes[..bytes.len() - 1]).0, ERROR);
+    assert!(m2.deserialize(&[]).1.is_none());
     // The refused buffers left the state intact.
-    assert_eq!(m2.set_state(s2), OK);
+    assert_eq!(m2.set_state(&s2), OK);
     assert_eq!(cont(&m2, t), a);
+    // The master refuses a state of another instance before the FMU sees it.
+    assert!(matches!(m.inst.set_state(&s2), Err(spherebot_master::Error::ForeignState)));
     // A state saved before initialization restores the instantiated state machine.
     let m3 = Fmu::new("rollback-3");
-    let mut s3: fmi2FMUstate = std::ptr::null_mut();
-    assert_eq!(m3.get_state(&mut s3), OK);
+    let (st, s3) = m3.get_state();
+    assert_eq!(st, OK);
+    let s3 = s3.expect("a non-null state");
     assert_eq!(m3.setup(None, None), OK);
     assert_eq!(m3.enter_init(), OK);
     assert_eq!(m3.exit_init(), OK);
-    assert_eq!(m3.set_state(s3), OK);
+    assert_eq!(m3.set_state(&s3), OK);
     assert_eq!(m3.do_step(0.0, 0.01), ERROR, "instantiated again: no doStep");
     assert_eq!(m3.enter_init(), OK);
     // FreeFMUstate nulls the pointer; a null state is a no-op.
-    assert_eq!(m.free_state(&mut s), OK);
-    assert!(s.is_null());
-    assert_eq!(m.free_state(&mut s), OK);
-    assert_eq!(m2.free_state(&mut s2), OK);
-    assert_eq!(m3.free_state(&mut s3), OK);
+    let mut p = s.into_raw();
+    assert_eq!(m.free_state_raw(&mut p), OK);
+    assert!(p.is_null());
+    assert_eq!(m.free_state_raw(&mut p), OK);
+    assert_eq!(m2.free_state(s2), OK);
+    assert_eq!(m3.free_state(s3), OK);
 }
 
 #[test]
@@ -349,7 +362,7 @@ fn illegal_call_sequences_are_errors_with_a_message() {
         assert_eq!(f!(m.lib, fmi2GetStringStatus)(m.c, fmi2StatusKind_fmi2PendingStatus, &mut s), DISCARD);
     }
     assert!(m.messages().iter().any(|t| t.contains("not supported")));
-    assert_eq!(m.bool_status(fmi2StatusKind_fmi2Terminated), (OK, false));
+    assert_eq!(m.bool_status(StatusKind::Terminated), (OK, false));
     assert_eq!(m.terminate(), OK);
     assert_eq!(m.do_step(1.0, 0.01), ERROR);
     assert_eq!(m.get_real(&[vr("x")]).0, OK, "final values may be read");
@@ -419,21 +432,22 @@ fn invalid_parameters_are_refused_at_initialization() {
 
 #[test]
 fn instantiate_checks_guid_type_and_name() {
-    let (_lib, c) =
-        Fmu::try_new("wrong-guid", "{00000000-0000-0000-0000-000000000000}", fmi2Type_fmi2CoSimulation, false);
-    assert!(c.is_null());
-    assert!(messages("wrong-guid").iter().any(|t| t.contains("GUID mismatch")));
-    let (_lib, c) = Fmu::try_new("model-exchange", &spherebot_fmu::guid(), fmi2Type_fmi2ModelExchange, false);
-    assert!(c.is_null());
-    assert!(messages("model-exchange").iter().any(|t| t.contains("Co-Simulation only")));
-    let (_lib, c) = Fmu::try_new("", &spherebot_fmu::guid(), fmi2Type_fmi2CoSimulation, false);
-    assert!(c.is_null());
+    // fmi2Instantiate returns NULL: the master's error carries what the FMU logged in the call.
+    let e = Fmu::try_new("wrong-guid", "{00000000-0000-0000-0000-000000000000}", Interface::CoSimulation, false)
+        .err()
+        .expect("NULL for a wrong GUID");
+    assert!(matches!(e, spherebot_master::Error::Instantiate { .. }));
+    assert!(error_messages(&e).iter().any(|t| t.contains("GUID mismatch")), "{e}");
+    let e = Fmu::try_new("model-exchange", &spherebot_fmu::guid(), Interface::ModelExchange, false)
+        .err()
+        .expect("NULL for Model Exchange");
+    assert!(error_messages(&e).iter().any(|t| t.contains("Co-Simulation only")), "{e}");
+    assert!(Fmu::try_new("", &spherebot_fmu::guid(), Interface::CoSimulation, false).is_err());
 }
 
 #[test]
 fn logging_honours_logging_on_and_set_debug_logging() {
-    let (lib, c) = Fmu::try_new("trace", &spherebot_fmu::guid(), fmi2Type_fmi2CoSimulation, true);
-    let m = Fmu { lib, c, name: "trace".into() };
+    let m = Fmu::try_new("trace", &spherebot_fmu::guid(), Interface::CoSimulation, true).unwrap();
     assert_eq!(m.setup(None, None), OK);
     assert!(m.messages().iter().any(|t| t == "fmi2SetupExperiment"), "{:?}", m.messages());
     // Everything off: even errors are silent.
@@ -472,8 +486,8 @@ fn lean_singularity_discards_and_terminates() {
     }
     assert_eq!(st, DISCARD, "{:?}", m.messages());
     assert!(m.messages().iter().any(|t| t.contains("singularity")), "{:?}", m.messages());
-    assert_eq!(m.bool_status(fmi2StatusKind_fmi2Terminated), (OK, true));
-    assert_eq!(m.real_status(fmi2StatusKind_fmi2LastSuccessfulTime), (OK, t));
+    assert_eq!(m.bool_status(StatusKind::Terminated), (OK, true));
+    assert_eq!(m.real_status(StatusKind::LastSuccessfulTime), (OK, t));
     assert_eq!(m.do_step(t, 0.01), ERROR, "no doStep in stepFailed");
     assert_eq!(m.get_real(&[vr("lean")]).0, OK);
     assert_eq!(m.terminate(), OK);
@@ -488,17 +502,18 @@ fn integrator_failure_discards_without_terminating() {
         assert_eq!(m.set_real(&[vr("max_step")], &[1e-9]), OK);
     });
     assert_eq!(m.set_real(&[vr("tau_drive")], &[1.0]), OK);
-    let mut s: fmi2FMUstate = std::ptr::null_mut();
-    assert_eq!(m.get_state(&mut s), OK);
+    let (st, s) = m.get_state();
+    assert_eq!(st, OK);
+    let s = s.expect("a non-null state");
     let before = bits(&outputs(&m));
     assert_eq!(m.do_step(0.0, 0.1), DISCARD);
     assert!(m.messages().iter().any(|t| t.contains("internal steps")), "{:?}", m.messages());
-    assert_eq!(m.bool_status(fmi2StatusKind_fmi2Terminated), (OK, false));
-    assert_eq!(m.real_status(fmi2StatusKind_fmi2LastSuccessfulTime), (OK, 0.0));
+    assert_eq!(m.bool_status(StatusKind::Terminated), (OK, false));
+    assert_eq!(m.real_status(StatusKind::LastSuccessfulTime), (OK, 0.0));
     assert_eq!(bits(&outputs(&m)), before, "the state stays at the last successful time");
     // Roll back and carry on with a step the integrator can do.
-    assert_eq!(m.set_state(s), OK);
+    assert_eq!(m.set_state(&s), OK);
     assert!(m.do_step(0.0, 1e-5) <= WARNING, "{:?}", m.messages());
-    assert_eq!(m.real_status(fmi2StatusKind_fmi2LastSuccessfulTime), (OK, 1e-5));
-    assert_eq!(m.free_state(&mut s), OK);
+    assert_eq!(m.real_status(StatusKind::LastSuccessfulTime), (OK, 1e-5));
+    assert_eq!(m.free_state(s), OK);
 }

@@ -1,14 +1,19 @@
 //! Shared helpers of the FMU tests (included with `#[path]` by each `fmu_*.rs`):
 //! package the FMU once (a file lock guards against test binaries packaging
-//! at the same time), unzip it, load it, and drive it as a master.
+//! at the same time), unzip it, and drive it through the project's master
+//! (`spherebot-master`). Statuses are returned raw, as `fmi2Status`, so the
+//! tests compare them with the standard's codes; the master's low-level
+//! escape (`Instance::raw`) gives hostile tests the function table and the
+//! component.
 #![allow(dead_code)]
 
-use std::ffi::CString;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Arc, OnceLock};
 
 pub use fmi_sys::fmi2::*;
+pub use spherebot_master::fmi2::{Instance, Interface, State, StatusKind};
+pub use spherebot_master::{Fmi2Functions, Library};
 
 pub const OK: fmi2Status = fmi2Status_fmi2OK;
 pub const WARNING: fmi2Status = fmi2Status_fmi2Warning;
@@ -53,179 +58,161 @@ pub fn fmu_dir() -> &'static Path {
     })
 }
 
+/// The packaged FMU archive (built on demand).
+pub fn fmu_archive() -> PathBuf {
+    fmu_dir();
+    target_dir().join("fmu").join("SphericalRobot.fmu")
+}
+
 pub fn so_path() -> PathBuf {
     fmu_dir().join("binaries/linux64/SphericalRobot.so")
 }
 
-/// Messages the FMUs logged, as (instance name, level, text).
-pub static LOG: Mutex<Vec<(String, log::Level, String)>> = Mutex::new(Vec::new());
-
-struct Capture;
-impl log::Log for Capture {
-    fn enabled(&self, _: &log::Metadata) -> bool {
-        true
-    }
-    fn log(&self, r: &log::Record) {
-        LOG.lock().unwrap().push((r.target().to_string(), r.level(), r.args().to_string()));
-    }
-    fn flush(&self) {}
-}
-static CAPTURE: Capture = Capture;
-
-/// Messages logged for `instance` so far.
-pub fn messages(instance: &str) -> Vec<String> {
-    LOG.lock().unwrap().iter().filter(|m| m.0 == instance).map(|m| m.2.clone()).collect()
+/// The unpacked FMU, opened by the master (model description read, library loaded once).
+pub fn fmu() -> &'static spherebot_master::Fmu {
+    static FMU: OnceLock<spherebot_master::Fmu> = OnceLock::new();
+    FMU.get_or_init(|| spherebot_master::Fmu::open(fmu_dir()).expect("open the unpacked FMU"))
 }
 
 /// The loaded library (all 34 functions resolved).
-pub fn lib() -> Fmi2Binding {
-    let _ = log::set_logger(&CAPTURE).map(|()| log::set_max_level(log::LevelFilter::Trace));
-    // SAFETY: loading the FMU library; it has no initialisers with side effects.
-    unsafe { Fmi2Binding::new(so_path()) }.expect("load SphericalRobot.so")
+pub fn lib() -> Arc<Library> {
+    fmu().co_simulation_library().expect("load SphericalRobot.so")
 }
 
-pub fn callbacks() -> fmi2CallbackFunctions {
-    fmi2CallbackFunctions {
-        logger: Some(fmi_sys::fmi2::logger::callback_logger_handler),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
+/// The raw status of a master call: its own on success, the FMU's on an FMI error.
+pub fn st(r: spherebot_master::Result<spherebot_master::Status>) -> fmi2Status {
+    match r {
+        Ok(s) => s.to_raw(),
+        Err(e) => e.status().unwrap_or_else(|| panic!("not an FMI status: {e}")).to_raw(),
     }
 }
 
-pub fn resource_uri() -> CString {
-    CString::new(format!("file://{}/resources", fmu_dir().display())).unwrap()
-}
-
-/// One instance and its library; freed on drop.
+/// One instance; freed on drop (by the master). `lib` and `c` are the master's low-level
+/// escape, for calls the safe API does not make (null pointers, unsupported functions).
 pub struct Fmu {
-    pub lib: Fmi2Binding,
+    pub inst: Instance,
+    pub lib: Fmi2Functions,
     pub c: fmi2Component,
     pub name: String,
 }
 
+/// `$lib.$name`: one function of the resolved table (kept from the raw-binding days).
 macro_rules! f {
     ($lib:expr, $name:ident) => {
-        $lib.$name.as_ref().expect(stringify!($name))
+        $lib.$name
     };
 }
 #[allow(unused_imports)]
 pub(crate) use f;
 
 impl Fmu {
-    pub fn try_new(name: &str, guid: &str, fmu_type: fmi2Type, logging_on: bool) -> (Fmi2Binding, fmi2Component) {
-        let lib = lib();
-        let cname = CString::new(name).unwrap();
-        let cguid = CString::new(guid).unwrap();
-        let cb = callbacks();
-        let res = resource_uri();
-        // SAFETY: valid strings and callback struct for the duration of the call.
-        let c = unsafe {
-            f!(lib, fmi2Instantiate)(cname.as_ptr(), fmu_type, cguid.as_ptr(), res.as_ptr(), &cb, 0, logging_on as i32)
-        };
-        (lib, c)
+    /// Instantiate with the FMU's configuration, except for the GUID, interface and loggingOn
+    /// given (to test how the FMU refuses bad ones).
+    pub fn try_new(
+        name: &str,
+        guid: &str,
+        interface: Interface,
+        logging_on: bool,
+    ) -> Result<Fmu, spherebot_master::Error> {
+        let mut cfg = fmu().co_simulation_config(name);
+        cfg.guid = guid.into();
+        cfg.interface = interface;
+        cfg.logging_on = logging_on;
+        let inst = fmu().instantiate(&cfg)?;
+        let (lib, c) = inst.raw();
+        Ok(Fmu { lib: *lib, c, inst, name: name.to_string() })
     }
 
     pub fn new(name: &str) -> Fmu {
-        let (lib, c) = Fmu::try_new(name, &spherebot_fmu::guid(), fmi2Type_fmi2CoSimulation, false);
-        assert!(!c.is_null(), "fmi2Instantiate failed: {:?}", messages(name));
-        Fmu { lib, c, name: name.to_string() }
+        Fmu::try_new(name, &spherebot_fmu::guid(), Interface::CoSimulation, false)
+            .unwrap_or_else(|e| panic!("fmi2Instantiate failed: {e}"))
     }
 
     pub fn setup(&self, tol: Option<f64>, stop: Option<f64>) -> fmi2Status {
-        // SAFETY: live component.
-        unsafe {
-            f!(self.lib, fmi2SetupExperiment)(
-                self.c,
-                tol.is_some() as i32,
-                tol.unwrap_or(0.0),
-                0.0,
-                stop.is_some() as i32,
-                stop.unwrap_or(0.0),
-            )
-        }
+        st(self.inst.setup_experiment(tol, 0.0, stop))
     }
     pub fn enter_init(&self) -> fmi2Status {
-        // SAFETY: live component.
-        unsafe { f!(self.lib, fmi2EnterInitializationMode)(self.c) }
+        st(self.inst.enter_initialization_mode())
     }
     pub fn exit_init(&self) -> fmi2Status {
-        // SAFETY: live component.
-        unsafe { f!(self.lib, fmi2ExitInitializationMode)(self.c) }
+        st(self.inst.exit_initialization_mode())
     }
     pub fn terminate(&self) -> fmi2Status {
-        // SAFETY: live component.
-        unsafe { f!(self.lib, fmi2Terminate)(self.c) }
+        st(self.inst.terminate())
     }
     pub fn reset(&self) -> fmi2Status {
-        // SAFETY: live component.
-        unsafe { f!(self.lib, fmi2Reset)(self.c) }
+        st(self.inst.reset())
     }
     pub fn set_real(&self, vr: &[u32], v: &[f64]) -> fmi2Status {
         assert_eq!(vr.len(), v.len());
-        // SAFETY: live component, arrays of vr.len() elements.
-        unsafe { f!(self.lib, fmi2SetReal)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
+        st(self.inst.set_real(vr, v))
     }
     pub fn get_real(&self, vr: &[u32]) -> (fmi2Status, Vec<f64>) {
         let mut v = vec![f64::NAN; vr.len()];
-        // SAFETY: live component, arrays of vr.len() elements.
-        let s = unsafe { f!(self.lib, fmi2GetReal)(self.c, vr.as_ptr(), vr.len(), v.as_mut_ptr()) };
+        let s = st(self.inst.get_real(vr, &mut v));
         (s, v)
     }
     pub fn set_integer(&self, vr: &[u32], v: &[i32]) -> fmi2Status {
-        // SAFETY: live component, arrays of vr.len() elements.
-        unsafe { f!(self.lib, fmi2SetInteger)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
+        st(self.inst.set_integer(vr, v))
     }
     pub fn get_integer(&self, vr: &[u32]) -> (fmi2Status, Vec<i32>) {
         let mut v = vec![-7; vr.len()];
-        // SAFETY: live component, arrays of vr.len() elements.
-        let s = unsafe { f!(self.lib, fmi2GetInteger)(self.c, vr.as_ptr(), vr.len(), v.as_mut_ptr()) };
+        let s = st(self.inst.get_integer(vr, &mut v));
         (s, v)
     }
     pub fn do_step(&self, t: f64, h: f64) -> fmi2Status {
-        // SAFETY: live component.
-        unsafe { f!(self.lib, fmi2DoStep)(self.c, t, h, 0) }
+        st(self.inst.do_step(t, h, false))
     }
-    pub fn get_state(&self, s: &mut fmi2FMUstate) -> fmi2Status {
-        // SAFETY: live component; `s` is null or a state of this FMU.
-        unsafe { f!(self.lib, fmi2GetFMUstate)(self.c, s) }
-    }
-    pub fn set_state(&self, s: fmi2FMUstate) -> fmi2Status {
-        // SAFETY: live component; `s` is a state of this FMU.
-        unsafe { f!(self.lib, fmi2SetFMUstate)(self.c, s) }
-    }
-    pub fn free_state(&self, s: &mut fmi2FMUstate) -> fmi2Status {
-        // SAFETY: live component; `s` is null or a state of this FMU.
-        unsafe { f!(self.lib, fmi2FreeFMUstate)(self.c, s) }
-    }
-    pub fn serialize(&self, s: fmi2FMUstate) -> (fmi2Status, Vec<u8>) {
-        let mut n = 0usize;
-        // SAFETY: live component and state; `n` is writable.
-        let st = unsafe { f!(self.lib, fmi2SerializedFMUstateSize)(self.c, s, &mut n) };
-        if st != OK {
-            return (st, Vec::new());
+    /// `fmi2GetFMUstate` into a new state.
+    pub fn get_state(&self) -> (fmi2Status, Option<State>) {
+        match self.inst.get_state() {
+            Ok(s) => (OK, Some(s)),
+            Err(e) => (st(Err(e)), None),
         }
-        let mut buf = vec![0u8; n];
-        // SAFETY: buffer of n bytes.
-        let st = unsafe { f!(self.lib, fmi2SerializeFMUstate)(self.c, s, buf.as_mut_ptr().cast(), n) };
-        (st, buf)
     }
-    pub fn deserialize(&self, b: &[u8], s: &mut fmi2FMUstate) -> fmi2Status {
-        // SAFETY: live component; buffer of b.len() bytes; `s` null or a state.
-        unsafe { f!(self.lib, fmi2DeSerializeFMUstate)(self.c, b.as_ptr().cast(), b.len(), s) }
+    /// `fmi2GetFMUstate` over an existing state.
+    pub fn update_state(&self, s: &mut State) -> fmi2Status {
+        st(self.inst.update_state(s))
     }
-    pub fn real_status(&self, kind: fmi2StatusKind) -> (fmi2Status, f64) {
-        let mut v = f64::NAN;
-        // SAFETY: live component; `v` writable.
-        let s = unsafe { f!(self.lib, fmi2GetRealStatus)(self.c, kind, &mut v) };
-        (s, v)
+    pub fn set_state(&self, s: &State) -> fmi2Status {
+        st(self.inst.set_state(s))
     }
-    pub fn bool_status(&self, kind: fmi2StatusKind) -> (fmi2Status, bool) {
-        let mut v = -1;
-        // SAFETY: live component; `v` writable.
-        let s = unsafe { f!(self.lib, fmi2GetBooleanStatus)(self.c, kind, &mut v) };
-        (s, v == 1)
+    pub fn free_state(&self, s: State) -> fmi2Status {
+        st(self.inst.free_state(s))
+    }
+    /// `fmi2FreeFMUstate` on a raw pointer (null, or a state given up with `State::into_raw`).
+    pub fn free_state_raw(&self, s: &mut fmi2FMUstate) -> fmi2Status {
+        // SAFETY: live component; `s` is null or a state of this instance not freed yet.
+        unsafe { (self.lib.fmi2FreeFMUstate)(self.c, s) }
+    }
+    pub fn serialize(&self, s: &State) -> (fmi2Status, Vec<u8>) {
+        match self.inst.serialize_state(s) {
+            Ok(b) => (OK, b),
+            Err(e) => (st(Err(e)), Vec::new()),
+        }
+    }
+    /// `fmi2DeSerializeFMUstate` into a new state.
+    pub fn deserialize(&self, b: &[u8]) -> (fmi2Status, Option<State>) {
+        match self.inst.deserialize_state(b) {
+            Ok(s) => (OK, Some(s)),
+            Err(e) => (st(Err(e)), None),
+        }
+    }
+    /// `fmi2DeSerializeFMUstate` over an existing state (in place).
+    pub fn deserialize_into(&self, b: &[u8], s: &mut State) -> fmi2Status {
+        st(self.inst.deserialize_state_into(b, s))
+    }
+    pub fn real_status(&self, kind: StatusKind) -> (fmi2Status, f64) {
+        match self.inst.real_status(kind) {
+            Ok(v) => (OK, v),
+            Err(e) => (st(Err(e)), f64::NAN),
+        }
+    }
+    pub fn bool_status(&self, kind: StatusKind) -> (fmi2Status, bool) {
+        match self.inst.boolean_status(kind) {
+            Ok(v) => (OK, v),
+            Err(e) => (st(Err(e)), false),
+        }
     }
     /// Instantiate → setup → enter init → (set) → exit init, for the common case.
     pub fn initialized(name: &str, set: impl FnOnce(&Fmu)) -> Fmu {
@@ -236,16 +223,15 @@ impl Fmu {
         assert_eq!(m.exit_init(), OK);
         m
     }
+    /// The texts of every message the FMU logged for this instance.
     pub fn messages(&self) -> Vec<String> {
-        messages(&self.name)
+        self.inst.messages().into_iter().map(|m| m.text).collect()
     }
 }
 
-impl Drop for Fmu {
-    fn drop(&mut self) {
-        // SAFETY: the component came from fmi2Instantiate and is freed once.
-        unsafe { f!(self.lib, fmi2FreeInstance)(self.c) };
-    }
+/// The texts of the messages an error carries.
+pub fn error_messages(e: &spherebot_master::Error) -> Vec<String> {
+    e.messages().iter().map(|m| m.text.clone()).collect()
 }
 
 /// Value references of the FMU's variables by name, from the variable table.

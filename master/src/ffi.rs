@@ -1,0 +1,701 @@
+//! The one module of the master that calls into foreign code: it loads the
+//! shared library, resolves the FMI 2.0 functions with their `fmi-sys`
+//! types, receives the logger callback, and wraps each call in a safe
+//! method that checks its slice arguments and owns the component.
+//!
+//! Everything unsafe in the crate is here. The rest of the crate (typed
+//! errors, names, the FMU archive) is safe code over [`Component`].
+//! FMI 3.0 and Model Exchange calls belong here too, beside these.
+#![allow(unsafe_code)]
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
+use std::collections::VecDeque;
+use std::ffi::{c_char, c_uint, c_void, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::ptr;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use fmi_sys::fmi2::*;
+
+use crate::error::{Error, Message, Result, Status};
+
+/// The function-pointer type inside one of `fmi-sys`'s `Option<fn>` aliases.
+pub trait FnPointer {
+    /// The bare `unsafe extern "C" fn` type.
+    type Fn: Copy;
+}
+
+impl<F: Copy> FnPointer for Option<F> {
+    type Fn = F;
+}
+
+type Resolved<T> = <T as FnPointer>::Fn;
+
+macro_rules! fmi2_table {
+    ($($name:ident : $ty:ident),* $(,)?) => {
+        /// Every function of the FMI 2.0 Co-Simulation interface, resolved from the library,
+        /// each with its `fmi-sys` type.
+        ///
+        /// This is the documented low-level escape for tests of hostile callers (null
+        /// pointers, illegal sequences): calling these is `unsafe`, and the pointers are
+        /// valid only while the [`Library`] they came from is loaded (an [`Instance`] keeps
+        /// it loaded). Never free a component of an [`Instance`] through them.
+        ///
+        /// [`Instance`]: crate::fmi2::Instance
+        #[allow(non_snake_case)]
+        #[derive(Clone, Copy)]
+        pub struct Fmi2Functions {
+            $(
+                #[doc = concat!("`", stringify!($name), "`.")]
+                pub $name: Resolved<$ty>,
+            )*
+        }
+
+        /// The names of the FMI 2.0 Co-Simulation functions (25 common and 9 Co-Simulation), in
+        /// the order of the standard's header.
+        pub const FMI2_CS_FUNCTIONS: &[&str] = &[$(stringify!($name)),*];
+
+        impl Fmi2Functions {
+            fn resolve(lib: &libloading::Library, path: &Path) -> Result<Fmi2Functions> {
+                Ok(Fmi2Functions {
+                    $(
+                        $name: {
+                            // SAFETY: the symbol is looked up with its type from the FMI 2.0
+                            // header (fmi-sys); the pointer is stored with the library it came
+                            // from and used only while that library is loaded.
+                            let sym = unsafe { lib.get::<$ty>(concat!(stringify!($name), "\0").as_bytes()) };
+                            let sym = sym.map_err(|source| Error::MissingFunction {
+                                path: path.to_path_buf(),
+                                function: stringify!($name),
+                                source,
+                            })?;
+                            match *sym {
+                                Some(f) => f,
+                                None => {
+                                    return Err(Error::MissingFunction {
+                                        path: path.to_path_buf(),
+                                        function: stringify!($name),
+                                        source: libloading::Error::DlSymUnknown,
+                                    })
+                                }
+                            }
+                        },
+                    )*
+                })
+            }
+        }
+    };
+}
+
+fmi2_table! {
+    fmi2GetTypesPlatform: fmi2GetTypesPlatformTYPE,
+    fmi2GetVersion: fmi2GetVersionTYPE,
+    fmi2SetDebugLogging: fmi2SetDebugLoggingTYPE,
+    fmi2Instantiate: fmi2InstantiateTYPE,
+    fmi2FreeInstance: fmi2FreeInstanceTYPE,
+    fmi2SetupExperiment: fmi2SetupExperimentTYPE,
+    fmi2EnterInitializationMode: fmi2EnterInitializationModeTYPE,
+    fmi2ExitInitializationMode: fmi2ExitInitializationModeTYPE,
+    fmi2Terminate: fmi2TerminateTYPE,
+    fmi2Reset: fmi2ResetTYPE,
+    fmi2GetReal: fmi2GetRealTYPE,
+    fmi2GetInteger: fmi2GetIntegerTYPE,
+    fmi2GetBoolean: fmi2GetBooleanTYPE,
+    fmi2GetString: fmi2GetStringTYPE,
+    fmi2SetReal: fmi2SetRealTYPE,
+    fmi2SetInteger: fmi2SetIntegerTYPE,
+    fmi2SetBoolean: fmi2SetBooleanTYPE,
+    fmi2SetString: fmi2SetStringTYPE,
+    fmi2GetFMUstate: fmi2GetFMUstateTYPE,
+    fmi2SetFMUstate: fmi2SetFMUstateTYPE,
+    fmi2FreeFMUstate: fmi2FreeFMUstateTYPE,
+    fmi2SerializedFMUstateSize: fmi2SerializedFMUstateSizeTYPE,
+    fmi2SerializeFMUstate: fmi2SerializeFMUstateTYPE,
+    fmi2DeSerializeFMUstate: fmi2DeSerializeFMUstateTYPE,
+    fmi2GetDirectionalDerivative: fmi2GetDirectionalDerivativeTYPE,
+    fmi2SetRealInputDerivatives: fmi2SetRealInputDerivativesTYPE,
+    fmi2GetRealOutputDerivatives: fmi2GetRealOutputDerivativesTYPE,
+    fmi2DoStep: fmi2DoStepTYPE,
+    fmi2CancelStep: fmi2CancelStepTYPE,
+    fmi2GetStatus: fmi2GetStatusTYPE,
+    fmi2GetRealStatus: fmi2GetRealStatusTYPE,
+    fmi2GetIntegerStatus: fmi2GetIntegerStatusTYPE,
+    fmi2GetBooleanStatus: fmi2GetBooleanStatusTYPE,
+    fmi2GetStringStatus: fmi2GetStringStatusTYPE,
+}
+
+/// A loaded FMU shared library with its FMI 2.0 Co-Simulation functions resolved.
+pub struct Library {
+    fns: Fmi2Functions,
+    path: PathBuf,
+    // Declared last: unloaded after everything that might still use a function pointer.
+    _lib: libloading::Library,
+}
+
+impl std::fmt::Debug for Library {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Library").field("path", &self.path).finish_non_exhaustive()
+    }
+}
+
+impl Library {
+    /// Load the library at `path` and resolve all 34 FMI 2.0 Co-Simulation functions; a missing
+    /// one is an error naming it.
+    pub fn load(path: impl AsRef<Path>) -> Result<Arc<Library>> {
+        let path = path.as_ref();
+        // SAFETY: loading a shared library runs its initialisers. An FMU is loaded to run its
+        // code, so the caller trusts it as much as any FMI master must; nothing else is assumed.
+        let lib = unsafe { libloading::Library::new(path) }
+            .map_err(|source| Error::Load { path: path.to_path_buf(), source })?;
+        let fns = Fmi2Functions::resolve(&lib, path)?;
+        Ok(Arc::new(Library { fns, path: path.to_path_buf(), _lib: lib }))
+    }
+
+    /// The resolved functions (the low-level escape; see [`Fmi2Functions`]).
+    pub fn functions(&self) -> &Fmi2Functions {
+        &self.fns
+    }
+
+    /// The file the library was loaded from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// `fmi2GetTypesPlatform()`, copied.
+    pub fn types_platform(&self) -> String {
+        // SAFETY: no arguments; the FMU returns a static C string or null, checked below.
+        let p = unsafe { (self.fns.fmi2GetTypesPlatform)() };
+        copy_c_string(p).unwrap_or_default()
+    }
+
+    /// `fmi2GetVersion()`, copied.
+    pub fn version(&self) -> String {
+        // SAFETY: no arguments; the FMU returns a static C string or null, checked below.
+        let p = unsafe { (self.fns.fmi2GetVersion)() };
+        copy_c_string(p).unwrap_or_default()
+    }
+}
+
+/// Copy a C string the FMU returned; `None` for null or non-UTF-8.
+fn copy_c_string(p: *const c_char) -> Option<String> {
+    if p.is_null() {
+        return None;
+    }
+    // SAFETY: non-null, and the FMI standard requires a NUL-terminated string that stays valid
+    // until the next call into the FMU; it is copied before returning.
+    unsafe { CStr::from_ptr(p) }.to_str().ok().map(str::to_string)
+}
+
+/// How many messages an instance keeps (the oldest go first).
+pub const KEPT_MESSAGES: usize = 10_000;
+
+/// The logger's destination for one instance: its `componentEnvironment`.
+#[derive(Debug, Default)]
+pub(crate) struct LogSink {
+    /// Messages logged so far (every one counted, the last [`KEPT_MESSAGES`] kept).
+    total: AtomicUsize,
+    kept: Mutex<VecDeque<Message>>,
+}
+
+impl LogSink {
+    /// Messages logged so far.
+    pub(crate) fn count(&self) -> usize {
+        self.total.load(Ordering::Acquire)
+    }
+
+    /// The kept messages numbered `from..` (as counted by [`LogSink::count`]).
+    pub(crate) fn since(&self, from: usize) -> Vec<Message> {
+        let kept = self.kept.lock().unwrap_or_else(|e| e.into_inner());
+        let total = self.total.load(Ordering::Acquire);
+        let first = total - kept.len();
+        kept.iter().skip(from.saturating_sub(first)).cloned().collect()
+    }
+
+    /// Every kept message.
+    pub(crate) fn all(&self) -> Vec<Message> {
+        self.kept.lock().unwrap_or_else(|e| e.into_inner()).iter().cloned().collect()
+    }
+
+    fn push(&self, m: Message) {
+        let mut kept = self.kept.lock().unwrap_or_else(|e| e.into_inner());
+        if kept.len() == KEPT_MESSAGES {
+            kept.pop_front();
+        }
+        kept.push_back(m);
+        self.total.fetch_add(1, Ordering::Release);
+    }
+}
+
+unsafe extern "C" {
+    /// The C trampoline (`src/logger.c`) given to the FMU as its `fmi2CallbackLogger`: it
+    /// formats the printf-style message and calls [`spherebot_master_log_message`].
+    fn spherebot_master_logger(
+        env: fmi2ComponentEnvironment,
+        instance: fmi2String,
+        status: fmi2Status,
+        category: fmi2String,
+        message: fmi2String,
+        ...
+    );
+}
+
+fn lossy(p: *const c_char) -> String {
+    if p.is_null() {
+        return String::new();
+    }
+    // SAFETY: non-null; the FMU passes NUL-terminated strings valid for the duration of the
+    // logger call, and this copies them within it.
+    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+}
+
+/// Called by the C trampoline with the formatted text (`text[..len]`, or null if the format
+/// was null or could not be formatted). Never unwinds into C.
+#[unsafe(no_mangle)]
+extern "C" fn spherebot_master_log_message(
+    env: *mut c_void,
+    instance: *const c_char,
+    status: c_uint,
+    category: *const c_char,
+    text: *const c_char,
+    len: usize,
+) {
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        let text = if text.is_null() {
+            "(the FMU logged a null or unformattable message)".to_string()
+        } else {
+            // SAFETY: the trampoline passes `len` initialised bytes at `text`, valid for this call.
+            String::from_utf8_lossy(unsafe { std::slice::from_raw_parts(text.cast::<u8>(), len) }).into_owned()
+        };
+        let status = Status::from_raw(status);
+        let instance = lossy(instance);
+        let m = Message { status, category: lossy(category), text };
+        let level = match status {
+            Status::Ok => log::Level::Info,
+            Status::Warning | Status::Discard | Status::Pending | Status::Invalid(_) => log::Level::Warn,
+            Status::Error | Status::Fatal => log::Level::Error,
+        };
+        log::logger().log(
+            &log::Record::builder()
+                .args(format_args!("{}", m.text))
+                .level(level)
+                .target(&instance)
+                .module_path_static(Some(module_path!()))
+                .build(),
+        );
+        if !env.is_null() {
+            // SAFETY: a non-null environment is only ever the `LogSink` of a live `Component`
+            // (or of an instantiation in progress), kept alive by its `Arc` past every call into
+            // the FMU, including fmi2FreeInstance.
+            let sink = unsafe { &*env.cast::<LogSink>() };
+            sink.push(m);
+        }
+    }));
+}
+
+static NEXT_ID: AtomicU64 = AtomicU64::new(1);
+
+/// Which FMI 2.0 interface to instantiate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interface {
+    /// `fmi2CoSimulation`.
+    CoSimulation,
+    /// `fmi2ModelExchange`.
+    ModelExchange,
+}
+
+/// A saved FMU state (`fmi2FMUstate`) of one instance. Give it back to that instance's
+/// `free_state`; a state not freed lives until the FMU frees its instance.
+#[derive(Debug)]
+pub struct State {
+    ptr: fmi2FMUstate,
+    owner: u64,
+}
+
+impl State {
+    /// The raw `fmi2FMUstate` pointer (for comparisons in tests; not to be freed).
+    pub fn as_raw(&self) -> fmi2FMUstate {
+        self.ptr
+    }
+
+    /// Give up the state as a raw pointer: the caller frees it with `fmi2FreeFMUstate` of the
+    /// same instance (through [`Fmi2Functions`]) or lets the FMU free it with the instance.
+    pub fn into_raw(self) -> fmi2FMUstate {
+        self.ptr
+    }
+}
+
+/// One live FMI 2.0 component with its library and log sink; `fmi2FreeInstance` on drop.
+pub(crate) struct Component {
+    c: fmi2Component,
+    fns: Fmi2Functions,
+    id: u64,
+    sink: Arc<LogSink>,
+    lib: Arc<Library>,
+}
+
+/// The arguments of `fmi2Instantiate`.
+pub(crate) struct Instantiate<'a> {
+    pub name: &'a CStr,
+    pub interface: Interface,
+    pub guid: &'a CStr,
+    pub resource_uri: Option<&'a CStr>,
+    pub visible: bool,
+    pub logging_on: bool,
+}
+
+fn check_len(function: &'static str, references: usize, values: usize) -> Result<()> {
+    if references == values {
+        Ok(())
+    } else {
+        Err(Error::LengthMismatch { function, references, values })
+    }
+}
+
+impl Component {
+    /// `fmi2Instantiate`; on NULL, the messages logged during the call.
+    pub(crate) fn instantiate(lib: &Arc<Library>, a: &Instantiate<'_>) -> std::result::Result<Component, Vec<Message>> {
+        let sink = Arc::new(LogSink::default());
+        let callbacks = fmi2CallbackFunctions {
+            logger: Some(spherebot_master_logger),
+            allocateMemory: None,
+            freeMemory: None,
+            stepFinished: None,
+            componentEnvironment: Arc::as_ptr(&sink).cast_mut().cast(),
+        };
+        let ty = match a.interface {
+            Interface::CoSimulation => fmi2Type_fmi2CoSimulation,
+            Interface::ModelExchange => fmi2Type_fmi2ModelExchange,
+        };
+        let resource = a.resource_uri.map_or(ptr::null(), CStr::as_ptr);
+        // SAFETY: every string is NUL-terminated and lives past the call; the callback struct
+        // lives past the call (the FMU must copy it); the logger is the trampoline with the
+        // fmi2CallbackLogger signature and the environment is `sink`, which this component owns.
+        let c = unsafe {
+            (lib.fns.fmi2Instantiate)(
+                a.name.as_ptr(),
+                ty,
+                a.guid.as_ptr(),
+                resource,
+                &callbacks,
+                a.visible as fmi2Boolean,
+                a.logging_on as fmi2Boolean,
+            )
+        };
+        if c.is_null() {
+            return Err(sink.all());
+        }
+        Ok(Component { c, fns: lib.fns, id: NEXT_ID.fetch_add(1, Ordering::Relaxed), sink, lib: lib.clone() })
+    }
+
+    pub(crate) fn sink(&self) -> &LogSink {
+        &self.sink
+    }
+
+    pub(crate) fn library(&self) -> &Arc<Library> {
+        &self.lib
+    }
+
+    /// The raw component and the function table: the low-level escape.
+    pub(crate) fn raw(&self) -> (&Fmi2Functions, fmi2Component) {
+        (&self.fns, self.c)
+    }
+
+    pub(crate) fn set_debug_logging(&self, on: bool, categories: &[CString]) -> Status {
+        let cats: Vec<fmi2String> = categories.iter().map(|c| c.as_ptr()).collect();
+        let p = if cats.is_empty() { ptr::null() } else { cats.as_ptr() };
+        // SAFETY: live component; `cats.len()` valid C strings that outlive the call.
+        Status::from_raw(unsafe { (self.fns.fmi2SetDebugLogging)(self.c, on as fmi2Boolean, cats.len(), p) })
+    }
+
+    pub(crate) fn setup_experiment(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Status {
+        // SAFETY: live component; scalar arguments only.
+        Status::from_raw(unsafe {
+            (self.fns.fmi2SetupExperiment)(
+                self.c,
+                tolerance.is_some() as fmi2Boolean,
+                tolerance.unwrap_or(0.0),
+                start,
+                stop.is_some() as fmi2Boolean,
+                stop.unwrap_or(0.0),
+            )
+        })
+    }
+
+    pub(crate) fn enter_initialization_mode(&self) -> Status {
+        // SAFETY: live component.
+        Status::from_raw(unsafe { (self.fns.fmi2EnterInitializationMode)(self.c) })
+    }
+
+    pub(crate) fn exit_initialization_mode(&self) -> Status {
+        // SAFETY: live component.
+        Status::from_raw(unsafe { (self.fns.fmi2ExitInitializationMode)(self.c) })
+    }
+
+    pub(crate) fn terminate(&self) -> Status {
+        // SAFETY: live component.
+        Status::from_raw(unsafe { (self.fns.fmi2Terminate)(self.c) })
+    }
+
+    pub(crate) fn reset(&self) -> Status {
+        // SAFETY: live component.
+        Status::from_raw(unsafe { (self.fns.fmi2Reset)(self.c) })
+    }
+
+    pub(crate) fn get_real(&self, vr: &[u32], out: &mut [f64]) -> Result<Status> {
+        check_len("fmi2GetReal", vr.len(), out.len())?;
+        // SAFETY: live component; both arrays hold `vr.len()` elements.
+        Ok(Status::from_raw(unsafe { (self.fns.fmi2GetReal)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }))
+    }
+
+    pub(crate) fn set_real(&self, vr: &[u32], v: &[f64]) -> Result<Status> {
+        check_len("fmi2SetReal", vr.len(), v.len())?;
+        // SAFETY: live component; both arrays hold `vr.len()` elements.
+        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetReal)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }))
+    }
+
+    pub(crate) fn get_integer(&self, vr: &[u32], out: &mut [i32]) -> Result<Status> {
+        check_len("fmi2GetInteger", vr.len(), out.len())?;
+        // SAFETY: live component; both arrays hold `vr.len()` elements.
+        Ok(Status::from_raw(unsafe { (self.fns.fmi2GetInteger)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }))
+    }
+
+    pub(crate) fn set_integer(&self, vr: &[u32], v: &[i32]) -> Result<Status> {
+        check_len("fmi2SetInteger", vr.len(), v.len())?;
+        // SAFETY: live component; both arrays hold `vr.len()` elements.
+        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetInteger)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }))
+    }
+
+    pub(crate) fn get_boolean(&self, vr: &[u32], out: &mut [fmi2Boolean]) -> Result<Status> {
+        check_len("fmi2GetBoolean", vr.len(), out.len())?;
+        // SAFETY: live component; both arrays hold `vr.len()` elements.
+        Ok(Status::from_raw(unsafe { (self.fns.fmi2GetBoolean)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }))
+    }
+
+    pub(crate) fn set_boolean(&self, vr: &[u32], v: &[fmi2Boolean]) -> Result<Status> {
+        check_len("fmi2SetBoolean", vr.len(), v.len())?;
+        // SAFETY: live component; both arrays hold `vr.len()` elements.
+        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetBoolean)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }))
+    }
+
+    /// `fmi2GetString`, each string copied at once; `None` for a null or non-UTF-8 string.
+    pub(crate) fn get_string(&self, vr: &[u32]) -> (Status, Vec<Option<String>>) {
+        let mut out: Vec<fmi2String> = vec![ptr::null(); vr.len()];
+        // SAFETY: live component; both arrays hold `vr.len()` elements.
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetString)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) });
+        if !st.is_success() {
+            return (st, vec![None; vr.len()]);
+        }
+        // The strings stay valid until the next call into the FMU: copy them now.
+        (st, out.into_iter().map(copy_c_string).collect())
+    }
+
+    pub(crate) fn set_string(&self, vr: &[u32], v: &[CString]) -> Result<Status> {
+        check_len("fmi2SetString", vr.len(), v.len())?;
+        let ptrs: Vec<fmi2String> = v.iter().map(|s| s.as_ptr()).collect();
+        // SAFETY: live component; both arrays hold `vr.len()` elements and the strings outlive
+        // the call (the FMU must copy them).
+        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetString)(self.c, vr.as_ptr(), vr.len(), ptrs.as_ptr()) }))
+    }
+
+    pub(crate) fn do_step(&self, t: f64, h: f64, no_set_prior: bool) -> Status {
+        // SAFETY: live component; scalar arguments only.
+        Status::from_raw(unsafe { (self.fns.fmi2DoStep)(self.c, t, h, no_set_prior as fmi2Boolean) })
+    }
+
+    pub(crate) fn cancel_step(&self) -> Status {
+        // SAFETY: live component.
+        Status::from_raw(unsafe { (self.fns.fmi2CancelStep)(self.c) })
+    }
+
+    pub(crate) fn get_status(&self, kind: fmi2StatusKind) -> (Status, Status) {
+        let mut v: fmi2Status = fmi2Status_fmi2Error;
+        // SAFETY: live component; `v` is writable.
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetStatus)(self.c, kind, &mut v) });
+        (st, Status::from_raw(v))
+    }
+
+    pub(crate) fn get_real_status(&self, kind: fmi2StatusKind) -> (Status, f64) {
+        let mut v = f64::NAN;
+        // SAFETY: live component; `v` is writable.
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetRealStatus)(self.c, kind, &mut v) });
+        (st, v)
+    }
+
+    pub(crate) fn get_integer_status(&self, kind: fmi2StatusKind) -> (Status, i32) {
+        let mut v = 0;
+        // SAFETY: live component; `v` is writable.
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetIntegerStatus)(self.c, kind, &mut v) });
+        (st, v)
+    }
+
+    pub(crate) fn get_boolean_status(&self, kind: fmi2StatusKind) -> (Status, fmi2Boolean) {
+        let mut v = 0;
+        // SAFETY: live component; `v` is writable.
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetBooleanStatus)(self.c, kind, &mut v) });
+        (st, v)
+    }
+
+    pub(crate) fn get_string_status(&self, kind: fmi2StatusKind) -> (Status, Option<String>) {
+        let mut v: fmi2String = ptr::null();
+        // SAFETY: live component; `v` is writable.
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetStringStatus)(self.c, kind, &mut v) });
+        (st, if st.is_success() { copy_c_string(v) } else { None })
+    }
+
+    fn own(&self, s: &State) -> Result<()> {
+        if s.owner == self.id && !s.ptr.is_null() {
+            Ok(())
+        } else {
+            Err(Error::ForeignState)
+        }
+    }
+
+    /// `fmi2GetFMUstate` into a new state.
+    pub(crate) fn get_state(&self) -> (Status, Option<State>) {
+        let mut p: fmi2FMUstate = ptr::null_mut();
+        // SAFETY: live component; `*p` is null, so the FMU allocates a new state.
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetFMUstate)(self.c, &mut p) });
+        let state = (!p.is_null()).then_some(State { ptr: p, owner: self.id });
+        (st, state)
+    }
+
+    /// `fmi2GetFMUstate` over an existing state of this instance (in place).
+    pub(crate) fn update_state(&self, s: &mut State) -> Result<Status> {
+        self.own(s)?;
+        let mut p = s.ptr;
+        // SAFETY: live component; `p` is a state this component issued and has not freed.
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetFMUstate)(self.c, &mut p) });
+        if !p.is_null() {
+            s.ptr = p;
+        }
+        Ok(st)
+    }
+
+    pub(crate) fn set_state(&self, s: &State) -> Result<Status> {
+        self.own(s)?;
+        // SAFETY: live component; `s` is a state this component issued and has not freed.
+        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetFMUstate)(self.c, s.ptr) }))
+    }
+
+    pub(crate) fn free_state(&self, mut s: State) -> Result<Status> {
+        self.own(&s)?;
+        // SAFETY: live component; `s` is a state this component issued, freed once here (it is
+        // consumed).
+        Ok(Status::from_raw(unsafe { (self.fns.fmi2FreeFMUstate)(self.c, &mut s.ptr) }))
+    }
+
+    pub(crate) fn serialize(&self, s: &State) -> Result<(Status, Vec<u8>)> {
+        self.own(s)?;
+        let mut n = 0usize;
+        // SAFETY: live component; a state of this component; `n` is writable.
+        let st = Status::from_raw(unsafe { (self.fns.fmi2SerializedFMUstateSize)(self.c, s.ptr, &mut n) });
+        if !st.is_success() {
+            return Ok((st, Vec::new()));
+        }
+        let mut buf = vec![0u8; n];
+        // SAFETY: live component; a state of this component; a buffer of `n` initialised bytes.
+        let st =
+            Status::from_raw(unsafe { (self.fns.fmi2SerializeFMUstate)(self.c, s.ptr, buf.as_mut_ptr().cast(), n) });
+        Ok((st, buf))
+    }
+
+    /// `fmi2DeSerializeFMUstate` into a new state, or over `into` (in place).
+    pub(crate) fn deserialize(&self, bytes: &[u8], into: Option<&mut State>) -> Result<(Status, Option<State>)> {
+        let mut p = match &into {
+            Some(s) => {
+                self.own(s)?;
+                s.ptr
+            }
+            None => ptr::null_mut(),
+        };
+        // SAFETY: live component; `bytes.len()` readable bytes; `p` is null or a state of this
+        // component.
+        let st = Status::from_raw(unsafe {
+            (self.fns.fmi2DeSerializeFMUstate)(self.c, bytes.as_ptr().cast(), bytes.len(), &mut p)
+        });
+        match into {
+            Some(s) => {
+                if !p.is_null() {
+                    s.ptr = p;
+                }
+                Ok((st, None))
+            }
+            None => Ok((st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))),
+        }
+    }
+}
+
+impl Drop for Component {
+    fn drop(&mut self) {
+        // SAFETY: the component came from fmi2Instantiate and is freed exactly once, here; the
+        // log sink and the library outlive the call (they are dropped after this body).
+        unsafe { (self.fns.fmi2FreeInstance)(self.c) };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trampoline_formats_varargs_and_survives_null_pointers() {
+        let sink = LogSink::default();
+        let env: *mut c_void = (&sink as *const LogSink).cast_mut().cast();
+        let long = "y".repeat(2000);
+        let long_c = CString::new(long.clone()).unwrap();
+        // SAFETY: calls the trampoline as an FMU would: NUL-terminated strings (or null where an
+        // FMU might pass null), varargs matching the format, `env` a live sink.
+        unsafe {
+            spherebot_master_logger(
+                env,
+                c"inst".as_ptr(),
+                1,
+                c"cat".as_ptr(),
+                c"%s=%d (100%%)".as_ptr(),
+                c"x".as_ptr(),
+                5i32,
+            );
+            spherebot_master_logger(env, ptr::null(), 3, ptr::null(), c"no category".as_ptr());
+            spherebot_master_logger(env, c"inst".as_ptr(), 99, c"cat".as_ptr(), ptr::null());
+            spherebot_master_logger(env, c"inst".as_ptr(), 0, c"cat".as_ptr(), c"%s".as_ptr(), long_c.as_ptr());
+            spherebot_master_logger(ptr::null_mut(), c"inst".as_ptr(), 0, c"cat".as_ptr(), c"no sink".as_ptr());
+        }
+        let m = sink.all();
+        assert_eq!(m.len(), 4);
+        assert_eq!((m[0].status, m[0].category.as_str(), m[0].text.as_str()), (Status::Warning, "cat", "x=5 (100%)"));
+        assert_eq!((m[1].status, m[1].category.as_str(), m[1].text.as_str()), (Status::Error, "", "no category"));
+        assert_eq!(m[2].status, Status::Invalid(99));
+        assert!(m[2].text.contains("null"));
+        assert_eq!(m[3].text, long, "longer than the trampoline's stack buffer");
+        assert_eq!(sink.count(), 4);
+        assert_eq!(sink.since(3).len(), 1);
+    }
+
+    #[test]
+    fn the_sink_keeps_the_last_messages_and_counts_all() {
+        let sink = LogSink::default();
+        for k in 0..KEPT_MESSAGES + 5 {
+            sink.push(Message { status: Status::Ok, category: String::new(), text: k.to_string() });
+        }
+        assert_eq!(sink.count(), KEPT_MESSAGES + 5);
+        assert_eq!(sink.all().len(), KEPT_MESSAGES);
+        assert_eq!(sink.all()[0].text, "5");
+        let last = sink.since(KEPT_MESSAGES + 3);
+        assert_eq!(
+            last.iter().map(|m| m.text.as_str()).collect::<Vec<_>>(),
+            [(KEPT_MESSAGES + 3).to_string(), (KEPT_MESSAGES + 4).to_string()]
+        );
+        assert_eq!(sink.since(0).len(), KEPT_MESSAGES, "older messages are gone");
+    }
+
+    #[test]
+    fn a_missing_library_is_an_error_naming_it() {
+        let e = Library::load("/nonexistent/x.so").unwrap_err();
+        assert!(matches!(e, Error::Load { .. }));
+        assert!(e.to_string().contains("/nonexistent/x.so"));
+        assert!(std::error::Error::source(&e).is_some(), "the cause is kept");
+    }
+}
