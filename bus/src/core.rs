@@ -233,6 +233,8 @@ impl PlantServer {
             StepError::Singularity { lean, .. } => (Status::Singularity, lean),
             StepError::ToleranceNotMet { lean, .. } => (Status::Tolerance, lean),
             StepError::TooManySteps { lean, .. } => (Status::TooManySteps, lean),
+            // An overflow is an integrator failure, not the singularity: non-terminal, like Tolerance.
+            StepError::Overflow { lean, .. } => (Status::Tolerance, lean),
         };
         let mut r = self.reply(cmd, status);
         r.value = value;

@@ -1,32 +1,116 @@
 //! Every `extern "C"` symbol of the FMU: the 34 FMI 2.0 Co-Simulation and
-//! common functions. Each body runs inside `catch_unwind`; a panic is logged,
-//! answered with fmi2Error and poisons its instance until fmi2Reset or
-//! fmi2FreeInstance. Nothing else in the crate is unsafe.
+//! common functions. Nothing else in the crate is unsafe.
+//!
+//! * **Handles.** An `fmi2Component` or `fmi2FMUstate` handed to the master is
+//!   not a pointer but a number issued from a counter and kept in a registry;
+//!   it is never dereferenced. Each call looks its handle up first, so a
+//!   foreign, freed or never-issued handle gets fmi2Error (a double
+//!   fmi2FreeInstance is a no-op) instead of undefined behaviour, and a
+//!   number is never issued twice, so a stale handle cannot reach a newer
+//!   instance.
+//! * **Buffers.** Arrays the FMU fills (`value` of fmi2GetReal, the buffer of
+//!   fmi2SerializeFMUstate) are written through `MaybeUninit` or raw copies,
+//!   never read or turned into `&mut [T]` over the master's uninitialised memory.
+//!   Every pointer is checked for null and alignment, every length against
+//!   `isize::MAX` bytes.
+//! * **Panics.** Each body runs inside `catch_unwind`; a panic is logged,
+//!   answered with fmi2Error and poisons its instance until fmi2Reset or
+//!   fmi2FreeInstance.
+//! * **Threads.** Different instances may be called from different threads.
+//!   Each instance sits behind its own mutex; a second call on the same
+//!   instance while one runs (illegal for a master) gets fmi2Error. The
+//!   logger is called after the instance is unlocked, so it may call the FMU.
 
-use std::ffi::{c_char, CStr, CString};
+use std::collections::BTreeMap;
+use std::ffi::{c_char, c_void, CStr, CString};
+use std::mem::{size_of, MaybeUninit};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError, TryLockError};
 
 use fmi_sys::fmi2::*;
 
-use crate::instance::{Core, Func, Instance, Status};
+use crate::error::FmuError;
+use crate::instance::{Category, Core, Func, Instance, LogMessage, Status};
 use crate::state_bytes;
 
-/// What `fmi2Component` points to.
+#[cfg(test)]
+mod tests;
+
+/// The master's `componentEnvironment`, passed back to its logger unchanged.
+#[derive(Clone, Copy)]
+struct Env(fmi2ComponentEnvironment);
+
+// SAFETY: the FMU never dereferences the pointer; it only hands it back to the master's logger,
+// which is what the master gave it for. FMI lets the master call an instance from any thread.
+unsafe impl Send for Env {}
+// SAFETY: as above: the pointer is only copied, never dereferenced.
+unsafe impl Sync for Env {}
+
+/// What an `fmi2Component` handle refers to.
 struct Component {
-    inst: Instance,
+    /// Its own handle (for the states it owns).
+    handle: usize,
     logger: fmi2CallbackLogger,
-    env: fmi2ComponentEnvironment,
+    env: Env,
     cname: CString,
+    inst: Mutex<Instance>,
 }
 
-/// What `fmi2FMUstate` points to. The tag catches foreign pointers (best effort).
-struct StateBox {
-    tag: u64,
-    core: Core,
+/// An issued `fmi2FMUstate`: the state and the instance that made it.
+struct StateSlot {
+    /// Handle of the instance whose fmi2GetFMUstate or fmi2DeSerializeFMUstate made it.
+    owner: usize,
+    core: Arc<Core>,
 }
 
-const STATE_TAG: u64 = 0x5342_4655_5354_4154; // "SBFUSTAT"
+/// Every live handle. Handles of instances and states come from one counter,
+/// so a state handle is never a valid instance handle and no number returns.
+struct Registry {
+    next: usize,
+    instances: BTreeMap<usize, Arc<Component>>,
+    states: BTreeMap<usize, StateSlot>,
+}
+
+static REGISTRY: Mutex<Registry> = Mutex::new(Registry { next: 1, instances: BTreeMap::new(), states: BTreeMap::new() });
+
+/// The registry, locked. The lock order is instance, then registry: a body
+/// running on a locked instance may lock the registry, so no code holds the
+/// registry while it locks an instance.
+fn registry() -> MutexGuard<'static, Registry> {
+    REGISTRY.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+impl Registry {
+    fn issue(&mut self) -> usize {
+        let h = self.next;
+        // Wrapping at usize::MAX would take 584 years at one handle per nanosecond.
+        self.next = self.next.checked_add(1).expect("handle counter exhausted");
+        h
+    }
+}
+
+fn handle_of<T>(p: *mut T) -> usize {
+    p.addr()
+}
+
+fn to_handle(h: usize) -> *mut c_void {
+    ptr::without_provenance_mut(h)
+}
+
+fn component(c: fmi2Component) -> Option<Arc<Component>> {
+    if c.is_null() {
+        return None;
+    }
+    registry().instances.get(&handle_of(c)).cloned()
+}
+
+fn state_core(s: fmi2FMUstate) -> Option<Arc<Core>> {
+    if s.is_null() {
+        return None;
+    }
+    registry().states.get(&handle_of(s)).map(|slot| slot.core.clone())
+}
 
 const ERROR: fmi2Status = fmi2Status_fmi2Error;
 
@@ -49,87 +133,113 @@ fn c_text(s: &str) -> CString {
 }
 
 /// Call the master's logger with format "%s" and `text` as its argument.
-fn emit(
-    logger: fmi2CallbackLogger,
-    env: fmi2ComponentEnvironment,
-    name: &CStr,
-    status: Status,
-    category: &str,
-    text: &str,
-) {
+fn emit(logger: fmi2CallbackLogger, env: Env, name: &CStr, status: Status, category: &str, text: &str) {
     if let Some(log) = logger {
         let cat = c_text(category);
         let msg = c_text(text);
         // SAFETY: the logger is the master's callback with the fmi2CallbackLogger signature; every
         // string passed is a valid NUL-terminated C string that outlives the call, and the format
         // "%s" consumes exactly the one string argument given.
-        unsafe { log(env, name.as_ptr(), code(status), cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr()) };
+        unsafe { log(env.0, name.as_ptr(), code(status), cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr()) };
     }
 }
 
-fn flush(comp: &mut Component) {
-    for m in comp.inst.take_messages() {
+fn flush(comp: &Component, msgs: Vec<LogMessage>) {
+    for m in msgs {
         emit(comp.logger, comp.env, &comp.cname, m.status, m.category.name(), &m.text);
     }
 }
 
-/// Run `f` on the instance behind `c`, catching panics and flushing the log.
-///
-/// # Safety
-/// `c` must be null or a pointer returned by [`fmi2Instantiate`] and not yet freed, with no other
-/// call on the same instance running concurrently.
-unsafe fn with(c: fmi2Component, fname: &str, f: impl FnOnce(&mut Component) -> Status) -> fmi2Status {
-    if c.is_null() {
+/// Run `f` on the instance behind handle `c`, catching panics, then hand the
+/// queued messages to the logger (with the instance unlocked). An unknown
+/// handle gets fmi2Error (there is no logger to tell).
+fn with(c: fmi2Component, fname: &'static str, f: impl FnOnce(&mut Instance) -> Status) -> fmi2Status {
+    let Some(comp) = component(c) else {
         return ERROR;
-    }
-    let comp = c.cast::<Component>();
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: by the contract of this function, `comp` points to a live Component that no
-        // other reference aliases during this call.
-        f(unsafe { &mut *comp })
-    }));
-    // SAFETY: as above; the reference created inside the closure has ended.
-    let comp = unsafe { &mut *comp };
-    let status = match result {
-        Ok(s) => s,
-        Err(p) => {
-            comp.inst.poison(&format!("{fname}: internal error (panic: {})", panic_text(p.as_ref())));
-            Status::Error
-        }
     };
-    if catch_unwind(AssertUnwindSafe(|| flush(comp))).is_err() {
+    let (status, msgs) = {
+        let mut inst = match comp.inst.try_lock() {
+            Ok(g) => g,
+            Err(TryLockError::Poisoned(p)) => p.into_inner(),
+            Err(TryLockError::WouldBlock) => {
+                let e = FmuError::Busy { func: fname };
+                emit(comp.logger, comp.env, &comp.cname, e.status(), e.category().name(), &e.to_string());
+                return code(e.status());
+            }
+        };
+        let status = match catch_unwind(AssertUnwindSafe(|| f(&mut inst))) {
+            Ok(s) => s,
+            Err(p) => inst.poison(fname, panic_text(p.as_ref())),
+        };
+        (status, inst.take_messages())
+    };
+    if catch_unwind(AssertUnwindSafe(|| flush(&comp, msgs))).is_err() {
         return ERROR;
     }
     code(status)
 }
 
-/// A slice from a C array; `None` for a null pointer with `n > 0`.
+/// Is `n` elements of `T` a length a slice may have (at most `isize::MAX` bytes)?
+fn fits<T>(n: usize) -> bool {
+    n.checked_mul(size_of::<T>()).is_some_and(|b| b <= isize::MAX as usize)
+}
+
+/// A slice over a C array the master filled, checked for null, alignment and length.
 ///
 /// # Safety
-/// If `p` is non-null and `n > 0`, `p` must point to `n` initialised values valid for `'a`.
-unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+/// If `p` is non-null, aligned and `n > 0`, `p` must point to `n` initialised values valid and
+/// not written to for `'a`.
+unsafe fn slice<'a, T>(p: *const T, n: usize, func: &'static str, what: &'static str) -> Result<&'a [T], FmuError> {
     if n == 0 {
-        Some(&[])
+        Ok(&[])
     } else if p.is_null() {
-        None
+        Err(FmuError::NullPointer { func, what })
+    } else if !p.is_aligned() {
+        Err(FmuError::Misaligned { func, what })
+    } else if !fits::<T>(n) {
+        Err(FmuError::TooLong { func, what, n })
     } else {
-        // SAFETY: non-null, and by the contract `n` valid values.
-        Some(unsafe { std::slice::from_raw_parts(p, n) })
+        // SAFETY: non-null, aligned, at most isize::MAX bytes, and by the contract `n` valid values.
+        Ok(unsafe { std::slice::from_raw_parts(p, n) })
     }
 }
 
-/// A mutable slice from a C array; `None` for a null pointer with `n > 0`.
+/// A slice of possibly uninitialised places over a C array the FMU fills. `MaybeUninit<T>`
+/// has no validity invariant, so this is sound over the master's uninitialised memory; the
+/// places are only written.
 ///
 /// # Safety
-/// If `p` is non-null and `n > 0`, `p` must point to `n` writable values valid for `'a`, not aliased.
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+/// If `p` is non-null, aligned and `n > 0`, `p` must point to `n` writable places of `T`, not
+/// aliased during `'a`.
+unsafe fn out_slice<'a, T>(
+    p: *mut T,
+    n: usize,
+    func: &'static str,
+    what: &'static str,
+) -> Result<&'a mut [MaybeUninit<T>], FmuError> {
     if n == 0 {
-        Some(&mut [])
+        Ok(&mut [])
     } else if p.is_null() {
-        None
+        Err(FmuError::NullPointer { func, what })
+    } else if !p.is_aligned() {
+        Err(FmuError::Misaligned { func, what })
+    } else if !fits::<T>(n) {
+        Err(FmuError::TooLong { func, what, n })
     } else {
-        // SAFETY: non-null, and by the contract `n` writable, unaliased values.
-        Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
+        // SAFETY: non-null, aligned, at most isize::MAX bytes; `n` writable places by the
+        // contract; MaybeUninit<T> has the layout of T and accepts uninitialised bytes.
+        Ok(unsafe { std::slice::from_raw_parts_mut(p.cast::<MaybeUninit<T>>(), n) })
+    }
+}
+
+/// Check a pointer to one value for null and alignment.
+fn one<T>(p: *const T, func: &'static str, what: &'static str) -> Result<(), FmuError> {
+    if p.is_null() {
+        Err(FmuError::NullPointer { func, what })
+    } else if !p.is_aligned() {
+        Err(FmuError::Misaligned { func, what })
+    } else {
+        Ok(())
     }
 }
 
@@ -205,10 +315,10 @@ pub unsafe extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
 }
 
-/// Switch log categories on or off.
+/// Switch log categories on or off (errors and fatal errors are always logged).
 ///
 /// # Safety
-/// `c` is null or a live instance; `categories` points to `n` valid C strings when `n > 0`.
+/// `categories` points to `n` pointers, each null or a valid C string, when non-null and `n > 0`.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetDebugLogging(
     c: fmi2Component,
@@ -216,23 +326,23 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     n: usize,
     categories: *const fmi2String,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
+    const F: &str = "fmi2SetDebugLogging";
+    with(c, F, |inst| {
         // SAFETY: `categories` holds `n` pointers when non-null, per the contract.
-        let Some(cats) = (unsafe { slice(categories, n) }) else {
-            return comp.inst.fail("fmi2SetDebugLogging: categories is a null pointer with nCategories > 0");
+        let cats = match unsafe { slice(categories, n, F, "categories") } {
+            Ok(cats) => cats,
+            Err(e) => return inst.fail(e),
         };
         let mut names = Vec::with_capacity(n);
         for p in cats {
             // SAFETY: each entry is a valid C string or null, per the contract.
             match unsafe { string(*p) } {
                 Some(s) => names.push(s),
-                None => return comp.inst.fail("fmi2SetDebugLogging: a category name is a null pointer"),
+                None => return inst.fail(FmuError::NullPointer { func: F, what: "a category name" }),
             }
         }
-        comp.inst.set_debug_logging(on != 0, &names)
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SetDebugLogging", body) }
+        inst.set_debug_logging(on != 0, &names)
+    })
 }
 
 /// Create an instance. Returns NULL (and logs why) on a GUID mismatch, a
@@ -251,58 +361,79 @@ pub unsafe extern "C" fn fmi2Instantiate(
     _visible: fmi2Boolean,
     loggingOn: fmi2Boolean,
 ) -> fmi2Component {
+    const F: &str = "fmi2Instantiate";
     let r = catch_unwind(AssertUnwindSafe(|| {
-        if functions.is_null() {
+        if one(functions, F, "functions").is_err() {
             return ptr::null_mut();
         }
-        // SAFETY: non-null and valid for the duration of the call per the contract; copied here.
+        // SAFETY: non-null, aligned and valid for the duration of the call per the contract; copied here.
         let cb = unsafe { *functions };
+        let env = Env(cb.componentEnvironment);
         // SAFETY: null or valid C strings per the contract; all are copied.
         let (name, guid, resources) = unsafe { (string(instanceName), string(fmuGUID), string(fmuResourceLocation)) };
         let cname = c_text(name.as_deref().unwrap_or(""));
-        let fail = |msg: &str| {
-            emit(cb.logger, cb.componentEnvironment, &cname, Status::Error, "logStatusError", msg);
+        let fail = |e: FmuError| {
+            emit(cb.logger, env, &cname, e.status(), e.category().name(), &e.to_string());
             ptr::null_mut()
         };
         let Some(name) = name else {
-            return fail("fmi2Instantiate: instanceName is a null pointer");
+            return fail(FmuError::NullPointer { func: F, what: "instanceName" });
         };
         let Some(guid) = guid else {
-            return fail("fmi2Instantiate: fmuGUID is a null pointer");
+            return fail(FmuError::NullPointer { func: F, what: "fmuGUID" });
         };
         match Instance::new(&name, &guid, fmuType == fmi2Type_fmi2CoSimulation, resources.as_deref(), loggingOn != 0) {
-            Ok(inst) => {
-                let mut comp = Box::new(Component { inst, logger: cb.logger, env: cb.componentEnvironment, cname });
-                flush(&mut comp);
-                Box::into_raw(comp).cast()
+            Ok(mut inst) => {
+                let msgs = inst.take_messages();
+                let mut reg = registry();
+                let handle = reg.issue();
+                let comp = Arc::new(Component {
+                    handle,
+                    logger: cb.logger,
+                    env,
+                    cname: cname.clone(),
+                    inst: Mutex::new(inst),
+                });
+                reg.instances.insert(handle, comp.clone());
+                drop(reg);
+                flush(&comp, msgs);
+                to_handle(handle)
             }
-            Err(m) => fail(&m),
+            Err(e) => fail(e),
         }
     }));
     r.unwrap_or(ptr::null_mut())
 }
 
-/// Free an instance; NULL is a no-op.
+/// Free an instance and every FMU state it made. NULL, an unknown handle and
+/// a second free of the same handle are no-ops.
 ///
 /// # Safety
-/// `c` is null or a live instance, not used afterwards.
+/// None: `c` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    if c.is_null() {
-        return;
-    }
     let _ = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: `c` came from Box::into_raw in fmi2Instantiate and is freed once, per the contract.
-        let mut comp = unsafe { Box::from_raw(c.cast::<Component>()) };
-        comp.inst.log(Status::Ok, crate::instance::Category::Calls, "fmi2FreeInstance");
-        flush(&mut comp);
+        let comp = {
+            let mut reg = registry();
+            let Some(comp) = reg.instances.remove(&handle_of(c)) else {
+                return;
+            };
+            reg.states.retain(|_, slot| slot.owner != comp.handle);
+            comp
+        };
+        let msgs = {
+            let mut inst = comp.inst.lock().unwrap_or_else(PoisonError::into_inner);
+            inst.log(Status::Ok, Category::Calls, "fmi2FreeInstance");
+            inst.take_messages()
+        };
+        flush(&comp, msgs);
     }));
 }
 
 /// Fix tolerance, start and stop time.
 ///
 /// # Safety
-/// `c` is null or a live instance.
+/// None: `c` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetupExperiment(
     c: fmi2Component,
@@ -312,61 +443,55 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     stopTimeDefined: fmi2Boolean,
     stopTime: fmi2Real,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        comp.inst.setup_experiment(
+    with(c, "fmi2SetupExperiment", |inst| {
+        inst.setup_experiment(
             (toleranceDefined != 0).then_some(tolerance),
             startTime,
             (stopTimeDefined != 0).then_some(stopTime),
         )
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SetupExperiment", body) }
+    })
 }
 
 /// Enter initialization mode (the plant is built from the parameters).
 ///
 /// # Safety
-/// `c` is null or a live instance.
+/// None: `c` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2EnterInitializationMode", |comp| comp.inst.enter_initialization_mode()) }
+    with(c, "fmi2EnterInitializationMode", |inst| inst.enter_initialization_mode())
 }
 
 /// Leave initialization mode.
 ///
 /// # Safety
-/// `c` is null or a live instance.
+/// None: `c` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2ExitInitializationMode", |comp| comp.inst.exit_initialization_mode()) }
+    with(c, "fmi2ExitInitializationMode", |inst| inst.exit_initialization_mode())
 }
 
 /// Terminate.
 ///
 /// # Safety
-/// `c` is null or a live instance.
+/// None: `c` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2Terminate", |comp| comp.inst.terminate()) }
+    with(c, "fmi2Terminate", |inst| inst.terminate())
 }
 
 /// Reset to the instantiated state with all start values (clears a poisoned instance).
 ///
 /// # Safety
-/// `c` is null or a live instance.
+/// None: `c` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2Reset", |comp| comp.inst.reset()) }
+    with(c, "fmi2Reset", |inst| inst.reset())
 }
 
-/// Read Real variables.
+/// Read Real variables into `value` (only written, so it may be uninitialised).
 ///
 /// # Safety
-/// `c` is null or a live instance; `vr` and `value` point to `nvr` elements when non-null.
+/// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetReal(
     c: fmi2Component,
@@ -374,21 +499,20 @@ pub unsafe extern "C" fn fmi2GetReal(
     nvr: usize,
     value: *mut fmi2Real,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
+    const F: &str = "fmi2GetReal";
+    with(c, F, |inst| {
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { (slice(vr, nvr), slice_mut(value, nvr)) } {
-            (Some(v), Some(out)) => comp.inst.get_real(v, out),
-            _ => comp.inst.fail("fmi2GetReal: vr or value is a null pointer"),
+        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, out_slice(value, nvr, F, "value")?))) } {
+            Ok((v, out)) => inst.get_real(v, out),
+            Err(e) => inst.fail(e),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetReal", body) }
+    })
 }
 
-/// Read Integer variables (`integrator`).
+/// Read Integer variables (`integrator`) into `value` (only written).
 ///
 /// # Safety
-/// `c` is null or a live instance; `vr` and `value` point to `nvr` elements when non-null.
+/// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetInteger(
     c: fmi2Component,
@@ -396,21 +520,20 @@ pub unsafe extern "C" fn fmi2GetInteger(
     nvr: usize,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
+    const F: &str = "fmi2GetInteger";
+    with(c, F, |inst| {
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { (slice(vr, nvr), slice_mut(value, nvr)) } {
-            (Some(v), Some(out)) => comp.inst.get_integer(v, out),
-            _ => comp.inst.fail("fmi2GetInteger: vr or value is a null pointer"),
+        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, out_slice(value, nvr, F, "value")?))) } {
+            Ok((v, out)) => inst.get_integer(v, out),
+            Err(e) => inst.fail(e),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetInteger", body) }
+    })
 }
 
-/// Read Boolean variables (there are none).
+/// Read Boolean variables (there are none; `value` is never written).
 ///
 /// # Safety
-/// `c` is null or a live instance; `vr` and `value` point to `nvr` elements when non-null.
+/// `vr` points to `nvr` values when non-null.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBoolean(
     c: fmi2Component,
@@ -418,21 +541,20 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     nvr: usize,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { (slice(vr, nvr), slice_mut(value, nvr)) } {
-            (Some(v), Some(_)) => comp.inst.get_none(v, "fmi2GetBoolean"),
-            _ => comp.inst.fail("fmi2GetBoolean: vr or value is a null pointer"),
+    const F: &str = "fmi2GetBoolean";
+    with(c, F, |inst| {
+        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
+        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| if nvr > 0 { one(value, F, "value").map(|()| v) } else { Ok(v) }) {
+            Ok(v) => inst.get_none(v, F),
+            Err(e) => inst.fail(e),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetBoolean", body) }
+    })
 }
 
-/// Read String variables (there are none).
+/// Read String variables (there are none; `value` is never written).
 ///
 /// # Safety
-/// `c` is null or a live instance; `vr` and `value` point to `nvr` elements when non-null.
+/// `vr` points to `nvr` values when non-null.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetString(
     c: fmi2Component,
@@ -440,21 +562,20 @@ pub unsafe extern "C" fn fmi2GetString(
     nvr: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { (slice(vr, nvr), slice_mut(value, nvr)) } {
-            (Some(v), Some(_)) => comp.inst.get_none(v, "fmi2GetString"),
-            _ => comp.inst.fail("fmi2GetString: vr or value is a null pointer"),
+    const F: &str = "fmi2GetString";
+    with(c, F, |inst| {
+        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
+        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| if nvr > 0 { one(value, F, "value").map(|()| v) } else { Ok(v) }) {
+            Ok(v) => inst.get_none(v, F),
+            Err(e) => inst.fail(e),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetString", body) }
+    })
 }
 
 /// Set Real variables; non-finite values are refused (nothing is applied).
 ///
 /// # Safety
-/// `c` is null or a live instance; `vr` and `value` point to `nvr` elements when non-null.
+/// `vr` and `value` point to `nvr` values when non-null.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetReal(
     c: fmi2Component,
@@ -462,21 +583,20 @@ pub unsafe extern "C" fn fmi2SetReal(
     nvr: usize,
     value: *const fmi2Real,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
+    const F: &str = "fmi2SetReal";
+    with(c, F, |inst| {
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { (slice(vr, nvr), slice(value, nvr)) } {
-            (Some(v), Some(x)) => comp.inst.set_real(v, x),
-            _ => comp.inst.fail("fmi2SetReal: vr or value is a null pointer"),
+        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, slice(value, nvr, F, "value")?))) } {
+            Ok((v, x)) => inst.set_real(v, x),
+            Err(e) => inst.fail(e),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SetReal", body) }
+    })
 }
 
 /// Set Integer variables (`integrator`).
 ///
 /// # Safety
-/// `c` is null or a live instance; `vr` and `value` point to `nvr` elements when non-null.
+/// `vr` and `value` point to `nvr` values when non-null.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetInteger(
     c: fmi2Component,
@@ -484,21 +604,20 @@ pub unsafe extern "C" fn fmi2SetInteger(
     nvr: usize,
     value: *const fmi2Integer,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
+    const F: &str = "fmi2SetInteger";
+    with(c, F, |inst| {
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { (slice(vr, nvr), slice(value, nvr)) } {
-            (Some(v), Some(x)) => comp.inst.set_integer(v, x),
-            _ => comp.inst.fail("fmi2SetInteger: vr or value is a null pointer"),
+        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, slice(value, nvr, F, "value")?))) } {
+            Ok((v, x)) => inst.set_integer(v, x),
+            Err(e) => inst.fail(e),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SetInteger", body) }
+    })
 }
 
-/// Set Boolean variables (there are none).
+/// Set Boolean variables (there are none; `value` is never read).
 ///
 /// # Safety
-/// `c` is null or a live instance; `vr` and `value` point to `nvr` elements when non-null.
+/// `vr` points to `nvr` values when non-null.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetBoolean(
     c: fmi2Component,
@@ -506,21 +625,20 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     nvr: usize,
     value: *const fmi2Boolean,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { (slice(vr, nvr), slice(value, nvr)) } {
-            (Some(v), Some(_)) => comp.inst.set_none(v, "fmi2SetBoolean"),
-            _ => comp.inst.fail("fmi2SetBoolean: vr or value is a null pointer"),
+    const F: &str = "fmi2SetBoolean";
+    with(c, F, |inst| {
+        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
+        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| if nvr > 0 { one(value, F, "value").map(|()| v) } else { Ok(v) }) {
+            Ok(v) => inst.set_none(v, F),
+            Err(e) => inst.fail(e),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SetBoolean", body) }
+    })
 }
 
-/// Set String variables (there are none).
+/// Set String variables (there are none; `value` is never read).
 ///
 /// # Safety
-/// `c` is null or a live instance; `vr` and `value` point to `nvr` elements when non-null.
+/// `vr` points to `nvr` values when non-null.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetString(
     c: fmi2Component,
@@ -528,159 +646,148 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { (slice(vr, nvr), slice(value, nvr)) } {
-            (Some(v), Some(_)) => comp.inst.set_none(v, "fmi2SetString"),
-            _ => comp.inst.fail("fmi2SetString: vr or value is a null pointer"),
+    const F: &str = "fmi2SetString";
+    with(c, F, |inst| {
+        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
+        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| if nvr > 0 { one(value, F, "value").map(|()| v) } else { Ok(v) }) {
+            Ok(v) => inst.set_none(v, F),
+            Err(e) => inst.fail(e),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SetString", body) }
+    })
 }
 
-/// Borrow a state box, checking its tag.
+/// Store `core` through the master's `state` variable: replace the state in place when
+/// `*state` is a live handle, issue a new handle owned by instance `owner` when it is null.
 ///
 /// # Safety
-/// `s` is non-null and was returned by fmi2GetFMUstate / fmi2DeSerializeFMUstate and not freed.
-unsafe fn state_box<'a>(s: fmi2FMUstate) -> Option<&'a mut StateBox> {
-    // SAFETY: per the contract `s` points to a live StateBox.
-    let b = unsafe { &mut *s.cast::<StateBox>() };
-    (b.tag == STATE_TAG).then_some(b)
-}
-
-/// Store `core` into `*state`: overwrite in place when non-null, else allocate.
-///
-/// # Safety
-/// `state` is non-null; `*state` is null or a live state of this FMU.
-unsafe fn store(comp: &mut Component, state: *mut fmi2FMUstate, core: Core, fname: &str) -> Status {
-    // SAFETY: `state` is non-null per the contract.
-    let cur = unsafe { *state };
+/// `state` is null or points to a readable and writable `fmi2FMUstate` variable.
+unsafe fn store(owner: usize, state: *mut fmi2FMUstate, core: Core, func: &'static str) -> Result<(), FmuError> {
+    one(state, func, "FMUstate")?;
+    // SAFETY: non-null and aligned (checked), readable per the contract.
+    let cur = unsafe { state.read() };
+    let mut reg = registry();
     if cur.is_null() {
-        let b = Box::new(StateBox { tag: STATE_TAG, core });
-        // SAFETY: `state` is non-null and writable per the contract.
-        unsafe { *state = Box::into_raw(b).cast() };
-        Status::Ok
+        let h = reg.issue();
+        reg.states.insert(h, StateSlot { owner, core: Arc::new(core) });
+        drop(reg);
+        // SAFETY: non-null and aligned (checked), writable per the contract.
+        unsafe { state.write(to_handle(h)) };
+        Ok(())
     } else {
-        // SAFETY: `*state` is a live state per the contract.
-        match unsafe { state_box(cur) } {
-            Some(b) => {
-                b.core = core;
-                Status::Ok
+        match reg.states.get_mut(&handle_of(cur)) {
+            Some(slot) => {
+                slot.core = Arc::new(core);
+                Ok(())
             }
-            None => comp.inst.fail(format!("{fname}: *FMUstate is not a state of this FMU")),
+            None => Err(FmuError::ForeignState { func, what: "*FMUstate" }),
         }
     }
 }
 
-/// Save the FMU state (overwrites `*state` in place when it is non-null).
+/// Save the FMU state (overwrites `*state` in place when it is a live state).
 ///
 /// # Safety
-/// `c` is null or a live instance; `state` is null or points to null or to a live state.
+/// `state` is null or points to a readable and writable `fmi2FMUstate` variable.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if state.is_null() {
-            return comp.inst.fail("fmi2GetFMUstate: FMUstate is a null pointer");
+    const F: &str = "fmi2GetFMUstate";
+    with(c, F, |inst| {
+        if let Err(e) = one(state, F, "FMUstate") {
+            return inst.fail(e);
         }
-        match comp.inst.get_state() {
-            // SAFETY: `state` is non-null; `*state` null or live per the contract.
-            Ok(core) => unsafe { store(comp, state, core, "fmi2GetFMUstate") },
+        match inst.get_state() {
+            // SAFETY: `state` per this function's contract.
+            Ok(core) => match unsafe { store(handle_of(c), state, core, F) } {
+                Ok(()) => Status::Ok,
+                Err(e) => inst.fail(e),
+            },
             Err(s) => s,
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetFMUstate", body) }
+    })
 }
 
 /// Restore a saved FMU state.
 ///
 /// # Safety
-/// `c` is null or a live instance; `state` is null or a live state.
+/// None: `c` and `state` are only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    let body = |comp: &mut Component| {
+    const F: &str = "fmi2SetFMUstate";
+    with(c, F, |inst| {
         if state.is_null() {
-            return comp.inst.fail("fmi2SetFMUstate: FMUstate is a null pointer");
+            return inst.fail(FmuError::NullPointer { func: F, what: "FMUstate" });
         }
-        // SAFETY: non-null and live per the contract.
-        match unsafe { state_box(state) } {
-            Some(b) => comp.inst.set_state(&b.core),
-            None => comp.inst.fail("fmi2SetFMUstate: FMUstate is not a state of this FMU"),
+        match state_core(state) {
+            Some(core) => inst.set_state(&core),
+            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUstate" }),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SetFMUstate", body) }
+    })
 }
 
 /// Free a saved FMU state and null the pointer (a null state is a no-op).
 ///
 /// # Safety
-/// `c` is null or a live instance; `state` is null or points to null or to a live state.
+/// `state` is null or points to a readable and writable `fmi2FMUstate` variable.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if let Err(s) = comp.inst.guard(Func::FreeFMUstate, "fmi2FreeFMUstate") {
+    const F: &str = "fmi2FreeFMUstate";
+    with(c, F, |inst| {
+        if let Err(s) = inst.guard(Func::FreeFMUstate, F) {
             return s;
         }
-        if state.is_null() {
-            return comp.inst.fail("fmi2FreeFMUstate: FMUstate is a null pointer");
+        if let Err(e) = one(state, F, "FMUstate") {
+            return inst.fail(e);
         }
-        // SAFETY: non-null per the check above.
-        let cur = unsafe { *state };
+        // SAFETY: non-null and aligned (checked), readable per the contract.
+        let cur = unsafe { state.read() };
         if cur.is_null() {
             return Status::Ok;
         }
-        // SAFETY: `cur` is a live state per the contract.
-        if unsafe { state_box(cur) }.is_none() {
-            return comp.inst.fail("fmi2FreeFMUstate: *FMUstate is not a state of this FMU");
+        if registry().states.remove(&handle_of(cur)).is_none() {
+            return inst.fail(FmuError::ForeignState { func: F, what: "*FMUstate" });
         }
-        // SAFETY: `cur` came from Box::into_raw and is freed once; the caller's pointer is nulled.
-        unsafe {
-            drop(Box::from_raw(cur.cast::<StateBox>()));
-            *state = ptr::null_mut();
-        }
+        // SAFETY: non-null and aligned (checked), writable per the contract.
+        unsafe { state.write(ptr::null_mut()) };
         Status::Ok
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2FreeFMUstate", body) }
+    })
 }
 
 /// Bytes needed to serialize `state`.
 ///
 /// # Safety
-/// `c` is null or a live instance; `state` is null or a live state; `size` is null or writable.
+/// `size` is null or points to a writable `size_t`.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     c: fmi2Component,
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if let Err(s) = comp.inst.guard(Func::SerializedFMUstateSize, "fmi2SerializedFMUstateSize") {
+    const F: &str = "fmi2SerializedFMUstateSize";
+    with(c, F, |inst| {
+        if let Err(s) = inst.guard(Func::SerializedFMUstateSize, F) {
             return s;
         }
-        if state.is_null() || size.is_null() {
-            return comp.inst.fail("fmi2SerializedFMUstateSize: FMUstate or size is a null pointer");
+        if state.is_null() {
+            return inst.fail(FmuError::NullPointer { func: F, what: "FMUstate" });
         }
-        // SAFETY: non-null and live per the contract.
-        match unsafe { state_box(state) } {
-            Some(b) => {
-                // SAFETY: `size` is non-null and writable per the contract.
-                unsafe { *size = state_bytes::to_bytes(&b.core).len() };
+        if let Err(e) = one(size, F, "size") {
+            return inst.fail(e);
+        }
+        match state_core(state) {
+            Some(core) => {
+                // SAFETY: non-null and aligned (checked), writable per the contract.
+                unsafe { size.write(state_bytes::to_bytes(&core).len()) };
                 Status::Ok
             }
-            None => comp.inst.fail("fmi2SerializedFMUstateSize: FMUstate is not a state of this FMU"),
+            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUstate" }),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SerializedFMUstateSize", body) }
+    })
 }
 
-/// Serialize `state` into the buffer of `size` bytes.
+/// Serialize `state` into the buffer of `size` bytes (only written, so it may be uninitialised).
 ///
 /// # Safety
-/// `c` is null or a live instance; `state` is null or a live state; `buf` is null or `size` writable bytes.
+/// `buf` is null or points to `size` writable bytes.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializeFMUstate(
     c: fmi2Component,
@@ -688,37 +795,38 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     buf: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if let Err(s) = comp.inst.guard(Func::SerializeFMUstate, "fmi2SerializeFMUstate") {
+    const F: &str = "fmi2SerializeFMUstate";
+    with(c, F, |inst| {
+        if let Err(s) = inst.guard(Func::SerializeFMUstate, F) {
             return s;
         }
-        if state.is_null() || buf.is_null() {
-            return comp.inst.fail("fmi2SerializeFMUstate: FMUstate or serializedState is a null pointer");
+        if state.is_null() {
+            return inst.fail(FmuError::NullPointer { func: F, what: "FMUstate" });
         }
-        // SAFETY: non-null and live per the contract.
-        let Some(b) = (unsafe { state_box(state) }) else {
-            return comp.inst.fail("fmi2SerializeFMUstate: FMUstate is not a state of this FMU");
+        if buf.is_null() {
+            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
+        }
+        let Some(core) = state_core(state) else {
+            return inst.fail(FmuError::ForeignState { func: F, what: "FMUstate" });
         };
-        let bytes = state_bytes::to_bytes(&b.core);
+        let bytes = state_bytes::to_bytes(&core);
         if size < bytes.len() {
-            return comp
-                .inst
-                .fail(format!("fmi2SerializeFMUstate: buffer of {size} bytes is too small, {} needed", bytes.len()));
+            return inst.fail(FmuError::BufferTooSmall { size, needed: bytes.len() });
         }
-        // SAFETY: `buf` holds `size` >= bytes.len() writable bytes per the contract.
-        let out = unsafe { std::slice::from_raw_parts_mut(buf.cast::<u8>(), bytes.len()) };
-        out.copy_from_slice(&bytes);
+        // SAFETY: `buf` is non-null and holds `size` >= bytes.len() writable bytes per the
+        // contract; a fresh Vec cannot overlap the master's buffer. A raw copy: the buffer's
+        // old contents are never read, so uninitialised memory is fine.
+        unsafe { ptr::copy_nonoverlapping(bytes.as_ptr(), buf.cast::<u8>(), bytes.len()) };
         Status::Ok
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SerializeFMUstate", body) }
+    })
 }
 
-/// Rebuild a state from bytes (versioned; foreign or truncated buffers are refused).
+/// Rebuild a state from bytes (versioned and checksummed: foreign, truncated or corrupted
+/// buffers are refused).
 ///
 /// # Safety
-/// `c` is null or a live instance; `buf` is null or `size` readable bytes; `state` is null or
-/// points to null or to a live state.
+/// `buf` is null or points to `size` readable bytes; `state` is null or points to a readable
+/// and writable `fmi2FMUstate` variable.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: fmi2Component,
@@ -726,31 +834,37 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if let Err(s) = comp.inst.guard(Func::DeSerializeFMUstate, "fmi2DeSerializeFMUstate") {
+    const F: &str = "fmi2DeSerializeFMUstate";
+    with(c, F, |inst| {
+        if let Err(s) = inst.guard(Func::DeSerializeFMUstate, F) {
             return s;
         }
-        if state.is_null() {
-            return comp.inst.fail("fmi2DeSerializeFMUstate: FMUstate is a null pointer");
+        if let Err(e) = one(state, F, "FMUstate") {
+            return inst.fail(e);
         }
-        // SAFETY: `size` readable bytes when non-null per the contract.
-        let Some(bytes) = (unsafe { slice(buf.cast::<u8>(), size) }) else {
-            return comp.inst.fail("fmi2DeSerializeFMUstate: serializedState is a null pointer");
+        if buf.is_null() {
+            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
+        }
+        // SAFETY: `size` readable bytes per the contract.
+        let bytes = match unsafe { slice(buf.cast::<u8>(), size, F, "serializedState") } {
+            Ok(b) => b,
+            Err(e) => return inst.fail(e),
         };
-        match state_bytes::from_bytes(bytes) {
-            // SAFETY: `state` non-null; `*state` null or live per the contract.
-            Ok(core) => unsafe { store(comp, state, core, "fmi2DeSerializeFMUstate") },
-            Err(m) => comp.inst.fail(format!("fmi2DeSerializeFMUstate: {m}")),
+        let result = state_bytes::from_bytes(bytes).map_err(FmuError::from).and_then(|core| {
+            // SAFETY: `state` per this function's contract.
+            unsafe { store(handle_of(c), state, core, F) }
+        });
+        match result {
+            Ok(()) => Status::Ok,
+            Err(e) => inst.fail(e),
         }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2DeSerializeFMUstate", body) }
+    })
 }
 
 /// Not supported (providesDirectionalDerivative=false): fmi2Error.
 ///
 /// # Safety
-/// `c` is null or a live instance. No array is read.
+/// None: no array is read.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
@@ -761,21 +875,14 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     _dvKnown: *const fmi2Real,
     _dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        comp.inst.unsupported(
-            Func::GetDirectionalDerivative,
-            "fmi2GetDirectionalDerivative",
-            "providesDirectionalDerivative=false",
-        )
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetDirectionalDerivative", body) }
+    const F: &str = "fmi2GetDirectionalDerivative";
+    with(c, F, |inst| inst.unsupported(Func::GetDirectionalDerivative, F, "providesDirectionalDerivative=false"))
 }
 
 /// Not supported (canInterpolateInputs=false): fmi2Error.
 ///
 /// # Safety
-/// `c` is null or a live instance. No array is read.
+/// None: no array is read.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: fmi2Component,
@@ -784,21 +891,14 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     _order: *const fmi2Integer,
     _value: *const fmi2Real,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        comp.inst.unsupported(
-            Func::SetRealInputDerivatives,
-            "fmi2SetRealInputDerivatives",
-            "canInterpolateInputs=false",
-        )
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2SetRealInputDerivatives", body) }
+    const F: &str = "fmi2SetRealInputDerivatives";
+    with(c, F, |inst| inst.unsupported(Func::SetRealInputDerivatives, F, "canInterpolateInputs=false"))
 }
 
 /// Not supported (maxOutputDerivativeOrder=0): fmi2Error.
 ///
 /// # Safety
-/// `c` is null or a live instance. No array is read.
+/// None: no array is read.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     c: fmi2Component,
@@ -807,21 +907,14 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     _order: *const fmi2Integer,
     _value: *mut fmi2Real,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        comp.inst.unsupported(
-            Func::GetRealOutputDerivatives,
-            "fmi2GetRealOutputDerivatives",
-            "maxOutputDerivativeOrder=0",
-        )
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetRealOutputDerivatives", body) }
+    const F: &str = "fmi2GetRealOutputDerivatives";
+    with(c, F, |inst| inst.unsupported(Func::GetRealOutputDerivatives, F, "maxOutputDerivativeOrder=0"))
 }
 
 /// Advance one communication step with the inputs held.
 ///
 /// # Safety
-/// `c` is null or a live instance.
+/// None: `c` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DoStep(
     c: fmi2Component,
@@ -829,132 +922,123 @@ pub unsafe extern "C" fn fmi2DoStep(
     communicationStepSize: fmi2Real,
     noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        comp.inst.do_step(currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint != 0)
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2DoStep", body) }
+    with(c, "fmi2DoStep", |inst| {
+        inst.do_step(currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint != 0)
+    })
 }
 
 /// No asynchronous steps: fmi2Error.
 ///
 /// # Safety
-/// `c` is null or a live instance.
+/// None: `c` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2CancelStep", |comp| comp.inst.cancel_step()) }
+    with(c, "fmi2CancelStep", |inst| inst.cancel_step())
+}
+
+/// Write a status query's value through the master's pointer.
+///
+/// # Safety
+/// `value` is null or points to a writable `T`.
+unsafe fn put<T>(inst: &mut Instance, value: *mut T, func: &'static str, got: Result<T, Status>) -> Status {
+    if let Err(e) = one(value, func, "value") {
+        return inst.fail(e);
+    }
+    match got {
+        Ok(v) => {
+            // SAFETY: non-null and aligned (checked), writable per the contract.
+            unsafe { value.write(v) };
+            Status::Ok
+        }
+        Err(st) => st,
+    }
 }
 
 /// fmi2DoStepStatus: the status of the last fmi2DoStep.
 ///
 /// # Safety
-/// `c` is null or a live instance; `value` is null or writable.
+/// `value` is null or points to a writable `fmi2Status`.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if value.is_null() {
-            return comp.inst.fail("fmi2GetStatus: value is a null pointer");
+    const F: &str = "fmi2GetStatus";
+    with(c, F, |inst| {
+        if let Err(e) = one(value, F, "value") {
+            return inst.fail(e);
         }
-        match comp.inst.get_status(s) {
-            Ok(v) => {
-                // SAFETY: non-null and writable per the contract.
-                unsafe { *value = code(v) };
-                Status::Ok
-            }
-            Err(st) => st,
-        }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetStatus", body) }
+        let got = inst.get_status(s).map(code);
+        // SAFETY: `value` per this function's contract.
+        unsafe { put(inst, value, F, got) }
+    })
 }
 
 /// fmi2LastSuccessfulTime.
 ///
 /// # Safety
-/// `c` is null or a live instance; `value` is null or writable.
+/// `value` is null or points to a writable `fmi2Real`.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if value.is_null() {
-            return comp.inst.fail("fmi2GetRealStatus: value is a null pointer");
+    const F: &str = "fmi2GetRealStatus";
+    with(c, F, |inst| {
+        if let Err(e) = one(value, F, "value") {
+            return inst.fail(e);
         }
-        match comp.inst.get_real_status(s) {
-            Ok(v) => {
-                // SAFETY: non-null and writable per the contract.
-                unsafe { *value = v };
-                Status::Ok
-            }
-            Err(st) => st,
-        }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetRealStatus", body) }
+        let got = inst.get_real_status(s);
+        // SAFETY: `value` per this function's contract.
+        unsafe { put(inst, value, F, got) }
+    })
 }
 
 /// No Integer status: fmi2Discard.
 ///
 /// # Safety
-/// `c` is null or a live instance; `value` is null or writable.
+/// `value` is null or points to a writable `fmi2Integer` (never written).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if value.is_null() {
-            return comp.inst.fail("fmi2GetIntegerStatus: value is a null pointer");
-        }
-        comp.inst.status_unavailable("fmi2GetIntegerStatus", s)
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetIntegerStatus", body) }
+    const F: &str = "fmi2GetIntegerStatus";
+    with(c, F, |inst| match one(value, F, "value") {
+        Ok(()) => inst.status_unavailable(F, s),
+        Err(e) => inst.fail(e),
+    })
 }
 
 /// fmi2Terminated: true after the lean singularity.
 ///
 /// # Safety
-/// `c` is null or a live instance; `value` is null or writable.
+/// `value` is null or points to a writable `fmi2Boolean`.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if value.is_null() {
-            return comp.inst.fail("fmi2GetBooleanStatus: value is a null pointer");
+    const F: &str = "fmi2GetBooleanStatus";
+    with(c, F, |inst| {
+        if let Err(e) = one(value, F, "value") {
+            return inst.fail(e);
         }
-        match comp.inst.get_boolean_status(s) {
-            Ok(v) => {
-                // SAFETY: non-null and writable per the contract.
-                unsafe { *value = v as fmi2Boolean };
-                Status::Ok
-            }
-            Err(st) => st,
-        }
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetBooleanStatus", body) }
+        let got = inst.get_boolean_status(s).map(fmi2Boolean::from);
+        // SAFETY: `value` per this function's contract.
+        unsafe { put(inst, value, F, got) }
+    })
 }
 
 /// No String status (no asynchronous steps): fmi2Discard.
 ///
 /// # Safety
-/// `c` is null or a live instance; `value` is null or writable.
+/// `value` is null or points to a writable `fmi2String` (never written).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    let body = |comp: &mut Component| {
-        if value.is_null() {
-            return comp.inst.fail("fmi2GetStringStatus: value is a null pointer");
-        }
-        comp.inst.status_unavailable("fmi2GetStringStatus", s)
-    };
-    // SAFETY: `c` per this function's contract.
-    unsafe { with(c, "fmi2GetStringStatus", body) }
+    const F: &str = "fmi2GetStringStatus";
+    with(c, F, |inst| match one(value, F, "value") {
+        Ok(()) => inst.status_unavailable(F, s),
+        Err(e) => inst.fail(e),
+    })
 }

@@ -1,9 +1,13 @@
 //! The FMI 2.0 Co-Simulation state machine and instance logic, in safe Rust.
-//! Log messages are queued here; the `ffi` module hands them to the master's
-//! logger after each call.
+//! Every failure is an [`FmuError`], logged here and answered with its
+//! [`FmuError::status`]. Log messages are queued; the `ffi` module hands them
+//! to the master's logger after each call.
 
-use spherebot_plant::{InitialConditions, Inputs, Integrator, Outputs, Params, Plant, SolverSettings};
+use std::mem::MaybeUninit;
 
+use spherebot_plant::{Compact, InitialConditions, Inputs, Integrator, Outputs, Params, Plant, SolverSettings};
+
+use crate::error::FmuError;
 use crate::vars::{self, Target, Var};
 
 /// FMI status, the safe mirror of `fmi2Status`.
@@ -174,6 +178,22 @@ impl Category {
     fn bit(self) -> u8 {
         1 << (self as u8)
     }
+
+    /// The category a message accompanying `status` is logged in.
+    pub fn of(status: Status) -> Category {
+        match status {
+            Status::Warning => Category::Warning,
+            Status::Discard => Category::Discard,
+            Status::Fatal => Category::Fatal,
+            _ => Category::Error,
+        }
+    }
+
+    /// Errors and fatal errors reach the logger whatever fmi2SetDebugLogging
+    /// switched off, as other FMU SDKs do: a master must learn why a call failed.
+    fn always(self) -> bool {
+        matches!(self, Category::Error | Category::Fatal)
+    }
 }
 
 /// A message waiting for the logger.
@@ -254,12 +274,8 @@ impl Core {
     }
 }
 
-/// An error to report: the status and the message.
-type Fail = (Status, String);
-
-fn err(msg: impl Into<String>) -> Fail {
-    (Status::Error, msg.into())
-}
+/// The result of a call's body: the status of success, or the error.
+type Outcome = Result<Status, FmuError>;
 
 /// One FMU instance (everything but the C callbacks).
 #[derive(Debug)]
@@ -302,18 +318,16 @@ impl Instance {
         cosim: bool,
         resource_location: Option<&str>,
         logging_on: bool,
-    ) -> Result<Instance, String> {
+    ) -> Result<Instance, FmuError> {
         if name.is_empty() {
-            return Err("fmi2Instantiate: instanceName must not be empty".into());
+            return Err(FmuError::EmptyName);
         }
         let expected = vars::guid();
         if guid != expected {
-            return Err(format!("fmi2Instantiate: GUID mismatch: got \"{guid}\", this binary is \"{expected}\" (the modelDescription.xml does not belong to this binary)"));
+            return Err(FmuError::GuidMismatch { got: guid.to_string(), expected });
         }
         if !cosim {
-            return Err(
-                "fmi2Instantiate: this FMU supports Co-Simulation only (fmuType must be fmi2CoSimulation)".into()
-            );
+            return Err(FmuError::NotCoSimulation);
         }
         let mut enabled = 0;
         for c in [Category::Warning, Category::Discard, Category::Error, Category::Fatal] {
@@ -336,9 +350,9 @@ impl Instance {
         Ok(inst)
     }
 
-    /// Queue a message if its category is enabled.
+    /// Queue a message if its category is enabled (errors and fatal errors always are).
     pub fn log(&mut self, status: Status, category: Category, text: impl AsRef<str>) {
-        if self.enabled & category.bit() != 0 {
+        if category.always() || self.enabled & category.bit() != 0 {
             self.pending.push(LogMessage { status, category, text: escape_hash(text.as_ref()) });
         }
     }
@@ -347,15 +361,10 @@ impl Instance {
         self.log(Status::Ok, Category::Calls, text);
     }
 
-    /// Log a failure in the category matching its status and return the status.
-    pub fn report(&mut self, (status, text): Fail) -> Status {
-        let cat = match status {
-            Status::Warning => Category::Warning,
-            Status::Discard => Category::Discard,
-            Status::Fatal => Category::Fatal,
-            _ => Category::Error,
-        };
-        self.log(status, cat, text);
+    /// Log an error in its category and return its status.
+    pub fn report(&mut self, e: FmuError) -> Status {
+        let status = e.status();
+        self.log(status, e.category(), e.to_string());
         status
     }
 
@@ -364,61 +373,59 @@ impl Instance {
         std::mem::take(&mut self.pending)
     }
 
-    /// A panic was caught: poison the instance.
-    pub fn poison(&mut self, what: &str) {
+    /// A panic was caught in `func`: poison the instance and log why.
+    pub fn poison(&mut self, func: &'static str, text: String) -> Status {
         self.poisoned = true;
         self.core.mode = Mode::Error;
-        self.log(
-            Status::Error,
-            Category::Error,
-            format!("{what}; the instance is unusable until fmi2Reset or fmi2FreeInstance"),
-        );
+        self.report(FmuError::Panic { func, text })
     }
 
-    /// Log an error (e.g. a null pointer argument) and return fmi2Error.
-    pub fn fail(&mut self, text: impl Into<String>) -> Status {
-        self.report(err(text))
+    /// Log an error (e.g. a null pointer argument) and return its status.
+    pub fn fail(&mut self, e: FmuError) -> Status {
+        self.report(e)
     }
 
     /// Check that `f` is legal now; on failure the error is logged and returned.
-    pub fn guard(&mut self, f: Func, fname: &str) -> Result<(), Status> {
+    pub fn guard(&mut self, f: Func, fname: &'static str) -> Result<(), Status> {
         self.check(f, fname).map_err(|e| self.report(e))
     }
 
     /// Check that `f` (named `fname`) is legal now.
-    pub fn check(&mut self, f: Func, fname: &str) -> Result<(), Fail> {
+    pub fn check(&mut self, f: Func, fname: &'static str) -> Result<(), FmuError> {
         self.trace(fname);
         if self.poisoned && !matches!(f, Func::Reset | Func::FreeInstance | Func::SetDebugLogging) {
-            return Err(err(format!("{fname}: the instance panicked earlier; call fmi2Reset or fmi2FreeInstance")));
+            return Err(FmuError::Poisoned { func: fname });
         }
         if f.mask() & (self.core.mode as u16) == 0 {
-            return Err(err(format!("{fname}: illegal call sequence: not allowed in state {:?}", self.core.mode)));
+            return Err(FmuError::IllegalCall { func: fname, mode: self.core.mode });
         }
         Ok(())
     }
 
     /// Run `body` after the state check; log and return its failure.
-    pub fn call(&mut self, f: Func, fname: &str, body: impl FnOnce(&mut Self) -> Result<Status, Fail>) -> Status {
+    pub fn call(&mut self, f: Func, fname: &'static str, body: impl FnOnce(&mut Self) -> Outcome) -> Status {
         match self.check(f, fname).and_then(|()| body(self)) {
             Ok(s) => s,
             Err(e) => self.report(e),
         }
     }
 
-    /// fmi2SetDebugLogging.
+    /// fmi2SetDebugLogging. Switching off logStatusError or logStatusFatal
+    /// (or everything) leaves errors on: they are always logged.
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Status {
         self.call(Func::SetDebugLogging, "fmi2SetDebugLogging", |s| {
+            let all = Category::ALL.iter().map(|c| c.bit()).fold(0, |a, b| a | b);
             let mut bits = 0u8;
             if categories.is_empty() {
-                bits = Category::ALL.iter().map(|c| c.bit()).fold(0, |a, b| a | b);
+                bits = all;
             }
             for name in categories {
                 if name == "logAll" {
-                    bits |= Category::ALL.iter().map(|c| c.bit()).fold(0, |a, b| a | b);
+                    bits |= all;
                 } else if let Some(c) = Category::ALL.iter().find(|c| c.name() == name) {
                     bits |= c.bit();
                 } else {
-                    return Err(err(format!("fmi2SetDebugLogging: unknown log category {name:?}")));
+                    return Err(FmuError::UnknownCategory { name: name.clone() });
                 }
             }
             if on {
@@ -432,20 +439,20 @@ impl Instance {
 
     /// fmi2SetupExperiment.
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Status {
-        self.call(Func::SetupExperiment, "fmi2SetupExperiment", |s| {
+        const F: &str = "fmi2SetupExperiment";
+        self.call(Func::SetupExperiment, F, |s| {
+            let bad = |name, value, bound: String| FmuError::BadArgument { func: F, name, value, bound };
             if let Some(t) = tolerance {
                 if !(t.is_finite() && t > 0.0) {
-                    return Err(err(format!("fmi2SetupExperiment: tolerance {t} must be finite and > 0")));
+                    return Err(bad("tolerance", t, "must be finite and > 0".into()));
                 }
             }
             if !start.is_finite() {
-                return Err(err(format!("fmi2SetupExperiment: startTime {start} must be finite")));
+                return Err(bad("startTime", start, "must be finite".into()));
             }
             if let Some(e) = stop {
                 if !(e.is_finite() && e >= start) {
-                    return Err(err(format!(
-                        "fmi2SetupExperiment: stopTime {e} must be finite and >= startTime {start}"
-                    )));
+                    return Err(bad("stopTime", e, format!("must be finite and >= startTime {}", Compact(start))));
                 }
             }
             s.core.setup = Setup { tolerance, start, stop };
@@ -454,10 +461,10 @@ impl Instance {
         })
     }
 
-    fn build_plant(&mut self) -> Result<(), Fail> {
+    fn build_plant(&mut self, func: &'static str) -> Result<(), FmuError> {
         let mut plant = Plant::new(self.core.params, self.core.initial, self.core.effective_solver())
-            .map_err(|e| err(format!("cannot build the plant: {e}")))?;
-        plant.set_inputs(self.core.inputs).map_err(|e| err(e.to_string()))?;
+            .map_err(|source| FmuError::Build { func, source })?;
+        plant.set_inputs(self.core.inputs).map_err(|source| FmuError::Input { func, source })?;
         self.core.plant = Some(plant);
         self.outputs = None;
         Ok(())
@@ -465,8 +472,9 @@ impl Instance {
 
     /// fmi2EnterInitializationMode.
     pub fn enter_initialization_mode(&mut self) -> Status {
-        self.call(Func::EnterInitializationMode, "fmi2EnterInitializationMode", |s| {
-            s.build_plant().map_err(|(st, m)| (st, format!("fmi2EnterInitializationMode: {m}")))?;
+        const F: &str = "fmi2EnterInitializationMode";
+        self.call(Func::EnterInitializationMode, F, |s| {
+            s.build_plant(F)?;
             s.core.mode = Mode::InitializationMode;
             s.core.time = s.core.setup.start;
             Ok(Status::Ok)
@@ -475,9 +483,10 @@ impl Instance {
 
     /// fmi2ExitInitializationMode.
     pub fn exit_initialization_mode(&mut self) -> Status {
-        self.call(Func::ExitInitializationMode, "fmi2ExitInitializationMode", |s| {
+        const F: &str = "fmi2ExitInitializationMode";
+        self.call(Func::ExitInitializationMode, F, |s| {
             if s.core.plant.is_none() {
-                s.build_plant().map_err(|(st, m)| (st, format!("fmi2ExitInitializationMode: {m}")))?;
+                s.build_plant(F)?;
             }
             s.core.mode = Mode::StepComplete;
             Ok(Status::Ok)
@@ -502,86 +511,87 @@ impl Instance {
         })
     }
 
-    fn var(&self, vr: u32, fname: &str) -> Result<Var, Fail> {
-        vars::lookup(&self.table, vr).copied().ok_or_else(|| err(format!("{fname}: unknown value reference {vr}")))
+    fn var(&self, vr: u32, func: &'static str) -> Result<Var, FmuError> {
+        vars::lookup(&self.table, vr).copied().ok_or(FmuError::UnknownVr { func, vr })
     }
 
-    fn current_outputs(&mut self) -> Result<Outputs, Fail> {
+    fn current_outputs(&mut self, func: &'static str) -> Result<Outputs, FmuError> {
         if let Some(o) = self.outputs {
             return Ok(o);
         }
         if self.core.plant.is_none() {
-            self.build_plant()?;
+            self.build_plant(func)?;
         }
         let o = self.core.plant.as_ref().map(Plant::outputs).unwrap_or_default();
         self.outputs = Some(o);
         Ok(o)
     }
 
-    fn real_value(&mut self, v: &Var) -> Result<f64, Fail> {
+    fn real_value(&mut self, v: &Var, func: &'static str) -> Result<f64, FmuError> {
         Ok(match v.target {
             Target::Input(0) => self.core.inputs.tau_drive,
             Target::Input(_) => self.core.inputs.tau_steer,
-            Target::Output(k) => self.current_outputs()?.to_array()[k],
+            Target::Output(k) => self.current_outputs(func)?.to_array()[k],
             Target::Param(k) => (Params::FIELDS[k].get)(&self.core.params),
             Target::Initial(k) => (InitialConditions::FIELDS[k].get)(&self.core.initial),
             Target::Rtol => self.core.effective_solver().rtol,
             Target::Atol => self.core.solver.atol,
             Target::MaxStep => self.core.solver.max_step,
-            Target::Integrator => return Err(err(format!("{} is an Integer, not a Real", v.name))),
+            Target::Integrator => {
+                return Err(FmuError::WrongType { func, vr: v.vr, name: v.name, actual: "an Integer" })
+            }
         })
     }
 
-    /// fmi2GetReal.
-    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
-        self.call(Func::GetValues, "fmi2GetReal", |s| {
+    /// fmi2GetReal. `out` may be uninitialised memory of the master's: it is
+    /// only written, element by element.
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [MaybeUninit<f64>]) -> Status {
+        const F: &str = "fmi2GetReal";
+        self.call(Func::GetValues, F, |s| {
             for (vr, o) in vrs.iter().zip(out.iter_mut()) {
-                let v = s.var(*vr, "fmi2GetReal")?;
+                let v = s.var(*vr, F)?;
                 if v.is_integer() {
-                    return Err(err(format!("fmi2GetReal: value reference {vr} ({}) is an Integer", v.name)));
+                    return Err(FmuError::WrongType { func: F, vr: *vr, name: v.name, actual: "an Integer" });
                 }
-                *o = s.real_value(&v).map_err(|(st, m)| (st, format!("fmi2GetReal: {m}")))?;
+                o.write(s.real_value(&v, F)?);
             }
             Ok(Status::Ok)
         })
     }
 
-    /// fmi2GetInteger.
-    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
-        self.call(Func::GetValues, "fmi2GetInteger", |s| {
+    /// fmi2GetInteger. `out` may be uninitialised memory of the master's.
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [MaybeUninit<i32>]) -> Status {
+        const F: &str = "fmi2GetInteger";
+        self.call(Func::GetValues, F, |s| {
             for (vr, o) in vrs.iter().zip(out.iter_mut()) {
-                let v = s.var(*vr, "fmi2GetInteger")?;
+                let v = s.var(*vr, F)?;
                 if v.target != Target::Integrator {
-                    return Err(err(format!("fmi2GetInteger: value reference {vr} ({}) is a Real", v.name)));
+                    return Err(FmuError::WrongType { func: F, vr: *vr, name: v.name, actual: "a Real" });
                 }
-                *o = s.core.solver.integrator.code();
+                o.write(s.core.solver.integrator.code());
             }
             Ok(Status::Ok)
         })
     }
 
     /// fmi2GetBoolean / fmi2GetString: the FMU has no such variables.
-    pub fn get_none(&mut self, vrs: &[u32], fname: &str) -> Status {
+    pub fn get_none(&mut self, vrs: &[u32], fname: &'static str) -> Status {
         self.call(Func::GetValues, fname, |_| match vrs.first() {
             None => Ok(Status::Ok),
-            Some(vr) => {
-                Err(err(format!("{fname}: unknown value reference {vr} (the FMU has no variables of this type)")))
-            }
+            Some(vr) => Err(FmuError::NoVariablesOfType { func: fname, vr: *vr }),
         })
     }
 
     /// fmi2SetBoolean / fmi2SetString: the FMU has no such variables.
-    pub fn set_none(&mut self, vrs: &[u32], fname: &str) -> Status {
+    pub fn set_none(&mut self, vrs: &[u32], fname: &'static str) -> Status {
         self.call(Func::SetValues, fname, |_| match vrs.first() {
             None => Ok(Status::Ok),
-            Some(vr) => {
-                Err(err(format!("{fname}: unknown value reference {vr} (the FMU has no variables of this type)")))
-            }
+            Some(vr) => Err(FmuError::NoVariablesOfType { func: fname, vr: *vr }),
         })
     }
 
     /// May `v` be set in the current state? (FMI2.md §1.2 conditions 1, 3, 6, plus inputs in Instantiated.)
-    fn check_set(&self, v: &Var, fname: &str) -> Result<(), Fail> {
+    fn check_set(&self, v: &Var, func: &'static str) -> Result<(), FmuError> {
         use vars::Causality::*;
         let ok = match (self.core.mode, v.causality) {
             (_, Output) => false,
@@ -597,22 +607,23 @@ impl Instance {
                 Parameter => format!("it is a fixed parameter and cannot be changed in state {:?}", self.core.mode),
                 Input => format!("inputs cannot be set in state {:?}", self.core.mode),
             };
-            Err(err(format!("{fname}: cannot set {} (value reference {}): {why}", v.name, v.vr)))
+            Err(FmuError::NotSettable { func, name: v.name, vr: v.vr, why })
         }
     }
 
     /// fmi2SetReal. Values are checked first; on any error nothing is applied.
     pub fn set_real(&mut self, vrs: &[u32], vals: &[f64]) -> Status {
-        self.call(Func::SetValues, "fmi2SetReal", |s| {
+        const F: &str = "fmi2SetReal";
+        self.call(Func::SetValues, F, |s| {
             let mut found = Vec::with_capacity(vrs.len());
             for (vr, val) in vrs.iter().zip(vals) {
-                let v = s.var(*vr, "fmi2SetReal")?;
+                let v = s.var(*vr, F)?;
                 if v.is_integer() {
-                    return Err(err(format!("fmi2SetReal: value reference {vr} ({}) is an Integer", v.name)));
+                    return Err(FmuError::WrongType { func: F, vr: *vr, name: v.name, actual: "an Integer" });
                 }
-                s.check_set(&v, "fmi2SetReal")?;
+                s.check_set(&v, F)?;
                 if !val.is_finite() {
-                    return Err(err(format!("fmi2SetReal: {} = {val} is not finite; not applied", v.name)));
+                    return Err(FmuError::NonFinite { func: F, name: v.name, value: *val });
                 }
                 found.push((v, *val));
             }
@@ -626,7 +637,7 @@ impl Instance {
                             s.core.inputs.tau_steer = val;
                         }
                         if let Some(p) = s.core.plant.as_mut() {
-                            p.set_inputs(s.core.inputs).map_err(|e| err(format!("fmi2SetReal: {e}")))?;
+                            p.set_inputs(s.core.inputs).map_err(|source| FmuError::Input { func: F, source })?;
                         }
                         s.outputs = None;
                     }
@@ -669,17 +680,16 @@ impl Instance {
 
     /// fmi2SetInteger.
     pub fn set_integer(&mut self, vrs: &[u32], vals: &[i32]) -> Status {
-        self.call(Func::SetValues, "fmi2SetInteger", |s| {
+        const F: &str = "fmi2SetInteger";
+        self.call(Func::SetValues, F, |s| {
             let mut found = Vec::new();
             for (vr, val) in vrs.iter().zip(vals) {
-                let v = s.var(*vr, "fmi2SetInteger")?;
+                let v = s.var(*vr, F)?;
                 if v.target != Target::Integrator {
-                    return Err(err(format!("fmi2SetInteger: value reference {vr} ({}) is a Real", v.name)));
+                    return Err(FmuError::WrongType { func: F, vr: *vr, name: v.name, actual: "a Real" });
                 }
-                s.check_set(&v, "fmi2SetInteger")?;
-                let i = Integrator::from_code(*val).ok_or_else(|| {
-                    err(format!("fmi2SetInteger: integrator = {val} is invalid: use 0 (dopri5) or 1 (rk4)"))
-                })?;
+                s.check_set(&v, F)?;
+                let i = Integrator::from_code(*val).ok_or(FmuError::BadIntegrator { func: F, value: *val })?;
                 found.push(i);
             }
             if let Some(i) = found.last() {
@@ -692,24 +702,28 @@ impl Instance {
 
     /// fmi2DoStep.
     pub fn do_step(&mut self, t: f64, h: f64, _no_set_prior: bool) -> Status {
-        self.call(Func::DoStep, "fmi2DoStep", |s| {
+        const F: &str = "fmi2DoStep";
+        self.call(Func::DoStep, F, |s| {
             if !(h.is_finite() && h > 0.0) {
-                return Err(err(format!("fmi2DoStep: communicationStepSize = {h} must be finite and > 0")));
+                return Err(FmuError::BadStepSize { h });
             }
-            if !t.is_finite() || !close(t, s.core.time, h) {
-                return Err(err(format!(
-                    "fmi2DoStep: currentCommunicationPoint = {t} s does not match the FMU's time {} s",
-                    s.core.time
-                )));
+            let time = s.core.time;
+            if !t.is_finite() || !close(t, time, h) {
+                return Err(FmuError::CommunicationPoint { t, time });
+            }
+            let end = time + h;
+            // A step that does not move the time would be accepted again and again at
+            // the same communication point (issue 7: startTime 1e17, h = 1).
+            if end <= time {
+                return Err(FmuError::NoProgress { h, time });
             }
             if let Some(stop) = s.core.setup.stop {
-                let end = s.core.time + h;
                 if end > stop && !close(end, stop, h) {
-                    return Err(err(format!("fmi2DoStep: the step to {end} s goes past the stop time {stop} s")));
+                    return Err(FmuError::PastStopTime { end, stop });
                 }
             }
             if s.core.plant.is_none() {
-                s.build_plant()?;
+                s.build_plant(F)?;
             }
             let inputs = s.core.inputs;
             let plant = s.core.plant.as_mut().expect("built above");
@@ -726,24 +740,21 @@ impl Instance {
                         }
                         Some(c) => {
                             s.core.last_step = Status::Warning;
-                            s.log(Status::Warning, Category::Warning, format!("fmi2DoStep from t = {t} s: {c}"));
+                            s.log(
+                                Status::Warning,
+                                Category::Warning,
+                                format!("fmi2DoStep from t = {} s: {c}", Compact(t)),
+                            );
                             Ok(Status::Warning)
                         }
                     }
                 }
-                Err(e) => {
+                Err(source) => {
+                    let e = FmuError::StepDiscarded { t, h, time: s.core.time, source };
                     s.core.mode = Mode::StepFailed;
-                    s.core.last_step = Status::Discard;
+                    s.core.last_step = e.status();
                     s.core.terminated = e.is_terminal();
-                    let what = if s.core.terminated {
-                        "the simulation cannot go on (fmi2Terminated is true)"
-                    } else {
-                        "roll back with fmi2SetFMUstate and retry with other settings"
-                    };
-                    Err((
-                        Status::Discard,
-                        format!("fmi2DoStep from t = {t} s with h = {h} s discarded: {e}; the FMU stays at t = {} s; {what}", s.core.time),
-                    ))
+                    Err(e)
                 }
             }
         })
@@ -751,81 +762,59 @@ impl Instance {
 
     /// fmi2CancelStep: there are no asynchronous steps.
     pub fn cancel_step(&mut self) -> Status {
-        self.call(Func::CancelStep, "fmi2CancelStep", |_| {
-            Err(err("fmi2CancelStep: fmi2DoStep never returns fmi2Pending (canRunAsynchronuously=false)"))
-        })
+        self.call(Func::CancelStep, "fmi2CancelStep", |_| Err(FmuError::NoAsynchronousStep))
+    }
+
+    /// Run a status query: `Ok(value)` or the status of its failure.
+    fn query<T>(&mut self, fname: &'static str, body: impl FnOnce(&mut Self) -> Result<T, FmuError>) -> Result<T, Status> {
+        let mut out = None;
+        let st = self.call(Func::GetStatus, fname, |s| {
+            out = Some(body(s)?);
+            Ok(Status::Ok)
+        });
+        match out {
+            Some(v) if st == Status::Ok => Ok(v),
+            _ => Err(st),
+        }
     }
 
     /// fmi2GetStatus.
     pub fn get_status(&mut self, kind: u32) -> Result<Status, Status> {
-        let mut out = Status::Ok;
-        let st = self.call(Func::GetStatus, "fmi2GetStatus", |s| match kind {
-            0 => {
-                out = s.core.last_step;
-                Ok(Status::Ok)
-            }
-            _ => Err((
-                Status::Discard,
-                format!("fmi2GetStatus: status kind {kind} is not available (no asynchronous steps)"),
-            )),
-        });
-        if st == Status::Ok {
-            Ok(out)
-        } else {
-            Err(st)
-        }
+        const F: &str = "fmi2GetStatus";
+        self.query(F, |s| match kind {
+            0 => Ok(s.core.last_step),
+            _ => Err(FmuError::StatusUnavailable { func: F, kind, why: "no asynchronous steps" }),
+        })
     }
 
     /// fmi2GetRealStatus.
     pub fn get_real_status(&mut self, kind: u32) -> Result<f64, Status> {
-        let mut out = 0.0;
-        let st = self.call(Func::GetStatus, "fmi2GetRealStatus", |s| match kind {
-            2 => {
-                out = s.core.time;
-                Ok(Status::Ok)
-            }
-            _ => Err((
-                Status::Discard,
-                format!("fmi2GetRealStatus: status kind {kind} is not available (only fmi2LastSuccessfulTime)"),
-            )),
-        });
-        if st == Status::Ok {
-            Ok(out)
-        } else {
-            Err(st)
-        }
+        const F: &str = "fmi2GetRealStatus";
+        self.query(F, |s| match kind {
+            2 => Ok(s.core.time),
+            _ => Err(FmuError::StatusUnavailable { func: F, kind, why: "only fmi2LastSuccessfulTime" }),
+        })
     }
 
     /// fmi2GetBooleanStatus.
     pub fn get_boolean_status(&mut self, kind: u32) -> Result<bool, Status> {
-        let mut out = false;
-        let st = self.call(Func::GetStatus, "fmi2GetBooleanStatus", |s| match kind {
-            3 => {
-                out = s.core.terminated;
-                Ok(Status::Ok)
-            }
-            _ => Err((
-                Status::Discard,
-                format!("fmi2GetBooleanStatus: status kind {kind} is not available (only fmi2Terminated)"),
-            )),
-        });
-        if st == Status::Ok {
-            Ok(out)
-        } else {
-            Err(st)
-        }
+        const F: &str = "fmi2GetBooleanStatus";
+        self.query(F, |s| match kind {
+            3 => Ok(s.core.terminated),
+            _ => Err(FmuError::StatusUnavailable { func: F, kind, why: "only fmi2Terminated" }),
+        })
     }
 
     /// fmi2GetIntegerStatus / fmi2GetStringStatus: nothing to report.
-    pub fn status_unavailable(&mut self, fname: &str, kind: u32) -> Status {
+    pub fn status_unavailable(&mut self, fname: &'static str, kind: u32) -> Status {
         self.call(Func::GetStatus, fname, |_| {
-            Err((Status::Discard, format!("{fname}: status kind {kind} is not available from this FMU")))
+            Err(FmuError::StatusUnavailable { func: fname, kind, why: "none of this type from this FMU" })
         })
     }
 
     /// A function whose capability is false.
-    pub fn unsupported(&mut self, f: Func, fname: &str, why: &str) -> Status {
-        self.call(f, fname, |_| Err(err(format!("{fname}: not supported ({why})"))))
+    pub fn unsupported(&mut self, f: Func, fname: &'static str, why: &'static str) -> Status {
+        self.call(f, fname, |_| Err(FmuError::Unsupported { func: fname, why }))
     }
 
     /// fmi2GetFMUstate: a copy of the state.

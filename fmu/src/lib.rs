@@ -5,19 +5,25 @@
 //!   GUID and the binary's value-reference lookup all come from it.
 //! * [`instance`]: the FMI state machine (a mask of legal states per
 //!   function) and the instance logic over [`spherebot_plant::Plant`], safe Rust.
-//! * [`state_bytes`]: the versioned serialized FMU state.
+//! * [`error`]: [`FmuError`], every failure of an FMI call, with the one
+//!   mapping to `fmi2Status` ([`FmuError::status`]).
+//! * [`state_bytes`]: the versioned, checksummed serialized FMU state.
 //! * `ffi`: every `extern "C"` symbol (the 34 FMI 2.0 CS and common
-//!   functions), each inside `catch_unwind`.
+//!   functions), each inside `catch_unwind`, over a registry of issued
+//!   handles. The only module allowed `unsafe`.
 #![warn(missing_docs)]
+#![deny(unsafe_code)]
 #![deny(unsafe_op_in_unsafe_fn)]
 #![deny(clippy::undocumented_unsafe_blocks, clippy::missing_safety_doc)]
 
-#[allow(non_snake_case)]
+pub mod error;
+#[allow(non_snake_case, unsafe_code)]
 mod ffi;
 pub mod instance;
 pub mod state_bytes;
 pub mod vars;
 
+pub use error::FmuError;
 pub use vars::{guid, model_description_xml, MODEL_IDENTIFIER};
 
 /// The 34 functions this FMU exports, as a master looks them up.

@@ -2,11 +2,13 @@
 
 use thiserror::Error;
 
+use crate::compact::Compact;
+
 /// An invalid parameter or initial condition.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ParamError {
     /// A value outside its bound.
-    #[error("parameter `{name}` = {value} is invalid: it {bound}")]
+    #[error("parameter `{name}` = {} is invalid: it {bound}", Compact(*.value))]
     OutOfBounds {
         /// Public name of the field.
         name: &'static str,
@@ -25,7 +27,7 @@ pub enum ParamError {
 
 /// An invalid solver setting.
 #[derive(Debug, Clone, PartialEq, Error)]
-#[error("solver setting `{name}` = {value} is invalid: it {bound}")]
+#[error("solver setting `{name}` = {} is invalid: it {bound}", Compact(*.value))]
 pub struct SolverError {
     /// Name of the setting.
     pub name: &'static str,
@@ -45,7 +47,7 @@ pub enum BuildError {
     #[error(transparent)]
     Solver(#[from] SolverError),
     /// Bad initial state.
-    #[error("initial condition `{name}` = {value} is invalid: {why}")]
+    #[error("initial condition `{name}` = {} is invalid: {why}", Compact(*.value))]
     Initial {
         /// Public name (`lean0`, ...).
         name: &'static str,
@@ -61,13 +63,13 @@ pub enum BuildError {
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum StepError {
     /// `dt` was not finite or not > 0.
-    #[error("step size dt = {dt} is invalid: it must be finite and > 0")]
+    #[error("step size dt = {} is invalid: it must be finite and > 0", Compact(*.dt))]
     InvalidStep {
         /// The rejected step.
         dt: f64,
     },
     /// An input was not finite.
-    #[error("input `{name}` = {value} is not finite; inputs must be finite numbers")]
+    #[error("input `{name}` = {} is not finite; inputs must be finite numbers", Compact(*.value))]
     NonFiniteInput {
         /// Public name of the input.
         name: &'static str,
@@ -76,8 +78,10 @@ pub enum StepError {
     },
     /// The lean angle reached the coordinate singularity cos(lean) = 0.
     #[error(
-        "lean singularity at t = {time} s: lean = {lean} rad (cos(lean) = {cos_lean:e}); \
-         the coordinates break down with the axle vertical and the model cannot go on"
+        "lean singularity at t = {} s: lean = {} rad (cos(lean) = {cos_lean:e}); \
+         the coordinates break down with the axle vertical and the model cannot go on",
+        Compact(*.time),
+        Compact(*.lean)
     )]
     Singularity {
         /// Time of the last good state, s.
@@ -89,8 +93,10 @@ pub enum StepError {
     },
     /// The adaptive integrator could not meet its tolerance.
     #[error(
-        "the integrator could not meet its tolerance at t = {time} s (step {step:e} s, lean = {lean} rad); \
-         loosen the tolerance or lower the minimum step"
+        "the integrator could not meet its tolerance at t = {} s (step {step:e} s, lean = {} rad); \
+         loosen the tolerance or lower the minimum step",
+        Compact(*.time),
+        Compact(*.lean)
     )]
     ToleranceNotMet {
         /// Time of the last good state, s.
@@ -101,13 +107,33 @@ pub enum StepError {
         lean: f64,
     },
     /// The step would need more internal steps than allowed.
-    #[error("the step needs more than {max} internal steps at t = {time} s (lean = {lean} rad)")]
+    #[error(
+        "the step needs more than {max} internal steps at t = {} s (lean = {} rad)",
+        Compact(*.time),
+        Compact(*.lean)
+    )]
     TooManySteps {
         /// The limit.
         max: u64,
         /// Time of the last good state, s.
         time: f64,
         /// Lean angle there, rad.
+        lean: f64,
+    },
+    /// The dynamics overflowed: a state derivative or a new state is not a
+    /// finite number away from the lean singularity, because an input, a
+    /// parameter or a rate is too large for `f64` arithmetic. An integrator
+    /// failure, not the end of the model: other inputs or settings may succeed.
+    #[error(
+        "the integrator failed at t = {} s (lean = {} rad): the dynamics overflowed to a non-finite value, \
+         an input, parameter or rate is too large (this is not the lean singularity)",
+        Compact(*.time),
+        Compact(*.lean)
+    )]
+    Overflow {
+        /// Time of the last good state, s.
+        time: f64,
+        /// Lean angle of the last good state, rad.
         lean: f64,
     },
 }

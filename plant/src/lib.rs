@@ -2,6 +2,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod compact;
 pub mod dynamics;
 pub mod error;
 pub mod params;
@@ -10,6 +11,7 @@ pub mod scenario;
 pub mod solver;
 pub mod state;
 
+pub use compact::Compact;
 pub use dynamics::Model;
 pub use error::{BuildError, ParamError, SolverError, StepError};
 pub use params::Params;

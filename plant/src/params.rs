@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::compact::Compact;
 use crate::error::ParamError;
 
 /// Physical parameters, named as in MODEL.md. SI units throughout.
@@ -182,7 +183,7 @@ impl Params {
             return Err(ParamError::OutOfBounds {
                 name: "l",
                 value: self.l,
-                bound: format!("must be < R = {} (the pendulum fits inside the shell)", self.R),
+                bound: format!("must be < R = {} (the pendulum fits inside the shell)", Compact(self.R)),
             });
         }
         triangle(
@@ -217,7 +218,7 @@ fn triangle(body: &str, moments: [(&'static str, f64); 3]) -> Result<(), ParamEr
             return Err(ParamError::OutOfBounds {
                 name,
                 value: v,
-                bound: format!("must be <= {n1} + {n2} = {} (a physically realisable {body} inertia)", a + b),
+                bound: format!("must be <= {n1} + {n2} = {} (a physically realisable {body} inertia)", Compact(a + b)),
             });
         }
     }

@@ -146,7 +146,17 @@ impl SolverSettings {
                 });
             }
             if self.min_step > self.step_limit() {
-                return Err(SolverError { name: "min_step", value: self.min_step, bound: "must be <= max_step" });
+                // Blame the setting that was changed: an explicit `max_step` below the
+                // smallest step (the FMU has no `min_step` variable), else `min_step`.
+                return Err(if self.max_step > 0.0 {
+                    SolverError {
+                        name: "max_step",
+                        value: self.max_step,
+                        bound: "must be 0 (the default) or >= min_step (default 1e-12) for dopri5",
+                    }
+                } else {
+                    SolverError { name: "min_step", value: self.min_step, bound: "must be <= max_step" }
+                });
             }
         }
         if self.max_steps == 0 {
@@ -185,6 +195,37 @@ const NEAR_SINGULAR: f64 = 1e-3;
 
 fn singular_err(t: f64, lean: f64) -> StepError {
     StepError::Singularity { time: t, lean, cos_lean: lean.cos() }
+}
+
+/// Is `lean` (finite) next to the coordinate singularity?
+fn near_singular(lean: f64) -> bool {
+    lean.is_finite() && lean.cos().abs() < NEAR_SINGULAR
+}
+
+fn finite(y: &Y) -> bool {
+    y.iter().all(|v| v.is_finite())
+}
+
+/// The dynamics could not be evaluated at a state with lean `at`: the lean
+/// singularity if that lean is next to it, else an overflow (a non-finite
+/// derivative from too large an input, parameter or rate). `t` and `lean`
+/// are the time and lean of the last good state.
+fn breakdown(t: f64, lean: f64, at: f64) -> StepError {
+    if near_singular(at) {
+        singular_err(t, at)
+    } else {
+        StepError::Overflow { time: t, lean }
+    }
+}
+
+/// A step from `cur` to `next` changed the sign of cos(lean): the singularity
+/// when `next` is a finite state, an overflow when it is not.
+fn crossing(t: f64, cur: &Y, next: &Y) -> StepError {
+    if finite(next) {
+        singular_err(t, next[2])
+    } else {
+        StepError::Overflow { time: t, lean: cur[2] }
+    }
 }
 
 /// cos(lean) changed sign or became too small between two states.
@@ -250,19 +291,20 @@ fn rk4(
     let h = dt / n as f64;
     let mut cur = *y;
     let mut contact = None;
-    let f = |yy: &Y, t: f64| model.derivative(yy, inp).map_err(|Singular { lean }| singular_err(t, lean));
-    let (mut k1, _) = model.derivative_and_contact(&cur, inp).map_err(|Singular { lean }| singular_err(t0, lean))?;
+    let (mut k1, _) =
+        model.derivative_and_contact(&cur, inp).map_err(|Singular { lean }| breakdown(t0, cur[2], lean))?;
     for i in 0..n {
         let t = t0 + h * i as f64;
-        let k2 = f(&axpy(&cur, 0.5 * h, &[(1.0, &k1)]), t)?;
-        let k3 = f(&axpy(&cur, 0.5 * h, &[(1.0, &k2)]), t)?;
-        let k4 = f(&axpy(&cur, h, &[(1.0, &k3)]), t)?;
+        let f = |yy: &Y| model.derivative(yy, inp).map_err(|Singular { lean }| breakdown(t, cur[2], lean));
+        let k2 = f(&axpy(&cur, 0.5 * h, &[(1.0, &k1)]))?;
+        let k3 = f(&axpy(&cur, 0.5 * h, &[(1.0, &k2)]))?;
+        let k4 = f(&axpy(&cur, h, &[(1.0, &k3)]))?;
         let next = axpy(&cur, h / 6.0, &[(1.0, &k1), (2.0, &k2), (2.0, &k3), (1.0, &k4)]);
-        if crossed(&cur, &next) {
-            return Err(singular_err(t, next[2]));
+        if !finite(&next) || crossed(&cur, &next) {
+            return Err(crossing(t, &cur, &next));
         }
         let t_next = if i + 1 == n { t0 + dt } else { t0 + h * (i + 1) as f64 };
-        let (kn, fc) = model.derivative_and_contact(&next, inp).map_err(|Singular { lean }| singular_err(t, lean))?;
+        let (kn, fc) = model.derivative_and_contact(&next, inp).map_err(|Singular { lean }| breakdown(t, cur[2], lean))?;
         if contact.is_none() {
             contact = check_contact(t_next, fc, model.params().friction_coefficient);
         }
@@ -360,7 +402,7 @@ fn dopri5(
     let mut m = *mem;
     let mut contact = None;
     let mut steps = 0u64;
-    let mut k1 = model.derivative(&cur, inp).map_err(|Singular { lean }| singular_err(t0, lean))?;
+    let mut k1 = model.derivative(&cur, inp).map_err(|Singular { lean }| breakdown(t0, cur[2], lean))?;
     let mut h = if m.h_next > 0.0 { m.h_next } else { initial_step(model, s, &cur, &k1, inp) };
     let mut last_rejected = false;
     loop {
@@ -377,18 +419,22 @@ fn dopri5(
         let hs = if truncated { remaining } else { h };
         steps += 1;
         let trial = dopri_stages(model, &cur, &k1, hs, inp);
-        let stage_failed = trial.is_err();
+        // The lean of the stage that could not be evaluated, if one failed.
+        let mut failed_at = None;
         let (next, k7, fc, err) = match trial {
             Ok((next, k7, fc, errv)) => {
                 let e = weighted_rms(s, &cur, &next, &errv);
-                (next, k7, fc, if e.is_finite() { e } else { f64::INFINITY })
+                (next, k7, fc, if e.is_finite() && finite(&next) { e } else { f64::INFINITY })
             }
-            // A stage at the singularity (or beyond): treat as a failed trial.
-            Err(_) => (cur, k1, [0.0; 3], f64::INFINITY),
+            // A stage at the singularity (or beyond), or overflowed: treat as a failed trial.
+            Err(Singular { lean }) => {
+                failed_at = Some(lean);
+                (cur, k1, [0.0; 3], f64::INFINITY)
+            }
         };
         if err <= 1.0 {
             if crossed(&cur, &next) {
-                return Err(singular_err(t, next[2]));
+                return Err(crossing(t, &cur, &next));
             }
             let t_next = if truncated { t_end } else { t + hs };
             // Contact check at the step's end, from the FSAL stage (same point, same inputs).
@@ -426,8 +472,13 @@ fn dopri5(
                 // The step size collapsed. Next to the singularity (the heading
                 // and spin rates grow like 1/cos(lean)) that is the singularity's
                 // doing, not a tolerance the user could loosen.
-                if stage_failed || crossed(&cur, &next) || cur[2].cos().abs() < NEAR_SINGULAR {
+                // Away from it, a stage or a trial state that is not finite is an overflow.
+                let crossed_finite = finite(&next) && crossed(&cur, &next);
+                if near_singular(cur[2]) || crossed_finite || failed_at.is_some_and(near_singular) {
                     return Err(singular_err(t, cur[2]));
+                }
+                if failed_at.is_some() || !finite(&next) {
+                    return Err(StepError::Overflow { time: t, lean: cur[2] });
                 }
                 return Err(StepError::ToleranceNotMet { time: t, step: h, lean: cur[2] });
             }

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::compact::Compact;
+
 /// The 12 states of MODEL.md: q = (X, Y, u, v, φ, α, β) and the five
 /// independent rates q̇2 = (u̇, v̇, φ̇, α̇, β̇). SI units, angles in rad,
 /// continuous in time (never wrapped).
@@ -438,17 +440,24 @@ pub enum ContactViolation {
 }
 
 impl std::fmt::Display for ContactViolation {
+    // Floats through `Compact`: 1e300 prints as 1e300, not 301 digits (issue 7 §7).
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ContactViolation::LiftOff { time, fz } => write!(
                 f,
-                "contact lost at t = {time} s: normal force contact_fz = {fz} N <= 0, the shell would lift off \
-                 (the model assumes it stays on the ground; results past this point are not physical)"
+                "contact lost at t = {} s: normal force contact_fz = {} N <= 0, the shell would lift off \
+                 (the model assumes it stays on the ground; results past this point are not physical)",
+                Compact(*time),
+                Compact(*fz)
             ),
             ContactViolation::Slip { time, tangential, fz, mu } => write!(
                 f,
-                "slip at t = {time} s: tangential contact force {tangential} N exceeds \
-                 friction_coefficient * contact_fz = {mu} * {fz} N (the model assumes rolling without slipping)"
+                "slip at t = {} s: tangential contact force {} N exceeds \
+                 friction_coefficient * contact_fz = {} * {} N (the model assumes rolling without slipping)",
+                Compact(*time),
+                Compact(*tangential),
+                Compact(*mu),
+                Compact(*fz)
             ),
         }
     }
