@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Install everything the build and the tests need, on a fresh Debian machine:
 # system packages with apt (bindgen's libclang for fmi-sys, fontconfig and
-# freetype for the plots, a font) and the Python tools for the interop tests
+# freetype for the plots, a font, binutils' strip and nm for packaging and
+# checking the FMU) and the Python tools for the interop tests
 # (pinned in tests/python/requirements.txt) into the local virtual
 # environment .venv. Safe to run again: it only installs what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(libclang-dev libfontconfig1-dev libfreetype-dev pkg-config fonts-dejavu-core)
+packages=(libclang-dev libfontconfig1-dev libfreetype-dev pkg-config fonts-dejavu-core binutils)
 missing=()
 for p in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -152,7 +152,8 @@ impl SolverSettings {
                     SolverError {
                         name: "max_step",
                         value: self.max_step,
-                        bound: "must be 0 (the default) or >= min_step (default 1e-12) for dopri5",
+                        bound: "must be 0 (the integrator's default) or no smaller than the smallest step \
+                                dopri5 may take (1e-12 s unless changed)",
                     }
                 } else {
                     SolverError { name: "min_step", value: self.min_step, bound: "must be <= max_step" }

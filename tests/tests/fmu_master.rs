@@ -436,19 +436,19 @@ fn logging_honours_logging_on_and_set_debug_logging() {
     let m = Fmu { lib, c, name: "trace".into() };
     assert_eq!(m.setup(None, None), OK);
     assert!(m.messages().iter().any(|t| t == "fmi2SetupExperiment"), "{:?}", m.messages());
-    // Everything off: even errors are silent.
+    // Everything off: the trace stops, errors still reach the logger (issue 7 §7).
     // SAFETY: live component; no categories array with n = 0.
     assert_eq!(unsafe { f!(m.lib, fmi2SetDebugLogging)(m.c, 0, 0, std::ptr::null()) }, OK);
     let n = m.messages().len();
     assert_eq!(m.do_step(0.0, 0.01), ERROR);
-    assert_eq!(m.messages().len(), n);
+    assert_eq!(m.messages().len(), n + 1);
     // Only errors back on.
     let cats = [c"logStatusError".as_ptr()];
     // SAFETY: live component; one valid category string.
     assert_eq!(unsafe { f!(m.lib, fmi2SetDebugLogging)(m.c, 1, 1, cats.as_ptr()) }, OK);
     assert_eq!(m.do_step(0.0, 0.01), ERROR);
     let msgs = m.messages();
-    assert_eq!(msgs.len(), n + 1, "{msgs:?}");
+    assert_eq!(msgs.len(), n + 2, "{msgs:?}");
     assert!(msgs.last().unwrap().contains("illegal call sequence"));
     let bad = [c"noSuchCategory".as_ptr()];
     // SAFETY: as above.

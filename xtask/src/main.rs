@@ -1,6 +1,7 @@
 //! Project tasks.
 //!
-//! * `cargo xtask fmu`: build the release cdylib and write `target/fmu/SphericalRobot.fmu`.
+//! * `cargo xtask fmu`: build the release cdylib, strip it (binutils `strip`) and write
+//!   `target/fmu/SphericalRobot.fmu`.
 //! * `cargo xtask model-description`: regenerate `modelDescription/modelDescription.xml`.
 
 use std::io::Write;
@@ -44,8 +45,32 @@ fn build_cdylib() -> Result<PathBuf, String> {
     Ok(so)
 }
 
+/// A stripped copy of the built library next to `out`: the release profile keeps line
+/// tables for backtraces (6.8 MB, 0.5 MB of it code), which made unzipping dominate
+/// loading the FMU. `strip` (binutils) keeps the dynamic symbol table the master needs.
+/// No fallback: without `strip` packaging fails rather than ship the debug info.
+fn stripped(so: &Path, out: &Path) -> Result<Vec<u8>, String> {
+    let tmp = out.with_extension(format!("so.stripped{}", std::process::id()));
+    let status = Command::new("strip")
+        .arg("--strip-all")
+        .arg("-o")
+        .arg(&tmp)
+        .arg(so)
+        .status()
+        .map_err(|e| format!("cannot run strip (install binutils): {e}"))?;
+    if !status.success() {
+        return Err(format!("strip --strip-all {} failed ({status})", so.display()));
+    }
+    let bytes = std::fs::read(&tmp).map_err(|e| format!("cannot read {}: {e}", tmp.display()));
+    let _ = std::fs::remove_file(&tmp);
+    bytes
+}
+
 fn write_fmu(so: &Path, out: &Path) -> Result<(), String> {
-    let so_bytes = std::fs::read(so).map_err(|e| format!("cannot read {}: {e}", so.display()))?;
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    let so_bytes = stripped(so, out)?;
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
