@@ -3,6 +3,7 @@
 #![forbid(unsafe_code)]
 
 pub mod chartfree;
+pub mod compact;
 pub mod dynamics;
 pub mod error;
 pub mod names;
@@ -12,6 +13,7 @@ pub mod scenario;
 pub mod solver;
 pub mod state;
 
+pub use compact::Compact;
 pub use dynamics::Model;
 pub use error::{BuildError, ParamError, SolverError, StepError};
 pub use params::Params;

@@ -1,5 +1,6 @@
 //! Physical parameters of the robot (MODEL.md, "Default parameters").
 
+use crate::compact::Compact;
 use crate::error::ParamError;
 pub use crate::names::{ParamField, Params, N_PARAMS};
 
@@ -46,7 +47,7 @@ impl Params {
             return Err(ParamError::OutOfBounds {
                 name: "l",
                 value: self.l,
-                bound: format!("must be < R = {} (the pendulum fits inside the shell)", self.R),
+                bound: format!("must be < R = {} (the pendulum fits inside the shell)", Compact(self.R)),
             });
         }
         triangle(
@@ -81,7 +82,7 @@ fn triangle(body: &str, moments: [(&'static str, f64); 3]) -> Result<(), ParamEr
             return Err(ParamError::OutOfBounds {
                 name,
                 value: v,
-                bound: format!("must be <= {n1} + {n2} = {} (a physically realisable {body} inertia)", a + b),
+                bound: format!("must be <= {n1} + {n2} = {} (a physically realisable {body} inertia)", Compact(a + b)),
             });
         }
     }
