@@ -9,8 +9,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use spherebot_bus::serve::{serve_with, Server};
 use spherebot_bus::zenoh_bus::{self, ZenohMode, ZenohOptions};
-use spherebot_bus::{Client, Clock, ConnectOptions, ServeControl, Transport};
+use spherebot_bus::{Client, Clock, ConnectOptions, ServeControl, ServeOptions, Transport};
 use spherebot_plant::{Inputs, Plant, Scenario};
 
 const DT: f64 = 1e-3;
@@ -83,33 +84,20 @@ fn zopts() -> ZenohOptions {
 fn measure(name: &str, t: Transport, n: usize, step: &Stats, step_out: &Stats) {
     let ctl = ServeControl::silent();
     let robot = format!("bench-{}-{name}", std::process::id());
-    let (bare_t, lock_t, handles) = match &t {
-        Transport::Iceoryx2 { prefix, spin } => {
-            let (c1, c2, r1, r2, p1, p2, s) = (
-                ctl.clone(),
-                ctl.clone(),
-                format!("{robot}-bare"),
-                robot.clone(),
-                prefix.clone(),
-                prefix.clone(),
-                *spin,
-            );
-            let h1 =
-                std::thread::spawn(move || spherebot_bus::ipc::serve_bare(&r1, p1.as_deref(), s, &c1).expect("bare"));
-            let h2 = std::thread::spawn(move || {
-                spherebot_bus::ipc::serve_robot(&r2, p2.as_deref(), s, Clock::Lockstep, &c2).expect("serve")
-            });
-            (t.clone(), t.clone(), vec![h1, h2])
-        }
-        Transport::Zenoh(_) => {
-            let (zb, zl) = (zopts(), zopts());
-            let (c1, c2, r1, r2, zb2, zl2) =
-                (ctl.clone(), ctl.clone(), format!("{robot}-bare"), robot.clone(), zb.clone(), zl.clone());
-            let h1 = std::thread::spawn(move || zenoh_bus::serve_bare(&zb2, &r1, &c1).expect("bare"));
-            let h2 = std::thread::spawn(move || zenoh_bus::serve(&zl2, &[r2], Clock::Lockstep, &c2).expect("serve"));
-            (Transport::Zenoh(zb), Transport::Zenoh(zl), vec![h1, h2])
-        }
+    // Zenoh: one plant session (port) each for the bare and the lockstep server.
+    let (bare_t, lock_t) = match &t {
+        Transport::Zenoh(_) => (Transport::Zenoh(zopts()), Transport::Zenoh(zopts())),
+        _ => (t.clone(), t.clone()),
     };
+    let spawn = |transport: Transport, robot: String, kind: Server| {
+        let ctl = ctl.clone();
+        let opts = ServeOptions { transport, robot, robots: 1, clock: Clock::Lockstep };
+        std::thread::spawn(move || serve_with(&opts, kind, &ctl).expect("serve"))
+    };
+    let handles = vec![
+        spawn(bare_t.clone(), format!("{robot}-bare"), Server::Bare),
+        spawn(lock_t.clone(), robot.clone(), Server::Plant),
+    ];
     let mut bare_client = connect(&bare_t, &format!("{robot}-bare"));
     let bare = round_trips(&mut bare_client, n);
     let mut lock_client = connect(&lock_t, &robot);
@@ -133,25 +121,15 @@ fn measure(name: &str, t: Transport, n: usize, step: &Stats, step_out: &Stats) {
 fn throughput(name: &str, t: Transport, robots: usize, secs: f64) {
     let ctl = ServeControl::silent();
     let robot = format!("tp-{}-{name}-{robots}", std::process::id());
-    let names: Vec<String> = (0..robots).map(|i| format!("{robot}-{i}")).collect();
-    let mut handles = Vec::new();
-    match &t {
-        Transport::Iceoryx2 { prefix, spin } => {
-            for n in &names {
-                let (c, n, p, s) = (ctl.clone(), n.clone(), prefix.clone(), *spin);
-                handles.push(std::thread::spawn(move || {
-                    spherebot_bus::ipc::serve_robot(&n, p.as_deref(), s, Clock::Lockstep, &c).expect("serve")
-                }));
-            }
-        }
-        Transport::Zenoh(z) => {
-            let (c, z, ns) = (ctl.clone(), z.clone(), names.clone());
-            handles.push(std::thread::spawn(move || zenoh_bus::serve(&z, &ns, Clock::Lockstep, &c).expect("serve")));
-        }
-    }
+    let opts = ServeOptions { transport: t.clone(), robot, robots, clock: Clock::Lockstep };
+    let names = opts.robot_names();
+    let c = ctl.clone();
+    let handles = vec![std::thread::spawn(move || spherebot_bus::serve(&opts, &c).expect("serve"))];
     // One Zenoh session for all clients of this controller process.
     let zsession = match &t {
-        Transport::Zenoh(z) => Some(zenoh_bus::ZenohExchange::open(z, Duration::from_secs(30)).expect("zenoh session")),
+        Transport::Zenoh(z) => {
+            Some(zenoh_bus::ZenohController::open(z, Duration::from_secs(30)).expect("zenoh session"))
+        }
         _ => None,
     };
     let total = Arc::new(AtomicU64::new(0));
@@ -167,9 +145,12 @@ fn throughput(name: &str, t: Transport, robots: usize, secs: f64) {
                 let sc = Scenario::builtin("paper-fig3").expect("builtin");
                 let mut c = match (&t, zs) {
                     (Transport::Zenoh(z), Some(s)) => {
-                        let ex = zenoh_bus::ZenohExchange::with_session(s, &z.endpoint, &n, Duration::from_secs(30))
-                            .expect("connect");
-                        Client::with_exchange(Box::new(ex), &n, Duration::from_secs(30), Duration::from_millis(200))
+                        let id = spherebot_bus::core::random_id();
+                        let ex =
+                            zenoh_bus::ZenohController::with_session(s, &z.endpoint, &n, id, Duration::from_secs(30))
+                                .expect("connect");
+                        let (timeout, resend) = (Duration::from_secs(30), Duration::from_millis(200));
+                        Client::with_transport(Box::new(ex), id, &n, timeout, resend)
                     }
                     _ => connect(&t, &n),
                 };

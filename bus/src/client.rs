@@ -1,5 +1,5 @@
-//! The controller side: [`Client::connect`], [`Client::reset`], [`Client::step`]
-//! over either transport. Each call is one lockstep exchange: the command is
+//! Layer 5: the controller side, written once over [`ControllerTransport`]:
+//! [`Client::connect`], [`Client::reset`], [`Client::step`] over any transport. Each call is one lockstep exchange: the command is
 //! sent (and re-sent, as a harmless duplicate, until the plant answers or the
 //! timeout passes), and exactly its reply is returned.
 
@@ -9,17 +9,18 @@ use spherebot_plant::{InitialConditions, Inputs, Params, SolverSettings};
 
 use crate::core::random_id;
 use crate::msg::{Command, StateMsg, Status, STATE_FLAG_PERIODIC};
-use crate::serve::Transport;
+use crate::select::Transport;
+use crate::transport::{ControllerTransport, TransportError};
 
 /// The plant's reply (a [`StateMsg`]).
 pub type State = StateMsg;
 
 /// Why a controller call failed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum ClientError {
     /// The bus failed.
-    #[error("transport error: {0}")]
-    Transport(String),
+    #[error("transport error")]
+    Transport(#[from] TransportError),
     /// No plant answered.
     #[error(
         "no reply from plant `{robot}` within {secs} s (is `spherebot serve --robot {robot}` running on this bus?)"
@@ -60,18 +61,6 @@ pub enum ClientError {
     NoRun,
 }
 
-/// One transport's raw send/receive (implemented for iceoryx2 and Zenoh).
-pub trait Exchange {
-    /// Send one command.
-    fn send_command(&mut self, cmd: &Command) -> Result<(), ClientError>;
-    /// The next state message, waiting at most `timeout`.
-    fn recv_state(&mut self, timeout: Duration) -> Result<Option<StateMsg>, ClientError>;
-    /// Zenoh: has the plant left?
-    fn plant_gone(&self) -> bool {
-        false
-    }
-}
-
 /// Options of [`Client::connect`].
 #[derive(Debug, Clone)]
 pub struct ConnectOptions {
@@ -99,7 +88,7 @@ impl ConnectOptions {
 
 /// A controller of one served robot.
 pub struct Client {
-    ex: Box<dyn Exchange>,
+    ex: Box<dyn ControllerTransport>,
     robot: String,
     id: u64,
     session: u64,
@@ -112,18 +101,24 @@ impl Client {
     /// Connect to a robot's plant. Zenoh waits (bounded by the timeout) for
     /// the plant's liveliness token; iceoryx2 opens or creates the services.
     pub fn connect(opts: &ConnectOptions) -> Result<Client, ClientError> {
-        let ex: Box<dyn Exchange> = match &opts.transport {
-            Transport::Iceoryx2 { prefix, spin } => {
-                Box::new(crate::ipc::IpcExchange::connect(&opts.robot, prefix.as_deref(), *spin)?)
-            }
-            Transport::Zenoh(z) => Box::new(crate::zenoh_bus::ZenohExchange::connect(z, &opts.robot, opts.timeout)?),
-        };
-        Ok(Self::with_exchange(ex, &opts.robot, opts.timeout, opts.resend))
+        let id = random_id();
+        let ex = opts.transport.connect(&opts.robot, id, opts.timeout).map_err(|e| match e {
+            TransportError::NoPlant { robot, secs } => ClientError::Timeout { robot, secs },
+            e => ClientError::Transport(e),
+        })?;
+        Ok(Self::with_transport(ex, id, &opts.robot, opts.timeout, opts.resend))
     }
 
-    /// Over a given exchange.
-    pub fn with_exchange(ex: Box<dyn Exchange>, robot: &str, timeout: Duration, resend: Duration) -> Client {
-        Client { ex, robot: robot.to_string(), id: random_id(), session: 0, seq: 0, timeout, resend }
+    /// Over a given controller transport, as controller `id` (the id the
+    /// transport filters replies by).
+    pub fn with_transport(
+        ex: Box<dyn ControllerTransport>,
+        id: u64,
+        robot: &str,
+        timeout: Duration,
+        resend: Duration,
+    ) -> Client {
+        Client { ex, robot: robot.to_string(), id, session: 0, seq: 0, timeout, resend }
     }
 
     /// This controller's id.
@@ -141,15 +136,32 @@ impl Client {
         self.seq
     }
 
-    /// Start a fresh run.
+    /// Start a fresh run, with zero torques held.
     pub fn reset(
         &mut self,
         params: &Params,
         init: &InitialConditions,
         solver: &SolverSettings,
     ) -> Result<State, ClientError> {
+        self.reset_with_inputs(params, init, solver, Inputs::new(0.0, 0.0))
+    }
+
+    /// Start a fresh run with `inputs` held from t = 0 (carried in the
+    /// Reset's torque fields): the reply's outputs (torques, contact force)
+    /// are those of t = 0 under them, as the first row of `simulate`.
+    pub fn reset_with_inputs(
+        &mut self,
+        params: &Params,
+        init: &InitialConditions,
+        solver: &SolverSettings,
+        inputs: Inputs,
+    ) -> Result<State, ClientError> {
         self.seq = 0;
-        let cmd = Command::reset(0, self.id, params, init, solver);
+        let cmd = Command {
+            tau_drive: inputs.tau_drive,
+            tau_steer: inputs.tau_steer,
+            ..Command::reset(0, self.id, params, init, solver)
+        };
         let r = self.exchange(&cmd)?;
         self.session = r.session;
         Ok(r)
@@ -185,7 +197,7 @@ impl Client {
     /// raw reply with its seq and client, whatever its status.
     pub fn exchange_raw(&mut self, cmd: &Command) -> Result<State, ClientError> {
         let deadline = Instant::now() + self.timeout;
-        self.ex.send_command(cmd)?;
+        self.ex.send(cmd)?;
         let mut last_send = Instant::now();
         let mut was_gone = false;
         loop {
@@ -206,18 +218,18 @@ impl Client {
             }
             if was_gone {
                 was_gone = false;
-                self.ex.send_command(cmd)?;
+                self.ex.send(cmd)?;
                 last_send = Instant::now();
             }
             let wait = (last_send + self.resend).saturating_duration_since(now).min(deadline - now);
-            match self.ex.recv_state(wait)? {
+            match self.ex.recv(wait)? {
                 Some(s) if s.flags & STATE_FLAG_PERIODIC == 0 && s.client == cmd.client && s.seq == cmd.seq => {
                     return Ok(s)
                 }
                 Some(_) => {}
                 None => {
                     if Instant::now() >= last_send + self.resend {
-                        self.ex.send_command(cmd)?;
+                        self.ex.send(cmd)?;
                         last_send = Instant::now();
                     }
                 }
@@ -229,7 +241,7 @@ impl Client {
     pub fn poll_periodic(&mut self, timeout: Duration) -> Result<Option<State>, ClientError> {
         let deadline = Instant::now() + timeout;
         let mut latest = None;
-        while let Some(s) = self.ex.recv_state(deadline.saturating_duration_since(Instant::now()))? {
+        while let Some(s) = self.ex.recv(deadline.saturating_duration_since(Instant::now()))? {
             if s.flags & STATE_FLAG_PERIODIC != 0 {
                 latest = Some(s);
                 break;

@@ -1,10 +1,47 @@
-//! The transport-agnostic plant server: one [`PlantServer`] per robot turns
+//! Layer 2: the sans-IO plant server. One [`PlantServer`] per robot turns
 //! each command into exactly one reply, steps at most once per command, and
-//! answers duplicates from its memory.
+//! answers duplicates from its memory; a [`Ticker`] is its realtime clock.
+//! Nothing here touches a transport, a thread or the wall clock: the serve
+//! loop passes every command and every instant in.
 
-use spherebot_plant::{ContactViolation, Inputs, Plant, StepError};
+use std::time::{Duration, Instant};
 
-use crate::msg::{Command, Kind, StateMsg, Status, FORMAT_VERSION, N_INITIAL, N_PARAMS};
+use spherebot_plant::{
+    BuildError, ContactViolation, InitialConditions, Inputs, ParamError, Params, Plant, StepError,
+};
+
+use crate::msg::{Command, Kind, StateMsg, Status, FORMAT_VERSION, N_INITIAL, N_PARAMS, STATE_FLAG_PERIODIC};
+
+/// The numbering of a command's values used by `StateMsg::detail` for
+/// [`Status::BadReset`] and [`Status::NonFinite`] (bus/README.md, "detail"):
+/// the index of the value in the command, counting `initial` (0–11),
+/// `params` (12–27), the solver settings (28–33), then the torques (34, 35).
+pub mod field {
+    use crate::msg::{N_INITIAL, N_PARAMS};
+
+    /// `initial[i]` is `INITIAL + i`.
+    pub const INITIAL: u32 = 0;
+    /// `params[i]` is `PARAMS + i`.
+    pub const PARAMS: u32 = N_INITIAL as u32;
+    /// `solver_integrator` (an unknown integrator code).
+    pub const SOLVER_INTEGRATOR: u32 = (N_INITIAL + N_PARAMS) as u32;
+    /// `solver_rtol`.
+    pub const SOLVER_RTOL: u32 = SOLVER_INTEGRATOR + 1;
+    /// `solver_atol`.
+    pub const SOLVER_ATOL: u32 = SOLVER_INTEGRATOR + 2;
+    /// `solver_max_step`.
+    pub const SOLVER_MAX_STEP: u32 = SOLVER_INTEGRATOR + 3;
+    /// `solver_min_step`.
+    pub const SOLVER_MIN_STEP: u32 = SOLVER_INTEGRATOR + 4;
+    /// `solver_max_steps`.
+    pub const SOLVER_MAX_STEPS: u32 = SOLVER_INTEGRATOR + 5;
+    /// `tau_drive` (Step, SetInputs, and the initial torque of a Reset).
+    pub const TAU_DRIVE: u32 = SOLVER_INTEGRATOR + 6;
+    /// `tau_steer` (Step, SetInputs, and the initial torque of a Reset).
+    pub const TAU_STEER: u32 = SOLVER_INTEGRATOR + 7;
+    /// No single field (not used by this plant today; reserved).
+    pub const NONE: u32 = u32::MAX;
+}
 
 /// A random, non-zero id (seeded by the OS through `RandomState`, mixed with
 /// the time and process id), used for plant sessions and controller ids.
@@ -26,6 +63,8 @@ struct Run {
     client: u64,
     last_seq: u64,
     last_reply: StateMsg,
+    /// Realtime clock: the error that halted this run's clock (status, value).
+    fault: Option<(Status, f64)>,
 }
 
 /// One robot's plant behind the message protocol (README "Protocol").
@@ -64,9 +103,9 @@ impl PlantServer {
         self.run.as_ref().map(|r| &r.plant)
     }
 
-    /// The plant of the current run, mutable (the realtime clock steps it).
-    pub fn plant_mut(&mut self) -> Option<&mut Plant> {
-        self.run.as_mut().map(|r| &mut r.plant)
+    /// Realtime clock: the error that halted the current run's clock, if any.
+    pub fn clock_fault(&self) -> Option<Status> {
+        self.run.as_ref().and_then(|r| r.fault.map(|f| f.0))
     }
 
     fn reply(&self, cmd: &Command, status: Status) -> StateMsg {
@@ -85,15 +124,42 @@ impl PlantServer {
         s
     }
 
-    /// The current state as a reply to nobody (realtime publishing).
+    /// The current state as a reply to nobody (realtime publishing); it
+    /// carries the clock's fault, if the clock halted.
     pub fn state_now(&self) -> StateMsg {
         let mut s = self.reply(&Command::default(), Status::Ok);
-        s.flags = crate::msg::STATE_FLAG_PERIODIC;
+        s.flags = STATE_FLAG_PERIODIC;
         if let Some(r) = &self.run {
             s.seq = r.last_seq;
             s.client = r.client;
+            if let Some((status, value)) = r.fault {
+                s.status = status as u16;
+                s.value = value;
+            }
         }
         s
+    }
+
+    /// Realtime clock: step the current run by `dt` with the held torques.
+    /// A step error halts the run's clock: no more steps until the next
+    /// Reset, and every later publication ([`PlantServer::state_now`]) and
+    /// reply carries the error. Returns whether it stepped.
+    pub fn clock_step(&mut self, dt: f64) -> bool {
+        let Some(run) = self.run.as_mut() else { return false };
+        if run.fault.is_some() {
+            return false;
+        }
+        let inputs: Inputs = run.plant.inputs();
+        match run.plant.step(dt, inputs) {
+            Ok(_) => {
+                self.steps += 1;
+                true
+            }
+            Err(e) => {
+                run.fault = Some(step_status(&e));
+                false
+            }
+        }
     }
 
     /// Bytes that are not a command (wrong size or magic): an error reply,
@@ -135,6 +201,9 @@ impl PlantServer {
             }
             return self.reset(cmd);
         }
+        // Session 0 is "any" for a Reset only: another command with session 0
+        // comes from a controller that never reset (NeedsReset); any other
+        // foreign session from one of a plant that has restarted.
         if cmd.session != self.session {
             return self.reply(cmd, if cmd.session == 0 { Status::NeedsReset } else { Status::SessionMismatch });
         }
@@ -144,21 +213,23 @@ impl PlantServer {
         if run.client != cmd.client {
             return self.reply(cmd, Status::NeedsReset);
         }
-        if cmd.seq < run.last_seq {
-            let mut r = self.reply(cmd, Status::StaleSeq);
+        // The sequence counts modulo 2^64: after u64::MAX comes 0.
+        if cmd.seq != run.last_seq.wrapping_add(1) {
+            let status = if cmd.seq < run.last_seq { Status::StaleSeq } else { Status::SeqGap };
+            let mut r = self.reply(cmd, status);
             r.value = run.last_seq as f64;
             return r;
         }
-        if cmd.seq > run.last_seq + 1 {
-            let mut r = self.reply(cmd, Status::SeqGap);
-            r.value = run.last_seq as f64;
-            return r;
-        }
-        let reply = match kind {
-            Kind::Step if self.realtime => self.set_inputs(cmd),
-            Kind::Step => self.step(cmd),
-            Kind::SetInputs => self.set_inputs(cmd),
-            Kind::Get | Kind::Reset => self.reply(cmd, Status::Ok),
+        let reply = match (kind, run.fault) {
+            (_, Some((status, value))) => {
+                let mut r = self.reply(cmd, status);
+                r.value = value;
+                r
+            }
+            (Kind::Step, None) if self.realtime => self.set_inputs(cmd),
+            (Kind::Step, None) => self.step(cmd),
+            (Kind::SetInputs, None) => self.set_inputs(cmd),
+            (Kind::Get | Kind::Reset, None) => self.reply(cmd, Status::Ok),
         };
         let run = self.run.as_mut().expect("checked above");
         run.last_seq = cmd.seq;
@@ -167,30 +238,35 @@ impl PlantServer {
     }
 
     fn reset(&mut self, cmd: &Command) -> StateMsg {
-        let finite = cmd.initial.iter().chain(cmd.params.iter()).all(|v| v.is_finite());
-        if !finite {
-            return self.reply(cmd, Status::NonFinite);
+        let values = cmd.initial.iter().chain(cmd.params.iter()).chain([&cmd.tau_drive, &cmd.tau_steer]);
+        if let Some((i, v)) = values.enumerate().find(|(_, v)| !v.is_finite()) {
+            let mut r = self.reply(cmd, Status::NonFinite);
+            r.detail = if i < N_INITIAL + N_PARAMS { i as u32 } else { field::TAU_DRIVE + (i - N_INITIAL - N_PARAMS) as u32 };
+            r.value = *v;
+            return r;
         }
         let Some((params, init, solver)) = cmd.reset_contents() else {
             let mut r = self.reply(cmd, Status::BadReset);
-            r.detail = (N_INITIAL + N_PARAMS) as u32;
+            r.detail = field::SOLVER_INTEGRATOR;
+            r.value = cmd.solver_integrator as f64;
             return r;
         };
-        let plant = match Plant::new(params, init, solver) {
+        let mut plant = match Plant::new(params, init, solver) {
             Ok(p) => p,
             Err(e) => {
-                let name = match &e {
-                    spherebot_plant::BuildError::Initial { name, .. } => Some(*name),
-                    _ => None,
-                };
                 let mut r = self.reply(cmd, Status::BadReset);
-                r.detail = name
-                    .and_then(|n| spherebot_plant::InitialConditions::FIELDS.iter().position(|f| f.name == n))
-                    .unwrap_or(u32::MAX as usize) as u32;
+                (r.detail, r.value) = build_error_field(&e);
                 return r;
             }
         };
-        self.run = Some(Run { plant, client: cmd.client, last_seq: cmd.seq, last_reply: StateMsg::default() });
+        // The initial torques (finite, checked above): the Reset reply's
+        // outputs (torques, contact force) are those of t = 0 under them, as
+        // in the first row of `simulate`.
+        if let Err(e) = plant.set_inputs(cmd.inputs()) {
+            return self.step_error(cmd, &e);
+        }
+        self.run =
+            Some(Run { plant, client: cmd.client, last_seq: cmd.seq, last_reply: StateMsg::default(), fault: None });
         let reply = self.reply(cmd, Status::Ok);
         self.run.as_mut().expect("just set").last_reply = reply;
         reply
@@ -227,16 +303,50 @@ impl PlantServer {
     }
 
     fn step_error(&self, cmd: &Command, e: &StepError) -> StateMsg {
-        let (status, value) = match *e {
-            StepError::InvalidStep { dt } => (Status::InvalidDt, dt),
-            StepError::NonFiniteInput { value, .. } => (Status::NonFinite, value),
-            StepError::Singularity { lean, .. } => (Status::Singularity, lean),
-            StepError::ToleranceNotMet { lean, .. } => (Status::Tolerance, lean),
-            StepError::TooManySteps { lean, .. } => (Status::TooManySteps, lean),
-        };
+        let (status, value) = step_status(e);
         let mut r = self.reply(cmd, status);
         r.value = value;
+        if let StepError::NonFiniteInput { name, .. } = e {
+            r.detail = if *name == "tau_steer" { field::TAU_STEER } else { field::TAU_DRIVE };
+        }
         r
+    }
+}
+
+fn step_status(e: &StepError) -> (Status, f64) {
+    match *e {
+        StepError::InvalidStep { dt } => (Status::InvalidDt, dt),
+        StepError::NonFiniteInput { value, .. } => (Status::NonFinite, value),
+        StepError::Singularity { lean, .. } => (Status::Singularity, lean),
+        StepError::ToleranceNotMet { lean, .. } => (Status::Tolerance, lean),
+        StepError::TooManySteps { lean, .. } => (Status::TooManySteps, lean),
+    }
+}
+
+/// The field (see [`field`]) and the value a plant build error names.
+fn build_error_field(e: &BuildError) -> (u32, f64) {
+    match e {
+        BuildError::Initial { name, value, .. } => {
+            let i = InitialConditions::FIELDS.iter().position(|f| f.name == *name);
+            (i.map_or(field::NONE, |i| field::INITIAL + i as u32), *value)
+        }
+        BuildError::Param(ParamError::OutOfBounds { name, value, .. }) => {
+            let i = Params::FIELDS.iter().position(|f| f.name == *name);
+            (i.map_or(field::NONE, |i| field::PARAMS + i as u32), *value)
+        }
+        BuildError::Param(ParamError::Unknown { .. }) => (field::NONE, f64::NAN),
+        BuildError::Solver(s) => {
+            let f = match s.name {
+                "integrator" => field::SOLVER_INTEGRATOR,
+                "rtol" => field::SOLVER_RTOL,
+                "atol" => field::SOLVER_ATOL,
+                "max_step" => field::SOLVER_MAX_STEP,
+                "min_step" => field::SOLVER_MIN_STEP,
+                "max_steps" => field::SOLVER_MAX_STEPS,
+                _ => field::NONE,
+            };
+            (f, s.value)
+        }
     }
 }
 
@@ -246,21 +356,94 @@ impl Default for PlantServer {
     }
 }
 
+/// How the plant's time advances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Clock {
+    /// One step per Step command, of the command's dt.
+    Lockstep,
+    /// Steps of 1/rate s at wall-clock rate with the latest command's torques
+    /// held; the state is published after every step.
+    Realtime {
+        /// Steps (and publications) per second.
+        rate: f64,
+    },
+}
+
+/// The realtime clock of one robot (does nothing in lockstep). Sans-IO: the
+/// caller passes the instants in.
+pub struct Ticker {
+    period: Option<Duration>,
+    next: Instant,
+}
+
+impl Ticker {
+    /// For a clock, starting at `now`.
+    pub fn new(clock: Clock, now: Instant) -> Self {
+        let period = match clock {
+            Clock::Lockstep => None,
+            Clock::Realtime { rate } => Some(Duration::from_secs_f64(1.0 / rate)),
+        };
+        Ticker { period, next: now + period.unwrap_or_default() }
+    }
+
+    /// Time from `now` to the next tick (None in lockstep).
+    pub fn until_next(&self, now: Instant) -> Option<Duration> {
+        self.period.map(|_| self.next.saturating_duration_since(now))
+    }
+
+    /// If a tick is due at `clock()`: step the plant one period with the held
+    /// torques ([`PlantServer::clock_step`]: a step error halts the run's
+    /// clock and is published, never swallowed), count an overrun when late by more than a
+    /// period or when the step took longer than one, and return the state to
+    /// publish.
+    pub fn tick(&mut self, clock: &mut dyn FnMut() -> Instant, server: &mut PlantServer) -> Option<StateMsg> {
+        let period = self.period?;
+        let now = clock();
+        if now < self.next {
+            return None;
+        }
+        let late = now - self.next;
+        server.clock_step(period.as_secs_f64());
+        let after = clock();
+        let took = after.saturating_duration_since(now);
+        self.next += period;
+        if late > period || took > period {
+            server.overruns += 1;
+            // Do not try to catch up a backlog: resume the rate from now.
+            if self.next < after {
+                self.next = after + period;
+            }
+        }
+        Some(server.state_now())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use spherebot_plant::Scenario;
+    use spherebot_plant::{Scenario, SolverSettings};
+
+    fn fig3() -> Scenario {
+        Scenario::builtin("paper-fig3").expect("builtin")
+    }
+
+    fn reset_cmd(seq: u64, client: u64) -> Command {
+        let sc = fig3();
+        Command::reset(seq, client, &sc.params, &sc.initial, &sc.solver)
+    }
 
     #[test]
     fn protocol_rules() {
-        let sc = Scenario::builtin("paper-fig3").expect("builtin");
         let mut s = PlantServer::with_session(77);
         let step = |seq, session| Command::step(seq, session, 5, 0.01, Inputs::new(1.0, 0.0));
+        // A Step with session 0 (a controller that never reset) gets NeedsReset,
+        // a foreign non-zero session SessionMismatch (README "Protocol").
         assert_eq!(s.handle(&step(1, 0)).status, Status::NeedsReset as u16);
         assert_eq!(s.handle(&step(1, 12)).status, Status::SessionMismatch as u16);
-        let r = s.handle(&Command::reset(0, 5, &sc.params, &sc.initial, &sc.solver));
+        let r = s.handle(&reset_cmd(0, 5));
         assert_eq!(r.status, Status::Ok as u16);
         assert_eq!(r.session, 77);
+        assert_eq!(s.handle(&step(1, 0)).status, Status::NeedsReset as u16, "session 0 after a reset too");
         let a = s.handle(&step(1, 77));
         assert_eq!(a.status, Status::Ok as u16);
         assert_eq!(s.steps, 1);
@@ -272,15 +455,156 @@ mod tests {
         bad.dt = -1.0;
         assert_eq!(s.handle(&bad).status, Status::InvalidDt as u16);
         let mut bad = step(3, 77);
-        bad.tau_drive = f64::NAN;
-        assert_eq!(s.handle(&bad).status, Status::NonFinite as u16);
+        bad.tau_steer = f64::NAN;
+        let r = s.handle(&bad);
+        assert_eq!(r.status, Status::NonFinite as u16);
+        assert_eq!(r.detail, field::TAU_STEER, "NonFinite names the torque");
         let mut bad = step(4, 77);
         bad.version = 9;
-        assert_eq!(s.handle(&bad).status, Status::BadVersion as u16);
+        let r = s.handle(&bad);
+        assert_eq!(r.status, Status::BadVersion as u16);
+        assert_eq!(r.detail, 9, "BadVersion detail = the version received");
+        let mut bad = step(4, 77);
+        bad.kind = 42;
+        let r = s.handle(&bad);
+        assert_eq!((r.status, r.detail), (Status::Malformed as u16, 42), "Malformed detail = the unknown kind");
         assert_eq!(s.malformed(&[1, 2, 3]).status, Status::Malformed as u16);
         let b = s.handle(&step(4, 77));
         assert_eq!(b.status, Status::Ok as u16);
         assert_eq!(s.steps, 2);
         assert!((b.time - 0.02).abs() < 1e-15);
+    }
+
+    /// Regression (issue 7 §7): a Reset with seq = u64::MAX followed by a
+    /// Step overflowed `last_seq + 1` (a panic in debug builds, which ended
+    /// the server thread; in release the Step got StaleSeq). The sequence
+    /// now counts modulo 2^64.
+    #[test]
+    fn reset_at_u64_max_then_step_wraps_to_zero() {
+        let mut s = PlantServer::with_session(3);
+        assert_eq!(s.handle(&reset_cmd(u64::MAX, 9)).status, Status::Ok as u16);
+        let r = s.handle(&Command::step(0, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
+        assert_eq!(r.status, Status::Ok as u16, "{r:?}");
+        assert_eq!(s.steps, 1);
+        assert_eq!(s.handle(&Command::step(u64::MAX, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::StaleSeq as u16);
+        assert_eq!(s.handle(&Command::step(1, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::Ok as u16);
+        assert_eq!(s.handle(&Command::step(3, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::SeqGap as u16);
+    }
+
+    /// Regression (issue 7 §7): BadReset's `detail` was u32::MAX for every
+    /// parameter and solver error; it is the field's index (README "detail").
+    #[test]
+    fn bad_reset_detail_is_the_field_index() {
+        let cases: [(&str, fn(&mut Command), u32, f64); 9] = [
+            ("R < 0", |c| c.params[0] = -1.0, field::PARAMS, -1.0),
+            ("l >= R", |c| c.params[1] = 0.5, field::PARAMS + 1, 0.5),
+            ("friction < 0", |c| c.params[15] = -0.5, field::PARAMS + 15, -0.5),
+            ("lean0 at the singularity", |c| c.initial[3] = std::f64::consts::FRAC_PI_2, field::INITIAL + 3, std::f64::consts::FRAC_PI_2),
+            ("integrator code", |c| c.solver_integrator = 7, field::SOLVER_INTEGRATOR, 7.0),
+            ("rtol 0", |c| c.solver_rtol = 0.0, field::SOLVER_RTOL, 0.0),
+            ("atol < 0", |c| c.solver_atol = -1.0, field::SOLVER_ATOL, -1.0),
+            ("min_step 0", |c| c.solver_min_step = 0.0, field::SOLVER_MIN_STEP, 0.0),
+            ("max_steps 0", |c| c.solver_max_steps = 0, field::SOLVER_MAX_STEPS, 0.0),
+        ];
+        for (what, edit, detail, value) in cases {
+            let mut s = PlantServer::with_session(1);
+            let mut c = reset_cmd(0, 2);
+            edit(&mut c);
+            let r = s.handle(&c);
+            assert_eq!(r.status, Status::BadReset as u16, "{what}");
+            assert_eq!(r.detail, detail, "{what}");
+            assert_eq!(r.value, value, "{what}");
+        }
+        let mut s = PlantServer::with_session(1);
+        let mut c = reset_cmd(0, 2);
+        c.solver_max_step = -1.0;
+        assert_eq!(s.handle(&c).detail, field::SOLVER_MAX_STEP);
+        assert_eq!(field::SOLVER_MAX_STEPS, 33);
+        assert_eq!(field::TAU_STEER, 35);
+    }
+
+    /// Regression (issue 7 §7): NaN in a Reset value gave NonFinite with no
+    /// field named; `detail` is now the field's index, `value` the value.
+    #[test]
+    fn non_finite_reset_names_the_field() {
+        for (i, at) in [(2usize, "initial"), (17, "params"), (34, "tau_drive"), (35, "tau_steer")] {
+            let mut s = PlantServer::with_session(1);
+            let mut c = reset_cmd(0, 2);
+            match i {
+                0..=11 => c.initial[i] = f64::INFINITY,
+                12..=27 => c.params[i - 12] = f64::NAN,
+                34 => c.tau_drive = f64::NAN,
+                _ => c.tau_steer = f64::NEG_INFINITY,
+            }
+            let r = s.handle(&c);
+            assert_eq!(r.status, Status::NonFinite as u16, "{at}");
+            assert_eq!(r.detail, i as u32, "{at}");
+            assert!(!r.value.is_finite(), "{at}");
+            assert!(s.plant().is_none(), "no run started");
+        }
+    }
+
+    /// Regression (issue 7 §7): the Reset reply's contact force used zero
+    /// torque. The Reset's torque fields are the initial torques, so the
+    /// reply is `simulate`'s t = 0 row.
+    #[test]
+    fn reset_reply_uses_the_initial_torques() {
+        let sc = fig3();
+        let u0 = sc.inputs.at(0.0);
+        assert!(u0.tau_drive != 0.0, "paper-fig3 drives from t = 0");
+        let mut s = PlantServer::with_session(1);
+        let mut c = reset_cmd(0, 2);
+        (c.tau_drive, c.tau_steer) = (u0.tau_drive, u0.tau_steer);
+        let r = s.handle(&c);
+        let mut first = None;
+        sc.run(|t, o| if t == 0.0 && first.is_none() { first = Some(o.to_array()) }, |_| {}).expect("simulate");
+        assert_eq!(r.outputs, first.expect("t = 0 row"), "Reset reply = simulate's t = 0 row");
+        // Zero torques in the Reset (what older controllers send) keep the old meaning.
+        let mut plain = PlantServer::with_session(1);
+        let r0 = plain.handle(&reset_cmd(0, 2));
+        let direct = sc.plant().expect("plant");
+        assert_eq!(r0.outputs, direct.outputs().to_array());
+        assert_ne!(r0.outputs, r.outputs);
+    }
+
+    /// Regression (issue 7 §7): in `--clock realtime`, `Ticker::tick` ignored
+    /// step errors and went on publishing Ok. The error is now published,
+    /// the clock halts (no further steps) and replies carry it until a Reset.
+    #[test]
+    fn realtime_step_error_is_published_and_halts_the_clock() {
+        let sc = fig3();
+        let mut s = PlantServer::with_session(1);
+        s.realtime = true;
+        // One internal step allowed; a 1 s period needs at least 20 (max_step 50 ms).
+        let solver = SolverSettings { max_steps: 1, ..sc.solver };
+        let r = s.handle(&Command::reset(0, 2, &sc.params, &sc.initial, &solver));
+        assert_eq!(r.status, Status::Ok as u16);
+        let t0 = Instant::now();
+        let mut at = t0;
+        let mut clock = || at;
+        let mut ticker = Ticker::new(Clock::Realtime { rate: 1.0 }, t0);
+        assert!(ticker.tick(&mut clock, &mut s).is_none(), "not due yet");
+        at = t0 + Duration::from_secs(1);
+        let mut clock = || at;
+        let p = ticker.tick(&mut clock, &mut s).expect("due");
+        assert_eq!(p.status, Status::TooManySteps as u16, "{p:?}");
+        assert_ne!(p.flags & STATE_FLAG_PERIODIC, 0);
+        assert_eq!(p.time, 0.0, "state kept");
+        assert_eq!(s.clock_fault(), Some(Status::TooManySteps));
+        at = t0 + Duration::from_secs(2);
+        let mut clock = || at;
+        let p = ticker.tick(&mut clock, &mut s).expect("due");
+        assert_eq!(p.status, Status::TooManySteps as u16);
+        assert_eq!(s.steps, 0, "a halted clock does not step");
+        let r = s.handle(&Command::step(1, 1, 2, 0.01, Inputs::new(1.0, 0.0)));
+        assert_eq!(r.status, Status::TooManySteps as u16, "replies carry the fault");
+        let r = s.handle(&Command::reset(0, 2, &sc.params, &sc.initial, &sc.solver));
+        assert_eq!(r.status, Status::Ok as u16);
+        assert_eq!(s.clock_fault(), None, "a Reset clears it");
+        at = t0 + Duration::from_secs(3);
+        let mut clock = || at;
+        let p = ticker.tick(&mut clock, &mut s).expect("due");
+        assert_eq!(p.status, Status::Ok as u16);
+        assert_eq!(s.steps, 1);
     }
 }

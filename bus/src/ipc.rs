@@ -1,8 +1,12 @@
-//! iceoryx2 transport: per robot, pub/sub + event services in both directions
-//! (`spherebot/<robot>/command`, `…/command/event`, `…/state`, `…/state/event`).
-//! Zero-copy loans; the plant waits in a WaitSet on the command event (an idle
-//! plant uses no CPU) or, with `spin`, polls.
+//! Layer 4: the iceoryx2 transport. Per robot, pub/sub + event services in
+//! both directions (`spherebot/<robot>/command`, `…/command/event`,
+//! `…/state`, `…/state/event`). Zero-copy loans; the plant waits in a WaitSet
+//! on the command event (an idle plant uses no CPU) or, with `spin`, polls.
+//! It only moves messages: the protocol is the server's (layer 2), the loop
+//! the serve module's (layer 5).
 
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use iceoryx2::node::NodeWaitFailure;
@@ -11,12 +15,12 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use iceoryx2::waitset::{WaitSet, WaitSetRunResult};
 
-use crate::client::{ClientError, Exchange};
-use crate::core::PlantServer;
-use crate::msg::{Command, StateMsg};
-use crate::serve::{Clock, ServeControl};
+use crate::msg::{Command, StateMsg, STATE_FLAG_PERIODIC};
+use crate::transport::{ControllerTransport, PeerEvent, PlantBody, PlantSide, PlantTransport, Request, TransportError};
 
 /// Event id: a command (or a state) is waiting.
 const EV_DATA: usize = 1;
@@ -26,11 +30,11 @@ const EV_CREATED: usize = 2;
 const EV_DROPPED: usize = 3;
 /// Event id: a notifier's node died (a peer was killed), seen after dead-node cleanup.
 const EV_DEAD: usize = 4;
+/// How often a plant sweeps for dead nodes (and, spinning, checks for termination).
+const HOUSEKEEPING: Duration = Duration::from_millis(250);
 
-type E = Box<dyn std::error::Error + Send + Sync>;
-
-fn err<T: std::fmt::Debug>(what: &str) -> impl FnOnce(T) -> E + '_ {
-    move |e| format!("iceoryx2: {what}: {e:?}").into()
+fn err<E: Into<crate::transport::BoxError>>(op: impl Into<String>) -> impl FnOnce(E) -> TransportError {
+    TransportError::bus("iceoryx2", op)
 }
 
 /// The iceoryx2 service names of one robot.
@@ -43,26 +47,27 @@ pub fn service_names(robot: &str) -> [String; 4] {
     ]
 }
 
-/// Ports of one side.
+/// Ports of one side. The service factories are held for the ports' life:
+/// each side keeps all four services alive (a spinning plant has no command
+/// listener, yet peers open `…/command/event`).
 struct Ports<Tx: core::fmt::Debug + ZeroCopySend + 'static, Rx: core::fmt::Debug + ZeroCopySend + 'static> {
-    node: Node<ipc::Service>,
     publisher: Publisher<ipc::Service, Tx, ()>,
     notifier: Notifier<ipc::Service>,
     subscriber: Subscriber<ipc::Service, Rx, ()>,
     listener: Option<Listener<ipc::Service>>,
+    _services: (PubSubFactory<ipc::Service, Tx, ()>, PubSubFactory<ipc::Service, Rx, ()>),
+    _events: (EventFactory<ipc::Service>, EventFactory<ipc::Service>),
+    node: Node<ipc::Service>,
 }
 
-fn event_service(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, E> {
-    node.service_builder(&name.try_into().map_err(err("service name"))?)
+fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventFactory<ipc::Service>, TransportError> {
+    node.service_builder(&name.try_into().map_err(err(format!("service name {name}")))?)
         .event()
         .notifier_created_event(EventId::new(EV_CREATED))
         .notifier_dropped_event(EventId::new(EV_DROPPED))
         .notifier_dead_event(EventId::new(EV_DEAD))
         .open_or_create()
-        .map_err(err(name))
+        .map_err(err(format!("open event service {name}")))
 }
 
 fn ports<Tx, Rx>(
@@ -71,7 +76,7 @@ fn ports<Tx, Rx>(
     rx: &str,
     with_listener: bool,
     signals: SignalHandlingMode,
-) -> Result<Ports<Tx, Rx>, E>
+) -> Result<Ports<Tx, Rx>, TransportError>
 where
     Tx: core::fmt::Debug + ZeroCopySend + 'static,
     Rx: core::fmt::Debug + ZeroCopySend + 'static,
@@ -80,33 +85,45 @@ where
         .config(config)
         .signal_handling_mode(signals)
         .create::<ipc::Service>()
-        .map_err(err("node"))?;
+        .map_err(err("create node"))?;
     let tx_ps = node
-        .service_builder(&tx.try_into().map_err(err("service name"))?)
+        .service_builder(&tx.try_into().map_err(err(format!("service name {tx}")))?)
         .publish_subscribe::<Tx>()
         .subscriber_max_buffer_size(8)
         .open_or_create()
-        .map_err(err(tx))?;
+        .map_err(err(format!("open service {tx}")))?;
     let rx_ps = node
-        .service_builder(&rx.try_into().map_err(err("service name"))?)
+        .service_builder(&rx.try_into().map_err(err(format!("service name {rx}")))?)
         .publish_subscribe::<Rx>()
         .subscriber_max_buffer_size(8)
         .open_or_create()
-        .map_err(err(rx))?;
+        .map_err(err(format!("open service {rx}")))?;
     let tx_ev = event_service(&node, &format!("{tx}/event"))?;
     let rx_ev = event_service(&node, &format!("{rx}/event"))?;
-    let publisher = tx_ps.publisher_builder().create().map_err(err("publisher"))?;
-    let subscriber = rx_ps.subscriber_builder().create().map_err(err("subscriber"))?;
-    let notifier = tx_ev.notifier_builder().create().map_err(err("notifier"))?;
-    let listener = if with_listener { Some(rx_ev.listener_builder().create().map_err(err("listener"))?) } else { None };
-    Ok(Ports { node, publisher, notifier, subscriber, listener })
+    let publisher = tx_ps.publisher_builder().create().map_err(err("create publisher"))?;
+    let subscriber = rx_ps.subscriber_builder().create().map_err(err("create subscriber"))?;
+    let notifier = tx_ev.notifier_builder().create().map_err(err("create notifier"))?;
+    let listener = if with_listener {
+        Some(rx_ev.listener_builder().create().map_err(err("create listener"))?)
+    } else {
+        None
+    };
+    Ok(Ports {
+        publisher,
+        notifier,
+        subscriber,
+        listener,
+        _services: (tx_ps, rx_ps),
+        _events: (tx_ev, rx_ev),
+        node,
+    })
 }
 
 fn send<T: core::fmt::Debug + ZeroCopySend + 'static>(
     publisher: &Publisher<ipc::Service, T, ()>,
     notifier: &Notifier<ipc::Service>,
     value: T,
-) -> Result<(), E> {
+) -> Result<(), TransportError> {
     let sample = publisher.loan_uninit().map_err(err("loan"))?;
     sample.write_payload(value).send().map_err(err("send"))?;
     notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
@@ -115,161 +132,216 @@ fn send<T: core::fmt::Debug + ZeroCopySend + 'static>(
 
 /// The iceoryx2 config: the global one, or one with its `global.prefix` replaced
 /// (tests use a unique prefix so parallel runs and crash leftovers never meet).
-pub fn config(prefix: Option<&str>) -> Result<Config, E> {
+pub fn config(prefix: Option<&str>) -> Result<Config, TransportError> {
     // iceoryx2 logs warnings (e.g. "no config file was loaded") to stderr;
     // keep errors only unless IOX2_LOG_LEVEL says otherwise.
     static LOG: std::sync::Once = std::sync::Once::new();
     LOG.call_once(|| set_log_level_from_env_or(LogLevel::Error));
     let mut cfg = Config::global_config().clone();
     if let Some(p) = prefix {
-        cfg.global.prefix = FileName::new(p.as_bytes()).map_err(err("prefix"))?;
+        cfg.global.prefix = FileName::new(p.as_bytes()).map_err(err(format!("prefix {p}")))?;
     }
     Ok(cfg)
 }
 
-/// Serve one robot until `ctl` says stop. Runs on the calling thread.
-pub fn serve_robot(robot: &str, prefix: Option<&str>, spin: bool, clock: Clock, ctl: &ServeControl) -> Result<(), E> {
-    serve_impl(robot, prefix, spin, clock, ctl, false)
-}
-
-/// Benchmarks: the same loop and messages, but every command is answered at
-/// once with a reply echoing its seq and client, without a plant (bare ping-pong).
-pub fn serve_bare(robot: &str, prefix: Option<&str>, spin: bool, ctl: &ServeControl) -> Result<(), E> {
-    serve_impl(robot, prefix, spin, Clock::Lockstep, ctl, true)
-}
-
-fn serve_impl(
-    robot: &str,
-    prefix: Option<&str>,
-    spin: bool,
-    clock: Clock,
-    ctl: &ServeControl,
-    bare: bool,
-) -> Result<(), E> {
-    let cfg = config(prefix)?;
-    let [cmd, _, state, _] = service_names(robot);
-    // SIGINT/SIGTERM end the loop, so the plant removes its resources on the way out.
-    let p: Ports<StateMsg, Command> = ports(&cfg, &state, &cmd, !spin, SignalHandlingMode::HandleTerminationRequests)?;
-    let mut server = PlantServer::new();
-    server.realtime = matches!(clock, Clock::Realtime { .. });
-    ctl.started(robot, server.session());
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<ipc::Service>()
-        .map_err(err("waitset"))?;
-    let _guard = match &p.listener {
-        Some(l) => Some(waitset.attach_notification(l).map_err(err("attach"))?),
-        None => None,
-    };
-    let housekeeper = ctl.claim_housekeeping();
-    // Dead-node sweeps run once at start and then only while a controller is
-    // connected (blocking mode counts notifier created/dropped/dead events of
-    // all robots; spin mode cannot, so it always sweeps): an idle plant with
-    // nobody connected sleeps.
-    let mut first_sweep = true;
-    let housekeeping = Duration::from_millis(250);
-    let mut last_housekeeping = Instant::now();
-    let mut ticker = crate::serve::Ticker::new(clock);
-    while !ctl.stopping() {
-        // Wait: a command event, the next realtime tick, or housekeeping.
-        let mut wait = housekeeping.saturating_sub(last_housekeeping.elapsed());
-        if let Some(d) = ticker.until_next() {
-            wait = wait.min(d);
-        }
-        if let Some(listener) = &p.listener {
-            let r = waitset
-                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, wait)
-                .map_err(err("wait"))?;
-            if r == WaitSetRunResult::TerminationRequest {
-                ctl.log(robot, "termination requested");
-                ctl.stop();
-            }
-            listener
-                .try_wait(|ev| match ev.id.as_value() {
-                    EV_CREATED => {
-                        ctl.add_peers(ev.count as i64);
-                        ctl.log(robot, "a controller connected")
-                    }
-                    EV_DROPPED => {
-                        ctl.add_peers(-(ev.count as i64));
-                        ctl.log(robot, "a controller disconnected")
-                    }
-                    EV_DEAD => {
-                        ctl.add_peers(-(ev.count as i64));
-                        ctl.log(robot, "a controller died; its resources were cleaned up")
-                    }
-                    _ => {}
-                })
-                .map_err(err("listener"))?;
-        } else {
-            core::hint::spin_loop();
-        }
-        while let Some(sample) = p.subscriber.receive().map_err(err("receive"))? {
-            let cmd = *sample.payload();
-            drop(sample);
-            let reply = if bare { crate::core::bare_reply(&cmd, server.session()) } else { server.handle(&cmd) };
-            send(&p.publisher, &p.notifier, reply)?;
-        }
-        if let Some(state) = ticker.tick(&mut server) {
-            send(&p.publisher, &p.notifier, state)?;
-        }
-        if last_housekeeping.elapsed() >= housekeeping {
-            last_housekeeping = Instant::now();
-            if spin && matches!(p.node.wait(Duration::ZERO), Err(NodeWaitFailure::TerminationRequest)) {
-                ctl.log(robot, "termination requested");
-                ctl.stop();
-            }
-            let sweep = housekeeper && (spin || first_sweep || ctl.peers() > 0);
-            first_sweep = false;
-            let cleanups = if sweep { p.node.try_cleanup_dead_nodes().cleanups } else { 0 };
-            if cleanups > 0 {
-                ctl.log(robot, &format!("cleaned up {cleanups} dead node(s) (a peer process died)"));
-            }
-        }
-    }
-    ctl.finished(robot, &server);
-    Ok(())
-}
-
 /// Remove the resources of dead nodes (crashed plants or controllers) under
 /// a prefix; returns how many nodes were cleaned up.
-pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<u64, E> {
+pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<u64, TransportError> {
     let cfg = config(prefix)?;
     let node = NodeBuilder::new()
         .config(&cfg)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(err("node"))?;
+        .map_err(err("create node"))?;
     Ok(node.try_cleanup_dead_nodes().cleanups)
 }
 
-/// The controller side of one robot over iceoryx2.
-pub struct IpcExchange {
+/// The plant side of every robot of one serve call over iceoryx2.
+pub struct IpcPlantSide {
+    cfg: Config,
+    spin: bool,
+    /// One robot thread sweeps for dead nodes for the whole process.
+    housekeeper: Arc<AtomicBool>,
+    /// Controllers connected to any robot of this process, as far as events tell.
+    peers: Arc<AtomicI64>,
+}
+
+impl IpcPlantSide {
+    /// Under `prefix` (else the config's); `spin` polls instead of waiting on events.
+    pub fn new(prefix: Option<&str>, spin: bool) -> Result<Self, TransportError> {
+        Ok(IpcPlantSide { cfg: config(prefix)?, spin, housekeeper: Arc::default(), peers: Arc::default() })
+    }
+}
+
+impl PlantSide for IpcPlantSide {
+    fn run(&self, robot: &str, body: PlantBody<'_>) -> Result<(), TransportError> {
+        let [cmd, _, state, _] = service_names(robot);
+        // SIGINT/SIGTERM end the loop, so the plant removes its resources on the way out.
+        let p: Ports<StateMsg, Command> =
+            ports(&self.cfg, &state, &cmd, !self.spin, SignalHandlingMode::HandleTerminationRequests)?;
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<ipc::Service>()
+            .map_err(err("create waitset"))?;
+        let _guard = match &p.listener {
+            Some(l) => Some(waitset.attach_notification(l).map_err(err("attach listener"))?),
+            None => None,
+        };
+        let housekeeper =
+            self.housekeeper.compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst).is_ok();
+        let mut t = IpcPlant {
+            p: &p,
+            waitset: &waitset,
+            spin: self.spin,
+            housekeeper,
+            peers: &self.peers,
+            first_sweep: true,
+            last_housekeeping: Instant::now(),
+        };
+        body(&mut t)
+    }
+}
+
+struct IpcPlant<'a> {
+    p: &'a Ports<StateMsg, Command>,
+    waitset: &'a WaitSet<ipc::Service>,
+    spin: bool,
+    housekeeper: bool,
+    peers: &'a AtomicI64,
+    first_sweep: bool,
+    last_housekeeping: Instant,
+}
+
+impl IpcPlant<'_> {
+    fn take(&self) -> Result<Option<Request>, TransportError> {
+        match self.p.subscriber.receive().map_err(err("receive"))? {
+            Some(sample) => Ok(Some(Request::Command(*sample.payload()))),
+            None => Ok(None),
+        }
+    }
+
+    /// Every 250 ms: dead-node sweeps (one robot per process, and only at
+    /// start or while a controller is connected: blocking mode counts
+    /// notifier created/dropped/dead events of all robots; spin mode cannot,
+    /// so it always sweeps), and, spinning, the termination check.
+    fn housekeeping(&mut self, events: &mut dyn FnMut(PeerEvent)) {
+        if self.last_housekeeping.elapsed() < HOUSEKEEPING {
+            return;
+        }
+        self.last_housekeeping = Instant::now();
+        if self.spin && matches!(self.p.node.wait(Duration::ZERO), Err(NodeWaitFailure::TerminationRequest)) {
+            events(PeerEvent::TerminationRequested);
+        }
+        let sweep = self.housekeeper && (self.spin || self.first_sweep || self.peers.load(Ordering::SeqCst) > 0);
+        self.first_sweep = false;
+        let nodes = if sweep { self.p.node.try_cleanup_dead_nodes().cleanups } else { 0 };
+        if nodes > 0 {
+            events(PeerEvent::CleanedUp { nodes });
+        }
+    }
+}
+
+impl PlantTransport for IpcPlant<'_> {
+    fn recv(
+        &mut self,
+        timeout: Duration,
+        events: &mut dyn FnMut(PeerEvent),
+    ) -> Result<Option<Request>, TransportError> {
+        // Samples already waiting are taken first (their events were consumed
+        // by the wait that found the first of them).
+        if let Some(r) = self.take()? {
+            return Ok(Some(r));
+        }
+        self.housekeeping(events);
+        let deadline = Instant::now() + timeout.min(HOUSEKEEPING.saturating_sub(self.last_housekeeping.elapsed()));
+        match &self.p.listener {
+            Some(listener) => {
+                let wait = deadline.saturating_duration_since(Instant::now());
+                let r = self
+                    .waitset
+                    .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, wait)
+                    .map_err(err("wait"))?;
+                if r == WaitSetRunResult::TerminationRequest {
+                    events(PeerEvent::TerminationRequested);
+                }
+                let peers = self.peers;
+                listener
+                    .try_wait(|ev| {
+                        let count = ev.count as u64;
+                        match ev.id.as_value() {
+                            EV_CREATED => {
+                                peers.fetch_add(count as i64, Ordering::SeqCst);
+                                events(PeerEvent::Connected { count, who: None })
+                            }
+                            EV_DROPPED => {
+                                peers.fetch_sub(count as i64, Ordering::SeqCst);
+                                events(PeerEvent::Left { count, who: None })
+                            }
+                            EV_DEAD => {
+                                peers.fetch_sub(count as i64, Ordering::SeqCst);
+                                events(PeerEvent::Died { count })
+                            }
+                            _ => {}
+                        }
+                    })
+                    .map_err(err("listener"))?;
+                self.take()
+            }
+            None => loop {
+                if let Some(r) = self.take()? {
+                    return Ok(Some(r));
+                }
+                if Instant::now() >= deadline {
+                    return Ok(None);
+                }
+                core::hint::spin_loop();
+            },
+        }
+    }
+
+    fn reply(&mut self, state: &StateMsg) -> Result<(), TransportError> {
+        send(&self.p.publisher, &self.p.notifier, *state)
+    }
+
+    fn publish(&mut self, state: &StateMsg) -> Result<(), TransportError> {
+        send(&self.p.publisher, &self.p.notifier, *state)
+    }
+}
+
+/// The controller side of one robot over iceoryx2. Every subscriber of a
+/// robot's `state` service receives every sample (pub/sub); this side drops
+/// the replies addressed to other controllers, so [`ControllerTransport::recv`]
+/// returns only this controller's replies and the realtime publications.
+pub struct IpcController {
     p: Ports<Command, StateMsg>,
     spin: bool,
+    client: u64,
 }
 
-impl IpcExchange {
-    /// Open (or create, if the plant is not up yet) the robot's services.
-    pub fn connect(robot: &str, prefix: Option<&str>, spin: bool) -> Result<Self, ClientError> {
-        let cfg = config(prefix).map_err(|e| ClientError::Transport(e.to_string()))?;
+impl IpcController {
+    /// Open (or create, if the plant is not up yet) the robot's services, for
+    /// the controller with id `client`.
+    pub fn connect(robot: &str, prefix: Option<&str>, spin: bool, client: u64) -> Result<Self, TransportError> {
+        let cfg = config(prefix)?;
         let [cmd, _, state, _] = service_names(robot);
-        let p = ports(&cfg, &cmd, &state, !spin, SignalHandlingMode::Disabled)
-            .map_err(|e| ClientError::Transport(e.to_string()))?;
-        Ok(IpcExchange { p, spin })
+        let p = ports(&cfg, &cmd, &state, !spin, SignalHandlingMode::Disabled)?;
+        Ok(IpcController { p, spin, client })
     }
 }
 
-impl Exchange for IpcExchange {
-    fn send_command(&mut self, cmd: &Command) -> Result<(), ClientError> {
-        send(&self.p.publisher, &self.p.notifier, *cmd).map_err(|e| ClientError::Transport(e.to_string()))
+impl ControllerTransport for IpcController {
+    fn send(&mut self, cmd: &Command) -> Result<(), TransportError> {
+        send(&self.p.publisher, &self.p.notifier, *cmd)
     }
 
-    fn recv_state(&mut self, timeout: Duration) -> Result<Option<StateMsg>, ClientError> {
+    fn recv(&mut self, timeout: Duration) -> Result<Option<StateMsg>, TransportError> {
         let deadline = Instant::now() + timeout;
         loop {
-            if let Some(s) = self.p.subscriber.receive().map_err(|e| ClientError::Transport(format!("{e:?}")))? {
-                return Ok(Some(*s.payload()));
+            while let Some(s) = self.p.subscriber.receive().map_err(err("receive"))? {
+                let s = *s.payload();
+                if s.client == self.client || s.flags & STATE_FLAG_PERIODIC != 0 {
+                    return Ok(Some(s));
+                }
             }
             let now = Instant::now();
             if now >= deadline {
@@ -277,7 +349,7 @@ impl Exchange for IpcExchange {
             }
             match (&self.p.listener, self.spin) {
                 (Some(l), false) => {
-                    l.timed_wait(|_| {}, deadline - now).map_err(|e| ClientError::Transport(format!("{e:?}")))?;
+                    l.timed_wait(|_| {}, deadline - now).map_err(err("wait"))?;
                 }
                 _ => core::hint::spin_loop(),
             }

@@ -1,16 +1,30 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
-#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(unsafe_code)]
 
-pub mod client;
-pub mod core;
-pub mod ipc;
+// Layers (each module imports only from layers below it; see README "Layers"):
+// 1 msg: the wire format
+// 2 core: the sans-IO plant server and its clock
+// 3 transport: the transport interface and its error
+// 4 ipc, zenoh_bus: the transports, which only move messages
+// 5 select (which transport), serve (one serve loop, one spawner), client (one client)
 pub mod msg;
-pub mod serve;
+
+pub mod core;
+
+pub mod transport;
+
+pub mod ipc;
 pub mod zenoh_bus;
 
+pub mod client;
+pub mod select;
+pub mod serve;
+
 pub use client::{Client, ClientError, ConnectOptions, State};
-pub use core::PlantServer;
+pub use core::{Clock, PlantServer};
 pub use msg::{Command, Kind, StateMsg, Status, COMMAND_SIZE, FORMAT_VERSION, STATE_SIZE};
-pub use serve::{serve, Clock, ServeControl, ServeOptions, Transport};
+pub use select::Transport;
+pub use serve::{serve, ServeControl, ServeEvent, ServeOptions};
+pub use transport::{PeerEvent, TransportError};
 pub use zenoh_bus::{ZenohMode, ZenohOptions};

@@ -66,7 +66,8 @@ pub enum Status {
     Malformed = 10,
     /// `version` is not [`FORMAT_VERSION`]. State unchanged.
     BadVersion = 11,
-    /// A torque (or a reset value) is not finite. State unchanged.
+    /// A torque (or a reset value) is not finite (`detail` = its field
+    /// index, `crate::core::field`; `value` = the value). State unchanged.
     NonFinite = 12,
     /// `dt` is not finite and > 0 (`value` = dt). State unchanged.
     InvalidDt = 13,
@@ -85,7 +86,8 @@ pub enum Status {
     /// No run (no reset yet, or the run belongs to another controller): reset needed.
     NeedsReset = 20,
     /// A reset with invalid parameters, initial conditions or solver settings
-    /// (`detail` = index of the field in its table). Previous run kept.
+    /// (`detail` = the field index, `crate::core::field`; `value` = the
+    /// rejected value). Previous run kept; no `seq` used.
     BadReset = 21,
 }
 
@@ -162,9 +164,9 @@ pub struct Command {
     pub client: u64,
     /// Step size, s (Step).
     pub dt: f64,
-    /// Drive torque, N·m (Step, SetInputs).
+    /// Drive torque, N·m (Step, SetInputs; Reset: held from t = 0).
     pub tau_drive: f64,
-    /// Steer torque, N·m (Step, SetInputs).
+    /// Steer torque, N·m (Step, SetInputs; Reset: held from t = 0).
     pub tau_steer: f64,
     /// Initial conditions in [`InitialConditions::FIELDS`] order (Reset).
     pub initial: [f64; N_INITIAL],
@@ -546,6 +548,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(unsafe_code)] // the crate's only unsafe: reading a message's bytes in a test (SAFETY below)
     fn encode_equals_memory_layout_and_round_trips() {
         let sc = spherebot_plant::Scenario::builtin("paper-fig3").expect("builtin");
         let c = Command::reset(7, 99, &sc.params, &sc.initial, &sc.solver);

@@ -1,41 +1,19 @@
-//! Serving robots: options, the realtime clock, and `serve` (N robots, one
-//! thread each, over either transport).
+//! Layer 5: serving robots. One serve loop ([`serve_robot`]) over any
+//! [`PlantTransport`], and one spawner ([`serve`]: N robots, one thread
+//! each). Nothing is printed: what happens goes to the [`ServeControl`]'s
+//! event sink as [`ServeEvent`]s, and the caller decides what to show.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use spherebot_plant::Inputs;
+use crate::core::{bare_reply, Clock, PlantServer, Ticker};
+use crate::msg::{Command, Status};
+use crate::select::Transport;
+use crate::transport::{PeerEvent, PlantSide, PlantTransport, Request, TransportError};
 
-use crate::core::PlantServer;
-use crate::msg::StateMsg;
-
-/// How the plant's time advances.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Clock {
-    /// One step per Step command, of the command's dt.
-    Lockstep,
-    /// Steps of 1/rate s at wall-clock rate with the latest command's torques
-    /// held; the state is published after every step.
-    Realtime {
-        /// Steps (and publications) per second.
-        rate: f64,
-    },
-}
-
-/// Which bus.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Transport {
-    /// iceoryx2 shared memory (same host).
-    Iceoryx2 {
-        /// `global.prefix` override (tests), else the global config's.
-        prefix: Option<String>,
-        /// Poll instead of waiting on events.
-        spin: bool,
-    },
-    /// Zenoh.
-    Zenoh(crate::zenoh_bus::ZenohOptions),
-}
+/// The longest a robot thread waits before it looks at its stop flag again.
+const IDLE: Duration = Duration::from_millis(250);
 
 /// What to serve.
 #[derive(Debug, Clone)]
@@ -61,37 +39,63 @@ impl ServeOptions {
     }
 }
 
-/// Shared by the robot threads: the stop flag and logging.
+/// What a serving robot reports.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ServeEvent<'a> {
+    /// The robot is up with this session id.
+    Started {
+        /// Robot name.
+        robot: &'a str,
+        /// The plant's session id.
+        session: u64,
+    },
+    /// The transport noticed something about peers or the process.
+    Peer {
+        /// Robot name.
+        robot: &'a str,
+        /// What.
+        event: &'a PeerEvent,
+    },
+    /// The realtime clock halted the run: a step failed (published with this status).
+    ClockHalted {
+        /// Robot name.
+        robot: &'a str,
+        /// The step's error status.
+        status: Status,
+        /// Its value (see [`Status`]).
+        value: f64,
+    },
+    /// The robot stopped.
+    Stopped {
+        /// Robot name.
+        robot: &'a str,
+        /// Commands answered.
+        replies: u64,
+        /// Plant steps taken.
+        steps: u64,
+        /// Realtime overruns.
+        overruns: u64,
+    },
+}
+
+/// An event sink.
+pub type EventSink = Arc<dyn Fn(&ServeEvent<'_>) + Send + Sync>;
+
+/// Shared by the robot threads: the stop flag and the event sink.
 #[derive(Clone, Default)]
 pub struct ServeControl {
     stop: Arc<AtomicBool>,
-    housekeeper: Arc<AtomicBool>,
-    peers: Arc<std::sync::atomic::AtomicI64>,
-    quiet: bool,
-    silent: bool,
+    sink: Option<EventSink>,
 }
 
 impl ServeControl {
-    /// Quiet: no per-event log lines (the `serving` lines are still printed).
-    pub fn new(quiet: bool) -> Self {
-        ServeControl { stop: Arc::default(), housekeeper: Arc::default(), peers: Arc::default(), quiet, silent: false }
-    }
-    /// No output at all (benchmarks).
+    /// No events reported (benchmarks, tests).
     pub fn silent() -> Self {
-        ServeControl { silent: true, ..Self::new(true) }
+        Self::default()
     }
-    /// Controllers connected to any robot of this process (as far as events tell).
-    pub fn peers(&self) -> i64 {
-        self.peers.load(Ordering::SeqCst)
-    }
-    /// A robot saw controllers connect (+) or leave (−).
-    pub fn add_peers(&self, delta: i64) {
-        self.peers.fetch_add(delta, Ordering::SeqCst);
-    }
-    /// True for exactly one robot thread: the one that cleans up dead nodes
-    /// for the whole process (one sweep per process, not one per robot).
-    pub fn claim_housekeeping(&self) -> bool {
-        self.housekeeper.compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst).is_ok()
+    /// Events go to `sink` (called on the robots' threads).
+    pub fn with_sink(sink: impl Fn(&ServeEvent<'_>) + Send + Sync + 'static) -> Self {
+        ServeControl { stop: Arc::default(), sink: Some(Arc::new(sink)) }
     }
     /// Ask every robot thread to stop.
     pub fn stop(&self) {
@@ -101,108 +105,119 @@ impl ServeControl {
     pub fn stopping(&self) -> bool {
         self.stop.load(Ordering::Relaxed)
     }
-    /// A robot is up: prints `serving <robot> session <hex>` on stdout.
-    pub fn started(&self, robot: &str, session: u64) {
-        if self.silent {
-            return;
-        }
-        println!("serving {robot} session {session:016x}");
+    /// The stop flag itself (e.g. for a signal handler: set it to stop).
+    pub fn stop_flag(&self) -> Arc<AtomicBool> {
+        self.stop.clone()
     }
-    /// An event worth a line on stderr.
-    pub fn log(&self, robot: &str, msg: &str) {
-        if !self.quiet {
-            eprintln!("[{robot}] {msg}");
+    fn emit(&self, e: &ServeEvent<'_>) {
+        if let Some(s) = &self.sink {
+            s(e)
         }
-    }
-    /// A robot stopped.
-    pub fn finished(&self, robot: &str, s: &PlantServer) {
-        if self.silent {
-            return;
-        }
-        eprintln!("[{robot}] stopped after {} replies, {} steps, {} overruns", s.replies, s.steps, s.overruns);
     }
 }
 
-/// The realtime clock of one robot (does nothing in lockstep).
-pub struct Ticker {
-    period: Option<Duration>,
-    next: Instant,
+/// What a robot thread runs: the plant, or a bare echo (benchmarks).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Server {
+    /// The plant behind the protocol.
+    Plant,
+    /// Every command answered at once with [`bare_reply`], no plant (benchmarks).
+    Bare,
 }
 
-impl Ticker {
-    /// For a clock.
-    pub fn new(clock: Clock) -> Self {
-        let period = match clock {
-            Clock::Lockstep => None,
-            Clock::Realtime { rate } => Some(Duration::from_secs_f64(1.0 / rate)),
-        };
-        Ticker { period, next: Instant::now() + period.unwrap_or_default() }
-    }
-
-    /// Time to the next tick (None in lockstep).
-    pub fn until_next(&self) -> Option<Duration> {
-        self.period.map(|_| self.next.saturating_duration_since(Instant::now()))
-    }
-
-    /// If a tick is due: step the plant one period with the held torques,
-    /// count an overrun when late by more than a period, and return the state
-    /// to publish.
-    pub fn tick(&mut self, server: &mut PlantServer) -> Option<StateMsg> {
-        let period = self.period?;
-        let now = Instant::now();
-        if now < self.next {
-            return None;
+/// The serve loop of one robot over an open plant transport, until `ctl`
+/// says stop (or the transport reports a termination request).
+pub fn serve_robot(
+    t: &mut dyn PlantTransport,
+    robot: &str,
+    clock: Clock,
+    server_kind: Server,
+    ctl: &ServeControl,
+) -> Result<(), TransportError> {
+    let mut server = PlantServer::new();
+    server.realtime = matches!(clock, Clock::Realtime { .. });
+    ctl.emit(&ServeEvent::Started { robot, session: server.session() });
+    let mut now = Instant::now;
+    let mut ticker = Ticker::new(clock, now());
+    let mut halted = false;
+    let mut on_event = |event: PeerEvent| {
+        if event == PeerEvent::TerminationRequested {
+            ctl.stop();
         }
-        let late = now - self.next;
-        if let Some(plant) = server.plant_mut() {
-            let inputs: Inputs = plant.inputs();
-            if plant.step(period.as_secs_f64(), inputs).is_ok() {
-                server.steps += 1;
-            }
+        ctl.emit(&ServeEvent::Peer { robot, event: &event });
+    };
+    while !ctl.stopping() {
+        let wait = ticker.until_next(now()).unwrap_or(IDLE).min(IDLE);
+        if let Some(req) = t.recv(wait, &mut on_event)? {
+            let reply = match (req, server_kind) {
+                (Request::Command(cmd), Server::Plant) => server.handle(&cmd),
+                (Request::Command(cmd), Server::Bare) => bare_reply(&cmd, server.session()),
+                (Request::Bytes(b), kind) => match (Command::decode(&b), kind) {
+                    (Ok(cmd), Server::Plant) => server.handle(&cmd),
+                    (Ok(cmd), Server::Bare) => bare_reply(&cmd, server.session()),
+                    (Err(_), _) => server.malformed(&b),
+                },
+            };
+            t.reply(&reply)?;
         }
-        let took = now.elapsed();
-        self.next += period;
-        if late > period || took > period {
-            server.overruns += 1;
-            // Do not try to catch up a backlog: resume the rate from now.
-            if self.next < Instant::now() {
-                self.next = Instant::now() + period;
-            }
-        }
-        Some(server.state_now())
-    }
-}
-
-/// Serve every robot of `opts`, one thread each, until stopped (or a robot fails).
-pub fn serve(opts: &ServeOptions, ctl: &ServeControl) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
-    let names = opts.robot_names();
-    match &opts.transport {
-        Transport::Iceoryx2 { prefix, spin } => {
-            let handles: Vec<_> = names
-                .into_iter()
-                .map(|name| {
-                    let (prefix, spin, clock, ctl) = (prefix.clone(), *spin, opts.clock, ctl.clone());
-                    std::thread::Builder::new()
-                        .name(format!("plant-{name}"))
-                        .spawn(move || {
-                            let r = crate::ipc::serve_robot(&name, prefix.as_deref(), spin, clock, &ctl);
-                            if r.is_err() {
-                                ctl.stop();
-                            }
-                            r
-                        })
-                        .expect("spawn")
-                })
-                .collect();
-            let mut first = Ok(());
-            for h in handles {
-                let r = h.join().map_err(|_| "a plant thread panicked")?;
-                if first.is_ok() {
-                    first = r;
+        if let Some(state) = ticker.tick(&mut now, &mut server) {
+            match server.clock_fault() {
+                Some(status) if !halted => {
+                    halted = true;
+                    ctl.emit(&ServeEvent::ClockHalted { robot, status, value: state.value });
                 }
+                None => halted = false,
+                _ => {}
             }
-            first
+            t.publish(&state)?;
         }
-        Transport::Zenoh(z) => crate::zenoh_bus::serve(z, &names, opts.clock, ctl),
     }
+    ctl.emit(&ServeEvent::Stopped {
+        robot,
+        replies: server.replies,
+        steps: server.steps,
+        overruns: server.overruns,
+    });
+    Ok(())
+}
+
+/// Serve every robot of `opts`, one thread each, until stopped (or a robot
+/// fails: then the others are stopped too and the first error returned).
+pub fn serve(opts: &ServeOptions, ctl: &ServeControl) -> Result<(), TransportError> {
+    serve_with(opts, Server::Plant, ctl)
+}
+
+/// [`serve`] with a choice of server (benchmarks serve [`Server::Bare`]).
+pub fn serve_with(opts: &ServeOptions, kind: Server, ctl: &ServeControl) -> Result<(), TransportError> {
+    let side: Arc<dyn PlantSide> = Arc::from(opts.transport.plant_side()?);
+    let mut handles = Vec::new();
+    for name in opts.robot_names() {
+        let (side, robot_ctl, clock) = (side.clone(), ctl.clone(), opts.clock);
+        let thread_name = name.clone();
+        let h = std::thread::Builder::new().name(format!("plant-{name}")).spawn(move || {
+            let r = side.run(&thread_name, &mut |t| serve_robot(t, &thread_name, clock, kind, &robot_ctl));
+            if r.is_err() {
+                robot_ctl.stop();
+            }
+            r
+        });
+        match h {
+            Ok(h) => handles.push((name, h)),
+            Err(source) => {
+                ctl.stop();
+                for (_, h) in handles {
+                    let _ = h.join();
+                }
+                return Err(TransportError::Spawn { robot: name, source });
+            }
+        }
+    }
+    let mut first = Ok(());
+    for (name, h) in handles {
+        let r = h.join().unwrap_or(Err(TransportError::Panicked(name)));
+        if first.is_ok() {
+            first = r;
+        }
+    }
+    first
 }

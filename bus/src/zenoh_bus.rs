@@ -1,9 +1,10 @@
-//! Zenoh transport: per robot, a queryable `spherebot/<robot>/cmd` (command
-//! bytes in, state bytes out), a liveliness token `spherebot/<robot>/alive/plant`
-//! (controllers hold `…/alive/controller/<id>`), and, with the realtime clock,
-//! state publications on `spherebot/<robot>/state`. Queries are handed from
-//! Zenoh's RX task to the robot's thread through FIFO channels: no physics on
-//! the RX task.
+//! Layer 4: the Zenoh transport. Per robot, a queryable `spherebot/<robot>/cmd`
+//! (command bytes in, state bytes out), a liveliness token
+//! `spherebot/<robot>/alive/plant` (controllers hold
+//! `…/alive/controller/<id>`), and, with the realtime clock, state
+//! publications on `spherebot/<robot>/state`. Queries and liveliness changes
+//! are handed from Zenoh's RX task to the robot's thread through FIFO
+//! channels: no physics and no logging on the RX task. It only moves bytes.
 
 use std::cell::Cell;
 use std::path::PathBuf;
@@ -11,18 +12,14 @@ use std::time::{Duration, Instant};
 
 use zenoh::handlers::{FifoChannelHandler, RingChannel, RingChannelHandler};
 use zenoh::liveliness::LivelinessToken;
-use zenoh::pubsub::Subscriber;
+use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
-use zenoh::query::{ConsolidationMode, Querier, QueryTarget, Reply};
+use zenoh::query::{ConsolidationMode, Querier, Query, QueryTarget, Queryable, Reply};
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::{Session, Wait};
 
-use crate::client::{ClientError, Exchange};
-use crate::core::PlantServer;
 use crate::msg::{Command, StateMsg};
-use crate::serve::{Clock, ServeControl, Ticker};
-
-type E = Box<dyn std::error::Error + Send + Sync>;
+use crate::transport::{ControllerTransport, PeerEvent, PlantBody, PlantSide, PlantTransport, Request, TransportError};
 
 /// Zenoh session mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,19 +47,19 @@ impl Default for ZenohOptions {
     }
 }
 
-fn zerr(what: &str) -> impl FnOnce(zenoh::Error) -> E + '_ {
-    move |e| format!("zenoh: {what}: {e}").into()
+fn zerr(op: impl Into<String>) -> impl FnOnce(zenoh::Error) -> TransportError {
+    TransportError::bus("zenoh", op)
 }
 
 /// The session config: the file if given, else peer/client on the explicit
 /// endpoint with multicast scouting off.
-pub fn config(o: &ZenohOptions, plant: bool) -> Result<zenoh::Config, E> {
+pub fn config(o: &ZenohOptions, plant: bool) -> Result<zenoh::Config, TransportError> {
     if let Some(f) = &o.config_file {
-        return zenoh::Config::from_file(f).map_err(zerr("config file"));
+        return zenoh::Config::from_file(f).map_err(zerr(format!("read config file {}", f.display())));
     }
     let mut c = zenoh::Config::default();
     let ep = format!("[\"{}\"]", o.endpoint);
-    let set = |c: &mut zenoh::Config, k: &str, v: &str| c.insert_json5(k, v).map_err(zerr("config"));
+    let set = |c: &mut zenoh::Config, k: &str, v: &str| c.insert_json5(k, v).map_err(zerr(format!("config {k}")));
     set(&mut c, "scouting/multicast/enabled", "false")?;
     match (o.mode, plant) {
         (ZenohMode::Peer, true) => {
@@ -89,107 +86,92 @@ pub fn cmd_key(robot: &str) -> String {
     format!("spherebot/{robot}/cmd")
 }
 
-/// Serve robots over one Zenoh session, one thread per robot.
-pub fn serve(o: &ZenohOptions, names: &[String], clock: Clock, ctl: &ServeControl) -> Result<(), E> {
-    let session = zenoh::open(config(o, true)?).wait().map_err(zerr("open"))?;
-    ctl.log("zenoh", &format!("plant session {} ({:?}, endpoint {})", session.zid(), o.mode, o.endpoint));
-    let handles: Vec<_> = names
-        .iter()
-        .cloned()
-        .map(|name| {
-            let (session, ctl) = (session.clone(), ctl.clone());
-            std::thread::Builder::new()
-                .name(format!("plant-{name}"))
-                .spawn(move || {
-                    let r = serve_robot(&session, &name, clock, &ctl);
-                    if let Err(e) = &r {
-                        eprintln!("[{name}] {e}");
-                        ctl.stop();
-                    }
-                    r
-                })
-                .expect("spawn")
-        })
-        .collect();
-    let mut first = Ok(());
-    for h in handles {
-        let r = h.join().map_err(|_| "a plant thread panicked")?;
-        if first.is_ok() {
-            first = r;
-        }
+/// The plant side of every robot of one serve call: one Zenoh session.
+pub struct ZenohPlantSide {
+    session: Session,
+}
+
+impl ZenohPlantSide {
+    /// Open the plant's session.
+    pub fn new(o: &ZenohOptions) -> Result<Self, TransportError> {
+        let session = zenoh::open(config(o, true)?).wait().map_err(zerr("open session"))?;
+        log::info!("zenoh plant session {} ({:?}, endpoint {})", session.zid(), o.mode, o.endpoint);
+        Ok(ZenohPlantSide { session })
     }
-    first
 }
 
-/// Benchmarks: serve one robot name with bare replies (no plant), same loop and messages.
-pub fn serve_bare(o: &ZenohOptions, robot: &str, ctl: &ServeControl) -> Result<(), E> {
-    let session = zenoh::open(config(o, true)?).wait().map_err(zerr("open"))?;
-    serve_impl(&session, robot, Clock::Lockstep, ctl, true)
-}
-
-fn serve_robot(session: &Session, robot: &str, clock: Clock, ctl: &ServeControl) -> Result<(), E> {
-    serve_impl(session, robot, clock, ctl, false)
-}
-
-fn serve_impl(session: &Session, robot: &str, clock: Clock, ctl: &ServeControl, bare: bool) -> Result<(), E> {
-    let queryable = session.declare_queryable(cmd_key(robot)).wait().map_err(zerr("queryable"))?;
-    // Publications are the realtime clock's (and observers' copies): a slow
-    // subscriber must not stall the plant, so congestion drops them; lockstep
-    // replies travel as query replies, which are not dropped.
-    let publisher = session
-        .declare_publisher(format!("spherebot/{robot}/state"))
-        .congestion_control(CongestionControl::Drop)
-        .express(true)
-        .wait()
-        .map_err(zerr("publisher"))?;
-    let log_ctl = ctl.clone();
-    let log_robot = robot.to_string();
-    let _controllers = session
-        .liveliness()
-        .declare_subscriber(format!("spherebot/{robot}/alive/controller/*"))
-        .callback(move |s: Sample| {
-            let what = if s.kind() == SampleKind::Put { "connected" } else { "left" };
-            log_ctl.log(&log_robot, &format!("controller {} {what}", s.key_expr()));
-        })
-        .wait()
-        .map_err(zerr("liveliness subscriber"))?;
-    let _token = session
-        .liveliness()
-        .declare_token(format!("spherebot/{robot}/alive/plant"))
-        .wait()
-        .map_err(zerr("liveliness token"))?;
-    let mut server = PlantServer::new();
-    server.realtime = matches!(clock, Clock::Realtime { .. });
-    ctl.started(robot, server.session());
-    let mut ticker = Ticker::new(clock);
-    while !ctl.stopping() {
-        let wait = ticker.until_next().unwrap_or(Duration::from_millis(250)).min(Duration::from_millis(250));
-        let q = queryable.recv_timeout(wait).map_err(zerr("queryable recv"))?;
-        if let Some(query) = q {
-            let reply = match query.payload() {
-                Some(p) => {
-                    let bytes = p.to_bytes();
-                    match Command::decode(&bytes) {
-                        Ok(cmd) if bare => crate::core::bare_reply(&cmd, server.session()),
-                        Ok(cmd) => server.handle(&cmd),
-                        Err(_) => server.malformed(&bytes),
-                    }
-                }
-                None => server.malformed(&[]),
-            };
-            query.reply(query.key_expr().clone(), reply.encode().to_vec()).wait().map_err(zerr("reply"))?;
-            drop(query);
-        }
-        if let Some(state) = ticker.tick(&mut server) {
-            publisher.put(state.encode().to_vec()).wait().map_err(zerr("publish"))?;
-        }
+impl PlantSide for ZenohPlantSide {
+    fn run(&self, robot: &str, body: PlantBody<'_>) -> Result<(), TransportError> {
+        let session = &self.session;
+        let queryable = session.declare_queryable(cmd_key(robot)).wait().map_err(zerr("declare queryable"))?;
+        // Publications are the realtime clock's (and observers' copies): a slow
+        // subscriber must not stall the plant, so congestion drops them; lockstep
+        // replies travel as query replies, which are not dropped.
+        let publisher = session
+            .declare_publisher(format!("spherebot/{robot}/state"))
+            .congestion_control(CongestionControl::Drop)
+            .express(true)
+            .wait()
+            .map_err(zerr("declare publisher"))?;
+        let controllers = session
+            .liveliness()
+            .declare_subscriber(format!("spherebot/{robot}/alive/controller/*"))
+            .wait()
+            .map_err(zerr("declare liveliness subscriber"))?;
+        let _token = session
+            .liveliness()
+            .declare_token(format!("spherebot/{robot}/alive/plant"))
+            .wait()
+            .map_err(zerr("declare liveliness token"))?;
+        let mut t = ZenohPlant { queryable, publisher, controllers, pending: None };
+        body(&mut t)
     }
-    ctl.finished(robot, &server);
-    Ok(())
+}
+
+struct ZenohPlant {
+    queryable: Queryable<FifoChannelHandler<Query>>,
+    publisher: Publisher<'static>,
+    controllers: Subscriber<FifoChannelHandler<Sample>>,
+    pending: Option<Query>,
+}
+
+impl PlantTransport for ZenohPlant {
+    fn recv(
+        &mut self,
+        timeout: Duration,
+        events: &mut dyn FnMut(PeerEvent),
+    ) -> Result<Option<Request>, TransportError> {
+        while let Ok(Some(s)) = self.controllers.try_recv() {
+            let who = Some(s.key_expr().to_string());
+            events(if s.kind() == SampleKind::Put {
+                PeerEvent::Connected { count: 1, who }
+            } else {
+                PeerEvent::Left { count: 1, who }
+            });
+        }
+        let Some(query) = self.queryable.recv_timeout(timeout).map_err(zerr("receive query"))? else {
+            return Ok(None);
+        };
+        let bytes = query.payload().map(|p| p.to_bytes().to_vec()).unwrap_or_default();
+        self.pending = Some(query);
+        Ok(Some(Request::Bytes(bytes)))
+    }
+
+    fn reply(&mut self, state: &StateMsg) -> Result<(), TransportError> {
+        // The query is dropped right after its reply: that ends it for the querier.
+        if let Some(query) = self.pending.take() {
+            query.reply(query.key_expr().clone(), state.encode().to_vec()).wait().map_err(zerr("reply"))?;
+        }
+        Ok(())
+    }
+
+    fn publish(&mut self, state: &StateMsg) -> Result<(), TransportError> {
+        self.publisher.put(state.encode().to_vec()).wait().map_err(zerr("publish"))
+    }
 }
 
 /// The controller side of one robot over Zenoh.
-pub struct ZenohExchange {
+pub struct ZenohController {
     _session: Session,
     querier: Querier<'static>,
     pending: Option<FifoChannelHandler<Reply>>,
@@ -203,76 +185,77 @@ pub struct ZenohExchange {
     _token: LivelinessToken,
 }
 
-impl ZenohExchange {
+impl ZenohController {
     /// Open a session, wait (at most `timeout`) for the plant's liveliness
-    /// token, declare this controller's token and the querier.
-    pub fn connect(o: &ZenohOptions, robot: &str, timeout: Duration) -> Result<Self, ClientError> {
+    /// token, declare this controller's token (`client` = its id) and the querier.
+    pub fn connect(o: &ZenohOptions, robot: &str, client: u64, timeout: Duration) -> Result<Self, TransportError> {
         let session = Self::open(o, timeout)?;
-        Self::with_session(session, &o.endpoint, robot, timeout)
+        Self::with_session(session, &o.endpoint, robot, client, timeout)
     }
 
     /// Open a controller-side session (client mode: retried while the router is not up, bounded).
-    pub fn open(o: &ZenohOptions, timeout: Duration) -> Result<Session, ClientError> {
+    pub fn open(o: &ZenohOptions, timeout: Duration) -> Result<Session, TransportError> {
         let start = Instant::now();
-        let cfg = config(o, false).map_err(|e| ClientError::Transport(e.to_string()))?;
+        let cfg = config(o, false)?;
         // A client-mode session fails at once while the router is not up: retry, bounded.
-        let session = loop {
+        loop {
             match zenoh::open(cfg.clone()).wait() {
-                Ok(s) => break s,
-                Err(e) if start.elapsed() < timeout => {
-                    let _ = e;
-                    std::thread::sleep(Duration::from_millis(100));
-                }
-                Err(e) => return Err(ClientError::Transport(format!("zenoh open: {e}"))),
+                Ok(s) => return Ok(s),
+                Err(_) if start.elapsed() < timeout => std::thread::sleep(Duration::from_millis(100)),
+                Err(e) => return Err(zerr("open session")(e)),
             }
-        };
-        Ok(session)
+        }
     }
 
     /// Over an open session (many robots' clients may share one session).
-    pub fn with_session(session: Session, endpoint: &str, robot: &str, timeout: Duration) -> Result<Self, ClientError> {
-        let t = |e: E| ClientError::Transport(e.to_string());
+    pub fn with_session(
+        session: Session,
+        endpoint: &str,
+        robot: &str,
+        client: u64,
+        timeout: Duration,
+    ) -> Result<Self, TransportError> {
         let start = Instant::now();
         let plant_alive = session
             .liveliness()
             .declare_subscriber(format!("spherebot/{robot}/alive/plant"))
             .history(true)
             .wait()
-            .map_err(|e| t(zerr("liveliness")(e)))?;
+            .map_err(zerr("declare liveliness subscriber"))?;
         let mut told = false;
         loop {
             let left = timeout.saturating_sub(start.elapsed());
             if left.is_zero() {
-                return Err(ClientError::Timeout { robot: robot.into(), secs: timeout.as_secs_f64() });
+                return Err(TransportError::NoPlant { robot: robot.into(), secs: timeout.as_secs_f64() });
             }
             if !told && start.elapsed() > Duration::from_millis(500) {
-                eprintln!("waiting for plant `{robot}` on {endpoint} (up to {:.0} s)…", timeout.as_secs_f64());
+                log::info!("waiting for plant `{robot}` on {endpoint} (up to {:.0} s)…", timeout.as_secs_f64());
                 told = true;
             }
             match plant_alive.recv_timeout(left.min(Duration::from_millis(500))) {
                 Ok(Some(s)) if s.kind() == SampleKind::Put => break,
                 Ok(_) => {}
-                Err(e) => return Err(ClientError::Transport(format!("zenoh: {e}"))),
+                Err(e) => return Err(zerr("wait for the plant's liveliness token")(e)),
             }
         }
         let periodic = session
             .declare_subscriber(format!("spherebot/{robot}/state"))
             .with(RingChannel::new(64))
             .wait()
-            .map_err(|e| t(zerr("subscriber")(e)))?;
+            .map_err(zerr("declare subscriber"))?;
         let querier = session
             .declare_querier(cmd_key(robot))
             .consolidation(ConsolidationMode::None)
             .target(QueryTarget::BestMatching)
             .timeout(timeout)
             .wait()
-            .map_err(|e| t(zerr("querier")(e)))?;
+            .map_err(zerr("declare querier"))?;
         let token = session
             .liveliness()
-            .declare_token(format!("spherebot/{robot}/alive/controller/{:016x}", crate::core::random_id()))
+            .declare_token(format!("spherebot/{robot}/alive/controller/{client:016x}"))
             .wait()
-            .map_err(|e| t(zerr("token")(e)))?;
-        Ok(ZenohExchange {
+            .map_err(zerr("declare liveliness token"))?;
+        Ok(ZenohController {
             _session: session,
             querier,
             pending: None,
@@ -284,35 +267,35 @@ impl ZenohExchange {
     }
 }
 
-impl Exchange for ZenohExchange {
-    fn send_command(&mut self, cmd: &Command) -> Result<(), ClientError> {
-        let rx = self
-            .querier
-            .get()
-            .payload(cmd.encode().to_vec())
-            .wait()
-            .map_err(|e| ClientError::Transport(format!("zenoh get: {e}")))?;
+impl ControllerTransport for ZenohController {
+    fn send(&mut self, cmd: &Command) -> Result<(), TransportError> {
+        let rx = self.querier.get().payload(cmd.encode().to_vec()).wait().map_err(zerr("query"))?;
         self.pending = Some(rx);
         Ok(())
     }
 
-    fn recv_state(&mut self, timeout: Duration) -> Result<Option<StateMsg>, ClientError> {
+    fn recv(&mut self, timeout: Duration) -> Result<Option<StateMsg>, TransportError> {
+        let decode = |b: &[u8]| {
+            StateMsg::decode(b).map_err(|source| TransportError::Decode { transport: "zenoh", what: "state", source })
+        };
         let Some(rx) = &self.pending else {
             return match self.periodic.recv_timeout(timeout) {
-                Ok(Some(s)) => Ok(StateMsg::decode(&s.payload().to_bytes()).ok()),
+                Ok(Some(s)) => Ok(decode(&s.payload().to_bytes()).ok()),
                 _ => Ok(None),
             };
         };
         match rx.recv_timeout(timeout) {
             Ok(Some(reply)) => match reply.result() {
-                Ok(sample) => match StateMsg::decode(&sample.payload().to_bytes()) {
-                    Ok(s) => {
-                        self.pending = None;
-                        Ok(Some(s))
-                    }
-                    Err(e) => Err(ClientError::Transport(format!("undecodable reply: {e}"))),
-                },
-                Err(e) => Err(ClientError::Transport(format!("zenoh reply error: {e:?}"))),
+                Ok(sample) => {
+                    let s = decode(&sample.payload().to_bytes())?;
+                    self.pending = None;
+                    Ok(Some(s))
+                }
+                Err(e) => Err(TransportError::Bus {
+                    transport: "zenoh",
+                    op: "query".into(),
+                    source: format!("error reply: {}", e.payload().try_to_string().unwrap_or_default()).into(),
+                }),
             },
             Ok(None) => Ok(None),
             Err(_) => {

@@ -5,7 +5,8 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
 use spherebot_bus::{
-    Client, ClientError, Clock, ConnectOptions, ServeControl, ServeOptions, Transport, ZenohMode, ZenohOptions,
+    Client, ClientError, Clock, ConnectOptions, PeerEvent, ServeControl, ServeEvent, ServeOptions, Transport,
+    ZenohMode, ZenohOptions,
 };
 use spherebot_plant::{Inputs, Outputs, Stepper};
 
@@ -125,8 +126,91 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
         ClockName::Realtime => return Err(format!("--rate must be finite and > 0, got {}", a.rate).into()),
     };
     let opts = ServeOptions { transport: a.bus.transport(), robot: a.bus.robot.clone(), robots: a.robots, clock };
-    let ctl = ServeControl::new(a.quiet);
-    spherebot_bus::serve(&opts, &ctl).map_err(|e| -> Box<dyn std::error::Error> { e.to_string().into() })
+    let quiet = a.quiet;
+    let ctl = ServeControl::with_sink(move |e| show(e, quiet));
+    // SIGINT/SIGTERM stop every robot, which then reports its summary (the
+    // iceoryx2 transport also sees them through its own handler).
+    // A second signal while stopping ends the process at once.
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 1, ctl.stop_flag())?;
+        signal_hook::flag::register(sig, ctl.stop_flag())?;
+    }
+    install_logger(log::LevelFilter::Info, quiet);
+    spherebot_bus::serve(&opts, &ctl)?;
+    Ok(())
+}
+
+/// How `serve` shows what its robots report: the `serving` line on stdout,
+/// peer events on stderr (not with `-q`), the summary on stderr.
+fn show(e: &ServeEvent<'_>, quiet: bool) {
+    match e {
+        ServeEvent::Started { robot, session } => {
+            use std::io::Write;
+            let mut out = std::io::stdout().lock();
+            let _ = writeln!(out, "serving {robot} session {session:016x}");
+            let _ = out.flush();
+        }
+        ServeEvent::Stopped { robot, replies, steps, overruns } => {
+            eprintln!("[{robot}] stopped after {replies} replies, {steps} steps, {overruns} overruns")
+        }
+        ServeEvent::ClockHalted { robot, status, value } => {
+            eprintln!("[{robot}] realtime clock halted: {} (value {value}); reset needed", status.describe())
+        }
+        ServeEvent::Peer { .. } if quiet => {}
+        ServeEvent::Peer { robot, event } => {
+            let what = match event {
+                PeerEvent::Connected { who: Some(w), .. } => format!("controller {w} connected"),
+                PeerEvent::Connected { .. } => "a controller connected".to_string(),
+                PeerEvent::Left { who: Some(w), .. } => format!("controller {w} left"),
+                PeerEvent::Left { .. } => "a controller disconnected".to_string(),
+                PeerEvent::Died { .. } => "a controller died; its resources were cleaned up".to_string(),
+                PeerEvent::CleanedUp { nodes } => format!("cleaned up {nodes} dead node(s) (a peer process died)"),
+                PeerEvent::TerminationRequested => "termination requested".to_string(),
+            };
+            eprintln!("[{robot}] {what}");
+        }
+    }
+}
+
+/// The bus library reports through `log` (e.g. a controller waiting for its
+/// plant): shown on stderr at `level` and above, unless quiet.
+fn install_logger(level: log::LevelFilter, quiet: bool) {
+    struct Stderr;
+    impl log::Log for Stderr {
+        fn enabled(&self, m: &log::Metadata) -> bool {
+            m.target().starts_with("spherebot")
+        }
+        fn log(&self, r: &log::Record) {
+            if self.enabled(r.metadata()) {
+                eprintln!("{}", r.args());
+            }
+        }
+        fn flush(&self) {}
+    }
+    static LOGGER: Stderr = Stderr;
+    if !quiet {
+        let _ = log::set_logger(&LOGGER).map(|()| log::set_max_level(level));
+    }
+}
+
+/// `drive` failed at a step: keeps the client error as its source.
+#[derive(Debug)]
+struct DriveFailed {
+    time: f64,
+    note: String,
+    source: ClientError,
+}
+
+impl std::fmt::Display for DriveFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "step from t = {} s failed{}", self.time, self.note)
+    }
+}
+
+impl std::error::Error for DriveFailed {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.source)
+    }
 }
 
 /// Run `spherebot drive`: the scenario's steps over the bus, as `simulate` runs them.
@@ -137,6 +221,7 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
     }
     let mut opts = ConnectOptions::new(a.bus.transport(), &a.bus.robot);
     opts.timeout = Duration::from_secs_f64(a.timeout);
+    install_logger(log::LevelFilter::Info, a.output.quiet);
     let mut client = Client::connect(&opts)?;
     client.reset(&sc.params, &sc.initial, &sc.solver)?;
     let wall = Instant::now();
@@ -148,7 +233,7 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
     let warnings = stepper.warnings;
     progress.finish();
     out.write(&format!("{} over {:?}", sc.name, a.bus.transport), &rows)?;
-    result.map_err(|e| format!("step from t = {} s failed: {}{}", e.time, e.error, out.saved_note()))?;
+    result.map_err(|e| DriveFailed { time: e.time, note: out.saved_note(), source: e.error })?;
     if !out.quiet {
         eprintln!(
             "{}: {} rows over {:?} (robot {}, session {:016x}) in {:.3} s wall, {} contact warnings",

@@ -25,8 +25,10 @@ def read_csv(p):
 
 @pytest.fixture(scope="module")
 def simulated(tmp_path_factory):
+    # A missing binary is a failure, not a skip: a skipped interop test would
+    # let a run pass without checking anything (issue 7 §8).
     if not BIN.exists():
-        pytest.skip(f"{BIN} missing: cargo build --release -p spherebot-cli")
+        pytest.fail(f"{BIN} missing: cargo build --release -p spherebot-cli", pytrace=False)
     out = tmp_path_factory.mktemp("sim") / "simulate.csv"
     subprocess.run([str(BIN), "simulate", "--scenario", "paper-fig3", "-q", "--out", str(out)], check=True, timeout=120)
     return read_csv(out)

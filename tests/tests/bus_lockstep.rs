@@ -9,7 +9,7 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use spherebot_bus::zenoh_bus::{self, ZenohMode, ZenohOptions};
-use spherebot_bus::{Client, ClientError, Clock, Command, ConnectOptions, ServeControl, Status, Transport};
+use spherebot_bus::{Client, ClientError, Clock, Command, ConnectOptions, ServeControl, ServeOptions, Status, Transport};
 use spherebot_plant::{Inputs, Plant, Scenario, SolverSettings};
 
 static N: AtomicU32 = AtomicU32::new(0);
@@ -34,27 +34,25 @@ impl Drop for Served {
 fn serve(zenoh: bool, spin: bool) -> Served {
     let n = N.fetch_add(1, Ordering::SeqCst);
     let robot = format!("lockstep-{}-{n}", std::process::id());
-    let ctl = ServeControl::new(true);
-    let c2 = ctl.clone();
-    let r2 = robot.clone();
-    if zenoh {
-        let z = ZenohOptions {
+    let transport = if zenoh {
+        Transport::Zenoh(ZenohOptions {
             endpoint: format!("tcp/127.0.0.1:{}", free_port()),
             mode: ZenohMode::Peer,
             config_file: None,
-        };
-        let z2 = z.clone();
-        let handle =
-            std::thread::spawn(move || zenoh_bus::serve(&z2, &[r2], Clock::Lockstep, &c2).expect("zenoh serve"));
-        Served { ctl, handle: Some(handle), transport: Transport::Zenoh(z), robot }
+        })
     } else {
-        let prefix = format!("sbt{}x{n}_", std::process::id());
-        let p2 = prefix.clone();
-        let handle = std::thread::spawn(move || {
-            spherebot_bus::ipc::serve_robot(&r2, Some(&p2), spin, Clock::Lockstep, &c2).expect("iceoryx2 serve")
-        });
-        Served { ctl, handle: Some(handle), transport: Transport::Iceoryx2 { prefix: Some(prefix), spin }, robot }
-    }
+        Transport::Iceoryx2 { prefix: Some(format!("sbt{}x{n}_", std::process::id())), spin }
+    };
+    served(transport, robot, Clock::Lockstep)
+}
+
+/// Serve `robot` over `transport` on a thread of this process.
+fn served(transport: Transport, robot: String, clock: Clock) -> Served {
+    let ctl = ServeControl::silent();
+    let c2 = ctl.clone();
+    let opts = ServeOptions { transport: transport.clone(), robot: robot.clone(), robots: 1, clock };
+    let handle = std::thread::spawn(move || spherebot_bus::serve(&opts, &c2).expect("serve"));
+    Served { ctl, handle: Some(handle), transport, robot }
 }
 
 fn connect(s: &Served) -> Client {
@@ -207,28 +205,17 @@ fn zenoh_malformed_bytes_get_an_error_reply() {
 fn realtime(zenoh: bool) {
     let n = N.fetch_add(1, Ordering::SeqCst);
     let robot = format!("realtime-{}-{n}", std::process::id());
-    let ctl = ServeControl::new(true);
-    let (c2, r2) = (ctl.clone(), robot.clone());
     let clock = Clock::Realtime { rate: 200.0 };
-    let (transport, handle) = if zenoh {
-        let z = ZenohOptions {
+    let transport = if zenoh {
+        Transport::Zenoh(ZenohOptions {
             endpoint: format!("tcp/127.0.0.1:{}", free_port()),
             mode: ZenohMode::Peer,
             config_file: None,
-        };
-        let z2 = z.clone();
-        (Transport::Zenoh(z), std::thread::spawn(move || zenoh_bus::serve(&z2, &[r2], clock, &c2).expect("serve")))
+        })
     } else {
-        let prefix = format!("sbt{}x{n}_", std::process::id());
-        let p2 = prefix.clone();
-        (
-            Transport::Iceoryx2 { prefix: Some(prefix), spin: false },
-            std::thread::spawn(move || {
-                spherebot_bus::ipc::serve_robot(&r2, Some(&p2), false, clock, &c2).expect("serve")
-            }),
-        )
+        Transport::Iceoryx2 { prefix: Some(format!("sbt{}x{n}_", std::process::id())), spin: false }
     };
-    let served = Served { ctl, handle: Some(handle), transport, robot };
+    let served = served(transport, robot, clock);
     let mut client = connect(&served);
     let sc = Scenario::builtin("paper-fig3").expect("builtin");
     client.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
@@ -263,4 +250,75 @@ fn iceoryx2_realtime_clock_holds_torques_and_publishes() {
 fn zenoh_realtime_clock_holds_torques_and_publishes() {
     let _w = watchdog(60, "zenoh realtime");
     realtime(true);
+}
+
+/// Regression (issue 7 §7): a `--spin` plant created no `command/event`
+/// service (its factory was dropped with no listener attached), so a
+/// controller that opens it, as the README's Python snippet does, failed.
+#[test]
+fn spin_plant_holds_all_four_iceoryx2_services() {
+    use iceoryx2::prelude::*;
+    let _w = watchdog(60, "spin services");
+    let served = serve(false, true);
+    // The plant is up once a client gets a reply.
+    let mut client = connect(&served);
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    client.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
+    drop(client);
+    let Transport::Iceoryx2 { prefix, .. } = &served.transport else { unreachable!() };
+    let cfg = spherebot_bus::ipc::config(prefix.as_deref()).expect("config");
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .expect("node");
+    let [_, cmd_event, _, state_event] = spherebot_bus::ipc::service_names(&served.robot);
+    for name in [cmd_event, state_event] {
+        let service_name: ServiceName = name.as_str().try_into().expect("name");
+        node.service_builder(&service_name).event().open().unwrap_or_else(|e| panic!("open {name}: {e:?}"));
+    }
+}
+
+/// Regression (issue 7 §7): over iceoryx2 every controller of a robot
+/// received every reply. A controller's transport now returns only replies
+/// with its own `client` id (and realtime publications).
+#[test]
+fn iceoryx2_controller_gets_no_other_controllers_replies() {
+    use spherebot_bus::ipc::IpcController;
+    use spherebot_bus::transport::ControllerTransport;
+    let _w = watchdog(60, "iceoryx2 foreign replies");
+    let served = serve(false, false);
+    let Transport::Iceoryx2 { prefix, .. } = &served.transport else { unreachable!() };
+    let mut bystander = IpcController::connect(&served.robot, prefix.as_deref(), false, 0xb0b).expect("bystander");
+    let mut client = connect(&served);
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    client.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
+    for k in 0..5 {
+        client.step(0.01, inputs(k)).expect("step");
+    }
+    let mut foreign = 0;
+    while let Some(s) = bystander.recv(Duration::from_millis(300)).expect("recv") {
+        assert_eq!(s.client, 0xb0b, "another controller's reply delivered: {s:?}");
+        foreign += 1;
+    }
+    assert_eq!(foreign, 0);
+    // Its own replies do arrive.
+    bystander.send(&Command { seq: 1, session: client.session(), client: 0xb0b, ..Default::default() }).expect("send");
+    let r = bystander.recv(Duration::from_secs(10)).expect("recv").expect("its own reply");
+    assert_eq!((r.client, r.status), (0xb0b, Status::NeedsReset as u16));
+}
+
+/// A transport failure keeps its cause: `ClientError` → `TransportError` → the bus library's error.
+#[test]
+fn transport_errors_keep_their_source_chain() {
+    use std::error::Error;
+    let mut o = ConnectOptions::new(
+        Transport::Iceoryx2 { prefix: Some("a/b/not a file name".into()), spin: false },
+        "chain",
+    );
+    o.timeout = Duration::from_secs(1);
+    let e = Client::connect(&o).err().expect("an invalid prefix is refused");
+    let t = e.source().expect("ClientError has the transport error as source");
+    assert!(t.to_string().contains("iceoryx2"), "{t}");
+    assert!(t.source().is_some(), "the transport error has iceoryx2's error as source: {t}");
 }

@@ -273,7 +273,7 @@ fn restarted_plant(zenoh: bool) {
     }
     let e = saw.expect("PlantRestarted");
     assert!(e.to_string().contains("plant restarted: state lost, reset needed"), "{e}");
-    assert_eq!(e, ClientError::PlantRestarted { old: first, new: second });
+    assert!(matches!(e, ClientError::PlantRestarted { old, new } if old == first && new == second), "{e:?}");
     // A reset starts a fresh run on the new plant.
     let r = c.reset(&sc.params, &sc.initial, &sc.solver).expect("reset after restart");
     assert_eq!(r.session, second);
@@ -327,4 +327,54 @@ fn many_robots_in_one_process_are_independent() {
 fn iceoryx2_drive_started_before_the_plant_matches_simulate() {
     let _w = watchdog(120, "iceoryx2 drive first");
     drive_matches_simulate(false, true);
+}
+
+/// Regression (issue 7 §7): the Zenoh plant had no SIGINT/SIGTERM handling
+/// and died without its exit summary. Now both transports stop cleanly on
+/// either signal, exit 0 and print `stopped after …`.
+fn signal_stops_with_summary(zenoh: bool, signal: &str) {
+    let b = bus(zenoh);
+    let mut plant = serve(&b);
+    // Serve something first, so the summary has counts in it.
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    let mut o = ConnectOptions::new(b.transport.clone(), &b.robot);
+    o.timeout = Duration::from_secs(20);
+    let mut c = Client::connect(&o).expect("connect");
+    c.reset(&sc.params, &sc.initial, &sc.solver).expect("reset");
+    c.step(0.01, Inputs::new(1.0, 0.0)).expect("step");
+    let st = Proc::new("kill").args([signal, &plant.child.id().to_string()]).status().expect("kill");
+    assert!(st.success());
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = plant.child.try_wait().expect("try_wait") {
+            break s;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "plant still running after {signal}: {}", plant.log());
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    // The stderr reader may lag the exit a moment.
+    let t1 = Instant::now();
+    while !plant.log().contains("stopped after") && t1.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(status.success(), "plant exit {status:?} after {signal}: {}", plant.log());
+    assert!(plant.log().contains(&format!("[{}] stopped after 2 replies, 1 steps", b.robot)), "{}", plant.log());
+}
+
+#[test]
+fn zenoh_plant_stops_on_sigterm_with_its_summary() {
+    let _w = watchdog(60, "zenoh sigterm");
+    signal_stops_with_summary(true, "-TERM");
+}
+
+#[test]
+fn zenoh_plant_stops_on_sigint_with_its_summary() {
+    let _w = watchdog(60, "zenoh sigint");
+    signal_stops_with_summary(true, "-INT");
+}
+
+#[test]
+fn iceoryx2_plant_stops_on_sigterm_with_its_summary() {
+    let _w = watchdog(60, "iceoryx2 sigterm");
+    signal_stops_with_summary(false, "-TERM");
 }
