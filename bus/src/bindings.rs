@@ -69,7 +69,8 @@ pub fn c_header() -> String {
     }
     h.push_str(&format!("#define SPHEREBOT_STATE_FLAG_PERIODIC {STATE_FLAG_PERIODIC}u\n\n"));
     h.push_str("/* Command.kind */\nenum spherebot_kind {\n");
-    let kinds: Vec<String> = Kind::ALL.iter().map(|k| format!("    SPHEREBOT_{} = {}", upper(k.name()), *k as u16)).collect();
+    let kinds: Vec<String> =
+        Kind::ALL.iter().map(|k| format!("    SPHEREBOT_{} = {}", upper(k.name()), *k as u16)).collect();
     h.push_str(&kinds.join(",\n"));
     h.push_str("\n};\n\n/* State.status */\nenum spherebot_status {\n");
     let st: Vec<String> =

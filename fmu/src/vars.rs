@@ -138,12 +138,7 @@ fn integer_limit(l: Limit) -> Option<i64> {
 
 /// The variables of one `f64` group of the declaration: every field with a
 /// value reference, in declaration order.
-fn group<T>(
-    v: &mut Vec<Var>,
-    fields: &'static [Field<T>],
-    causality: Causality,
-    target: fn(usize) -> Target,
-) {
+fn group<T>(v: &mut Vec<Var>, fields: &'static [Field<T>], causality: Causality, target: fn(usize) -> Target) {
     for (k, f) in fields.iter().enumerate() {
         let Some(vr) = f.vr else { continue };
         v.push(Var {

@@ -79,7 +79,8 @@ impl Model {
         let (su, cu) = y[ix::LEAN].sin_cos();
         let (sa, ca) = y[ix::SWING].sin_cos();
         let (sb, cb) = y[ix::TILT].sin_cos();
-        let (ud, vd, pd, ad, bd) = (y[ix::LEAN_RATE], y[ix::SPIN_RATE], y[ix::HEADING_RATE], y[ix::SWING_RATE], y[ix::TILT_RATE]);
+        let (ud, vd, pd, ad, bd) =
+            (y[ix::LEAN_RATE], y[ix::SPIN_RATE], y[ix::HEADING_RATE], y[ix::SWING_RATE], y[ix::TILT_RATE]);
         let w = Vector5::new(ud, vd, pd, ad, bd);
 
         // Centre C (H frame): v_C = R (v̇ cos u, −u̇, 0).

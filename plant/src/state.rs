@@ -107,7 +107,7 @@ impl State {
         }
     }
 
-/// True when every component is finite.
+    /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
         self.to_array().iter().all(|v| v.is_finite())
     }
