@@ -48,7 +48,7 @@ fn entries() -> Vec<(String, Vec<u8>)> {
             let mut e = z.by_index(i).expect("a zip entry");
             let mut b = Vec::new();
             e.read_to_end(&mut b).expect("read a zip entry");
-            (e.name().to_string(), b)
+            (e.name().expect("a UTF-8 entry name").to_string(), b)
         })
         .collect()
 }

@@ -362,7 +362,8 @@ fn huge_parameters_and_rates_are_overflows_not_the_lean_singularity() {
             assert_eq!(st, OK, "{}: {:?}", v.name, m.messages());
         }
     }
-    assert!(discarded >= 3, "only {discarded} variables of 1e300 overflowed; the test lost its teeth");
+    // 11 of them (g, m_pendulum, R, the dampings, the five rates) overflowed when written.
+    assert!(discarded >= 8, "only {discarded} variables of 1e300 overflowed; the test lost its teeth");
 }
 
 #[test]
