@@ -245,9 +245,7 @@ pub enum FmuError {
     #[error("fmi2DeSerializeFMUstate: {0}")]
     Deserialize(#[from] StateError),
     /// A panic inside the FMU, caught at the boundary; the instance is poisoned.
-    #[error(
-        "{func}: internal error (panic: {text}); the instance is unusable until fmi2Reset or fmi2FreeInstance"
-    )]
+    #[error("{func}: internal error (panic: {text}); the instance is unusable until fmi2Reset or fmi2FreeInstance")]
     Panic {
         /// FMI function name.
         func: &'static str,
@@ -343,6 +341,9 @@ mod tests {
         let e = FmuError::NonFinite { func: "fmi2SetReal", name: "tau_drive", value: f64::INFINITY };
         assert_eq!(e.to_string(), "fmi2SetReal: tau_drive = inf is not finite; not applied");
         let e = FmuError::CommunicationPoint { t: 1e300, time: 1e17 };
-        assert_eq!(e.to_string(), "fmi2DoStep: currentCommunicationPoint = 1e300 s does not match the FMU's time 1e17 s");
+        assert_eq!(
+            e.to_string(),
+            "fmi2DoStep: currentCommunicationPoint = 1e300 s does not match the FMU's time 1e17 s"
+        );
     }
 }

@@ -72,7 +72,8 @@ struct Registry {
     states: BTreeMap<usize, StateSlot>,
 }
 
-static REGISTRY: Mutex<Registry> = Mutex::new(Registry { next: 1, instances: BTreeMap::new(), states: BTreeMap::new() });
+static REGISTRY: Mutex<Registry> =
+    Mutex::new(Registry { next: 1, instances: BTreeMap::new(), states: BTreeMap::new() });
 
 /// The registry, locked. The lock order is instance, then registry: a body
 /// running on a locked instance may lock the registry, so no code holds the
@@ -544,7 +545,13 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     const F: &str = "fmi2GetBoolean";
     with(c, F, |inst| {
         // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| if nvr > 0 { one(value, F, "value").map(|()| v) } else { Ok(v) }) {
+        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
+            if nvr > 0 {
+                one(value, F, "value").map(|()| v)
+            } else {
+                Ok(v)
+            }
+        }) {
             Ok(v) => inst.get_none(v, F),
             Err(e) => inst.fail(e),
         }
@@ -565,7 +572,13 @@ pub unsafe extern "C" fn fmi2GetString(
     const F: &str = "fmi2GetString";
     with(c, F, |inst| {
         // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| if nvr > 0 { one(value, F, "value").map(|()| v) } else { Ok(v) }) {
+        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
+            if nvr > 0 {
+                one(value, F, "value").map(|()| v)
+            } else {
+                Ok(v)
+            }
+        }) {
             Ok(v) => inst.get_none(v, F),
             Err(e) => inst.fail(e),
         }
@@ -628,7 +641,13 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     const F: &str = "fmi2SetBoolean";
     with(c, F, |inst| {
         // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| if nvr > 0 { one(value, F, "value").map(|()| v) } else { Ok(v) }) {
+        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
+            if nvr > 0 {
+                one(value, F, "value").map(|()| v)
+            } else {
+                Ok(v)
+            }
+        }) {
             Ok(v) => inst.set_none(v, F),
             Err(e) => inst.fail(e),
         }
@@ -649,7 +668,13 @@ pub unsafe extern "C" fn fmi2SetString(
     const F: &str = "fmi2SetString";
     with(c, F, |inst| {
         // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| if nvr > 0 { one(value, F, "value").map(|()| v) } else { Ok(v) }) {
+        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
+            if nvr > 0 {
+                one(value, F, "value").map(|()| v)
+            } else {
+                Ok(v)
+            }
+        }) {
             Ok(v) => inst.set_none(v, F),
             Err(e) => inst.fail(e),
         }

@@ -766,7 +766,11 @@ impl Instance {
     }
 
     /// Run a status query: `Ok(value)` or the status of its failure.
-    fn query<T>(&mut self, fname: &'static str, body: impl FnOnce(&mut Self) -> Result<T, FmuError>) -> Result<T, Status> {
+    fn query<T>(
+        &mut self,
+        fname: &'static str,
+        body: impl FnOnce(&mut Self) -> Result<T, FmuError>,
+    ) -> Result<T, Status> {
         let mut out = None;
         let st = self.call(Func::GetStatus, fname, |s| {
             out = Some(body(s)?);

@@ -305,7 +305,8 @@ fn rk4(
             return Err(crossing(t, &cur, &next));
         }
         let t_next = if i + 1 == n { t0 + dt } else { t0 + h * (i + 1) as f64 };
-        let (kn, fc) = model.derivative_and_contact(&next, inp).map_err(|Singular { lean }| breakdown(t, cur[2], lean))?;
+        let (kn, fc) =
+            model.derivative_and_contact(&next, inp).map_err(|Singular { lean }| breakdown(t, cur[2], lean))?;
         if contact.is_none() {
             contact = check_contact(t_next, fc, model.params().friction_coefficient);
         }
