@@ -6,9 +6,7 @@
 
 use std::time::{Duration, Instant};
 
-use spherebot_plant::{
-    BuildError, ContactViolation, InitialConditions, Inputs, ParamError, Params, Plant, StepError,
-};
+use spherebot_plant::{BuildError, ContactViolation, InitialConditions, Inputs, ParamError, Params, Plant, StepError};
 
 use crate::msg::{Command, Kind, StateMsg, Status, FORMAT_VERSION, N_INITIAL, N_PARAMS, STATE_FLAG_PERIODIC};
 
@@ -241,7 +239,8 @@ impl PlantServer {
         let values = cmd.initial.iter().chain(cmd.params.iter()).chain([&cmd.tau_drive, &cmd.tau_steer]);
         if let Some((i, v)) = values.enumerate().find(|(_, v)| !v.is_finite()) {
             let mut r = self.reply(cmd, Status::NonFinite);
-            r.detail = if i < N_INITIAL + N_PARAMS { i as u32 } else { field::TAU_DRIVE + (i - N_INITIAL - N_PARAMS) as u32 };
+            r.detail =
+                if i < N_INITIAL + N_PARAMS { i as u32 } else { field::TAU_DRIVE + (i - N_INITIAL - N_PARAMS) as u32 };
             r.value = *v;
             return r;
         }
@@ -486,7 +485,10 @@ mod tests {
         let r = s.handle(&Command::step(0, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
         assert_eq!(r.status, Status::Ok as u16, "{r:?}");
         assert_eq!(s.steps, 1);
-        assert_eq!(s.handle(&Command::step(u64::MAX, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::StaleSeq as u16);
+        assert_eq!(
+            s.handle(&Command::step(u64::MAX, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status,
+            Status::StaleSeq as u16
+        );
         assert_eq!(s.handle(&Command::step(1, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::Ok as u16);
         assert_eq!(s.handle(&Command::step(3, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::SeqGap as u16);
     }
@@ -499,7 +501,12 @@ mod tests {
             ("R < 0", |c| c.params[0] = -1.0, field::PARAMS, -1.0),
             ("l >= R", |c| c.params[1] = 0.5, field::PARAMS + 1, 0.5),
             ("friction < 0", |c| c.params[15] = -0.5, field::PARAMS + 15, -0.5),
-            ("lean0 at the singularity", |c| c.initial[3] = std::f64::consts::FRAC_PI_2, field::INITIAL + 3, std::f64::consts::FRAC_PI_2),
+            (
+                "lean0 at the singularity",
+                |c| c.initial[3] = std::f64::consts::FRAC_PI_2,
+                field::INITIAL + 3,
+                std::f64::consts::FRAC_PI_2,
+            ),
             ("integrator code", |c| c.solver_integrator = 7, field::SOLVER_INTEGRATOR, 7.0),
             ("rtol 0", |c| c.solver_rtol = 0.0, field::SOLVER_RTOL, 0.0),
             ("atol < 0", |c| c.solver_atol = -1.0, field::SOLVER_ATOL, -1.0),
@@ -557,7 +564,15 @@ mod tests {
         (c.tau_drive, c.tau_steer) = (u0.tau_drive, u0.tau_steer);
         let r = s.handle(&c);
         let mut first = None;
-        sc.run(|t, o| if t == 0.0 && first.is_none() { first = Some(o.to_array()) }, |_| {}).expect("simulate");
+        sc.run(
+            |t, o| {
+                if t == 0.0 && first.is_none() {
+                    first = Some(o.to_array())
+                }
+            },
+            |_| {},
+        )
+        .expect("simulate");
         assert_eq!(r.outputs, first.expect("t = 0 row"), "Reset reply = simulate's t = 0 row");
         // Zero torques in the Reset (what older controllers send) keep the old meaning.
         let mut plain = PlantServer::with_session(1);

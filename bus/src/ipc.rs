@@ -103,20 +103,9 @@ where
     let publisher = tx_ps.publisher_builder().create().map_err(err("create publisher"))?;
     let subscriber = rx_ps.subscriber_builder().create().map_err(err("create subscriber"))?;
     let notifier = tx_ev.notifier_builder().create().map_err(err("create notifier"))?;
-    let listener = if with_listener {
-        Some(rx_ev.listener_builder().create().map_err(err("create listener"))?)
-    } else {
-        None
-    };
-    Ok(Ports {
-        publisher,
-        notifier,
-        subscriber,
-        listener,
-        _services: (tx_ps, rx_ps),
-        _events: (tx_ev, rx_ev),
-        node,
-    })
+    let listener =
+        if with_listener { Some(rx_ev.listener_builder().create().map_err(err("create listener"))?) } else { None };
+    Ok(Ports { publisher, notifier, subscriber, listener, _services: (tx_ps, rx_ps), _events: (tx_ev, rx_ev), node })
 }
 
 fn send<T: core::fmt::Debug + ZeroCopySend + 'static>(
@@ -187,8 +176,7 @@ impl PlantSide for IpcPlantSide {
             Some(l) => Some(waitset.attach_notification(l).map_err(err("attach listener"))?),
             None => None,
         };
-        let housekeeper =
-            self.housekeeper.compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst).is_ok();
+        let housekeeper = self.housekeeper.compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst).is_ok();
         let mut t = IpcPlant {
             p: &p,
             waitset: &waitset,

@@ -172,12 +172,7 @@ pub fn serve_robot(
             t.publish(&state)?;
         }
     }
-    ctl.emit(&ServeEvent::Stopped {
-        robot,
-        replies: server.replies,
-        steps: server.steps,
-        overruns: server.overruns,
-    });
+    ctl.emit(&ServeEvent::Stopped { robot, replies: server.replies, steps: server.steps, overruns: server.overruns });
     Ok(())
 }
 

@@ -119,11 +119,8 @@ pub enum PeerEvent {
 pub trait PlantTransport {
     /// The next command, waiting at most `timeout`; peer events seen while
     /// waiting go to `events`. `None` when nothing came.
-    fn recv(
-        &mut self,
-        timeout: Duration,
-        events: &mut dyn FnMut(PeerEvent),
-    ) -> Result<Option<Request>, TransportError>;
+    fn recv(&mut self, timeout: Duration, events: &mut dyn FnMut(PeerEvent))
+        -> Result<Option<Request>, TransportError>;
     /// Answer the request last received.
     fn reply(&mut self, state: &StateMsg) -> Result<(), TransportError>;
     /// Publish a state that answers no command (realtime clock).

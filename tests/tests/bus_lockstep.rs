@@ -9,7 +9,9 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use spherebot_bus::zenoh_bus::{self, ZenohMode, ZenohOptions};
-use spherebot_bus::{Client, ClientError, Clock, Command, ConnectOptions, ServeControl, ServeOptions, Status, Transport};
+use spherebot_bus::{
+    Client, ClientError, Clock, Command, ConnectOptions, ServeControl, ServeOptions, Status, Transport,
+};
 use spherebot_plant::{Inputs, Plant, Scenario, SolverSettings};
 
 static N: AtomicU32 = AtomicU32::new(0);
@@ -312,10 +314,8 @@ fn iceoryx2_controller_gets_no_other_controllers_replies() {
 #[test]
 fn transport_errors_keep_their_source_chain() {
     use std::error::Error;
-    let mut o = ConnectOptions::new(
-        Transport::Iceoryx2 { prefix: Some("a/b/not a file name".into()), spin: false },
-        "chain",
-    );
+    let mut o =
+        ConnectOptions::new(Transport::Iceoryx2 { prefix: Some("a/b/not a file name".into()), spin: false }, "chain");
     o.timeout = Duration::from_secs(1);
     let e = Client::connect(&o).err().expect("an invalid prefix is refused");
     let t = e.source().expect("ClientError has the transport error as source");
