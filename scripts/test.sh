@@ -1,12 +1,26 @@
 #!/usr/bin/env bash
-# The test command: installs what the tests need, builds the release
-# profile (the only one CI builds), packages the FMU, and runs every test:
-# the Rust tests of the whole workspace and the Python interop tests.
+# The test command: installs what the tests need, checks formatting, lints
+# and docs with warnings denied, builds the release profile (the only one CI
+# builds), packages the FMU, and runs every test: the Rust tests of the whole
+# workspace (property tests included) and the Python interop tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+step() { printf '\n== test.sh: %s (%s)\n' "$1" "$(date -u +%H:%M:%S)"; }
+
+step "setup"
 scripts/setup.sh
+step "cargo fmt --check"
+cargo fmt --all -- --check
+step "build (release)"
 cargo build --release --workspace --all-targets
+step "clippy, warnings denied"
+cargo clippy --release --workspace --all-targets -- -D warnings
+step "rustdoc, warnings denied"
+RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --workspace
+step "package the FMU"
 cargo xtask fmu
+step "Rust tests"
 cargo test --release --workspace --no-fail-fast
+step "Python interop tests"
 .venv/bin/python -m pytest -q tests/python
