@@ -34,41 +34,91 @@ fn main() {
     let msgs: Vec<(&str, Vec<u8>)> = vec![
         ("std_msgs/msg/String", StringMsg { data: "hello".into() }.to_cdr()),
         ("std_msgs/msg/String", StringMsg { data: String::new() }.to_cdr()),
-        ("geometry_msgs/msg/Twist", Twist { linear: Vector3 { x: 1.0, y: 2.0, z: 3.0 }, angular: Vector3 { x: -1.0, y: 0.5, z: 1e-300 } }.to_cdr()),
+        (
+            "geometry_msgs/msg/Twist",
+            Twist { linear: Vector3 { x: 1.0, y: 2.0, z: 3.0 }, angular: Vector3 { x: -1.0, y: 0.5, z: 1e-300 } }
+                .to_cdr(),
+        ),
         ("tf2_msgs/msg/TFMessage", TfMessage { transforms: vec![ts.clone(), ts] }.to_cdr()),
-        ("nav_msgs/msg/Odometry", Odometry {
-            header: header("odom"),
-            child_frame_id: "robot1/base_link".into(),
-            pose: PoseWithCovariance { pose: Pose { position: Point { x: 1.0, y: 2.0, z: 0.2 }, orientation: Quaternion::default() }, covariance: cov },
-            twist: TwistWithCovariance { twist: Twist { linear: Vector3 { x: 0.1, y: 0.0, z: 0.0 }, angular: Vector3 { x: 0.0, y: 0.0, z: 0.3 } }, covariance: cov },
-        }.to_cdr()),
-        ("sensor_msgs/msg/JointState", JointState {
-            header: header("robot1/base_link"),
-            name: vec!["drive_joint".into(), "steer_joint".into()],
-            position: vec![0.5, -0.25],
-            velocity: vec![1.0, 2.0],
-            effort: vec![1.0, 0.0],
-        }.to_cdr()),
-        ("sensor_msgs/msg/Imu", Imu {
-            header: header("robot1/imu_link"),
-            orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
-            orientation_covariance: [0.0; 9],
-            angular_velocity: Vector3 { x: 0.1, y: 0.2, z: 0.3 },
-            angular_velocity_covariance: [0.0; 9],
-            linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 9.81 },
-            linear_acceleration_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        }.to_cdr()),
+        (
+            "nav_msgs/msg/Odometry",
+            Odometry {
+                header: header("odom"),
+                child_frame_id: "robot1/base_link".into(),
+                pose: PoseWithCovariance {
+                    pose: Pose { position: Point { x: 1.0, y: 2.0, z: 0.2 }, orientation: Quaternion::default() },
+                    covariance: cov,
+                },
+                twist: TwistWithCovariance {
+                    twist: Twist {
+                        linear: Vector3 { x: 0.1, y: 0.0, z: 0.0 },
+                        angular: Vector3 { x: 0.0, y: 0.0, z: 0.3 },
+                    },
+                    covariance: cov,
+                },
+            }
+            .to_cdr(),
+        ),
+        (
+            "sensor_msgs/msg/JointState",
+            JointState {
+                header: header("robot1/base_link"),
+                name: vec!["drive_joint".into(), "steer_joint".into()],
+                position: vec![0.5, -0.25],
+                velocity: vec![1.0, 2.0],
+                effort: vec![1.0, 0.0],
+            }
+            .to_cdr(),
+        ),
+        (
+            "sensor_msgs/msg/Imu",
+            Imu {
+                header: header("robot1/imu_link"),
+                orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
+                orientation_covariance: [0.0; 9],
+                angular_velocity: Vector3 { x: 0.1, y: 0.2, z: 0.3 },
+                angular_velocity_covariance: [0.0; 9],
+                linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 9.81 },
+                linear_acceleration_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            }
+            .to_cdr(),
+        ),
         ("rosgraph_msgs/msg/Clock", Clock { clock: stamp }.to_cdr()),
-        ("std_msgs/msg/Float64MultiArray", Float64MultiArray {
-            layout: MultiArrayLayout { dim: vec![MultiArrayDimension { label: "x".into(), size: 2, stride: 2 }], data_offset: 0 },
-            data: vec![1.0, 0.0],
-        }.to_cdr()),
+        (
+            "std_msgs/msg/Float64MultiArray",
+            Float64MultiArray {
+                layout: MultiArrayLayout {
+                    dim: vec![MultiArrayDimension { label: "x".into(), size: 2, stride: 2 }],
+                    data_offset: 0,
+                },
+                data: vec![1.0, 0.0],
+            }
+            .to_cdr(),
+        ),
         ("simulation_interfaces/srv/StepSimulation_Request", StepSimulationRequest { steps: 7 }.to_cdr()),
-        ("simulation_interfaces/srv/StepSimulation_Response", StepSimulationResponse { result: SimResult { result: 1, error_message: "ok".into() } }.to_cdr()),
-        ("simulation_interfaces/srv/GetSimulatorFeatures_Response", GetSimulatorFeaturesResponse { features: SimulatorFeatures {
-            features: vec![31, 32, 24], spawn_formats: vec![], custom_info: "spherebot".into() } }.to_cdr()),
-        ("simulation_interfaces/srv/GetSimulationState_Response", GetSimulationStateResponse {
-            state: SimulationState { state: 2 }, result: SimResult { result: 1, error_message: String::new() } }.to_cdr()),
+        (
+            "simulation_interfaces/srv/StepSimulation_Response",
+            StepSimulationResponse { result: SimResult { result: 1, error_message: "ok".into() } }.to_cdr(),
+        ),
+        (
+            "simulation_interfaces/srv/GetSimulatorFeatures_Response",
+            GetSimulatorFeaturesResponse {
+                features: SimulatorFeatures {
+                    features: vec![31, 32, 24],
+                    spawn_formats: vec![],
+                    custom_info: "spherebot".into(),
+                },
+            }
+            .to_cdr(),
+        ),
+        (
+            "simulation_interfaces/srv/GetSimulationState_Response",
+            GetSimulationStateResponse {
+                state: SimulationState { state: 2 },
+                result: SimResult { result: 1, error_message: String::new() },
+            }
+            .to_cdr(),
+        ),
         ("simulation_interfaces/srv/ResetSimulation_Request", ResetSimulationRequest { scope: 255 }.to_cdr()),
     ];
     for (i, (t, b)) in msgs.iter().enumerate() {
@@ -85,7 +135,14 @@ fn main() {
     };
     let ty = TypeInfo::of(&reg, "std_msgs/msg/String").expect("type");
     let tok = node.entity_token(10, EntityKind::Publisher, "/chatter", &ty, &Qos::default_depth(7));
-    println!("{{\"kind\": \"token\", \"token\": \"{tok}\", \"gid\": \"{}\"}}", hex(&spherebot_ros2::rmw_zenoh::gid(&tok)));
-    let a = Attachment { sequence_number: 1, source_timestamp: 1_700_000_000_123_456_789, gid: spherebot_ros2::rmw_zenoh::gid(&tok) };
+    println!(
+        "{{\"kind\": \"token\", \"token\": \"{tok}\", \"gid\": \"{}\"}}",
+        hex(&spherebot_ros2::rmw_zenoh::gid(&tok))
+    );
+    let a = Attachment {
+        sequence_number: 1,
+        source_timestamp: 1_700_000_000_123_456_789,
+        gid: spherebot_ros2::rmw_zenoh::gid(&tok),
+    };
     println!("{{\"kind\": \"attachment\", \"bytes\": \"{}\"}}", hex(&a.to_bytes()));
 }

@@ -9,8 +9,8 @@
 
 use crate::error::MappingError;
 use crate::msgs::{
-    Clock, Header, Imu, JointState, Odometry, Point, Pose, PoseWithCovariance, Quaternion, TfMessage, Time,
-    Transform, TransformStamped, Twist, TwistWithCovariance, Vector3,
+    Clock, Header, Imu, JointState, Odometry, Point, Pose, PoseWithCovariance, Quaternion, TfMessage, Time, Transform,
+    TransformStamped, Twist, TwistWithCovariance, Vector3,
 };
 
 /// Name of the drive joint (shell relative to the gimbal, about the axle y).
@@ -304,7 +304,7 @@ pub fn joint_states(s: &PlantSample, f: &Frames) -> Result<JointState, MappingEr
 
 /// `imu`: the gimbal IMU in `imu_link` (= gimbal axes): the orientation
 /// R_G, the gyroscope, and the accelerometer where the plant gives it
-/// (otherwise zero with covariance[0] = −1, "no estimate", as sensor_msgs/Imu says).
+/// (otherwise zero with `linear_acceleration_covariance[0] = -1`, "no estimate", as sensor_msgs/Imu says).
 pub fn imu(s: &PlantSample, f: &Frames) -> Result<Imu, MappingError> {
     s.check()?;
     let mut acc_cov = [0.0; 9];

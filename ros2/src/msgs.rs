@@ -28,10 +28,15 @@ pub struct Time {
     /// Nanoseconds, 0 ..< 1e9.
     pub nanosec: u32,
 }
-msg!(Time, "builtin_interfaces/msg/Time", |s, w| {
-    w.i32(s.sec);
-    w.u32(s.nanosec);
-}, |r| Time { sec: r.i32("Time.sec")?, nanosec: r.u32("Time.nanosec")? });
+msg!(
+    Time,
+    "builtin_interfaces/msg/Time",
+    |s, w| {
+        w.i32(s.sec);
+        w.u32(s.nanosec);
+    },
+    |r| Time { sec: r.i32("Time.sec")?, nanosec: r.u32("Time.nanosec")? }
+);
 
 /// `std_msgs/msg/Header`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -41,10 +46,15 @@ pub struct Header {
     /// Frame.
     pub frame_id: String,
 }
-msg!(Header, "std_msgs/msg/Header", |s, w| {
-    s.stamp.write(w);
-    w.string(&s.frame_id);
-}, |r| Header { stamp: Time::read(r)?, frame_id: r.string("Header.frame_id")? });
+msg!(
+    Header,
+    "std_msgs/msg/Header",
+    |s, w| {
+        s.stamp.write(w);
+        w.string(&s.frame_id);
+    },
+    |r| Header { stamp: Time::read(r)?, frame_id: r.string("Header.frame_id")? }
+);
 
 /// `std_msgs/msg/String`.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -52,7 +62,14 @@ pub struct StringMsg {
     /// The text.
     pub data: String,
 }
-msg!(StringMsg, "std_msgs/msg/String", |s, w| { w.string(&s.data); }, |r| StringMsg { data: r.string("String.data")? });
+msg!(
+    StringMsg,
+    "std_msgs/msg/String",
+    |s, w| {
+        w.string(&s.data);
+    },
+    |r| StringMsg { data: r.string("String.data")? }
+);
 
 /// `std_msgs/msg/MultiArrayDimension`.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -64,15 +81,20 @@ pub struct MultiArrayDimension {
     /// Stride.
     pub stride: u32,
 }
-msg!(MultiArrayDimension, "std_msgs/msg/MultiArrayDimension", |s, w| {
-    w.string(&s.label);
-    w.u32(s.size);
-    w.u32(s.stride);
-}, |r| MultiArrayDimension {
-    label: r.string("MultiArrayDimension.label")?,
-    size: r.u32("MultiArrayDimension.size")?,
-    stride: r.u32("MultiArrayDimension.stride")?,
-});
+msg!(
+    MultiArrayDimension,
+    "std_msgs/msg/MultiArrayDimension",
+    |s, w| {
+        w.string(&s.label);
+        w.u32(s.size);
+        w.u32(s.stride);
+    },
+    |r| MultiArrayDimension {
+        label: r.string("MultiArrayDimension.label")?,
+        size: r.u32("MultiArrayDimension.size")?,
+        stride: r.u32("MultiArrayDimension.stride")?,
+    }
+);
 
 /// `std_msgs/msg/MultiArrayLayout`.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -82,17 +104,22 @@ pub struct MultiArrayLayout {
     /// Offset.
     pub data_offset: u32,
 }
-msg!(MultiArrayLayout, "std_msgs/msg/MultiArrayLayout", |s, w| {
-    w.len(s.dim.len());
-    for d in &s.dim {
-        d.write(w);
+msg!(
+    MultiArrayLayout,
+    "std_msgs/msg/MultiArrayLayout",
+    |s, w| {
+        w.len(s.dim.len());
+        for d in &s.dim {
+            d.write(w);
+        }
+        w.u32(s.data_offset);
+    },
+    |r| {
+        let n = r.count("MultiArrayLayout.dim", 13)?;
+        let dim = (0..n).map(|_| MultiArrayDimension::read(r)).collect::<Result<_, _>>()?;
+        MultiArrayLayout { dim, data_offset: r.u32("MultiArrayLayout.data_offset")? }
     }
-    w.u32(s.data_offset);
-}, |r| {
-    let n = r.count("MultiArrayLayout.dim", 13)?;
-    let dim = (0..n).map(|_| MultiArrayDimension::read(r)).collect::<Result<_, _>>()?;
-    MultiArrayLayout { dim, data_offset: r.u32("MultiArrayLayout.data_offset")? }
-});
+);
 
 /// `std_msgs/msg/Float64MultiArray`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -102,10 +129,15 @@ pub struct Float64MultiArray {
     /// Data.
     pub data: Vec<f64>,
 }
-msg!(Float64MultiArray, "std_msgs/msg/Float64MultiArray", |s, w| {
-    s.layout.write(w);
-    w.f64_seq(&s.data);
-}, |r| Float64MultiArray { layout: MultiArrayLayout::read(r)?, data: r.f64_seq("Float64MultiArray.data")? });
+msg!(
+    Float64MultiArray,
+    "std_msgs/msg/Float64MultiArray",
+    |s, w| {
+        s.layout.write(w);
+        w.f64_seq(&s.data);
+    },
+    |r| Float64MultiArray { layout: MultiArrayLayout::read(r)?, data: r.f64_seq("Float64MultiArray.data")? }
+);
 
 /// `geometry_msgs/msg/Vector3`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -117,11 +149,16 @@ pub struct Vector3 {
     /// z.
     pub z: f64,
 }
-msg!(Vector3, "geometry_msgs/msg/Vector3", |s, w| {
-    w.f64(s.x);
-    w.f64(s.y);
-    w.f64(s.z);
-}, |r| Vector3 { x: r.f64("Vector3.x")?, y: r.f64("Vector3.y")?, z: r.f64("Vector3.z")? });
+msg!(
+    Vector3,
+    "geometry_msgs/msg/Vector3",
+    |s, w| {
+        w.f64(s.x);
+        w.f64(s.y);
+        w.f64(s.z);
+    },
+    |r| Vector3 { x: r.f64("Vector3.x")?, y: r.f64("Vector3.y")?, z: r.f64("Vector3.z")? }
+);
 
 /// `geometry_msgs/msg/Point`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -133,11 +170,16 @@ pub struct Point {
     /// z.
     pub z: f64,
 }
-msg!(Point, "geometry_msgs/msg/Point", |s, w| {
-    w.f64(s.x);
-    w.f64(s.y);
-    w.f64(s.z);
-}, |r| Point { x: r.f64("Point.x")?, y: r.f64("Point.y")?, z: r.f64("Point.z")? });
+msg!(
+    Point,
+    "geometry_msgs/msg/Point",
+    |s, w| {
+        w.f64(s.x);
+        w.f64(s.y);
+        w.f64(s.z);
+    },
+    |r| Point { x: r.f64("Point.x")?, y: r.f64("Point.y")?, z: r.f64("Point.z")? }
+);
 
 /// `geometry_msgs/msg/Quaternion` (x, y, z, w order, as in ROS).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -156,17 +198,22 @@ impl Default for Quaternion {
         Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
     }
 }
-msg!(Quaternion, "geometry_msgs/msg/Quaternion", |s, w| {
-    w.f64(s.x);
-    w.f64(s.y);
-    w.f64(s.z);
-    w.f64(s.w);
-}, |r| Quaternion {
-    x: r.f64("Quaternion.x")?,
-    y: r.f64("Quaternion.y")?,
-    z: r.f64("Quaternion.z")?,
-    w: r.f64("Quaternion.w")?,
-});
+msg!(
+    Quaternion,
+    "geometry_msgs/msg/Quaternion",
+    |s, w| {
+        w.f64(s.x);
+        w.f64(s.y);
+        w.f64(s.z);
+        w.f64(s.w);
+    },
+    |r| Quaternion {
+        x: r.f64("Quaternion.x")?,
+        y: r.f64("Quaternion.y")?,
+        z: r.f64("Quaternion.z")?,
+        w: r.f64("Quaternion.w")?,
+    }
+);
 
 /// `geometry_msgs/msg/Pose`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -176,10 +223,15 @@ pub struct Pose {
     /// Orientation.
     pub orientation: Quaternion,
 }
-msg!(Pose, "geometry_msgs/msg/Pose", |s, w| {
-    s.position.write(w);
-    s.orientation.write(w);
-}, |r| Pose { position: Point::read(r)?, orientation: Quaternion::read(r)? });
+msg!(
+    Pose,
+    "geometry_msgs/msg/Pose",
+    |s, w| {
+        s.position.write(w);
+        s.orientation.write(w);
+    },
+    |r| Pose { position: Point::read(r)?, orientation: Quaternion::read(r)? }
+);
 
 /// `geometry_msgs/msg/Twist`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -189,10 +241,15 @@ pub struct Twist {
     /// Angular velocity.
     pub angular: Vector3,
 }
-msg!(Twist, "geometry_msgs/msg/Twist", |s, w| {
-    s.linear.write(w);
-    s.angular.write(w);
-}, |r| Twist { linear: Vector3::read(r)?, angular: Vector3::read(r)? });
+msg!(
+    Twist,
+    "geometry_msgs/msg/Twist",
+    |s, w| {
+        s.linear.write(w);
+        s.angular.write(w);
+    },
+    |r| Twist { linear: Vector3::read(r)?, angular: Vector3::read(r)? }
+);
 
 /// `geometry_msgs/msg/Transform`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -202,10 +259,15 @@ pub struct Transform {
     /// Rotation.
     pub rotation: Quaternion,
 }
-msg!(Transform, "geometry_msgs/msg/Transform", |s, w| {
-    s.translation.write(w);
-    s.rotation.write(w);
-}, |r| Transform { translation: Vector3::read(r)?, rotation: Quaternion::read(r)? });
+msg!(
+    Transform,
+    "geometry_msgs/msg/Transform",
+    |s, w| {
+        s.translation.write(w);
+        s.rotation.write(w);
+    },
+    |r| Transform { translation: Vector3::read(r)?, rotation: Quaternion::read(r)? }
+);
 
 /// `geometry_msgs/msg/TransformStamped`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -217,15 +279,20 @@ pub struct TransformStamped {
     /// Transform.
     pub transform: Transform,
 }
-msg!(TransformStamped, "geometry_msgs/msg/TransformStamped", |s, w| {
-    s.header.write(w);
-    w.string(&s.child_frame_id);
-    s.transform.write(w);
-}, |r| TransformStamped {
-    header: Header::read(r)?,
-    child_frame_id: r.string("TransformStamped.child_frame_id")?,
-    transform: Transform::read(r)?,
-});
+msg!(
+    TransformStamped,
+    "geometry_msgs/msg/TransformStamped",
+    |s, w| {
+        s.header.write(w);
+        w.string(&s.child_frame_id);
+        s.transform.write(w);
+    },
+    |r| TransformStamped {
+        header: Header::read(r)?,
+        child_frame_id: r.string("TransformStamped.child_frame_id")?,
+        transform: Transform::read(r)?,
+    }
+);
 
 /// `geometry_msgs/msg/PoseWithCovariance`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -240,10 +307,15 @@ impl Default for PoseWithCovariance {
         PoseWithCovariance { pose: Pose::default(), covariance: [0.0; 36] }
     }
 }
-msg!(PoseWithCovariance, "geometry_msgs/msg/PoseWithCovariance", |s, w| {
-    s.pose.write(w);
-    w.f64_array(&s.covariance);
-}, |r| PoseWithCovariance { pose: Pose::read(r)?, covariance: r.f64_array("PoseWithCovariance.covariance")? });
+msg!(
+    PoseWithCovariance,
+    "geometry_msgs/msg/PoseWithCovariance",
+    |s, w| {
+        s.pose.write(w);
+        w.f64_array(&s.covariance);
+    },
+    |r| PoseWithCovariance { pose: Pose::read(r)?, covariance: r.f64_array("PoseWithCovariance.covariance")? }
+);
 
 /// `geometry_msgs/msg/TwistWithCovariance`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -258,10 +330,15 @@ impl Default for TwistWithCovariance {
         TwistWithCovariance { twist: Twist::default(), covariance: [0.0; 36] }
     }
 }
-msg!(TwistWithCovariance, "geometry_msgs/msg/TwistWithCovariance", |s, w| {
-    s.twist.write(w);
-    w.f64_array(&s.covariance);
-}, |r| TwistWithCovariance { twist: Twist::read(r)?, covariance: r.f64_array("TwistWithCovariance.covariance")? });
+msg!(
+    TwistWithCovariance,
+    "geometry_msgs/msg/TwistWithCovariance",
+    |s, w| {
+        s.twist.write(w);
+        w.f64_array(&s.covariance);
+    },
+    |r| TwistWithCovariance { twist: Twist::read(r)?, covariance: r.f64_array("TwistWithCovariance.covariance")? }
+);
 
 /// `tf2_msgs/msg/TFMessage`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -269,15 +346,20 @@ pub struct TfMessage {
     /// Transforms.
     pub transforms: Vec<TransformStamped>,
 }
-msg!(TfMessage, "tf2_msgs/msg/TFMessage", |s, w| {
-    w.len(s.transforms.len());
-    for t in &s.transforms {
-        t.write(w);
+msg!(
+    TfMessage,
+    "tf2_msgs/msg/TFMessage",
+    |s, w| {
+        w.len(s.transforms.len());
+        for t in &s.transforms {
+            t.write(w);
+        }
+    },
+    |r| {
+        let n = r.count("TFMessage.transforms", 74)?;
+        TfMessage { transforms: (0..n).map(|_| TransformStamped::read(r)).collect::<Result<_, _>>()? }
     }
-}, |r| {
-    let n = r.count("TFMessage.transforms", 74)?;
-    TfMessage { transforms: (0..n).map(|_| TransformStamped::read(r)).collect::<Result<_, _>>()? }
-});
+);
 
 /// `nav_msgs/msg/Odometry`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -291,17 +373,22 @@ pub struct Odometry {
     /// Twist in `child_frame_id`.
     pub twist: TwistWithCovariance,
 }
-msg!(Odometry, "nav_msgs/msg/Odometry", |s, w| {
-    s.header.write(w);
-    w.string(&s.child_frame_id);
-    s.pose.write(w);
-    s.twist.write(w);
-}, |r| Odometry {
-    header: Header::read(r)?,
-    child_frame_id: r.string("Odometry.child_frame_id")?,
-    pose: PoseWithCovariance::read(r)?,
-    twist: TwistWithCovariance::read(r)?,
-});
+msg!(
+    Odometry,
+    "nav_msgs/msg/Odometry",
+    |s, w| {
+        s.header.write(w);
+        w.string(&s.child_frame_id);
+        s.pose.write(w);
+        s.twist.write(w);
+    },
+    |r| Odometry {
+        header: Header::read(r)?,
+        child_frame_id: r.string("Odometry.child_frame_id")?,
+        pose: PoseWithCovariance::read(r)?,
+        twist: TwistWithCovariance::read(r)?,
+    }
+);
 
 /// `sensor_msgs/msg/JointState`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -317,19 +404,24 @@ pub struct JointState {
     /// Efforts, N·m.
     pub effort: Vec<f64>,
 }
-msg!(JointState, "sensor_msgs/msg/JointState", |s, w| {
-    s.header.write(w);
-    w.string_seq(&s.name);
-    w.f64_seq(&s.position);
-    w.f64_seq(&s.velocity);
-    w.f64_seq(&s.effort);
-}, |r| JointState {
-    header: Header::read(r)?,
-    name: r.string_seq("JointState.name")?,
-    position: r.f64_seq("JointState.position")?,
-    velocity: r.f64_seq("JointState.velocity")?,
-    effort: r.f64_seq("JointState.effort")?,
-});
+msg!(
+    JointState,
+    "sensor_msgs/msg/JointState",
+    |s, w| {
+        s.header.write(w);
+        w.string_seq(&s.name);
+        w.f64_seq(&s.position);
+        w.f64_seq(&s.velocity);
+        w.f64_seq(&s.effort);
+    },
+    |r| JointState {
+        header: Header::read(r)?,
+        name: r.string_seq("JointState.name")?,
+        position: r.f64_seq("JointState.position")?,
+        velocity: r.f64_seq("JointState.velocity")?,
+        effort: r.f64_seq("JointState.effort")?,
+    }
+);
 
 /// `sensor_msgs/msg/Imu`.
 #[derive(Debug, Clone, PartialEq)]
@@ -362,23 +454,28 @@ impl Default for Imu {
         }
     }
 }
-msg!(Imu, "sensor_msgs/msg/Imu", |s, w| {
-    s.header.write(w);
-    s.orientation.write(w);
-    w.f64_array(&s.orientation_covariance);
-    s.angular_velocity.write(w);
-    w.f64_array(&s.angular_velocity_covariance);
-    s.linear_acceleration.write(w);
-    w.f64_array(&s.linear_acceleration_covariance);
-}, |r| Imu {
-    header: Header::read(r)?,
-    orientation: Quaternion::read(r)?,
-    orientation_covariance: r.f64_array("Imu.orientation_covariance")?,
-    angular_velocity: Vector3::read(r)?,
-    angular_velocity_covariance: r.f64_array("Imu.angular_velocity_covariance")?,
-    linear_acceleration: Vector3::read(r)?,
-    linear_acceleration_covariance: r.f64_array("Imu.linear_acceleration_covariance")?,
-});
+msg!(
+    Imu,
+    "sensor_msgs/msg/Imu",
+    |s, w| {
+        s.header.write(w);
+        s.orientation.write(w);
+        w.f64_array(&s.orientation_covariance);
+        s.angular_velocity.write(w);
+        w.f64_array(&s.angular_velocity_covariance);
+        s.linear_acceleration.write(w);
+        w.f64_array(&s.linear_acceleration_covariance);
+    },
+    |r| Imu {
+        header: Header::read(r)?,
+        orientation: Quaternion::read(r)?,
+        orientation_covariance: r.f64_array("Imu.orientation_covariance")?,
+        angular_velocity: Vector3::read(r)?,
+        angular_velocity_covariance: r.f64_array("Imu.angular_velocity_covariance")?,
+        linear_acceleration: Vector3::read(r)?,
+        linear_acceleration_covariance: r.f64_array("Imu.linear_acceleration_covariance")?,
+    }
+);
 
 /// `rosgraph_msgs/msg/Clock`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -386,7 +483,14 @@ pub struct Clock {
     /// Simulated time.
     pub clock: Time,
 }
-msg!(Clock, "rosgraph_msgs/msg/Clock", |s, w| { s.clock.write(w); }, |r| Clock { clock: Time::read(r)? });
+msg!(
+    Clock,
+    "rosgraph_msgs/msg/Clock",
+    |s, w| {
+        s.clock.write(w);
+    },
+    |r| Clock { clock: Time::read(r)? }
+);
 
 /// `simulation_interfaces/msg/Result`.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -408,10 +512,15 @@ impl SimResult {
     /// `RESULT_OPERATION_FAILED`.
     pub const OPERATION_FAILED: u8 = 4;
 }
-msg!(SimResult, "simulation_interfaces/msg/Result", |s, w| {
-    w.u8(s.result);
-    w.string(&s.error_message);
-}, |r| SimResult { result: r.u8("Result.result")?, error_message: r.string("Result.error_message")? });
+msg!(
+    SimResult,
+    "simulation_interfaces/msg/Result",
+    |s, w| {
+        w.u8(s.result);
+        w.string(&s.error_message);
+    },
+    |r| SimResult { result: r.u8("Result.result")?, error_message: r.string("Result.error_message")? }
+);
 
 /// `simulation_interfaces/msg/SimulationState`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -429,9 +538,14 @@ impl SimulationState {
     /// `STATE_QUITTING`.
     pub const QUITTING: u8 = 3;
 }
-msg!(SimulationState, "simulation_interfaces/msg/SimulationState", |s, w| { w.u8(s.state); }, |r| SimulationState {
-    state: r.u8("SimulationState.state")?
-});
+msg!(
+    SimulationState,
+    "simulation_interfaces/msg/SimulationState",
+    |s, w| {
+        w.u8(s.state);
+    },
+    |r| SimulationState { state: r.u8("SimulationState.state")? }
+);
 
 /// `simulation_interfaces/msg/SimulatorFeatures`.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -461,15 +575,20 @@ impl SimulatorFeatures {
     /// `STEP_SIMULATION_MULTIPLE`.
     pub const STEP_SIMULATION_MULTIPLE: u16 = 32;
 }
-msg!(SimulatorFeatures, "simulation_interfaces/msg/SimulatorFeatures", |s, w| {
-    w.u16_seq(&s.features);
-    w.string_seq(&s.spawn_formats);
-    w.string(&s.custom_info);
-}, |r| SimulatorFeatures {
-    features: r.u16_seq("SimulatorFeatures.features")?,
-    spawn_formats: r.string_seq("SimulatorFeatures.spawn_formats")?,
-    custom_info: r.string("SimulatorFeatures.custom_info")?,
-});
+msg!(
+    SimulatorFeatures,
+    "simulation_interfaces/msg/SimulatorFeatures",
+    |s, w| {
+        w.u16_seq(&s.features);
+        w.string_seq(&s.spawn_formats);
+        w.string(&s.custom_info);
+    },
+    |r| SimulatorFeatures {
+        features: r.u16_seq("SimulatorFeatures.features")?,
+        spawn_formats: r.string_seq("SimulatorFeatures.spawn_formats")?,
+        custom_info: r.string("SimulatorFeatures.custom_info")?,
+    }
+);
 
 /// An empty request (`structure_needs_at_least_one_member`, one `uint8`).
 macro_rules! empty_request {
@@ -477,10 +596,17 @@ macro_rules! empty_request {
         #[doc = $doc]
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
         pub struct $ty;
-        msg!($ty, $name, |_s, w| { w.u8(0); }, |r| {
-            r.u8("structure_needs_at_least_one_member")?;
-            $ty
-        });
+        msg!(
+            $ty,
+            $name,
+            |_s, w| {
+                w.u8(0);
+            },
+            |r| {
+                r.u8("structure_needs_at_least_one_member")?;
+                $ty
+            }
+        );
     };
 }
 empty_request!(
@@ -500,9 +626,14 @@ pub struct GetSimulatorFeaturesResponse {
     /// Features.
     pub features: SimulatorFeatures,
 }
-msg!(GetSimulatorFeaturesResponse, "simulation_interfaces/srv/GetSimulatorFeatures_Response", |s, w| {
-    s.features.write(w);
-}, |r| GetSimulatorFeaturesResponse { features: SimulatorFeatures::read(r)? });
+msg!(
+    GetSimulatorFeaturesResponse,
+    "simulation_interfaces/srv/GetSimulatorFeatures_Response",
+    |s, w| {
+        s.features.write(w);
+    },
+    |r| GetSimulatorFeaturesResponse { features: SimulatorFeatures::read(r)? }
+);
 
 /// `simulation_interfaces/srv/GetSimulationState` response.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -512,10 +643,15 @@ pub struct GetSimulationStateResponse {
     /// Result.
     pub result: SimResult,
 }
-msg!(GetSimulationStateResponse, "simulation_interfaces/srv/GetSimulationState_Response", |s, w| {
-    s.state.write(w);
-    s.result.write(w);
-}, |r| GetSimulationStateResponse { state: SimulationState::read(r)?, result: SimResult::read(r)? });
+msg!(
+    GetSimulationStateResponse,
+    "simulation_interfaces/srv/GetSimulationState_Response",
+    |s, w| {
+        s.state.write(w);
+        s.result.write(w);
+    },
+    |r| GetSimulationStateResponse { state: SimulationState::read(r)?, result: SimResult::read(r)? }
+);
 
 /// `simulation_interfaces/srv/SetSimulationState` request.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -523,9 +659,14 @@ pub struct SetSimulationStateRequest {
     /// Target state.
     pub state: SimulationState,
 }
-msg!(SetSimulationStateRequest, "simulation_interfaces/srv/SetSimulationState_Request", |s, w| {
-    s.state.write(w);
-}, |r| SetSimulationStateRequest { state: SimulationState::read(r)? });
+msg!(
+    SetSimulationStateRequest,
+    "simulation_interfaces/srv/SetSimulationState_Request",
+    |s, w| {
+        s.state.write(w);
+    },
+    |r| SetSimulationStateRequest { state: SimulationState::read(r)? }
+);
 
 /// `simulation_interfaces/srv/SetSimulationState` response.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -533,9 +674,14 @@ pub struct SetSimulationStateResponse {
     /// Result (also `ALREADY_IN_TARGET_STATE` 101, `STATE_TRANSITION_ERROR` 102, `INCORRECT_TRANSITION` 103).
     pub result: SimResult,
 }
-msg!(SetSimulationStateResponse, "simulation_interfaces/srv/SetSimulationState_Response", |s, w| {
-    s.result.write(w);
-}, |r| SetSimulationStateResponse { result: SimResult::read(r)? });
+msg!(
+    SetSimulationStateResponse,
+    "simulation_interfaces/srv/SetSimulationState_Response",
+    |s, w| {
+        s.result.write(w);
+    },
+    |r| SetSimulationStateResponse { result: SimResult::read(r)? }
+);
 
 /// `simulation_interfaces/srv/ResetSimulation` request.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -543,9 +689,14 @@ pub struct ResetSimulationRequest {
     /// Bit field: `SCOPE_TIME` 1, `SCOPE_STATE` 2, `SCOPE_SPAWNED` 4, `SCOPE_ALL` 255, 0 = all.
     pub scope: u8,
 }
-msg!(ResetSimulationRequest, "simulation_interfaces/srv/ResetSimulation_Request", |s, w| { w.u8(s.scope); }, |r| {
-    ResetSimulationRequest { scope: r.u8("ResetSimulation_Request.scope")? }
-});
+msg!(
+    ResetSimulationRequest,
+    "simulation_interfaces/srv/ResetSimulation_Request",
+    |s, w| {
+        w.u8(s.scope);
+    },
+    |r| ResetSimulationRequest { scope: r.u8("ResetSimulation_Request.scope")? }
+);
 
 /// `simulation_interfaces/srv/ResetSimulation` response.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -553,9 +704,14 @@ pub struct ResetSimulationResponse {
     /// Result.
     pub result: SimResult,
 }
-msg!(ResetSimulationResponse, "simulation_interfaces/srv/ResetSimulation_Response", |s, w| {
-    s.result.write(w);
-}, |r| ResetSimulationResponse { result: SimResult::read(r)? });
+msg!(
+    ResetSimulationResponse,
+    "simulation_interfaces/srv/ResetSimulation_Response",
+    |s, w| {
+        s.result.write(w);
+    },
+    |r| ResetSimulationResponse { result: SimResult::read(r)? }
+);
 
 /// `simulation_interfaces/srv/StepSimulation` request.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -568,9 +724,14 @@ impl Default for StepSimulationRequest {
         StepSimulationRequest { steps: 1 }
     }
 }
-msg!(StepSimulationRequest, "simulation_interfaces/srv/StepSimulation_Request", |s, w| { w.u64(s.steps); }, |r| {
-    StepSimulationRequest { steps: r.u64("StepSimulation_Request.steps")? }
-});
+msg!(
+    StepSimulationRequest,
+    "simulation_interfaces/srv/StepSimulation_Request",
+    |s, w| {
+        w.u64(s.steps);
+    },
+    |r| StepSimulationRequest { steps: r.u64("StepSimulation_Request.steps")? }
+);
 
 /// `simulation_interfaces/srv/StepSimulation` response.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -578,6 +739,11 @@ pub struct StepSimulationResponse {
     /// Result.
     pub result: SimResult,
 }
-msg!(StepSimulationResponse, "simulation_interfaces/srv/StepSimulation_Response", |s, w| {
-    s.result.write(w);
-}, |r| StepSimulationResponse { result: SimResult::read(r)? });
+msg!(
+    StepSimulationResponse,
+    "simulation_interfaces/srv/StepSimulation_Response",
+    |s, w| {
+        s.result.write(w);
+    },
+    |r| StepSimulationResponse { result: SimResult::read(r)? }
+);

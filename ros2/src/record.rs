@@ -55,7 +55,8 @@ pub struct Recorder<W: Write + Seek> {
 impl Recorder<BufWriter<File>> {
     /// Create `path` and record robot `name` with the plant parameters `params` (for the URDF).
     pub fn create(path: &Path, name: &str, params: &Params) -> Result<Self, RecordError> {
-        let f = File::create(path).map_err(|source| RecordError::Create { path: path.display().to_string(), source })?;
+        let f =
+            File::create(path).map_err(|source| RecordError::Create { path: path.display().to_string(), source })?;
         Self::new(BufWriter::new(f), name, params)
     }
 }

@@ -88,8 +88,12 @@ pub struct Qos {
 
 impl Qos {
     /// rmw_zenoh's default: RELIABLE, VOLATILE, KEEP_LAST 42.
-    pub const RMW_ZENOH_DEFAULT: Qos =
-        Qos { reliability: Reliability::Reliable, durability: Durability::Volatile, history: History::KeepLast, depth: 42 };
+    pub const RMW_ZENOH_DEFAULT: Qos = Qos {
+        reliability: Reliability::Reliable,
+        durability: Durability::Volatile,
+        history: History::KeepLast,
+        depth: 42,
+    };
 
     /// rclcpp's default for publishers and subscriptions: RELIABLE, VOLATILE, KEEP_LAST 10.
     pub const fn default_depth(depth: u32) -> Qos {
@@ -97,8 +101,12 @@ impl Qos {
     }
 
     /// `TRANSIENT_LOCAL` KEEP_LAST 1 (`robot_description`, `tf_static`).
-    pub const LATCHED: Qos =
-        Qos { reliability: Reliability::Reliable, durability: Durability::TransientLocal, history: History::KeepLast, depth: 1 };
+    pub const LATCHED: Qos = Qos {
+        reliability: Reliability::Reliable,
+        durability: Durability::TransientLocal,
+        history: History::KeepLast,
+        depth: 1,
+    };
 
     /// The QoS text of the liveliness token:
     /// `<rel>:<dur>:<hist>,<depth>:<dl_s>,<dl_ns>:<ls_s>,<ls_ns>:<lv>,<lease_s>,<lease_ns>`,

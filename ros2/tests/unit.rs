@@ -108,7 +108,8 @@ fn type_names_and_key_expressions() {
         "0/chatter/std_msgs::msg::dds_::String_/RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
     );
     let odom = TypeInfo::of(&r, "nav_msgs/msg/Odometry").unwrap();
-    assert!(rmw_zenoh::data_key_expr(3, "/robot1/odom", &odom).starts_with("3/robot1/odom/nav_msgs::msg::dds_::Odometry_/RIHS01_"));
+    assert!(rmw_zenoh::data_key_expr(3, "/robot1/odom", &odom)
+        .starts_with("3/robot1/odom/nav_msgs::msg::dds_::Odometry_/RIHS01_"));
     let srv = TypeInfo::of(&r, "simulation_interfaces/srv/StepSimulation").unwrap();
     assert_eq!(srv.dds_name, "simulation_interfaces::srv::dds_::StepSimulation_");
 }
@@ -313,7 +314,12 @@ fn every_message_struct_matches_its_definition() {
 fn ros2msg_schema_layout() {
     let s = reg().ros2msg_schema("geometry_msgs/msg/Twist").unwrap();
     let sep = "=".repeat(80);
-    assert_eq!(s, format!("Vector3 linear\nVector3 angular\n{sep}\nMSG: geometry_msgs/msg/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n"));
+    assert_eq!(
+        s,
+        format!(
+            "Vector3 linear\nVector3 angular\n{sep}\nMSG: geometry_msgs/msg/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n"
+        )
+    );
 }
 
 #[test]
