@@ -11,6 +11,7 @@ import math
 import os
 import struct
 import subprocess
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -279,6 +280,7 @@ def test_recording_opens_in_rosbags(tmp_path):
     assert len(rows) == 51
     counts = {}
     odoms = []
+    tfs = []
     with AnyReader([mcap]) as reader:
         assert {c.topic for c in reader.connections} == {
             "/robot1/tf", "/robot1/tf_static", "/robot1/odom", "/robot1/joint_states", "/robot1/imu",
@@ -289,7 +291,12 @@ def test_recording_opens_in_rosbags(tmp_path):
             if conn.topic == "/robot1/odom":
                 odoms.append((t, msg))
             if conn.topic == "/robot1/robot_description":
-                assert msg.data.startswith("<?xml") and "robot1/base_link" in msg.data
+                robot = ET.fromstring(msg.data)
+                assert robot.tag == "robot"
+                assert {j.get("name"): j.get("type") for j in robot.iter("joint")} == {
+                    "drive_joint": "continuous", "steer_joint": "continuous", "imu_joint": "fixed"}
+            if conn.topic == "/robot1/tf":
+                tfs.append(msg)
     assert counts["/robot1/odom"] == 51 and counts["/clock"] == 51 and counts["/robot1/tf"] == 51
     assert counts["/robot1/robot_description"] == 1
     for (t, od), row in zip(odoms, rows):
@@ -302,3 +309,8 @@ def test_recording_opens_in_rosbags(tmp_path):
         o = od.pose.pose.orientation
         assert max(abs(o.w - qg[0]), abs(o.x - qg[1]), abs(o.y - qg[2]), abs(o.z - qg[3])) < 1e-15
         assert od.header.frame_id == "odom" and od.child_frame_id == "robot1/base_link"
+    for tf, (_, od) in zip(tfs, odoms):
+        base = tf.transforms[0]
+        assert base.child_frame_id == "robot1/base_link"
+        assert base.transform.translation.x == od.pose.pose.position.x
+        assert base.transform.rotation.w == od.pose.pose.orientation.w
