@@ -314,3 +314,25 @@ def test_recording_opens_in_rosbags(tmp_path):
         assert base.child_frame_id == "robot1/base_link"
         assert base.transform.translation.x == od.pose.pose.position.x
         assert base.transform.rotation.w == od.pose.pose.orientation.w
+
+
+def test_recording_summary_with_the_mcap_reader(tmp_path):
+    """The official MCAP reader (as Foxglove tools use it) sees the ros2
+    profile, cdr channels with ros2msg schemas, and an indexed summary."""
+    from mcap.reader import make_reader
+
+    exe = need("record_run")
+    mcap, csv = tmp_path / "run.mcap", tmp_path / "run.csv"
+    subprocess.run([exe, mcap, csv, "0.1"], check=True, timeout=300)
+    with open(mcap, "rb") as f:
+        reader = make_reader(f)
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert summary is not None and summary.chunk_indexes
+        assert summary.statistics.message_count == 5 * 11 + 2
+        for ch in summary.channels.values():
+            assert ch.message_encoding == "cdr"
+            schema = summary.schemas[ch.schema_id]
+            assert schema.encoding == "ros2msg" and "/msg/" in schema.name
+            assert ch.metadata["topic_type_hash"].startswith("RIHS01_")
+            assert "offered_qos_profiles" in ch.metadata
