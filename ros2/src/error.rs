@@ -137,3 +137,22 @@ pub enum MappingError {
     #[error("time {0} s is outside builtin_interfaces/Time (0 ..= 2^31 s)")]
     BadTime(f64),
 }
+
+/// An effort command (`std_msgs/Float64MultiArray` on `effort_controller/commands`) is refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CommandError {
+    /// The payload is not a Float64MultiArray in CDR.
+    #[error("effort command: {0}")]
+    Cdr(#[from] CdrError),
+    /// Not exactly `[tau_drive, tau_steer]`.
+    #[error("effort command has {0} values, expected 2 ([tau_drive, tau_steer])")]
+    Length(usize),
+    /// A torque is NaN or infinite.
+    #[error("effort command {field} = {value} is not finite")]
+    NotFinite {
+        /// `tau_drive` or `tau_steer`.
+        field: &'static str,
+        /// The value.
+        value: f64,
+    },
+}

@@ -12,7 +12,7 @@ pub mod rmw_zenoh;
 pub mod urdf;
 
 pub use cdr::Message;
-pub use error::{CdrError, IdlError, MappingError, RecordError};
+pub use error::{CdrError, CommandError, IdlError, MappingError, RecordError};
 pub use idl::{Registry, TypeHash};
 pub use mapping::{Frames, PlantSample};
 pub use record::Recorder;

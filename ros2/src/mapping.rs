@@ -330,3 +330,19 @@ pub fn imu(s: &PlantSample, f: &Frames) -> Result<Imu, MappingError> {
 pub fn clock(t: f64) -> Result<Clock, MappingError> {
     Ok(Clock { clock: ros_time(t)? })
 }
+
+/// Read an effort command in ros2_control's forward command controller
+/// convention: a CDR `std_msgs/Float64MultiArray` with `data = [tau_drive,
+/// tau_steer]` (N·m; the layout is ignored, as that controller ignores it).
+pub fn effort_command(payload: &[u8]) -> Result<[f64; 2], crate::error::CommandError> {
+    use crate::cdr::Message;
+    use crate::error::CommandError;
+    let m = crate::msgs::Float64MultiArray::from_cdr(payload)?;
+    let [d, s] = m.data[..] else { return Err(CommandError::Length(m.data.len())) };
+    for (field, value) in [("tau_drive", d), ("tau_steer", s)] {
+        if !value.is_finite() {
+            return Err(CommandError::NotFinite { field, value });
+        }
+    }
+    Ok([d, s])
+}

@@ -338,3 +338,18 @@ fn urdf_has_the_links_and_joints() {
     }
     assert_eq!(u.matches("<link ").count(), 4);
 }
+
+#[test]
+fn effort_commands() {
+    use spherebot_ros2::CommandError;
+    let cmd = |data: Vec<f64>| Float64MultiArray { layout: MultiArrayLayout::default(), data }.to_cdr();
+    assert_eq!(mapping::effort_command(&cmd(vec![1.0, -0.5])), Ok([1.0, -0.5]));
+    assert_eq!(mapping::effort_command(&cmd(vec![1.0])), Err(CommandError::Length(1)));
+    assert_eq!(mapping::effort_command(&cmd(vec![1.0, 2.0, 3.0])), Err(CommandError::Length(3)));
+    assert!(matches!(
+        mapping::effort_command(&cmd(vec![f64::NAN, 0.0])),
+        Err(CommandError::NotFinite { field: "tau_drive", .. })
+    ));
+    // malformed CDR: a typed error, not a panic
+    assert!(matches!(mapping::effort_command(&[0, 1, 0, 0, 9]), Err(CommandError::Cdr(_))));
+}
