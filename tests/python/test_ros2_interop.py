@@ -29,6 +29,8 @@ IFACES = ROOT / "ros2" / "interfaces"
 def need(name):
     p = EX / name
     if not p.exists():
+        if os.environ.get("CI"):
+            pytest.fail(f"{p} missing (scripts/test.sh builds --all-targets first)")
         pytest.skip(f"{p} missing: cargo build --release -p spherebot-ros2 --examples")
     return p
 
