@@ -3,11 +3,15 @@
 # system packages with apt (bindgen's libclang for fmi-sys, fontconfig and
 # freetype for the plots, a font) and the Python tools for the interop tests
 # (pinned in tests/python/requirements.txt) into the local virtual
-# environment .venv. Safe to run again: it only installs what is missing.
+# environment .venv; Node (Debian's nodejs and npm, unless a node is on PATH)
+# and Chromium for the 3-D replay page and its browser test, whose npm
+# packages (viewer/package-lock.json) scripts/build-viewer.sh installs.
+# Safe to run again: it only installs what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(libclang-dev libfontconfig1-dev libfreetype-dev pkg-config fonts-dejavu-core)
+packages=(libclang-dev libfontconfig1-dev libfreetype-dev pkg-config fonts-dejavu-core chromium)
+command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 missing=()
 for p in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -1,4 +1,4 @@
-//! `spherebot`: simulate the plant, run it through its FMU, serve it on a bus, drive it.
+//! `spherebot`: simulate the plant, run it through its FMU, serve it on a bus, drive it, view a run in 3-D.
 
 use std::process::ExitCode;
 
@@ -8,6 +8,7 @@ mod cosim;
 mod output;
 mod serve;
 mod simulate;
+mod view;
 
 /// Pendulum-driven spherical robot: exact plant, FMU and bus.
 #[derive(Parser)]
@@ -27,6 +28,8 @@ enum Command {
     Serve(serve::ServeArgs),
     /// Drive a served plant through a scenario; write the same CSV as `simulate`.
     Drive(serve::DriveArgs),
+    /// Write a run's CSV as one self-contained 3-D replay page (HTML, no server, no network).
+    View(view::ViewArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +39,7 @@ fn main() -> ExitCode {
         Command::Cosim(a) => cosim::run(a),
         Command::Serve(a) => serve::run_serve(a),
         Command::Drive(a) => serve::run_drive(a),
+        Command::View(a) => view::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

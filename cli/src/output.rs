@@ -15,6 +15,12 @@ pub struct RunOutput {
     /// Draw the run as a PNG (path, posture angles, swing rate, contact force).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Write the run as a self-contained 3-D replay page (HTML; see `spherebot view`).
+    #[arg(long)]
+    pub view: Option<PathBuf>,
+    /// Waypoints drawn in the `--view` page (set by a command that has them).
+    #[arg(skip)]
+    pub waypoints: Vec<(f64, f64)>,
     /// No progress bar and no summary.
     #[arg(long, short)]
     pub quiet: bool,
@@ -30,6 +36,9 @@ impl RunOutput {
         if let Some(p) = &self.plot {
             plot(p, title, rows)?;
         }
+        if let Some(p) = &self.view {
+            crate::view::write_run(p, title, rows, &self.waypoints).map_err(|e| e.to_string())?;
+        }
         Ok(())
     }
 
@@ -41,7 +50,7 @@ impl RunOutput {
     /// Say which files were written (unless quiet).
     pub fn report(&self) {
         if !self.quiet {
-            for p in [&self.out, &self.plot].into_iter().flatten() {
+            for p in [&self.out, &self.plot, &self.view].into_iter().flatten() {
                 eprintln!("wrote {}", p.display());
             }
         }
