@@ -192,7 +192,11 @@ pub fn parse_waypoints(text: &str) -> Result<Vec<(f64, f64)>, ViewError> {
     for point in text.split(|c: char| c.is_whitespace() || c == ';').filter(|s| !s.is_empty()) {
         let (a, b) = point.split_once(',').ok_or_else(|| err(format!("`{point}` is not x,y")))?;
         let parse = |s: &str| {
-            s.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| err(format!("`{s}` is not a finite number")))
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| err(format!("`{s}` is not a finite number")))
         };
         out.push((parse(a)?, parse(b)?));
     }
@@ -222,7 +226,9 @@ fn parse_table(text: &str, path: &Path) -> Result<(Table, Meta), ViewError> {
                     "arrival_radius" => {
                         let r = value.trim().parse::<f64>().ok().filter(|r| r.is_finite() && *r > 0.0);
                         meta.arrival_radius =
-                            Some(r.ok_or_else(|| csv_err(lineno, format!("arrival_radius `{}` is not > 0", value.trim())))?);
+                            Some(r.ok_or_else(|| {
+                                csv_err(lineno, format!("arrival_radius `{}` is not > 0", value.trim()))
+                            })?);
                     }
                     _ => {}
                 }
@@ -354,7 +360,8 @@ fn pendulum_axis(q: [f64; 4], drive_angle: f64, tilt: f64) -> [f64; 3] {
     let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
     let (w, u) = (q[0] / norm, [q[1] / norm, q[2] / norm, q[3] / norm]);
     // v' = v + 2w(u×v) + 2u×(u×v)
-    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
     let uv = cross(u, v);
     let uuv = cross(u, uv);
     [v[0] + 2.0 * (w * uv[0] + uuv[0]), v[1] + 2.0 * (w * uv[1] + uuv[1]), v[2] + 2.0 * (w * uv[2] + uuv[2])]
@@ -423,9 +430,14 @@ pub fn render_page(table: &Table, opts: &ViewOptions, source: &Path) -> Result<(
         Some(c) => c,
         None => {
             let hint = " (and no `spin` and `swing` to compute it as spin − swing)";
-            let (spin, swing) = (table.col("spin").ok_or_else(|| missing("drive_angle", hint))?, table.col("swing").ok_or_else(|| missing("drive_angle", hint))?);
+            let (spin, swing) = (
+                table.col("spin").ok_or_else(|| missing("drive_angle", hint))?,
+                table.col("swing").ok_or_else(|| missing("drive_angle", hint))?,
+            );
             fallback = spin.iter().zip(swing).map(|(s, a)| s - a).collect::<Vec<f64>>();
-            notes.push("no drive_angle column: drive_angle = spin − swing (MODEL.md), a CSV from before that column".into());
+            notes.push(
+                "no drive_angle column: drive_angle = spin − swing (MODEL.md), a CSV from before that column".into(),
+            );
             &fallback
         }
     };
@@ -439,7 +451,11 @@ pub fn render_page(table: &Table, opts: &ViewOptions, source: &Path) -> Result<(
             });
         }
         if i > 0 && t[i] < t[i - 1] {
-            return Err(ViewError::Csv { path: source.into(), line: i + 2, msg: format!("t = {} goes back from {}", t[i], t[i - 1]) });
+            return Err(ViewError::Csv {
+                path: source.into(),
+                line: i + 2,
+                msg: format!("t = {} goes back from {}", t[i], t[i - 1]),
+            });
         }
     }
 
@@ -481,8 +497,8 @@ pub fn render_page(table: &Table, opts: &ViewOptions, source: &Path) -> Result<(
         }
     }
     let bundle_path = find_bundle(opts.bundle.as_deref())?;
-    let bundle =
-        std::fs::read_to_string(&bundle_path).map_err(|source| ViewError::Read { path: bundle_path.clone(), source })?;
+    let bundle = std::fs::read_to_string(&bundle_path)
+        .map_err(|source| ViewError::Read { path: bundle_path.clone(), source })?;
     if !bundle.contains("spherebotView") {
         return Err(ViewError::BundleInvalid { path: bundle_path });
     }
@@ -565,9 +581,15 @@ mod tests {
     #[test]
     fn base64_matches_rfc4648_vectors() {
         // RFC 4648, section 10.
-        for (raw, enc) in
-            [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foob", "Zm9vYg=="), ("fooba", "Zm9vYmE="), ("foobar", "Zm9vYmFy")]
-        {
+        for (raw, enc) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
             assert_eq!(base64(raw.as_bytes()), enc);
         }
     }
@@ -592,6 +614,39 @@ mod tests {
         assert!(e.contains("line 3") && e.contains("1 columns"), "{e}");
         let e = parse_table("t,x\n0,NaN\n", p).unwrap_err().to_string();
         assert!(e.contains("column `x`"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_bundle_says_how_to_build_it() {
+        let e = find_bundle(Some(Path::new("/nonexistent/viewer.js"))).unwrap_err().to_string();
+        assert!(e.contains("scripts/build-viewer.sh") && e.contains("/nonexistent/viewer.js"), "{e}");
+    }
+
+    #[test]
+    fn a_csv_without_drive_angle_uses_spin_minus_swing_and_says_so() {
+        let dir = std::env::temp_dir().join(format!("spherebot-view-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bundle = dir.join("viewer.js");
+        std::fs::write(&bundle, "window.spherebotView = 1; var s = '</script>';").unwrap();
+        let csv = "t,x,y,spin,swing,tilt,q_w,q_x,q_y,q_z\n0,0,0,0.5,0.25,0,1,0,0,0\n0.1,0.1,0,1.5,0.5,0,1,0,0,0\n";
+        let (table, _) = parse_table(csv, Path::new("old.csv")).unwrap();
+        let opts = ViewOptions { title: "a <b>".into(), bundle: Some(bundle), ..ViewOptions::default() };
+        let (html, summary) = render_page(&table, &opts, Path::new("old.csv")).unwrap();
+        assert!(summary.notes.iter().any(|n| n.contains("spin − swing")), "{:?}", summary.notes);
+        assert!(summary.notes.iter().any(|n| n.contains("no pendulum columns")), "{:?}", summary.notes);
+        // The embedded drive_angle column is spin − swing: 0.25 and 1.0 as float32, column 8 of 9
+        // (t, x, y, q_w, q_x, q_y, q_z, drive_angle, tilt; column-major).
+        let start = html.find("\"data\":\"").unwrap() + 8;
+        let data = &html[start..start + html[start..].find('"').unwrap()];
+        let expect: Vec<u8> =
+            [0.0f32, 0.1, 0.0, 0.1, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.25, 1.0, 0.0, 0.0]
+                .iter()
+                .flat_map(|v| v.to_le_bytes())
+                .collect();
+        assert_eq!(data, base64(&expect));
+        assert!(html.contains("<title>a &lt;b&gt;</title>") && html.contains("a \\u003cb\\u003e"));
+        assert!(html.contains("'<\\/script>'") && html.matches("</script>").count() == 2);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// The pose convention (R_P = R_S·Ry(−drive_angle)·Rx(tilt), bob at l along −z)
