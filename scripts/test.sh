@@ -2,7 +2,8 @@
 # The test command: installs what the tests need, checks formatting, lints
 # and docs with warnings denied, builds the release profile (the only one CI
 # builds), packages the FMU, and runs every test: the Rust tests of the whole
-# workspace (property tests included) and the Python interop tests.
+# workspace (property tests included), the Python interop tests and the
+# 3-D replay page in headless Chromium.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -10,6 +11,8 @@ step() { printf '\n== test.sh: %s (%s)\n' "$1" "$(date -u +%H:%M:%S)"; }
 
 step "setup"
 scripts/setup.sh
+step "build the 3-D viewer bundle"
+scripts/build-viewer.sh
 step "cargo fmt --check"
 cargo fmt --all -- --check
 step "build (release)"
@@ -24,3 +27,4 @@ step "Rust tests"
 cargo test --release --workspace --no-fail-fast
 step "Python interop tests"
 .venv/bin/python -m pytest -q tests/python
+(cd viewer && node --test test/)
