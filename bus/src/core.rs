@@ -485,10 +485,10 @@ mod tests {
         let r = s.handle(&Command::step(0, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
         assert_eq!(r.status, Status::Ok as u16, "{r:?}");
         assert_eq!(s.steps, 1);
-        assert_eq!(
-            s.handle(&Command::step(u64::MAX, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status,
-            Status::StaleSeq as u16
-        );
+        // u64::MAX after 0 is compared as numbers: a skip ahead, not stepped.
+        let r = s.handle(&Command::step(u64::MAX, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
+        assert_eq!(r.status, Status::SeqGap as u16);
+        assert_eq!(s.steps, 1);
         assert_eq!(s.handle(&Command::step(1, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::Ok as u16);
         assert_eq!(s.handle(&Command::step(3, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::SeqGap as u16);
     }
