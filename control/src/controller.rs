@@ -19,15 +19,22 @@ pub struct ControlConfig {
     pub cruise_speed: f64,
     /// Speed while the waypoint is beside or behind, m/s.
     pub turn_speed: f64,
-    /// Speed loop: proportional gain, N·m per m/s.
+    /// Speed loop: commanded swing per m/s of speed error, rad·s/m.
     pub k_speed: f64,
-    /// Speed loop: integral gain, N·m per m.
-    pub ki_speed: f64,
+    /// Largest commanded |swing|, rad.
+    pub max_swing: f64,
+    /// Swing servo: drive torque per rad of swing error, N·m.
+    pub k_swing: f64,
+    /// Swing servo: drive torque per rad/s of swing rate, N·m·s.
+    pub kd_swing: f64,
     /// Heading loop: commanded turn rate per rad of heading error, 1/s.
     pub k_heading: f64,
+    /// Smallest turn radius the controller plans with, m: a waypoint that
+    /// would need a tighter arc is first left behind on a straight line.
+    pub min_turn_radius: f64,
     /// Largest commanded turn rate, rad/s.
     pub max_turn_rate: f64,
-    /// Lean per unit of (speed·turn rate / g): the rolling-disk relation.
+    /// Turn radius × tan(lean) at steady turning, m (measured: the lean sets the curvature).
     pub k_lean_ff: f64,
     /// Lean per rad/s of turn-rate error.
     pub k_lean_rate: f64,
@@ -55,19 +62,22 @@ impl Default for ControlConfig {
             max_steer: 3.0,
             cruise_speed: 0.8,
             turn_speed: 0.4,
-            k_speed: 6.0,
-            ki_speed: 2.0,
+            k_speed: 1.5,
+            max_swing: 0.4,
+            k_swing: 10.0,
+            kd_swing: 2.0,
             k_heading: 1.5,
             max_turn_rate: 1.0,
-            k_lean_ff: 1.0,
+            min_turn_radius: 1.2,
+            k_lean_ff: 0.5,
             k_lean_rate: 0.2,
-            max_lean: 0.35,
-            k_lean: 1.0,
-            kd_lean: 0.3,
+            max_lean: 0.6,
+            k_lean: 2.0,
+            kd_lean: 0.6,
             lean_sign: -1.0,
             k_tilt: 15.0,
             kd_tilt: 3.0,
-            max_tilt: 0.6,
+            max_tilt: 0.9,
         }
     }
 }
@@ -116,7 +126,6 @@ pub struct Controller {
     waypoints: Vec<[f64; 2]>,
     next: usize,
     arrivals: Vec<f64>,
-    speed_integral: f64,
     last_t: Option<f64>,
 }
 
@@ -129,7 +138,6 @@ impl Controller {
             waypoints,
             next: 0,
             arrivals: Vec::new(),
-            speed_integral: 0.0,
             last_t: None,
         }
     }
@@ -178,19 +186,21 @@ impl Controller {
         let bearing_err = wrap(dy.atan2(dx) - e.heading);
         let ahead = bearing_err.cos().max(0.0);
         let v_ref = c.turn_speed + (c.cruise_speed - c.turn_speed) * ahead * ahead;
-        let r_ref = (c.k_heading * bearing_err).clamp(-c.max_turn_rate, c.max_turn_rate);
+        // The arc through the waypoint tangent to the heading has radius d / (2 sin|e|).
+        let dist = dx.hypot(dy);
+        let reachable = dist >= 2.0 * c.min_turn_radius * bearing_err.sin().abs() || bearing_err.cos() < -0.9;
+        let r_ref = if reachable { (c.k_heading * bearing_err).clamp(-c.max_turn_rate, c.max_turn_rate) } else { 0.0 };
         self.law(&e, v_ref, r_ref, dt)
     }
 
     fn law(&mut self, e: &Estimate, v_ref: f64, r_ref: f64, dt: f64) -> Inputs {
         let c = self.cfg;
         let ev = v_ref - e.speed;
-        let mut tau_d = c.k_speed * ev + c.ki_speed * self.speed_integral;
-        if tau_d.abs() < c.max_drive {
-            self.speed_integral += ev * dt;
-        }
-        tau_d = tau_d.clamp(-c.max_drive, c.max_drive);
-        let lean_ref = (c.lean_sign * (c.k_lean_ff * (e.speed * r_ref / 9.81).atan() + c.k_lean_rate * (r_ref - e.heading_rate)))
+        let _ = dt;
+        // Speed: the pendulum pitched forward (swing < 0) accelerates; servo the swing.
+        let swing_ref = (-c.k_speed * ev).clamp(-c.max_swing, c.max_swing);
+        let tau_d = (c.k_swing * (e.swing - swing_ref) + c.kd_swing * e.swing_rate).clamp(-c.max_drive, c.max_drive);
+        let lean_ref = (c.lean_sign * ((c.k_lean_ff * r_ref / e.speed.abs().max(0.2)).atan() + c.k_lean_rate * (r_ref - e.heading_rate)))
             .clamp(-c.max_lean, c.max_lean);
         // The lean the pendulum's weight holds at rest is −tilt; lead it by the lean error.
         let tilt_ref = (-lean_ref - c.k_lean * (lean_ref - e.lean) + c.kd_lean * e.lean_rate)

@@ -70,6 +70,10 @@ pub struct Estimate {
     pub heading_rate: f64,
     /// Forward speed along the heading, m/s.
     pub speed: f64,
+    /// Gimbal swing about the axle (from the attitude), rad.
+    pub swing: f64,
+    /// Swing rate, rad/s.
+    pub swing_rate: f64,
     /// Pendulum tilt (steer encoder), rad.
     pub tilt: f64,
     /// Tilt rate (steer encoder), rad/s.
@@ -105,6 +109,8 @@ impl Estimator {
             lean_rate: 0.0,
             heading_rate: 0.0,
             speed: 0.0,
+            swing: pose.swing,
+            swing_rate: 0.0,
             tilt: 0.0,
             tilt_rate: 0.0,
         };
@@ -188,7 +194,11 @@ impl Estimator {
         let l_axis = [ch, sh, 0.0];
         let n_axis = cross(l_axis, m);
         let cl = lean.cos();
+        let heading_rate = if cl.abs() > 1e-6 { dot(w_world, n_axis) / cl } else { 0.0 };
+        let x_g = [rot[0][0], rot[1][0], rot[2][0]];
         self.est = Estimate {
+            swing: (-dot(x_g, n_axis)).atan2(dot(x_g, l_axis)),
+            swing_rate: gyro[1] - heading_rate * lean.sin(),
             x: self.p[0],
             y: self.p[1],
             vx: v[0],
@@ -196,7 +206,7 @@ impl Estimator {
             heading,
             lean,
             lean_rate: dot(w_world, l_axis),
-            heading_rate: if cl.abs() > 1e-6 { dot(w_world, n_axis) / cl } else { 0.0 },
+            heading_rate,
             speed: v[0] * ch + v[1] * sh,
             tilt: s.imu.tilt,
             tilt_rate: s.imu.tilt_rate,
