@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod control;
 mod cosim;
 mod output;
 mod serve;
@@ -27,6 +28,8 @@ enum Command {
     Serve(serve::ServeArgs),
     /// Drive a served plant through a scenario; write the same CSV as `simulate`.
     Drive(serve::DriveArgs),
+    /// Steer the robot through waypoints with the reference controller (IMU, encoders, position fixes).
+    Control(control::ControlArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +39,7 @@ fn main() -> ExitCode {
         Command::Cosim(a) => cosim::run(a),
         Command::Serve(a) => serve::run_serve(a),
         Command::Drive(a) => serve::run_drive(a),
+        Command::Control(a) => control::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -140,10 +140,25 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 /// Plot a run as the paper's figures do: the x–y path, the posture angles
 /// over time, and the gimbal swing rate, plus the contact force.
 pub fn plot(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), String> {
-    plot_inner(path, title, rows).map_err(|e| format!("cannot draw {}: {e}", path.display()))
+    plot_with_waypoints(path, title, rows, &[])
 }
 
-fn plot_inner(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), Box<dyn std::error::Error>> {
+/// [`plot`], with `waypoints` (x, y) drawn on the path panel.
+pub fn plot_with_waypoints(
+    path: &Path,
+    title: &str,
+    rows: &[(f64, Outputs)],
+    waypoints: &[[f64; 2]],
+) -> Result<(), String> {
+    plot_inner(path, title, rows, waypoints).map_err(|e| format!("cannot draw {}: {e}", path.display()))
+}
+
+fn plot_inner(
+    path: &Path,
+    title: &str,
+    rows: &[(f64, Outputs)],
+    waypoints: &[[f64; 2]],
+) -> Result<(), Box<dyn std::error::Error>> {
     let root = BitMapBackend::new(path, (1400, 1000)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 28))?;
@@ -152,8 +167,8 @@ fn plot_inner(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), B
 
     // (a) path of the shell centre on the ground.
     {
-        let (x0, x1) = range(rows.iter().map(|r| r.1.x));
-        let (y0, y1) = range(rows.iter().map(|r| r.1.y));
+        let (x0, x1) = range(rows.iter().map(|r| r.1.x).chain(waypoints.iter().map(|w| w[0])));
+        let (y0, y1) = range(rows.iter().map(|r| r.1.y).chain(waypoints.iter().map(|w| w[1])));
         // Equal scales on both axes, so the path's shape is true.
         let span = (x1 - x0).max(y1 - y0);
         let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
@@ -165,6 +180,11 @@ fn plot_inner(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), B
             .build_cartesian_2d(cx - span / 2.0..cx + span / 2.0, cy - span / 2.0..cy + span / 2.0)?;
         ch.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw()?;
         ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.1.x, r.1.y)), BLUE.stroke_width(2)))?;
+        if !waypoints.is_empty() {
+            ch.draw_series(waypoints.iter().map(|w| Cross::new((w[0], w[1]), 8, MAGENTA.stroke_width(3))))?
+                .label("waypoints")
+                .legend(|(x, y)| Cross::new((x, y), 6, MAGENTA.stroke_width(3)));
+        }
         if let Some(first) = rows.first() {
             ch.draw_series(std::iter::once(Circle::new((first.1.x, first.1.y), 5, GREEN.filled())))?
                 .label("start")

@@ -25,7 +25,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for (t, o) in rep.rows.iter().step_by(step) {
             println!(
                 "t {t:6.2} x {:6.2} y {:6.2} hd {:6.2} lean {:6.3} tilt {:6.3} v {:5.2} hr {:6.2} td {:5.2} ts {:5.2}",
-                o.x, o.y, o.heading, o.lean, o.tilt, o.vx.hypot(o.vy), o.heading_rate, o.tau_drive, o.tau_steer
+                o.x,
+                o.y,
+                o.heading,
+                o.lean,
+                o.tilt,
+                o.vx.hypot(o.vy),
+                o.heading_rate,
+                o.tau_drive,
+                o.tau_steer
             );
         }
     }

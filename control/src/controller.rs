@@ -132,14 +132,7 @@ pub struct Controller {
 impl Controller {
     /// A controller for `waypoints`, starting at rest at `pose`.
     pub fn new(cfg: ControlConfig, pose: InitialPose, gains: EstimatorGains, waypoints: Vec<[f64; 2]>) -> Self {
-        Controller {
-            cfg,
-            est: Estimator::new(pose, gains),
-            waypoints,
-            next: 0,
-            arrivals: Vec::new(),
-            last_t: None,
-        }
+        Controller { cfg, est: Estimator::new(pose, gains), waypoints, next: 0, arrivals: Vec::new(), last_t: None }
     }
 
     /// The estimate the last torques were computed from.
@@ -155,6 +148,21 @@ impl Controller {
     /// Times at which each waypoint was reached (by the estimate), s.
     pub fn arrivals(&self) -> &[f64] {
         &self.arrivals
+    }
+
+    /// Replace the waypoints (the sequencer starts again at the first).
+    pub fn set_waypoints(&mut self, waypoints: Vec<[f64; 2]>) {
+        self.waypoints = waypoints;
+        self.next = 0;
+    }
+
+    /// Track a speed `v_ref` (m/s) and a turn rate `r_ref` (rad/s) directly,
+    /// bypassing the sequencer (to measure the controller's limits).
+    pub fn track(&mut self, s: &Sensors, v_ref: f64, r_ref: f64) -> Inputs {
+        self.est.update(s);
+        let e = *self.est.estimate();
+        self.last_t = Some(s.t);
+        self.law(&e, v_ref, r_ref, 0.0)
     }
 
     /// True once every waypoint has been reached.
@@ -200,11 +208,12 @@ impl Controller {
         // Speed: the pendulum pitched forward (swing < 0) accelerates; servo the swing.
         let swing_ref = (-c.k_speed * ev).clamp(-c.max_swing, c.max_swing);
         let tau_d = (c.k_swing * (e.swing - swing_ref) + c.kd_swing * e.swing_rate).clamp(-c.max_drive, c.max_drive);
-        let lean_ref = (c.lean_sign * ((c.k_lean_ff * r_ref / e.speed.abs().max(0.2)).atan() + c.k_lean_rate * (r_ref - e.heading_rate)))
+        let lean_ref = (c.lean_sign
+            * ((c.k_lean_ff * r_ref / e.speed.abs().max(0.2)).atan() + c.k_lean_rate * (r_ref - e.heading_rate)))
             .clamp(-c.max_lean, c.max_lean);
         // The lean the pendulum's weight holds at rest is −tilt; lead it by the lean error.
-        let tilt_ref = (-lean_ref - c.k_lean * (lean_ref - e.lean) + c.kd_lean * e.lean_rate)
-            .clamp(-c.max_tilt, c.max_tilt);
+        let tilt_ref =
+            (-lean_ref - c.k_lean * (lean_ref - e.lean) + c.kd_lean * e.lean_rate).clamp(-c.max_tilt, c.max_tilt);
         let tau_s = (c.k_tilt * (tilt_ref - e.tilt) - c.kd_tilt * e.tilt_rate).clamp(-c.max_steer, c.max_steer);
         Inputs::new(tau_d, tau_s)
     }

@@ -38,14 +38,7 @@ pub struct EstimatorGains {
 
 impl Default for EstimatorGains {
     fn default() -> Self {
-        EstimatorGains {
-            radius: 0.3,
-            g: 9.81,
-            k_accel: 0.5,
-            k_course: 0.1,
-            k_position: 0.5,
-            course_min_speed: 0.2,
-        }
+        EstimatorGains { radius: 0.3, g: 9.81, k_accel: 0.5, k_course: 0.1, k_position: 0.5, course_min_speed: 0.2 }
     }
 }
 
@@ -220,7 +213,10 @@ mod tests {
 
     #[test]
     fn lean_and_heading_from_the_attitude() {
-        let mut e = Estimator::new(InitialPose { heading: 0.7, lean: 0.2, swing: -0.4, ..Default::default() }, EstimatorGains::default());
+        let mut e = Estimator::new(
+            InitialPose { heading: 0.7, lean: 0.2, swing: -0.4, ..Default::default() },
+            EstimatorGains::default(),
+        );
         e.update(&Sensors { t: 0.0, imu: Default::default(), fix: None });
         assert!((e.estimate().heading - 0.7).abs() < 1e-12);
         assert!((e.estimate().lean - 0.2).abs() < 1e-12);

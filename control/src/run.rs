@@ -160,8 +160,18 @@ where
         ("fix_rate", cfg.fix_rate, cfg.fix_rate > 0.0 && cfg.fix_rate.is_finite(), "finite and > 0"),
         ("timeout", cfg.timeout, cfg.timeout > 0.0 && cfg.timeout.is_finite(), "finite and > 0"),
         ("radius", cfg.control.radius, cfg.control.radius > 0.0 && cfg.control.radius.is_finite(), "finite and > 0"),
-        ("max_drive", cfg.control.max_drive, cfg.control.max_drive >= 0.0 && cfg.control.max_drive.is_finite(), "finite and >= 0"),
-        ("max_steer", cfg.control.max_steer, cfg.control.max_steer >= 0.0 && cfg.control.max_steer.is_finite(), "finite and >= 0"),
+        (
+            "max_drive",
+            cfg.control.max_drive,
+            cfg.control.max_drive >= 0.0 && cfg.control.max_drive.is_finite(),
+            "finite and >= 0",
+        ),
+        (
+            "max_steer",
+            cfg.control.max_steer,
+            cfg.control.max_steer >= 0.0 && cfg.control.max_steer.is_finite(),
+            "finite and >= 0",
+        ),
     ];
     for (field, value, ok, bound) in checks {
         if !ok {
