@@ -67,6 +67,9 @@ fn main() {
         let s = sense(&p, &mut fixes);
         let inp = c.update(&s);
         let o = p.outputs();
+        if std::env::var("TRACE").is_ok() && k % 100 == 0 {
+            println!("t {t:.1} heading {:.3} lean {:.3} x {:.2} y {:.2}", o.heading, o.lean, o.x, o.y);
+        }
         if t >= t_step && (o.heading - target).abs() > 0.05 {
             last_out = t;
         }

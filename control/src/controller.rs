@@ -73,7 +73,7 @@ impl Default for ControlConfig {
             k_lean_rate: 0.2,
             max_lean: 0.6,
             k_lean: 2.0,
-            kd_lean: 0.6,
+            kd_lean: 1.0,
             lean_sign: -1.0,
             k_tilt: 15.0,
             kd_tilt: 3.0,
@@ -179,7 +179,7 @@ impl Controller {
         self.last_t = Some(s.t);
         // Sequencer: arrive within the radius (a margin for the estimate's error).
         while let Some(w) = self.waypoints.get(self.next) {
-            if (w[0] - e.x).hypot(w[1] - e.y) < 0.75 * c.radius {
+            if (w[0] - e.x).hypot(w[1] - e.y) < c.radius {
                 self.arrivals.push(s.t);
                 self.next += 1;
             } else {
