@@ -151,9 +151,9 @@ impl Estimator {
         if dt > 0.0 {
             let tau = 0.05;
             let k = dt / (tau + dt);
-            for i in 0..2 {
-                self.a[i] += k * ((v[i] - self.v[i]) / dt - self.a[i]);
-                self.p[i] += 0.5 * (v[i] + self.v[i]) * dt;
+            for (i, (vi, v_prev)) in v.iter().zip(self.v).enumerate() {
+                self.a[i] += k * ((vi - v_prev) / dt - self.a[i]);
+                self.p[i] += 0.5 * (vi + v_prev) * dt;
             }
         }
         self.v = v;
@@ -172,8 +172,8 @@ impl Estimator {
                     self.q = qnormalize(qmul(yaw, self.q));
                 }
             }
-            for i in 0..2 {
-                self.p[i] += gk.k_position * (fp[i] - self.p[i]);
+            for (p, f) in self.p.iter_mut().zip(fp) {
+                *p += gk.k_position * (f - *p);
             }
             self.last_fix = Some((s.t, fp, self.p));
         }

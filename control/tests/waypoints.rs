@@ -61,8 +61,7 @@ fn waypoint_behind_the_start_within_60_s() {
 fn bad_settings_are_refused_with_the_field_named() {
     let plant = Plant::new(Params::default(), InitialConditions::default(), SolverSettings::default()).unwrap();
     let mut sp = InProcess::new(plant);
-    let mut cfg = RunConfig::default();
-    cfg.fix_rate = 0.0;
+    let cfg = RunConfig { fix_rate: 0.0, ..Default::default() };
     let e = run_waypoints(&mut sp, &[[1.0, 0.0]], &cfg, |_, _| {}).unwrap_err();
     assert!(e.to_string().contains("fix_rate"), "{e}");
 }
