@@ -9,7 +9,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let wps = parse_waypoints(args.get(1).map(String::as_str).unwrap_or("3,0 3,3 0,3 0,0"))?;
     let timeout: f64 = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(90.0);
-    let plant = Plant::new(Params::default(), InitialConditions::default(), SolverSettings::default())?;
+    // RK4=1: fixed-step RK4 at 1 ms instead of the default dopri5.
+    let solver = if std::env::var("RK4").is_ok() { SolverSettings::rk4(1e-3) } else { SolverSettings::default() };
+    let plant = Plant::new(Params::default(), InitialConditions::default(), solver)?;
     let mut sp = InProcess::new(plant);
     let cfg = RunConfig { timeout, ..Default::default() };
     let rep = run_waypoints(&mut sp, &wps, &cfg, |_, _| {})?;
