@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod control;
 mod cosim;
 mod error;
 mod output;
@@ -32,6 +33,8 @@ enum Command {
     Drive(serve::DriveArgs),
     /// Write a run's CSV as one self-contained 3-D replay page (HTML, no server, no network).
     View(view::ViewArgs),
+    /// Steer the robot through waypoints with the reference controller (IMU, encoders, position fixes).
+    Control(control::ControlArgs),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +45,7 @@ fn main() -> ExitCode {
         Command::Serve(a) => serve::run_serve(a),
         Command::Drive(a) => serve::run_drive(a),
         Command::View(a) => view::run(a),
+        Command::Control(a) => control::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
