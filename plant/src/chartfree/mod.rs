@@ -25,6 +25,8 @@
 //! state: [`Dopri5Memory`] and [`EulerTracker::to_bytes`] (36 bytes,
 //! versioned).
 
+pub mod ad;
+pub mod dual;
 pub mod euler;
 pub mod model;
 pub mod ode;

@@ -63,6 +63,7 @@
 use nalgebra::Matrix5;
 use serde::{Deserialize, Serialize};
 
+use super::dual::{f, Dual, Mixed, Scalar};
 use crate::params::Params;
 use crate::state::{InitialConditions, Inputs};
 
@@ -157,44 +158,94 @@ pub struct ChartFreeOutputs {
     pub imu_az: f64,
 }
 
+
+/// Number of chart-free outputs, in the order of [`OUTPUT_NAMES`].
+pub const N_OUTPUTS: usize = 28;
+
+/// The chart-free outputs' public names, in the order of the fields of
+/// [`ChartFreeOutputs`] and of [`ChartFreeOutputs::to_array`] (the rows of
+/// the output Jacobians).
+pub const OUTPUT_NAMES: [&str; N_OUTPUTS] = [
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "q_w",
+    "q_x",
+    "q_y",
+    "q_z",
+    "pendulum_x",
+    "pendulum_y",
+    "pendulum_z",
+    "energy",
+    "contact_fx",
+    "contact_fy",
+    "contact_fz",
+    "tilt",
+    "tilt_rate",
+    "drive_angle",
+    "drive_rate",
+    "shell_wx",
+    "shell_wy",
+    "shell_wz",
+    "imu_wx",
+    "imu_wy",
+    "imu_wz",
+    "imu_ax",
+    "imu_ay",
+    "imu_az",
+];
+
+/// Indices into [`OUTPUT_NAMES`] of the outputs whose finiteness the
+/// equations check (the others are states or their algebraic images).
+const CHECKED_OUTPUTS: [usize; 7] = [11, 12, 13, 14, 25, 26, 27];
+
 /// Everything the equations need at one state, in the gimbal basis.
 #[derive(Debug, Clone, Copy)]
-struct Frame {
+struct Frame<T> {
     /// Gimbal axes in world components: `g[k]` is column k of R_G.
-    g: [[f64; 3]; 3],
+    g: [[T; 3]; 3],
     /// e_Z in gimbal axes (row 2 of R_G).
-    z: [f64; 3],
+    z: [T; 3],
     /// sin β, cos β.
-    sb: f64,
-    cb: f64,
+    sb: T,
+    cb: T,
     /// ω̃ = R_Gᵀ ω, ḋ, β̇.
-    a: [f64; 5],
+    a: [T; 5],
 }
 
 /// Velocity products of one state (gimbal basis unless said otherwise).
 #[derive(Debug, Clone, Copy)]
-struct Bias {
+struct Bias<T> {
     /// ρ = R z + r, contact point to the pendulum's centre of mass.
-    rho: [f64; 3],
+    rho: [T; 3],
     /// r = Rx(β)(0, 0, −l).
-    r: [f64; 3],
+    r: [T; 3],
     /// Bias acceleration of the pendulum's centre of mass (no gravity).
-    bv: [f64; 3],
+    bv: [T; 3],
 }
 
 #[inline(always)]
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+fn cross<T: Scalar>(a: [T; 3], b: [T; 3]) -> [T; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 #[inline(always)]
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+fn dot<T: Scalar>(a: [T; 3], b: [T; 3]) -> T {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// R(q/|q|) by rows, from a quaternion (w, x, y, z) of any non-zero length.
 #[inline(always)]
 pub fn rotation(q: [f64; 4]) -> [[f64; 3]; 3] {
+    rotation_t(q)
+}
+
+#[inline(always)]
+fn rotation_t<T: Scalar>(q: [T; 4]) -> [[T; 3]; 3]
+where
+    f64: Mixed<T>,
+{
     let [w, x, y, z] = q;
     let s = 2.0 / (w * w + x * x + y * y + z * z);
     let (xs, ys, zs) = (x * s, y * s, z * s);
@@ -251,6 +302,7 @@ pub fn speeds_dot_from_chart(c: &[f64; 12], acc: &[f64; 5]) -> [f64; 5] {
     [cp * h[0] - sp * h[1], sp * h[0] + cp * h[1], h[2], vdd - add, bdd]
 }
 
+
 /// The model in the singularity-free state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuatModel {
@@ -269,12 +321,15 @@ impl QuatModel {
     }
 
     #[inline(always)]
-    fn frame(&self, y: &QState) -> Frame {
-        let s = rotation([y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]]);
+    fn frame<T: Scalar>(&self, y: &[T; N_QSTATES]) -> Frame<T>
+    where
+        f64: Mixed<T>,
+    {
+        let s = rotation_t([y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]]);
         let (sd, cd) = y[ID].sin_cos();
         let (sb, cb) = y[IB].sin_cos();
         // Columns of R_G = R_S Ry(−d): (cd S0 + sd S2, S1, −sd S0 + cd S2).
-        let mut g = [[0.0; 3]; 3];
+        let mut g = [[T::cst(0.0); 3]; 3];
         for i in 0..3 {
             g[0][i] = cd * s[i][0] + sd * s[i][2];
             g[1][i] = s[i][1];
@@ -286,16 +341,20 @@ impl QuatModel {
     }
 
     /// Mass matrix (upper triangle) and right-hand side in the gimbal basis,
-    /// and the velocity products reused by the outputs.
+    /// and the velocity products reused by the outputs. `inp` = (τ_d, τ_s).
     #[inline(always)]
-    fn system(&self, fr: &Frame, inp: Inputs) -> ([[f64; 5]; 5], [f64; 5], Bias) {
+    fn system<T: Scalar>(&self, fr: &Frame<T>, inp: [T; 2]) -> ([[T; 5]; 5], [T; 5], Bias<T>)
+    where
+        f64: Mixed<T>,
+    {
         let p = &self.p;
+        let zero = T::cst(0.0);
         let (r_s, l) = (p.R, p.l);
         let (sb, cb) = (fr.sb, fr.cb);
         let z = fr.z;
         let [a1, a2, a3, a4, a5] = fr.a;
         let (mp, is) = (p.m_pendulum, p.I_shell);
-        let mcr2 = (p.m_shell + p.m_gimbal) * r_s * r_s;
+        let mcr2 = f::mul(f::mul(f::add(p.m_shell, p.m_gimbal), r_s), r_s);
         let (ig1, ig2, ig3) = (p.I_gimbal_x, p.I_gimbal_y, p.I_gimbal_z);
         let (ip1, ip2, ip3) = (p.I_pendulum_x, p.I_pendulum_y, p.I_pendulum_z);
 
@@ -304,7 +363,7 @@ impl QuatModel {
         let pg = [a1 + a5, g[1], g[2]];
         let op = [pg[0], cb * pg[1] + sb * pg[2], cb * pg[2] - sb * pg[1]];
         // Bias angular accelerations: gimbal, pendulum in gimbal axes, pendulum own axes.
-        let bg = [a4 * g[2], 0.0, -a4 * g[0]];
+        let bg = [a4 * g[2], zero, -a4 * g[0]];
         let bpg = [bg[0], a5 * g[2], bg[2] - a5 * g[1]];
         let bp = [bpg[0], cb * bpg[1] + sb * bpg[2], cb * bpg[2] - sb * bpg[1]];
         // Inertia torques I b + ω × I ω.
@@ -318,7 +377,7 @@ impl QuatModel {
         let tpg = [tp[0], cb * tp[1] - sb * tp[2], sb * tp[1] + cb * tp[2]];
 
         // Pendulum centre of mass.
-        let r = [0.0, l * sb, -l * cb];
+        let r = [zero, l * sb, -l * cb];
         let rho = [r_s * z[0], r_s * z[1] + r[1], r_s * z[2] + r[2]];
         let pxr = cross(pg, r);
         let a_rot = cross(bpg, r);
@@ -330,31 +389,31 @@ impl QuatModel {
         // Pendulum rotational block on (ω̃₂ − ḋ, ω̃₃).
         let (c2, s2, cs) = (cb * cb, sb * sb, cb * sb);
         let k11 = ip2 * c2 + ip3 * s2;
-        let k12 = (ip2 - ip3) * cs;
+        let k12 = f::sub(ip2, ip3) * cs;
         let k22 = ip2 * s2 + ip3 * c2;
         let rho2 = rho[0] * rho[0] + rho[1] * rho[1] + rho[2] * rho[2];
         let (r2, r3) = (r[1], r[2]);
 
-        let mut m = [[0.0f64; 5]; 5];
+        let mut m = [[zero; 5]; 5];
         m[0][0] = is + mcr2 * (1.0 - z[0] * z[0]) + ig1 + ip1 + mp * (rho2 - rho[0] * rho[0]);
         m[0][1] = -mcr2 * z[0] * z[1] - mp * rho[0] * rho[1];
         m[0][2] = -mcr2 * z[0] * z[2] - mp * rho[0] * rho[2];
         m[1][1] = is + mcr2 * (1.0 - z[1] * z[1]) + ig2 + k11 + mp * (rho2 - rho[1] * rho[1]);
         m[1][2] = -mcr2 * z[1] * z[2] + k12 - mp * rho[1] * rho[2];
         m[2][2] = is + mcr2 * (1.0 - z[2] * z[2]) + ig3 + k22 + mp * (rho2 - rho[2] * rho[2]);
-        m[0][3] = 0.0;
+        m[0][3] = zero;
         m[1][3] = -ig2 - k11 - mp * r3 * rho[2];
         m[2][3] = -k12 + mp * r3 * rho[1];
         m[3][3] = ig2 + k11 + mp * r3 * r3;
         m[0][4] = ip1 + mp * (rho[1] * r2 + rho[2] * r3);
         m[1][4] = -mp * rho[0] * r2;
         m[2][4] = -mp * rho[0] * r3;
-        m[3][4] = 0.0;
-        m[4][4] = ip1 + mp * l * l;
+        m[3][4] = zero;
+        m[4][4] = T::cst(f::add(ip1, f::mul(f::mul(mp, l), l)));
 
         let rh = cross(rho, h);
-        let drive = inp.tau_drive - p.damping_drive * a4;
-        let steer = inp.tau_steer - p.damping_steer * a5;
+        let drive = inp[0] - p.damping_drive * a4;
+        let steer = inp[1] - p.damping_steer * a5;
         let f = [
             -tg[0] - tpg[0] - mp * rh[0],
             -tg[1] - tpg[1] - mp * rh[1],
@@ -367,7 +426,10 @@ impl QuatModel {
 
     /// ξ = (R_Gᵀ ω̇, d̈, β̈) in the gimbal basis.
     #[inline(always)]
-    fn solve_frame(&self, fr: &Frame, inp: Inputs) -> Result<([f64; 5], Bias), NonFiniteState> {
+    fn solve_frame<T: Scalar>(&self, fr: &Frame<T>, inp: [T; 2]) -> Result<([T; 5], Bias<T>), NonFiniteState>
+    where
+        f64: Mixed<T>,
+    {
         let (m, f, bias) = self.system(fr, inp);
         let xi = cholesky_solve(&m, &f).ok_or(NonFiniteState)?;
         Ok((xi, bias))
@@ -376,7 +438,7 @@ impl QuatModel {
     /// The derivative of the speeds, (ω̇ world, d̈, β̈).
     pub fn speeds_dot(&self, y: &QState, inp: Inputs) -> Result<[f64; 5], NonFiniteState> {
         let fr = self.frame(y);
-        let (xi, _) = self.solve_frame(&fr, inp)?;
+        let (xi, _) = self.solve_frame(&fr, [inp.tau_drive, inp.tau_steer])?;
         let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
         let out = [wd[0], wd[1], wd[2], xi[3], xi[4]];
         if out.iter().all(|v| v.is_finite()) {
@@ -389,8 +451,30 @@ impl QuatModel {
     /// The state derivative ẏ = f(y, inputs).
     #[inline]
     pub fn derivative(&self, y: &QState, inp: Inputs) -> Result<QState, NonFiniteState> {
+        self.derivative_t(y, [inp.tau_drive, inp.tau_steer])
+    }
+
+    /// The state derivative on dual numbers: `y` and `u` = (τ_d, τ_s) carry
+    /// `N` seeded directions, the result their images under the Jacobian of
+    /// f (see [`super::ad`] for the ready-made products).
+    #[inline]
+    pub fn derivative_dual<const N: usize>(
+        &self,
+        y: &[Dual<N>; N_QSTATES],
+        u: &[Dual<N>; 2],
+    ) -> Result<[Dual<N>; N_QSTATES], NonFiniteState> {
+        self.derivative_t(y, *u)
+    }
+
+    /// The one generic derivative behind [`Self::derivative`] and
+    /// [`Self::derivative_dual`].
+    #[inline(always)]
+    pub(crate) fn derivative_t<T: Scalar>(&self, y: &[T; N_QSTATES], u: [T; 2]) -> Result<[T; N_QSTATES], NonFiniteState>
+    where
+        f64: Mixed<T>,
+    {
         let fr = self.frame(y);
-        let (xi, _) = self.solve_frame(&fr, inp)?;
+        let (xi, _) = self.solve_frame(&fr, u)?;
         let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
         let out = self.assemble(y, wd, xi);
         if out.iter().all(|v| v.is_finite()) {
@@ -401,7 +485,10 @@ impl QuatModel {
     }
 
     #[inline(always)]
-    fn assemble(&self, y: &QState, wd: [f64; 3], xi: [f64; 5]) -> QState {
+    fn assemble<T: Scalar>(&self, y: &[T; N_QSTATES], wd: [T; 3], xi: [T; 5]) -> [T; N_QSTATES]
+    where
+        f64: Mixed<T>,
+    {
         let r = self.p.R;
         let (w0, w1, w2) = (y[IW], y[IW + 1], y[IW + 2]);
         let (qw, qx, qy, qz) = (y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]);
@@ -427,7 +514,7 @@ impl QuatModel {
     /// β̇), so that the kinetic energy is ½ wᵀ M w.
     pub fn mass_matrix(&self, y: &QState) -> Matrix5<f64> {
         let fr = self.frame(y);
-        let (m, _, _) = self.system(&fr, Inputs::default());
+        let (m, _, _) = self.system(&fr, [0.0, 0.0]);
         let mut mg = Matrix5::zeros();
         for i in 0..5 {
             for j in i..5 {
@@ -472,21 +559,28 @@ impl QuatModel {
 
     /// Total energy T + P (MODEL.md), J.
     pub fn energy(&self, y: &QState) -> f64 {
+        self.energy_t(&self.frame(y))
+    }
+
+    #[inline(always)]
+    fn energy_t<T: Scalar>(&self, fr: &Frame<T>) -> T
+    where
+        f64: Mixed<T>,
+    {
         let p = &self.p;
-        let fr = self.frame(y);
         let (sb, cb, z) = (fr.sb, fr.cb, fr.z);
         let [a1, a2, a3, a4, a5] = fr.a;
         let om = [a1, a2, a3];
         let g = [a1, a2 - a4, a3];
         let op = [a1 + a5, cb * g[1] + sb * g[2], cb * g[2] - sb * g[1]];
-        let r = [0.0, p.l * sb, -p.l * cb];
+        let r = [T::cst(0.0), p.l * sb, -p.l * cb];
         let rz = [p.R * z[0], p.R * z[1], p.R * z[2]];
         let rho = [rz[0], rz[1] + r[1], rz[2] + r[2]];
         let vc = cross(om, rz);
         let wr = cross(om, rho);
         let vp = [wr[0] - r[2] * a4, wr[1] - r[2] * a5, wr[2] + r[1] * a5];
         let t = 0.5
-            * ((p.m_shell + p.m_gimbal) * dot(vc, vc)
+            * (f::add(p.m_shell, p.m_gimbal) * dot(vc, vc)
                 + p.I_shell * dot(om, om)
                 + p.I_gimbal_x * g[0] * g[0]
                 + p.I_gimbal_y * g[1] * g[1]
@@ -495,7 +589,7 @@ impl QuatModel {
                 + p.I_pendulum_y * op[1] * op[1]
                 + p.I_pendulum_z * op[2] * op[2]
                 + p.m_pendulum * dot(vp, vp));
-        t + p.m_pendulum * p.g * dot(z, r)
+        t + f::mul(p.m_pendulum, p.g) * dot(z, r)
     }
 
     /// Power into the system by the motors less the damping losses, W (MODEL.md's dE/dt).
@@ -523,6 +617,33 @@ impl QuatModel {
         y: &QState,
         inp: Inputs,
     ) -> Result<(QState, ChartFreeOutputs), NonFiniteState> {
+        let (yd, out) = self.derivative_and_outputs_t(y, [inp.tau_drive, inp.tau_steer])?;
+        Ok((yd, ChartFreeOutputs::from_array(&out)))
+    }
+
+    /// The state derivative and the outputs (order of [`OUTPUT_NAMES`]) on
+    /// dual numbers; see [`Self::derivative_dual`].
+    #[allow(clippy::type_complexity)] // two fixed-size arrays of duals
+    pub fn derivative_and_outputs_dual<const N: usize>(
+        &self,
+        y: &[Dual<N>; N_QSTATES],
+        u: &[Dual<N>; 2],
+    ) -> Result<([Dual<N>; N_QSTATES], [Dual<N>; N_OUTPUTS]), NonFiniteState> {
+        self.derivative_and_outputs_t(y, *u)
+    }
+
+    /// The one generic body behind [`Self::derivative_and_outputs`] and
+    /// [`Self::derivative_and_outputs_dual`].
+    #[inline(always)]
+    #[allow(clippy::type_complexity)] // two fixed-size arrays
+    pub(crate) fn derivative_and_outputs_t<T: Scalar>(
+        &self,
+        y: &[T; N_QSTATES],
+        inp: [T; 2],
+    ) -> Result<([T; N_QSTATES], [T; N_OUTPUTS]), NonFiniteState>
+    where
+        f64: Mixed<T>,
+    {
         let p = &self.p;
         let fr = self.frame(y);
         let (xi, b) = self.solve_frame(&fr, inp)?;
@@ -536,8 +657,8 @@ impl QuatModel {
         let xr = cross(om, b.rho);
         let (r2, r3) = (b.r[1], b.r[2]);
         let ap = [xr[0] - r3 * xi[3] + b.bv[0], xr[1] - r3 * xi[4] + b.bv[1], xr[2] + r2 * xi[4] + b.bv[2]];
-        let mc = p.m_shell + p.m_gimbal;
-        let mg = p.total_mass() * p.g;
+        let mc = f::add(p.m_shell, p.m_gimbal);
+        let mg = f::mul(p.total_mass(), p.g);
         let fg = [
             mc * ac[0] + p.m_pendulum * ap[0] + mg * z[0],
             mc * ac[1] + p.m_pendulum * ap[1] + mg * z[1],
@@ -546,40 +667,39 @@ impl QuatModel {
         let f = to_world(&fr.g, fg);
         let rw = to_world(&fr.g, b.r);
         let qn = (y[IQ] * y[IQ] + y[IQ + 1] * y[IQ + 1] + y[IQ + 2] * y[IQ + 2] + y[IQ + 3] * y[IQ + 3]).sqrt();
-        let out = ChartFreeOutputs {
-            x: y[IX],
-            y: y[IY],
-            vx: yd[IX],
-            vy: yd[IY],
-            q_w: y[IQ] / qn,
-            q_x: y[IQ + 1] / qn,
-            q_y: y[IQ + 2] / qn,
-            q_z: y[IQ + 3] / qn,
-            pendulum_x: y[IX] + rw[0],
-            pendulum_y: y[IY] + rw[1],
-            pendulum_z: p.R + rw[2],
-            energy: self.energy(y),
-            contact_fx: f[0],
-            contact_fy: f[1],
-            contact_fz: f[2],
-            tilt: y[IB],
-            tilt_rate: y[IBD],
-            drive_angle: y[ID],
-            drive_rate: y[IDD],
-            shell_wx: y[IW],
-            shell_wy: y[IW + 1],
-            shell_wz: y[IW + 2],
-            imu_wx: fr.a[0],
-            imu_wy: fr.a[1] - fr.a[3],
-            imu_wz: fr.a[2],
-            imu_ax: ac[0] + p.g * z[0],
-            imu_ay: ac[1] + p.g * z[1],
-            imu_az: ac[2] + p.g * z[2],
-        };
-        let finite = yd.iter().all(|v| v.is_finite())
-            && [out.energy, out.contact_fx, out.contact_fy, out.contact_fz, out.imu_ax, out.imu_ay, out.imu_az]
-                .iter()
-                .all(|v| v.is_finite());
+        // The frame is a pure function of y: the energy from it equals
+        // `energy(y)` bit for bit.
+        let out = [
+            y[IX],
+            y[IY],
+            yd[IX],
+            yd[IY],
+            y[IQ] / qn,
+            y[IQ + 1] / qn,
+            y[IQ + 2] / qn,
+            y[IQ + 3] / qn,
+            y[IX] + rw[0],
+            y[IY] + rw[1],
+            p.R + rw[2],
+            self.energy_t(&fr),
+            f[0],
+            f[1],
+            f[2],
+            y[IB],
+            y[IBD],
+            y[ID],
+            y[IDD],
+            y[IW],
+            y[IW + 1],
+            y[IW + 2],
+            fr.a[0],
+            fr.a[1] - fr.a[3],
+            fr.a[2],
+            ac[0] + p.g * z[0],
+            ac[1] + p.g * z[1],
+            ac[2] + p.g * z[2],
+        ];
+        let finite = yd.iter().all(|v| v.is_finite()) && CHECKED_OUTPUTS.iter().all(|&i| out[i].is_finite());
         if finite {
             Ok((yd, out))
         } else {
@@ -598,11 +718,79 @@ impl ChartFreeOutputs {
     pub fn contact(&self) -> [f64; 3] {
         [self.contact_fx, self.contact_fy, self.contact_fz]
     }
+
+    /// The outputs in the order of [`OUTPUT_NAMES`].
+    pub fn to_array(&self) -> [f64; N_OUTPUTS] {
+        [
+            self.x,
+            self.y,
+            self.vx,
+            self.vy,
+            self.q_w,
+            self.q_x,
+            self.q_y,
+            self.q_z,
+            self.pendulum_x,
+            self.pendulum_y,
+            self.pendulum_z,
+            self.energy,
+            self.contact_fx,
+            self.contact_fy,
+            self.contact_fz,
+            self.tilt,
+            self.tilt_rate,
+            self.drive_angle,
+            self.drive_rate,
+            self.shell_wx,
+            self.shell_wy,
+            self.shell_wz,
+            self.imu_wx,
+            self.imu_wy,
+            self.imu_wz,
+            self.imu_ax,
+            self.imu_ay,
+            self.imu_az,
+        ]
+    }
+
+    /// The outputs from an array in the order of [`OUTPUT_NAMES`].
+    pub fn from_array(a: &[f64; N_OUTPUTS]) -> Self {
+        ChartFreeOutputs {
+            x: a[0],
+            y: a[1],
+            vx: a[2],
+            vy: a[3],
+            q_w: a[4],
+            q_x: a[5],
+            q_y: a[6],
+            q_z: a[7],
+            pendulum_x: a[8],
+            pendulum_y: a[9],
+            pendulum_z: a[10],
+            energy: a[11],
+            contact_fx: a[12],
+            contact_fy: a[13],
+            contact_fz: a[14],
+            tilt: a[15],
+            tilt_rate: a[16],
+            drive_angle: a[17],
+            drive_rate: a[18],
+            shell_wx: a[19],
+            shell_wy: a[20],
+            shell_wz: a[21],
+            imu_wx: a[22],
+            imu_wy: a[23],
+            imu_wz: a[24],
+            imu_ax: a[25],
+            imu_ay: a[26],
+            imu_az: a[27],
+        }
+    }
 }
 
 /// Σ_k v_k·g_k: gimbal-axes components to world components.
 #[inline(always)]
-fn to_world(g: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+fn to_world<T: Scalar>(g: &[[T; 3]; 3], v: [T; 3]) -> [T; 3] {
     [
         v[0] * g[0][0] + v[1] * g[1][0] + v[2] * g[2][0],
         v[0] * g[0][1] + v[1] * g[1][1] + v[2] * g[2][1],
@@ -614,15 +802,19 @@ fn to_world(g: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
 /// an unrolled Cholesky factorization; `None` unless M is positive definite.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // index loops read as the textbook factorization
-fn cholesky_solve(m: &[[f64; 5]; 5], f: &[f64; 5]) -> Option<[f64; 5]> {
-    let mut l = [[0.0f64; 5]; 5];
-    let mut inv = [0.0f64; 5];
+fn cholesky_solve<T: Scalar>(m: &[[T; 5]; 5], f: &[T; 5]) -> Option<[T; 5]>
+where
+    f64: Mixed<T>,
+{
+    let zero = T::cst(0.0);
+    let mut l = [[zero; 5]; 5];
+    let mut inv = [zero; 5];
     for j in 0..5 {
         let mut d = m[j][j];
         for k in 0..j {
-            d -= l[j][k] * l[j][k];
+            d = d - l[j][k] * l[j][k];
         }
-        if d.is_nan() || d <= 0.0 {
+        if d.re().is_nan() || d.re() <= 0.0 {
             return None;
         }
         let ij = 1.0 / d.sqrt();
@@ -630,24 +822,24 @@ fn cholesky_solve(m: &[[f64; 5]; 5], f: &[f64; 5]) -> Option<[f64; 5]> {
         for i in j + 1..5 {
             let mut s = m[j][i];
             for k in 0..j {
-                s -= l[i][k] * l[j][k];
+                s = s - l[i][k] * l[j][k];
             }
             l[i][j] = s * ij;
         }
     }
-    let mut z = [0.0f64; 5];
+    let mut z = [zero; 5];
     for i in 0..5 {
         let mut s = f[i];
         for k in 0..i {
-            s -= l[i][k] * z[k];
+            s = s - l[i][k] * z[k];
         }
         z[i] = s * inv[i];
     }
-    let mut x = [0.0f64; 5];
+    let mut x = [zero; 5];
     for i in (0..5).rev() {
         let mut s = z[i];
         for k in i + 1..5 {
-            s -= l[k][i] * x[k];
+            s = s - l[k][i] * x[k];
         }
         x[i] = s * inv[i];
     }

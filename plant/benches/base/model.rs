@@ -1,0 +1,599 @@
+//! A verbatim copy of `plant/src/chartfree/model.rs` as it was before the
+//! equations were made generic over the scalar type (commit 1e7806d), kept
+//! only so that the bench `chartfree_ad` and the test `chartfree_ad` can
+//! compare the generic f64 path with it in the same run: bit for bit, and
+//! in speed. Not part of the library.
+#![allow(dead_code, missing_docs, clippy::all)]
+use nalgebra::Matrix5;
+use serde::{Deserialize, Serialize};
+
+use spherebot_plant::Params;
+use spherebot_plant::{InitialConditions, Inputs};
+
+/// Number of singularity-free states.
+pub const N_QSTATES: usize = 13;
+
+/// A singularity-free state, in the order of the module's table.
+pub type QState = [f64; N_QSTATES];
+
+/// Index of `x`.
+pub const IX: usize = 0;
+/// Index of `y`.
+pub const IY: usize = 1;
+/// Index of `q_w` (then `q_x`, `q_y`, `q_z`).
+pub const IQ: usize = 2;
+/// Index of `drive_angle`.
+pub const ID: usize = 6;
+/// Index of `tilt`.
+pub const IB: usize = 7;
+/// Index of `shell_wx` (then `shell_wy`, `shell_wz`), world axes.
+pub const IW: usize = 8;
+/// Index of `drive_rate`.
+pub const IDD: usize = 11;
+/// Index of `tilt_rate`.
+pub const IBD: usize = 12;
+
+/// The equations gave a non-finite value (an overflow, or a non-finite or
+/// zero quaternion in the state).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("the equations of motion gave a non-finite value at this state (overflow, or a zero or non-finite quaternion)")]
+pub struct NonFiniteState;
+
+/// The chart-free outputs of MODEL.md at one instant (every public name
+/// that does not depend on the Euler chart).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ChartFreeOutputs {
+    /// `x`, m.
+    pub x: f64,
+    /// `y`, m.
+    pub y: f64,
+    /// `vx`, m/s.
+    pub vx: f64,
+    /// `vy`, m/s.
+    pub vy: f64,
+    /// `q_w` (normalised).
+    pub q_w: f64,
+    /// `q_x`.
+    pub q_x: f64,
+    /// `q_y`.
+    pub q_y: f64,
+    /// `q_z`.
+    pub q_z: f64,
+    /// `pendulum_x`, m.
+    pub pendulum_x: f64,
+    /// `pendulum_y`, m.
+    pub pendulum_y: f64,
+    /// `pendulum_z`, m.
+    pub pendulum_z: f64,
+    /// `energy`, J.
+    pub energy: f64,
+    /// `contact_fx`, N.
+    pub contact_fx: f64,
+    /// `contact_fy`, N.
+    pub contact_fy: f64,
+    /// `contact_fz`, N.
+    pub contact_fz: f64,
+    /// `tilt`, rad.
+    pub tilt: f64,
+    /// `tilt_rate`, rad/s.
+    pub tilt_rate: f64,
+    /// `drive_angle`, rad.
+    pub drive_angle: f64,
+    /// `drive_rate`, rad/s.
+    pub drive_rate: f64,
+    /// `shell_wx`, rad/s (world axes).
+    pub shell_wx: f64,
+    /// `shell_wy`, rad/s.
+    pub shell_wy: f64,
+    /// `shell_wz`, rad/s.
+    pub shell_wz: f64,
+    /// `imu_wx`: gimbal angular velocity, gimbal axes, rad/s.
+    pub imu_wx: f64,
+    /// `imu_wy`, rad/s.
+    pub imu_wy: f64,
+    /// `imu_wz`, rad/s.
+    pub imu_wz: f64,
+    /// `imu_ax`: specific force R_Gᵀ(a_C + g e_Z), gimbal axes, m/s².
+    pub imu_ax: f64,
+    /// `imu_ay`, m/s².
+    pub imu_ay: f64,
+    /// `imu_az`, m/s².
+    pub imu_az: f64,
+}
+
+/// Everything the equations need at one state, in the gimbal basis.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    /// Gimbal axes in world components: `g[k]` is column k of R_G.
+    g: [[f64; 3]; 3],
+    /// e_Z in gimbal axes (row 2 of R_G).
+    z: [f64; 3],
+    /// sin β, cos β.
+    sb: f64,
+    cb: f64,
+    /// ω̃ = R_Gᵀ ω, ḋ, β̇.
+    a: [f64; 5],
+}
+
+/// Velocity products of one state (gimbal basis unless said otherwise).
+#[derive(Debug, Clone, Copy)]
+struct Bias {
+    /// ρ = R z + r, contact point to the pendulum's centre of mass.
+    rho: [f64; 3],
+    /// r = Rx(β)(0, 0, −l).
+    r: [f64; 3],
+    /// Bias acceleration of the pendulum's centre of mass (no gravity).
+    bv: [f64; 3],
+}
+
+#[inline(always)]
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+#[inline(always)]
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// R(q/|q|) by rows, from a quaternion (w, x, y, z) of any non-zero length.
+#[inline(always)]
+pub fn rotation(q: [f64; 4]) -> [[f64; 3]; 3] {
+    let [w, x, y, z] = q;
+    let s = 2.0 / (w * w + x * x + y * y + z * z);
+    let (xs, ys, zs) = (x * s, y * s, z * s);
+    let (wx, wy, wz) = (w * xs, w * ys, w * zs);
+    let (xx, xy, xz) = (x * xs, x * ys, x * zs);
+    let (yy, yz, zz) = (y * ys, y * zs, z * zs);
+    [[1.0 - (yy + zz), xy - wz, xz + wy], [xy + wz, 1.0 - (xx + zz), yz - wx], [xz - wy, yz + wx, 1.0 - (xx + yy)]]
+}
+
+/// Hamilton quaternion (w, x, y, z) of Rz(heading)·Rx(lean)·Ry(spin), the
+/// product of the half-angle quaternions in that order (MODEL.md's `q_*`).
+pub fn quaternion_of_angles(heading: f64, lean: f64, spin: f64) -> [f64; 4] {
+    let (sz, cz) = (0.5 * heading).sin_cos();
+    let (sx, cx) = (0.5 * lean).sin_cos();
+    let (sy, cy) = (0.5 * spin).sin_cos();
+    let (a0, a1, a2, a3) = (cz * cx, cz * sx, sz * sx, sz * cx);
+    [a0 * cy - a2 * sy, a1 * cy - a3 * sy, a0 * sy + a2 * cy, a3 * cy + a1 * sy]
+}
+
+/// The singularity-free state of an Euler-chart state (order of
+/// `State::to_array`: X, Y, u, v, φ, α, β, u̇, v̇, φ̇, α̇, β̇). Defined
+/// for every chart state, cos u = 0 included.
+pub fn from_chart(c: &[f64; 12]) -> QState {
+    let (su, cu) = c[2].sin_cos();
+    let (sp, cp) = c[4].sin_cos();
+    let (ud, vd, pd, ad, bd) = (c[7], c[8], c[9], c[10], c[11]);
+    // ω in B axes (MODEL.md, paper eq. 2), then into the world by Rz(φ)Rx(u).
+    let (wl, wm, wn) = (ud, pd * su + vd, pd * cu);
+    let h = [wl, cu * wm - su * wn, su * wm + cu * wn];
+    let w = [cp * h[0] - sp * h[1], sp * h[0] + cp * h[1], h[2]];
+    let q = quaternion_of_angles(c[4], c[2], c[3]);
+    [c[0], c[1], q[0], q[1], q[2], q[3], c[3] - c[5], c[6], w[0], w[1], w[2], vd - ad, bd]
+}
+
+/// The singularity-free state of MODEL.md's initial conditions (any lean0).
+pub fn from_initial(ic: &InitialConditions) -> QState {
+    from_chart(&ic.state().to_array())
+}
+
+/// The chart accelerations (ü, v̈, φ̈, α̈, β̈) at chart state `c` mapped to the
+/// derivative of the singularity-free speeds (ω̇ world, d̈, β̈): exact, by
+/// ω̇ = R_B (ω̇_B + ω_B-frame × ω_B) with the B frame's own angular velocity.
+pub fn speeds_dot_from_chart(c: &[f64; 12], acc: &[f64; 5]) -> [f64; 5] {
+    let (su, cu) = c[2].sin_cos();
+    let (sp, cp) = c[4].sin_cos();
+    let (ud, vd, pd) = (c[7], c[8], c[9]);
+    let (udd, vdd, pdd, add, bdd) = (acc[0], acc[1], acc[2], acc[3], acc[4]);
+    let ws = [ud, pd * su + vd, pd * cu];
+    let wb = [ud, pd * su, pd * cu];
+    let wsd = [udd, pdd * su + pd * ud * cu + vdd, pdd * cu - pd * ud * su];
+    let x = cross(wb, ws);
+    let d = [wsd[0] + x[0], wsd[1] + x[1], wsd[2] + x[2]];
+    let h = [d[0], cu * d[1] - su * d[2], su * d[1] + cu * d[2]];
+    [cp * h[0] - sp * h[1], sp * h[0] + cp * h[1], h[2], vdd - add, bdd]
+}
+
+/// The model in the singularity-free state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuatModel {
+    p: Params,
+}
+
+impl QuatModel {
+    /// A model with these parameters (validate them first).
+    pub fn new(p: Params) -> Self {
+        QuatModel { p }
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.p
+    }
+
+    #[inline(always)]
+    fn frame(&self, y: &QState) -> Frame {
+        let s = rotation([y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]]);
+        let (sd, cd) = y[ID].sin_cos();
+        let (sb, cb) = y[IB].sin_cos();
+        // Columns of R_G = R_S Ry(−d): (cd S0 + sd S2, S1, −sd S0 + cd S2).
+        let mut g = [[0.0; 3]; 3];
+        for i in 0..3 {
+            g[0][i] = cd * s[i][0] + sd * s[i][2];
+            g[1][i] = s[i][1];
+            g[2][i] = cd * s[i][2] - sd * s[i][0];
+        }
+        let w = [y[IW], y[IW + 1], y[IW + 2]];
+        let z = [g[0][2], g[1][2], g[2][2]];
+        Frame { g, z, sb, cb, a: [dot(g[0], w), dot(g[1], w), dot(g[2], w), y[IDD], y[IBD]] }
+    }
+
+    /// Mass matrix (upper triangle) and right-hand side in the gimbal basis,
+    /// and the velocity products reused by the outputs.
+    #[inline(always)]
+    fn system(&self, fr: &Frame, inp: Inputs) -> ([[f64; 5]; 5], [f64; 5], Bias) {
+        let p = &self.p;
+        let (r_s, l) = (p.R, p.l);
+        let (sb, cb) = (fr.sb, fr.cb);
+        let z = fr.z;
+        let [a1, a2, a3, a4, a5] = fr.a;
+        let (mp, is) = (p.m_pendulum, p.I_shell);
+        let mcr2 = (p.m_shell + p.m_gimbal) * r_s * r_s;
+        let (ig1, ig2, ig3) = (p.I_gimbal_x, p.I_gimbal_y, p.I_gimbal_z);
+        let (ip1, ip2, ip3) = (p.I_pendulum_x, p.I_pendulum_y, p.I_pendulum_z);
+
+        // Angular velocities: gimbal (own axes), pendulum (gimbal axes, then own axes).
+        let g = [a1, a2 - a4, a3];
+        let pg = [a1 + a5, g[1], g[2]];
+        let op = [pg[0], cb * pg[1] + sb * pg[2], cb * pg[2] - sb * pg[1]];
+        // Bias angular accelerations: gimbal, pendulum in gimbal axes, pendulum own axes.
+        let bg = [a4 * g[2], 0.0, -a4 * g[0]];
+        let bpg = [bg[0], a5 * g[2], bg[2] - a5 * g[1]];
+        let bp = [bpg[0], cb * bpg[1] + sb * bpg[2], cb * bpg[2] - sb * bpg[1]];
+        // Inertia torques I b + ω × I ω.
+        let ig_g = [ig1 * g[0], ig2 * g[1], ig3 * g[2]];
+        let xg = cross(g, ig_g);
+        let tg = [ig1 * bg[0] + xg[0], xg[1], ig3 * bg[2] + xg[2]];
+        let ip_w = [ip1 * op[0], ip2 * op[1], ip3 * op[2]];
+        let xp = cross(op, ip_w);
+        let tp = [ip1 * bp[0] + xp[0], ip2 * bp[1] + xp[1], ip3 * bp[2] + xp[2]];
+        // The pendulum's torque in gimbal axes, Rx(β) t_P.
+        let tpg = [tp[0], cb * tp[1] - sb * tp[2], sb * tp[1] + cb * tp[2]];
+
+        // Pendulum centre of mass.
+        let r = [0.0, l * sb, -l * cb];
+        let rho = [r_s * z[0], r_s * z[1] + r[1], r_s * z[2] + r[2]];
+        let pxr = cross(pg, r);
+        let a_rot = cross(bpg, r);
+        let cen = cross(pg, pxr);
+        let bv = [a_rot[0] + cen[0], a_rot[1] + cen[1], a_rot[2] + cen[2]];
+        let gr = p.g;
+        let h = [bv[0] + gr * z[0], bv[1] + gr * z[1], bv[2] + gr * z[2]];
+
+        // Pendulum rotational block on (ω̃₂ − ḋ, ω̃₃).
+        let (c2, s2, cs) = (cb * cb, sb * sb, cb * sb);
+        let k11 = ip2 * c2 + ip3 * s2;
+        let k12 = (ip2 - ip3) * cs;
+        let k22 = ip2 * s2 + ip3 * c2;
+        let rho2 = rho[0] * rho[0] + rho[1] * rho[1] + rho[2] * rho[2];
+        let (r2, r3) = (r[1], r[2]);
+
+        let mut m = [[0.0f64; 5]; 5];
+        m[0][0] = is + mcr2 * (1.0 - z[0] * z[0]) + ig1 + ip1 + mp * (rho2 - rho[0] * rho[0]);
+        m[0][1] = -mcr2 * z[0] * z[1] - mp * rho[0] * rho[1];
+        m[0][2] = -mcr2 * z[0] * z[2] - mp * rho[0] * rho[2];
+        m[1][1] = is + mcr2 * (1.0 - z[1] * z[1]) + ig2 + k11 + mp * (rho2 - rho[1] * rho[1]);
+        m[1][2] = -mcr2 * z[1] * z[2] + k12 - mp * rho[1] * rho[2];
+        m[2][2] = is + mcr2 * (1.0 - z[2] * z[2]) + ig3 + k22 + mp * (rho2 - rho[2] * rho[2]);
+        m[0][3] = 0.0;
+        m[1][3] = -ig2 - k11 - mp * r3 * rho[2];
+        m[2][3] = -k12 + mp * r3 * rho[1];
+        m[3][3] = ig2 + k11 + mp * r3 * r3;
+        m[0][4] = ip1 + mp * (rho[1] * r2 + rho[2] * r3);
+        m[1][4] = -mp * rho[0] * r2;
+        m[2][4] = -mp * rho[0] * r3;
+        m[3][4] = 0.0;
+        m[4][4] = ip1 + mp * l * l;
+
+        let rh = cross(rho, h);
+        let drive = inp.tau_drive - p.damping_drive * a4;
+        let steer = inp.tau_steer - p.damping_steer * a5;
+        let f = [
+            -tg[0] - tpg[0] - mp * rh[0],
+            -tg[1] - tpg[1] - mp * rh[1],
+            -tg[2] - tpg[2] - mp * rh[2],
+            drive + tg[1] + tpg[1] + mp * r3 * h[0],
+            steer - tpg[0] + mp * (r3 * h[1] - r2 * h[2]),
+        ];
+        (m, f, Bias { rho, r, bv })
+    }
+
+    /// ξ = (R_Gᵀ ω̇, d̈, β̈) in the gimbal basis.
+    #[inline(always)]
+    fn solve_frame(&self, fr: &Frame, inp: Inputs) -> Result<([f64; 5], Bias), NonFiniteState> {
+        let (m, f, bias) = self.system(fr, inp);
+        let xi = cholesky_solve(&m, &f).ok_or(NonFiniteState)?;
+        Ok((xi, bias))
+    }
+
+    /// The derivative of the speeds, (ω̇ world, d̈, β̈).
+    pub fn speeds_dot(&self, y: &QState, inp: Inputs) -> Result<[f64; 5], NonFiniteState> {
+        let fr = self.frame(y);
+        let (xi, _) = self.solve_frame(&fr, inp)?;
+        let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
+        let out = [wd[0], wd[1], wd[2], xi[3], xi[4]];
+        if out.iter().all(|v| v.is_finite()) {
+            Ok(out)
+        } else {
+            Err(NonFiniteState)
+        }
+    }
+
+    /// The state derivative ẏ = f(y, inputs).
+    #[inline]
+    pub fn derivative(&self, y: &QState, inp: Inputs) -> Result<QState, NonFiniteState> {
+        let fr = self.frame(y);
+        let (xi, _) = self.solve_frame(&fr, inp)?;
+        let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
+        let out = self.assemble(y, wd, xi);
+        if out.iter().all(|v| v.is_finite()) {
+            Ok(out)
+        } else {
+            Err(NonFiniteState)
+        }
+    }
+
+    #[inline(always)]
+    fn assemble(&self, y: &QState, wd: [f64; 3], xi: [f64; 5]) -> QState {
+        let r = self.p.R;
+        let (w0, w1, w2) = (y[IW], y[IW + 1], y[IW + 2]);
+        let (qw, qx, qy, qz) = (y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]);
+        // q̇ = ½ (0, ω) ⊗ q = ½ (−ω·v, qw ω + ω × v).
+        [
+            r * w1,
+            -r * w0,
+            -0.5 * (w0 * qx + w1 * qy + w2 * qz),
+            0.5 * (qw * w0 + w1 * qz - w2 * qy),
+            0.5 * (qw * w1 + w2 * qx - w0 * qz),
+            0.5 * (qw * w2 + w0 * qy - w1 * qx),
+            y[IDD],
+            y[IBD],
+            wd[0],
+            wd[1],
+            wd[2],
+            xi[3],
+            xi[4],
+        ]
+    }
+
+    /// The reduced mass matrix M(q) of the state's own speeds (ω world, ḋ,
+    /// β̇), so that the kinetic energy is ½ wᵀ M w.
+    pub fn mass_matrix(&self, y: &QState) -> Matrix5<f64> {
+        let fr = self.frame(y);
+        let (m, _, _) = self.system(&fr, Inputs::default());
+        let mut mg = Matrix5::zeros();
+        for i in 0..5 {
+            for j in i..5 {
+                mg[(i, j)] = m[i][j];
+                mg[(j, i)] = m[i][j];
+            }
+        }
+        // w̃ = T w with T = blockdiag(R_Gᵀ, 1, 1): M = Tᵀ M̃ T.
+        let mut t = Matrix5::identity();
+        for i in 0..3 {
+            for j in 0..3 {
+                t[(i, j)] = fr.g[i][j];
+            }
+        }
+        t.transpose() * mg * t
+    }
+
+    /// A lower bound of the smallest eigenvalue of the reduced mass matrix,
+    /// valid in every configuration: the rotational kinetic energy alone,
+    /// with each body inertia replaced by its smallest principal moment,
+    /// splits in the gimbal basis into e_z: (I_s + I_g + I_p) ω₃²;
+    /// e_y: I_s ω₂² + (I_g + I_p)(ω₂ − ḋ)²; e_x: (I_s + I_g) ω₁² + I_p (ω₁ + β̇)².
+    pub fn lambda_min_bound(&self) -> f64 {
+        let p = &self.p;
+        let ig = p.I_gimbal_x.min(p.I_gimbal_y).min(p.I_gimbal_z);
+        let ip = p.I_pendulum_x.min(p.I_pendulum_y).min(p.I_pendulum_z);
+        let is = p.I_shell;
+        // λ_min of a x² + b (x ± y)²: ((a + 2b) − √(a² + 4b²)) / 2.
+        let two = |a: f64, b: f64| 0.5 * ((a + 2.0 * b) - (a * a + 4.0 * b * b).sqrt());
+        (is + ig + ip).min(two(is, ig + ip)).min(two(is + ig, ip))
+    }
+
+    /// An upper bound of the trace (so of the largest eigenvalue) of the
+    /// reduced mass matrix, valid in every configuration (|ρ| ≤ R + l).
+    pub fn trace_bound(&self) -> f64 {
+        let p = &self.p;
+        let mc = p.m_shell + p.m_gimbal;
+        let ig = p.I_gimbal_x + 2.0 * p.I_gimbal_y + p.I_gimbal_z;
+        let ipr = 2.0 * p.I_pendulum_x + p.I_pendulum_y + p.I_pendulum_z + p.I_pendulum_y.max(p.I_pendulum_z);
+        2.0 * mc * p.R * p.R + 3.0 * p.I_shell + ig + ipr + p.m_pendulum * (2.0 * (p.R + p.l).powi(2) + 2.0 * p.l * p.l)
+    }
+
+    /// Total energy T + P (MODEL.md), J.
+    pub fn energy(&self, y: &QState) -> f64 {
+        let p = &self.p;
+        let fr = self.frame(y);
+        let (sb, cb, z) = (fr.sb, fr.cb, fr.z);
+        let [a1, a2, a3, a4, a5] = fr.a;
+        let om = [a1, a2, a3];
+        let g = [a1, a2 - a4, a3];
+        let op = [a1 + a5, cb * g[1] + sb * g[2], cb * g[2] - sb * g[1]];
+        let r = [0.0, p.l * sb, -p.l * cb];
+        let rz = [p.R * z[0], p.R * z[1], p.R * z[2]];
+        let rho = [rz[0], rz[1] + r[1], rz[2] + r[2]];
+        let vc = cross(om, rz);
+        let wr = cross(om, rho);
+        let vp = [wr[0] - r[2] * a4, wr[1] - r[2] * a5, wr[2] + r[1] * a5];
+        let t = 0.5
+            * ((p.m_shell + p.m_gimbal) * dot(vc, vc)
+                + p.I_shell * dot(om, om)
+                + p.I_gimbal_x * g[0] * g[0]
+                + p.I_gimbal_y * g[1] * g[1]
+                + p.I_gimbal_z * g[2] * g[2]
+                + p.I_pendulum_x * op[0] * op[0]
+                + p.I_pendulum_y * op[1] * op[1]
+                + p.I_pendulum_z * op[2] * op[2]
+                + p.m_pendulum * dot(vp, vp));
+        t + p.m_pendulum * p.g * dot(z, r)
+    }
+
+    /// Power into the system by the motors less the damping losses, W (MODEL.md's dE/dt).
+    pub fn power(&self, y: &QState, inp: Inputs) -> f64 {
+        let (rel, bd) = (y[IDD], y[IBD]);
+        inp.tau_drive * rel + inp.tau_steer * bd - self.p.damping_drive * rel * rel - self.p.damping_steer * bd * bd
+    }
+
+    /// Pendulum centre of mass, world frame, m.
+    pub fn pendulum_position(&self, y: &QState) -> [f64; 3] {
+        let fr = self.frame(y);
+        let rw = to_world(&fr.g, [0.0, self.p.l * fr.sb, -self.p.l * fr.cb]);
+        [y[IX] + rw[0], y[IY] + rw[1], self.p.R + rw[2]]
+    }
+
+    /// Ground force on the shell at the contact point, world frame, N.
+    pub fn contact_force(&self, y: &QState, inp: Inputs) -> Result<[f64; 3], NonFiniteState> {
+        Ok(self.derivative_and_outputs(y, inp)?.1.contact())
+    }
+
+    /// The state derivative and every chart-free output together (the
+    /// contact force and the accelerometer depend on the inputs).
+    pub fn derivative_and_outputs(
+        &self,
+        y: &QState,
+        inp: Inputs,
+    ) -> Result<(QState, ChartFreeOutputs), NonFiniteState> {
+        let p = &self.p;
+        let fr = self.frame(y);
+        let (xi, b) = self.solve_frame(&fr, inp)?;
+        let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
+        let yd = self.assemble(y, wd, xi);
+        let z = fr.z;
+        let om = [xi[0], xi[1], xi[2]];
+        // Accelerations in gimbal axes: a_C = R ξ × z; a_p = ξ × ρ + joints + bias.
+        let rz = [p.R * z[0], p.R * z[1], p.R * z[2]];
+        let ac = cross(om, rz);
+        let xr = cross(om, b.rho);
+        let (r2, r3) = (b.r[1], b.r[2]);
+        let ap = [xr[0] - r3 * xi[3] + b.bv[0], xr[1] - r3 * xi[4] + b.bv[1], xr[2] + r2 * xi[4] + b.bv[2]];
+        let mc = p.m_shell + p.m_gimbal;
+        let mg = p.total_mass() * p.g;
+        let fg = [
+            mc * ac[0] + p.m_pendulum * ap[0] + mg * z[0],
+            mc * ac[1] + p.m_pendulum * ap[1] + mg * z[1],
+            mc * ac[2] + p.m_pendulum * ap[2] + mg * z[2],
+        ];
+        let f = to_world(&fr.g, fg);
+        let rw = to_world(&fr.g, b.r);
+        let qn = (y[IQ] * y[IQ] + y[IQ + 1] * y[IQ + 1] + y[IQ + 2] * y[IQ + 2] + y[IQ + 3] * y[IQ + 3]).sqrt();
+        let out = ChartFreeOutputs {
+            x: y[IX],
+            y: y[IY],
+            vx: yd[IX],
+            vy: yd[IY],
+            q_w: y[IQ] / qn,
+            q_x: y[IQ + 1] / qn,
+            q_y: y[IQ + 2] / qn,
+            q_z: y[IQ + 3] / qn,
+            pendulum_x: y[IX] + rw[0],
+            pendulum_y: y[IY] + rw[1],
+            pendulum_z: p.R + rw[2],
+            energy: self.energy(y),
+            contact_fx: f[0],
+            contact_fy: f[1],
+            contact_fz: f[2],
+            tilt: y[IB],
+            tilt_rate: y[IBD],
+            drive_angle: y[ID],
+            drive_rate: y[IDD],
+            shell_wx: y[IW],
+            shell_wy: y[IW + 1],
+            shell_wz: y[IW + 2],
+            imu_wx: fr.a[0],
+            imu_wy: fr.a[1] - fr.a[3],
+            imu_wz: fr.a[2],
+            imu_ax: ac[0] + p.g * z[0],
+            imu_ay: ac[1] + p.g * z[1],
+            imu_az: ac[2] + p.g * z[2],
+        };
+        let finite = yd.iter().all(|v| v.is_finite())
+            && [out.energy, out.contact_fx, out.contact_fy, out.contact_fz, out.imu_ax, out.imu_ay, out.imu_az]
+                .iter()
+                .all(|v| v.is_finite());
+        if finite {
+            Ok((yd, out))
+        } else {
+            Err(NonFiniteState)
+        }
+    }
+
+    /// Every chart-free output at state `y` with inputs `inp` in force.
+    pub fn outputs(&self, y: &QState, inp: Inputs) -> Result<ChartFreeOutputs, NonFiniteState> {
+        Ok(self.derivative_and_outputs(y, inp)?.1)
+    }
+}
+
+impl ChartFreeOutputs {
+    /// (`contact_fx`, `contact_fy`, `contact_fz`).
+    pub fn contact(&self) -> [f64; 3] {
+        [self.contact_fx, self.contact_fy, self.contact_fz]
+    }
+}
+
+/// Σ_k v_k·g_k: gimbal-axes components to world components.
+#[inline(always)]
+fn to_world(g: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    [
+        v[0] * g[0][0] + v[1] * g[1][0] + v[2] * g[2][0],
+        v[0] * g[0][1] + v[1] * g[1][1] + v[2] * g[2][1],
+        v[0] * g[0][2] + v[1] * g[1][2] + v[2] * g[2][2],
+    ]
+}
+
+/// Solve M x = f, M symmetric positive definite (upper triangle used), by
+/// an unrolled Cholesky factorization; `None` unless M is positive definite.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // index loops read as the textbook factorization
+fn cholesky_solve(m: &[[f64; 5]; 5], f: &[f64; 5]) -> Option<[f64; 5]> {
+    let mut l = [[0.0f64; 5]; 5];
+    let mut inv = [0.0f64; 5];
+    for j in 0..5 {
+        let mut d = m[j][j];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
+        let ij = 1.0 / d.sqrt();
+        inv[j] = ij;
+        for i in j + 1..5 {
+            let mut s = m[j][i];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            l[i][j] = s * ij;
+        }
+    }
+    let mut z = [0.0f64; 5];
+    for i in 0..5 {
+        let mut s = f[i];
+        for k in 0..i {
+            s -= l[i][k] * z[k];
+        }
+        z[i] = s * inv[i];
+    }
+    let mut x = [0.0f64; 5];
+    for i in (0..5).rev() {
+        let mut s = z[i];
+        for k in i + 1..5 {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s * inv[i];
+    }
+    Some(x)
+}

@@ -1,0 +1,308 @@
+//! The scalar types the chart-free equations run on: `f64`, and forward-mode
+//! dual numbers [`Dual<N>`] carrying `N` directional derivatives at once.
+//!
+//! The equations in [`super::model`] are written once, generic over
+//! [`Scalar`]. Instantiated with `f64` they compile to exactly the code they
+//! replaced (every operation in the same order, constants as plain `f64`), so
+//! the plant's results are bit-identical. Instantiated with `Dual<N>`, every
+//! value carries its first derivatives along `N` seeded directions, exact to
+//! rounding (no step size, no truncation error).
+//!
+//! **Why an own dual type, not `num-dual`.** The `num-dual` crate (0.15,
+//! nalgebra 0.35 / simba 0.10, the versions this workspace already builds)
+//! implements nalgebra's `RealField`/`ComplexField` for its duals, which
+//! makes nalgebra's own algorithms run on them. The chart-free equations use
+//! none of nalgebra's algorithms (they are unrolled 3-vectors and a 5×5
+//! Cholesky), and need only `+ − × ÷`, `sqrt` and `sin_cos`, where one
+//! operand is very often a model parameter: here a parameter stays an `f64`
+//! and `f64 × Dual<N>` costs `N + 1` multiplications, not `2N + 1`. The type
+//! below is some 200 lines, adds no dependency and no build time (`num-dual`
+//! would add itself, `num-traits` and its `simba`/`approx` feature set to the
+//! plant crate, which every other crate compiles), and keeps the f64 path
+//! free of any wrapper. If the project later wants nalgebra's decompositions
+//! on duals (second derivatives, hyper-duals), `num-dual` is the crate to
+//! take.
+//!
+//! ```
+//! use spherebot_plant::chartfree::dual::{Dual, Scalar};
+//! // d/dx (x·sin x) at x = 2, exactly.
+//! let x = Dual::<1>::variable(2.0, 0);
+//! let (s, _) = x.sin_cos();
+//! let y = x * s;
+//! assert_eq!(y.re, 2.0 * 2f64.sin());
+//! assert!((y.eps[0] - (2f64.sin() + 2.0 * 2f64.cos())).abs() < 1e-15);
+//! ```
+
+use std::fmt::Debug;
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// A real scalar the chart-free equations can run on: `f64` or [`Dual<N>`].
+///
+/// Arithmetic with `f64` on either side is part of the contract (the model's
+/// parameters stay `f64`); the `f64`-on-the-left half is the trait [`Mixed`],
+/// required as `where f64: Mixed<T>` by the generic functions.
+pub trait Scalar:
+    Copy
+    + Debug
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+{
+    /// The constant `c` (zero derivatives).
+    fn cst(c: f64) -> Self;
+    /// The value (real part).
+    fn re(self) -> f64;
+    /// √self.
+    fn sqrt(self) -> Self;
+    /// (sin self, cos self).
+    fn sin_cos(self) -> (Self, Self);
+    /// The value and every derivative are finite.
+    fn is_finite(self) -> bool;
+}
+
+/// `f64 ∘ T` for the four operations (implemented for `T = f64` and
+/// `T = Dual<N>`).
+pub trait Mixed<T>: Add<T, Output = T> + Sub<T, Output = T> + Mul<T, Output = T> + Div<T, Output = T> {}
+
+impl Mixed<f64> for f64 {}
+impl<const N: usize> Mixed<Dual<N>> for f64 {}
+
+impl Scalar for f64 {
+    #[inline(always)]
+    fn cst(c: f64) -> Self {
+        c
+    }
+    #[inline(always)]
+    fn re(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> bool {
+        f64::is_finite(self)
+    }
+}
+
+/// A dual number re + Σ eps[k]·ε_k with ε_j ε_k = 0: a value and its
+/// derivatives along `N` directions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dual<const N: usize> {
+    /// The value.
+    pub re: f64,
+    /// The derivatives along the `N` seeded directions.
+    pub eps: [f64; N],
+}
+
+impl<const N: usize> Dual<N> {
+    /// A value with the given derivatives.
+    #[inline(always)]
+    pub fn new(re: f64, eps: [f64; N]) -> Self {
+        Dual { re, eps }
+    }
+
+    /// The `k`-th independent variable at value `re` (derivative 1 along
+    /// direction `k`, 0 along the others). Panics if `k >= N`.
+    #[inline]
+    pub fn variable(re: f64, k: usize) -> Self {
+        let mut eps = [0.0; N];
+        eps[k] = 1.0;
+        Dual { re, eps }
+    }
+
+    #[inline(always)]
+    fn map_eps(self, f: impl Fn(f64) -> f64) -> [f64; N] {
+        let mut e = self.eps;
+        for v in e.iter_mut() {
+            *v = f(*v);
+        }
+        e
+    }
+}
+
+impl<const N: usize> Scalar for Dual<N> {
+    #[inline(always)]
+    fn cst(c: f64) -> Self {
+        Dual { re: c, eps: [0.0; N] }
+    }
+    #[inline(always)]
+    fn re(self) -> f64 {
+        self.re
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        let s = self.re.sqrt();
+        let d = 0.5 / s;
+        Dual { re: s, eps: self.map_eps(|e| e * d) }
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.re.sin_cos();
+        (Dual { re: s, eps: self.map_eps(|e| e * c) }, Dual { re: c, eps: self.map_eps(|e| -e * s) })
+    }
+    #[inline]
+    fn is_finite(self) -> bool {
+        self.re.is_finite() && self.eps.iter().all(|e| e.is_finite())
+    }
+}
+
+impl<const N: usize> Add for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, b: Self) -> Self {
+        let mut eps = self.eps;
+        for (e, be) in eps.iter_mut().zip(b.eps) {
+            *e += be;
+        }
+        Dual { re: self.re + b.re, eps }
+    }
+}
+
+impl<const N: usize> Sub for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, b: Self) -> Self {
+        let mut eps = self.eps;
+        for (e, be) in eps.iter_mut().zip(b.eps) {
+            *e -= be;
+        }
+        Dual { re: self.re - b.re, eps }
+    }
+}
+
+impl<const N: usize> Mul for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, b: Self) -> Self {
+        let mut eps = [0.0; N];
+        for k in 0..N {
+            eps[k] = self.eps[k] * b.re + self.re * b.eps[k];
+        }
+        Dual { re: self.re * b.re, eps }
+    }
+}
+
+impl<const N: usize> Div for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, b: Self) -> Self {
+        let inv = 1.0 / b.re;
+        let re = self.re / b.re;
+        let mut eps = [0.0; N];
+        for k in 0..N {
+            eps[k] = (self.eps[k] - re * b.eps[k]) * inv;
+        }
+        Dual { re, eps }
+    }
+}
+
+impl<const N: usize> Neg for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Dual { re: -self.re, eps: self.map_eps(|e| -e) }
+    }
+}
+
+impl<const N: usize> Add<f64> for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, b: f64) -> Self {
+        Dual { re: self.re + b, eps: self.eps }
+    }
+}
+
+impl<const N: usize> Sub<f64> for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, b: f64) -> Self {
+        Dual { re: self.re - b, eps: self.eps }
+    }
+}
+
+impl<const N: usize> Mul<f64> for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, b: f64) -> Self {
+        Dual { re: self.re * b, eps: self.map_eps(|e| e * b) }
+    }
+}
+
+impl<const N: usize> Div<f64> for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, b: f64) -> Self {
+        let inv = 1.0 / b;
+        Dual { re: self.re / b, eps: self.map_eps(|e| e * inv) }
+    }
+}
+
+impl<const N: usize> Add<Dual<N>> for f64 {
+    type Output = Dual<N>;
+    #[inline(always)]
+    fn add(self, b: Dual<N>) -> Dual<N> {
+        Dual { re: self + b.re, eps: b.eps }
+    }
+}
+
+impl<const N: usize> Sub<Dual<N>> for f64 {
+    type Output = Dual<N>;
+    #[inline(always)]
+    fn sub(self, b: Dual<N>) -> Dual<N> {
+        Dual { re: self - b.re, eps: b.map_eps(|e| -e) }
+    }
+}
+
+impl<const N: usize> Mul<Dual<N>> for f64 {
+    type Output = Dual<N>;
+    #[inline(always)]
+    fn mul(self, b: Dual<N>) -> Dual<N> {
+        Dual { re: self * b.re, eps: b.map_eps(|e| self * e) }
+    }
+}
+
+impl<const N: usize> Div<Dual<N>> for f64 {
+    type Output = Dual<N>;
+    #[inline(always)]
+    fn div(self, b: Dual<N>) -> Dual<N> {
+        let inv = 1.0 / b.re;
+        let re = self * inv;
+        let d = -re * inv;
+        Dual { re: self / b.re, eps: b.map_eps(|e| e * d) }
+    }
+}
+
+/// Plain `f64` arithmetic for generic bodies: inside a function bounded by
+/// `where f64: Mixed<T>`, rustc resolves `f64 ∘ f64` against that bound
+/// (and fails) before it looks at the impls, so f64-only subexpressions are
+/// written with these.
+pub(crate) mod f {
+    #[inline(always)]
+    pub(crate) fn add(a: f64, b: f64) -> f64 {
+        a + b
+    }
+    #[inline(always)]
+    pub(crate) fn sub(a: f64, b: f64) -> f64 {
+        a - b
+    }
+    #[inline(always)]
+    pub(crate) fn mul(a: f64, b: f64) -> f64 {
+        a * b
+    }
+    #[inline(always)]
+    pub(crate) fn div(a: f64, b: f64) -> f64 {
+        a / b
+    }
+}
