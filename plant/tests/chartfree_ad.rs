@@ -188,7 +188,10 @@ fn check_against_fd(lean: Option<f64>, seed: u64, label: &str) {
             assert_eq!(jd, ja);
         }
     }
-    println!("{label}: largest relative error of AD against central differences: state derivative {:.2e}, outputs {:.2e}", worst.0, worst.1);
+    println!(
+        "{label}: largest relative error of AD against central differences: state derivative {:.2e}, outputs {:.2e}",
+        worst.0, worst.1
+    );
 }
 
 #[test]
@@ -235,7 +238,8 @@ fn jacobian_columns_are_the_forward_products_and_the_adjoint_agrees() {
         let (dy, du): (QState, [f64; 2]) = (random_dir(&mut rng), random_dir(&mut rng));
         let (wy, wo): (QState, [f64; N_OUTPUTS]) = (random_dir(&mut rng), random_dir(&mut rng));
         let (a, b) = m.jvp(&y, u, &dy, &du).unwrap();
-        let fwd: f64 = wy.iter().zip(&a).map(|(w, v)| w * v).sum::<f64>() + wo.iter().zip(&b).map(|(w, v)| w * v).sum::<f64>();
+        let fwd: f64 =
+            wy.iter().zip(&a).map(|(w, v)| w * v).sum::<f64>() + wo.iter().zip(&b).map(|(w, v)| w * v).sum::<f64>();
         let (gy, gu) = m.vjp(&y, u, &wy, &wo).unwrap();
         let adj: f64 = gy.iter().zip(&dy).map(|(g, d)| g * d).sum::<f64>() + gu[0] * du[0] + gu[1] * du[1];
         let scale: f64 = wy.iter().zip(&a).map(|(w, v)| (w * v).abs()).sum::<f64>()
@@ -268,7 +272,14 @@ fn hand_frequencies(p: &Params) -> (f64, f64) {
 
 #[test]
 fn linearisation_at_rest_has_the_pendulum_modes_and_no_norm_mode() {
-    let mut odd = Params { I_gimbal_x: 0.07, I_gimbal_y: 0.13, I_pendulum_x: 0.05, I_pendulum_y: 0.11, l: 0.12, ..Params::default() };
+    let mut odd = Params {
+        I_gimbal_x: 0.07,
+        I_gimbal_y: 0.13,
+        I_pendulum_x: 0.05,
+        I_pendulum_y: 0.11,
+        l: 0.12,
+        ..Params::default()
+    };
     odd.I_pendulum_z = 0.09;
     odd.validate().unwrap();
     for p in [Params::default(), odd] {
@@ -291,7 +302,10 @@ fn linearisation_at_rest_has_the_pendulum_modes_and_no_norm_mode() {
         im.sort_by(|x, y| x.partial_cmp(y).unwrap());
         let mut want = [wd, wd, wt, wt];
         want.sort_by(|x, y| x.partial_cmp(y).unwrap());
-        println!("at rest: pendulum modes {:.9} and {:.9} rad/s; hand calculation drive {wd:.9}, tilt {wt:.9} rad/s", im[0], im[2]);
+        println!(
+            "at rest: pendulum modes {:.9} and {:.9} rad/s; hand calculation drive {wd:.9}, tilt {wt:.9} rad/s",
+            im[0], im[2]
+        );
         for (g, w) in im.iter().zip(want) {
             assert!((g - w).abs() < 1e-9 * w, "frequency {g} vs hand {w}");
         }
@@ -338,7 +352,11 @@ fn expm(a: &MatA) -> MatA {
 
 fn check_step(m: &QuatModel, y: &QState, u: Inputs, dt: f64, h: f64, label: &str) -> f64 {
     let s = rk4_step_sensitivity(m, y, u, dt, h).unwrap();
-    assert_eq!(s.y1.map(f64::to_bits), step(m, y, u, dt, h).map(f64::to_bits), "{label}: the differentiated step is not the library's");
+    assert_eq!(
+        s.y1.map(f64::to_bits),
+        step(m, y, u, dt, h).map(f64::to_bits),
+        "{label}: the differentiated step is not the library's"
+    );
     let t = 1e-6;
     let mut worst = 0.0f64;
     // Full coordinates.
@@ -375,7 +393,8 @@ fn check_step(m: &QuatModel, y: &QState, u: Inputs, dt: f64, h: f64, label: &str
         };
         let (p, q) = (at(1.0), at(-1.0));
         let fd: Vec<f64> = (0..N_MIN).map(|i| (p[i] - q[i]) / (2.0 * t)).collect();
-        let ad: Vec<f64> = (0..N_MIN).map(|i| if j < N_MIN { s.phi_min[(i, j)] } else { s.gamma_min[(i, j - N_MIN)] }).collect();
+        let ad: Vec<f64> =
+            (0..N_MIN).map(|i| if j < N_MIN { s.phi_min[(i, j)] } else { s.gamma_min[(i, j - N_MIN)] }).collect();
         let e = rel_err(&ad, &fd, &[1.0]);
         worst = worst.max(e);
         assert!(e < 1e-6, "{label}: minimal column {j}: error {e:e}\n{ad:?}\n{fd:?}");

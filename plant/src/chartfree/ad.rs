@@ -393,7 +393,13 @@ pub fn boxminus(y: &QState, y_ref: &QState) -> [f64; N_MIN] {
 /// One generic RK4 integration over `dt` in the fewest equal steps no
 /// longer than `h_max`, with the quaternion renormalised after each step:
 /// operation for operation [`super::ode::rk4`] on [`super::HeldInputs`].
-fn rk4_t<T: Scalar>(m: &QuatModel, y: &[T; N_QSTATES], u: [T; 2], h_max: f64, dt: f64) -> Result<[T; N_QSTATES], NonFiniteState>
+fn rk4_t<T: Scalar>(
+    m: &QuatModel,
+    y: &[T; N_QSTATES],
+    u: [T; 2],
+    h_max: f64,
+    dt: f64,
+) -> Result<[T; N_QSTATES], NonFiniteState>
 where
     f64: Mixed<T>,
 {
@@ -407,7 +413,10 @@ where
         let k4 = m.derivative_t(&axpy(&cur, h, &[(1.0, &k3)]), u)?;
         let mut next = axpy(&cur, h6, &[(1.0, &k1), (2.0, &k2), (2.0, &k3), (1.0, &k4)]);
         let mut kn = m.derivative_t(&next, u)?;
-        let nq = (next[IQ] * next[IQ] + next[IQ + 1] * next[IQ + 1] + next[IQ + 2] * next[IQ + 2] + next[IQ + 3] * next[IQ + 3])
+        let nq = (next[IQ] * next[IQ]
+            + next[IQ + 1] * next[IQ + 1]
+            + next[IQ + 2] * next[IQ + 2]
+            + next[IQ + 3] * next[IQ + 3])
             .sqrt();
         if nq.re().is_finite() && nq.re() > 0.0 {
             let s = 1.0 / nq;

@@ -158,7 +158,6 @@ pub struct ChartFreeOutputs {
     pub imu_az: f64,
 }
 
-
 /// Number of chart-free outputs, in the order of [`OUTPUT_NAMES`].
 pub const N_OUTPUTS: usize = 28;
 
@@ -301,7 +300,6 @@ pub fn speeds_dot_from_chart(c: &[f64; 12], acc: &[f64; 5]) -> [f64; 5] {
     let h = [d[0], cu * d[1] - su * d[2], su * d[1] + cu * d[2]];
     [cp * h[0] - sp * h[1], sp * h[0] + cp * h[1], h[2], vdd - add, bdd]
 }
-
 
 /// The model in the singularity-free state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -469,7 +467,11 @@ impl QuatModel {
     /// The one generic derivative behind [`Self::derivative`] and
     /// [`Self::derivative_dual`].
     #[inline(always)]
-    pub(crate) fn derivative_t<T: Scalar>(&self, y: &[T; N_QSTATES], u: [T; 2]) -> Result<[T; N_QSTATES], NonFiniteState>
+    pub(crate) fn derivative_t<T: Scalar>(
+        &self,
+        y: &[T; N_QSTATES],
+        u: [T; 2],
+    ) -> Result<[T; N_QSTATES], NonFiniteState>
     where
         f64: Mixed<T>,
     {
