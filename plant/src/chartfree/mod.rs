@@ -11,6 +11,8 @@
 //! |---|---|
 //! | [`model`] | [`QuatModel`]: the state layout, the derivative f(state, inputs), contact force, energy, power and every chart-free output |
 //! | [`ode`] | RK4 and Dormand–Prince 5(4) with dense output, generic over the state length |
+//! | [`dual`] | the scalar types of the equations: `f64` and forward-mode dual numbers [`dual::Dual`] |
+//! | [`ad`] | exact derivatives by AD: directional and adjoint products, Jacobians, `linearize` in minimal coordinates, the sensitivity of an RK4 step |
 //! | [`euler`] | [`EulerTracker`]: heading, lean, spin and their rates as a continuous branch, through exact and near passes |
 
 //!
