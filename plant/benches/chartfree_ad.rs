@@ -13,6 +13,8 @@
 //!
 //! `cargo bench -p spherebot-plant --bench chartfree_ad`
 
+#![allow(clippy::needless_range_loop)] // row/column loops over matrices read as the formulas
+
 #[path = "base/model.rs"]
 mod base;
 

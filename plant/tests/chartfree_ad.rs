@@ -17,6 +17,8 @@
 //!   full and in minimal coordinates, and against exp(A·h) of the
 //!   linearisation there (which checks the error-state convention of A).
 
+#![allow(clippy::needless_range_loop)] // row/column loops over matrices read as the formulas
+
 #[path = "../benches/base/model.rs"]
 mod base;
 

@@ -185,6 +185,7 @@ impl<const N: usize> Sub for Dual<N> {
 impl<const N: usize> Mul for Dual<N> {
     type Output = Self;
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // two arrays indexed alike
     fn mul(self, b: Self) -> Self {
         let mut eps = [0.0; N];
         for k in 0..N {
@@ -197,6 +198,7 @@ impl<const N: usize> Mul for Dual<N> {
 impl<const N: usize> Div for Dual<N> {
     type Output = Self;
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // two arrays indexed alike
     fn div(self, b: Self) -> Self {
         let inv = 1.0 / b.re;
         let re = self.re / b.re;
