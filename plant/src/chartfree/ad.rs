@@ -25,7 +25,7 @@
 //! 12 numbers ξ = (x, y, δθ (3), drive_angle, tilt, ω_S (3), drive_rate,
 //! tilt_rate), the layout of [`N_MIN`] and the `M*` indices. The orientation
 //! is perturbed by a rotation vector in **world** axes, on the left:
-//! q = exp(δθ/2) ⊗ q₀, i.e. R_S = exp([δθ]×)·R_S₀ ([`boxplus`], inverse
+//! q = exp(δθ/2) ⊗ q₀, i.e. R_S = exp(\[δθ\]×)·R_S₀ ([`boxplus`], inverse
 //! [`boxminus`]). The other components are added. So the 4-component
 //! quaternion's norm never appears as a state: no norm mode.
 //!

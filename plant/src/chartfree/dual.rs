@@ -96,7 +96,7 @@ impl Scalar for f64 {
     }
 }
 
-/// A dual number re + Σ eps[k]·ε_k with ε_j ε_k = 0: a value and its
+/// A dual number re + Σ eps\[k\]·ε_k with ε_j ε_k = 0: a value and its
 /// derivatives along `N` directions.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Dual<const N: usize> {
