@@ -43,6 +43,18 @@ pub enum CliError {
     /// The bus client failed.
     #[error("the bus client failed")]
     Bus(#[from] spherebot_bus::ClientError),
+    /// A run's CSV could not be turned into a replay page.
+    #[error("the 3-D replay page could not be written")]
+    View(#[from] crate::view::ViewError),
+    /// The waypoints given could not be read.
+    #[error("bad --waypoints")]
+    Waypoints(#[from] spherebot_control::WaypointError),
+    /// The plant could not be built.
+    #[error("the plant could not be built")]
+    Build(#[from] spherebot_plant::BuildError),
+    /// The closed-loop run failed.
+    #[error("the waypoint run failed")]
+    Control(#[from] spherebot_control::RunError<spherebot_plant::StepError>),
 }
 
 impl CliError {
