@@ -74,21 +74,22 @@ fn write_fmu(so: &Path, out: &Path) -> Result<(), String> {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
     let so_bytes = stripped(so, out)?;
-    if let Some(dir) = out.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    }
     // Write to a temporary name and rename, so a reader never sees half a zip.
     let tmp = out.with_extension(format!("fmu.tmp{}", std::process::id()));
     let file = std::fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
     let mut zip = zip::ZipWriter::new(file);
-    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-    let entries: [(String, &[u8], u32); 3] = [
-        ("modelDescription.xml".into(), model_description_xml().into_bytes().leak(), 0o644),
-        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &so_bytes, 0o755),
-        ("documentation/index.html".into(), documentation_html().into_bytes().leak(), 0o644),
+    // The binary is stored, not deflated: masters unzip the archive on every
+    // load, and inflating the binary was most of that cost (the archive stays
+    // well under 1.5 MB either way). Text entries are deflated.
+    use zip::CompressionMethod::{Deflated, Stored};
+    let entries: [(String, &[u8], u32, zip::CompressionMethod); 3] = [
+        ("modelDescription.xml".into(), model_description_xml().into_bytes().leak(), 0o644, Deflated),
+        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &so_bytes, 0o755, Stored),
+        ("documentation/index.html".into(), documentation_html().into_bytes().leak(), 0o644, Deflated),
     ];
-    for (name, bytes, mode) in entries {
-        zip.start_file(name.as_str(), opts.unix_permissions(mode)).map_err(|e| format!("zip {name}: {e}"))?;
+    for (name, bytes, mode, method) in entries {
+        let opts = zip::write::SimpleFileOptions::default().compression_method(method).unix_permissions(mode);
+        zip.start_file(name.as_str(), opts).map_err(|e| format!("zip {name}: {e}"))?;
         zip.write_all(bytes).map_err(|e| format!("zip {name}: {e}"))?;
     }
     zip.finish().map_err(|e| format!("cannot finish {}: {e}", tmp.display()))?;
