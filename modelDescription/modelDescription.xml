@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="SphericalRobot"
-  guid="{7872527c-c3e7-7ced-fcdb-387ba5d26b88}"
+  guid="{6d335d25-a221-9f90-399c-8954d55b20b0}"
   description="Pendulum-driven spherical robot: exact nonholonomic dynamics (spherebot plant)"
   generationTool="spherebot xtask 0.1.0"
   variableNamingConvention="flat"
@@ -179,130 +179,174 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- index 28 -->
+    <ScalarVariable name="drive_angle" valueReference="125" causality="output" variability="continuous" description="drive encoder: the shell relative to the gimbal about the axle">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <!-- index 29 -->
+    <ScalarVariable name="drive_rate" valueReference="126" causality="output" variability="continuous" description="drive encoder rate">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 30 -->
+    <ScalarVariable name="shell_wx" valueReference="127" causality="output" variability="continuous" description="shell angular velocity, world x">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 31 -->
+    <ScalarVariable name="shell_wy" valueReference="128" causality="output" variability="continuous" description="shell angular velocity, world y">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 32 -->
+    <ScalarVariable name="shell_wz" valueReference="129" causality="output" variability="continuous" description="shell angular velocity, world z">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 33 -->
+    <ScalarVariable name="imu_wx" valueReference="130" causality="output" variability="continuous" description="gyroscope on the gimbal: gimbal angular velocity, gimbal x">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 34 -->
+    <ScalarVariable name="imu_wy" valueReference="131" causality="output" variability="continuous" description="gyroscope on the gimbal: gimbal angular velocity, gimbal y (the axle)">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 35 -->
+    <ScalarVariable name="imu_wz" valueReference="132" causality="output" variability="continuous" description="gyroscope on the gimbal: gimbal angular velocity, gimbal z">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 36 -->
+    <ScalarVariable name="imu_ax" valueReference="133" causality="output" variability="continuous" description="accelerometer on the gimbal at C: specific force, gimbal x">
+      <Real unit="m/s2"/>
+    </ScalarVariable>
+    <!-- index 37 -->
+    <ScalarVariable name="imu_ay" valueReference="134" causality="output" variability="continuous" description="accelerometer on the gimbal at C: specific force, gimbal y">
+      <Real unit="m/s2"/>
+    </ScalarVariable>
+    <!-- index 38 -->
+    <ScalarVariable name="imu_az" valueReference="135" causality="output" variability="continuous" description="accelerometer on the gimbal at C: specific force, gimbal z">
+      <Real unit="m/s2"/>
+    </ScalarVariable>
+    <!-- index 39 -->
     <ScalarVariable name="R" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="shell radius (paper R)">
       <Real unit="m" start="0.3"/>
     </ScalarVariable>
-    <!-- index 29 -->
+    <!-- index 40 -->
     <ScalarVariable name="l" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="distance from the shell centre to the pendulum's centre of mass (paper l)">
       <Real unit="m" start="0.15"/>
     </ScalarVariable>
-    <!-- index 30 -->
+    <!-- index 41 -->
     <ScalarVariable name="m_shell" valueReference="202" causality="parameter" variability="fixed" initial="exact" description="shell mass">
       <Real unit="kg" start="8.333333333333334"/>
     </ScalarVariable>
-    <!-- index 31 -->
+    <!-- index 42 -->
     <ScalarVariable name="m_gimbal" valueReference="203" causality="parameter" variability="fixed" initial="exact" description="gimbal mass (centre of mass at the shell centre)">
       <Real unit="kg" start="10.666666666666666"/>
     </ScalarVariable>
-    <!-- index 32 -->
+    <!-- index 43 -->
     <ScalarVariable name="m_pendulum" valueReference="204" causality="parameter" variability="fixed" initial="exact" description="pendulum (counter-weight) mass">
       <Real unit="kg" start="6.0"/>
     </ScalarVariable>
-    <!-- index 33 -->
+    <!-- index 44 -->
     <ScalarVariable name="I_shell" valueReference="205" causality="parameter" variability="fixed" initial="exact" description="shell central moment of inertia, isotropic (paper I_s)">
       <Real unit="kg.m2" start="0.3"/>
     </ScalarVariable>
-    <!-- index 34 -->
+    <!-- index 45 -->
     <ScalarVariable name="I_gimbal_x" valueReference="206" causality="parameter" variability="fixed" initial="exact" description="gimbal central inertia about its x axis">
       <Real unit="kg.m2" start="0.1"/>
     </ScalarVariable>
-    <!-- index 35 -->
+    <!-- index 46 -->
     <ScalarVariable name="I_gimbal_y" valueReference="207" causality="parameter" variability="fixed" initial="exact" description="gimbal central inertia about its y axis (the axle)">
       <Real unit="kg.m2" start="0.1"/>
     </ScalarVariable>
-    <!-- index 36 -->
+    <!-- index 47 -->
     <ScalarVariable name="I_gimbal_z" valueReference="208" causality="parameter" variability="fixed" initial="exact" description="gimbal central inertia about its z axis">
       <Real unit="kg.m2" start="0.1"/>
     </ScalarVariable>
-    <!-- index 37 -->
+    <!-- index 48 -->
     <ScalarVariable name="I_pendulum_x" valueReference="209" causality="parameter" variability="fixed" initial="exact" description="pendulum inertia about its centre of mass, x axis (the tilt axis)">
       <Real unit="kg.m2" start="0.1"/>
     </ScalarVariable>
-    <!-- index 38 -->
+    <!-- index 49 -->
     <ScalarVariable name="I_pendulum_y" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="pendulum inertia about its centre of mass, y axis">
       <Real unit="kg.m2" start="0.1"/>
     </ScalarVariable>
-    <!-- index 39 -->
+    <!-- index 50 -->
     <ScalarVariable name="I_pendulum_z" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="pendulum inertia about its centre of mass, z axis (along the rod)">
       <Real unit="kg.m2" start="0.1"/>
     </ScalarVariable>
-    <!-- index 40 -->
+    <!-- index 51 -->
     <ScalarVariable name="g" valueReference="212" causality="parameter" variability="fixed" initial="exact" description="gravitational acceleration">
       <Real unit="m/s2" start="9.81"/>
     </ScalarVariable>
-    <!-- index 41 -->
+    <!-- index 52 -->
     <ScalarVariable name="damping_drive" valueReference="213" causality="parameter" variability="fixed" initial="exact" description="viscous damping of the drive joint, on the rate spin_rate - swing_rate">
       <Real unit="N.m.s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 42 -->
+    <!-- index 53 -->
     <ScalarVariable name="damping_steer" valueReference="214" causality="parameter" variability="fixed" initial="exact" description="viscous damping of the steer joint, on tilt_rate">
       <Real unit="N.m.s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 43 -->
+    <!-- index 54 -->
     <ScalarVariable name="friction_coefficient" valueReference="215" causality="parameter" variability="fixed" initial="exact" description="Coulomb friction coefficient, used only for the slip check">
       <Real unit="1" start="1.0"/>
     </ScalarVariable>
-    <!-- index 44 -->
+    <!-- index 55 -->
     <ScalarVariable name="x0" valueReference="300" causality="parameter" variability="fixed" initial="exact" description="initial x of the shell centre">
       <Real unit="m" start="0.0"/>
     </ScalarVariable>
-    <!-- index 45 -->
+    <!-- index 56 -->
     <ScalarVariable name="y0" valueReference="301" causality="parameter" variability="fixed" initial="exact" description="initial y of the shell centre">
       <Real unit="m" start="0.0"/>
     </ScalarVariable>
-    <!-- index 46 -->
+    <!-- index 57 -->
     <ScalarVariable name="heading0" valueReference="302" causality="parameter" variability="fixed" initial="exact" description="initial heading">
       <Real unit="rad" start="0.0"/>
     </ScalarVariable>
-    <!-- index 47 -->
+    <!-- index 58 -->
     <ScalarVariable name="lean0" valueReference="303" causality="parameter" variability="fixed" initial="exact" description="initial lean">
       <Real unit="rad" start="0.0"/>
     </ScalarVariable>
-    <!-- index 48 -->
+    <!-- index 59 -->
     <ScalarVariable name="spin0" valueReference="304" causality="parameter" variability="fixed" initial="exact" description="initial spin of the shell about the axle">
       <Real unit="rad" start="0.0"/>
     </ScalarVariable>
-    <!-- index 49 -->
+    <!-- index 60 -->
     <ScalarVariable name="swing0" valueReference="305" causality="parameter" variability="fixed" initial="exact" description="initial swing of the gimbal about the axle">
       <Real unit="rad" start="0.0"/>
     </ScalarVariable>
-    <!-- index 50 -->
+    <!-- index 61 -->
     <ScalarVariable name="tilt0" valueReference="306" causality="parameter" variability="fixed" initial="exact" description="initial tilt of the pendulum relative to the gimbal">
       <Real unit="rad" start="0.0"/>
     </ScalarVariable>
-    <!-- index 51 -->
+    <!-- index 62 -->
     <ScalarVariable name="heading_rate0" valueReference="307" causality="parameter" variability="fixed" initial="exact" description="initial heading rate">
       <Real unit="rad/s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 52 -->
+    <!-- index 63 -->
     <ScalarVariable name="lean_rate0" valueReference="308" causality="parameter" variability="fixed" initial="exact" description="initial lean rate">
       <Real unit="rad/s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 53 -->
+    <!-- index 64 -->
     <ScalarVariable name="spin_rate0" valueReference="309" causality="parameter" variability="fixed" initial="exact" description="initial spin rate">
       <Real unit="rad/s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 54 -->
+    <!-- index 65 -->
     <ScalarVariable name="swing_rate0" valueReference="310" causality="parameter" variability="fixed" initial="exact" description="initial swing rate">
       <Real unit="rad/s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 55 -->
+    <!-- index 66 -->
     <ScalarVariable name="tilt_rate0" valueReference="311" causality="parameter" variability="fixed" initial="exact" description="initial tilt rate">
       <Real unit="rad/s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 56 -->
+    <!-- index 67 -->
     <ScalarVariable name="integrator" valueReference="403" causality="parameter" variability="fixed" initial="exact" description="integrator: 0 = dopri5 (adaptive Dormand-Prince 5(4), default), 1 = rk4 (fixed step max_step)">
       <Integer start="0" min="0" max="1"/>
     </ScalarVariable>
-    <!-- index 57 -->
+    <!-- index 68 -->
     <ScalarVariable name="rtol" valueReference="400" causality="parameter" variability="fixed" initial="exact" description="relative tolerance of dopri5; a tolerance given to fmi2SetupExperiment replaces it unless rtol was set">
       <Real unit="1" start="1e-10"/>
     </ScalarVariable>
-    <!-- index 58 -->
+    <!-- index 69 -->
     <ScalarVariable name="atol" valueReference="401" causality="parameter" variability="fixed" initial="exact" description="absolute tolerance of dopri5 (m, rad, rad/s alike)">
       <Real unit="1" start="1e-10"/>
     </ScalarVariable>
-    <!-- index 59 -->
+    <!-- index 70 -->
     <ScalarVariable name="max_step" valueReference="402" causality="parameter" variability="fixed" initial="exact" description="largest internal integrator step (the rk4 step), independent of the communication step; 0 = the integrator's default (rk4: 1 ms, dopri5: 50 ms)">
       <Real unit="s" start="0.0"/>
     </ScalarVariable>
@@ -334,6 +378,17 @@
       <Unknown index="25" dependencies="1 2"/>
       <Unknown index="26" dependencies="1 2"/>
       <Unknown index="27" dependencies="1 2"/>
+      <Unknown index="28" dependencies=""/>
+      <Unknown index="29" dependencies=""/>
+      <Unknown index="30" dependencies=""/>
+      <Unknown index="31" dependencies=""/>
+      <Unknown index="32" dependencies=""/>
+      <Unknown index="33" dependencies=""/>
+      <Unknown index="34" dependencies=""/>
+      <Unknown index="35" dependencies=""/>
+      <Unknown index="36" dependencies="1 2"/>
+      <Unknown index="37" dependencies="1 2"/>
+      <Unknown index="38" dependencies="1 2"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="3"/>
@@ -361,6 +416,17 @@
       <Unknown index="25"/>
       <Unknown index="26"/>
       <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="36"/>
+      <Unknown index="37"/>
+      <Unknown index="38"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

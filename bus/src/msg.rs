@@ -16,14 +16,19 @@ pub const COMMAND_MAGIC: u32 = u32::from_le_bytes(*b"SBCM");
 /// `StateMsg::magic`: the bytes `SBST` read as a little-endian u32.
 pub const STATE_MAGIC: u32 = u32::from_le_bytes(*b"SBST");
 /// Format version of both messages. A plant answers any other version with
-/// [`Status::BadVersion`].
-pub const FORMAT_VERSION: u16 = 1;
+/// [`Status::BadVersion`]. 2: the state message carries the outputs added
+/// with the singularity-free state (`drive_angle` … `imu_az`, after the
+/// earlier ones), and status 14 (`singularity`) is retired.
+pub const FORMAT_VERSION: u16 = 2;
+/// Status codes that are retired: never sent, never reused (14 was the lean
+/// singularity of format version 1).
+pub const RETIRED_STATUS_CODES: [u16; 1] = [14];
 /// `StateMsg::flags` bit: a realtime-clock publication (not a reply to a command).
 pub const STATE_FLAG_PERIODIC: u32 = 1;
 /// Size of [`Command`] in bytes.
 pub const COMMAND_SIZE: usize = 336;
 /// Size of [`StateMsg`] in bytes.
-pub const STATE_SIZE: usize = 288;
+pub const STATE_SIZE: usize = 376;
 
 /// The wire type of one message field (little-endian on the wire).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -234,8 +239,9 @@ pub enum Status {
     NonFinite = 12,
     /// `dt` is not finite and > 0 (`value` = dt). State unchanged.
     InvalidDt = 13,
-    /// The lean singularity cos(lean) = 0 (`value` = lean, rad). Last good state kept; terminal.
-    Singularity = 14,
+    // 14 is retired: it was `Singularity` (the lean singularity of the
+    // Euler-angle state, format version 1). The state is singularity-free
+    // since format version 2; 14 is never sent and never reused.
     /// The integrator could not keep its tolerance (`value` = lean, rad). State unchanged.
     Tolerance = 15,
     /// The step needs more internal steps than allowed. State unchanged.
@@ -256,7 +262,7 @@ pub enum Status {
 
 impl Status {
     /// Every status, in wire-value order.
-    pub const ALL: [Status; 14] = {
+    pub const ALL: [Status; 13] = {
         use Status::*;
         [
             Ok,
@@ -265,7 +271,6 @@ impl Status {
             BadVersion,
             NonFinite,
             InvalidDt,
-            Singularity,
             Tolerance,
             TooManySteps,
             StaleSeq,
@@ -290,7 +295,6 @@ impl Status {
             Status::BadVersion => "bad_version",
             Status::NonFinite => "non_finite",
             Status::InvalidDt => "invalid_dt",
-            Status::Singularity => "singularity",
             Status::Tolerance => "tolerance",
             Status::TooManySteps => "too_many_steps",
             Status::StaleSeq => "stale_seq",
@@ -315,7 +319,6 @@ impl Status {
             Status::BadVersion => "message format version not supported",
             Status::NonFinite => "a value is not finite",
             Status::InvalidDt => "step size dt must be finite and > 0",
-            Status::Singularity => "lean singularity (cos(lean) = 0): the model cannot go on",
             Status::Tolerance => "the integrator could not meet its tolerance",
             Status::TooManySteps => "the step needs too many internal steps",
             Status::StaleSeq => "stale sequence number (older than the last one answered)",

@@ -13,7 +13,7 @@ use crate::CliError;
 /// Options shared by every command that runs a scenario.
 #[derive(Args, Clone, Debug)]
 pub struct ScenarioArgs {
-    /// A built-in scenario (paper-fig3, paper-fig4) or the path of a scenario .toml file.
+    /// A built-in scenario (paper-fig3, paper-fig4, steer-from-rest) or the path of a scenario .toml file.
     #[arg(long, short, default_value = "paper-fig3")]
     pub scenario: String,
     /// Override the scenario's duration, s.

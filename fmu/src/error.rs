@@ -187,11 +187,11 @@ pub enum FmuError {
     },
     /// The plant could not take the step: fmi2Discard, the state stays at `time`.
     #[error(
-        "fmi2DoStep from t = {} s with h = {} s discarded: {source}; the FMU stays at t = {} s; {}",
+        "fmi2DoStep from t = {} s with h = {} s discarded: {source}; the FMU stays at t = {} s; \
+         roll back with fmi2SetFMUstate and retry with other settings",
         Compact(*.t),
         Compact(*.h),
-        Compact(*.time),
-        advice(.source)
+        Compact(*.time)
     )]
     StepDiscarded {
         /// currentCommunicationPoint, s.
@@ -200,7 +200,7 @@ pub enum FmuError {
         h: f64,
         /// The last successful time, s.
         time: f64,
-        /// Why the plant failed; terminal (fmi2Terminated) for the lean singularity.
+        /// Why the plant failed; never terminal (the state has no singularity).
         #[source]
         source: StepError,
     },
@@ -280,15 +280,6 @@ pub enum FmuError {
     NotCoSimulation,
 }
 
-/// What a master can do after a discarded step.
-fn advice(e: &StepError) -> &'static str {
-    if e.is_terminal() {
-        "the simulation cannot go on (fmi2Terminated is true)"
-    } else {
-        "roll back with fmi2SetFMUstate and retry with other settings"
-    }
-}
-
 impl FmuError {
     /// The `fmi2Status` this error is answered with: fmi2Discard for a step the
     /// plant could not take and for status kinds the FMU does not provide,
@@ -304,11 +295,6 @@ impl FmuError {
     /// The log category the error is reported in, from its status.
     pub fn category(&self) -> Category {
         Category::of(self.status())
-    }
-
-    /// True when the model cannot go on after this error (fmi2Terminated).
-    pub fn is_terminal(&self) -> bool {
-        matches!(self, FmuError::StepDiscarded { source, .. } if source.is_terminal())
     }
 }
 
@@ -326,7 +312,6 @@ mod tests {
         };
         assert_eq!(step.status(), Status::Discard);
         assert_eq!(step.category(), Category::Discard);
-        assert!(!step.is_terminal());
         let kind = FmuError::StatusUnavailable { func: "fmi2GetStatus", kind: 9, why: "x" };
         assert_eq!(kind.status(), Status::Discard);
         let e = FmuError::NullPointer { func: "fmi2GetReal", what: "value" };

@@ -241,7 +241,8 @@ pub struct Core {
     pub plant: Option<Plant>,
     /// Status of the last fmi2DoStep.
     pub last_step: Status,
-    /// The model cannot go on (lean singularity).
+    /// fmi2Terminated. Always false since the state became singularity-free
+    /// (no step error is terminal); kept in the FMU state's layout.
     pub terminated: bool,
 }
 
@@ -748,7 +749,6 @@ impl Instance {
                     let e = FmuError::StepDiscarded { t, h, time: s.core.time, source };
                     s.core.mode = Mode::StepFailed;
                     s.core.last_step = e.status();
-                    s.core.terminated = e.is_terminal();
                     Err(e)
                 }
             }

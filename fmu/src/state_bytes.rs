@@ -17,7 +17,8 @@ use crate::instance::{Core, Mode, Setup, Status};
 /// Magic number at the start of a serialized FMU state.
 pub const MAGIC: [u8; 4] = *b"SBFU";
 /// Version of the layout (2: with the CRC-32 trailer).
-pub const VERSION: u32 = 2;
+/// 3: the plant snapshot holds the singularity-free state and the Euler tracker.
+pub const VERSION: u32 = 3;
 /// Length of the header: magic, version, length, fingerprint.
 const HEADER: usize = 4 + 4 + 4 + 8;
 /// Length of the checksum trailer.

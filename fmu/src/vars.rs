@@ -396,9 +396,9 @@ pub fn documentation_html() -> String {
     }
     h.push_str("</ul>\n<h2>Limits</h2>\n<ul>\n");
     for li in [
-        "The coordinates are singular with the axle vertical (cos(lean) = 0). A step that reaches it returns \
-         fmi2Discard, fmi2GetBooleanStatus(fmi2Terminated) is then true; the state stays at the last good time \
-         (fmi2GetRealStatus(fmi2LastSuccessfulTime)).",
+        "The state is singularity-free (shell quaternion): any orientation, the axle vertical included, is \
+         ordinary motion. Near the axle vertical the Euler outputs (heading, lean, spin, swing and their rates) \
+         follow MODEL.md's branch rule; compare runs there on the chart-free outputs.",
         "If the integrator cannot meet its tolerance, fmi2DoStep returns fmi2Discard (terminated false): roll back \
          with fmi2SetFMUstate and try other settings.",
         "When the contact force says the shell would lift off or slip, fmi2DoStep logs it and returns fmi2Warning; \

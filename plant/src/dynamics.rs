@@ -1,8 +1,14 @@
-//! The exact equations of motion (Kane's method with the bodies' velocity
-//! Jacobians). See the crate documentation for the derivation.
+//! Today's Euler-angle equations of motion (Kane's method with the bodies'
+//! velocity Jacobians), in the chart (u, v, φ, α, β). **The test oracle:** the
+//! plant integrates the singularity-free state of [`crate::chartfree`]; these
+//! equations are kept, compiled and tested, to check it in the regular region
+//! (same accelerations, same trajectories) and as the benchmark's baseline
+//! ([`HeldOracle`], integrated by the generic [`crate::chartfree::ode`]). They
+//! break down where cos(lean) = 0 ([`Singular`]).
 
 use nalgebra::{Matrix3, Matrix5, SMatrix, Vector3, Vector5};
 
+use crate::chartfree::ode::OdeSystem;
 use crate::params::Params;
 use crate::state::{ix, Inputs, Outputs, N_STATES};
 
@@ -11,8 +17,10 @@ type Mat35 = SMatrix<f64, 3, 5>;
 /// |cos(lean)| below which the coordinates are taken as singular (MODEL.md).
 pub const COS_LEAN_MIN: f64 = 1e-9;
 
-/// The dynamics could not be evaluated at a state.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The dynamics could not be evaluated at a state (the chart's singularity,
+/// or an overflow).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("the Euler-angle equations cannot be evaluated at lean = {lean} rad")]
 pub struct Singular {
     /// Lean angle, rad.
     pub lean: f64,
@@ -390,6 +398,10 @@ impl Model {
         let (yd, f) = self.derivative_and_contact(y, inp)?;
         let pp = self.pendulum_position(y);
         let qt = shell_quaternion(y[ix::HEADING], y[ix::LEAN], y[ix::SPIN]);
+        // The outputs added with the singularity-free state, from the same state mapped into it.
+        let c = crate::chartfree::QuatModel::new(self.p)
+            .outputs(&crate::chartfree::model::from_chart(y), inp)
+            .map_err(|_| Singular { lean: y[ix::LEAN] })?;
         Ok(Outputs {
             x: y[ix::X],
             y: y[ix::Y],
@@ -418,6 +430,17 @@ impl Model {
             contact_fz: f[2],
             tau_drive: inp.tau_drive,
             tau_steer: inp.tau_steer,
+            drive_angle: c.drive_angle,
+            drive_rate: c.drive_rate,
+            shell_wx: c.shell_wx,
+            shell_wy: c.shell_wy,
+            shell_wz: c.shell_wz,
+            imu_wx: c.imu_wx,
+            imu_wy: c.imu_wy,
+            imu_wz: c.imu_wz,
+            imu_ax: c.imu_ax,
+            imu_ay: c.imu_ay,
+            imu_az: c.imu_az,
         })
     }
 }
@@ -450,5 +473,23 @@ fn add_row<const COLS: u8>(m: &mut [[f64; 5]; 5], f: &mut [f64; 5], j: &Mat35, r
             }
         }
         f[a] -= r[a] * force;
+    }
+}
+
+/// The oracle with its inputs held, as an [`OdeSystem`] of the 12 chart
+/// states (for tests and the benchmark's baseline; not used by the plant).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldOracle {
+    /// The Euler-angle model.
+    pub model: Model,
+    /// The inputs in force.
+    pub inputs: Inputs,
+}
+
+impl OdeSystem<N_STATES> for HeldOracle {
+    type Error = Singular;
+
+    fn rhs(&self, y: &[f64; N_STATES]) -> Result<[f64; N_STATES], Singular> {
+        self.model.derivative(y, self.inputs)
     }
 }

@@ -76,21 +76,6 @@ pub enum StepError {
         /// The rejected value.
         value: f64,
     },
-    /// The lean angle reached the coordinate singularity cos(lean) = 0.
-    #[error(
-        "lean singularity at t = {} s: lean = {} rad (cos(lean) = {cos_lean:e}); \
-         the coordinates break down with the axle vertical and the model cannot go on",
-        Compact(*.time),
-        Compact(*.lean)
-    )]
-    Singularity {
-        /// Time of the last good state, s.
-        time: f64,
-        /// Lean angle where the singularity was met, rad.
-        lean: f64,
-        /// cos(lean) there.
-        cos_lean: f64,
-    },
     /// The adaptive integrator could not meet its tolerance.
     #[error(
         "the integrator could not meet its tolerance at t = {} s (step {step:e} s, lean = {} rad); \
@@ -121,12 +106,12 @@ pub enum StepError {
         lean: f64,
     },
     /// The dynamics overflowed: a state derivative or a new state is not a
-    /// finite number away from the lean singularity, because an input, a
+    /// finite number, because an input, a
     /// parameter or a rate is too large for `f64` arithmetic. An integrator
     /// failure, not the end of the model: other inputs or settings may succeed.
     #[error(
         "the integrator failed at t = {} s (lean = {} rad): the dynamics overflowed to a non-finite value, \
-         an input, parameter or rate is too large (this is not the lean singularity)",
+         an input, parameter or rate is too large",
         Compact(*.time),
         Compact(*.lean)
     )]
@@ -136,12 +121,4 @@ pub enum StepError {
         /// Lean angle of the last good state, rad.
         lean: f64,
     },
-}
-
-impl StepError {
-    /// True when the model itself cannot go on (the lean singularity), false
-    /// when a retry with other settings or inputs may succeed.
-    pub fn is_terminal(&self) -> bool {
-        matches!(self, StepError::Singularity { .. })
-    }
 }

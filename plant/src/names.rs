@@ -501,6 +501,17 @@ f64_group! {
         contact_fz: 124, "N", -, "ground force on the shell, z (normal force)", -, Bounds::FINITE, [tau_drive, tau_steer], [LEAN, SWING, TILT, LEAN_RATE, SPIN_RATE, HEADING_RATE, SWING_RATE, TILT_RATE];
         tau_drive: -, "N.m", "tau_alpha", "drive torque in force", -, Bounds::FINITE, [tau_drive], [];
         tau_steer: -, "N.m", "tau_beta", "steer torque in force", -, Bounds::FINITE, [tau_steer], [];
+        drive_angle: 125, "rad", "v - alpha", "drive encoder: the shell relative to the gimbal about the axle", -, Bounds::FINITE, [], [SPIN, SWING];
+        drive_rate: 126, "rad/s", "v_dot - alpha_dot", "drive encoder rate", -, Bounds::FINITE, [], [SPIN_RATE, SWING_RATE];
+        shell_wx: 127, "rad/s", "omega_S", "shell angular velocity, world x", -, Bounds::FINITE, [], [HEADING, LEAN, LEAN_RATE, SPIN_RATE];
+        shell_wy: 128, "rad/s", "omega_S", "shell angular velocity, world y", -, Bounds::FINITE, [], [HEADING, LEAN, LEAN_RATE, SPIN_RATE];
+        shell_wz: 129, "rad/s", "omega_S", "shell angular velocity, world z", -, Bounds::FINITE, [], [LEAN, SPIN_RATE, HEADING_RATE];
+        imu_wx: 130, "rad/s", -, "gyroscope on the gimbal: gimbal angular velocity, gimbal x", -, Bounds::FINITE, [], [LEAN, SWING, LEAN_RATE, HEADING_RATE];
+        imu_wy: 131, "rad/s", -, "gyroscope on the gimbal: gimbal angular velocity, gimbal y (the axle)", -, Bounds::FINITE, [], [LEAN, HEADING_RATE, SWING_RATE];
+        imu_wz: 132, "rad/s", -, "gyroscope on the gimbal: gimbal angular velocity, gimbal z", -, Bounds::FINITE, [], [LEAN, SWING, LEAN_RATE, HEADING_RATE];
+        imu_ax: 133, "m/s2", -, "accelerometer on the gimbal at C: specific force, gimbal x", -, Bounds::FINITE, [tau_drive, tau_steer], [LEAN, SWING, TILT, LEAN_RATE, SPIN_RATE, HEADING_RATE, SWING_RATE, TILT_RATE];
+        imu_ay: 134, "m/s2", -, "accelerometer on the gimbal at C: specific force, gimbal y", -, Bounds::FINITE, [tau_drive, tau_steer], [LEAN, SWING, TILT, LEAN_RATE, SPIN_RATE, HEADING_RATE, SWING_RATE, TILT_RATE];
+        imu_az: 135, "m/s2", -, "accelerometer on the gimbal at C: specific force, gimbal z", -, Bounds::FINITE, [tau_drive, tau_steer], [LEAN, SWING, TILT, LEAN_RATE, SPIN_RATE, HEADING_RATE, SWING_RATE, TILT_RATE];
     }
 }
 

@@ -1,5 +1,8 @@
 //! The plant: model + state + integrator memory, advanced by `step`.
 
+use crate::chartfree::euler::TRACKER_LEN;
+use crate::chartfree::model::{from_initial, QState, IB, IBD, ID, IDD, IQ, IW, IX, IY};
+use crate::chartfree::{EulerTracker, QuatModel, TrackerBytesError, N_QSTATES};
 use crate::dynamics::Model;
 use crate::error::{BuildError, StepError};
 use crate::params::Params;
@@ -8,12 +11,14 @@ use crate::state::{ContactViolation, InitialConditions, Inputs, Outputs, State};
 
 /// Everything that changes as the plant runs. Restoring a snapshot and
 /// stepping again reproduces the original run bit for bit.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Snapshot {
     /// Simulated time, s.
     pub time: f64,
-    /// The 12 states.
-    pub state: State,
+    /// The 13 singularity-free states ([`crate::chartfree::model`]).
+    pub state: QState,
+    /// The Euler outputs' history: branch, pass state and windings.
+    pub tracker: EulerTracker,
     /// The inputs of the last step (the ones outputs are reported with).
     pub inputs: Inputs,
     /// Integrator memory (adaptive step-size estimate, counters).
@@ -22,10 +27,11 @@ pub struct Snapshot {
 
 /// Magic number at the start of a serialized snapshot: "SBPS".
 pub const SNAPSHOT_MAGIC: [u8; 4] = *b"SBPS";
-/// Version of the serialized snapshot layout.
-pub const SNAPSHOT_VERSION: u32 = 1;
+/// Version of the serialized snapshot layout (2: the singularity-free state
+/// and the Euler tracker; 1 held the 12 Euler-angle states).
+pub const SNAPSHOT_VERSION: u32 = 2;
 /// Length of a serialized snapshot, bytes.
-pub const SNAPSHOT_LEN: usize = 4 + 4 + 4 + 8 * (1 + 12 + 2 + 2) + 8 * 2;
+pub const SNAPSHOT_LEN: usize = 4 + 4 + 4 + 8 * (1 + N_QSTATES + 2 + 2) + 8 * 2 + TRACKER_LEN;
 
 /// A serialized snapshot could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -44,20 +50,50 @@ pub enum SnapshotError {
     /// Written by an incompatible version.
     #[error("plant snapshot version {0} is not supported (this build reads version {SNAPSHOT_VERSION})")]
     Version(u32),
-    /// Contains a non-finite value, or a state at the lean singularity.
-    #[error("plant snapshot holds a non-finite value or a state at the lean singularity")]
+    /// Contains a non-finite value or a zero quaternion.
+    #[error("plant snapshot holds a non-finite value or a zero quaternion")]
     NonFinite,
+    /// The Euler tracker's bytes inside are refused.
+    #[error("plant snapshot holds an invalid Euler tracker state: {0}")]
+    Tracker(#[from] TrackerBytesError),
 }
 
 impl Snapshot {
-    /// Versioned little-endian bytes: magic, version, length, then the values.
+    /// The snapshot at t = 0 of these initial conditions (any lean0).
+    pub fn initial(init: &InitialConditions) -> Self {
+        Snapshot {
+            time: 0.0,
+            state: from_initial(init),
+            tracker: EulerTracker::new(init.heading0, init.lean0, init.spin0),
+            inputs: Inputs::default(),
+            solver: SolverMemory::default(),
+        }
+    }
+
+    /// Every value finite and the quaternion non-zero.
+    fn is_valid(&self) -> bool {
+        let q = &self.state[IQ..IQ + 4];
+        let qn = q.iter().map(|v| v * v).sum::<f64>();
+        self.time.is_finite()
+            && self.state.iter().all(|v| v.is_finite())
+            && qn.is_finite()
+            && qn > 0.0
+            && self.inputs.tau_drive.is_finite()
+            && self.inputs.tau_steer.is_finite()
+            && self.solver.h_next.is_finite()
+            && self.solver.err_prev.is_finite()
+            && self.tracker.angles().iter().all(|v| v.is_finite())
+    }
+
+    /// Versioned little-endian bytes: magic, version, length, then the
+    /// values, the integrator memory and the tracker's own versioned bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut b = Vec::with_capacity(SNAPSHOT_LEN);
         b.extend_from_slice(&SNAPSHOT_MAGIC);
         b.extend_from_slice(&SNAPSHOT_VERSION.to_le_bytes());
         b.extend_from_slice(&(SNAPSHOT_LEN as u32).to_le_bytes());
         b.extend_from_slice(&self.time.to_le_bytes());
-        for v in self.state.to_array() {
+        for v in self.state {
             b.extend_from_slice(&v.to_le_bytes());
         }
         b.extend_from_slice(&self.inputs.tau_drive.to_le_bytes());
@@ -66,6 +102,7 @@ impl Snapshot {
         b.extend_from_slice(&self.solver.err_prev.to_le_bytes());
         b.extend_from_slice(&self.solver.accepted.to_le_bytes());
         b.extend_from_slice(&self.solver.rejected.to_le_bytes());
+        b.extend_from_slice(&self.tracker.to_bytes());
         debug_assert_eq!(b.len(), SNAPSHOT_LEN);
         b
     }
@@ -93,7 +130,7 @@ impl Snapshot {
             v
         };
         let time = f();
-        let mut st = [0.0; 12];
+        let mut st = [0.0; N_QSTATES];
         for v in st.iter_mut() {
             *v = f();
         }
@@ -102,19 +139,15 @@ impl Snapshot {
         let err_prev = f();
         let accepted = f().to_bits();
         let rejected = f().to_bits();
+        let tracker = EulerTracker::from_bytes(&b[SNAPSHOT_LEN - TRACKER_LEN..])?;
         let snap = Snapshot {
             time,
-            state: State::from_array(&st),
+            state: st,
+            tracker,
             inputs,
             solver: SolverMemory { h_next, err_prev, accepted, rejected },
         };
-        let finite = time.is_finite()
-            && snap.state.is_finite()
-            && inputs.tau_drive.is_finite()
-            && inputs.tau_steer.is_finite()
-            && h_next.is_finite()
-            && err_prev.is_finite();
-        if !finite {
+        if !snap.is_valid() {
             return Err(SnapshotError::NonFinite);
         }
         Ok(snap)
@@ -131,17 +164,23 @@ pub struct StepReport {
     pub contact: Option<ContactViolation>,
 }
 
-/// The spherical-robot plant.
+/// The spherical-robot plant: the singularity-free state of
+/// [`crate::chartfree`], integrated with its interpolant, and the Euler
+/// outputs tracked through the pole (MODEL.md, "No singularity").
 #[derive(Debug, Clone)]
 pub struct Plant {
-    model: Model,
+    model: QuatModel,
+    oracle: Model,
     solver: SolverSettings,
     snap: Snapshot,
+    /// The Euler-chart view of `snap` (kept in step with it).
+    chart: State,
 }
 
 impl Plant {
     /// Build a plant at t = 0. Parameters, solver settings and initial
-    /// conditions are validated; the error names the offending field.
+    /// conditions are validated; the error names the offending field. Any
+    /// lean0 is allowed, ±π/2 included.
     pub fn new(params: Params, init: InitialConditions, solver: SolverSettings) -> Result<Self, BuildError> {
         params.validate()?;
         solver.validate()?;
@@ -151,18 +190,21 @@ impl Plant {
                 return Err(BuildError::Initial { name: f.name, value: v, why: "must be finite" });
             }
         }
-        if init.lean0.cos().abs() < 1e-6 {
-            return Err(BuildError::Initial {
-                name: "lean0",
-                value: init.lean0,
-                why: "cos(lean0) is (nearly) zero: the axle is vertical, where the coordinates are singular",
-            });
-        }
-        Ok(Plant { model: Model::new(params), solver, snap: Snapshot { state: init.state(), ..Default::default() } })
+        let snap = Snapshot::initial(&init);
+        let model = QuatModel::new(params);
+        let mut p = Plant { model, oracle: Model::new(params), solver, snap, chart: State::default() };
+        p.chart = p.chart_state();
+        Ok(p)
     }
 
-    /// The model (parameters and equations of motion).
+    /// Today's Euler-angle equations ([`Model`]), kept as the test oracle:
+    /// the plant does not integrate them.
     pub fn model(&self) -> &Model {
+        &self.oracle
+    }
+
+    /// The singularity-free equations the plant integrates.
+    pub fn quat_model(&self) -> &QuatModel {
         &self.model
     }
 
@@ -181,9 +223,21 @@ impl Plant {
         self.snap.time
     }
 
-    /// The current state.
+    /// The state as Euler-chart coordinates (the reported branch: heading,
+    /// lean, spin and the chart rates; swing = spin − drive_angle). Near the
+    /// pole these are ill-conditioned; see [`Plant::quat_state`].
     pub fn state(&self) -> &State {
+        &self.chart
+    }
+
+    /// The 13 singularity-free states the plant integrates.
+    pub fn quat_state(&self) -> &QState {
         &self.snap.state
+    }
+
+    /// The Euler tracker (branch, pass state, windings).
+    pub fn tracker(&self) -> &EulerTracker {
+        &self.snap.tracker
     }
 
     /// The inputs of the last step (or of construction: zero).
@@ -206,25 +260,87 @@ impl Plant {
             return Err(StepError::InvalidStep { dt });
         }
         check_inputs(inputs)?;
-        let mut y = self.snap.state.to_array();
+        let mut y = self.snap.state;
+        let mut tr = self.snap.tracker;
         let mut mem = self.snap.solver;
-        let adv = advance(&self.model, &self.solver, self.snap.time, dt, &mut y, &mut mem, inputs)?;
-        self.snap.state = State::from_array(&y);
+        let adv = advance(&self.model, &self.solver, self.snap.time, dt, &mut y, &mut tr, &mut mem, inputs)?;
+        self.snap.state = y;
+        self.snap.tracker = tr;
         self.snap.solver = mem;
         self.snap.time += dt;
         self.snap.inputs = inputs;
+        self.chart = self.chart_state();
         Ok(StepReport { internal_steps: adv.steps, contact: adv.contact })
+    }
+
+    /// The Euler-chart view of the current state.
+    fn chart_state(&self) -> State {
+        let y = &self.snap.state;
+        let [heading, lean, spin] = self.snap.tracker.angles();
+        let [heading_rate, lean_rate, spin_rate] = self.snap.tracker.rates([y[IW], y[IW + 1], y[IW + 2]]);
+        State {
+            x: y[IX],
+            y: y[IY],
+            lean,
+            spin,
+            heading,
+            swing: spin - y[ID],
+            tilt: y[IB],
+            lean_rate,
+            spin_rate,
+            heading_rate,
+            swing_rate: spin_rate - y[IDD],
+            tilt_rate: y[IBD],
+        }
     }
 
     /// Every public output now, with the inputs of the last step.
     pub fn outputs(&self) -> Outputs {
-        let y = self.snap.state.to_array();
-        // The state is never singular: construction and `step` guarantee |cos(lean)| >= 1e-9.
-        self.model.outputs(&y, self.snap.inputs).unwrap_or_else(|_| Outputs {
-            tau_drive: self.snap.inputs.tau_drive,
-            tau_steer: self.snap.inputs.tau_steer,
-            ..Outputs::default()
-        })
+        let inp = self.snap.inputs;
+        let s = &self.chart;
+        // The state is always finite (construction, `step` and `restore` guarantee it),
+        // so the chart-free outputs are too unless a value overflowed; then they are zero.
+        let c = self.model.outputs(&self.snap.state, inp).unwrap_or_default();
+        Outputs {
+            x: c.x,
+            y: c.y,
+            heading: s.heading,
+            lean: s.lean,
+            spin: s.spin,
+            swing: s.swing,
+            tilt: c.tilt,
+            heading_rate: s.heading_rate,
+            lean_rate: s.lean_rate,
+            spin_rate: s.spin_rate,
+            swing_rate: s.swing_rate,
+            tilt_rate: c.tilt_rate,
+            vx: c.vx,
+            vy: c.vy,
+            q_w: c.q_w,
+            q_x: c.q_x,
+            q_y: c.q_y,
+            q_z: c.q_z,
+            pendulum_x: c.pendulum_x,
+            pendulum_y: c.pendulum_y,
+            pendulum_z: c.pendulum_z,
+            energy: c.energy,
+            contact_fx: c.contact_fx,
+            contact_fy: c.contact_fy,
+            contact_fz: c.contact_fz,
+            tau_drive: inp.tau_drive,
+            tau_steer: inp.tau_steer,
+            drive_angle: c.drive_angle,
+            drive_rate: c.drive_rate,
+            shell_wx: c.shell_wx,
+            shell_wy: c.shell_wy,
+            shell_wz: c.shell_wz,
+            imu_wx: c.imu_wx,
+            imu_wy: c.imu_wy,
+            imu_wz: c.imu_wz,
+            imu_ax: c.imu_ax,
+            imu_ay: c.imu_ay,
+            imu_az: c.imu_az,
+        }
     }
 
     /// Everything needed to resume from this instant.
@@ -233,18 +349,13 @@ impl Plant {
     }
 
     /// Resume from a snapshot (of a plant with the same parameters). A
-    /// snapshot with a non-finite value or at the lean singularity is refused.
+    /// snapshot with a non-finite value or a zero quaternion is refused.
     pub fn restore(&mut self, snap: &Snapshot) -> Result<(), SnapshotError> {
-        let finite = snap.time.is_finite()
-            && snap.state.is_finite()
-            && snap.inputs.tau_drive.is_finite()
-            && snap.inputs.tau_steer.is_finite()
-            && snap.solver.h_next.is_finite()
-            && snap.solver.err_prev.is_finite();
-        if !finite || snap.state.lean.cos().abs() < crate::dynamics::COS_LEAN_MIN {
+        if !snap.is_valid() {
             return Err(SnapshotError::NonFinite);
         }
         self.snap = *snap;
+        self.chart = self.chart_state();
         Ok(())
     }
 }

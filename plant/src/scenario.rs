@@ -1,6 +1,8 @@
 //! Scenarios: parameters, initial conditions, duration, output interval,
 //! inputs (constant or a piecewise-constant time table) and solver settings.
-//! Built in: the paper's `paper-fig3` and `paper-fig4`; others come from TOML.
+//! Built in: the paper's `paper-fig3` and `paper-fig4`, and `steer-from-rest`
+//! (a steer torque alone from rest: the axle passes through vertical); others
+//! come from TOML.
 
 use serde::{Deserialize, Serialize};
 
@@ -103,7 +105,7 @@ pub enum ScenarioError {
     #[error(transparent)]
     Build(#[from] BuildError),
     /// Unknown built-in name.
-    #[error("unknown scenario `{0}`: give a built-in name (paper-fig3, paper-fig4) or the path of a .toml file")]
+    #[error("unknown scenario `{0}`: give a built-in name (paper-fig3, paper-fig4, steer-from-rest) or the path of a .toml file")]
     Unknown(String),
 }
 
@@ -137,23 +139,27 @@ fn default_output_interval() -> f64 {
 }
 
 /// Names of the built-in scenarios.
-pub const BUILTIN: [&str; 2] = ["paper-fig3", "paper-fig4"];
+pub const BUILTIN: [&str; 3] = ["paper-fig3", "paper-fig4", "steer-from-rest"];
 
 impl Scenario {
     /// A built-in scenario by name.
     pub fn builtin(name: &str) -> Option<Scenario> {
-        let (tau, duration) = match name {
-            "paper-fig3" => (1.0, 10.0),
-            "paper-fig4" => (0.1, 30.0),
+        let fig = InitialConditions { lean0: std::f64::consts::FRAC_PI_4, ..Default::default() };
+        let (initial, inputs, duration) = match name {
+            "paper-fig3" => (fig, Inputs::new(1.0, 0.0), 10.0),
+            "paper-fig4" => (fig, Inputs::new(0.1, 0.0), 30.0),
+            // From rest, upright: the steer torque alone rolls the sphere sideways and
+            // brings the axle through vertical (lean −π/2) after about 3 s (issue 8).
+            "steer-from-rest" => (InitialConditions::default(), Inputs::new(0.0, 1.0), 10.0),
             _ => return None,
         };
         Some(Scenario {
             name: name.to_string(),
             params: Params::default(),
-            initial: InitialConditions { lean0: std::f64::consts::FRAC_PI_4, ..Default::default() },
+            initial,
             duration,
             output_interval: 0.01,
-            inputs: InputSchedule::Constant(Inputs::new(tau, 0.0)),
+            inputs: InputSchedule::Constant(inputs),
             solver: SolverSettings::default(),
         })
     }

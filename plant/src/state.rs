@@ -2,8 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-pub use crate::names::{InitialConditions, InitialField, Inputs, OutputField, Outputs, N_INPUTS, N_OUTPUTS};
 use crate::compact::Compact;
+pub use crate::names::{InitialConditions, InitialField, Inputs, OutputField, Outputs, N_INPUTS, N_OUTPUTS};
 
 /// The 12 states of MODEL.md: q = (X, Y, u, v, φ, α, β) and the five
 /// independent rates q̇2 = (u̇, v̇, φ̇, α̇, β̇). SI units, angles in rad,

@@ -111,11 +111,11 @@ fn invalid_initial_conditions_and_solver_settings() {
         Err(BuildError::Initial { name, .. }) => assert_eq!(name, "tilt_rate0"),
         r => panic!("{:?}", r.err()),
     }
+    // Any lean0 is allowed, ±π/2 included (issue 8: it was refused as singular).
     for lean0 in [FRAC_PI_2, -FRAC_PI_2] {
-        match Plant::new(p, InitialConditions { lean0, ..Default::default() }, SolverSettings::default()) {
-            Err(BuildError::Initial { name, .. }) => assert_eq!(name, "lean0"),
-            r => panic!("{:?}", r.err()),
-        }
+        let plant =
+            Plant::new(p, InitialConditions { lean0, ..Default::default() }, SolverSettings::default()).unwrap();
+        assert_eq!(plant.outputs().lean, lean0);
     }
     for (s, name) in [
         (SolverSettings::rk4(f64::NAN), "max_step"),
@@ -165,32 +165,28 @@ fn bad_step_arguments_leave_state_unchanged() {
     }
 }
 
-/// Lean close to ±π/2 with a lean rate carrying it over: the step must stop
-/// with `StepError::Singularity` naming the lean, and keep the last good state.
+/// Lean close to ±π/2 with a lean rate carrying it over. Before the
+/// singularity-free state this step failed with `StepError::Singularity`
+/// (issue 8); now the axle passes through vertical and the lean runs on past
+/// ±π/2 with every output finite.
 #[test]
-fn lean_singularity_is_reported_and_state_kept() {
+fn lean_through_the_pole_is_ordinary_motion() {
     for sign in [1.0, -1.0] {
         let init = InitialConditions { lean0: sign * (FRAC_PI_2 - 2e-3), lean_rate0: sign * 5.0, ..Default::default() };
         for solver in [SolverSettings::rk4(1e-3), SolverSettings::default()] {
             let mut plant = Plant::new(Params::default(), init, solver).unwrap();
-            let before = plant.snapshot();
             let r = plant.step(0.01, Inputs::new(0.5, 0.0));
-            let after = plant.snapshot();
-            assert_eq!(after, before, "state changed by the failed step");
-            match r {
-                Err(e @ StepError::Singularity { lean, cos_lean, .. }) => {
-                    assert!((lean.abs() - FRAC_PI_2).abs() < 0.05, "lean {lean}");
-                    assert_eq!(cos_lean, lean.cos());
-                    assert!(e.to_string().contains("lean"), "{e}");
-                    assert!(e.is_terminal());
-                    println!("singularity ({:?}, sign {sign}): {e}", solver.integrator);
-                }
-                // Regression: a collapsing adaptive step next to cos(lean) = 0 was
-                // reported as ToleranceNotMet, whose advice (loosen the tolerance)
-                // cannot help there.
-                r => panic!("{:?} sign {sign}: expected Singularity, got {r:?}", solver.integrator),
-            }
-            // The plant is still usable: outputs are finite.
+            assert!(r.is_ok(), "{:?} sign {sign}: {r:?}", solver.integrator);
+            // Past the pole either the lean ran through ±π/2 (exact pass) or, on a
+            // near pass (the drive torque breaks the symmetry), heading swung by about π.
+            let o = plant.outputs();
+            assert!(
+                sign * o.lean > FRAC_PI_2 + 0.01 || o.heading.abs() > 2.5,
+                "{:?} sign {sign}: lean {}, heading {}",
+                solver.integrator,
+                o.lean,
+                o.heading
+            );
             assert!(plant.outputs().to_array().iter().all(|v| v.is_finite()));
         }
     }
@@ -229,7 +225,8 @@ fn unreachable_tolerance_errors_and_keeps_state() {
 
 fn bits(p: &Plant) -> Vec<u64> {
     let s = p.snapshot();
-    let mut v: Vec<u64> = s.state.to_array().iter().map(|x| x.to_bits()).collect();
+    let mut v: Vec<u64> = s.state.iter().map(|x| x.to_bits()).collect();
+    v.extend(s.tracker.to_bytes().iter().map(|b| *b as u64));
     v.extend([
         s.time.to_bits(),
         s.solver.h_next.to_bits(),
@@ -295,14 +292,14 @@ fn snapshot_bytes_round_trip_and_rejections() {
     let mut nan = b.clone();
     nan[12..20].copy_from_slice(&f64::NAN.to_le_bytes());
     assert_eq!(Snapshot::from_bytes(&nan), Err(SnapshotError::NonFinite));
-    // A snapshot at the singularity is refused by restore and leaves the plant alone.
+    // A snapshot with a zero quaternion is refused by restore and leaves the plant alone.
     let mut bad = snap;
-    bad.state.lean = FRAC_PI_2;
+    bad.state[2..6].copy_from_slice(&[0.0; 4]);
     let before = plant.snapshot();
     assert!(plant.restore(&bad).is_err());
     assert_eq!(plant.snapshot(), before);
     let mut nan = snap;
-    nan.state.tilt_rate = f64::NAN;
+    nan.state[12] = f64::NAN;
     assert!(plant.restore(&nan).is_err());
     assert_eq!(plant.snapshot(), before);
 }

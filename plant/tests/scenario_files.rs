@@ -103,7 +103,7 @@ fn a_row_at_a_switch_time_shows_the_new_input() {
 
 #[test]
 fn the_paper_scenarios_run() {
-    for name in ["paper-fig3", "paper-fig4"] {
+    for name in ["paper-fig3", "paper-fig4", "steer-from-rest"] {
         let sc = Scenario::builtin(name).unwrap();
         let mut n = 0;
         let mut last = 0.0;
@@ -151,7 +151,10 @@ fn bad_scenario_files_get_clear_errors() {
     let e = err("duration = 1\n[params]\nI_gimbal_x = 1.0\n").to_string();
     assert!(e.contains("I_gimbal_x") && e.contains("realisable"), "{e}");
 
-    let e = err("duration = 1\n[initial]\nlean0 = 1.5707963267948966\n").to_string();
+    // Any lean0 is allowed, the axle vertical included (issue 8: it was refused).
+    let sc = Scenario::from_toml("duration = 1\n[initial]\nlean0 = 1.5707963267948966\n", "x").unwrap();
+    assert_eq!(sc.initial.lean0, std::f64::consts::FRAC_PI_2);
+    let e = err("duration = 1\n[initial]\nlean0 = nan\n").to_string();
     assert!(e.contains("lean0"), "{e}");
 
     let e = err("duration = 1\n[solver]\nintegrator = \"euler\"\n").to_string();

@@ -19,7 +19,8 @@ import iceoryx2 as iox2
 
 OUTPUTS = ("x y heading lean spin swing tilt heading_rate lean_rate spin_rate swing_rate tilt_rate vx vy "
            "q_w q_x q_y q_z pendulum_x pendulum_y pendulum_z energy contact_fx contact_fy contact_fz "
-           "tau_drive tau_steer").split()
+           "tau_drive tau_steer drive_angle drive_rate shell_wx shell_wy shell_wz "
+           "imu_wx imu_wy imu_wz imu_ax imu_ay imu_az").split()
 
 
 class Command(ctypes.Structure):
@@ -46,7 +47,7 @@ class State(ctypes.Structure):
         ("detail", ctypes.c_uint32), ("flags", ctypes.c_uint32),
         ("seq", ctypes.c_uint64), ("session", ctypes.c_uint64), ("client", ctypes.c_uint64),
         ("time", ctypes.c_double), ("internal_steps", ctypes.c_uint64), ("overruns", ctypes.c_uint64),
-        ("outputs", ctypes.c_double * 27), ("value", ctypes.c_double),
+        ("outputs", ctypes.c_double * 38), ("value", ctypes.c_double),
     ]
 
     @staticmethod
@@ -54,7 +55,7 @@ class State(ctypes.Structure):
         return "spherebot::State"
 
 
-assert ctypes.sizeof(Command) == 336 and ctypes.sizeof(State) == 288
+assert ctypes.sizeof(Command) == 336 and ctypes.sizeof(State) == 376
 
 STEP, RESET, SET_INPUTS = 1, 2, 3
 MAGIC_CMD, MAGIC_STATE = 0x4D434253, 0x54534253
@@ -97,7 +98,7 @@ def main():
     client = random.getrandbits(63) | 1
 
     def exchange(cmd):
-        cmd.magic, cmd.version, cmd.client = MAGIC_CMD, 1, client
+        cmd.magic, cmd.version, cmd.client = MAGIC_CMD, 2, client
         deadline = time.monotonic() + a.timeout
         while time.monotonic() < deadline:
             publisher.send_copy(cmd)

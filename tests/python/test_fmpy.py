@@ -64,7 +64,7 @@ def test_simulate_fmu_paper_fig3_matches_the_library(fmu, cli, tmp_path):
     assert np.allclose(res["time"], ref["t"], rtol=0, atol=1e-12)
     md = read_model_description(fmu)
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
-    assert len(outputs) == 25
+    assert len(outputs) == 36
     worst = max(np.max(np.abs(res[n] - ref[n])) for n in outputs)
     assert worst <= 1e-9, f"largest difference to the library run: {worst}"
 

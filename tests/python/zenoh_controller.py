@@ -20,23 +20,25 @@ import zenoh
 
 OUTPUTS = ("x y heading lean spin swing tilt heading_rate lean_rate spin_rate swing_rate tilt_rate vx vy "
            "q_w q_x q_y q_z pendulum_x pendulum_y pendulum_z energy contact_fx contact_fy contact_fz "
-           "tau_drive tau_steer").split()
+           "tau_drive tau_steer drive_angle drive_rate shell_wx shell_wy shell_wz "
+           "imu_wx imu_wy imu_wz imu_ax imu_ay imu_az").split()
 
 # Command: magic u32, version u16, kind u16, flags u32, pad u32, seq/session/client u64,
 # dt/tau_drive/tau_steer f64, initial 12 f64, params 16 f64, integrator i32, pad u32,
 # rtol/atol/max_step/min_step f64, max_steps u64 = 336 bytes.
 COMMAND = struct.Struct("<IHHII3Q3d12d16diI4dQ")
 # State: magic u32, version u16, status u16, detail u32, flags u32, seq/session/client u64,
-# time f64, internal_steps/overruns u64, outputs 27 f64, value f64 = 288 bytes.
-STATE = struct.Struct("<IHHII3Qd2Q27dd")
-assert COMMAND.size == 336 and STATE.size == 288
+# time f64, internal_steps/overruns u64, outputs 38 f64, value f64 = 376 bytes (format version 2).
+STATE = struct.Struct("<IHHII3Qd2Q38dd")
+assert COMMAND.size == 336 and STATE.size == 376
 STEP, RESET, SET_INPUTS = 1, 2, 3
+FORMAT_VERSION = 2
 
 
 def command(kind, seq, session, client, dt=0.0, tau=(0.0, 0.0), initial=(0.0,) * 12, params=(0.0,) * 16,
             solver=(0, 0.0, 0.0, 0.0, 0.0, 0)):
     integ, rtol, atol, max_step, min_step, max_steps = solver
-    return COMMAND.pack(0x4D434253, 1, kind, 0, 0, seq, session, client, dt, tau[0], tau[1], *initial, *params,
+    return COMMAND.pack(0x4D434253, FORMAT_VERSION, kind, 0, 0, seq, session, client, dt, tau[0], tau[1], *initial, *params,
                         integ, 0, rtol, atol, max_step, min_step, max_steps)
 
 
@@ -44,7 +46,7 @@ def state(b):
     v = STATE.unpack(b)
     assert v[0] == 0x54534253, "not a state message"
     return {"status": v[2], "flags": v[4], "seq": v[5], "session": v[6], "client": v[7], "time": v[8],
-            "outputs": list(v[11:38]), "value": v[38]}
+            "outputs": list(v[11:49]), "value": v[49]}
 
 
 def main():

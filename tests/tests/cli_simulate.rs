@@ -75,13 +75,17 @@ fn bad_arguments_get_a_clear_message_and_exit_1() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("dopri5 or rk4"));
 }
 
-/// A run that fails midway (the lean singularity) reports it, names the
-/// lean, and still writes the rows computed before the failure.
+/// A run that fails midway (too many internal steps for a tolerance this
+/// tight) reports it, names the lean, and still writes the rows computed
+/// before the failure. (It failed at the lean singularity before issue 8.)
 #[test]
 fn a_failed_run_keeps_its_rows_and_names_the_lean() {
     let sc = tmp("singular.toml");
-    // Lean close to pi/2 and driven towards it: the axle becomes vertical.
-    std::fs::write(&sc, "duration = 2\n[initial]\nlean0 = 1.5\nlean_rate0 = 3.0\n").unwrap();
+    std::fs::write(
+        &sc,
+        "duration = 2\n[initial]\nlean0 = 1.5\nlean_rate0 = 3.0\n[solver]\nrtol = 1e-14\natol = 1e-14\nmax_steps = 5\n",
+    )
+    .unwrap();
     let csv = tmp("singular.csv");
     let out = run(&["simulate", "--scenario", sc.to_str().unwrap(), "--out", csv.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&out.stderr);

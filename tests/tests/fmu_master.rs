@@ -469,27 +469,25 @@ fn logging_honours_logging_on_and_set_debug_logging() {
     assert_eq!(unsafe { f!(m.lib, fmi2SetDebugLogging)(m.c, 1, 1, bad.as_ptr()) }, ERROR);
 }
 
+/// Issue 8: the lean crossing pi/2 was discarded as the lean singularity and
+/// terminated the FMU; with the singularity-free state the axle passes through
+/// vertical and every step succeeds.
 #[test]
-fn lean_singularity_discards_and_terminates() {
+fn lean_through_the_pole_steps_on() {
     // Started close to the vertical axle with a fast lean rate, the lean crosses pi/2.
-    let m = Fmu::initialized("singular", |m| {
+    let m = Fmu::initialized("through-the-pole", |m| {
         assert_eq!(m.set_real(&[vr("lean0"), vr("lean_rate0")], &[1.5, 20.0]), OK);
     });
     let mut t = 0.0;
-    let mut st = OK;
     for _ in 0..100 {
-        st = m.do_step(t, 0.01);
-        if st != OK && st != WARNING {
-            break;
-        }
+        let st = m.do_step(t, 0.01);
+        assert!(st == OK || st == WARNING, "t = {t}: {st:?} {:?}", m.messages());
         t += 0.01;
     }
-    assert_eq!(st, DISCARD, "{:?}", m.messages());
-    assert!(m.messages().iter().any(|t| t.contains("singularity")), "{:?}", m.messages());
-    assert_eq!(m.bool_status(StatusKind::Terminated), (OK, true));
-    assert_eq!(m.real_status(StatusKind::LastSuccessfulTime), (OK, t));
-    assert_eq!(m.do_step(t, 0.01), ERROR, "no doStep in stepFailed");
-    assert_eq!(m.get_real(&[vr("lean")]).0, OK);
+    assert_eq!(m.bool_status(StatusKind::Terminated), (OK, false));
+    let (st, v) = m.get_real(&[vr("lean"), vr("q_w"), vr("imu_az")]);
+    assert_eq!(st, OK);
+    assert!(v.iter().all(|x| x.is_finite()), "{v:?}");
     assert_eq!(m.terminate(), OK);
 }
 
