@@ -117,10 +117,10 @@ pub fn plot(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), Str
 }
 
 fn plot_inner(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), Box<dyn std::error::Error>> {
-    let root = BitMapBackend::new(path, (1400, 1000)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1400, 1450)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 28))?;
-    let panels = root.split_evenly((2, 2));
+    let panels = root.split_evenly((3, 2));
     let t_end = rows.last().map(|r| r.0).unwrap_or(1.0).max(1e-9);
 
     // (a) path of the shell centre on the ground.
@@ -151,9 +151,9 @@ fn plot_inner(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), B
         ch.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
     }
 
+    type Get = fn(&Outputs) -> f64;
     // (b) posture angles.
     {
-        type Get = fn(&Outputs) -> f64;
         let series: [(&str, Get, RGBColor); 4] = [
             ("lean u", |o| o.lean, BLUE),
             ("heading phi", |o| o.heading, RED),
@@ -202,6 +202,50 @@ fn plot_inner(path: &Path, title: &str, rows: &[(f64, Outputs)]) -> Result<(), B
         ch.configure_mesh().x_desc("t [s]").y_desc("contact_fz [N]").draw()?;
         ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, r.1.contact_fz)), RED.stroke_width(2)))?;
     }
+
+    // (e) the axle direction m = R_S·e_y in world axes (from the quaternion):
+    // the 3-D motion, smooth through the pole (m_z = ±1: axle vertical).
+    let axle_series: [(&str, Get, RGBColor); 3] = [
+        ("m_x", |o| 2.0 * (o.q_x * o.q_y - o.q_w * o.q_z), BLUE),
+        ("m_y", |o| 1.0 - 2.0 * (o.q_x * o.q_x + o.q_z * o.q_z), RED),
+        ("m_z (1: axle vertical)", |o| 2.0 * (o.q_y * o.q_z + o.q_w * o.q_x), GREEN),
+    ];
+    time_panel(&panels[4], "axle direction (world)", "component [1]", t_end, rows, &axle_series, Some((-1.05, 1.05)))?;
+
+    // (f) the gimbal IMU: accelerometer (specific force, gimbal axes).
+    let imu_series: [(&str, Get, RGBColor); 3] =
+        [("imu_ax", |o| o.imu_ax, BLUE), ("imu_ay", |o| o.imu_ay, RED), ("imu_az", |o| o.imu_az, GREEN)];
+    time_panel(&panels[5], "gimbal IMU accelerometer", "specific force [m/s2]", t_end, rows, &imu_series, None)?;
     root.present()?;
+    Ok(())
+}
+
+type Panel<'a> = plotters::drawing::DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// One panel of time series.
+fn time_panel(
+    area: &Panel<'_>,
+    caption: &str,
+    y_desc: &str,
+    t_end: f64,
+    rows: &[(f64, Outputs)],
+    series: &[(&str, fn(&Outputs) -> f64, RGBColor)],
+    fixed: Option<(f64, f64)>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let (lo, hi) = fixed
+        .unwrap_or_else(|| range(rows.iter().flat_map(|r| series.iter().map(|s| (s.1)(&r.1)).collect::<Vec<_>>())));
+    let mut ch = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end, lo..hi)?;
+    ch.configure_mesh().x_desc("t [s]").y_desc(y_desc).draw()?;
+    for &(name, get, color) in series {
+        ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, get(&r.1))), color.stroke_width(2)))?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    ch.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
     Ok(())
 }

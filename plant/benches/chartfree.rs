@@ -14,6 +14,7 @@ use criterion::Criterion;
 use spherebot_plant::chartfree::model::{from_chart, from_initial, QState, IQ, IW};
 use spherebot_plant::chartfree::ode::{self, Dense, Dopri5, Dopri5Memory};
 use spherebot_plant::chartfree::{EulerTracker, HeldInputs, QuatModel};
+use spherebot_plant::dynamics::HeldOracle;
 use spherebot_plant::{InitialConditions, Inputs, Model, Params, Scenario, SolverSettings};
 
 /// The state of today's bench (`benches/plant.rs`), away from any special configuration.
@@ -74,7 +75,35 @@ fn run_new(ic: &InitialConditions, inp: Inputs, t_end: f64, rk4: Option<f64>) ->
     (steps, black_box(acc))
 }
 
-fn run_old(solver: SolverSettings) -> u64 {
+/// The baseline: today's Euler-angle equations (the oracle, `HeldOracle`)
+/// integrated by the same generic integrators, every output at every row.
+/// (The old plant also checked the contact force at every internal step, for
+/// free from dopri5's FSAL stage; this baseline does not, so it is if anything
+/// faster than the old plant.)
+fn run_old(rk4: Option<f64>) -> u64 {
+    let sc = Scenario::builtin("paper-fig3").unwrap();
+    let inp = Inputs::new(1.0, 0.0);
+    let sys = HeldOracle { model: Model::new(Params::default()), inputs: inp };
+    let s = Dopri5::default();
+    let mut mem = Dopri5Memory::default();
+    let mut y = sc.initial.state().to_array();
+    let mut steps = 0;
+    let mut acc = 0.0;
+    for k in 0..1000u64 {
+        steps += match rk4 {
+            None => s.integrate(&sys, &mut mem, k as f64 * 0.01, 0.01, &mut y, |_| {}).unwrap(),
+            Some(h) => ode::rk4(&sys, h, k as f64 * 0.01, 0.01, &mut y, |_| {}).unwrap(),
+        };
+        let o = sys.model.outputs(&y, inp).unwrap();
+        acc += o.energy + o.heading_rate;
+    }
+    black_box(acc);
+    steps
+}
+
+/// The plant as wired (`Scenario::run`: the chart-free state, the tracker,
+/// the contact check at every internal step, every output at every row).
+fn run_plant(solver: SolverSettings) -> u64 {
     let mut sc = Scenario::builtin("paper-fig3").unwrap();
     sc.solver = solver;
     let mut acc = 0.0;
@@ -154,12 +183,22 @@ fn ratios() {
     for (label, rk4) in [("default dopri5", None), ("RK4 1 ms", Some(1e-3))] {
         let mut so = 0;
         let mut sn = 0;
+        let mut sp = 0;
         let mut a = Vec::new();
         let mut b = Vec::new();
+        let mut c = Vec::new();
         for _ in 0..15 {
-            a.extend(timed(1, || so = run_old(rk4.map(SolverSettings::rk4).unwrap_or_default())));
+            a.extend(timed(1, || so = run_old(rk4)));
             b.extend(timed(1, || sn = run_new(&ic, fig3, 10.0, rk4).0));
+            c.extend(timed(1, || sp = run_plant(rk4.map(SolverSettings::rk4).unwrap_or_default())));
         }
+        let mc = median(c);
+        println!(
+            "paper-fig3 10 s, {label}: the Plant as wired (tracker + contact check at every internal step) {:.2} ms \
+             median ({sp} steps); ratio to the Euler-angle baseline {:.3}",
+            mc.as_secs_f64() * 1e3,
+            mc.as_secs_f64() / median(a.clone()).as_secs_f64()
+        );
         let (fa, fb) = (*a.iter().min().unwrap(), *b.iter().min().unwrap());
         let (ma, mb) = (median(a), median(b));
         println!(
