@@ -1030,7 +1030,7 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
     })
 }
 
-/// fmi2Terminated: true after the lean singularity.
+/// fmi2Terminated: always false (no step error is terminal since the state is singularity-free).
 ///
 /// # Safety
 /// `value` is null or points to a writable `fmi2Boolean`.

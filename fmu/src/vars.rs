@@ -223,7 +223,7 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
 /// Log categories: (name, description).
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     ("logStatusWarning", "warnings: the contact force says the model's assumptions are violated"),
-    ("logStatusDiscard", "a step was discarded: integrator failure or the lean singularity"),
+    ("logStatusDiscard", "a step was discarded: integrator failure"),
     ("logStatusError", "errors: illegal calls, bad arguments, invalid parameters"),
     ("logStatusFatal", "fatal errors (never raised: a panic is confined to its instance and reported as an error)"),
     ("logCalls", "a trace of every FMI call (debug)"),
