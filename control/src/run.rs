@@ -6,7 +6,7 @@ use spherebot_plant::{ContactViolation, Inputs, Outputs, Plant, StepError, Stepp
 
 use crate::controller::{ControlConfig, Controller};
 use crate::estimator::{EstimatorGains, InitialPose};
-use crate::sensors::{imu_encoder_from_plant, FixClock, ImuEncoder, Sensors};
+use crate::sensors::{FixClock, ImuEncoder, Sensors};
 
 /// A plant the closed loop can drive: stepped like every [`Stepper`] (the
 /// library, an FMU, a bus client) and sensed through its IMU and encoder.
@@ -52,9 +52,7 @@ impl Stepper for InProcess {
 
 impl SensedStepper for InProcess {
     fn imu_encoder(&mut self) -> Result<ImuEncoder, StepError> {
-        // ADAPTER: replaced by reading the plant's imu_* / drive_* outputs once they land.
-        imu_encoder_from_plant(self.plant.model(), self.plant.state(), self.plant.inputs())
-            .map_err(|s| StepError::Singularity { lean: s.lean, time: self.plant.time(), cos_lean: s.lean.cos() })
+        Ok(ImuEncoder::from_outputs(&self.plant.outputs()))
     }
     fn last_contact_warning(&mut self) -> Option<ContactViolation> {
         self.warning.take()

@@ -34,6 +34,23 @@ pub struct ImuEncoder {
 }
 
 impl ImuEncoder {
+    /// The readings from the plant's outputs (`imu_*`, `drive_*`, `tilt`,
+    /// `tilt_rate`): what a co-simulation master or a bus client reads.
+    pub fn from_outputs(o: &spherebot_plant::Outputs) -> Self {
+        ImuEncoder {
+            imu_wx: o.imu_wx,
+            imu_wy: o.imu_wy,
+            imu_wz: o.imu_wz,
+            imu_ax: o.imu_ax,
+            imu_ay: o.imu_ay,
+            imu_az: o.imu_az,
+            drive_angle: o.drive_angle,
+            drive_rate: o.drive_rate,
+            tilt: o.tilt,
+            tilt_rate: o.tilt_rate,
+        }
+    }
+
     /// The gyroscope reading as a vector (gimbal axes).
     pub fn gyro(&self) -> V3 {
         [self.imu_wx, self.imu_wy, self.imu_wz]
