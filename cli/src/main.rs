@@ -29,6 +29,8 @@ enum Command {
     Serve(serve::ServeArgs),
     /// Drive a served plant through a scenario; write the same CSV as `simulate`.
     Drive(serve::DriveArgs),
+    /// Print the robot's URDF (the `robot_description` of `serve --transport ros2`).
+    Urdf(serve::UrdfArgs),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
         Command::Cosim(a) => cosim::run(a),
         Command::Serve(a) => serve::run_serve(a),
         Command::Drive(a) => serve::run_drive(a),
+        Command::Urdf(a) => serve::run_urdf(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

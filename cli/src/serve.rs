@@ -20,6 +20,8 @@ pub enum TransportName {
     Iceoryx2,
     /// Zenoh (TCP).
     Zenoh,
+    /// A ROS 2 node in rmw_zenoh's format (Jazzy+), connecting to --endpoint (a router `rmw_zenohd` or a peer).
+    Ros2,
 }
 
 /// Zenoh session mode.
@@ -70,7 +72,7 @@ impl BusArgs {
     fn transport(&self) -> Transport {
         match self.transport {
             TransportName::Iceoryx2 => Transport::Iceoryx2 { prefix: self.iox_prefix.clone(), spin: self.spin },
-            TransportName::Zenoh => Transport::Zenoh(ZenohOptions {
+            TransportName::Zenoh | TransportName::Ros2 => Transport::Zenoh(ZenohOptions {
                 endpoint: self.endpoint.clone(),
                 mode: match self.zenoh_mode {
                     ZenohModeName::Peer => ZenohMode::Peer,
@@ -99,6 +101,12 @@ pub struct ServeArgs {
     /// No per-event log lines.
     #[arg(long, short)]
     pub quiet: bool,
+    /// ros2: parameters, initial conditions and solver of every (re)set (built-in name or .toml), as `simulate` takes it.
+    #[arg(long, default_value = "paper-fig3")]
+    pub scenario: String,
+    /// ros2: one simulation step (StepSimulation's unit, and the realtime tick), s.
+    #[arg(long, default_value_t = 0.001)]
+    pub step: f64,
 }
 
 /// Options of `spherebot drive`.
@@ -120,6 +128,9 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
     if a.robots == 0 {
         return Err("--robots must be at least 1".into());
     }
+    if a.bus.transport == TransportName::Ros2 {
+        return run_serve_ros2(a);
+    }
     let clock = match a.clock {
         ClockName::Lockstep => Clock::Lockstep,
         ClockName::Realtime if a.rate.is_finite() && a.rate > 0.0 => Clock::Realtime { rate: a.rate },
@@ -139,6 +150,39 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
     }
     install_logger(log::LevelFilter::Info, quiet);
     spherebot_bus::serve(&opts, &ctl).map_err(|e| crate::CliError::caused("serving the plant failed", e))
+}
+
+/// `spherebot serve --transport ros2`: one ROS 2 node (rmw_zenoh format).
+fn run_serve_ros2(a: ServeArgs) -> crate::CliResult {
+    if a.robots != 1 {
+        return Err("--transport ros2 serves one robot per process (--robots 1); start one process per robot".into());
+    }
+    let Transport::Zenoh(zenoh) = a.bus.transport() else { unreachable!("ros2 runs on Zenoh") };
+    let domain_id = match std::env::var("ROS_DOMAIN_ID") {
+        Ok(v) if !v.is_empty() => {
+            v.parse().map_err(|_| crate::CliError::Usage(format!("ROS_DOMAIN_ID must be a number, got `{v}`")))?
+        }
+        _ => 0,
+    };
+    let scenario = crate::simulate::load_scenario(&a.scenario)?;
+    scenario.validate().map_err(|e| crate::CliError::caused(format!("invalid scenario `{}`", scenario.name), e))?;
+    let opts = spherebot_bus::Ros2Options {
+        zenoh,
+        robot: a.bus.robot.clone(),
+        domain_id,
+        scenario,
+        step: a.step,
+        realtime: a.clock == ClockName::Realtime,
+    };
+    let ctl = ServeControl::silent();
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 1, ctl.stop_flag())
+            .map_err(|e| crate::CliError::caused("installing the SIGINT/SIGTERM handler failed", e))?;
+        signal_hook::flag::register(sig, ctl.stop_flag())
+            .map_err(|e| crate::CliError::caused("installing the SIGINT/SIGTERM handler failed", e))?;
+    }
+    install_logger(log::LevelFilter::Info, a.quiet);
+    spherebot_bus::serve_ros2(&opts, &ctl).map_err(|e| crate::CliError::caused("serving the ROS 2 node failed", e))
 }
 
 /// How `serve` shows what its robots report: the `serving` line on stdout,
@@ -259,4 +303,24 @@ impl Stepper for BusStepper<'_> {
     fn outputs(&mut self) -> Result<Outputs, ClientError> {
         Ok(self.last)
     }
+}
+
+/// Options of `spherebot urdf`.
+#[derive(Args)]
+pub struct UrdfArgs {
+    /// Robot name (the link-name prefix `NAME/base_link`, …).
+    #[arg(long, default_value = "spherebot")]
+    pub robot: String,
+    /// Scenario whose parameters give the dimensions (built-in name or .toml).
+    #[arg(long, default_value = "paper-fig3")]
+    pub scenario: String,
+}
+
+/// Run `spherebot urdf`: the URDF on stdout.
+pub fn run_urdf(a: UrdfArgs) -> crate::CliResult {
+    let sc = crate::simulate::load_scenario(&a.scenario)?;
+    let u = spherebot_ros2::urdf::urdf(&a.robot, &sc.params)
+        .map_err(|e| crate::CliError::caused(format!("robot name `{}`", a.robot), e))?;
+    print!("{u}");
+    Ok(())
 }

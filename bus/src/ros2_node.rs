@@ -1,0 +1,504 @@
+//! Layer 5 (beside `serve`): the plant as a ROS 2 node in rmw_zenoh's wire
+//! format (Jazzy and later). One Zenoh session in peer mode connecting to
+//! the given endpoint (a router `rmw_zenohd` at `tcp/localhost:7447`, or
+//! another peer), the node's and every entity's liveliness token, topic
+//! publications with the 33-byte attachment, the effort-command
+//! subscription and the simulation_interfaces 2.1.0 services as queryables.
+//!
+//! Why not a layer-4 [`crate::transport::PlantTransport`]: that interface
+//! carries the bus protocol's `Command` → `StateMsg` (one reply per command,
+//! resets with parameters in the command). A ROS 2 node has no such pairs:
+//! torques arrive on a subscription and are held, steps come from
+//! `StepSimulation` (N steps, topics published after each), resets carry
+//! only a scope, and the node has a simulation state (paused/playing). So
+//! the node drives the plant library directly, and reuses the Zenoh
+//! transport's session configuration ([`crate::zenoh_bus::config`]). Every
+//! formatting rule (key expressions, tokens, GIDs, attachment, CDR, the
+//! messages) is a pure function of `spherebot-ros2`.
+//!
+//! Zenoh's callbacks only forward the bytes and queries into one channel;
+//! decoding, physics and logging happen on the node's own thread.
+
+use std::sync::mpsc;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use spherebot_plant::{Inputs, Plant, Scenario};
+use spherebot_ros2::mapping::{self, Frames, PlantSample};
+use spherebot_ros2::msgs::{
+    Clock, GetSimulationStateResponse, GetSimulatorFeaturesResponse, Imu, JointState, Odometry,
+    ResetSimulationRequest, ResetSimulationResponse, SetSimulationStateRequest, SetSimulationStateResponse,
+    SimResult, SimulationState, SimulatorFeatures, StepSimulationRequest, StepSimulationResponse, StringMsg,
+    TfMessage,
+};
+use spherebot_ros2::rmw_zenoh::{self, Attachment, EntityKind, NodeInfo, Qos, TypeInfo};
+use spherebot_ros2::{Message, Registry};
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::query::{Query, Queryable};
+use zenoh::{Session, Wait};
+
+use crate::serve::ServeControl;
+use crate::transport::TransportError;
+use crate::zenoh_bus::{config, ZenohOptions};
+
+/// The node's name (it lives in the namespace `/NAME`).
+pub const NODE_NAME: &str = "spherebot_plant";
+
+/// How often `robot_description` and `tf_static` are re-published (they
+/// are volatile here: no zenoh-ext advanced publisher cache), wall clock.
+pub const LATCH_PERIOD: Duration = Duration::from_secs(1);
+
+/// What `spherebot serve --transport ros2` serves.
+#[derive(Debug, Clone)]
+pub struct Ros2Options {
+    /// The Zenoh session: peer (connect to `endpoint`) or client (router at `endpoint`).
+    pub zenoh: ZenohOptions,
+    /// Robot name = the node's namespace `/NAME` and the frame prefix.
+    pub robot: String,
+    /// `ROS_DOMAIN_ID`.
+    pub domain_id: u32,
+    /// Parameters, initial conditions and solver of every (re)set.
+    pub scenario: Scenario,
+    /// One simulation step, s.
+    pub step: f64,
+    /// Start playing at wall-clock rate (`--clock realtime`) instead of paused.
+    pub realtime: bool,
+}
+
+/// Why the node failed.
+#[derive(Debug, thiserror::Error)]
+pub enum Ros2Error {
+    /// Zenoh failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// An interface definition or type hash could not be made (a bug).
+    #[error("ROS 2 interface")]
+    Idl(#[from] spherebot_ros2::IdlError),
+    /// Bad robot name or non-finite output.
+    #[error("ROS 2 message")]
+    Mapping(#[from] spherebot_ros2::MappingError),
+    /// The scenario's plant could not be built.
+    #[error("building the plant")]
+    Build(#[from] spherebot_plant::BuildError),
+    /// `--step` not finite and > 0.
+    #[error("--step must be finite and > 0 s, got {0}")]
+    Step(f64),
+}
+
+fn zerr(op: impl Into<String>) -> impl FnOnce(zenoh::Error) -> TransportError {
+    TransportError::bus("zenoh", op)
+}
+
+fn now_ns() -> i64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as i64).unwrap_or(0)
+}
+
+/// One rmw_zenoh publisher: its key, token, GID and sequence counter.
+struct Pub {
+    publisher: Publisher<'static>,
+    gid: [u8; 16],
+    seq: i64,
+    _token: LivelinessToken,
+}
+
+impl Pub {
+    fn put(&mut self, payload: Vec<u8>) -> Result<(), TransportError> {
+        self.seq += 1;
+        let att = Attachment { sequence_number: self.seq, source_timestamp: now_ns(), gid: self.gid };
+        self.publisher.put(payload).attachment(att.to_bytes().to_vec()).wait().map_err(zerr("publish"))
+    }
+}
+
+/// The five simulation_interfaces services.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Srv {
+    Features,
+    Step,
+    GetState,
+    SetState,
+    Reset,
+}
+
+enum Event {
+    Command(Vec<u8>),
+    Service(Srv, Query),
+}
+
+/// The graph part: node info and the entity counter.
+struct Graph<'a> {
+    session: &'a Session,
+    reg: Registry,
+    node: NodeInfo,
+    next_id: u64,
+}
+
+impl Graph<'_> {
+    fn token(&mut self, kind: EntityKind, name: &str, ty: &TypeInfo, qos: &Qos) -> Result<String, TransportError> {
+        self.next_id += 1;
+        Ok(self.node.entity_token(self.next_id, kind, name, ty, qos))
+    }
+
+    fn declare_token(&self, key: &str) -> Result<LivelinessToken, TransportError> {
+        self.session.liveliness().declare_token(key.to_string()).wait().map_err(zerr(format!("declare token {key}")))
+    }
+
+    fn publisher(&mut self, name: &str, type_name: &str, qos: Qos) -> Result<Pub, Ros2Error> {
+        let ty = TypeInfo::of(&self.reg, type_name)?;
+        let key = rmw_zenoh::data_key_expr(self.node.domain_id, name, &ty);
+        let token = self.token(EntityKind::Publisher, name, &ty, &qos)?;
+        let publisher = self
+            .session
+            .declare_publisher(key.clone())
+            .congestion_control(CongestionControl::Block)
+            .express(true)
+            .wait()
+            .map_err(zerr(format!("declare publisher {key}")))?;
+        let gid = rmw_zenoh::gid(&token);
+        Ok(Pub { publisher, gid, seq: 0, _token: self.declare_token(&token)? })
+    }
+}
+
+/// All topics of one robot.
+struct Topics {
+    frames: Frames,
+    radius: f64,
+    tf: Pub,
+    tf_static: Pub,
+    odom: Pub,
+    joint_states: Pub,
+    imu: Pub,
+    clock: Pub,
+    robot_description: Pub,
+    urdf: String,
+}
+
+impl Topics {
+    fn publish(&mut self, plant: &Plant) -> Result<(), Ros2Error> {
+        let s = PlantSample::from_outputs(plant.time(), &plant.outputs(), self.radius);
+        // Build every message first: a non-finite output publishes nothing.
+        let clock = mapping::clock(s.t)?.to_cdr();
+        let tf = mapping::tf(&s, &self.frames)?.to_cdr();
+        let odom = mapping::odom(&s, &self.frames)?.to_cdr();
+        let js = mapping::joint_states(&s, &self.frames)?.to_cdr();
+        let imu = mapping::imu(&s, &self.frames)?.to_cdr();
+        self.clock.put(clock)?;
+        self.tf.put(tf)?;
+        self.joint_states.put(js)?;
+        self.imu.put(imu)?;
+        // odom last: a client that waits for odom has every topic of the step.
+        self.odom.put(odom)?;
+        Ok(())
+    }
+
+    fn publish_latched(&mut self, t: f64) -> Result<(), Ros2Error> {
+        let stamp = mapping::ros_time(t)?;
+        self.tf_static.put(mapping::tf_static(&self.frames, stamp).to_cdr())?;
+        self.robot_description.put(StringMsg { data: self.urdf.clone() }.to_cdr())?;
+        Ok(())
+    }
+}
+
+/// The simulation: the plant, the held torques, the state.
+struct Sim<'a> {
+    scenario: &'a Scenario,
+    step: f64,
+    plant: Plant,
+    torques: Inputs,
+    state: u8,
+    steps: u64,
+}
+
+impl Sim<'_> {
+    fn reset(&mut self) -> Result<(), spherebot_plant::BuildError> {
+        let s = self.scenario;
+        self.plant = Plant::new(s.params.clone(), s.initial.clone(), s.solver.clone())?;
+        self.torques = Inputs::new(0.0, 0.0);
+        Ok(())
+    }
+
+    fn one_step(&mut self) -> Result<(), String> {
+        self.plant.step(self.step, self.torques).map(|_| ()).map_err(|e| {
+            let mut m = e.to_string();
+            let mut src = std::error::Error::source(&e);
+            while let Some(c) = src {
+                m.push_str(": ");
+                m.push_str(&c.to_string());
+                src = c.source();
+            }
+            m
+        })?;
+        self.steps += 1;
+        Ok(())
+    }
+}
+
+fn ok() -> SimResult {
+    SimResult { result: SimResult::OK, error_message: String::new() }
+}
+
+fn fail(code: u8, msg: impl Into<String>) -> SimResult {
+    SimResult { result: code, error_message: msg.into() }
+}
+
+/// Serve robot `o.robot` as a ROS 2 node until `ctl` says stop or a client
+/// sets the simulation state to QUITTING.
+pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> {
+    if !(o.step.is_finite() && o.step > 0.0) {
+        return Err(Ros2Error::Step(o.step));
+    }
+    let frames = Frames::new(&o.robot)?;
+    let session = zenoh::open(config(&o.zenoh, false)?).wait().map_err(zerr("open session"))?;
+    let reg = Registry::builtin()?;
+    let node = NodeInfo {
+        domain_id: o.domain_id,
+        session_id: session.zid().to_string(),
+        node_id: 0,
+        enclave: String::new(),
+        namespace: format!("/{}", o.robot),
+        name: NODE_NAME.into(),
+    };
+    let mut g = Graph { session: &session, reg, node, next_id: 0 };
+    let _node_token = g.declare_token(&g.node.node_token())?;
+    let ns = |s: &str| format!("/{}/{s}", o.robot);
+    let q10 = Qos::default_depth(10);
+    let q1 = Qos::default_depth(1);
+    let mut topics = Topics {
+        radius: o.scenario.params.R,
+        tf: g.publisher(&ns("tf"), TfMessage::TYPE_NAME, Qos::default_depth(100))?,
+        tf_static: g.publisher(&ns("tf_static"), TfMessage::TYPE_NAME, q1)?,
+        odom: g.publisher(&ns("odom"), Odometry::TYPE_NAME, q10)?,
+        joint_states: g.publisher(&ns("joint_states"), JointState::TYPE_NAME, q10)?,
+        imu: g.publisher(&ns("imu"), Imu::TYPE_NAME, q10)?,
+        clock: g.publisher("/clock", Clock::TYPE_NAME, q10)?,
+        robot_description: g.publisher(&ns("robot_description"), StringMsg::TYPE_NAME, q1)?,
+        urdf: spherebot_ros2::urdf::urdf(&o.robot, &o.scenario.params)?,
+        frames,
+    };
+
+    let (tx, rx) = mpsc::channel::<Event>();
+    // The effort-command subscription.
+    let cmd_name = ns("effort_controller/commands");
+    let cmd_ty = TypeInfo::of(&g.reg, "std_msgs/msg/Float64MultiArray")?;
+    let cmd_key = rmw_zenoh::data_key_expr(o.domain_id, &cmd_name, &cmd_ty);
+    let txc = tx.clone();
+    let _sub: Subscriber<()> = session
+        .declare_subscriber(cmd_key.clone())
+        .callback(move |s| {
+            let _ = txc.send(Event::Command(s.payload().to_bytes().to_vec()));
+        })
+        .wait()
+        .map_err(zerr(format!("declare subscriber {cmd_key}")))?;
+    let tok = g.token(EntityKind::Subscription, &cmd_name, &cmd_ty, &q10)?;
+    let _sub_token = g.declare_token(&tok)?;
+
+    // The services.
+    let services = [
+        (Srv::Features, "get_simulator_features", "simulation_interfaces/srv/GetSimulatorFeatures"),
+        (Srv::Step, "step_simulation", "simulation_interfaces/srv/StepSimulation"),
+        (Srv::GetState, "get_simulation_state", "simulation_interfaces/srv/GetSimulationState"),
+        (Srv::SetState, "set_simulation_state", "simulation_interfaces/srv/SetSimulationState"),
+        (Srv::Reset, "reset_simulation", "simulation_interfaces/srv/ResetSimulation"),
+    ];
+    let mut queryables: Vec<Queryable<()>> = Vec::new();
+    let mut srv_tokens = Vec::new();
+    for (kind, short, ty) in services {
+        let name = ns(short);
+        let ty = TypeInfo::of(&g.reg, ty)?;
+        let key = rmw_zenoh::data_key_expr(o.domain_id, &name, &ty);
+        let txs = tx.clone();
+        let q = session
+            .declare_queryable(key.clone())
+            .complete(true)
+            .callback(move |q| {
+                let _ = txs.send(Event::Service(kind, q));
+            })
+            .wait()
+            .map_err(zerr(format!("declare queryable {key}")))?;
+        queryables.push(q);
+        let tok = g.token(EntityKind::ServiceServer, &name, &ty, &q10)?;
+        srv_tokens.push(g.declare_token(&tok)?);
+    }
+    drop(tx);
+    log::info!(
+        "ros2 node /{}/{NODE_NAME} on zenoh session {} (domain {}, {:?} to {}); {}",
+        o.robot,
+        session.zid(),
+        o.domain_id,
+        o.zenoh.mode,
+        o.zenoh.endpoint,
+        if o.realtime { "playing at wall-clock rate" } else { "paused: step it with StepSimulation" }
+    );
+
+    let s = &o.scenario;
+    let mut sim = Sim {
+        scenario: s,
+        step: o.step,
+        plant: Plant::new(s.params.clone(), s.initial.clone(), s.solver.clone())?,
+        torques: Inputs::new(0.0, 0.0),
+        state: if o.realtime { SimulationState::PLAYING } else { SimulationState::PAUSED },
+        steps: 0,
+    };
+    let start = Instant::now();
+    let mut next_latch = start;
+    let mut next_tick = start + Duration::from_secs_f64(o.step);
+    let mut overruns = 0u64;
+    let mut publish = |topics: &mut Topics, plant: &Plant| {
+        if let Err(e) = topics.publish(plant) {
+            log::error!("[{}] publishing the topics at t = {} s failed: {e}", o.robot, plant.time());
+        }
+    };
+    publish(&mut topics, &sim.plant);
+    while !ctl.stopping() && sim.state != SimulationState::QUITTING {
+        let now = Instant::now();
+        if now >= next_latch {
+            if let Err(e) = topics.publish_latched(sim.plant.time()) {
+                log::error!("[{}] publishing robot_description failed: {e}", o.robot);
+            }
+            next_latch = now + LATCH_PERIOD;
+        }
+        let playing = sim.state == SimulationState::PLAYING;
+        if playing && now >= next_tick {
+            match sim.one_step() {
+                Ok(()) => publish(&mut topics, &sim.plant),
+                Err(e) => {
+                    log::error!("[{}] step at t = {} s failed: {e}; paused", o.robot, sim.plant.time());
+                    sim.state = SimulationState::PAUSED;
+                }
+            }
+            next_tick += Duration::from_secs_f64(o.step);
+            if Instant::now() > next_tick + Duration::from_secs_f64(o.step) {
+                overruns += 1;
+                next_tick = Instant::now() + Duration::from_secs_f64(o.step);
+            }
+            continue;
+        }
+        let wait_until = if playing { next_tick.min(next_latch) } else { next_latch };
+        let wait = wait_until.saturating_duration_since(now).min(Duration::from_millis(250));
+        let ev = match rx.recv_timeout(wait) {
+            Ok(ev) => ev,
+            Err(mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        };
+        match ev {
+            Event::Command(bytes) => match mapping::effort_command(&bytes) {
+                Ok([d, st]) => sim.torques = Inputs::new(d, st),
+                Err(e @ spherebot_ros2::CommandError::Cdr(_)) => {
+                    log::error!("[{}] malformed effort command ignored ({} bytes): {e}", o.robot, bytes.len())
+                }
+                Err(e) => log::error!("[{}] effort command refused: {e}", o.robot),
+            },
+            Event::Service(kind, q) => {
+                let payload = q.payload().map(|p| p.to_bytes().to_vec()).unwrap_or_default();
+                let reply = handle(kind, &payload, &mut sim, &mut topics, &mut publish, &o.robot);
+                let att = q.attachment().and_then(|a| Attachment::from_bytes(&a.to_bytes()).ok());
+                let mut r = q.reply(q.key_expr().clone(), reply);
+                if let Some(a) = att {
+                    // rmw_zenoh answers with the request's sequence number and the client's GID.
+                    let a = Attachment { source_timestamp: now_ns(), ..a };
+                    r = r.attachment(a.to_bytes().to_vec());
+                } else {
+                    log::error!("[{}] service request without an rmw_zenoh attachment", o.robot);
+                }
+                r.wait().map_err(zerr("reply"))?;
+            }
+        }
+    }
+    log::info!("[{}] ros2 node stopped after {} steps, {overruns} overruns", o.robot, sim.steps);
+    drop(queryables);
+    Ok(())
+}
+
+/// One service request → its CDR response.
+fn handle(
+    kind: Srv,
+    payload: &[u8],
+    sim: &mut Sim<'_>,
+    topics: &mut Topics,
+    publish: &mut dyn FnMut(&mut Topics, &Plant),
+    robot: &str,
+) -> Vec<u8> {
+    let bad = |e: &dyn std::fmt::Display| {
+        log::error!("[{robot}] malformed {kind:?} request: {e}");
+        fail(SimResult::OPERATION_FAILED, format!("malformed request: {e}"))
+    };
+    match kind {
+        Srv::Features => GetSimulatorFeaturesResponse {
+            features: SimulatorFeatures {
+                features: vec![
+                    SimulatorFeatures::SIMULATION_RESET,
+                    SimulatorFeatures::SIMULATION_RESET_TIME,
+                    SimulatorFeatures::SIMULATION_RESET_STATE,
+                    SimulatorFeatures::SIMULATION_STATE_GETTING,
+                    SimulatorFeatures::SIMULATION_STATE_SETTING,
+                    SimulatorFeatures::SIMULATION_STATE_PAUSE,
+                    SimulatorFeatures::STEP_SIMULATION_SINGLE,
+                    SimulatorFeatures::STEP_SIMULATION_MULTIPLE,
+                ],
+                spawn_formats: vec![],
+                custom_info: format!("spherebot plant, fixed step {} s", sim.step),
+            },
+        }
+        .to_cdr(),
+        Srv::GetState => GetSimulationStateResponse { state: SimulationState { state: sim.state }, result: ok() }.to_cdr(),
+        Srv::Step => {
+            let result = match StepSimulationRequest::from_cdr(payload) {
+                Err(e) => bad(&e),
+                Ok(_) if sim.state != SimulationState::PAUSED => {
+                    fail(SimResult::INCORRECT_STATE, "StepSimulation needs the simulation paused")
+                }
+                Ok(StepSimulationRequest { steps: 0 }) => fail(SimResult::OPERATION_FAILED, "steps must be at least 1"),
+                Ok(StepSimulationRequest { steps }) => {
+                    let mut r = ok();
+                    for i in 0..steps {
+                        if let Err(e) = sim.one_step() {
+                            log::error!("[{robot}] step at t = {} s failed: {e}", sim.plant.time());
+                            r = fail(SimResult::OPERATION_FAILED, format!("step {} of {steps} failed: {e}", i + 1));
+                            break;
+                        }
+                        publish(topics, &sim.plant);
+                    }
+                    r
+                }
+            };
+            StepSimulationResponse { result }.to_cdr()
+        }
+        Srv::SetState => {
+            let result = match SetSimulationStateRequest::from_cdr(payload) {
+                Err(e) => bad(&e),
+                Ok(r) if r.state.state == sim.state => fail(101, "already in the target state"),
+                Ok(r) => match r.state.state {
+                    SimulationState::PLAYING | SimulationState::PAUSED | SimulationState::QUITTING => {
+                        sim.state = r.state.state;
+                        ok()
+                    }
+                    SimulationState::STOPPED => match sim.reset() {
+                        Ok(()) => {
+                            sim.state = SimulationState::STOPPED;
+                            publish(topics, &sim.plant);
+                            ok()
+                        }
+                        Err(e) => fail(102, e.to_string()),
+                    },
+                    s => fail(103, format!("unknown simulation state {s}")),
+                },
+            };
+            SetSimulationStateResponse { result }.to_cdr()
+        }
+        Srv::Reset => {
+            let result = match ResetSimulationRequest::from_cdr(payload) {
+                Err(e) => bad(&e),
+                // Nothing is spawned: SCOPE_SPAWNED alone is a no-op.
+                Ok(ResetSimulationRequest { scope: 4 }) => ok(),
+                Ok(_) => match sim.reset() {
+                    Ok(()) => {
+                        publish(topics, &sim.plant);
+                        ok()
+                    }
+                    Err(e) => fail(SimResult::OPERATION_FAILED, e.to_string()),
+                },
+            };
+            ResetSimulationResponse { result }.to_cdr()
+        }
+    }
+}
