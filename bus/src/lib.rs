@@ -19,15 +19,15 @@ pub mod ipc;
 pub mod zenoh_bus;
 
 pub mod client;
+pub mod ros2_node;
 pub mod select;
 pub mod serve;
-pub mod ros2_node;
 
 pub use client::{Client, ClientError, ConnectOptions, State};
 pub use core::{Clock, PlantServer};
 pub use msg::{Command, Kind, StateMsg, Status, COMMAND_SIZE, FORMAT_VERSION, STATE_SIZE};
-pub use select::Transport;
 pub use ros2_node::{serve_ros2, Ros2Error, Ros2Options};
+pub use select::Transport;
 pub use serve::{serve, ServeControl, ServeEvent, ServeOptions};
 pub use transport::{PeerEvent, TransportError};
 pub use zenoh_bus::{ZenohMode, ZenohOptions};

@@ -25,10 +25,9 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use spherebot_plant::{Inputs, Plant, Scenario};
 use spherebot_ros2::mapping::{self, Frames, PlantSample};
 use spherebot_ros2::msgs::{
-    Clock, GetSimulationStateResponse, GetSimulatorFeaturesResponse, Imu, JointState, Odometry,
-    ResetSimulationRequest, ResetSimulationResponse, SetSimulationStateRequest, SetSimulationStateResponse,
-    SimResult, SimulationState, SimulatorFeatures, StepSimulationRequest, StepSimulationResponse, StringMsg,
-    TfMessage,
+    Clock, GetSimulationStateResponse, GetSimulatorFeaturesResponse, Imu, JointState, Odometry, ResetSimulationRequest,
+    ResetSimulationResponse, SetSimulationStateRequest, SetSimulationStateResponse, SimResult, SimulationState,
+    SimulatorFeatures, StepSimulationRequest, StepSimulationResponse, StringMsg, TfMessage,
 };
 use spherebot_ros2::rmw_zenoh::{self, Attachment, EntityKind, NodeInfo, Qos, TypeInfo};
 use spherebot_ros2::{Message, Registry};
@@ -40,7 +39,7 @@ use zenoh::{Session, Wait};
 
 use crate::serve::ServeControl;
 use crate::transport::TransportError;
-use crate::zenoh_bus::{config, ZenohOptions};
+use crate::zenoh_bus::{config, ZenohMode, ZenohOptions};
 
 /// The node's name (it lives in the namespace `/NAME`).
 pub const NODE_NAME: &str = "spherebot_plant";
@@ -248,7 +247,14 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
         return Err(Ros2Error::Step(o.step));
     }
     let frames = Frames::new(&o.robot)?;
-    let session = zenoh::open(config(&o.zenoh, false)?).wait().map_err(zerr("open session"))?;
+    let mut cfg = config(&o.zenoh, false)?;
+    if o.zenoh.config_file.is_none() && o.zenoh.mode == ZenohMode::Peer {
+        // Like rmw_zenoh's default peer config (`tcp/localhost:0`): listen on a
+        // loopback port so that other peers learn of it (gossip) and connect
+        // directly; peers do not route for each other.
+        cfg.insert_json5("listen/endpoints", "[\"tcp/127.0.0.1:0\"]").map_err(zerr("config listen/endpoints"))?;
+    }
+    let session = zenoh::open(cfg).wait().map_err(zerr("open session"))?;
     let reg = Registry::builtin()?;
     let node = NodeInfo {
         domain_id: o.domain_id,
@@ -440,7 +446,9 @@ fn handle(
             },
         }
         .to_cdr(),
-        Srv::GetState => GetSimulationStateResponse { state: SimulationState { state: sim.state }, result: ok() }.to_cdr(),
+        Srv::GetState => {
+            GetSimulationStateResponse { state: SimulationState { state: sim.state }, result: ok() }.to_cdr()
+        }
         Srv::Step => {
             let result = match StepSimulationRequest::from_cdr(payload) {
                 Err(e) => bad(&e),

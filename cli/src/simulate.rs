@@ -93,6 +93,23 @@ pub struct SimulateArgs {
     pub scenario: ScenarioArgs,
     #[command(flatten)]
     pub output: output::RunOutput,
+    /// Also write the run as a ROS 2 recording (MCAP, ros2 profile, CDR; the topics of `serve --transport ros2`).
+    #[arg(long)]
+    pub record: Option<std::path::PathBuf>,
+    /// Robot name in the recording (topic namespace and frame prefix).
+    #[arg(long, default_value = "spherebot")]
+    pub record_robot: String,
+}
+
+/// Write `rows` as a ROS 2 recording of robot `robot` to `path`.
+pub fn record(path: &Path, robot: &str, sc: &Scenario, rows: &[(f64, Outputs)]) -> crate::CliResult {
+    let what = || format!("recording {}", path.display());
+    let mut rec = spherebot_ros2::Recorder::create(path, robot, &sc.params).map_err(|e| CliError::caused(what(), e))?;
+    for (t, o) in rows {
+        let s = spherebot_ros2::PlantSample::from_outputs(*t, o, sc.params.R);
+        rec.record(&s).map_err(|e| CliError::caused(format!("{} at t = {t} s", what()), e))?;
+    }
+    rec.finish().map_err(|e| CliError::caused(what(), e))
 }
 
 /// A progress bar that shows itself only once a run has taken over a second.
@@ -147,6 +164,9 @@ pub fn run(a: SimulateArgs) -> crate::CliResult {
     let elapsed = wall.elapsed();
     // Write what was computed even when the run stopped early, so nothing is lost.
     out.write(&format!("spherebot: {}", sc.name), &rows)?;
+    if let Some(p) = &a.record {
+        record(p, &a.record_robot, &sc, &rows)?;
+    }
     let summary = result.map_err(|e| CliError::caused(format!("the simulation failed{}", out.saved_note()), e))?;
     if !out.quiet {
         eprintln!(

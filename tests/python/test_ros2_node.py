@@ -107,7 +107,7 @@ class Client:
 
     def publish(self, topic, t, payload):
         self.seq += 1
-        self.s.put(topic_key(self.store, topic, t), payload, attachment=attachment(self.seq))
+        self.s.put(topic_key(self.store, topic, t), bytes(payload), attachment=attachment(self.seq))
 
     def service_key(self, robot, name):
         """The service's key expression, from its SS liveliness token (as the graph shows it)."""
@@ -124,7 +124,7 @@ class Client:
     def call(self, robot, name, srv, req):
         key, _ = self.service_key(robot, name)
         self.seq += 1
-        payload = self.store.serialize_cdr(req, f"{srv}_Request")
+        payload = bytes(self.store.serialize_cdr(req, f"{srv}_Request"))
         replies = list(self.s.get(key, payload=payload, attachment=attachment(self.seq), timeout=30.0))
         assert len(replies) == 1, replies
         r = replies[0]
@@ -176,9 +176,9 @@ def wait_node(c, robot):
 def msgs_of(store):
     Float64MultiArray = store.types["std_msgs/msg/Float64MultiArray"]
     Layout = store.types["std_msgs/msg/MultiArrayLayout"]
-    return lambda data: store.serialize_cdr(
+    return lambda data: bytes(store.serialize_cdr(
         Float64MultiArray(layout=Layout(dim=[], data_offset=0), data=__import__("numpy").array(data, dtype="float64")),
-        "std_msgs/msg/Float64MultiArray")
+        "std_msgs/msg/Float64MultiArray"))
 
 
 def step(c, store, robot, n=1):
@@ -319,3 +319,29 @@ def test_two_robots_stay_apart(store):
         stop(p1)
         stop(p2)
         c.close()
+
+
+def test_simulate_record_mcap(tmp_path):
+    """rosbags opens `simulate --record` and deserializes every message; odom
+    positions equal the CSV's x, y to the last bit."""
+    from rosbags.highlevel import AnyReader
+
+    mcap_path, csv_path = tmp_path / "run.mcap", tmp_path / "run.csv"
+    subprocess.run([str(need_bin()), "simulate", "--scenario", "paper-fig3", "--duration", "1",
+                    "--out", str(csv_path), "--record", str(mcap_path), "--record-robot", "r1", "-q"],
+                   check=True, timeout=120, capture_output=True)
+    rows = list(csv.DictReader(open(csv_path)))
+    seen = {}
+    odom = []
+    with AnyReader([mcap_path]) as reader:
+        for conn, ts, raw in reader.messages():
+            m = reader.deserialize(raw, conn.msgtype)
+            seen[conn.topic] = seen.get(conn.topic, 0) + 1
+            if conn.topic == "/r1/odom":
+                odom.append((ts, m))
+    for topic in ("/r1/tf", "/r1/odom", "/r1/joint_states", "/r1/imu", "/clock"):
+        assert seen[topic] == len(rows), (topic, seen)
+    assert seen["/r1/robot_description"] == 1 and seen["/r1/tf_static"] == 1
+    for (ts, m), r in zip(odom, rows):
+        assert m.pose.pose.position.x == float(r["x"]) and m.pose.pose.position.y == float(r["y"])
+        assert abs(ts * 1e-9 - float(r["t"])) < 1e-9
