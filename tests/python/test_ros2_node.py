@@ -38,6 +38,11 @@ def need_bin():
 
 @pytest.fixture(scope="module")
 def store():
+    return make_store()
+
+
+def make_store():
+    """rosbags' Jazzy store plus simulation_interfaces 2.1.0 (from ros2/interfaces)."""
     ts = get_typestore(Stores.ROS2_JAZZY)
     add = {}
     for p in sorted((IFACES / "simulation_interfaces" / "msg").glob("*.msg")):

@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""Benchmark, one run: the round trip of one `StepSimulation` (1 step of
+1 ms, all topics published before the reply) of `serve --transport ros2`
+against the Zenoh transport's lockstep round trip (one 1 ms Step query),
+both from the same Python eclipse-zenoh client, on loopback. Prints
+medians, p90 and the ratio.
+
+    cargo build --release -p spherebot-cli
+    .venv/bin/python tests/python/bench_ros2_rtt.py [N]
+"""
+
+import math
+import random
+import statistics
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import zenoh  # noqa: E402
+import zenoh_controller as zc  # noqa: E402
+import test_ros2_node as tn  # noqa: E402
+
+
+def pct(v, p):
+    v = sorted(v)
+    return v[min(len(v) - 1, int(p * len(v)))]
+
+
+def main():
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 2000
+    store = tn.make_store()
+    # ROS 2 node: the client listens, the node connects.
+    port = tn.free_port()
+    c = tn.Client(store, port)
+    p = tn.start_plant(port, "bench", "--step", "0.001", "-q")
+    zport = tn.free_port()
+    zp = subprocess.Popen([str(tn.BIN), "serve", "--transport", "zenoh", "--robot", "zb",
+                           "--endpoint", f"tcp/127.0.0.1:{zport}", "-q"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        tn.wait_node(c, "bench")
+        Req = store.types["simulation_interfaces/srv/StepSimulation_Request"]
+        key, _ = c.service_key("bench", "step_simulation")
+        payload = bytes(store.serialize_cdr(Req(steps=1), "simulation_interfaces/srv/StepSimulation_Request"))
+        ros, zen = [], []
+
+        def ros_step():
+            c.seq += 1
+            t0 = time.perf_counter()
+            rs = list(c.s.get(key, payload=payload, attachment=tn.attachment(c.seq), timeout=10.0))
+            dt = time.perf_counter() - t0
+            assert len(rs) == 1 and rs[0].ok is not None
+            return dt
+        # Zenoh transport: lockstep Step queries of 1 ms.
+        conf = zenoh.Config()
+        conf.insert_json5("mode", '"peer"')
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        conf.insert_json5("listen/endpoints", "[]")
+        conf.insert_json5("connect/endpoints", f'["tcp/127.0.0.1:{zport}"]')
+        with zenoh.open(conf) as s:
+            while not list(s.liveliness().get("spherebot/zb/alive/plant", timeout=1.0)):
+                time.sleep(0.1)
+            client = random.getrandbits(63) | 1
+            zkey = "spherebot/zb/cmd"
+
+            def ask(payload):
+                for _ in range(50):
+                    for r in s.get(zkey, payload=payload, timeout=10.0):
+                        return zc.state(r.ok.payload.to_bytes())
+                    time.sleep(0.05)
+                raise TimeoutError
+
+            r, i_shell = 0.3, 0.3
+            m_shell = i_shell / (0.4 * r * r)
+            params = (r, 0.15, m_shell, 25.0 - 6.0 - m_shell, 6.0, i_shell, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 9.81,
+                      0.0, 0.0, 1.0)
+            initial = [0.0] * 12
+            initial[3] = math.pi / 4
+            solver = (0, 1e-10, 1e-10, 0.0, 1e-12, 10_000_000)
+            sess = ask(zc.command(zc.RESET, 0, 0, client, initial=initial, params=params, solver=solver))["session"]
+            seq = 0
+
+            def zen_step():
+                nonlocal seq
+                seq += 1
+                cmd = zc.command(zc.STEP, seq, sess, client, dt=0.001, tau=(1.0, 0.0))
+                t0 = time.perf_counter()
+                st = ask(cmd)
+                dt = time.perf_counter() - t0
+                assert st["seq"] == seq and st["status"] in (0, 1), st
+                return dt
+
+            for _ in range(200):  # warm-up
+                ros_step()
+                zen_step()
+            # Interleaved blocks of 100, so that both see the same machine load.
+            for _ in range(max(1, n // 100)):
+                ros.extend(ros_step() for _ in range(100))
+                zen.extend(zen_step() for _ in range(100))
+        f = lambda v: f"p50 {statistics.median(v) * 1e6:.0f} us, p90 {pct(v, 0.9) * 1e6:.0f} us"  # noqa: E731
+        print(f"ros2 StepSimulation (1 step, 5 topics): {f(ros)}  (n={n})")
+        print(f"zenoh lockstep Step:                    {f(zen)}  (n={n})")
+        print(f"ratio of medians ros2/zenoh: {statistics.median(ros) / statistics.median(zen):.2f}")
+    finally:
+        tn.stop(p)
+        zp.terminate()
+        zp.wait(10)
+        c.close()
+
+
+if __name__ == "__main__":
+    main()
