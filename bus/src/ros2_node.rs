@@ -211,7 +211,7 @@ struct Sim<'a> {
 impl Sim<'_> {
     fn reset(&mut self) -> Result<(), spherebot_plant::BuildError> {
         let s = self.scenario;
-        self.plant = Plant::new(s.params.clone(), s.initial.clone(), s.solver.clone())?;
+        self.plant = Plant::new(s.params, s.initial, s.solver)?;
         self.torques = Inputs::new(0.0, 0.0);
         Ok(())
     }
@@ -340,7 +340,7 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
     let mut sim = Sim {
         scenario: s,
         step: o.step,
-        plant: Plant::new(s.params.clone(), s.initial.clone(), s.solver.clone())?,
+        plant: Plant::new(s.params, s.initial, s.solver)?,
         torques: Inputs::new(0.0, 0.0),
         state: if o.realtime { SimulationState::PLAYING } else { SimulationState::PAUSED },
         steps: 0,
