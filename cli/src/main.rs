@@ -35,6 +35,8 @@ enum Command {
     View(view::ViewArgs),
     /// Steer the robot through waypoints with the reference controller (IMU, encoders, position fixes).
     Control(control::ControlArgs),
+    /// Print the robot's URDF (the `robot_description` of `serve --transport ros2`).
+    Urdf(serve::UrdfArgs),
 }
 
 fn main() -> ExitCode {
@@ -46,6 +48,7 @@ fn main() -> ExitCode {
         Command::Drive(a) => serve::run_drive(a),
         Command::View(a) => view::run(a),
         Command::Control(a) => control::run(a),
+        Command::Urdf(a) => serve::run_urdf(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
