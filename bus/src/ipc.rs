@@ -255,7 +255,7 @@ impl PlantTransport for IpcPlant<'_> {
                 let peers = self.peers;
                 listener
                     .try_wait(|ev| {
-                        let count = ev.count as u64;
+                        let count = ev.count;
                         match ev.id.as_value() {
                             EV_CREATED => {
                                 peers.fetch_add(count as i64, Ordering::SeqCst);

@@ -72,6 +72,9 @@ impl TransportError {
 }
 
 /// A command as it arrived.
+// The typed command is kept inline: boxing it would allocate on every
+// command of the lockstep hot path.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Request {
     /// A typed command (iceoryx2 delivers the structure itself).

@@ -1,5 +1,8 @@
 //! `spherebot`: simulate the plant, run it through its FMU, serve it on a bus, drive it, view a run in 3-D.
 #![deny(unsafe_code)]
+// A command fails at most once per process, so the size of its error (which
+// carries typed causes) is of no consequence.
+#![allow(clippy::result_large_err)]
 
 use std::process::ExitCode;
 

@@ -153,6 +153,7 @@ fn rot(axis: Axis, a: D) -> (M3, M3) {
 }
 
 /// R = R1·R2·…·Rn and Ṙ by the product rule, for factors (axis, angle, angle rate).
+#[allow(clippy::needless_range_loop)] // k indexes the factor being differentiated and the rates alike
 fn chain(factors: &[(Axis, D, D)]) -> (M3, M3) {
     let mats: Vec<(M3, M3)> = factors.iter().map(|&(ax, a, _)| rot(ax, a)).collect();
     let ident = [[ONE, Z, Z], [Z, ONE, Z], [Z, Z, ONE]];

@@ -136,6 +136,7 @@ fn energy_drift_of_rk4_is_fourth_order() {
 // ----------------------------------------------------------- 3. power balance
 
 #[test]
+#[allow(clippy::needless_range_loop)] // index loops over the state components read as the formula
 fn energy_change_equals_integrated_power() {
     let mut params = Params::default();
     params.damping_drive = 0.3;

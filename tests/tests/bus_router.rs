@@ -284,7 +284,7 @@ fn realtime_clock_overruns_are_counted_and_reported() {
         let t0 = Instant::now();
         loop {
             assert!(t0.elapsed() < Duration::from_secs(30), "no new publication ({})", plant.log());
-            if let Some(s) = latest.lock().expect("lock").clone() {
+            if let Some(s) = *latest.lock().expect("lock") {
                 if s.client == id && s.seq >= 1 && s.time > after.time {
                     return s;
                 }

@@ -97,6 +97,7 @@ pub struct Fmu {
 }
 
 /// `$lib.$name`: one function of the resolved table (kept from the raw-binding days).
+#[allow(unused_macros)] // used by fmu_master.rs, not by every test that includes this module
 macro_rules! f {
     ($lib:expr, $name:ident) => {
         $lib.$name
