@@ -153,7 +153,7 @@ typedef struct spherebot_state {
     double time;                           /*  40 Simulated time, s */
     uint64_t internal_steps;               /*  48 Internal integrator steps of the step just done */
     uint64_t overruns;                     /*  56 Realtime clock: steps that overran their period so far; lockstep 0 */
-    double outputs[SPHEREBOT_N_OUTPUTS];   /*  64 Every public output of MODEL.md, in Outputs::FIELDS order */
+    double outputs[SPHEREBOT_N_OUTPUTS];   /*  64 Every public output of docs/model.md, in Outputs::FIELDS order */
     double value;                          /* 368 Status value (see Status), else 0 */
 } spherebot_state;
 

@@ -407,7 +407,7 @@ pub struct StateMsg, STATE_FIELDS {
     pub internal_steps: u64,
     /// Realtime clock: steps that overran their period so far; lockstep 0.
     pub overruns: u64,
-    /// Every public output of MODEL.md, in [`Outputs::FIELDS`] order.
+    /// Every public output of docs/model.md, in [`Outputs::FIELDS`] order.
     pub outputs: [f64; N_OUTPUTS] => N_OUTPUTS,
     /// Status value (see [`Status`]), else 0.
     pub value: f64,

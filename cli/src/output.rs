@@ -9,7 +9,7 @@ use spherebot_plant::Outputs;
 /// Where a run goes, for every command that runs a scenario.
 #[derive(clap::Args, Clone, Debug)]
 pub struct RunOutput {
-    /// Write the run as CSV (`t` and MODEL.md's public names).
+    /// Write the run as CSV (`t` and docs/model.md's public names).
     #[arg(long, short)]
     pub out: Option<PathBuf>,
     /// Draw the run as a PNG (path, posture angles, swing rate, contact force).
@@ -57,7 +57,7 @@ impl RunOutput {
     }
 }
 
-/// The CSV header: `t` and then MODEL.md's public names, in order.
+/// The CSV header: `t` and then docs/model.md's public names, in order.
 pub fn csv_header() -> String {
     let mut h = String::from("t");
     for n in Outputs::names() {

@@ -9,7 +9,7 @@
 //!
 //! The page poses the robot from `q_*`, `drive_angle` and `tilt` only. A CSV
 //! without `drive_angle` (written before that column existed) is accepted:
-//! then drive_angle = spin − swing (MODEL.md: drive_angle = v − α, and
+//! then drive_angle = spin − swing (docs/model.md: drive_angle = v − α, and
 //! swing = spin − drive_angle), noted in the page. The shell radius R and the
 //! pendulum length l are fitted to the `pendulum_x/y/z` columns (p = C −
 //! l·R_P·e_z with C = (x, y, R)), which checks the pose against the plant's
@@ -34,7 +34,7 @@ pub const BUILD_COMMAND: &str = "scripts/build-viewer.sh";
 const POSE: [&str; 9] = ["t", "x", "y", "q_w", "q_x", "q_y", "q_z", "drive_angle", "tilt"];
 /// Columns embedded for the readouts, where present.
 const READOUTS: [&str; 6] = ["lean", "tau_drive", "tau_steer", "contact_fx", "contact_fy", "contact_fz"];
-/// Defaults of MODEL.md, used where the run does not give R and l.
+/// Defaults of docs/model.md, used where the run does not give R and l.
 const DEFAULT_R: f64 = 0.3;
 const DEFAULT_L: f64 = 0.15;
 /// Largest allowed RMS misfit of the pendulum columns to the pose, m.
@@ -436,7 +436,7 @@ pub fn render_page(table: &Table, opts: &ViewOptions, source: &Path) -> Result<(
             );
             fallback = spin.iter().zip(swing).map(|(s, a)| s - a).collect::<Vec<f64>>();
             notes.push(
-                "no drive_angle column: drive_angle = spin − swing (MODEL.md), a CSV from before that column".into(),
+                "no drive_angle column: drive_angle = spin − swing (docs/model.md), a CSV from before that column".into(),
             );
             &fallback
         }
@@ -459,7 +459,7 @@ pub fn render_page(table: &Table, opts: &ViewOptions, source: &Path) -> Result<(
         }
     }
 
-    // R and l: given, else fitted to the pendulum columns, else MODEL.md's defaults.
+    // R and l: given, else fitted to the pendulum columns, else docs/model.md's defaults.
     let (mut radius, mut length) = (opts.radius, opts.length);
     if radius.is_none() || length.is_none() {
         match (table.col("pendulum_x"), table.col("pendulum_y"), table.col("pendulum_z")) {
@@ -471,11 +471,11 @@ pub fn render_page(table: &Table, opts: &ViewOptions, source: &Path) -> Result<(
                 } else {
                     notes.push(format!(
                         "the pendulum columns do not fit the pose from q, drive_angle, tilt (R = {r:.4} m, l = {l:.4} m, \
-                         RMS misfit {rms:.2e} m): R and l are MODEL.md's defaults unless given"
+                         RMS misfit {rms:.2e} m): R and l are docs/model.md's defaults unless given"
                     ));
                 }
             }
-            _ => notes.push("no pendulum columns: R and l are MODEL.md's defaults unless given".into()),
+            _ => notes.push("no pendulum columns: R and l are docs/model.md's defaults unless given".into()),
         }
     }
     let radius = radius.unwrap_or(DEFAULT_R);
@@ -651,7 +651,7 @@ mod tests {
 
     /// The pose convention (R_P = R_S·Ry(−drive_angle)·Rx(tilt), bob at l along −z)
     /// against the plant's own pendulum_x/y/z over paper-fig3: the fit gives
-    /// MODEL.md's R and l with a misfit at rounding level. A wrong sign of
+    /// docs/model.md's R and l with a misfit at rounding level. A wrong sign of
     /// drive_angle or tilt, or a wrong quaternion order, fails here.
     #[test]
     fn pose_convention_fits_the_plants_pendulum_output() {

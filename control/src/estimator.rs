@@ -53,7 +53,7 @@ pub struct Estimate {
     pub vx: f64,
     /// Velocity of C (odometry), m/s.
     pub vy: f64,
-    /// Heading of the axle (MODEL.md's heading, wrapped), rad.
+    /// Heading of the axle (docs/model.md's heading, wrapped), rad.
     pub heading: f64,
     /// Lean of the axle, rad.
     pub lean: f64,

@@ -7,7 +7,7 @@ use spherebot_plant::{Inputs, Model, State};
 
 use crate::math::{matmul, mul, mul_t, rx, ry, rz, V3};
 
-/// The gimbal IMU, the drive encoder and the steer encoder at one instant (MODEL.md's names).
+/// The gimbal IMU, the drive encoder and the steer encoder at one instant (docs/model.md's names).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ImuEncoder {
     /// Gyroscope: the gimbal's angular velocity in gimbal axes, x, rad/s.
@@ -26,7 +26,7 @@ pub struct ImuEncoder {
     pub drive_angle: f64,
     /// Drive encoder rate (spin_rate − swing_rate), rad/s.
     pub drive_rate: f64,
-    /// Steer encoder: the pendulum's tilt relative to the gimbal (MODEL.md's
+    /// Steer encoder: the pendulum's tilt relative to the gimbal (docs/model.md's
     /// chart-free `tilt`), rad.
     pub tilt: f64,
     /// Steer encoder rate (`tilt_rate`), rad/s.
@@ -111,12 +111,12 @@ impl FixClock {
 // ---------------------------------------------------------------------------
 // ADAPTER (to be replaced): today's plant has no IMU or encoder outputs. Until
 // the plant's outputs `drive_angle`, `drive_rate`, `imu_w*`, `imu_a*` land,
-// this ONE function computes them from the plant's state with MODEL.md's
+// this ONE function computes them from the plant's state with docs/model.md's
 // formulas. The integration replaces every call to it by reading those
 // outputs (see `imu_encoder_from_outputs` in the README).
 // ---------------------------------------------------------------------------
 
-/// **Adapter**: the IMU and encoder readings of MODEL.md computed from the
+/// **Adapter**: the IMU and encoder readings of docs/model.md computed from the
 /// plant's state and the inputs in force (the accelerometer depends on the
 /// inputs at the same instant, like the contact force).
 ///

@@ -93,7 +93,7 @@ pub enum Start {
 /// One FMU variable.
 #[derive(Debug, Clone, Copy)]
 pub struct Var {
-    /// Unique name (MODEL.md's public names).
+    /// Unique name (docs/model.md's public names).
     pub name: &'static str,
     /// Value reference.
     pub vr: u32,
@@ -374,7 +374,7 @@ pub fn documentation_html() -> String {
     h.push_str(
         "<p>A pendulum-driven spherical robot (shell, gimbal on the axle, counter-weight pendulum, drive and steer \
          motors) rolling without slipping on the plane Z = 0. Exact constrained Lagrangian dynamics with 5 degrees \
-         of freedom and 12 states; see the project's MODEL.md for the equations.</p>\n",
+         of freedom, integrated in a singularity-free state of 13 numbers (position, shell quaternion, drive angle, tilt, five speeds); see the project's docs/model.md for the equations.</p>\n",
     );
     h.push_str(&format!(
         "<p>GUID <code>{}</code>; model identifier <code>{MODEL_IDENTIFIER}</code>; platform linux64.</p>\n",
@@ -398,7 +398,7 @@ pub fn documentation_html() -> String {
     for li in [
         "The state is singularity-free (shell quaternion): any orientation, the axle vertical included, is \
          ordinary motion. Near the axle vertical the Euler outputs (heading, lean, spin, swing and their rates) \
-         follow MODEL.md's branch rule; compare runs there on the chart-free outputs.",
+         follow docs/model.md's branch rule; compare runs there on the chart-free outputs.",
         "If the integrator cannot meet its tolerance, fmi2DoStep returns fmi2Discard (terminated false): roll back \
          with fmi2SetFMUstate and try other settings.",
         "When the contact force says the shell would lift off or slip, fmi2DoStep logs it and returns fmi2Warning; \

@@ -14,7 +14,7 @@ use crate::state::{ix, Inputs, Outputs, N_STATES};
 
 type Mat35 = SMatrix<f64, 3, 5>;
 
-/// |cos(lean)| below which the coordinates are taken as singular (MODEL.md).
+/// |cos(lean)| below which the coordinates are taken as singular (docs/model.md).
 pub const COS_LEAN_MIN: f64 = 1e-9;
 
 /// The dynamics could not be evaluated at a state (the chart's singularity,
@@ -353,7 +353,7 @@ impl Model {
         Ok(self.derivative_and_contact(y, inp)?.1)
     }
 
-    /// Total energy T + P (MODEL.md), J.
+    /// Total energy T + P (docs/model.md), J.
     pub fn energy(&self, y: &[f64; N_STATES]) -> f64 {
         let p = &self.p;
         let k = self.kinematics(y);
@@ -374,7 +374,7 @@ impl Model {
         t + p.m_pendulum * p.g * (self.pendulum_position(y)[2] - p.R)
     }
 
-    /// Power into the system by the motors less the damping losses, W (MODEL.md's dE/dt).
+    /// Power into the system by the motors less the damping losses, W (docs/model.md's dE/dt).
     pub fn power(&self, y: &[f64; N_STATES], inp: Inputs) -> f64 {
         let rel = y[ix::SPIN_RATE] - y[ix::SWING_RATE];
         let bd = y[ix::TILT_RATE];

@@ -1,4 +1,4 @@
-//! Physical parameters of the robot (MODEL.md, "Default parameters").
+//! Physical parameters of the robot (docs/model.md, "Default parameters").
 
 use crate::compact::Compact;
 use crate::error::ParamError;
@@ -35,7 +35,7 @@ impl Params {
         }
     }
 
-    /// Check every bound of MODEL.md. The error names the field, its value and the bound.
+    /// Check every bound of docs/model.md. The error names the field, its value and the bound.
     pub fn validate(&self) -> Result<(), ParamError> {
         for f in Self::FIELDS {
             let v = (f.get)(self);

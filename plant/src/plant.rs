@@ -166,7 +166,7 @@ pub struct StepReport {
 
 /// The spherical-robot plant: the singularity-free state of
 /// [`crate::chartfree`], integrated with its interpolant, and the Euler
-/// outputs tracked through the pole (MODEL.md, "No singularity").
+/// outputs tracked through the pole (docs/model.md, "No singularity").
 #[derive(Debug, Clone)]
 pub struct Plant {
     model: QuatModel,

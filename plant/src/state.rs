@@ -1,11 +1,11 @@
-//! States, inputs, initial conditions and outputs, with MODEL.md's public names.
+//! States, inputs, initial conditions and outputs, with docs/model.md's public names.
 
 use serde::{Deserialize, Serialize};
 
 use crate::compact::Compact;
 pub use crate::names::{InitialConditions, InitialField, Inputs, OutputField, Outputs, N_INPUTS, N_OUTPUTS};
 
-/// The 12 states of MODEL.md: q = (X, Y, u, v, φ, α, β) and the five
+/// The 12 states of docs/model.md: q = (X, Y, u, v, φ, α, β) and the five
 /// independent rates q̇2 = (u̇, v̇, φ̇, α̇, β̇). SI units, angles in rad,
 /// continuous in time (never wrapped).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -217,7 +217,7 @@ impl std::fmt::Display for ContactViolation {
     }
 }
 
-/// Check MODEL.md's validity conditions on a contact force.
+/// Check docs/model.md's validity conditions on a contact force.
 pub fn check_contact(time: f64, f: [f64; 3], mu: f64) -> Option<ContactViolation> {
     let tangential = f[0].hypot(f[1]);
     if f[2] <= 0.0 {

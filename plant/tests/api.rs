@@ -13,7 +13,7 @@ use spherebot_plant::{
 
 type Setter = fn(&mut Params, f64);
 
-/// Every parameter of MODEL.md, written out here (not taken from the crate's
+/// Every parameter of docs/model.md, written out here (not taken from the crate's
 /// table), with whether 0 is allowed.
 fn all_params() -> Vec<(&'static str, Setter, bool)> {
     vec![

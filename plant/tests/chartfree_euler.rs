@@ -1,4 +1,4 @@
-//! The Euler-output tracking of MODEL.md's "No singularity" section:
+//! The Euler-output tracking of docs/model.md's "No singularity" section:
 //! away from the pole the outputs are the direct angles and today's
 //! Euler-coordinate solution; an exact pass runs the lean through ±π/2 with
 //! heading and spin held; a near pass follows the Euler-coordinate solution,

@@ -115,7 +115,7 @@ fn imu_at_rest_reads_gravity_and_no_rotation() {
     let o = model.outputs(&from_initial(&InitialConditions::default()), Inputs::default()).unwrap();
     assert_eq!([o.imu_wx, o.imu_wy, o.imu_wz], [0.0; 3]);
     assert!((o.imu_ax).abs() < 1e-15 && (o.imu_ay).abs() < 1e-15 && (o.imu_az - 9.81).abs() < 1e-14, "{o:?}");
-    // The gyro formula of MODEL.md: Ry(drive_angle)·ω_S(shell axes) − drive_rate·e_y.
+    // The gyro formula of docs/model.md: Ry(drive_angle)·ω_S(shell axes) − drive_rate·e_y.
     let ic = InitialConditions {
         lean0: 0.5,
         spin0: 1.1,

@@ -3,7 +3,7 @@
 //!
 //! Shares no code with `chartfree::model`: the full 7-coordinate Lagrangian
 //! of the three bodies in a *different* chart of the shell's orientation,
-//! R_S = Rx(a)·Ry(b)·Rz(c) (regular where the Euler chart of MODEL.md is
+//! R_S = Rx(a)·Ry(b)·Rz(c) (regular where the Euler chart of docs/model.md is
 //! singular: the axle vertical is b = 0, a = ±π/2), with q = (X, Y, a, b, c, d, β),
 //! gimbal R_G = R_S·Ry(−d), pendulum R_G·Rx(β); body angular velocities from
 //! the skew part of RᵀṘ, the mass matrix by polarisation of T, derivatives

@@ -1,12 +1,12 @@
 //! Test 1: an independent formulation of the equations of motion.
 //!
-//! Written from MODEL.md alone and sharing no code with `dynamics.rs`: the
+//! Written from docs/model.md alone and sharing no code with `dynamics.rs`: the
 //! full 7-coordinate Lagrangian L(q, q̇) = T − P of the three bodies, with
 //! rotation matrices Rz(φ)Rx(u)Ry(·)[Rx(β)], body angular velocities from the
 //! skew part of RᵀṘ, the pendulum's centre of mass p = C + l·R_P·(0, 0, −1),
 //! the mass matrix by polarisation of the (quadratic) kinetic energy, all
 //! derivatives with respect to q by forward-mode dual numbers (exact, no
-//! finite-difference error), and the rolling constraint A(q)q̇ = 0 (MODEL.md,
+//! finite-difference error), and the rolling constraint A(q)q̇ = 0 (docs/model.md,
 //! eq. 19) with Lagrange multipliers in a 9×9 KKT system.
 //!
 //! The accelerations (ü, v̈, φ̈, α̈, β̈) are compared with `Model::derivative`
@@ -237,7 +237,7 @@ fn potential(p: &Params, q: &Q) -> D {
     (pendulum_com(p, q)[2] - D::c(p.R)) * (p.m_pendulum * p.g)
 }
 
-/// Constraint matrix A(q) of MODEL.md eq. (19): A·q̇ = 0 is
+/// Constraint matrix A(q) of docs/model.md eq. (19): A·q̇ = 0 is
 /// Ẋ = R(u̇ sin φ + v̇ cos φ cos u), Ẏ = R(−u̇ cos φ + v̇ sin φ cos u).
 fn constraint(p: &Params, q: &Q) -> [[D; 7]; 2] {
     let (sp, cp, cu) = (q[IPHI].sin(), q[IPHI].cos(), q[IU].cos());
@@ -482,7 +482,7 @@ fn independent_formulation_is_sensitive() {
 /// Known special case, by hand: at rest with the pendulum hanging straight
 /// down (u = α = β = 0) the only acceleration of a drive torque τ is in v and α,
 /// and both formulations agree on the spin acceleration's sign
-/// (that of I_gy + I_py − m_p·l·(R − l), MODEL.md).
+/// (that of I_gy + I_py − m_p·l·(R − l), docs/model.md).
 #[test]
 fn drive_from_rest_spin_sign() {
     let p = Params::default();

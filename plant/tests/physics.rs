@@ -1,7 +1,7 @@
 //! Physics checks of the integrated plant: energy conservation, power
 //! balance, the rolling constraint, mirror symmetry, RK4 convergence order,
 //! sign conventions and the contact force. Every expected value here comes
-//! from MODEL.md (formulas written out in the test), never from the plant's
+//! from docs/model.md (formulas written out in the test), never from the plant's
 //! own output.
 
 mod common;
@@ -31,7 +31,7 @@ fn trajectory(
 }
 
 fn kinetic(model: &Model, y: &[f64; 12]) -> f64 {
-    // E − P, P written from MODEL.md: m_p·g·(z_p − R) with
+    // E − P, P written from docs/model.md: m_p·g·(z_p − R) with
     // z_p = R + l·(sin u·sin β − cos u·cos α·cos β).
     let p = model.params();
     let zp_minus_r = p.l * (y[2].sin() * y[6].sin() - y[2].cos() * y[5].cos() * y[6].cos());
@@ -152,7 +152,7 @@ fn energy_change_equals_integrated_power() {
         let n = 6000; // 3 s, even number of intervals for Simpson
         let traj = trajectory(params, init, SolverSettings::dopri5(1e-12, 1e-12), inp, h, n);
         let pw: Vec<f64> = traj.iter().map(|y| model.power(y, inp)).collect();
-        // Power written from MODEL.md, against the model's.
+        // Power written from docs/model.md, against the model's.
         for y in &traj {
             let rel = y[8] - y[10];
             let ours = inp.tau_drive * rel + inp.tau_steer * y[11]
@@ -362,7 +362,7 @@ fn positive_steer_tilts_towards_plus_m() {
     assert!(s.tilt > 0.0 && s.tilt_rate > 0.0, "tilt {} rate {}", s.tilt, s.tilt_rate);
     // Heading 0, lean ~0: B's lateral axis m is +Y.
     assert!(p1[1] > 0.0, "pendulum y {}", p1[1]);
-    // Directly from MODEL.md's p = C + l·R_P·(0,0,−1): its m-component is l·(cos u sin β + sin u cos α cos β).
+    // Directly from docs/model.md's p = C + l·R_P·(0,0,−1): its m-component is l·(cos u sin β + sin u cos α cos β).
     let m_comp = params.l * (s.lean.cos() * s.tilt.sin() + s.lean.sin() * s.swing.cos() * s.tilt.cos());
     let h_y = p1[1] - s.y;
     let h_x = p1[0] - s.x;
@@ -429,7 +429,7 @@ fn contact_force_is_total_momentum_rate_plus_weight() {
     assert!(worst < 1e-5 * w, "contact force mismatch {worst:e} N");
 }
 
-// --------------------------------------------------------- outputs, by MODEL.md
+// --------------------------------------------------------- outputs, by docs/model.md
 
 fn rot_x(a: f64) -> [[f64; 3]; 3] {
     let (s, c) = a.sin_cos();

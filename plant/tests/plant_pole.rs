@@ -22,7 +22,7 @@ fn run(init: InitialConditions, inp: Inputs, solver: SolverSettings, t_end: f64,
     out
 }
 
-/// The chart-free outputs (MODEL.md): smooth everywhere, compared near the pole.
+/// The chart-free outputs (docs/model.md): smooth everywhere, compared near the pole.
 fn chart_free(o: &Outputs) -> Vec<f64> {
     vec![
         o.x,

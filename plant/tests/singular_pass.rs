@@ -1,4 +1,4 @@
-//! MODEL.md: an exact trajectory may pass very close to the lean
+//! docs/model.md: an exact trajectory may pass very close to the lean
 //! singularity and must be followed. A state at a turning point of the lean
 //! with |cos(lean)| = 1e-4 is integrated forward 1 s; reversing every rate
 //! there and integrating 2 s (the model is time-reversible without torques

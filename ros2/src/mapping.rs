@@ -20,7 +20,7 @@ pub const STEER_JOINT: &str = "steer_joint";
 /// The odometry frame (REP 105), shared by every robot.
 pub const ODOM_FRAME: &str = "odom";
 
-/// The plant outputs the messages need, at one instant (MODEL.md names).
+/// The plant outputs the messages need, at one instant (docs/model.md names).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantSample {
     /// Simulation time, s.
@@ -54,7 +54,7 @@ pub struct PlantSample {
 impl PlantSample {
     /// From today's library outputs, which do not yet carry `drive_angle`,
     /// `drive_rate`, `shell_w*` or `imu_*`: drive_angle = spin − swing,
-    /// drive_rate = spin_rate − swing_rate (MODEL.md's definitions) and
+    /// drive_rate = spin_rate − swing_rate (docs/model.md's definitions) and
     /// ω_S = Rz(heading)·Rx(lean)·(lean_rate, heading_rate·sin lean +
     /// spin_rate, heading_rate·cos lean). This adapter reads chart outputs
     /// because nothing else exists yet; build the sample from the chart-free

@@ -13,7 +13,7 @@
 // Required columns: t, x, y, q_w, q_x, q_y, q_z, drive_angle, tilt. Optional
 // (readouts only): lean, tau_drive, tau_steer, contact_fx, contact_fy, contact_fz.
 //
-// Frames (MODEL.md): world Z up; the shell quaternion q rotates shell-frame
+// Frames (docs/model.md): world Z up; the shell quaternion q rotates shell-frame
 // vectors into the world; the gimbal R_G = R_S·Ry(−drive_angle); the
 // pendulum R_P = R_G·Rx(tilt), its centre of mass at l along its −z.
 //

@@ -175,7 +175,7 @@ test('the page is one file under 1 MB that loads nothing else and draws with Web
   const T = csv.col('t');
   assert.equal(info.rows, T.length);
   assert.ok(Math.abs(info.duration - T[T.length - 1]) < 1e-5);
-  // R and l fitted from the pendulum columns: MODEL.md's defaults for paper-fig3.
+  // R and l fitted from the pendulum columns: docs/model.md's defaults for paper-fig3.
   assert.ok(Math.abs(info.radius - 0.3) < 1e-6, `R = ${info.radius}`);
   assert.ok(Math.abs(info.length - 0.15) < 1e-6, `l = ${info.length}`);
 });

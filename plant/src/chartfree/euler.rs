@@ -1,6 +1,6 @@
 //! The Euler outputs (heading, lean, spin and their rates) of the shell's
 //! orientation as a continuous branch of the chart R_S = Rz(heading)·Rx(lean)·Ry(spin),
-//! tracked over the integrator's steps on its interpolant (MODEL.md, "No
+//! tracked over the integrator's steps on its interpolant (docs/model.md, "No
 //! singularity").
 //!
 //! Every orientation has two branches, (h, u, s) and (h + π, π − u, s + π).

@@ -1,4 +1,4 @@
-//! The singularity-free formulation (MODEL.md, "No singularity"): a 13-number
+//! The singularity-free formulation (docs/model.md, "No singularity"): a 13-number
 //! state with the shell orientation as a unit quaternion, its equations of
 //! motion, a generic integrator with dense output, and the tracking of the
 //! Euler outputs through the pole.

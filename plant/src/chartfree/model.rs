@@ -96,7 +96,7 @@ pub const IBD: usize = 12;
 #[error("the equations of motion gave a non-finite value at this state (overflow, or a zero or non-finite quaternion)")]
 pub struct NonFiniteState;
 
-/// The chart-free outputs of MODEL.md at one instant (every public name
+/// The chart-free outputs of docs/model.md at one instant (every public name
 /// that does not depend on the Euler chart).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ChartFreeOutputs {
@@ -255,7 +255,7 @@ where
 }
 
 /// Hamilton quaternion (w, x, y, z) of Rz(heading)·Rx(lean)·Ry(spin), the
-/// product of the half-angle quaternions in that order (MODEL.md's `q_*`).
+/// product of the half-angle quaternions in that order (docs/model.md's `q_*`).
 pub fn quaternion_of_angles(heading: f64, lean: f64, spin: f64) -> [f64; 4] {
     let (sz, cz) = (0.5 * heading).sin_cos();
     let (sx, cx) = (0.5 * lean).sin_cos();
@@ -271,7 +271,7 @@ pub fn from_chart(c: &[f64; 12]) -> QState {
     let (su, cu) = c[2].sin_cos();
     let (sp, cp) = c[4].sin_cos();
     let (ud, vd, pd, ad, bd) = (c[7], c[8], c[9], c[10], c[11]);
-    // ω in B axes (MODEL.md, paper eq. 2), then into the world by Rz(φ)Rx(u).
+    // ω in B axes (docs/model.md, paper eq. 2), then into the world by Rz(φ)Rx(u).
     let (wl, wm, wn) = (ud, pd * su + vd, pd * cu);
     let h = [wl, cu * wm - su * wn, su * wm + cu * wn];
     let w = [cp * h[0] - sp * h[1], sp * h[0] + cp * h[1], h[2]];
@@ -279,7 +279,7 @@ pub fn from_chart(c: &[f64; 12]) -> QState {
     [c[0], c[1], q[0], q[1], q[2], q[3], c[3] - c[5], c[6], w[0], w[1], w[2], vd - ad, bd]
 }
 
-/// The singularity-free state of MODEL.md's initial conditions (any lean0).
+/// The singularity-free state of docs/model.md's initial conditions (any lean0).
 pub fn from_initial(ic: &InitialConditions) -> QState {
     from_chart(&ic.state().to_array())
 }
@@ -559,7 +559,7 @@ impl QuatModel {
         2.0 * mc * p.R * p.R + 3.0 * p.I_shell + ig + ipr + p.m_pendulum * (2.0 * (p.R + p.l).powi(2) + 2.0 * p.l * p.l)
     }
 
-    /// Total energy T + P (MODEL.md), J.
+    /// Total energy T + P (docs/model.md), J.
     pub fn energy(&self, y: &QState) -> f64 {
         self.energy_t(&self.frame(y))
     }
@@ -594,7 +594,7 @@ impl QuatModel {
         t + f::mul(p.m_pendulum, p.g) * dot(z, r)
     }
 
-    /// Power into the system by the motors less the damping losses, W (MODEL.md's dE/dt).
+    /// Power into the system by the motors less the damping losses, W (docs/model.md's dE/dt).
     pub fn power(&self, y: &QState, inp: Inputs) -> f64 {
         let (rel, bd) = (y[IDD], y[IBD]);
         inp.tau_drive * rel + inp.tau_steer * bd - self.p.damping_drive * rel * rel - self.p.damping_steer * bd * bd

@@ -83,7 +83,7 @@ pub fn run(sys: &HeldInputs, method: &Method, y0: QState, tracker: EulerTracker,
     out
 }
 
-/// Initial state and tracker from MODEL.md's initial conditions.
+/// Initial state and tracker from docs/model.md's initial conditions.
 pub fn start(ic: &InitialConditions) -> (QState, EulerTracker) {
     (spherebot_plant::chartfree::model::from_initial(ic), EulerTracker::new(ic.heading0, ic.lean0, ic.spin0))
 }
