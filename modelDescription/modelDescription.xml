@@ -62,7 +62,7 @@
   </UnitDefinitions>
   <LogCategories>
     <Category name="logStatusWarning" description="warnings: the contact force says the model's assumptions are violated"/>
-    <Category name="logStatusDiscard" description="a step was discarded: integrator failure or the lean singularity"/>
+    <Category name="logStatusDiscard" description="a step was discarded: integrator failure"/>
     <Category name="logStatusError" description="errors: illegal calls, bad arguments, invalid parameters"/>
     <Category name="logStatusFatal" description="fatal errors (never raised: a panic is confined to its instance and reported as an error)"/>
     <Category name="logCalls" description="a trace of every FMI call (debug)"/>

@@ -502,7 +502,6 @@ mod tests {
             ("R < 0", |c| c.params[0] = -1.0, field::PARAMS, -1.0),
             ("l >= R", |c| c.params[1] = 0.5, field::PARAMS + 1, 0.5),
             ("friction < 0", |c| c.params[15] = -0.5, field::PARAMS + 15, -0.5),
-            ("lean0 not finite", |c| c.initial[3] = f64::INFINITY, field::INITIAL + 3, f64::INFINITY),
             ("integrator code", |c| c.solver_integrator = 7, field::SOLVER_INTEGRATOR, 7.0),
             ("rtol 0", |c| c.solver_rtol = 0.0, field::SOLVER_RTOL, 0.0),
             ("atol < 0", |c| c.solver_atol = -1.0, field::SOLVER_ATOL, -1.0),

@@ -609,7 +609,7 @@ mod tests {
         assert_eq!(offset_of!(StateMsg, seq), 16);
         assert_eq!(offset_of!(StateMsg, time), 40);
         assert_eq!(offset_of!(StateMsg, outputs), 64);
-        assert_eq!(offset_of!(StateMsg, value), 280);
+        assert_eq!(offset_of!(StateMsg, value), 368);
         assert_eq!(N_PARAMS, Params::FIELDS.len());
         assert_eq!(N_INITIAL, InitialConditions::FIELDS.len());
     }

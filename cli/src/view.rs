@@ -436,7 +436,8 @@ pub fn render_page(table: &Table, opts: &ViewOptions, source: &Path) -> Result<(
             );
             fallback = spin.iter().zip(swing).map(|(s, a)| s - a).collect::<Vec<f64>>();
             notes.push(
-                "no drive_angle column: drive_angle = spin − swing (docs/model.md), a CSV from before that column".into(),
+                "no drive_angle column: drive_angle = spin − swing (docs/model.md), a CSV from before that column"
+                    .into(),
             );
             &fallback
         }

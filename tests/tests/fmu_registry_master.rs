@@ -105,8 +105,9 @@ fn model_description_as_the_crate_parses_it() {
         assert_eq!(vr(&imp, v.name), v.vr, "{}", v.name);
     }
     let outs = output_vrs(&imp);
-    assert_eq!(outs.len(), 25);
-    assert_eq!(outs.iter().map(|v| v.1).collect::<Vec<_>>(), (100..125).collect::<Vec<u32>>());
+    // 100..=124 the original outputs, 125..=135 the ones added with the singularity-free state.
+    assert_eq!(outs.len(), 36);
+    assert_eq!(outs.iter().map(|v| v.1).collect::<Vec<_>>(), (100..136).collect::<Vec<u32>>());
     assert_eq!((vr(&imp, "tau_drive"), vr(&imp, "tau_steer")), (0, 1));
     let de = md.default_experiment.as_ref().expect("DefaultExperiment");
     assert_eq!((de.start_time(), de.stop_time(), de.step_size()), (0.0, 10.0, Some(0.01)));
