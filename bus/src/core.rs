@@ -498,7 +498,8 @@ mod tests {
     /// parameter and solver error; it is the field's index (README "detail").
     #[test]
     fn bad_reset_detail_is_the_field_index() {
-        let cases: [(&str, fn(&mut Command), u32, f64); 9] = [
+        type Case = (&'static str, fn(&mut Command), u32, f64);
+        let cases: [Case; 8] = [
             ("R < 0", |c| c.params[0] = -1.0, field::PARAMS, -1.0),
             ("l >= R", |c| c.params[1] = 0.5, field::PARAMS + 1, 0.5),
             ("friction < 0", |c| c.params[15] = -0.5, field::PARAMS + 15, -0.5),

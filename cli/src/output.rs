@@ -251,6 +251,9 @@ fn plot_inner(
 
 type Panel<'a> = plotters::drawing::DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
+/// One curve of a panel: its label, how to read it from the outputs, its colour.
+type Series<'a> = (&'a str, fn(&Outputs) -> f64, RGBColor);
+
 /// One panel of time series.
 fn time_panel(
     area: &Panel<'_>,
@@ -258,7 +261,7 @@ fn time_panel(
     y_desc: &str,
     t_end: f64,
     rows: &[(f64, Outputs)],
-    series: &[(&str, fn(&Outputs) -> f64, RGBColor)],
+    series: &[Series<'_>],
     fixed: Option<(f64, f64)>,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let (lo, hi) = fixed

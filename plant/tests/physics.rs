@@ -138,9 +138,7 @@ fn energy_drift_of_rk4_is_fourth_order() {
 #[test]
 #[allow(clippy::needless_range_loop)] // index loops over the state components read as the formula
 fn energy_change_equals_integrated_power() {
-    let mut params = Params::default();
-    params.damping_drive = 0.3;
-    params.damping_steer = 0.2;
+    let params = Params { damping_drive: 0.3, damping_steer: 0.2, ..Default::default() };
     let model = Model::new(params);
     let cases = [
         (energetic_states()[0].1, Inputs::new(1.0, 0.5)),
