@@ -385,7 +385,7 @@ fn base64(bytes: &[u8]) -> String {
     s
 }
 
-/// A JSON string literal that is also safe inside a <script> element.
+/// A JSON string literal that is also safe inside a `<script>` element.
 fn json_string(s: &str) -> String {
     let mut out = String::from("\"");
     for c in s.chars() {
