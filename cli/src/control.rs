@@ -1,12 +1,35 @@
-//! `spherebot control`: the reference waypoint controller, closed around the
-//! in-process plant. The loop runs over [`spherebot_control::SensedStepper`],
-//! so an FMU or a bus client that implements it can be driven the same way.
+//! `spherebot control`: the reference waypoint controller. The loop
+//! ([`spherebot_control::run_waypoints`]) is written once over
+//! [`PlantAccess`]; its plant is the library in-process (the default), an
+//! FMU through the project's master (`--fmu`, FMI 2.0 Co-Simulation) or a
+//! served plant through the bus client (`--transport iceoryx2|zenoh`, as
+//! `spherebot drive` connects).
 
-use clap::Args;
-use spherebot_control::{parse_waypoints, run_waypoints, ControlConfig, InProcess, RunConfig};
-use spherebot_plant::{InitialConditions, Params, Plant, SolverSettings};
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::{Args, ValueEnum};
+use spherebot_bus::{Client, ClientError, ConnectOptions, Transport, ZenohMode, ZenohOptions};
+use spherebot_control::{
+    parse_waypoints, run_waypoints, ClosedLoopReport, ControlConfig, InProcess, PlantAccess, Reading, RunConfig,
+    RunError,
+};
+use spherebot_master::fmi2::{Instance, StatusKind};
+use spherebot_master::{BaseType, Fmu, Status};
+use spherebot_plant::{InitialConditions, Inputs, Outputs, Params, Plant, SolverSettings, N_OUTPUTS};
 
 use crate::output;
+use crate::serve::ZenohModeName;
+use crate::CliError;
+
+/// The buses `control` can reach a served plant on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ControlTransport {
+    /// iceoryx2 shared memory (same host).
+    Iceoryx2,
+    /// Zenoh (TCP).
+    Zenoh,
+}
 
 /// Options of `spherebot control`.
 #[derive(Args)]
@@ -26,18 +49,47 @@ pub struct ControlArgs {
     /// Position fixes per second, Hz.
     #[arg(long, default_value_t = 10.0)]
     pub fix_rate: f64,
+    /// Control period (torques held in between), s.
+    #[arg(long, default_value_t = 0.01)]
+    pub period: f64,
     /// Give up after this simulated time, s.
     #[arg(long, default_value_t = 180.0)]
     pub timeout: f64,
+    /// Control an FMU (FMI 2.0 Co-Simulation, e.g. target/fmu/SphericalRobot.fmu) through the project's master.
+    #[arg(long, conflicts_with = "transport")]
+    pub fmu: Option<PathBuf>,
+    /// Control a served plant (`spherebot serve`) on this bus.
+    #[arg(long, value_enum, requires = "robot")]
+    pub transport: Option<ControlTransport>,
+    /// --transport: the robot's name.
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// --transport iceoryx2: poll instead of blocking on events.
+    #[arg(long)]
+    pub spin: bool,
+    /// --transport iceoryx2: override the config's `global.prefix`.
+    #[arg(long)]
+    pub iox_prefix: Option<String>,
+    /// --transport zenoh: the plant's listen endpoint (peer) or the router (client).
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    pub endpoint: String,
+    /// --transport zenoh: session mode.
+    #[arg(long, value_enum, default_value = "peer")]
+    pub zenoh_mode: ZenohModeName,
+    /// --transport zenoh: a Zenoh config file (json5), used as it is instead of --endpoint/--zenoh-mode.
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// --transport: longest wait for the plant (and for one reply), wall-clock s.
+    #[arg(long, default_value_t = 30.0)]
+    pub wait: f64,
     #[command(flatten)]
     pub output: output::RunOutput,
 }
 
 /// Run `spherebot control`.
-pub fn run(a: ControlArgs) -> crate::CliResult {
+pub fn run(mut a: ControlArgs) -> crate::CliResult {
     let wps = parse_waypoints(&a.waypoints)?;
-    let plant = Plant::new(Params::default(), InitialConditions::default(), SolverSettings::default())?;
-    let mut stepper = InProcess::new(plant);
+    a.output.waypoints = wps.iter().map(|w| (w[0], w[1])).collect();
     let cfg = RunConfig {
         control: ControlConfig {
             radius: a.radius,
@@ -46,31 +98,62 @@ pub fn run(a: ControlArgs) -> crate::CliResult {
             ..Default::default()
         },
         fix_rate: a.fix_rate,
+        period: a.period,
         timeout: a.timeout,
         ..Default::default()
     };
-    let rep = run_waypoints(&mut stepper, &wps, &cfg, |_, _| {})?;
+    // The robot of issue 11: default parameters, at rest at the origin, heading 0.
+    let (params, initial, solver) = (Params::default(), InitialConditions::default(), SolverSettings::default());
+    let (rep, via) = if let Some(path) = &a.fmu {
+        let fmu = Fmu::open(path).map_err(|source| CliError::OpenFmu { path: path.clone(), source })?;
+        let what = format!("the FMU {}", path.display());
+        let m = instantiate(&fmu, &params, &initial, &solver, a.timeout)
+            .map_err(|e| CliError::caused(format!("setting up {what} failed"), e))?;
+        let mut plant = FmuPlant::new(&m).map_err(|e| CliError::caused(format!("setting up {what} failed"), e))?;
+        let rep = run_waypoints(&mut plant, &wps, &cfg, |_, _| {}).map_err(|e| failed(&what, e))?;
+        let _ = m.terminate();
+        (rep, what)
+    } else if let Some(tr) = a.transport {
+        let robot = a.robot.clone().ok_or("--transport needs --robot")?;
+        if !(a.wait.is_finite() && a.wait > 0.0) {
+            return Err(format!("--wait must be finite and > 0, got {}", a.wait).into());
+        }
+        let transport = match tr {
+            ControlTransport::Iceoryx2 => Transport::Iceoryx2 { prefix: a.iox_prefix.clone(), spin: a.spin },
+            ControlTransport::Zenoh => Transport::Zenoh(ZenohOptions {
+                endpoint: a.endpoint.clone(),
+                mode: match a.zenoh_mode {
+                    ZenohModeName::Peer => ZenohMode::Peer,
+                    ZenohModeName::Client => ZenohMode::Client,
+                },
+                config_file: a.zenoh_config.clone(),
+            }),
+        };
+        let what = format!("robot {robot} over {tr:?}");
+        let mut opts = ConnectOptions::new(transport, &robot);
+        opts.timeout = Duration::from_secs_f64(a.wait);
+        let mut client = Client::connect(&opts)?;
+        let first = client.reset(&params, &initial, &solver)?;
+        let mut plant = BusPlant { client, last: first.outputs(), inputs: Inputs::new(0.0, 0.0), warning: None };
+        let rep = run_waypoints(&mut plant, &wps, &cfg, |_, _| {}).map_err(|e| failed(&what, e))?;
+        (rep, what)
+    } else {
+        let mut plant = InProcess::new(Plant::new(params, initial, solver)?);
+        (run_waypoints(&mut plant, &wps, &cfg, |_, _| {})?, "the library (in-process)".to_string())
+    };
     let out = &a.output;
+    let title = format!("spherebot control through {via}");
     if let Some(p) = &out.out {
         output::write_csv(p, &rep.rows)?;
     }
     if let Some(p) = &out.plot {
-        output::plot_with_waypoints(p, "spherebot control", &rep.rows, &wps)?;
+        output::plot_with_waypoints(p, &title, &rep.rows, &wps)?;
+    }
+    if let Some(p) = &out.view {
+        crate::view::write_run(p, &title, &rep.rows, &out.waypoints)?;
     }
     if !out.quiet {
-        for (k, w) in wps.iter().enumerate() {
-            match rep.arrivals.get(k) {
-                Some(t) => eprintln!("waypoint {} ({}, {}) reached at t = {t:.2} s", k + 1, w[0], w[1]),
-                None => eprintln!("waypoint {} ({}, {}) not reached", k + 1, w[0], w[1]),
-            }
-        }
-        eprintln!(
-            "max |tau_drive| {:.3} N·m, max |tau_steer| {:.3} N·m, min contact_fz {:.2} N, max friction ratio {:.4}",
-            rep.max_tau_drive, rep.max_tau_steer, rep.min_fz, rep.max_friction_ratio
-        );
-        if let Some(v) = rep.contact_violation {
-            eprintln!("warning: {v}");
-        }
+        summary(&rep, &wps);
     }
     out.report();
     if !rep.completed {
@@ -84,4 +167,166 @@ pub fn run(a: ControlArgs) -> crate::CliResult {
         .into());
     }
     Ok(())
+}
+
+fn failed<E: std::error::Error + Send + Sync + 'static>(what: &str, e: RunError<E>) -> CliError {
+    CliError::caused(format!("the waypoint run through {what} failed"), e)
+}
+
+fn summary(rep: &ClosedLoopReport, wps: &[[f64; 2]]) {
+    for (k, w) in wps.iter().enumerate() {
+        match rep.arrivals.get(k) {
+            Some(t) => eprintln!("waypoint {} ({}, {}) reached at t = {t:.2} s", k + 1, w[0], w[1]),
+            None => eprintln!("waypoint {} ({}, {}) not reached", k + 1, w[0], w[1]),
+        }
+    }
+    eprintln!(
+        "max |tau_drive| {:.3} N·m, max |tau_steer| {:.3} N·m, min contact_fz {:.2} N, max friction ratio {:.4}",
+        rep.max_tau_drive, rep.max_tau_steer, rep.min_fz, rep.max_friction_ratio
+    );
+    if let Some(v) = &rep.contact_violation {
+        eprintln!("warning: {v}");
+    }
+}
+
+/// An FMU instance set up for the run: the parameters, initial conditions
+/// and solver settings given, zero torques, initialised.
+fn instantiate(
+    fmu: &Fmu,
+    params: &Params,
+    initial: &InitialConditions,
+    solver: &SolverSettings,
+    stop: f64,
+) -> Result<Instance, spherebot_master::Error> {
+    let m = fmu.instantiate_co_simulation("spherebot-control")?;
+    m.setup_experiment(None, 0.0, Some(stop))?;
+    let mut names = Vec::new();
+    let mut values = Vec::new();
+    for f in Params::FIELDS {
+        names.push(f.name);
+        values.push((f.get)(params));
+    }
+    for f in InitialConditions::FIELDS {
+        names.push(f.name);
+        values.push((f.get)(initial));
+    }
+    names.extend(["rtol", "atol", "max_step"]);
+    values.extend([solver.rtol, solver.atol, solver.max_step]);
+    m.set_real_by_name(&names, &values)?;
+    m.set_integer_by_name(&["integrator"], &[solver.integrator.code()])?;
+    m.enter_initialization_mode()?;
+    m.set_real_by_name(&["tau_drive", "tau_steer"], &[0.0, 0.0])?;
+    m.exit_initialization_mode()?;
+    Ok(m)
+}
+
+/// The FMU as the controller's plant: torques by `fmi2SetReal`, steps by
+/// `fmi2DoStep`, readings by `fmi2GetReal` of every output.
+struct FmuPlant<'a> {
+    m: &'a Instance,
+    in_vr: [u32; 2],
+    out_vr: Vec<u32>,
+    t: f64,
+    warning: Option<String>,
+}
+
+impl<'a> FmuPlant<'a> {
+    fn new(m: &'a Instance) -> Result<Self, spherebot_master::Error> {
+        let in_vr = [m.vr("tau_drive", BaseType::Real)?, m.vr("tau_steer", BaseType::Real)?];
+        let out_vr = m.vrs(&Outputs::names().collect::<Vec<_>>(), BaseType::Real)?;
+        Ok(FmuPlant { m, in_vr, out_vr, t: 0.0, warning: None })
+    }
+}
+
+/// Why a step of the FMU failed.
+#[derive(Debug, thiserror::Error)]
+enum FmuPlantError {
+    /// The master or the FMU refused a call.
+    #[error(transparent)]
+    Master(#[from] spherebot_master::Error),
+    /// `fmi2DoStep` returned `fmi2Discard`.
+    #[error("fmi2DoStep from t = {t} s was discarded (last successful time {last} s)")]
+    Discarded {
+        /// The communication point of the step.
+        t: f64,
+        /// `fmi2LastSuccessfulTime`.
+        last: f64,
+        /// The discarded call, with the FMU's messages.
+        #[source]
+        source: spherebot_master::Error,
+    },
+}
+
+impl PlantAccess for FmuPlant<'_> {
+    type Error = FmuPlantError;
+
+    fn read(&mut self) -> Result<Reading, FmuPlantError> {
+        let mut v = [0.0; N_OUTPUTS];
+        self.m.get_real(&self.out_vr, &mut v)?;
+        Ok(Reading::from_outputs(&Outputs::from_array(&v)))
+    }
+
+    fn apply(&mut self, i: Inputs) -> Result<(), FmuPlantError> {
+        self.m.set_real(&self.in_vr, &[i.tau_drive, i.tau_steer])?;
+        Ok(())
+    }
+
+    fn step(&mut self, dt: f64) -> Result<(), FmuPlantError> {
+        let t = self.t;
+        match self.m.do_step(t, dt, true) {
+            // The FMU's one warning of a step is the contact-validity check.
+            Ok(Status::Warning) => {
+                let text = self.m.messages().last().map(|m| m.text.clone()).unwrap_or_default();
+                self.warning = Some(format!("fmi2DoStep returned fmi2Warning: {text}"));
+            }
+            Ok(_) => {}
+            Err(source) if source.status() == Some(Status::Discard) => {
+                let last = self.m.real_status(StatusKind::LastSuccessfulTime)?;
+                return Err(FmuPlantError::Discarded { t, last, source });
+            }
+            Err(e) => return Err(e.into()),
+        }
+        self.t = t + dt;
+        Ok(())
+    }
+
+    fn contact_warning(&mut self) -> Option<String> {
+        self.warning.take()
+    }
+}
+
+/// A served plant as the controller's plant: every reply carries the outputs.
+struct BusPlant {
+    client: Client,
+    last: Outputs,
+    inputs: Inputs,
+    warning: Option<String>,
+}
+
+impl PlantAccess for BusPlant {
+    type Error = ClientError;
+
+    fn read(&mut self) -> Result<Reading, ClientError> {
+        Ok(Reading::from_outputs(&self.last))
+    }
+
+    fn apply(&mut self, inputs: Inputs) -> Result<(), ClientError> {
+        self.last = self.client.set_inputs(inputs)?.outputs();
+        self.inputs = inputs;
+        Ok(())
+    }
+
+    fn step(&mut self, dt: f64) -> Result<(), ClientError> {
+        let s = self.client.step(dt, self.inputs)?;
+        if s.status == spherebot_bus::Status::WarningContact as u16 {
+            let what = if s.detail == 1 { "lift-off" } else { "slip" };
+            self.warning = Some(format!("the plant reported {what} at t = {} s", s.value));
+        }
+        self.last = s.outputs();
+        Ok(())
+    }
+
+    fn contact_warning(&mut self) -> Option<String> {
+        self.warning.take()
+    }
 }

@@ -9,15 +9,13 @@
 //!
 //! `cargo run --release -p spherebot-control --example limits`
 
-use spherebot_control::{
-    imu_encoder_from_plant, ControlConfig, Controller, EstimatorGains, FixClock, InitialPose, Sensors,
-};
+use spherebot_control::{ControlConfig, Controller, EstimatorGains, FixClock, InitialPose, Reading, Sensors};
 use spherebot_plant::{InitialConditions, Params, Plant, SolverSettings};
 
+/// What the controller reads (the plant's IMU and encoder outputs, a fix when due).
 fn sense(p: &Plant, fixes: &mut FixClock) -> Sensors {
-    let o = p.outputs();
-    let imu = imu_encoder_from_plant(p.model(), p.state(), p.inputs()).unwrap();
-    Sensors { t: p.time(), imu, fix: fixes.poll(p.time(), o.x, o.y) }
+    let r = Reading::from_outputs(&p.outputs());
+    Sensors { t: p.time(), imu: r.sensors, fix: fixes.poll(p.time(), r.position.x, r.position.y) }
 }
 
 fn main() {

@@ -1,26 +1,59 @@
-//! The closed loop: any plant that can be stepped and sensed, driven by the
+//! The closed loop, written once: any plant the controller can reach
+//! through [`PlantAccess`] (the library in-process, an FMU through the
+//! project's master, a served plant through the bus client), driven by the
 //! [`Controller`] at a fixed control period.
 
 use spherebot_plant::state::check_contact;
-use spherebot_plant::{ContactViolation, Inputs, Outputs, Plant, StepError, Stepper};
+use spherebot_plant::{ContactViolation, Inputs, Outputs, Plant, StepError};
 
 use crate::controller::{ControlConfig, Controller};
 use crate::estimator::{EstimatorGains, InitialPose};
-use crate::sensors::{FixClock, ImuEncoder, Sensors};
+use crate::sensors::{Fix, FixClock, ImuEncoder, Sensors};
 
-/// A plant the closed loop can drive: stepped like every [`Stepper`] (the
-/// library, an FMU, a bus client) and sensed through its IMU and encoder.
-pub trait SensedStepper: Stepper {
-    /// The IMU and drive encoder now (with the inputs in force).
-    fn imu_encoder(&mut self) -> Result<ImuEncoder, Self::Error>;
-    /// A contact-validity violation met inside the last step, if the plant
-    /// reports them (the in-process plant checks every internal step).
-    fn last_contact_warning(&mut self) -> Option<ContactViolation> {
+/// One reading of the plant at one instant: what the robot's sensors show,
+/// where a localisation system would put it, and (apart) every output for the
+/// record.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading {
+    /// The gimbal IMU, the drive encoder and the steer encoder.
+    pub sensors: ImuEncoder,
+    /// The true position of the centre C; the loop samples it at the fix rate.
+    pub position: Fix,
+    /// Every public output, for the record only: the run judges arrivals,
+    /// torques and contact on it; the controller never sees it.
+    pub outputs: Outputs,
+}
+
+impl Reading {
+    /// A reading from the plant's public outputs (`imu_*`, `drive_*`,
+    /// `tilt`, `tilt_rate`, `x`, `y`): what a master or a bus client gets.
+    pub fn from_outputs(o: &Outputs) -> Reading {
+        Reading { sensors: ImuEncoder::from_outputs(o), position: Fix { x: o.x, y: o.y }, outputs: *o }
+    }
+}
+
+/// How the closed loop reaches a plant: read the sensors, apply torques,
+/// step. [`run_waypoints`] is written once over it; [`InProcess`] is the
+/// library's implementation, and `spherebot control` implements it for an FMU
+/// (`--fmu`, FMI 2.0 Co-Simulation through `spherebot-master`) and for a
+/// served plant (`--transport`, through the bus client).
+pub trait PlantAccess {
+    /// Why a call failed.
+    type Error: std::error::Error + 'static;
+    /// The plant now, with the torques last applied in force.
+    fn read(&mut self) -> Result<Reading, Self::Error>;
+    /// Put `inputs` in force from now on (no time passes).
+    fn apply(&mut self, inputs: Inputs) -> Result<(), Self::Error>;
+    /// Advance exactly `dt` seconds with the applied torques held.
+    fn step(&mut self, dt: f64) -> Result<(), Self::Error>;
+    /// A contact-validity violation (lift-off or slip) that the plant
+    /// reported inside the last step, described, if it reports them.
+    fn contact_warning(&mut self) -> Option<String> {
         None
     }
 }
 
-/// The in-process plant.
+/// The in-process plant (the library).
 #[derive(Debug, Clone)]
 pub struct InProcess {
     /// The plant.
@@ -35,27 +68,22 @@ impl InProcess {
     }
 }
 
-impl Stepper for InProcess {
+impl PlantAccess for InProcess {
     type Error = StepError;
-    fn set_inputs(&mut self, inputs: Inputs) -> Result<(), StepError> {
+    fn read(&mut self) -> Result<Reading, StepError> {
+        Ok(Reading::from_outputs(&self.plant.outputs()))
+    }
+    fn apply(&mut self, inputs: Inputs) -> Result<(), StepError> {
         self.plant.set_inputs(inputs)
     }
-    fn step(&mut self, dt: f64, inputs: Inputs) -> Result<(), StepError> {
+    fn step(&mut self, dt: f64) -> Result<(), StepError> {
+        let inputs = self.plant.inputs();
         let rep = self.plant.step(dt, inputs)?;
         self.warning = rep.contact;
         Ok(())
     }
-    fn outputs(&mut self) -> Result<Outputs, StepError> {
-        Ok(self.plant.outputs())
-    }
-}
-
-impl SensedStepper for InProcess {
-    fn imu_encoder(&mut self) -> Result<ImuEncoder, StepError> {
-        Ok(ImuEncoder::from_outputs(&self.plant.outputs()))
-    }
-    fn last_contact_warning(&mut self) -> Option<ContactViolation> {
-        self.warning.take()
+    fn contact_warning(&mut self) -> Option<String> {
+        self.warning.take().map(|v| v.to_string())
     }
 }
 
@@ -112,8 +140,9 @@ pub struct ClosedLoopReport {
     pub max_friction_ratio: f64,
     /// Largest |lean|, rad.
     pub max_lean: f64,
-    /// The first contact violation seen (at a control instant or inside a step).
-    pub contact_violation: Option<ContactViolation>,
+    /// The first contact violation seen (at a control instant, or reported
+    /// by the plant inside a step), described.
+    pub contact_violation: Option<String>,
     /// True when every waypoint was reached before the timeout.
     pub completed: bool,
 }
@@ -144,15 +173,12 @@ pub enum RunError<E: std::error::Error + 'static> {
 
 /// Drive `plant` through `waypoints` until all are reached (by the true
 /// position, within the radius) or the timeout. `row` sees every control instant.
-pub fn run_waypoints<S: SensedStepper>(
+pub fn run_waypoints<S: PlantAccess>(
     plant: &mut S,
     waypoints: &[[f64; 2]],
     cfg: &RunConfig,
     mut row: impl FnMut(f64, &Outputs),
-) -> Result<ClosedLoopReport, RunError<S::Error>>
-where
-    S::Error: std::error::Error + 'static,
-{
+) -> Result<ClosedLoopReport, RunError<S::Error>> {
     let checks: [(&'static str, f64, bool, &'static str); 6] = [
         ("period", cfg.period, cfg.period > 0.0 && cfg.period.is_finite(), "finite and > 0"),
         ("fix_rate", cfg.fix_rate, cfg.fix_rate > 0.0 && cfg.fix_rate.is_finite(), "finite and > 0"),
@@ -182,23 +208,23 @@ where
     let n_steps = (cfg.timeout / cfg.period).ceil() as u64;
     let fail = |time: f64| move |source| RunError::Plant { time, source };
     let mut t = 0.0;
-    plant.set_inputs(Inputs::new(0.0, 0.0)).map_err(fail(t))?;
+    plant.apply(Inputs::new(0.0, 0.0)).map_err(fail(t))?;
     for k in 0..=n_steps {
-        let out = plant.outputs().map_err(fail(t))?;
-        let imu = plant.imu_encoder().map_err(fail(t))?;
+        let now = plant.read().map_err(fail(t))?;
         // True arrival (for the report; the controller sees only its estimate).
         while let Some(w) = waypoints.get(rep.arrivals.len()) {
-            if (w[0] - out.x).hypot(w[1] - out.y) <= cfg.control.radius {
+            if (w[0] - now.position.x).hypot(w[1] - now.position.y) <= cfg.control.radius {
                 rep.arrivals.push(t);
             } else {
                 break;
             }
         }
-        let fix = fixes.poll(t, out.x, out.y);
-        let inputs = ctl.update(&Sensors { t, imu, fix });
-        // The outputs with the new inputs in force (the contact force depends on them).
-        plant.set_inputs(inputs).map_err(fail(t))?;
-        let out = plant.outputs().map_err(fail(t))?;
+        // What the controller reads: the sensors, and a fix when one is due.
+        let fix = fixes.poll(t, now.position.x, now.position.y);
+        let inputs = ctl.update(&Sensors { t, imu: now.sensors, fix });
+        // The record with the new inputs in force (the contact force depends on them).
+        plant.apply(inputs).map_err(fail(t))?;
+        let out = plant.read().map_err(fail(t))?.outputs;
         record(&mut rep, t, &out, cfg.friction_coefficient);
         row(t, &out);
         rep.rows.push((t, out));
@@ -209,9 +235,9 @@ where
         if k == n_steps {
             break;
         }
-        plant.step(cfg.period, inputs).map_err(fail(t))?;
-        if let Some(v) = plant.last_contact_warning() {
-            rep.contact_violation.get_or_insert(v);
+        plant.step(cfg.period).map_err(fail(t))?;
+        if let Some(v) = plant.contact_warning() {
+            rep.contact_violation.get_or_insert(format!("inside the step from t = {t} s: {v}"));
         }
         t = (k + 1) as f64 * cfg.period;
     }
@@ -226,6 +252,6 @@ fn record(rep: &mut ClosedLoopReport, t: f64, o: &Outputs, mu: f64) {
     rep.max_friction_ratio = rep.max_friction_ratio.max(o.contact_fx.hypot(o.contact_fy) / o.contact_fz);
     rep.max_lean = rep.max_lean.max(o.lean.abs());
     if let Some(v) = check_contact(t, [o.contact_fx, o.contact_fy, o.contact_fz], mu) {
-        rep.contact_violation.get_or_insert(v);
+        rep.contact_violation.get_or_insert(v.to_string());
     }
 }

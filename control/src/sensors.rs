@@ -1,11 +1,7 @@
-//! What a real robot senses: the gimbal IMU, the drive encoder and a
-//! position fix, and (for now) the adapter that computes the IMU and encoder
-//! readings from today's plant.
+//! What a real robot senses: the gimbal IMU, the drive and steer encoders
+//! and a position fix.
 
-use spherebot_plant::dynamics::Singular;
-use spherebot_plant::{Inputs, Model, State};
-
-use crate::math::{matmul, mul, mul_t, rx, ry, rz, V3};
+use crate::math::V3;
 
 /// The gimbal IMU, the drive encoder and the steer encoder at one instant (docs/model.md's names).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -106,52 +102,4 @@ impl FixClock {
             None
         }
     }
-}
-
-// ---------------------------------------------------------------------------
-// ADAPTER (to be replaced): today's plant has no IMU or encoder outputs. Until
-// the plant's outputs `drive_angle`, `drive_rate`, `imu_w*`, `imu_a*` land,
-// this ONE function computes them from the plant's state with docs/model.md's
-// formulas. The integration replaces every call to it by reading those
-// outputs (see `imu_encoder_from_outputs` in the README).
-// ---------------------------------------------------------------------------
-
-/// **Adapter**: the IMU and encoder readings of docs/model.md computed from the
-/// plant's state and the inputs in force (the accelerometer depends on the
-/// inputs at the same instant, like the contact force).
-///
-/// - drive_angle = spin − swing, drive_rate = spin_rate − swing_rate;
-/// - gyro = Ry(drive_angle)·ω_S(shell axes) − drive_rate·e_y, with
-///   ω_S(B axes) = (u̇, φ̇ sin u + v̇, φ̇ cos u) and ω_S(shell axes) = Ry(v)ᵀ·ω_S(B);
-/// - accelerometer = R_Gᵀ(a_C + g e_Z), R_G = R_S·Ry(−drive_angle),
-///   R_S = Rz(φ)Rx(u)Ry(v), a_C from the model's accelerations.
-pub fn imu_encoder_from_plant(model: &Model, state: &State, inputs: Inputs) -> Result<ImuEncoder, Singular> {
-    let s = state;
-    let y = s.to_array();
-    let (k, wd) = model.accelerations(&y, inputs)?;
-    let a_h = k.jc * wd + k.bc;
-    let a_c = mul(&rz(s.heading), [a_h.x, a_h.y, a_h.z]);
-    let d = s.spin - s.swing;
-    let dr = s.spin_rate - s.swing_rate;
-    let (su, cu) = s.lean.sin_cos();
-    let w_b = [s.lean_rate, s.heading_rate * su + s.spin_rate, s.heading_rate * cu];
-    let w_shell = mul_t(&ry(s.spin), w_b);
-    let mut gyro = mul(&ry(d), w_shell);
-    gyro[1] -= dr;
-    let r_s = matmul(&matmul(&rz(s.heading), &rx(s.lean)), &ry(s.spin));
-    let r_g = matmul(&r_s, &ry(-d));
-    let g = model.params().g;
-    let f = mul_t(&r_g, [a_c[0], a_c[1], a_c[2] + g]);
-    Ok(ImuEncoder {
-        imu_wx: gyro[0],
-        imu_wy: gyro[1],
-        imu_wz: gyro[2],
-        imu_ax: f[0],
-        imu_ay: f[1],
-        imu_az: f[2],
-        drive_angle: d,
-        drive_rate: dr,
-        tilt: s.tilt,
-        tilt_rate: s.tilt_rate,
-    })
 }

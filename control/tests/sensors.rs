@@ -1,11 +1,12 @@
-//! The sensor adapter against finite differences of the plant's own outputs:
-//! the gyro against the derivative of the gimbal orientation
-//! R_G = R_S(q)·Ry(−drive_angle) built from the shell quaternion and
-//! spin − swing; the accelerometer against R_Gᵀ(a_C + g e_Z) with a_C from
-//! differencing vx, vy.
+//! What the controller reads ([`Reading::from_outputs`]: the plant's `imu_*`,
+//! `drive_*`, `tilt` outputs) against finite differences of the plant's
+//! pose outputs: the gyro against the derivative of the gimbal orientation
+//! R_G = R_S(q)·Ry(−(spin − swing)) built from the shell quaternion and the
+//! Euler-angle outputs; the accelerometer against R_Gᵀ(a_C + g e_Z) with a_C
+//! from differencing vx, vy; the drive encoder against spin − swing.
 
-use spherebot_control::imu_encoder_from_plant;
-use spherebot_control::math::{matmul, mul_t, qmat, ry, transpose, M3};
+use spherebot_control::math::{matmul, mul_t, qmat, ry, transpose, wrap, M3};
+use spherebot_control::Reading;
 use spherebot_plant::{InitialConditions, Inputs, Outputs, Params, Plant, SolverSettings};
 
 fn r_g(o: &Outputs) -> M3 {
@@ -13,7 +14,7 @@ fn r_g(o: &Outputs) -> M3 {
 }
 
 #[test]
-fn adapter_matches_finite_differences() {
+fn sensors_match_finite_differences_of_the_pose() {
     let init = InitialConditions {
         lean0: 0.4,
         heading0: 0.3,
@@ -33,7 +34,7 @@ fn adapter_matches_finite_differences() {
         let o0 = plant.outputs();
         plant.step(h, inp).unwrap();
         let o1 = plant.outputs();
-        let s1 = plant.imu_encoder();
+        let s1 = Reading::from_outputs(&o1).sensors;
         plant.step(h, inp).unwrap();
         let o2 = plant.outputs();
         // Gyro: skew(ω) = R_Gᵀ·dR_G/dt.
@@ -47,28 +48,20 @@ fn adapter_matches_finite_differences() {
         let w = matmul(&transpose(&b), &d);
         let gyro = [0.5 * (w[2][1] - w[1][2]), 0.5 * (w[0][2] - w[2][0]), 0.5 * (w[1][0] - w[0][1])];
         for (k, (fd, s)) in gyro.iter().zip(s1.gyro()).enumerate() {
-            assert!((fd - s).abs() < 1e-6, "gyro {k}: finite difference {fd}, adapter {s}");
+            assert!((fd - s).abs() < 1e-6, "gyro {k}: finite difference {fd}, imu_w* {s}");
         }
         // Accelerometer.
         let ac = [(o2.vx - o0.vx) / (2.0 * h), (o2.vy - o0.vy) / (2.0 * h), 0.0];
         let f = mul_t(&b, [ac[0], ac[1], ac[2] + 9.81]);
         for (k, (fd, s)) in f.iter().zip(s1.accel()).enumerate() {
-            assert!((fd - s).abs() < 1e-5, "accel {k}: finite difference {fd}, adapter {s}");
+            assert!((fd - s).abs() < 1e-5, "accel {k}: finite difference {fd}, imu_a* {s}");
         }
         // Encoders.
-        assert_eq!(s1.drive_angle, o1.spin - o1.swing);
-        assert_eq!(s1.drive_rate, o1.spin_rate - o1.swing_rate);
+        assert!(wrap(s1.drive_angle - (o1.spin - o1.swing)).abs() < 1e-9, "drive_angle {}", s1.drive_angle);
+        assert!((s1.drive_rate - (o1.spin_rate - o1.swing_rate)).abs() < 1e-9, "drive_rate {}", s1.drive_rate);
+        assert_eq!((s1.tilt, s1.tilt_rate), (o1.tilt, o1.tilt_rate));
         let dd = ((o2.spin - o2.swing) - (o0.spin - o0.swing)) / (2.0 * h);
         assert!((dd - s1.drive_rate).abs() < 1e-6);
         plant.step(0.1, inp).unwrap();
-    }
-}
-
-trait Sense {
-    fn imu_encoder(&self) -> spherebot_control::ImuEncoder;
-}
-impl Sense for Plant {
-    fn imu_encoder(&self) -> spherebot_control::ImuEncoder {
-        imu_encoder_from_plant(self.model(), self.state(), self.inputs()).unwrap()
     }
 }
