@@ -74,6 +74,9 @@ def main():
                 subprocess.run([str(BIN), "control", "--waypoints", spec, "--timeout", str(bound), "-q", "--out",
                                 str(csv_path), *args], check=True, timeout=600)
                 out.append((name, f"`spherebot control` {access}", figures(csv_path, wps)))
+                same = csv_path.read_bytes() == (tmp / f"{name}-in-process.csv").read_bytes()
+                print(f"{name}, {access}: CSV {'byte-identical to' if same else 'DIFFERS from'} the in-process one",
+                      file=sys.stderr)
             if name == "square":
                 csv_path = tmp / "square-python.csv"
                 subprocess.run([sys.executable, str(EX / "zenoh_waypoints.py"), "--robot", f"tab{pid}", "--endpoint",

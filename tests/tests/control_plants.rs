@@ -179,7 +179,8 @@ fn zenoh_reaches_every_set() {
     let _dog = watchdog(600, "zenoh_reaches_every_set");
     let robot = format!("ctl-{}", std::process::id());
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    let bus: Vec<String> = ["--transport", "zenoh", "--robot", &robot, "--endpoint", &endpoint].map(String::from).to_vec();
+    let bus: Vec<String> =
+        ["--transport", "zenoh", "--robot", &robot, "--endpoint", &endpoint].map(String::from).to_vec();
     let _plant = serve(&bus, None);
     all_sets("zenoh", &bus);
 }
