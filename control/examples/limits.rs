@@ -7,7 +7,7 @@
 //!    a far waypoint at +90°; the settling time is the time after the step
 //!    until the heading stays within 0.05 rad of the new bearing.
 //!
-//! `cargo run --release -p spherebot-control --example limits`
+//! `cargo build --release --workspace --examples && target/release/examples/limits`
 
 use spherebot_control::{ControlConfig, Controller, EstimatorGains, FixClock, InitialPose, Reading, Sensors};
 use spherebot_plant::{InitialConditions, Params, Plant, SolverSettings};

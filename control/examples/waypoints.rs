@@ -1,6 +1,6 @@
 //! Run the controller in-process through a waypoint set and print the report.
 //!
-//! `cargo run --release -p spherebot-control --example waypoints -- "3,0 3,3 0,3 0,0" [timeout]`
+//! `cargo build --release --workspace --examples && target/release/examples/waypoints "3,0 3,3 0,3 0,0" [timeout]`
 
 use spherebot_control::{parse_waypoints, run_waypoints, InProcess, RunConfig};
 use spherebot_plant::{InitialConditions, Params, Plant, SolverSettings};
