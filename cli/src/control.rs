@@ -107,7 +107,7 @@ pub fn run(mut a: ControlArgs) -> crate::CliResult {
     let (rep, via) = if let Some(path) = &a.fmu {
         let fmu = Fmu::open(path).map_err(|source| CliError::OpenFmu { path: path.clone(), source })?;
         let what = format!("the FMU {}", path.display());
-        let m = instantiate(&fmu, &params, &initial, &solver, a.timeout)
+        let m = instantiate(&fmu, &params, &initial, &solver)
             .map_err(|e| CliError::caused(format!("setting up {what} failed"), e))?;
         let mut plant = FmuPlant::new(&m).map_err(|e| CliError::caused(format!("setting up {what} failed"), e))?;
         let rep = run_waypoints(&mut plant, &wps, &cfg, |_, _| {}).map_err(|e| failed(&what, e))?;
@@ -196,10 +196,10 @@ fn instantiate(
     params: &Params,
     initial: &InitialConditions,
     solver: &SolverSettings,
-    stop: f64,
 ) -> Result<Instance, spherebot_master::Error> {
     let m = fmu.instantiate_co_simulation("spherebot-control")?;
-    m.setup_experiment(None, 0.0, Some(stop))?;
+    // No stop time: the loop ends the run (its last step may pass --timeout by a rounding).
+    m.setup_experiment(None, 0.0, None)?;
     let mut names = Vec::new();
     let mut values = Vec::new();
     for f in Params::FIELDS {
