@@ -7,17 +7,15 @@
 //!    a far waypoint at +90°; the settling time is the time after the step
 //!    until the heading stays within 0.05 rad of the new bearing.
 //!
-//! `cargo run --release -p spherebot-control --example limits`
+//! `cargo build --release --workspace --examples && target/release/examples/limits`
 
-use spherebot_control::{
-    imu_encoder_from_plant, ControlConfig, Controller, EstimatorGains, FixClock, InitialPose, Sensors,
-};
+use spherebot_control::{ControlConfig, Controller, EstimatorGains, FixClock, InitialPose, Reading, Sensors};
 use spherebot_plant::{InitialConditions, Params, Plant, SolverSettings};
 
+/// What the controller reads (the plant's IMU and encoder outputs, a fix when due).
 fn sense(p: &Plant, fixes: &mut FixClock) -> Sensors {
-    let o = p.outputs();
-    let imu = imu_encoder_from_plant(p.model(), p.state(), p.inputs()).unwrap();
-    Sensors { t: p.time(), imu, fix: fixes.poll(p.time(), o.x, o.y) }
+    let r = Reading::from_outputs(&p.outputs());
+    Sensors { t: p.time(), imu: r.sensors, fix: fixes.poll(p.time(), r.position.x, r.position.y) }
 }
 
 fn main() {
