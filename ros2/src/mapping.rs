@@ -43,48 +43,39 @@ pub struct PlantSample {
     pub tilt_rate: f64,
     /// `vx`, `vy`: velocity of C, m/s (world).
     pub v: [f64; 2],
-    /// `shell_wx`, `shell_wy`, `shell_wz`: the shell's angular velocity, world axes, rad/s.
-    pub shell_w: [f64; 3],
-    /// `imu_ax`, `imu_ay`, `imu_az`, m/s², where the plant gives them.
-    pub imu_a: Option<[f64; 3]>,
+    /// `imu_wx`, `imu_wy`, `imu_wz`: the gyroscope, the gimbal's angular velocity in gimbal axes, rad/s.
+    pub imu_w: [f64; 3],
+    /// `imu_ax`, `imu_ay`, `imu_az`: the accelerometer at C, specific force in gimbal axes, m/s².
+    pub imu_a: [f64; 3],
     /// `tau_drive`, `tau_steer` in force, N·m.
     pub tau: [f64; 2],
 }
 
 impl PlantSample {
-    /// From today's library outputs, which do not yet carry `drive_angle`,
-    /// `drive_rate`, `shell_w*` or `imu_*`: drive_angle = spin − swing,
-    /// drive_rate = spin_rate − swing_rate (docs/model.md's definitions) and
-    /// ω_S = Rz(heading)·Rx(lean)·(lean_rate, heading_rate·sin lean +
-    /// spin_rate, heading_rate·cos lean). This adapter reads chart outputs
-    /// because nothing else exists yet; build the sample from the chart-free
-    /// outputs directly once the plant has them.
+    /// From the plant's chart-free outputs (docs/model.md): `x`, `y`, `q_*`,
+    /// `drive_angle`, `drive_rate`, `tilt`, `tilt_rate`, `vx`, `vy`,
+    /// `imu_w*`, `imu_a*` and the torques in force. None of
+    /// heading, lean, spin or swing (nor their rates) is read.
     pub fn from_outputs(t: f64, o: &spherebot_plant::Outputs, radius: f64) -> Self {
-        let (sl, cl) = o.lean.sin_cos();
-        let (sh, ch) = o.heading.sin_cos();
-        let wb = [o.lean_rate, o.heading_rate * sl + o.spin_rate, o.heading_rate * cl];
-        // Rx(lean) then Rz(heading).
-        let wx = [wb[0], cl * wb[1] - sl * wb[2], sl * wb[1] + cl * wb[2]];
-        let w = [ch * wx[0] - sh * wx[1], sh * wx[0] + ch * wx[1], wx[2]];
         PlantSample {
             t,
             x: o.x,
             y: o.y,
             radius,
             q: [o.q_w, o.q_x, o.q_y, o.q_z],
-            drive_angle: o.spin - o.swing,
-            drive_rate: o.spin_rate - o.swing_rate,
+            drive_angle: o.drive_angle,
+            drive_rate: o.drive_rate,
             tilt: o.tilt,
             tilt_rate: o.tilt_rate,
             v: [o.vx, o.vy],
-            shell_w: w,
-            imu_a: None,
+            imu_w: [o.imu_wx, o.imu_wy, o.imu_wz],
+            imu_a: [o.imu_ax, o.imu_ay, o.imu_az],
             tau: [o.tau_drive, o.tau_steer],
         }
     }
 
     fn check(&self) -> Result<(), MappingError> {
-        let mut vals: Vec<(&'static str, f64)> = vec![
+        let vals: [(&'static str, f64); 22] = [
             ("t", self.t),
             ("x", self.x),
             ("y", self.y),
@@ -99,15 +90,15 @@ impl PlantSample {
             ("tilt_rate", self.tilt_rate),
             ("vx", self.v[0]),
             ("vy", self.v[1]),
-            ("shell_wx", self.shell_w[0]),
-            ("shell_wy", self.shell_w[1]),
-            ("shell_wz", self.shell_w[2]),
+            ("imu_wx", self.imu_w[0]),
+            ("imu_wy", self.imu_w[1]),
+            ("imu_wz", self.imu_w[2]),
+            ("imu_ax", self.imu_a[0]),
+            ("imu_ay", self.imu_a[1]),
+            ("imu_az", self.imu_a[2]),
             ("tau_drive", self.tau[0]),
             ("tau_steer", self.tau[1]),
         ];
-        if let Some(a) = self.imu_a {
-            vals.extend([("imu_ax", a[0]), ("imu_ay", a[1]), ("imu_az", a[2])]);
-        }
         for (field, value) in vals {
             if !value.is_finite() {
                 return Err(MappingError::NotFinite { field, value });
@@ -159,15 +150,6 @@ fn v3(v: [f64; 3]) -> Vector3 {
 /// The gimbal's orientation R_G = R_S·Ry(−drive_angle), as a quaternion (w, x, y, z).
 pub fn gimbal_quaternion(s: &PlantSample) -> [f64; 4] {
     qmul(s.q, q_axis(1, -s.drive_angle))
-}
-
-/// The gimbal's angular velocity in gimbal axes (the gyroscope):
-/// Ry(drive_angle)·ω_S(shell axes) − drive_rate·e_y.
-pub fn gimbal_rate(s: &PlantSample) -> [f64; 3] {
-    let w_shell = rotate(s.q, s.shell_w, true);
-    let mut w = rotate(q_axis(1, s.drive_angle), w_shell, false);
-    w[1] -= s.drive_rate;
-    w
 }
 
 /// Simulation time as `builtin_interfaces/Time` (nanoseconds rounded to nearest).
@@ -269,7 +251,9 @@ pub fn tf_static(f: &Frames, stamp: Time) -> TfMessage {
     }
 }
 
-/// `odom`: the pose of base_link in `odom`, the twist in base_link's axes.
+/// `odom`: the pose of base_link in `odom`, the twist in base_link's axes
+/// (REP 105: the twist of `child_frame_id`): linear = R_Gᵀ·(vx, vy, 0),
+/// angular = the gyroscope `imu_w*` (the gimbal's rate in gimbal axes).
 /// Covariances are zero (the plant's state is exact).
 pub fn odom(s: &PlantSample, f: &Frames) -> Result<Odometry, MappingError> {
     s.check()?;
@@ -283,7 +267,7 @@ pub fn odom(s: &PlantSample, f: &Frames) -> Result<Odometry, MappingError> {
             covariance: [0.0; 36],
         },
         twist: TwistWithCovariance {
-            twist: Twist { linear: v3(lin), angular: v3(gimbal_rate(s)) },
+            twist: Twist { linear: v3(lin), angular: v3(s.imu_w) },
             covariance: [0.0; 36],
         },
     })
@@ -302,27 +286,20 @@ pub fn joint_states(s: &PlantSample, f: &Frames) -> Result<JointState, MappingEr
     })
 }
 
-/// `imu`: the gimbal IMU in `imu_link` (= gimbal axes): the orientation
-/// R_G, the gyroscope, and the accelerometer where the plant gives it
-/// (otherwise zero with `linear_acceleration_covariance[0] = -1`, "no estimate", as sensor_msgs/Imu says).
+/// `imu`: the gimbal IMU in `imu_link` (= gimbal axes, at C): the
+/// orientation R_G in `odom`, the gyroscope `imu_w*` and the accelerometer
+/// `imu_a*` (specific force, so `+g` up at rest), as the plant outputs them.
+/// Covariances are zero (exact values).
 pub fn imu(s: &PlantSample, f: &Frames) -> Result<Imu, MappingError> {
     s.check()?;
-    let mut acc_cov = [0.0; 9];
-    let acc = match s.imu_a {
-        Some(a) => a,
-        None => {
-            acc_cov[0] = -1.0;
-            [0.0; 3]
-        }
-    };
     Ok(Imu {
         header: header(s, &f.imu_link)?,
         orientation: ros_q(gimbal_quaternion(s)),
         orientation_covariance: [0.0; 9],
-        angular_velocity: v3(gimbal_rate(s)),
+        angular_velocity: v3(s.imu_w),
         angular_velocity_covariance: [0.0; 9],
-        linear_acceleration: v3(acc),
-        linear_acceleration_covariance: acc_cov,
+        linear_acceleration: v3(s.imu_a),
+        linear_acceleration_covariance: [0.0; 9],
     })
 }
 

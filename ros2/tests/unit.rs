@@ -192,8 +192,8 @@ fn sample() -> PlantSample {
         tilt: 0.0,
         tilt_rate: 0.0,
         v: [1.0, 0.0],
-        shell_w: [0.0, 0.0, 0.0],
-        imu_a: None,
+        imu_w: [0.0, 0.0, 0.0],
+        imu_a: [0.0, 0.0, 9.81],
         tau: [1.0, 0.0],
     }
 }
@@ -238,21 +238,22 @@ fn odom_twist_in_child_frame_by_hand() {
     let mut s = sample();
     s.q = [h.cos(), 0.0, 0.0, h.sin()];
     s.v = [1.0, 0.0];
-    // ω_S = 2 rad/s about world z; drive_rate 0.5 about the axle.
-    s.shell_w = [0.0, 0.0, 2.0];
-    s.drive_rate = 0.5;
+    // The gyroscope (gimbal rate in gimbal axes) is the twist's angular part.
+    s.imu_w = [0.0, -0.5, 2.0];
+    s.imu_a = [0.25, -0.5, 9.5];
     let o = mapping::odom(&s, &f).unwrap();
     let l = o.twist.twist.linear;
     assert!(l.x.abs() < 1e-15 && (l.y + 1.0).abs() < 1e-15 && l.z.abs() < 1e-15);
-    // gimbal ω in gimbal axes: (0, 0, 2) − 0.5·e_y.
     let w = o.twist.twist.angular;
-    assert!(w.x.abs() < 1e-15 && (w.y + 0.5).abs() < 1e-15 && (w.z - 2.0).abs() < 1e-15);
+    assert_eq!((w.x, w.y, w.z), (0.0, -0.5, 2.0));
     assert_eq!(o.child_frame_id, "r/base_link");
     let js = mapping::joint_states(&s, &f).unwrap();
     assert_eq!(js.name, ["drive_joint", "steer_joint"]);
     assert_eq!(js.effort, [1.0, 0.0]);
     let imu = mapping::imu(&s, &f).unwrap();
-    assert_eq!(imu.linear_acceleration_covariance[0], -1.0);
+    let (a, g) = (imu.linear_acceleration, imu.angular_velocity);
+    assert_eq!((a.x, a.y, a.z, g.x, g.y, g.z), (0.25, -0.5, 9.5, 0.0, -0.5, 2.0));
+    assert_eq!(imu.linear_acceleration_covariance, [0.0; 9]);
     assert_eq!(imu.header.frame_id, "r/imu_link");
 }
 
