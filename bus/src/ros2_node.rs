@@ -349,6 +349,8 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
     let mut next_latch = start;
     let mut next_tick = start + Duration::from_secs_f64(o.step);
     let mut overruns = 0u64;
+    // Realtime: how late each tick started (wall clock), for the stop summary.
+    let (mut late_sum, mut late_max, mut ticks) = (Duration::ZERO, Duration::ZERO, 0u64);
     let mut publish = |topics: &mut Topics, plant: &Plant| {
         if let Err(e) = topics.publish(plant) {
             log::error!("[{}] publishing the topics at t = {} s failed: {e}", o.robot, plant.time());
@@ -365,6 +367,10 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
         }
         let playing = sim.state == SimulationState::PLAYING;
         if playing && now >= next_tick {
+            let late = now - next_tick;
+            late_sum += late;
+            late_max = late_max.max(late);
+            ticks += 1;
             match sim.one_step() {
                 Ok(()) => publish(&mut topics, &sim.plant),
                 Err(e) => {
@@ -411,6 +417,15 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
         }
     }
     log::info!("[{}] ros2 node stopped after {} steps, {overruns} overruns", o.robot, sim.steps);
+    if ticks > 0 {
+        log::info!(
+            "[{}] realtime: {ticks} ticks of {} s, start lateness mean {:.1} us, max {:.1} us",
+            o.robot,
+            o.step,
+            late_sum.as_secs_f64() / ticks as f64 * 1e6,
+            late_max.as_secs_f64() * 1e6
+        );
+    }
     drop(queryables);
     Ok(())
 }

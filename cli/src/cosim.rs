@@ -29,6 +29,8 @@ pub struct CosimArgs {
     pub step: Option<f64>,
     #[command(flatten)]
     pub output: output::RunOutput,
+    #[command(flatten)]
+    pub record: crate::simulate::RecordArgs,
 }
 
 /// Why a co-simulation failed.
@@ -168,6 +170,7 @@ pub fn run(a: CosimArgs) -> crate::CliResult {
     let result = run_fmu(&fmu, &sc, step, &mut rows, &mut progress);
     progress.finish();
     out.write(&format!("spherebot cosim: {}", sc.name), &rows)?;
+    a.record.write(&sc, &rows)?;
     let warnings = result.map_err(|source| CliError::Cosim { path: a.fmu.clone(), note: out.saved_note(), source })?;
     if !out.quiet {
         eprintln!(

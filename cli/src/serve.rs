@@ -118,6 +118,8 @@ pub struct DriveArgs {
     pub scenario: ScenarioArgs,
     #[command(flatten)]
     pub output: output::RunOutput,
+    #[command(flatten)]
+    pub record: crate::simulate::RecordArgs,
     /// Longest wait for the plant (and for one reply), s.
     #[arg(long, default_value_t = 30.0)]
     pub timeout: f64,
@@ -258,6 +260,7 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
     let warnings = stepper.warnings;
     progress.finish();
     out.write(&format!("{} over {:?}", sc.name, a.bus.transport), &rows)?;
+    a.record.write(&sc, &rows)?;
     let note = out.saved_note();
     result.map_err(|e| crate::CliError::caused(format!("step from t = {} s failed{note}", e.time), e.error))?;
     if !out.quiet {

@@ -93,12 +93,31 @@ pub struct SimulateArgs {
     pub scenario: ScenarioArgs,
     #[command(flatten)]
     pub output: output::RunOutput,
+    #[command(flatten)]
+    pub record: RecordArgs,
+}
+
+/// `--record run.mcap` of `simulate`, `drive` and `cosim`: the run as a ROS 2
+/// recording (MCAP, ros2 profile, CDR, `ros2msg` schemas) with the topics
+/// and messages of `serve --transport ros2`, stamped with simulation time.
+#[derive(Args, Clone, Debug)]
+pub struct RecordArgs {
     /// Also write the run as a ROS 2 recording (MCAP, ros2 profile, CDR; the topics of `serve --transport ros2`).
     #[arg(long)]
     pub record: Option<std::path::PathBuf>,
     /// Robot name in the recording (topic namespace and frame prefix).
     #[arg(long, default_value = "spherebot")]
     pub record_robot: String,
+}
+
+impl RecordArgs {
+    /// Write `rows` (the rows of the CSV) if `--record` was given.
+    pub fn write(&self, sc: &Scenario, rows: &[(f64, Outputs)]) -> crate::CliResult {
+        match &self.record {
+            Some(p) => record(p, &self.record_robot, sc, rows),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Write `rows` as a ROS 2 recording of robot `robot` to `path`.
@@ -164,9 +183,7 @@ pub fn run(a: SimulateArgs) -> crate::CliResult {
     let elapsed = wall.elapsed();
     // Write what was computed even when the run stopped early, so nothing is lost.
     out.write(&format!("spherebot: {}", sc.name), &rows)?;
-    if let Some(p) = &a.record {
-        record(p, &a.record_robot, &sc, &rows)?;
-    }
+    a.record.write(&sc, &rows)?;
     let summary = result.map_err(|e| CliError::caused(format!("the simulation failed{}", out.saved_note()), e))?;
     if !out.quiet {
         eprintln!(

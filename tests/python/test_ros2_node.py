@@ -8,6 +8,7 @@ from shared/notes/ROS2.md, not taken from the plant's code.
 """
 
 import csv
+import math
 import os
 import queue
 import socket
@@ -326,27 +327,108 @@ def test_two_robots_stay_apart(store):
         c.close()
 
 
-def test_simulate_record_mcap(tmp_path):
-    """rosbags opens `simulate --record` and deserializes every message; odom
-    positions equal the CSV's x, y to the last bit."""
+def qmul(a, b):
+    """Hamilton product of (w, x, y, z) quaternions."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+def check_recording(mcap_path, csv_path, robot):
+    """rosbags opens the recording and deserializes every message; every
+    topic carries one message per CSV row, stamped with the row's time; odom
+    and tf positions equal the CSV's x, y to the last bit; the orientations
+    equal R_G = R_S·Ry(−drive_angle) computed here from the CSV's q_* and
+    drive_angle (to rounding); joints and IMU equal the CSV's columns."""
     from rosbags.highlevel import AnyReader
 
+    rows = list(csv.DictReader(open(csv_path)))
+    assert len(rows) > 10
+    seen = {}
+    per_topic = {}
+    with AnyReader([Path(mcap_path)]) as reader:
+        assert {c.topic for c in reader.connections} == {
+            f"/{robot}/{t}" for t in ("tf", "tf_static", "odom", "joint_states", "imu", "robot_description")
+        } | {"/clock"}
+        for conn, ts, raw in reader.messages():
+            m = reader.deserialize(raw, conn.msgtype)
+            seen[conn.topic] = seen.get(conn.topic, 0) + 1
+            per_topic.setdefault(conn.topic, []).append((ts, m))
+    for topic in (f"/{robot}/tf", f"/{robot}/odom", f"/{robot}/joint_states", f"/{robot}/imu", "/clock"):
+        assert seen[topic] == len(rows), (topic, seen, len(rows))
+    assert seen[f"/{robot}/robot_description"] == 1 and seen[f"/{robot}/tf_static"] == 1
+    urdf = per_topic[f"/{robot}/robot_description"][0][1].data
+    assert f'<link name="{robot}/base_link"' in urdf
+    streams = zip(rows, per_topic[f"/{robot}/odom"], per_topic[f"/{robot}/tf"],
+                  per_topic[f"/{robot}/joint_states"], per_topic[f"/{robot}/imu"], per_topic["/clock"])
+    f = float
+    for r, (ts, od), (_, tf), (_, js), (_, imu), (_, ck) in streams:
+        t = f(r["t"])
+        assert ts == round(t * 1e9), (ts, t)
+        assert ck.clock.sec * 1_000_000_000 + ck.clock.nanosec == ts
+        p = od.pose.pose.position
+        assert (p.x, p.y) == (f(r["x"]), f(r["y"]))
+        assert od.header.frame_id == "odom" and od.child_frame_id == f"{robot}/base_link"
+        d = f(r["drive_angle"])
+        qs = (f(r["q_w"]), f(r["q_x"]), f(r["q_y"]), f(r["q_z"]))
+        qg = qmul(qs, (math.cos(-d / 2), 0.0, math.sin(-d / 2), 0.0))
+        o = od.pose.pose.orientation
+        assert max(abs(a - b) for a, b in zip((o.w, o.x, o.y, o.z), qg)) < 4e-16 * 4, ((o.w, o.x, o.y, o.z), qg)
+        base, shell, pend = tf.transforms
+        assert (base.header.frame_id, base.child_frame_id) == ("odom", f"{robot}/base_link")
+        assert (base.transform.translation.x, base.transform.translation.y) == (p.x, p.y)
+        assert base.transform.rotation == o
+        assert (shell.header.frame_id, shell.child_frame_id) == (f"{robot}/base_link", f"{robot}/shell_link")
+        sq = shell.transform.rotation
+        assert abs(sq.w - math.cos(d / 2)) < 1e-15 and abs(sq.y - math.sin(d / 2)) < 1e-15 and sq.x == sq.z == 0
+        b = f(r["tilt"])
+        pq = pend.transform.rotation
+        assert pend.child_frame_id == f"{robot}/pendulum_link"
+        assert abs(pq.w - math.cos(b / 2)) < 1e-15 and abs(pq.x - math.sin(b / 2)) < 1e-15 and pq.y == pq.z == 0
+        assert list(js.name) == ["drive_joint", "steer_joint"]
+        assert list(js.position) == [d, b]
+        assert list(js.velocity) == [f(r["drive_rate"]), f(r["tilt_rate"])]
+        assert list(js.effort) == [f(r["tau_drive"]), f(r["tau_steer"])]
+        w, a = imu.angular_velocity, imu.linear_acceleration
+        assert (w.x, w.y, w.z) == (f(r["imu_wx"]), f(r["imu_wy"]), f(r["imu_wz"]))
+        assert (a.x, a.y, a.z) == (f(r["imu_ax"]), f(r["imu_ay"]), f(r["imu_az"]))
+        assert imu.orientation == o and imu.header.frame_id == f"{robot}/imu_link"
+        assert od.twist.twist.angular == w
+
+
+def test_simulate_record_mcap(tmp_path):
     mcap_path, csv_path = tmp_path / "run.mcap", tmp_path / "run.csv"
     subprocess.run([str(need_bin()), "simulate", "--scenario", "paper-fig3", "--duration", "1",
                     "--out", str(csv_path), "--record", str(mcap_path), "--record-robot", "r1", "-q"],
                    check=True, timeout=120, capture_output=True)
-    rows = list(csv.DictReader(open(csv_path)))
-    seen = {}
-    odom = []
-    with AnyReader([mcap_path]) as reader:
-        for conn, ts, raw in reader.messages():
-            m = reader.deserialize(raw, conn.msgtype)
-            seen[conn.topic] = seen.get(conn.topic, 0) + 1
-            if conn.topic == "/r1/odom":
-                odom.append((ts, m))
-    for topic in ("/r1/tf", "/r1/odom", "/r1/joint_states", "/r1/imu", "/clock"):
-        assert seen[topic] == len(rows), (topic, seen)
-    assert seen["/r1/robot_description"] == 1 and seen["/r1/tf_static"] == 1
-    for (ts, m), r in zip(odom, rows):
-        assert m.pose.pose.position.x == float(r["x"]) and m.pose.pose.position.y == float(r["y"])
-        assert abs(ts * 1e-9 - float(r["t"])) < 1e-9
+    check_recording(mcap_path, csv_path, "r1")
+
+
+def test_drive_record_mcap(tmp_path):
+    """`drive --record` over the Zenoh transport: the same recording from the bus's rows."""
+    port = free_port()
+    robot = f"rec{os.getpid()}"
+    endpoint = f"tcp/127.0.0.1:{port}"
+    plant = subprocess.Popen([str(need_bin()), "serve", "--transport", "zenoh", "--robot", robot,
+                              "--endpoint", endpoint, "-q"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        mcap_path, csv_path = tmp_path / "drive.mcap", tmp_path / "drive.csv"
+        subprocess.run([str(BIN), "drive", "--transport", "zenoh", "--robot", robot, "--endpoint", endpoint,
+                        "--scenario", "paper-fig3", "--duration", "0.5", "--out", str(csv_path),
+                        "--record", str(mcap_path), "--record-robot", "d1", "-q"],
+                       check=True, timeout=120, capture_output=True)
+        check_recording(mcap_path, csv_path, "d1")
+    finally:
+        stop(plant)
+
+
+def test_cosim_record_mcap(tmp_path):
+    """`cosim --record` through the FMU (built by `cargo xtask fmu`, as test_fmpy.py does)."""
+    fmu = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "fmu" / "SphericalRobot.fmu"
+    subprocess.run(["cargo", "xtask", "fmu"], cwd=ROOT, check=True, timeout=1800, capture_output=True)
+    mcap_path, csv_path = tmp_path / "cosim.mcap", tmp_path / "cosim.csv"
+    subprocess.run([str(need_bin()), "cosim", "--fmu", str(fmu), "--scenario", "paper-fig3", "--duration", "0.5",
+                    "--out", str(csv_path), "--record", str(mcap_path), "--record-robot", "c1", "-q"],
+                   check=True, timeout=120, capture_output=True)
+    check_recording(mcap_path, csv_path, "c1")
