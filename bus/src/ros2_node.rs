@@ -150,7 +150,11 @@ impl Graph<'_> {
             .session
             .declare_publisher(key.clone())
             .congestion_control(CongestionControl::Block)
-            .express(true)
+            // Not express: the step's five publications and the service reply
+            // leave in one batch (one write, one wake-up of the receiver);
+            // express sent each alone, 3.7–5.8× the Zenoh transport's round trip
+            // (tests/python/bench_ros2_rtt.py). rmw_zenoh does not set express either.
+            .express(false)
             .wait()
             .map_err(zerr(format!("declare publisher {key}")))?;
         let gid = rmw_zenoh::gid(&token);

@@ -15,6 +15,8 @@ tick-start lateness.
     .venv/bin/python tests/python/bench_ros2_realtime.py [SECONDS]
 """
 
+import math
+import random
 import statistics
 import subprocess
 import sys
@@ -97,6 +99,29 @@ def main():
                         zen_ts.append(now)
                         zen_sim.append(st["time"])
             zsub = s.declare_subscriber("spherebot/zrt/state", zcb)
+            # The Zenoh plant's realtime clock steps only after a reset: paper-fig3's
+            # parameters and lean0 = pi/4, tau_drive = 1 (as bench_ros2_rtt.py does).
+            while not list(s.liveliness().get("spherebot/zrt/alive/plant", timeout=1.0)):
+                time.sleep(0.1)
+            r, i_shell = 0.3, 0.3
+            m_shell = i_shell / (0.4 * r * r)
+            params = (r, 0.15, m_shell, 25.0 - 6.0 - m_shell, 6.0, i_shell, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 9.81,
+                      0.0, 0.0, 1.0)
+            initial = [0.0] * 12
+            initial[3] = math.pi / 4
+            solver = (0, 1e-10, 1e-10, 0.0, 1e-12, 10_000_000)
+            client = random.getrandbits(63) | 1
+            reset = zc.command(zc.RESET, 0, 0, client, initial=initial, params=params, solver=solver)
+            sess = None
+            for _ in range(50):
+                for rep in s.get("spherebot/zrt/cmd", payload=reset, timeout=10.0):
+                    sess = zc.state(rep.ok.payload.to_bytes())["session"]
+                if sess is not None:
+                    break
+                time.sleep(0.05)
+            for rep in s.get("spherebot/zrt/cmd", payload=zc.command(zc.SET_INPUTS, 1, sess, client, tau=(1.0, 0.0)),
+                             timeout=10.0):
+                pass
             time.sleep(2.0)  # both clocks run; discovery settles
             recording.set()
             time.sleep(dur)

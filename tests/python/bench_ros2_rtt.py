@@ -1,12 +1,16 @@
 #!/usr/bin/env python3
 """Benchmark, one run: the round trip of one `StepSimulation` (1 step of
-1 ms, all topics published before the reply) of `serve --transport ros2`
+1 ms, all 5 topics published to a subscribing client before the reply) of `serve --transport ros2`
 against the Zenoh transport's lockstep round trip (one 1 ms Step query),
 both from the same Python eclipse-zenoh client, on loopback. Prints
 medians, p90 and the ratio.
 
     cargo build --release -p spherebot-cli
-    .venv/bin/python tests/python/bench_ros2_rtt.py [N]
+    .venv/bin/python tests/python/bench_ros2_rtt.py [N] [--no-subscribe]
+
+`--no-subscribe`: the client does not subscribe to the topics (they are
+published but, with no subscriber, Zenoh does not send them): the plant's
+own cost of a step without the delivery.
 """
 
 import math
@@ -31,7 +35,8 @@ def pct(v, p):
 
 
 def main():
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 2000
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    n = int(args[0]) if args else 2000
     store = tn.make_store()
     # ROS 2 node: the client listens, the node connects.
     port = tn.free_port()
@@ -43,6 +48,23 @@ def main():
                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         tn.wait_node(c, "bench")
+        # Subscribe to every topic, so that each step's 5 publications really
+        # travel to this client before the reply (without a subscriber Zenoh
+        # drops them in the plant's process).
+        got = {}
+        topics = [("/clock", "rosgraph_msgs/msg/Clock"), ("/bench/tf", "tf2_msgs/msg/TFMessage"),
+                  ("/bench/joint_states", "sensor_msgs/msg/JointState"), ("/bench/imu", "sensor_msgs/msg/Imu"),
+                  ("/bench/odom", "nav_msgs/msg/Odometry")]
+        subs = []
+        subscribe = "--no-subscribe" not in sys.argv
+        for topic, t in topics if subscribe else []:
+            def count(sample, topic=topic):
+                got[topic] = got.get(topic, 0) + 1
+            subs.append(c.s.declare_subscriber(tn.topic_key(store, topic, t), count))
+        # The same torque as the Zenoh side's steps.
+        time.sleep(0.5)
+        c.publish("/bench/effort_controller/commands", "std_msgs/msg/Float64MultiArray",
+                  tn.msgs_of(store)([1.0, 0.0]))
         Req = store.types["simulation_interfaces/srv/StepSimulation_Request"]
         key, _ = c.service_key("bench", "step_simulation")
         payload = bytes(store.serialize_cdr(Req(steps=1), "simulation_interfaces/srv/StepSimulation_Request"))
@@ -97,14 +119,19 @@ def main():
             for _ in range(200):  # warm-up
                 ros_step()
                 zen_step()
-            # Interleaved blocks of 100, so that both see the same machine load.
-            for _ in range(max(1, n // 100)):
-                ros.extend(ros_step() for _ in range(100))
-                zen.extend(zen_step() for _ in range(100))
-        f = lambda v: f"p50 {statistics.median(v) * 1e6:.0f} us, p90 {pct(v, 0.9) * 1e6:.0f} us"  # noqa: E731
+            # Alternating one by one, so that both see the same machine load
+            # (blocks of 100 gave ratios from 0.57 to 3.0 on a loaded machine).
+            for _ in range(n):
+                ros.append(ros_step())
+                zen.append(zen_step())
+        time.sleep(0.5)
+        steps = 200 + len(ros)
+        print(f"topic messages received by the client: {dict(sorted(got.items()))} for {steps} ros2 steps")
+        f = lambda v: f"min {min(v) * 1e6:.0f} us, p50 {statistics.median(v) * 1e6:.0f} us, p90 {pct(v, 0.9) * 1e6:.0f} us"  # noqa: E731
         print(f"ros2 StepSimulation (1 step, 5 topics): {f(ros)}  (n={n})")
         print(f"zenoh lockstep Step:                    {f(zen)}  (n={n})")
-        print(f"ratio of medians ros2/zenoh: {statistics.median(ros) / statistics.median(zen):.2f}")
+        print(f"ratio of medians ros2/zenoh: {statistics.median(ros) / statistics.median(zen):.2f}, "
+              f"of minima {min(ros) / min(zen):.2f}")
     finally:
         tn.stop(p)
         zp.terminate()
