@@ -321,6 +321,17 @@ def test_two_robots_stay_apart(store):
         got = c.drain(1.0)
         assert [tp for tp, *_ in got] == ["/rb/odom"]
         assert store.deserialize_cdr(got[0][2], got[0][1]).header.stamp.nanosec == 1_000_000
+        # A command to ra reaches ra only: rb's joints keep zero effort.
+        c.subscribe("/ra/joint_states", "sensor_msgs/msg/JointState")
+        c.subscribe("/rb/joint_states", "sensor_msgs/msg/JointState")
+        time.sleep(0.5)
+        c.publish("/ra/effort_controller/commands", "std_msgs/msg/Float64MultiArray", msgs_of(store)([2.0, -0.5]))
+        time.sleep(0.5)
+        c.drain(0.2)
+        assert step(c, store, "ra").result == 1 and step(c, store, "rb").result == 1
+        js = {tp: store.deserialize_cdr(pl, t) for tp, t, pl, _ in c.drain(1.0) if tp.endswith("joint_states")}
+        assert list(js["/ra/joint_states"].effort) == [2.0, -0.5]
+        assert list(js["/rb/joint_states"].effort) == [0.0, 0.0]
     finally:
         stop(p1)
         stop(p2)
