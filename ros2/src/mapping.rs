@@ -266,10 +266,7 @@ pub fn odom(s: &PlantSample, f: &Frames) -> Result<Odometry, MappingError> {
             pose: Pose { position: Point { x: s.x, y: s.y, z: s.radius }, orientation: ros_q(qg) },
             covariance: [0.0; 36],
         },
-        twist: TwistWithCovariance {
-            twist: Twist { linear: v3(lin), angular: v3(s.imu_w) },
-            covariance: [0.0; 36],
-        },
+        twist: TwistWithCovariance { twist: Twist { linear: v3(lin), angular: v3(s.imu_w) }, covariance: [0.0; 36] },
     })
 }
 
