@@ -1,7 +1,9 @@
 //! Layer 4: the Zenoh transport. Per robot, a queryable `spherebot/<robot>/cmd`
 //! (command bytes in, state bytes out), a liveliness token
 //! `spherebot/<robot>/alive/plant` (controllers hold
-//! `…/alive/controller/<id>`), and, with the realtime clock, state
+//! `…/alive/controller/<id>`) with a second one that says where the plant
+//! runs, `spherebot/<robot>/alive/plant/<zid>/<host>` (its session's Zenoh id
+//! and host name; [`alive_robots`] reads both), and, with the realtime clock, state
 //! publications on `spherebot/<robot>/state`. Queries and liveliness changes
 //! are handed from Zenoh's RX task to the robot's thread through FIFO
 //! channels: no physics and no logging on the RX task. It only moves bytes.
@@ -86,17 +88,109 @@ pub fn cmd_key(robot: &str) -> String {
     format!("spherebot/{robot}/cmd")
 }
 
+/// Key of a robot's plant liveliness token (held while the robot is served).
+pub fn plant_alive_key(robot: &str) -> String {
+    format!("spherebot/{robot}/alive/plant")
+}
+
+/// Key of the token that says where a robot's plant runs: the plant's
+/// session id (`zid`) and its host name, as chunks under [`plant_alive_key`].
+pub fn plant_where_key(robot: &str, zid: &str, host: &str) -> String {
+    format!("{}/{zid}/{host}", plant_alive_key(robot))
+}
+
+/// This machine's host name as one key-expression chunk: letters, digits,
+/// `.`, `-` and `_` kept, anything else `_` (`unknown` if it cannot be read).
+pub fn host_chunk() -> String {
+    let raw = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_default();
+    let s: String = raw
+        .trim()
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_') { c } else { '_' })
+        .collect();
+    if s.is_empty() {
+        "unknown".into()
+    } else {
+        s
+    }
+}
+
+/// A robot whose plant is alive on the bus, read from liveliness tokens.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct AliveRobot {
+    /// Robot name.
+    pub robot: String,
+    /// The plant session's Zenoh id (from [`plant_where_key`]), if announced.
+    pub zid: Option<String>,
+    /// The plant's host name, if announced.
+    pub host: Option<String>,
+}
+
+/// The robots alive on the bus that `session` reaches, across hosts and
+/// routers: a liveliness query on `spherebot/<pattern>/alive/plant/**`
+/// (`pattern` is a key-expression chunk such as `*` or `fleet-*`), collected
+/// for at most `timeout`. Sorted by robot name; a robot whose plant runs in
+/// two places is listed twice.
+pub fn alive_robots(session: &Session, pattern: &str, timeout: Duration) -> Result<Vec<AliveRobot>, TransportError> {
+    let key = format!("{}/**", plant_alive_key(pattern));
+    let replies =
+        session.liveliness().get(&key).timeout(timeout).wait().map_err(zerr(format!("liveliness get {key}")))?;
+    let deadline = Instant::now() + timeout;
+    let mut bare = std::collections::BTreeSet::new();
+    let mut placed = std::collections::BTreeSet::new();
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match replies.recv_timeout(left) {
+            Ok(Some(reply)) => {
+                let Ok(sample) = reply.result() else { continue };
+                let k = sample.key_expr().as_str();
+                let Some(rest) = k.strip_prefix("spherebot/") else { continue };
+                if let Some(robot) = rest.strip_suffix("/alive/plant") {
+                    bare.insert(robot.to_string());
+                } else {
+                    let mut it = rest.rsplitn(3, '/');
+                    let (Some(host), Some(zid), Some(head)) = (it.next(), it.next(), it.next()) else { continue };
+                    if let Some(robot) = head.strip_suffix("/alive/plant") {
+                        placed.insert(AliveRobot {
+                            robot: robot.to_string(),
+                            zid: Some(zid.to_string()),
+                            host: Some(host.to_string()),
+                        });
+                    }
+                }
+            }
+            // Timed out, or every reply is in (the channel closed).
+            Ok(None) | Err(_) => break,
+        }
+    }
+    // A plant that announces only the bare token (an older build) is listed without a place.
+    let mut out: Vec<AliveRobot> = placed.into_iter().filter(|r| bare.contains(&r.robot)).collect();
+    for robot in bare {
+        if !out.iter().any(|r| r.robot == robot) {
+            out.push(AliveRobot { robot, zid: None, host: None });
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
 /// The plant side of every robot of one serve call: one Zenoh session.
 pub struct ZenohPlantSide {
     session: Session,
+    zid: String,
+    host: String,
 }
 
 impl ZenohPlantSide {
     /// Open the plant's session.
     pub fn new(o: &ZenohOptions) -> Result<Self, TransportError> {
         let session = zenoh::open(config(o, true)?).wait().map_err(zerr("open session"))?;
-        log::info!("zenoh plant session {} ({:?}, endpoint {})", session.zid(), o.mode, o.endpoint);
-        Ok(ZenohPlantSide { session })
+        let (zid, host) = (session.zid().to_string(), host_chunk());
+        log::info!("zenoh plant session {zid} on host {host} ({:?}, endpoint {})", o.mode, o.endpoint);
+        Ok(ZenohPlantSide { session, zid, host })
     }
 }
 
@@ -118,9 +212,16 @@ impl PlantSide for ZenohPlantSide {
             .declare_subscriber(format!("spherebot/{robot}/alive/controller/*"))
             .wait()
             .map_err(zerr("declare liveliness subscriber"))?;
+        // Where the plant runs first, then the token controllers wait for: a
+        // controller that sees the plant alive can also see where.
+        let _where = session
+            .liveliness()
+            .declare_token(plant_where_key(robot, &self.zid, &self.host))
+            .wait()
+            .map_err(zerr("declare liveliness token"))?;
         let _token = session
             .liveliness()
-            .declare_token(format!("spherebot/{robot}/alive/plant"))
+            .declare_token(plant_alive_key(robot))
             .wait()
             .map_err(zerr("declare liveliness token"))?;
         let mut t = ZenohPlant { queryable, publisher, controllers, pending: None };

@@ -12,6 +12,7 @@ mod control;
 mod cosim;
 mod error;
 mod output;
+mod router;
 mod serve;
 mod simulate;
 mod view;
@@ -40,6 +41,10 @@ enum Command {
     Control(control::ControlArgs),
     /// Print the robot's URDF (the `robot_description` of `serve --transport ros2`).
     Urdf(serve::UrdfArgs),
+    /// Run a Zenoh router (the zenoh crate in router mode) between plant hosts and controller hosts.
+    Router(router::RouterArgs),
+    /// List the robots alive on the Zenoh bus (their plants' liveliness tokens), across hosts.
+    List(router::ListArgs),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +57,8 @@ fn main() -> ExitCode {
         Command::View(a) => view::run(a),
         Command::Control(a) => control::run(a),
         Command::Urdf(a) => serve::run_urdf(a),
+        Command::Router(a) => router::run_router(a),
+        Command::List(a) => router::run_list(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
