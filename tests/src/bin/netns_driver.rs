@@ -17,6 +17,7 @@
 //! Any mismatch or unexpected error panics (non-zero exit, message on stderr).
 
 use std::io::BufRead;
+use std::sync::mpsc::{channel, Sender};
 use std::time::Duration;
 
 use spherebot_bus::zenoh_bus::ZenohController;
@@ -82,10 +83,65 @@ fn say(s: &str) {
     o.flush().expect("flush");
 }
 
+/// What a robot's thread is asked to do (each controller lives on its own
+/// thread: a `Client` is not `Send`).
+#[derive(Clone, Copy)]
+enum Job {
+    /// Reset and step.
+    Run(u32),
+    /// Step on.
+    Step(u32),
+    /// Step once with the plant host dead: the bus client's error, by name.
+    ExpectDown,
+    /// The plant host is back: `PlantRestarted`, then reset and step.
+    ExpectRestart(u32),
+}
+
+impl Robot {
+    fn job(&mut self, job: Job) -> String {
+        match job {
+            Job::Run(n) => {
+                self.reset();
+                self.step(n);
+                "ok".into()
+            }
+            Job::Step(n) => {
+                self.step(n);
+                "ok".into()
+            }
+            Job::ExpectDown => match self.client.step(dt(self.k, self.steps), inputs(self.k, self.steps)) {
+                Err(ClientError::PlantGone(_)) => "PlantGone".into(),
+                Err(ClientError::Timeout { .. }) => "Timeout".into(),
+                Err(ClientError::PlantRestarted { .. }) => "PlantRestarted".into(),
+                Err(e) => panic!("{}: unexpected error after the kill: {e}", self.name),
+                Ok(s) => panic!("{}: a step answered after its plant host was killed: {s:?}", self.name),
+            },
+            Job::ExpectRestart(n) => {
+                // The first command of the old run meets the new plant: PlantRestarted
+                // (a few tries while the new plant's routes reach this host).
+                let mut tries = 0;
+                loop {
+                    match self.client.step(dt(self.k, self.steps), inputs(self.k, self.steps)) {
+                        Err(ClientError::PlantRestarted { old, new }) => {
+                            assert_ne!(old, new, "{}", self.name);
+                            break;
+                        }
+                        Err(ClientError::PlantGone(_) | ClientError::Timeout { .. }) if tries < 3 => tries += 1,
+                        other => panic!("{}: after the restart, wanted PlantRestarted, got {other:?}", self.name),
+                    }
+                }
+                self.reset();
+                self.step(n);
+                "ok".into()
+            }
+        }
+    }
+}
+
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     assert_eq!(a.len(), 5, "usage: netns_driver ENDPOINT PREFIX_A PREFIX_B N STEPS");
-    let (endpoint, pa, pb) = (&a[0], &a[1], &a[2]);
+    let (endpoint, pa, pb) = (a[0].clone(), &a[1], &a[2]);
     let n: u32 = a[3].parse().expect("N");
     let steps: u32 = a[4].parse().expect("STEPS");
     let z = ZenohOptions { endpoint: endpoint.clone(), mode: ZenohMode::Client, config_file: None };
@@ -93,53 +149,59 @@ fn main() {
     // time; a step through the router takes well under a millisecond.
     let timeout = Duration::from_secs(5);
     let session = ZenohController::open(&z, Duration::from_secs(20)).expect("open the controller session");
-    let sc = Scenario::builtin("paper-fig3").expect("builtin");
-    let mut robots: Vec<Robot> = Vec::new();
+    // One thread per controller, all on the one session; jobs in, results out.
+    let (done_tx, done) = channel::<(usize, String)>();
+    let mut jobs: Vec<Sender<Job>> = Vec::new();
     for (h, prefix) in [pa, pb].into_iter().enumerate() {
         for i in 0..n {
             let name = format!("{prefix}-{i}");
-            let id = 0x6e65_7400_0000_0000 | ((h as u64) << 16) | i as u64;
-            let ex = ZenohController::with_session(session.clone(), endpoint, &name, id, Duration::from_secs(20))
-                .unwrap_or_else(|e| panic!("{name}: connect: {e}"));
-            let client = Client::with_transport(Box::new(ex), id, &name, timeout, Duration::from_millis(200));
-            let direct = Plant::new(sc.params, sc.initial, sc.solver).expect("plant");
-            robots.push(Robot { name, k: h as u32 * n + i, client, direct, steps: 0 });
+            let k = h as u32 * n + i;
+            let (tx, rx) = channel::<Job>();
+            let (session, endpoint, done_tx) = (session.clone(), endpoint.clone(), done_tx.clone());
+            std::thread::spawn(move || {
+                let id = 0x6e65_7400_0000_0000 | ((h as u64) << 16) | i as u64;
+                let ex = ZenohController::with_session(session, &endpoint, &name, id, Duration::from_secs(20))
+                    .unwrap_or_else(|e| panic!("{name}: connect: {e}"));
+                let client = Client::with_transport(Box::new(ex), id, &name, timeout, Duration::from_millis(200));
+                let sc = Scenario::builtin("paper-fig3").expect("builtin");
+                let direct = Plant::new(sc.params, sc.initial, sc.solver).expect("plant");
+                let mut r = Robot { name, k, client, direct, steps: 0 };
+                for job in rx {
+                    let out = r.job(job);
+                    if done_tx.send((k as usize, out)).is_err() {
+                        break;
+                    }
+                }
+            });
+            jobs.push(tx);
         }
     }
-    let (ra, rb) = robots.split_at_mut(n as usize);
-
-    // Phase 1: every robot of both hosts, each controller on its own thread.
-    std::thread::scope(|s| {
-        for r in ra.iter_mut().chain(rb.iter_mut()) {
-            s.spawn(move || {
-                r.reset();
-                r.step(steps);
-            });
+    let n = n as usize;
+    // Give `job_a` to host A's robots and `job_b` to host B's (None: nothing), and collect the results.
+    let run = |job_a: Option<Job>, job_b: Option<Job>| -> Vec<(usize, String)> {
+        let mut want = 0;
+        for (k, tx) in jobs.iter().enumerate() {
+            if let Some(j) = if k < n { job_a } else { job_b } {
+                tx.send(j).expect("a controller thread died (see its panic above)");
+                want += 1;
+            }
         }
-    });
+        // A controller that panicked (a mismatch: its message is on stderr) never answers.
+        (0..want)
+            .map(|_| {
+                done.recv_timeout(Duration::from_secs(100)).expect("a controller gave no result (see its panic above)")
+            })
+            .collect()
+    };
+
+    // Phase 1: every robot of both hosts.
+    run(Some(Job::Run(steps)), Some(Job::Run(steps)));
     say(&format!("phase1 ok {} robots x {steps} steps", 2 * n));
 
     // Phase 2: host A is gone.
     wait_line("killed");
-    let errors: Vec<String> = std::thread::scope(|s| {
-        let a: Vec<_> = ra
-            .iter_mut()
-            .map(|r| {
-                s.spawn(move || match r.client.step(dt(r.k, r.steps), inputs(r.k, r.steps)) {
-                    Err(ClientError::PlantGone(_)) => "PlantGone".to_string(),
-                    Err(ClientError::Timeout { .. }) => "Timeout".to_string(),
-                    Err(ClientError::PlantRestarted { .. }) => "PlantRestarted".to_string(),
-                    Err(e) => panic!("{}: unexpected error after the kill: {e}", r.name),
-                    Ok(s) => panic!("{}: a step answered after its plant host was killed: {s:?}", r.name),
-                })
-            })
-            .collect();
-        for r in rb.iter_mut() {
-            s.spawn(move || r.step(steps));
-        }
-        a.into_iter().map(|h| h.join().expect("controller thread")).collect()
-    });
-    let count = |what: &str| errors.iter().filter(|e| *e == what).count();
+    let results = run(Some(Job::ExpectDown), Some(Job::Step(steps)));
+    let count = |what: &str| results.iter().filter(|(k, e)| *k < n && e == what).count();
     say(&format!(
         "phase2 ok PlantGone={} Timeout={} PlantRestarted={}",
         count("PlantGone"),
@@ -149,29 +211,6 @@ fn main() {
 
     // Phase 3: host A is back (a new plant process, new session).
     wait_line("restarted");
-    std::thread::scope(|s| {
-        for r in ra.iter_mut() {
-            s.spawn(move || {
-                // The first command of the old run meets the new plant: PlantRestarted
-                // (a few tries while the new plant's routes reach this host).
-                let mut tries = 0;
-                loop {
-                    match r.client.step(dt(r.k, r.steps), inputs(r.k, r.steps)) {
-                        Err(ClientError::PlantRestarted { old, new }) => {
-                            assert_ne!(old, new, "{}", r.name);
-                            break;
-                        }
-                        Err(ClientError::PlantGone(_) | ClientError::Timeout { .. }) if tries < 3 => tries += 1,
-                        other => panic!("{}: after the restart, wanted PlantRestarted, got {other:?}", r.name),
-                    }
-                }
-                r.reset();
-                r.step(steps);
-            });
-        }
-        for r in rb.iter_mut() {
-            s.spawn(move || r.step(steps));
-        }
-    });
+    run(Some(Job::ExpectRestart(steps)), Some(Job::Step(steps)));
     say(&format!("phase3 ok {n} robots of host A reset and stepped again, host B at {} steps", 3 * steps));
 }
