@@ -317,7 +317,7 @@ fn three_hosts_through_a_zenoh_router() {
     let zid_a = check_host(&rows, "nsa", "plant-a", "10.213.1.2");
     let zid_b = check_host(&rows, "nsb", "plant-b", "10.213.2.2");
     assert_ne!(zid_a, zid_b);
-    eprintln!("netns: list: {summary} (A {zid_a}, B {zid_b})");
+    eprintln!("netns: list: {summary} (A {zid_a}, B {zid_b}); rows {:?} … {:?}", rows[0], rows[rows.len() - 1]);
 
     // Host A's processes die (SIGKILL): its controllers fail, B's go on.
     drop(plant_a);
@@ -343,11 +343,21 @@ fn three_hosts_through_a_zenoh_router() {
     let driver_child = hosts.children.len() - 2; // router, A, B, driver, A again
     let st = wait_bounded(&mut hosts.children[driver_child], 30);
     assert!(st.success(), "controller host exited with {st}: {}", driver.log());
-    let router_pid = hosts.children[0].id().to_string();
+    // (To the router itself: `timeout`, its parent, would pass a signal on
+    // twice, to it and to its process group, and a second signal ends the
+    // router at once with status 1.)
+    let router_pid = ns_pids(&nr)
+        .into_iter()
+        .find(|p| std::fs::read_to_string(format!("/proc/{p}/comm")).is_ok_and(|c| c.trim() == "spherebot"))
+        .expect("the router process");
     let _ = Command::new("kill").args(["-TERM", &router_pid]).status();
     let st = wait_bounded(&mut hosts.children[0], 30);
     assert!(st.success(), "router exited with {st} on SIGTERM: {}", router.log());
-    assert!(router.log().contains("stopped"), "router stderr: {}", router.log());
+    let t1 = Instant::now();
+    while !router.log().contains("stopped") && t1.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(router.log().contains(" stopped"), "router stderr: {}", router.log());
     eprintln!("netns: done in {:.1} s", t0.elapsed().as_secs_f64());
 }
 
