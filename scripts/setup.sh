@@ -2,7 +2,8 @@
 # Install everything the build and the tests need, on a fresh Debian machine:
 # system packages with apt (bindgen's libclang for fmi-sys, fontconfig and
 # freetype for the plots, a font, binutils' strip and nm for packaging and
-# checking the FMU) and the Python tools for the interop tests
+# checking the FMU, iproute2 and util-linux's unshare for the network-namespace
+# test) and the Python tools for the interop tests
 # (pinned in tests/python/requirements.txt) into the local virtual
 # environment .venv; Node (Debian's nodejs and npm, unless a node is on PATH)
 # and Chromium for the 3-D replay page and its browser test, whose npm
@@ -11,7 +12,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(libclang-dev libfontconfig1-dev libfreetype-dev pkg-config fonts-dejavu-core binutils chromium)
+packages=(libclang-dev libfontconfig1-dev libfreetype-dev pkg-config fonts-dejavu-core binutils chromium iproute2 util-linux coreutils)
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 missing=()
 for p in "${packages[@]}"; do
