@@ -6,7 +6,9 @@
 use spherebot_plant::{BuildError, Compact, StepError};
 use thiserror::Error;
 
-use crate::instance::{Category, Mode, Status};
+use spherebot_plant::chartfree::NonFiniteState;
+
+use crate::instance::{Category, Interface, Mode, Status};
 use crate::state_bytes::StateError;
 
 /// Why an FMI call failed.
@@ -275,9 +277,79 @@ pub enum FmuError {
         /// This binary's GUID.
         expected: String,
     },
-    /// fmi2Instantiate asked for Model Exchange.
-    #[error("fmi2Instantiate: this FMU supports Co-Simulation only (fmuType must be fmi2CoSimulation)")]
-    NotCoSimulation,
+    /// fmi2Instantiate with an fmuType that is neither Model Exchange nor Co-Simulation.
+    #[error("fmi2Instantiate: fmuType {0} is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)")]
+    UnknownFmuType(i64),
+    /// A function of the other interface (a Co-Simulation function on a Model
+    /// Exchange instance, or the reverse).
+    #[error("{func}: this instance was instantiated for {interface}; {func} belongs to {other} only")]
+    WrongInterface {
+        /// FMI function name.
+        func: &'static str,
+        /// The instance's interface.
+        interface: Interface,
+        /// The interface the function belongs to.
+        other: Interface,
+    },
+    /// An array whose length must be a fixed number.
+    #[error("{func}: {what} has {n} elements, expected {expected}")]
+    WrongLength {
+        /// FMI function name.
+        func: &'static str,
+        /// Which argument.
+        what: &'static str,
+        /// The length given.
+        n: usize,
+        /// The length required.
+        expected: usize,
+    },
+    /// A continuous-state vector whose quaternion is zero.
+    #[error("{func}: the quaternion states (state_q_w, state_q_x, state_q_y, state_q_z) are all zero; not applied")]
+    ZeroQuaternion {
+        /// FMI function name.
+        func: &'static str,
+    },
+    /// The equations overflowed at the current state.
+    #[error("{func}: {source} at t = {} s", Compact(*time))]
+    Equations {
+        /// FMI function name.
+        func: &'static str,
+        /// The FMU's time, s.
+        time: f64,
+        /// What the equations said.
+        #[source]
+        source: NonFiniteState,
+    },
+    /// fmi2SetFMUstate with a state saved by an instance of the other interface.
+    #[error("{func}: the FMU state was saved in state {mode:?}, which belongs to the other interface; this instance was instantiated for {interface}")]
+    StateOfOtherInterface {
+        /// FMI function name.
+        func: &'static str,
+        /// The instance's interface.
+        interface: Interface,
+        /// The saved state's mode.
+        mode: Mode,
+    },
+    /// A value reference that cannot be a known of a directional derivative.
+    #[error("{func}: value reference {vr} ({name}) is not a known of a directional derivative: knowns are the inputs and the continuous states")]
+    NotAKnown {
+        /// FMI function name.
+        func: &'static str,
+        /// The value reference.
+        vr: u32,
+        /// Its name.
+        name: &'static str,
+    },
+    /// A value reference that cannot be an unknown of a directional derivative.
+    #[error("{func}: value reference {vr} ({name}) is not an unknown of a directional derivative: unknowns are the outputs, the state derivatives and the states")]
+    NotAnUnknown {
+        /// FMI function name.
+        func: &'static str,
+        /// The value reference.
+        vr: u32,
+        /// Its name.
+        name: &'static str,
+    },
 }
 
 impl FmuError {

@@ -1,5 +1,6 @@
-//! Every `extern "C"` symbol of the FMU: the 34 FMI 2.0 Co-Simulation and
-//! common functions. Nothing else in the crate is unsafe.
+//! Every `extern "C"` symbol of the FMU: the 44 FMI 2.0 functions (25
+//! common, 9 Co-Simulation, 10 Model Exchange). Nothing else in the crate is
+//! unsafe.
 //!
 //! * **Handles.** An `fmi2Component` or `fmi2FMUstate` handed to the master is
 //!   not a pointer but a number issued from a counter and kept in a registry;
@@ -31,7 +32,7 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError, TryLockError};
 use fmi_sys::fmi2::*;
 
 use crate::error::FmuError;
-use crate::instance::{Category, Core, Func, Instance, LogMessage, Status};
+use crate::instance::{Category, Core, Func, Instance, Interface, LogMessage, Status};
 use crate::state_bytes;
 
 #[cfg(test)]
@@ -296,6 +297,16 @@ check_type! {
     fmi2GetIntegerStatus: fmi2GetIntegerStatusTYPE,
     fmi2GetBooleanStatus: fmi2GetBooleanStatusTYPE,
     fmi2GetStringStatus: fmi2GetStringStatusTYPE,
+    fmi2EnterEventMode: fmi2EnterEventModeTYPE,
+    fmi2NewDiscreteStates: fmi2NewDiscreteStatesTYPE,
+    fmi2EnterContinuousTimeMode: fmi2EnterContinuousTimeModeTYPE,
+    fmi2CompletedIntegratorStep: fmi2CompletedIntegratorStepTYPE,
+    fmi2SetTime: fmi2SetTimeTYPE,
+    fmi2SetContinuousStates: fmi2SetContinuousStatesTYPE,
+    fmi2GetDerivatives: fmi2GetDerivativesTYPE,
+    fmi2GetEventIndicators: fmi2GetEventIndicatorsTYPE,
+    fmi2GetContinuousStates: fmi2GetContinuousStatesTYPE,
+    fmi2GetNominalsOfContinuousStates: fmi2GetNominalsOfContinuousStatesTYPE,
 }
 
 /// Returns `"default"`.
@@ -346,8 +357,9 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     })
 }
 
-/// Create an instance. Returns NULL (and logs why) on a GUID mismatch, a
-/// Model Exchange request, a missing or empty instance name.
+/// Create an instance for Model Exchange or Co-Simulation (`fmuType`).
+/// Returns NULL (and logs why) on a GUID mismatch, an unknown fmuType, a
+/// missing or empty instance name.
 ///
 /// # Safety
 /// String arguments are null or valid C strings; `functions` is null or points to a valid
@@ -383,7 +395,13 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let Some(guid) = guid else {
             return fail(FmuError::NullPointer { func: F, what: "fmuGUID" });
         };
-        match Instance::new(&name, &guid, fmuType == fmi2Type_fmi2CoSimulation, resources.as_deref(), loggingOn != 0) {
+        #[allow(non_upper_case_globals)]
+        let interface = match fmuType {
+            fmi2Type_fmi2ModelExchange => Interface::ModelExchange,
+            fmi2Type_fmi2CoSimulation => Interface::CoSimulation,
+            other => return fail(FmuError::UnknownFmuType(other as i64)),
+        };
+        match Instance::new(&name, &guid, interface, resources.as_deref(), loggingOn != 0) {
             Ok(mut inst) => {
                 let msgs = inst.take_messages();
                 let mut reg = registry();
@@ -886,22 +904,41 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     })
 }
 
-/// Not supported (providesDirectionalDerivative=false): fmi2Error.
+/// The exact directional derivative of outputs, state derivatives or states
+/// (`vUnknown_ref`) with respect to states and inputs (`vKnown_ref`) along
+/// `dvKnown`, by forward-mode automatic differentiation (ME and CS).
 ///
 /// # Safety
-/// None: no array is read.
+/// `vUnknown_ref` and `dvUnknown` point to `nUnknown` values (`dvUnknown` writable), `vKnown_ref`
+/// and `dvKnown` to `nKnown` values, when non-null.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
-    _vUnknown_ref: *const fmi2ValueReference,
-    _nUnknown: usize,
-    _vKnown_ref: *const fmi2ValueReference,
-    _nKnown: usize,
-    _dvKnown: *const fmi2Real,
-    _dvUnknown: *mut fmi2Real,
+    vUnknown_ref: *const fmi2ValueReference,
+    nUnknown: usize,
+    vKnown_ref: *const fmi2ValueReference,
+    nKnown: usize,
+    dvKnown: *const fmi2Real,
+    dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
     const F: &str = "fmi2GetDirectionalDerivative";
-    with(c, F, |inst| inst.unsupported(Func::GetDirectionalDerivative, F, "providesDirectionalDerivative=false"))
+    with(c, F, |inst| {
+        // SAFETY: arrays of `nUnknown` and `nKnown` elements when non-null, per the contract.
+        let args = unsafe {
+            slice(vUnknown_ref, nUnknown, F, "vUnknown_ref").and_then(|u| {
+                Ok((
+                    u,
+                    slice(vKnown_ref, nKnown, F, "vKnown_ref")?,
+                    slice(dvKnown, nKnown, F, "dvKnown")?,
+                    out_slice(dvUnknown, nUnknown, F, "dvUnknown")?,
+                ))
+            })
+        };
+        match args {
+            Ok((u, k, dk, du)) => inst.directional_derivative(F, u, k, dk, du),
+            Err(e) => inst.fail(e),
+        }
+    })
 }
 
 /// Not supported (canInterpolateInputs=false): fmi2Error.
@@ -1065,5 +1102,184 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
     with(c, F, |inst| match one(value, F, "value") {
         Ok(()) => inst.status_unavailable(F, s),
         Err(e) => inst.fail(e),
+    })
+}
+
+/// Enter Event Mode (Model Exchange).
+///
+/// # Safety
+/// None: `c` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+    const F: &str = "fmi2EnterEventMode";
+    with(c, F, |inst| inst.enter_event_mode(F))
+}
+
+/// Event iteration: advance the discrete states (the Euler tracker), renormalise a drifted
+/// quaternion, and fill `fmi2eventInfo` (only written, on success).
+///
+/// # Safety
+/// `fmi2eventInfo` is null or points to a writable `fmi2EventInfo`.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, fmi2eventInfo: *mut fmi2EventInfo) -> fmi2Status {
+    const F: &str = "fmi2NewDiscreteStates";
+    with(c, F, |inst| {
+        if let Err(e) = one(fmi2eventInfo, F, "fmi2eventInfo") {
+            return inst.fail(e);
+        }
+        let (st, info) = inst.new_discrete_states(F);
+        if st <= Status::Warning {
+            let b = |v: bool| fmi2Boolean::from(v);
+            let e = fmi2EventInfo {
+                newDiscreteStatesNeeded: b(info.new_discrete_states_needed),
+                terminateSimulation: b(info.terminate_simulation),
+                nominalsOfContinuousStatesChanged: b(info.nominals_of_continuous_states_changed),
+                valuesOfContinuousStatesChanged: b(info.values_of_continuous_states_changed),
+                nextEventTimeDefined: b(info.next_event_time_defined),
+                nextEventTime: info.next_event_time,
+            };
+            // SAFETY: non-null and aligned (checked), writable per the contract.
+            unsafe { fmi2eventInfo.write(e) };
+        }
+        st
+    })
+}
+
+/// Enter Continuous-Time Mode (Model Exchange).
+///
+/// # Safety
+/// None: `c` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+    const F: &str = "fmi2EnterContinuousTimeMode";
+    with(c, F, |inst| inst.enter_continuous_time_mode(F))
+}
+
+/// A completed integrator step: advance the Euler tracker, check the contact (a warning), and
+/// ask for Event Mode when the quaternion's norm drifted.
+///
+/// # Safety
+/// `enterEventMode` and `terminateSimulation` are null or point to writable `fmi2Boolean`s.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+    c: fmi2Component,
+    noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+    enterEventMode: *mut fmi2Boolean,
+    terminateSimulation: *mut fmi2Boolean,
+) -> fmi2Status {
+    const F: &str = "fmi2CompletedIntegratorStep";
+    with(c, F, |inst| {
+        if let Err(e) =
+            one(enterEventMode, F, "enterEventMode").and_then(|()| one(terminateSimulation, F, "terminateSimulation"))
+        {
+            return inst.fail(e);
+        }
+        let (st, ev) = inst.completed_integrator_step(F, noSetFMUStatePriorToCurrentPoint != 0);
+        if st <= Status::Warning {
+            // SAFETY: both non-null and aligned (checked), writable per the contract.
+            unsafe {
+                enterEventMode.write(fmi2Boolean::from(ev.enter_event_mode));
+                terminateSimulation.write(fmi2Boolean::from(ev.terminate_simulation));
+            }
+        }
+        st
+    })
+}
+
+/// Set the independent variable (Model Exchange).
+///
+/// # Safety
+/// None: `c` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
+    const F: &str = "fmi2SetTime";
+    with(c, F, |inst| inst.set_time(F, time))
+}
+
+/// Set the 13 continuous states (non-finite values and a zero quaternion are refused).
+///
+/// # Safety
+/// `x` points to `nx` values when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, x: *const fmi2Real, nx: usize) -> fmi2Status {
+    const F: &str = "fmi2SetContinuousStates";
+    with(c, F, |inst| {
+        // SAFETY: `nx` elements when non-null, per the contract.
+        match unsafe { slice(x, nx, F, "x") } {
+            Ok(x) => inst.set_continuous_states(F, x),
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+/// The 13 state derivatives (only written).
+///
+/// # Safety
+/// `derivatives` points to `nx` writable places when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, derivatives: *mut fmi2Real, nx: usize) -> fmi2Status {
+    const F: &str = "fmi2GetDerivatives";
+    with(c, F, |inst| {
+        // SAFETY: `nx` writable places when non-null, per the contract.
+        match unsafe { out_slice(derivatives, nx, F, "derivatives") } {
+            Ok(out) => inst.get_derivatives(F, out),
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+/// The event indicators: there are none (`ni` must be 0).
+///
+/// # Safety
+/// `eventIndicators` points to `ni` writable places when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetEventIndicators(
+    c: fmi2Component,
+    eventIndicators: *mut fmi2Real,
+    ni: usize,
+) -> fmi2Status {
+    const F: &str = "fmi2GetEventIndicators";
+    with(c, F, |inst| {
+        // SAFETY: `ni` writable places when non-null, per the contract.
+        match unsafe { out_slice(eventIndicators, ni, F, "eventIndicators") } {
+            Ok(out) => inst.get_event_indicators(F, out),
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+/// The 13 continuous states (only written).
+///
+/// # Safety
+/// `x` points to `nx` writable places when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut fmi2Real, nx: usize) -> fmi2Status {
+    const F: &str = "fmi2GetContinuousStates";
+    with(c, F, |inst| {
+        // SAFETY: `nx` writable places when non-null, per the contract.
+        match unsafe { out_slice(x, nx, F, "x") } {
+            Ok(out) => inst.get_continuous_states(F, out),
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+/// The nominals of the 13 continuous states (only written).
+///
+/// # Safety
+/// `x_nominal` points to `nx` writable places when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
+    c: fmi2Component,
+    x_nominal: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    const F: &str = "fmi2GetNominalsOfContinuousStates";
+    with(c, F, |inst| {
+        // SAFETY: `nx` writable places when non-null, per the contract.
+        match unsafe { out_slice(x_nominal, nx, F, "x_nominal") } {
+            Ok(out) => inst.get_nominals_of_continuous_states(F, out),
+            Err(e) => inst.fail(e),
+        }
     })
 }

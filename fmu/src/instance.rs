@@ -1,10 +1,51 @@
-//! The FMI 2.0 Co-Simulation state machine and instance logic, in safe Rust.
-//! Every failure is an [`FmuError`], logged here and answered with its
-//! [`FmuError::status`]. Log messages are queued; the `ffi` module hands them
-//! to the master's logger after each call.
+//! The FMI state machine and instance logic, in safe Rust: one model
+//! interface for Co-Simulation and Model Exchange. Every failure is an
+//! [`FmuError`], logged here and answered with its [`FmuError::status`]. Log
+//! messages are queued; the `ffi` module hands them to the master's logger
+//! after each call.
+//!
+//! **Interface.** [`Instance::new`] fixes the [`Interface`] (fmi2Instantiate's
+//! fmuType). Functions of the other interface are refused
+//! ([`FmuError::WrongInterface`]); the common functions follow one table of
+//! legal states ([`Func::mask`]) whose CS states (stepComplete, …) and ME
+//! states (eventMode, continuousTimeMode) are disjoint.
+//!
+//! **Model Exchange.** The continuous states are the plant's 13
+//! singularity-free states (`spherebot_plant::names::STATES`), their
+//! derivatives [`QuatModel::derivative`], the function the plant's own
+//! integrators call. There are no event indicators: the equations are smooth
+//! everywhere (the state has no singularity), the inputs change only when
+//! the master sets them, and the contact-validity check is a warning, not a
+//! switch of the equations.
+//!
+//! **Quaternion norm: a step event.** The derivatives are exactly the
+//! plant's: nothing pulls the norm back, because nothing needs to: the
+//! equations depend on q/|q| only (the rotation is the homogeneous formula)
+//! and q̇ = ½(0, ω)⊗q is linear in q, so a scaled quaternion is an exact
+//! solution and a drifted norm changes no output. Only the integrator's own
+//! error moves the norm. When it has moved by more than [`NORM_EVENT`],
+//! fmi2CompletedIntegratorStep asks for Event Mode and fmi2NewDiscreteStates
+//! renormalises and reports valuesOfContinuousStatesChanged, so the norm
+//! stays bounded over any run without touching the equations (the plant
+//! renormalises after each accepted step for the same reason). A
+//! norm-restoring term in the derivatives would change the equations the
+//! FMU shares with the library and their Jacobian.
+//!
+//! **Discrete states.** The Euler outputs' branch and windings
+//! ([`EulerTracker`]) advance at each fmi2CompletedIntegratorStep (and at
+//! fmi2NewDiscreteStates), over the master's step from the last completed
+//! one, by the tracker's own step rule on the normalised linear
+//! interpolation of the quaternion between the two points. Between completed
+//! steps the Euler outputs follow the state on that branch
+//! ([`EulerTracker::follow`]).
 
 use std::mem::MaybeUninit;
 
+use spherebot_plant::chartfree::dual::Dual;
+use spherebot_plant::chartfree::model::{quaternion_of_angles, QState, IQ, N_OUTPUTS as N_CF_OUTPUTS};
+use spherebot_plant::chartfree::{EulerTracker, QuatModel, N_QSTATES};
+use spherebot_plant::names::{output, STATES};
+use spherebot_plant::state::check_contact;
 use spherebot_plant::{Compact, InitialConditions, Inputs, Integrator, Outputs, Params, Plant, SolverSettings};
 
 use crate::error::FmuError;
@@ -42,8 +83,28 @@ impl Status {
     }
 }
 
-/// The instance states of the FMI 2.0 CS state machine.
+/// The interface an instance was created for (fmi2Instantiate's fmuType).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interface {
+    /// Model Exchange: the master integrates the continuous states.
+    ModelExchange,
+    /// Co-Simulation: the FMU integrates (fmi2DoStep).
+    CoSimulation,
+}
+
+impl std::fmt::Display for Interface {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Interface::ModelExchange => "Model Exchange",
+            Interface::CoSimulation => "Co-Simulation",
+        })
+    }
+}
+
+/// The instance states of the FMI 2.0 state machines (CS and ME; the
+/// discriminant is the state's bit in [`Func::mask`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u16)]
 pub enum Mode {
     /// After fmi2Instantiate or fmi2Reset.
     Instantiated = 1,
@@ -61,6 +122,10 @@ pub enum Mode {
     Terminated = 64,
     /// After an fmi2Error from which only Reset/Free lead back (a panic).
     Error = 128,
+    /// Model Exchange: Event Mode (after fmi2ExitInitializationMode or fmi2EnterEventMode).
+    EventMode = 256,
+    /// Model Exchange: Continuous-Time Mode (after fmi2EnterContinuousTimeMode).
+    ContinuousTimeMode = 512,
 }
 
 impl Mode {
@@ -75,8 +140,20 @@ impl Mode {
             32 => Mode::StepCanceled,
             64 => Mode::Terminated,
             128 => Mode::Error,
+            3 => Mode::EventMode,
+            5 => Mode::ContinuousTimeMode,
             _ => return None,
         })
+    }
+
+    /// The code stored in a serialized state (one byte: the CS states' bit,
+    /// 3 for Event Mode and 5 for Continuous-Time Mode).
+    pub fn code(self) -> u8 {
+        match self {
+            Mode::EventMode => 3,
+            Mode::ContinuousTimeMode => 5,
+            m => m as u16 as u8,
+        }
     }
 }
 
@@ -88,7 +165,9 @@ const FAIL: u16 = Mode::StepFailed as u16;
 const CANC: u16 = Mode::StepCanceled as u16;
 const TERM: u16 = Mode::Terminated as u16;
 const ERR: u16 = Mode::Error as u16;
-const ANY: u16 = INS | INIT | DONE | PROG | FAIL | CANC | TERM | ERR;
+const EVT: u16 = Mode::EventMode as u16;
+const CONT: u16 = Mode::ContinuousTimeMode as u16;
+const ANY: u16 = INS | INIT | DONE | PROG | FAIL | CANC | TERM | ERR | EVT | CONT;
 
 /// Every FMI function that takes an instance, with its mask of legal states
 /// (FMI 2.0.5 table, see FMI2.md §1.2).
@@ -116,35 +195,112 @@ pub enum Func {
     DoStep,
     CancelStep,
     GetStatus,
+    EnterEventMode,
+    NewDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    SetTime,
+    SetContinuousStates,
+    GetDerivatives,
+    GetEventIndicators,
+    GetContinuousStates,
+    GetNominalsOfContinuousStates,
 }
 
 impl Func {
-    /// States in which the call is legal.
+    /// States in which the call is legal: the FMI 2.0.5 CS table (FMI2.md
+    /// §1.2) and ME table (spec 3.2.3) in one, since their states are
+    /// disjoint (an instance of one interface never reaches the other's).
     pub const fn mask(self) -> u16 {
         match self {
             Func::SetDebugLogging => ANY,
             Func::FreeInstance => ANY & !PROG,
             Func::SetupExperiment | Func::EnterInitializationMode => INS,
             Func::ExitInitializationMode => INIT,
-            Func::Terminate => DONE | FAIL,
+            Func::Terminate => DONE | FAIL | EVT | CONT,
             Func::Reset => ANY & !PROG,
-            Func::GetValues => INIT | DONE | FAIL | CANC | TERM | ERR,
+            Func::GetValues => INIT | DONE | FAIL | CANC | TERM | ERR | EVT | CONT,
             // Per variable: see `check_set`. Inputs in Instantiated are a leniency.
-            Func::SetValues => INS | INIT | DONE,
-            Func::GetFMUstate => INS | INIT | DONE | FAIL | CANC | TERM | ERR,
+            Func::SetValues => INS | INIT | DONE | EVT | CONT,
+            Func::GetFMUstate => INS | INIT | DONE | FAIL | CANC | TERM | ERR | EVT | CONT,
             Func::SetFMUstate
             | Func::FreeFMUstate
             | Func::SerializedFMUstateSize
             | Func::SerializeFMUstate
             | Func::DeSerializeFMUstate => ANY & !PROG,
-            Func::GetDirectionalDerivative => INIT | DONE | FAIL | CANC | TERM | ERR,
+            Func::GetDirectionalDerivative => INIT | DONE | FAIL | CANC | TERM | ERR | EVT | CONT,
             Func::SetRealInputDerivatives => INS | INIT | DONE,
             Func::GetRealOutputDerivatives => DONE | FAIL | CANC | TERM | ERR,
             Func::DoStep => DONE,
             Func::CancelStep => PROG,
             Func::GetStatus => DONE | PROG | FAIL | TERM,
+            Func::EnterEventMode => EVT | CONT,
+            Func::NewDiscreteStates | Func::EnterContinuousTimeMode => EVT,
+            Func::CompletedIntegratorStep | Func::SetContinuousStates => CONT,
+            Func::SetTime => EVT | CONT,
+            Func::GetDerivatives => EVT | CONT | TERM | ERR,
+            Func::GetEventIndicators | Func::GetContinuousStates => INIT | EVT | CONT | TERM | ERR,
+            Func::GetNominalsOfContinuousStates => INS | EVT | CONT | TERM | ERR,
         }
     }
+
+    /// The interface the function belongs to, or `None` for the common functions.
+    pub const fn interface(self) -> Option<Interface> {
+        match self {
+            Func::SetRealInputDerivatives
+            | Func::GetRealOutputDerivatives
+            | Func::DoStep
+            | Func::CancelStep
+            | Func::GetStatus => Some(Interface::CoSimulation),
+            Func::EnterEventMode
+            | Func::NewDiscreteStates
+            | Func::EnterContinuousTimeMode
+            | Func::CompletedIntegratorStep
+            | Func::SetTime
+            | Func::SetContinuousStates
+            | Func::GetDerivatives
+            | Func::GetEventIndicators
+            | Func::GetContinuousStates
+            | Func::GetNominalsOfContinuousStates => Some(Interface::ModelExchange),
+            _ => None,
+        }
+    }
+}
+
+/// |‖q‖ − 1| above which fmi2CompletedIntegratorStep asks for Event Mode,
+/// where fmi2NewDiscreteStates renormalises the quaternion (module docs).
+pub const NORM_EVENT: f64 = 1e-6;
+
+/// Number of continuous states (the singularity-free state).
+pub const N_STATES: usize = N_QSTATES;
+
+/// Number of event indicators (none: module docs).
+pub const N_EVENT_INDICATORS: usize = 0;
+
+/// What fmi2NewDiscreteStates reports (fmi2EventInfo's fields).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EventInfo {
+    /// Another event iteration is needed (never: one iteration settles everything).
+    pub new_discrete_states_needed: bool,
+    /// The model asks to stop (never).
+    pub terminate_simulation: bool,
+    /// The nominals changed (never: they are constant).
+    pub nominals_of_continuous_states_changed: bool,
+    /// The continuous states changed: the quaternion was renormalised.
+    pub values_of_continuous_states_changed: bool,
+    /// A time event is scheduled (never).
+    pub next_event_time_defined: bool,
+    /// Its time (0: none).
+    pub next_event_time: f64,
+}
+
+/// What fmi2CompletedIntegratorStep reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StepEvent {
+    /// The master must enter Event Mode now (the quaternion's norm drifted by more than [`NORM_EVENT`]).
+    pub enter_event_mode: bool,
+    /// The model asks to stop (never).
+    pub terminate_simulation: bool,
 }
 
 /// Log category of a message.
@@ -297,6 +453,11 @@ pub struct Instance {
     pending: Vec<LogMessage>,
     /// A panic happened: only Reset and FreeInstance are accepted until then.
     pub poisoned: bool,
+    /// The interface chosen at instantiation.
+    pub interface: Interface,
+    /// ME: a contact-validity warning was logged and the contact has not been valid since
+    /// (one warning per episode, not one per integrator step).
+    contact_warned: bool,
 }
 
 /// Escape `#` as `##` (the FMI logger syntax reserves `#`).
@@ -312,11 +473,11 @@ fn close(a: f64, b: f64, scale: f64) -> bool {
 }
 
 impl Instance {
-    /// fmi2Instantiate: check the GUID and the interface type.
+    /// fmi2Instantiate: check the GUID; the interface is fixed for the instance's life.
     pub fn new(
         name: &str,
         guid: &str,
-        cosim: bool,
+        interface: Interface,
         resource_location: Option<&str>,
         logging_on: bool,
     ) -> Result<Instance, FmuError> {
@@ -326,9 +487,6 @@ impl Instance {
         let expected = vars::guid();
         if guid != expected {
             return Err(FmuError::GuidMismatch { got: guid.to_string(), expected });
-        }
-        if !cosim {
-            return Err(FmuError::NotCoSimulation);
         }
         let mut enabled = 0;
         for c in [Category::Warning, Category::Discard, Category::Error, Category::Fatal] {
@@ -346,6 +504,8 @@ impl Instance {
             enabled,
             pending: Vec::new(),
             poisoned: false,
+            interface,
+            contact_warned: false,
         };
         inst.trace(format!("fmi2Instantiate: instance {name:?} created"));
         Ok(inst)
@@ -396,6 +556,11 @@ impl Instance {
         self.trace(fname);
         if self.poisoned && !matches!(f, Func::Reset | Func::FreeInstance | Func::SetDebugLogging) {
             return Err(FmuError::Poisoned { func: fname });
+        }
+        if let Some(other) = f.interface() {
+            if other != self.interface {
+                return Err(FmuError::WrongInterface { func: fname, interface: self.interface, other });
+            }
         }
         if f.mask() & (self.core.mode as u16) == 0 {
             return Err(FmuError::IllegalCall { func: fname, mode: self.core.mode });
@@ -489,7 +654,10 @@ impl Instance {
             if s.core.plant.is_none() {
                 s.build_plant(F)?;
             }
-            s.core.mode = Mode::StepComplete;
+            s.core.mode = match s.interface {
+                Interface::CoSimulation => Mode::StepComplete,
+                Interface::ModelExchange => Mode::EventMode,
+            };
             Ok(Status::Ok)
         })
     }
@@ -508,6 +676,7 @@ impl Instance {
             s.core = Core::default();
             s.outputs = None;
             s.poisoned = false;
+            s.contact_warned = false;
             Ok(Status::Ok)
         })
     }
@@ -523,7 +692,11 @@ impl Instance {
         if self.core.plant.is_none() {
             self.build_plant(func)?;
         }
-        let o = self.core.plant.as_ref().map(Plant::outputs).unwrap_or_default();
+        let o = match self.interface {
+            Interface::CoSimulation => self.core.plant.as_ref().map(Plant::outputs),
+            Interface::ModelExchange => self.core.plant.as_ref().map(Plant::outputs_following),
+        }
+        .unwrap_or_default();
         self.outputs = Some(o);
         Ok(o)
     }
@@ -537,6 +710,8 @@ impl Instance {
             Target::Rtol => self.core.effective_solver().rtol,
             Target::Atol => self.core.solver.atol,
             Target::MaxStep => self.core.solver.max_step,
+            Target::State(k) => self.plant_mut(func)?.quat_state()[k],
+            Target::Derivative(k) => self.state_derivative(func)?[k],
             Target::Integrator => {
                 return Err(FmuError::WrongType { func, vr: v.vr, name: v.name, actual: "an Integer" })
             }
@@ -594,9 +769,9 @@ impl Instance {
     fn check_set(&self, v: &Var, func: &'static str) -> Result<(), FmuError> {
         use vars::Causality::*;
         let ok = match (self.core.mode, v.causality) {
-            (_, Output) => false,
+            (_, Output | Local) => false,
             (Mode::Instantiated | Mode::InitializationMode, _) => true,
-            (Mode::StepComplete, Input) => true,
+            (Mode::StepComplete | Mode::EventMode | Mode::ContinuousTimeMode, Input) => true,
             _ => false,
         };
         if ok {
@@ -604,6 +779,8 @@ impl Instance {
         } else {
             let why = match v.causality {
                 Output => "it is an output".to_string(),
+                Local => "it is a continuous state or its derivative (set the states with fmi2SetContinuousStates)"
+                    .to_string(),
                 Parameter => format!("it is a fixed parameter and cannot be changed in state {:?}", self.core.mode),
                 Input => format!("inputs cannot be set in state {:?}", self.core.mode),
             };
@@ -658,7 +835,9 @@ impl Instance {
                         s.core.solver.max_step = val;
                         plant_dirty = true;
                     }
-                    Target::Output(_) | Target::Integrator => unreachable!("checked above"),
+                    Target::Output(_) | Target::State(_) | Target::Derivative(_) | Target::Integrator => {
+                        unreachable!("checked above")
+                    }
                 }
             }
             if plant_dirty {
@@ -826,11 +1005,450 @@ impl Instance {
         }
     }
 
-    /// fmi2SetFMUstate.
+    /// fmi2SetFMUstate. A state saved by an instance of the other interface
+    /// (its mode is a state of the other state machine) is refused.
     pub fn set_state(&mut self, core: &Core) -> Status {
         self.call(Func::SetFMUstate, "fmi2SetFMUstate", |s| {
+            let me_mode = matches!(core.mode, Mode::EventMode | Mode::ContinuousTimeMode);
+            let cs_mode =
+                matches!(core.mode, Mode::StepComplete | Mode::StepInProgress | Mode::StepFailed | Mode::StepCanceled);
+            let foreign = match s.interface {
+                Interface::CoSimulation => me_mode,
+                Interface::ModelExchange => cs_mode,
+            };
+            if foreign {
+                return Err(FmuError::StateOfOtherInterface {
+                    func: "fmi2SetFMUstate",
+                    interface: s.interface,
+                    mode: core.mode,
+                });
+            }
             s.core = core.clone();
             s.outputs = None;
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// What an unknown of a directional derivative is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Unknown {
+    /// Output k of `Outputs::FIELDS`.
+    Output(usize),
+    /// Continuous state k.
+    State(usize),
+    /// Derivative of continuous state k.
+    Derivative(usize),
+}
+
+/// Direction index of a known: states 0..13, then the inputs 13, 14.
+fn known_direction(v: &Var) -> Option<usize> {
+    match v.target {
+        Target::State(k) => Some(k),
+        Target::Input(k) => Some(N_QSTATES + k),
+        _ => None,
+    }
+}
+
+/// Index into the chart-free outputs of each output of `Outputs::FIELDS`
+/// that is chart-free, by name.
+fn chart_free_index(k: usize) -> Option<usize> {
+    let name = Outputs::FIELDS[k].name;
+    spherebot_plant::chartfree::model::OUTPUT_NAMES.iter().position(|n| *n == name)
+}
+
+/// The tangents (along N seeded directions) of the given unknowns at the
+/// current state, inputs and Euler branch. `seed(i)` is the seed of
+/// direction i (states 0..13, inputs 13, 14).
+fn tangents<const N: usize>(
+    model: &QuatModel,
+    y: &QState,
+    inputs: Inputs,
+    tracker: &EulerTracker,
+    unknowns: &[Unknown],
+    seed: impl Fn(usize) -> [f64; N],
+) -> Result<Vec<[f64; N]>, spherebot_plant::chartfree::NonFiniteState> {
+    let mut ys = [Dual::<N>::new(0.0, [0.0; N]); N_QSTATES];
+    for (i, v) in ys.iter_mut().enumerate() {
+        *v = Dual::new(y[i], seed(i));
+    }
+    let us = [Dual::new(inputs.tau_drive, seed(N_QSTATES)), Dual::new(inputs.tau_steer, seed(N_QSTATES + 1))];
+    let (yd, cf) = model.derivative_and_outputs_dual(&ys, &us)?;
+    let needs_euler = unknowns.iter().any(|u| matches!(u, Unknown::Output(k) if chart_free_index(*k).is_none()));
+    let euler = if needs_euler {
+        use spherebot_plant::chartfree::model::IW;
+        Some(tracker.follow_dual([ys[IQ], ys[IQ + 1], ys[IQ + 2], ys[IQ + 3]], [ys[IW], ys[IW + 1], ys[IW + 2]]))
+    } else {
+        None
+    };
+    let cfi = |name: &str| {
+        spherebot_plant::chartfree::model::OUTPUT_NAMES.iter().position(|n| *n == name).expect("a chart-free name")
+    };
+    let mut out = Vec::with_capacity(unknowns.len());
+    for u in unknowns {
+        let t = match *u {
+            Unknown::State(k) => ys[k].eps,
+            Unknown::Derivative(k) => yd[k].eps,
+            Unknown::Output(k) => match chart_free_index(k) {
+                Some(i) => cf[i].eps,
+                None => {
+                    let e = euler.as_ref().expect("computed when an Euler output is asked for");
+                    let sub = |a: [f64; N], b: [f64; N]| {
+                        let mut r = [0.0; N];
+                        for j in 0..N {
+                            r[j] = a[j] - b[j];
+                        }
+                        r
+                    };
+                    match k {
+                        output::heading => e[0].eps,
+                        output::lean => e[1].eps,
+                        output::spin => e[2].eps,
+                        output::heading_rate => e[3].eps,
+                        output::lean_rate => e[4].eps,
+                        output::spin_rate => e[5].eps,
+                        output::swing => sub(e[2].eps, cf[cfi("drive_angle")].eps),
+                        output::swing_rate => sub(e[5].eps, cf[cfi("drive_rate")].eps),
+                        output::tau_drive => seed(N_QSTATES),
+                        output::tau_steer => seed(N_QSTATES + 1),
+                        _ => {
+                            unreachable!("output {} is neither chart-free nor an Euler output", Outputs::FIELDS[k].name)
+                        }
+                    }
+                }
+            },
+        };
+        out.push(t);
+    }
+    debug_assert_eq!(cf.len(), N_CF_OUTPUTS);
+    Ok(out)
+}
+
+fn norm4(q: [f64; 4]) -> f64 {
+    (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt()
+}
+
+/// Model Exchange and the directional derivatives: the version-agnostic
+/// model interface. Each method takes the calling function's name
+/// (`fname`, e.g. "fmi2GetDerivatives" or "fmi3GetContinuousStateDerivatives")
+/// for the state check and the messages, so that an FMI 2 and an FMI 3 layer
+/// are thin wrappers over the same logic.
+impl Instance {
+    /// The plant, built from the parameters if needed.
+    fn plant_mut(&mut self, func: &'static str) -> Result<&mut Plant, FmuError> {
+        if self.core.plant.is_none() {
+            self.build_plant(func)?;
+        }
+        Ok(self.core.plant.as_mut().expect("built above"))
+    }
+
+    /// ẏ at the current state and inputs: [`QuatModel::derivative`].
+    fn state_derivative(&mut self, func: &'static str) -> Result<QState, FmuError> {
+        let (inputs, time) = (self.core.inputs, self.core.time);
+        let p = self.plant_mut(func)?;
+        p.quat_model().derivative(p.quat_state(), inputs).map_err(|source| FmuError::Equations { func, time, source })
+    }
+
+    fn check_len(func: &'static str, what: &'static str, n: usize, expected: usize) -> Result<(), FmuError> {
+        if n == expected {
+            Ok(())
+        } else {
+            Err(FmuError::WrongLength { func, what, n, expected })
+        }
+    }
+
+    /// Set the independent variable time (fmi2SetTime). The model is
+    /// autonomous: time only labels the state (messages, the tracker).
+    pub fn set_time(&mut self, fname: &'static str, time: f64) -> Status {
+        self.call(Func::SetTime, fname, |s| {
+            if !time.is_finite() {
+                return Err(FmuError::BadArgument {
+                    func: fname,
+                    name: "time",
+                    value: time,
+                    bound: "must be finite".into(),
+                });
+            }
+            s.core.time = time;
+            Ok(Status::Ok)
+        })
+    }
+
+    /// Set the 13 continuous states (fmi2SetContinuousStates), in the order
+    /// of `spherebot_plant::names::STATES`. Every value must be finite and
+    /// the quaternion non-zero; otherwise nothing is applied.
+    pub fn set_continuous_states(&mut self, fname: &'static str, x: &[f64]) -> Status {
+        self.call(Func::SetContinuousStates, fname, |s| {
+            Self::check_len(fname, "x", x.len(), N_STATES)?;
+            for (k, v) in x.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(FmuError::NonFinite { func: fname, name: STATES[k].name, value: *v });
+                }
+            }
+            if x[IQ..IQ + 4].iter().all(|v| *v == 0.0) {
+                return Err(FmuError::ZeroQuaternion { func: fname });
+            }
+            let p = s.plant_mut(fname)?;
+            let mut snap = p.snapshot();
+            snap.state.copy_from_slice(x);
+            p.restore(&snap).map_err(|_| FmuError::ZeroQuaternion { func: fname })?;
+            s.outputs = None;
+            Ok(Status::Ok)
+        })
+    }
+
+    /// Read the 13 continuous states (fmi2GetContinuousStates).
+    pub fn get_continuous_states(&mut self, fname: &'static str, out: &mut [MaybeUninit<f64>]) -> Status {
+        self.call(Func::GetContinuousStates, fname, |s| {
+            Self::check_len(fname, "x", out.len(), N_STATES)?;
+            let y = *s.plant_mut(fname)?.quat_state();
+            for (o, v) in out.iter_mut().zip(y) {
+                o.write(v);
+            }
+            Ok(Status::Ok)
+        })
+    }
+
+    /// The state derivatives at the current state and inputs
+    /// (fmi2GetDerivatives): [`QuatModel::derivative`], what the plant's
+    /// integrators call.
+    pub fn get_derivatives(&mut self, fname: &'static str, out: &mut [MaybeUninit<f64>]) -> Status {
+        self.call(Func::GetDerivatives, fname, |s| {
+            Self::check_len(fname, "derivatives", out.len(), N_STATES)?;
+            let d = s.state_derivative(fname)?;
+            for (o, v) in out.iter_mut().zip(d) {
+                o.write(v);
+            }
+            Ok(Status::Ok)
+        })
+    }
+
+    /// The nominals of the continuous states (all 1; see `names::STATES`).
+    pub fn get_nominals_of_continuous_states(&mut self, fname: &'static str, out: &mut [MaybeUninit<f64>]) -> Status {
+        self.call(Func::GetNominalsOfContinuousStates, fname, |_| {
+            Self::check_len(fname, "x_nominal", out.len(), N_STATES)?;
+            for (o, st) in out.iter_mut().zip(STATES.iter()) {
+                o.write(st.nominal);
+            }
+            Ok(Status::Ok)
+        })
+    }
+
+    /// The event indicators: there are none ([`N_EVENT_INDICATORS`]; module
+    /// docs), so only an empty array is accepted.
+    pub fn get_event_indicators(&mut self, fname: &'static str, out: &mut [MaybeUninit<f64>]) -> Status {
+        self.call(Func::GetEventIndicators, fname, |_| {
+            Self::check_len(fname, "eventIndicators", out.len(), N_EVENT_INDICATORS)?;
+            Ok(Status::Ok)
+        })
+    }
+
+    /// Enter Event Mode (fmi2EnterEventMode).
+    pub fn enter_event_mode(&mut self, fname: &'static str) -> Status {
+        self.call(Func::EnterEventMode, fname, |s| {
+            s.core.mode = Mode::EventMode;
+            Ok(Status::Ok)
+        })
+    }
+
+    /// Enter Continuous-Time Mode (fmi2EnterContinuousTimeMode).
+    pub fn enter_continuous_time_mode(&mut self, fname: &'static str) -> Status {
+        self.call(Func::EnterContinuousTimeMode, fname, |s| {
+            s.core.mode = Mode::ContinuousTimeMode;
+            Ok(Status::Ok)
+        })
+    }
+
+    /// Advance the Euler tracker (the discrete states) from the last tracked
+    /// orientation to the current one, on the normalised linear
+    /// interpolation of the quaternion between them.
+    fn track(&mut self, func: &'static str) -> Result<(), FmuError> {
+        let p = self.plant_mut(func)?;
+        let mut snap = p.snapshot();
+        let [h, u, v] = snap.tracker.angles();
+        let mut qa = quaternion_of_angles(h, u, v);
+        let y = snap.state;
+        let qb = [y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]];
+        let nb = norm4(qb);
+        let qb = qb.map(|c| c / nb);
+        if qa.iter().zip(&qb).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
+            qa = qa.map(|c| -c);
+        }
+        snap.tracker.advance(0.0, 1.0, |t| {
+            let q = [0, 1, 2, 3].map(|i| (1.0 - t) * qa[i] + t * qb[i]);
+            let n = norm4(q);
+            q.map(|c| c / n)
+        });
+        p.restore(&snap).map_err(|_| FmuError::ZeroQuaternion { func })?;
+        self.outputs = None;
+        Ok(())
+    }
+
+    /// Renormalise the quaternion if its norm drifted by more than
+    /// [`NORM_EVENT`]; true if the states changed.
+    fn renormalise(&mut self, func: &'static str) -> Result<bool, FmuError> {
+        let p = self.plant_mut(func)?;
+        let mut snap = p.snapshot();
+        let n = norm4([snap.state[IQ], snap.state[IQ + 1], snap.state[IQ + 2], snap.state[IQ + 3]]);
+        if (n - 1.0).abs() <= NORM_EVENT {
+            return Ok(false);
+        }
+        for c in &mut snap.state[IQ..IQ + 4] {
+            *c /= n;
+        }
+        p.restore(&snap).map_err(|_| FmuError::ZeroQuaternion { func })?;
+        self.outputs = None;
+        Ok(true)
+    }
+
+    /// Event iteration (fmi2NewDiscreteStates): the tracker advances to the
+    /// current state and the quaternion is renormalised if its norm drifted
+    /// by more than [`NORM_EVENT`] (then valuesOfContinuousStatesChanged).
+    /// One iteration always settles the event. The [`EventInfo`] is valid
+    /// when the status is OK.
+    pub fn new_discrete_states(&mut self, fname: &'static str) -> (Status, EventInfo) {
+        let mut info = EventInfo::default();
+        let st = self.call(Func::NewDiscreteStates, fname, |s| {
+            s.track(fname)?;
+            info.values_of_continuous_states_changed = s.renormalise(fname)?;
+            Ok(Status::Ok)
+        });
+        (st, info)
+    }
+
+    /// A completed integrator step (fmi2CompletedIntegratorStep): the Euler
+    /// tracker advances over the step (the discrete states), the contact is
+    /// checked (a violation is a warning, logged once until the contact is
+    /// valid again), and Event Mode is asked for when the quaternion's norm
+    /// drifted by more than [`NORM_EVENT`]. The [`StepEvent`] is valid when
+    /// the status is OK or Warning.
+    pub fn completed_integrator_step(&mut self, fname: &'static str, _no_set_prior: bool) -> (Status, StepEvent) {
+        let mut ev = StepEvent::default();
+        let st = self.call(Func::CompletedIntegratorStep, fname, |s| {
+            s.track(fname)?;
+            let (inputs, time) = (s.core.inputs, s.core.time);
+            let p = s.plant_mut(fname)?;
+            let y = *p.quat_state();
+            let mu = p.params().friction_coefficient;
+            let f = p.quat_model().contact_force(&y, inputs).map_err(|source| FmuError::Equations {
+                func: fname,
+                time,
+                source,
+            })?;
+            ev.enter_event_mode = (norm4([y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]]) - 1.0).abs() > NORM_EVENT;
+            match check_contact(time, f, mu) {
+                None => {
+                    s.contact_warned = false;
+                    Ok(Status::Ok)
+                }
+                Some(_) if s.contact_warned => Ok(Status::Ok),
+                Some(c) => {
+                    s.contact_warned = true;
+                    s.log(Status::Warning, Category::Warning, format!("{fname}: {c}"));
+                    Ok(Status::Warning)
+                }
+            }
+        });
+        (st, ev)
+    }
+
+    /// Look up the unknowns and the knowns' directions of a directional or
+    /// adjoint derivative.
+    fn derivative_refs(
+        &self,
+        fname: &'static str,
+        unknowns: &[u32],
+        knowns: &[u32],
+    ) -> Result<(Vec<Unknown>, Vec<usize>), FmuError> {
+        let mut us = Vec::with_capacity(unknowns.len());
+        for vr in unknowns {
+            let v = self.var(*vr, fname)?;
+            us.push(match v.target {
+                Target::Output(k) => Unknown::Output(k),
+                Target::State(k) => Unknown::State(k),
+                Target::Derivative(k) => Unknown::Derivative(k),
+                _ => return Err(FmuError::NotAnUnknown { func: fname, vr: *vr, name: v.name }),
+            });
+        }
+        let mut ks = Vec::with_capacity(knowns.len());
+        for vr in knowns {
+            let v = self.var(*vr, fname)?;
+            ks.push(known_direction(&v).ok_or(FmuError::NotAKnown { func: fname, vr: *vr, name: v.name })?);
+        }
+        Ok((us, ks))
+    }
+
+    /// The directional derivative Σⱼ ∂unknownᵢ/∂knownⱼ · seedⱼ of outputs,
+    /// state derivatives or states (`unknowns`) with respect to continuous
+    /// states and inputs (`knowns`), at the current state, inputs and Euler
+    /// branch: exact, by forward-mode AD of the plant's own equations (one
+    /// pass on `Dual<1>`). `seed` has one value per known, `out` one place
+    /// per unknown. Legal wherever fmi2GetDirectionalDerivative is, in both
+    /// interfaces.
+    pub fn directional_derivative(
+        &mut self,
+        fname: &'static str,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [MaybeUninit<f64>],
+    ) -> Status {
+        self.call(Func::GetDirectionalDerivative, fname, |s| {
+            Self::check_len(fname, "dvKnown", seed.len(), knowns.len())?;
+            Self::check_len(fname, "dvUnknown", out.len(), unknowns.len())?;
+            let (us, ks) = s.derivative_refs(fname, unknowns, knowns)?;
+            let mut dir = [0.0; N_QSTATES + 2];
+            for (k, (d, v)) in ks.iter().zip(seed).enumerate() {
+                if !v.is_finite() {
+                    return Err(FmuError::NonFinite { func: fname, name: s.var(knowns[k], fname)?.name, value: *v });
+                }
+                dir[*d] += v;
+            }
+            let (inputs, time) = (s.core.inputs, s.core.time);
+            let p = s.plant_mut(fname)?;
+            let t = tangents::<1>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &us, |i| [dir[i]])
+                .map_err(|source| FmuError::Equations { func: fname, time, source })?;
+            for (o, v) in out.iter_mut().zip(t) {
+                o.write(v[0]);
+            }
+            Ok(Status::Ok)
+        })
+    }
+
+    /// The adjoint derivative Σᵢ seedᵢ · ∂unknownᵢ/∂knownⱼ (for
+    /// fmi3GetAdjointDerivative): `seed` has one value per unknown, `out`
+    /// one place per known. Exact, from every column of the Jacobian in one
+    /// forward pass on `Dual<15>` (13 states, 2 inputs), so adjoint and
+    /// forward products agree to rounding.
+    pub fn adjoint_derivative(
+        &mut self,
+        fname: &'static str,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [MaybeUninit<f64>],
+    ) -> Status {
+        const ND: usize = N_QSTATES + 2;
+        self.call(Func::GetDirectionalDerivative, fname, |s| {
+            Self::check_len(fname, "seed", seed.len(), unknowns.len())?;
+            Self::check_len(fname, "sensitivity", out.len(), knowns.len())?;
+            let (us, ks) = s.derivative_refs(fname, unknowns, knowns)?;
+            for (k, v) in seed.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(FmuError::NonFinite { func: fname, name: s.var(unknowns[k], fname)?.name, value: *v });
+                }
+            }
+            let (inputs, time) = (s.core.inputs, s.core.time);
+            let p = s.plant_mut(fname)?;
+            let t = tangents::<ND>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &us, |i| {
+                let mut e = [0.0; ND];
+                e[i] = 1.0;
+                e
+            })
+            .map_err(|source| FmuError::Equations { func: fname, time, source })?;
+            for (o, d) in out.iter_mut().zip(&ks) {
+                o.write(t.iter().zip(seed).map(|(row, w)| w * row[*d]).sum());
+            }
             Ok(Status::Ok)
         })
     }

@@ -1,5 +1,5 @@
-//! FMI 2.0 Co-Simulation FMU of the spherical-robot plant (model identifier
-//! `SphericalRobot`).
+//! FMI 2.0 Co-Simulation and Model Exchange FMU of the spherical-robot plant
+//! (model identifier `SphericalRobot`).
 //!
 //! * [`vars`]: the one table of variables; the model description XML, the
 //!   GUID and the binary's value-reference lookup all come from it.
@@ -8,7 +8,7 @@
 //! * [`error`]: [`FmuError`], every failure of an FMI call, with the one
 //!   mapping to `fmi2Status` ([`FmuError::status`]).
 //! * [`state_bytes`]: the versioned, checksummed serialized FMU state.
-//! * `ffi`: every `extern "C"` symbol (the 34 FMI 2.0 CS and common
+//! * `ffi`: every `extern "C"` symbol (the 44 FMI 2.0 common, CS and ME
 //!   functions), each inside `catch_unwind`, over a registry of issued
 //!   handles. The only module allowed `unsafe`.
 #![warn(missing_docs)]
@@ -26,8 +26,9 @@ pub mod vars;
 pub use error::FmuError;
 pub use vars::{guid, model_description_xml, MODEL_IDENTIFIER};
 
-/// The 34 functions this FMU exports, as a master looks them up.
-pub const EXPORTED_FUNCTIONS: [&str; 34] = [
+/// The 44 functions this FMU exports, as a master looks them up (25 common,
+/// 9 Co-Simulation, 10 Model Exchange).
+pub const EXPORTED_FUNCTIONS: [&str; 44] = [
     "fmi2GetTypesPlatform",
     "fmi2GetVersion",
     "fmi2SetDebugLogging",
@@ -62,4 +63,14 @@ pub const EXPORTED_FUNCTIONS: [&str; 34] = [
     "fmi2GetIntegerStatus",
     "fmi2GetBooleanStatus",
     "fmi2GetStringStatus",
+    "fmi2EnterEventMode",
+    "fmi2NewDiscreteStates",
+    "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep",
+    "fmi2SetTime",
+    "fmi2SetContinuousStates",
+    "fmi2GetDerivatives",
+    "fmi2GetEventIndicators",
+    "fmi2GetContinuousStates",
+    "fmi2GetNominalsOfContinuousStates",
 ];

@@ -102,7 +102,7 @@ pub fn to_bytes(c: &Core) -> Vec<u8> {
     w.u32(VERSION);
     w.u32(0); // total length, patched below
     w.u64(crate::vars::fingerprint());
-    w.u8(c.mode as u8);
+    w.u8(c.mode.code());
     w.f(c.time);
     w.opt(c.setup.tolerance);
     w.f(c.setup.start);

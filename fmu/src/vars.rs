@@ -2,7 +2,9 @@
 //! the binary's value-reference lookup are all derived from [`variables`], so
 //! they cannot disagree.
 
-use spherebot_plant::names::{input, output, param, solver, Field, Limit, Value};
+use spherebot_plant::chartfree::model::{IB, IBD, ID, IDD, IQ, IW, IX, IY};
+use spherebot_plant::chartfree::N_QSTATES;
+use spherebot_plant::names::{input, output, param, solver, Field, Limit, Value, STATES};
 use spherebot_plant::{InitialConditions, Inputs, Outputs, Params, SolverSettings};
 
 /// The model identifier: the name of the shared library inside the FMU.
@@ -56,6 +58,8 @@ pub enum Causality {
     Output,
     /// A parameter (fixed, initial exact).
     Parameter,
+    /// A local: a continuous state or a state derivative (continuous, initial calculated).
+    Local,
 }
 
 /// What a value reference addresses inside the instance.
@@ -77,6 +81,10 @@ pub enum Target {
     MaxStep,
     /// `integrator` (Integer).
     Integrator,
+    /// Continuous state k (order of `names::STATES`).
+    State(usize),
+    /// Derivative of continuous state k.
+    Derivative(usize),
 }
 
 /// Start value of a variable.
@@ -112,6 +120,8 @@ pub struct Var {
     pub input_dependencies: &'static [usize],
     /// For an Integer: its declared (min, max).
     pub integer_range: Option<(i64, i64)>,
+    /// For a state: its nominal.
+    pub nominal: Option<f64>,
 }
 
 impl Var {
@@ -151,6 +161,7 @@ fn group<T>(v: &mut Vec<Var>, fields: &'static [Field<T>], causality: Causality,
             target: target(k),
             input_dependencies: f.depends.inputs,
             integer_range: None,
+            nominal: None,
         });
     }
 }
@@ -192,10 +203,130 @@ pub fn variables() -> Vec<Var> {
             target,
             input_dependencies: &[],
             integer_range,
+            nominal: None,
+        });
+    }
+    for (k, st) in STATES.iter().enumerate() {
+        v.push(Var {
+            name: st.name,
+            vr: st.vr,
+            causality: Causality::Local,
+            unit: st.unit,
+            description: st.description,
+            start: Start::None,
+            target: Target::State(k),
+            input_dependencies: &[],
+            integer_range: None,
+            nominal: Some(st.nominal),
+        });
+    }
+    for (k, st) in STATES.iter().enumerate() {
+        v.push(Var {
+            name: st.der_name,
+            vr: st.der_vr,
+            causality: Causality::Local,
+            unit: st.der_unit,
+            description: "time derivative of the state",
+            start: Start::None,
+            target: Target::Derivative(k),
+            input_dependencies: if k >= IW { ALL_INPUTS } else { &[] },
+            integer_range: None,
+            nominal: None,
         });
     }
     v
 }
+
+const ALL_INPUTS: &[usize] = &[input::tau_drive, input::tau_steer];
+
+/// Dependencies of an unknown on the continuous states (indices of the
+/// singularity-free state) and on the inputs (indices of `Inputs::FIELDS`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Dependencies {
+    /// States it depends on, ascending.
+    pub states: Vec<usize>,
+    /// Inputs it depends on (direct feedthrough), ascending.
+    pub inputs: Vec<usize>,
+}
+
+const Q: [usize; 4] = [IQ, IQ + 1, IQ + 2, IQ + 3];
+const W: [usize; 3] = [IW, IW + 1, IW + 2];
+
+fn deps(groups: &[&[usize]], inputs: bool) -> Dependencies {
+    let mut states: Vec<usize> = groups.iter().flat_map(|g| g.iter().copied()).collect();
+    states.sort_unstable();
+    states.dedup();
+    Dependencies { states, inputs: if inputs { ALL_INPUTS.to_vec() } else { Vec::new() } }
+}
+
+/// What the accelerations (ω̇, d̈, β̈) depend on, read off the equations
+/// (`chartfree::model`): M(q, d, β)·ξ = f(q, d, β, ω, ḋ, β̇, τ). The mass
+/// matrix and the gravity terms go through R_G = R_S(q/|q|)·Ry(−d) and
+/// Rx(β), the velocity products through the speeds, the motors through the
+/// torques; the position (x, y) appears nowhere.
+fn acceleration_deps() -> Dependencies {
+    deps(&[&Q, &[ID, IB], &W, &[IDD, IBD]], true)
+}
+
+/// The dependencies of state derivative k, from the structure of the
+/// equations (`QuatModel::derivative`): ẋ = R·ω_y, ẏ = −R·ω_x; q̇ = ½(0, ω)⊗q,
+/// whose component i involves the other three components and every ω; ḋ
+/// and β̇ are states; the rest are the accelerations.
+pub fn derivative_dependencies(k: usize) -> Dependencies {
+    match k {
+        IX => deps(&[&[IW + 1]], false),
+        IY => deps(&[&[IW]], false),
+        _ if (IQ..IQ + 4).contains(&k) => {
+            let others: Vec<usize> = Q.iter().copied().filter(|&i| i != k).collect();
+            deps(&[&others, &W], false)
+        }
+        ID => deps(&[&[IDD]], false),
+        IB => deps(&[&[IBD]], false),
+        _ => acceleration_deps(),
+    }
+}
+
+/// The dependencies of output k of `Outputs::FIELDS`, from the structure of
+/// the output equations (`QuatModel::derivative_and_outputs`, the Euler
+/// tracker's chart formulas; docs/model.md §13.3).
+pub fn output_dependencies(k: usize) -> Dependencies {
+    use output as o;
+    match k {
+        o::x => deps(&[&[IX]], false),
+        o::y => deps(&[&[IY]], false),
+        // The chart of R_S(q/|q|) on the tracker's branch.
+        o::heading | o::lean | o::spin | o::q_w | o::q_x | o::q_y | o::q_z => deps(&[&Q], false),
+        o::swing => deps(&[&Q, &[ID]], false),
+        o::tilt => deps(&[&[IB]], false),
+        // The chart rates: ω in the reported angles' B axes.
+        o::heading_rate | o::lean_rate | o::spin_rate => deps(&[&Q, &W], false),
+        o::swing_rate => deps(&[&Q, &W, &[IDD]], false),
+        o::tilt_rate => deps(&[&[IBD]], false),
+        o::vx => deps(&[&[IW + 1]], false),
+        o::vy => deps(&[&[IW]], false),
+        // C + R_G·r(β).
+        o::pendulum_x => deps(&[&[IX], &Q, &[ID, IB]], false),
+        o::pendulum_y => deps(&[&[IY], &Q, &[ID, IB]], false),
+        o::pendulum_z => deps(&[&Q, &[ID, IB]], false),
+        // T(q, d, β, speeds) + P(q, d, β).
+        o::energy => deps(&[&Q, &[ID, IB], &W, &[IDD, IBD]], false),
+        // They contain the accelerations.
+        o::contact_fx | o::contact_fy | o::contact_fz | o::imu_ax | o::imu_ay | o::imu_az => acceleration_deps(),
+        o::tau_drive => Dependencies { states: vec![], inputs: vec![input::tau_drive] },
+        o::tau_steer => Dependencies { states: vec![], inputs: vec![input::tau_steer] },
+        o::drive_angle => deps(&[&[ID]], false),
+        o::drive_rate => deps(&[&[IDD]], false),
+        o::shell_wx => deps(&[&[IW]], false),
+        o::shell_wy => deps(&[&[IW + 1]], false),
+        o::shell_wz => deps(&[&[IW + 2]], false),
+        // R_Gᵀ·ω − ḋ·e_y: the y row is the axle R_S·e_y, which Ry(−d) leaves alone.
+        o::imu_wx | o::imu_wz => deps(&[&Q, &[ID], &W], false),
+        o::imu_wy => deps(&[&Q, &W, &[IDD]], false),
+        _ => unreachable!("output {} has no dependency rule", Outputs::FIELDS[k].name),
+    }
+}
+
+const _: () = assert!(STATES.len() == N_QSTATES);
 
 /// Find a variable's target by value reference (a linear scan of the table
 /// built once per instance).
@@ -217,6 +348,8 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
     ("m/s2", [0, 1, -2, 0]),
     ("rad", [0, 0, 0, 1]),
     ("rad/s", [0, 0, -1, 1]),
+    ("rad/s2", [0, 0, -2, 1]),
+    ("1/s", [0, 0, -1, 0]),
     ("s", [0, 0, 1, 0]),
 ];
 
@@ -291,12 +424,18 @@ pub fn model_description_xml() -> String {
         env!("CARGO_PKG_VERSION")
     ));
     x.push_str(&format!(
+        "  <ModelExchange\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"\n    \
+         completedIntegratorStepNotNeeded=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    \
+         canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    \
+         canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"true\"/>\n"
+    ));
+    x.push_str(&format!(
         "  <CoSimulation\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"\n    \
          canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    \
          maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    \
          canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    \
          canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    \
-         providesDirectionalDerivative=\"false\"/>\n"
+         providesDirectionalDerivative=\"true\"/>\n"
     ));
     x.push_str("  <UnitDefinitions>\n");
     for (name, [kg, m, s, rad]) in UNITS {
@@ -319,11 +458,15 @@ pub fn model_description_xml() -> String {
         real(d.rtol)
     ));
     x.push_str("  <ModelVariables>\n");
+    // The 1-based variable index of a target.
+    let index_of =
+        |t: Target| -> usize { vars.iter().position(|v| v.target == t).expect("every target is a variable") + 1 };
     for (i, v) in vars.iter().enumerate() {
         let (causality, initial) = match v.causality {
             Causality::Input => ("input", ""),
             Causality::Output => ("output", ""),
             Causality::Parameter => ("parameter", " initial=\"exact\""),
+            Causality::Local => ("local", ""),
         };
         x.push_str(&format!(
             "    <!-- index {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" causality=\"{causality}\" \
@@ -334,33 +477,58 @@ pub fn model_description_xml() -> String {
             v.variability(),
             esc(v.description)
         ));
+        let mut extra = String::new();
+        if let Some(n) = v.nominal {
+            extra.push_str(&format!(" nominal=\"{}\"", real(n)));
+        }
+        if let Target::Derivative(k) = v.target {
+            extra.push_str(&format!(" derivative=\"{}\"", index_of(Target::State(k))));
+        }
         match v.start {
             Start::Integer(s) => {
                 let (lo, hi) = v.integer_range.unwrap_or((i32::MIN as i64, i32::MAX as i64));
                 x.push_str(&format!("      <Integer start=\"{s}\" min=\"{lo}\" max=\"{hi}\"/>\n"))
             }
             Start::Real(s) => x.push_str(&format!("      <Real unit=\"{}\" start=\"{}\"/>\n", esc(v.unit), real(s))),
-            Start::None => x.push_str(&format!("      <Real unit=\"{}\"/>\n", esc(v.unit))),
+            Start::None => x.push_str(&format!("      <Real unit=\"{}\"{extra}/>\n", esc(v.unit))),
         }
         x.push_str("    </ScalarVariable>\n");
     }
     x.push_str("  </ModelVariables>\n");
-    x.push_str("  <ModelStructure>\n    <Outputs>\n");
-    // The 1-based variable index of each input of `Inputs::FIELDS`.
-    let input_index = |k: usize| -> String {
-        let i = vars.iter().position(|v| v.target == Target::Input(k)).expect("every input is a variable");
-        (i + 1).to_string()
+    // Dependencies as 1-based variable indices, ascending.
+    let dep_list = |d: &Dependencies| -> String {
+        let mut ix: Vec<usize> = d.states.iter().map(|&k| index_of(Target::State(k))).collect();
+        ix.extend(d.inputs.iter().map(|&k| index_of(Target::Input(k))));
+        ix.sort_unstable();
+        ix.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
     };
-    for (i, v) in vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output) {
-        let deps: Vec<String> = v.input_dependencies.iter().map(|&k| input_index(k)).collect();
-        let deps = deps.join(" ");
-        x.push_str(&format!("      <Unknown index=\"{}\" dependencies=\"{deps}\"/>\n", i + 1));
+    x.push_str("  <ModelStructure>\n    <Outputs>\n");
+    for (i, v) in vars.iter().enumerate() {
+        if let (Causality::Output, Target::Output(k)) = (v.causality, v.target) {
+            x.push_str(&format!(
+                "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
+                i + 1,
+                dep_list(&output_dependencies(k))
+            ));
+        }
     }
-    x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
-    // Outputs with initial = calculated (all of them); no calculated parameters,
-    // no Derivatives element. Dependencies omitted: may depend on every parameter.
-    for (i, _) in vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output) {
-        x.push_str(&format!("      <Unknown index=\"{}\"/>\n", i + 1));
+    x.push_str("    </Outputs>\n    <Derivatives>\n");
+    for (i, v) in vars.iter().enumerate() {
+        if let Target::Derivative(k) = v.target {
+            x.push_str(&format!(
+                "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
+                i + 1,
+                dep_list(&derivative_dependencies(k))
+            ));
+        }
+    }
+    x.push_str("    </Derivatives>\n    <InitialUnknowns>\n");
+    // Outputs, states and derivatives (all initial = calculated), by index.
+    // Dependencies omitted: each may depend on every parameter and input.
+    for (i, v) in vars.iter().enumerate() {
+        if matches!(v.causality, Causality::Output | Causality::Local) {
+            x.push_str(&format!("      <Unknown index=\"{}\"/>\n", i + 1));
+        }
     }
     x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     x
@@ -370,7 +538,7 @@ pub fn model_description_xml() -> String {
 pub fn documentation_html() -> String {
     let mut h = String::new();
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>SphericalRobot FMU</title></head><body>\n");
-    h.push_str("<h1>SphericalRobot: FMI 2.0 Co-Simulation FMU of the spherebot plant</h1>\n");
+    h.push_str("<h1>SphericalRobot: FMI 2.0 Co-Simulation and Model Exchange FMU of the spherebot plant</h1>\n");
     h.push_str(
         "<p>A pendulum-driven spherical robot (shell, gimbal on the axle, counter-weight pendulum, drive and steer \
          motors) rolling without slipping on the plane Z = 0. Exact constrained Lagrangian dynamics with 5 degrees \
@@ -403,7 +571,13 @@ pub fn documentation_html() -> String {
          with fmi2SetFMUstate and try other settings.",
         "When the contact force says the shell would lift off or slip, fmi2DoStep logs it and returns fmi2Warning; \
          the exact trajectory goes on.",
-        "No directional derivatives, no input or output derivatives, no asynchronous steps: those functions return \
+        "Model Exchange: the 13 continuous states state_* (singularity-free: position, integrated shell quaternion, \
+         drive angle, tilt, five speeds) with their derivatives der(state_*); no event indicators. When the \
+         quaternion's norm has drifted by more than 1e-6, fmi2CompletedIntegratorStep asks for Event Mode and \
+         fmi2NewDiscreteStates renormalises it (valuesOfContinuousStatesChanged).",
+        "fmi2GetDirectionalDerivative is exact (forward-mode automatic differentiation of the equations) for \
+         outputs, state derivatives and states with respect to states and inputs, in both interfaces.",
+        "No input or output derivatives, no asynchronous steps: those functions return \
          fmi2Error with a message.",
         "Stepping past a defined stop time returns fmi2Error.",
     ] {
@@ -420,6 +594,7 @@ pub fn documentation_html() -> String {
             Causality::Input => "input",
             Causality::Output => "output",
             Causality::Parameter => "parameter (fixed)",
+            Causality::Local => "local (continuous state or derivative)",
         };
         h.push_str(&format!(
             "<tr><td>{}</td><td>{}</td><td>{causality}</td><td>{ty}</td><td>{}</td><td>{start}</td><td>{}</td></tr>\n",

@@ -588,3 +588,74 @@ solver_group! {
             "most internal steps (accepted or rejected) in one step";
     }
 }
+
+// ---------------------------------------------------------------------------
+// The continuous states of the FMU's Model Exchange interface.
+// ---------------------------------------------------------------------------
+
+/// One continuous state of the singularity-free formulation
+/// ([`crate::chartfree::model`], the same order), as a Model Exchange FMU
+/// exposes it: the state and its derivative, each a variable with its own
+/// value reference. The states are named `state_<name>` after the
+/// chart-free name of the quantity (`x`, `q_w`, `shell_wx`, …) because an
+/// output of that name already exists and names are unique; the quaternion
+/// state is the integrated (not normalised) quaternion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateName {
+    /// Variable name of the state.
+    pub name: &'static str,
+    /// Variable name of its derivative, `der(<name>)`.
+    pub der_name: &'static str,
+    /// Value reference of the state.
+    pub vr: u32,
+    /// Value reference of the derivative.
+    pub der_vr: u32,
+    /// Unit of the state.
+    pub unit: &'static str,
+    /// Unit of the derivative.
+    pub der_unit: &'static str,
+    /// Nominal value (the scale an integrator's absolute tolerance is taken
+    /// relative to).
+    pub nominal: f64,
+    /// One-line description.
+    pub description: &'static str,
+}
+
+macro_rules! state_names {
+    ($($name:literal, $vr:literal, $dvr:literal, $unit:literal, $dunit:literal, $nom:expr, $desc:literal;)*) => {
+        /// The 13 continuous states, in the order of the singularity-free
+        /// state ([`crate::chartfree::model`]'s `IX`, `IY`, `IQ`, … indices).
+        pub const STATES: [StateName; crate::chartfree::N_QSTATES] = [
+            $( StateName {
+                name: concat!("state_", $name),
+                der_name: concat!("der(state_", $name, ")"),
+                vr: $vr,
+                der_vr: $dvr,
+                unit: $unit,
+                der_unit: $dunit,
+                nominal: $nom,
+                description: $desc,
+            }, )*
+        ];
+    };
+}
+
+// All nominals are 1: in SI units every state of this robot is of order one
+// (R = 0.3 m, rates of a few rad/s, a unit quaternion), the plant's own
+// absolute tolerance is applied to them alike, and x, y grow with the
+// distance rolled, which an integrator's relative tolerance then covers.
+state_names! {
+    "x", 500, 600, "m", "m/s", 1.0, "x of the shell centre C";
+    "y", 501, 601, "m", "m/s", 1.0, "y of the shell centre C";
+    "q_w", 502, 602, "1", "1/s", 1.0, "shell orientation quaternion as integrated (not normalised), w";
+    "q_x", 503, 603, "1", "1/s", 1.0, "shell orientation quaternion as integrated, x";
+    "q_y", 504, 604, "1", "1/s", 1.0, "shell orientation quaternion as integrated, y";
+    "q_z", 505, 605, "1", "1/s", 1.0, "shell orientation quaternion as integrated, z";
+    "drive_angle", 506, 606, "rad", "rad/s", 1.0, "the shell relative to the gimbal about the axle";
+    "tilt", 507, 607, "rad", "rad/s", 1.0, "pendulum tilt relative to the gimbal";
+    "shell_wx", 508, 608, "rad/s", "rad/s2", 1.0, "shell angular velocity, world x";
+    "shell_wy", 509, 609, "rad/s", "rad/s2", 1.0, "shell angular velocity, world y";
+    "shell_wz", 510, 610, "rad/s", "rad/s2", 1.0, "shell angular velocity, world z";
+    "drive_rate", 511, 611, "rad/s", "rad/s2", 1.0, "drive encoder rate";
+    "tilt_rate", 512, 612, "rad/s", "rad/s2", 1.0, "pendulum tilt rate";
+}

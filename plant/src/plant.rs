@@ -275,9 +275,14 @@ impl Plant {
 
     /// The Euler-chart view of the current state.
     fn chart_state(&self) -> State {
+        self.chart_state_with(&self.snap.tracker)
+    }
+
+    /// The Euler-chart view of the current state with the angles of `tracker`.
+    fn chart_state_with(&self, tracker: &EulerTracker) -> State {
         let y = &self.snap.state;
-        let [heading, lean, spin] = self.snap.tracker.angles();
-        let [heading_rate, lean_rate, spin_rate] = self.snap.tracker.rates([y[IW], y[IW + 1], y[IW + 2]]);
+        let [heading, lean, spin] = tracker.angles();
+        let [heading_rate, lean_rate, spin_rate] = tracker.rates([y[IW], y[IW + 1], y[IW + 2]]);
         State {
             x: y[IX],
             y: y[IY],
@@ -296,8 +301,21 @@ impl Plant {
 
     /// Every public output now, with the inputs of the last step.
     pub fn outputs(&self) -> Outputs {
+        self.outputs_of(&self.chart)
+    }
+
+    /// Every public output with the Euler angles following the current
+    /// quaternion on the tracker's branch ([`EulerTracker::follow`]), for a
+    /// state set from outside (Model Exchange) after the last tracked step.
+    /// Equals [`Plant::outputs`] right after a step or a restore.
+    pub fn outputs_following(&self) -> Outputs {
+        let y = &self.snap.state;
+        let tr = self.snap.tracker.follow([y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]]);
+        self.outputs_of(&self.chart_state_with(&tr))
+    }
+
+    fn outputs_of(&self, s: &State) -> Outputs {
         let inp = self.snap.inputs;
-        let s = &self.chart;
         // The state is always finite (construction, `step` and `restore` guarantee it),
         // so the chart-free outputs are too unless a value overflowed; then they are zero.
         let c = self.model.outputs(&self.snap.state, inp).unwrap_or_default();

@@ -33,7 +33,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::model::rotation;
+use super::dual::{Dual, Scalar};
+use super::model::{rotation, rotation_t};
 
 /// min |m_h| on a step below which a pass is exact.
 pub const EXACT_PASS: f64 = 1e-8;
@@ -180,6 +181,54 @@ impl EulerTracker {
         let wn = sh * su * omega[0] - ch * su * omega[1] + cu * omega[2];
         let hr = if cu.abs() < COS_LEAN_RATE { 0.0 } else { wn / cu };
         [hr, wl, wm - hr * su]
+    }
+
+    /// The tracker moved to orientation `q` without tracking a step: the
+    /// branch, pass state and windings stay those of `self` (the last
+    /// completed step), the angles are those of `q` on that branch, each
+    /// unwrapped next to its last value. This is what Model Exchange reports
+    /// between completed integrator steps, where the master shows the FMU
+    /// only its own evaluation points.
+    pub fn follow(&self, q: [f64; 4]) -> EulerTracker {
+        self.candidate(&axle(q))
+    }
+
+    /// The Euler outputs (heading, lean, spin, heading_rate, lean_rate,
+    /// spin_rate) at orientation `q` and shell angular velocity `omega`
+    /// (world axes) on dual numbers: the values are those of
+    /// [`Self::follow`] and [`Self::rates`], the derivative parts their
+    /// exact images (the unwrapping adds a constant; a held heading inside
+    /// an exact pass has zero derivative, and so has heading_rate where it
+    /// is reported as 0).
+    pub fn follow_dual<const N: usize>(&self, q: [Dual<N>; 4], omega: [Dual<N>; 3]) -> [Dual<N>; 6] {
+        let next = self.follow(q.map(|v| v.re));
+        let r = rotation_t(q);
+        let m = [r[0][1], r[1][1], r[2][1]];
+        let mh = (m[0] * m[0] + m[1] * m[1]).sqrt();
+        let sig = if next.inverted { -1.0 } else { 1.0 };
+        let with_re = |mut d: Dual<N>, re: f64| {
+            d.re = re;
+            d
+        };
+        let (heading, ch, sh) = if next.pending {
+            let (s, c) = next.heading.sin_cos();
+            (Dual::<N>::cst(next.heading), Dual::<N>::cst(c), Dual::<N>::cst(s))
+        } else {
+            let h = atan2_dual(m[0] * (-sig), m[1] * sig);
+            (with_re(h, next.heading), m[1] * sig / mh, m[0] * (-sig) / mh)
+        };
+        let lean = with_re(atan2_dual(m[2], mh * sig), next.lean);
+        let sx = ch * r[0][0] + sh * r[1][0];
+        let sz = ch * r[0][2] + sh * r[1][2];
+        let spin = with_re(atan2_dual(sz, sx), next.spin);
+        let (shd, chd) = heading.sin_cos();
+        let (su, cu) = lean.sin_cos();
+        let [w0, w1, w2] = omega;
+        let wl = chd * w0 + shd * w1;
+        let wm = -(shd * cu * w0) + chd * cu * w1 + su * w2;
+        let wn = shd * su * w0 - chd * su * w1 + cu * w2;
+        let hr = if cu.re.abs() < COS_LEAN_RATE { Dual::cst(0.0) } else { wn / cu };
+        [heading, lean, spin, hr, wl, wm - hr * su]
     }
 
     /// The tracker moved to an orientation close to the current one.
@@ -433,4 +482,14 @@ impl EulerTracker {
         }
         Ok(t)
     }
+}
+
+/// atan2(a, b) on dual numbers.
+fn atan2_dual<const N: usize>(a: Dual<N>, b: Dual<N>) -> Dual<N> {
+    let r2 = a.re * a.re + b.re * b.re;
+    let mut eps = [0.0; N];
+    for (k, e) in eps.iter_mut().enumerate() {
+        *e = (b.re * a.eps[k] - a.re * b.eps[k]) / r2;
+    }
+    Dual::new(a.re.atan2(b.re), eps)
 }

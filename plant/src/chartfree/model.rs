@@ -241,7 +241,7 @@ pub fn rotation(q: [f64; 4]) -> [[f64; 3]; 3] {
 }
 
 #[inline(always)]
-fn rotation_t<T: Scalar>(q: [T; 4]) -> [[T; 3]; 3]
+pub(crate) fn rotation_t<T: Scalar>(q: [T; 4]) -> [[T; 3]; 3]
 where
     f64: Mixed<T>,
 {
