@@ -2,11 +2,20 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="SphericalRobot"
-  guid="{6d335d25-a221-9f90-399c-8954d55b20b0}"
+  guid="{0a9e93e7-3562-f417-5ebf-b1e23fc85f44}"
   description="Pendulum-driven spherical robot: exact nonholonomic dynamics (spherebot plant)"
   generationTool="spherebot xtask 0.1.0"
   variableNamingConvention="flat"
   numberOfEventIndicators="0">
+  <ModelExchange
+    modelIdentifier="SphericalRobot"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="false"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="true"/>
   <CoSimulation
     modelIdentifier="SphericalRobot"
     needsExecutionTool="false"
@@ -18,7 +27,7 @@
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"/>
+    providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="1">
       <BaseUnit/>
@@ -55,6 +64,12 @@
     </Unit>
     <Unit name="rad/s">
       <BaseUnit s="-1" rad="1"/>
+    </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
+    </Unit>
+    <Unit name="1/s">
+      <BaseUnit s="-1"/>
     </Unit>
     <Unit name="s">
       <BaseUnit s="1"/>
@@ -350,46 +365,165 @@
     <ScalarVariable name="max_step" valueReference="402" causality="parameter" variability="fixed" initial="exact" description="largest internal integrator step (the rk4 step), independent of the communication step; 0 = the integrator's default (rk4: 1 ms, dopri5: 50 ms)">
       <Real unit="s" start="0.0"/>
     </ScalarVariable>
+    <!-- index 71 -->
+    <ScalarVariable name="state_x" valueReference="500" causality="local" variability="continuous" description="x of the shell centre C">
+      <Real unit="m" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 72 -->
+    <ScalarVariable name="state_y" valueReference="501" causality="local" variability="continuous" description="y of the shell centre C">
+      <Real unit="m" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 73 -->
+    <ScalarVariable name="state_q_w" valueReference="502" causality="local" variability="continuous" description="shell orientation quaternion as integrated (not normalised), w">
+      <Real unit="1" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 74 -->
+    <ScalarVariable name="state_q_x" valueReference="503" causality="local" variability="continuous" description="shell orientation quaternion as integrated, x">
+      <Real unit="1" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 75 -->
+    <ScalarVariable name="state_q_y" valueReference="504" causality="local" variability="continuous" description="shell orientation quaternion as integrated, y">
+      <Real unit="1" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 76 -->
+    <ScalarVariable name="state_q_z" valueReference="505" causality="local" variability="continuous" description="shell orientation quaternion as integrated, z">
+      <Real unit="1" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 77 -->
+    <ScalarVariable name="state_drive_angle" valueReference="506" causality="local" variability="continuous" description="the shell relative to the gimbal about the axle">
+      <Real unit="rad" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 78 -->
+    <ScalarVariable name="state_tilt" valueReference="507" causality="local" variability="continuous" description="pendulum tilt relative to the gimbal">
+      <Real unit="rad" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 79 -->
+    <ScalarVariable name="state_shell_wx" valueReference="508" causality="local" variability="continuous" description="shell angular velocity, world x">
+      <Real unit="rad/s" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 80 -->
+    <ScalarVariable name="state_shell_wy" valueReference="509" causality="local" variability="continuous" description="shell angular velocity, world y">
+      <Real unit="rad/s" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 81 -->
+    <ScalarVariable name="state_shell_wz" valueReference="510" causality="local" variability="continuous" description="shell angular velocity, world z">
+      <Real unit="rad/s" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 82 -->
+    <ScalarVariable name="state_drive_rate" valueReference="511" causality="local" variability="continuous" description="drive encoder rate">
+      <Real unit="rad/s" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 83 -->
+    <ScalarVariable name="state_tilt_rate" valueReference="512" causality="local" variability="continuous" description="pendulum tilt rate">
+      <Real unit="rad/s" nominal="1.0"/>
+    </ScalarVariable>
+    <!-- index 84 -->
+    <ScalarVariable name="der(state_x)" valueReference="600" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="m/s" derivative="71"/>
+    </ScalarVariable>
+    <!-- index 85 -->
+    <ScalarVariable name="der(state_y)" valueReference="601" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="m/s" derivative="72"/>
+    </ScalarVariable>
+    <!-- index 86 -->
+    <ScalarVariable name="der(state_q_w)" valueReference="602" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="1/s" derivative="73"/>
+    </ScalarVariable>
+    <!-- index 87 -->
+    <ScalarVariable name="der(state_q_x)" valueReference="603" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="1/s" derivative="74"/>
+    </ScalarVariable>
+    <!-- index 88 -->
+    <ScalarVariable name="der(state_q_y)" valueReference="604" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="1/s" derivative="75"/>
+    </ScalarVariable>
+    <!-- index 89 -->
+    <ScalarVariable name="der(state_q_z)" valueReference="605" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="1/s" derivative="76"/>
+    </ScalarVariable>
+    <!-- index 90 -->
+    <ScalarVariable name="der(state_drive_angle)" valueReference="606" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="rad/s" derivative="77"/>
+    </ScalarVariable>
+    <!-- index 91 -->
+    <ScalarVariable name="der(state_tilt)" valueReference="607" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="rad/s" derivative="78"/>
+    </ScalarVariable>
+    <!-- index 92 -->
+    <ScalarVariable name="der(state_shell_wx)" valueReference="608" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="rad/s2" derivative="79"/>
+    </ScalarVariable>
+    <!-- index 93 -->
+    <ScalarVariable name="der(state_shell_wy)" valueReference="609" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="rad/s2" derivative="80"/>
+    </ScalarVariable>
+    <!-- index 94 -->
+    <ScalarVariable name="der(state_shell_wz)" valueReference="610" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="rad/s2" derivative="81"/>
+    </ScalarVariable>
+    <!-- index 95 -->
+    <ScalarVariable name="der(state_drive_rate)" valueReference="611" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="rad/s2" derivative="82"/>
+    </ScalarVariable>
+    <!-- index 96 -->
+    <ScalarVariable name="der(state_tilt_rate)" valueReference="612" causality="local" variability="continuous" description="time derivative of the state">
+      <Real unit="rad/s2" derivative="83"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="3" dependencies=""/>
-      <Unknown index="4" dependencies=""/>
-      <Unknown index="5" dependencies=""/>
-      <Unknown index="6" dependencies=""/>
-      <Unknown index="7" dependencies=""/>
-      <Unknown index="8" dependencies=""/>
-      <Unknown index="9" dependencies=""/>
-      <Unknown index="10" dependencies=""/>
-      <Unknown index="11" dependencies=""/>
-      <Unknown index="12" dependencies=""/>
-      <Unknown index="13" dependencies=""/>
-      <Unknown index="14" dependencies=""/>
-      <Unknown index="15" dependencies=""/>
-      <Unknown index="16" dependencies=""/>
-      <Unknown index="17" dependencies=""/>
-      <Unknown index="18" dependencies=""/>
-      <Unknown index="19" dependencies=""/>
-      <Unknown index="20" dependencies=""/>
-      <Unknown index="21" dependencies=""/>
-      <Unknown index="22" dependencies=""/>
-      <Unknown index="23" dependencies=""/>
-      <Unknown index="24" dependencies=""/>
-      <Unknown index="25" dependencies="1 2"/>
-      <Unknown index="26" dependencies="1 2"/>
-      <Unknown index="27" dependencies="1 2"/>
-      <Unknown index="28" dependencies=""/>
-      <Unknown index="29" dependencies=""/>
-      <Unknown index="30" dependencies=""/>
-      <Unknown index="31" dependencies=""/>
-      <Unknown index="32" dependencies=""/>
-      <Unknown index="33" dependencies=""/>
-      <Unknown index="34" dependencies=""/>
-      <Unknown index="35" dependencies=""/>
-      <Unknown index="36" dependencies="1 2"/>
-      <Unknown index="37" dependencies="1 2"/>
-      <Unknown index="38" dependencies="1 2"/>
+      <Unknown index="3" dependencies="71"/>
+      <Unknown index="4" dependencies="72"/>
+      <Unknown index="5" dependencies="73 74 75 76"/>
+      <Unknown index="6" dependencies="73 74 75 76"/>
+      <Unknown index="7" dependencies="73 74 75 76"/>
+      <Unknown index="8" dependencies="73 74 75 76 77"/>
+      <Unknown index="9" dependencies="78"/>
+      <Unknown index="10" dependencies="73 74 75 76 79 80 81"/>
+      <Unknown index="11" dependencies="73 74 75 76 79 80 81"/>
+      <Unknown index="12" dependencies="73 74 75 76 79 80 81"/>
+      <Unknown index="13" dependencies="73 74 75 76 79 80 81 82"/>
+      <Unknown index="14" dependencies="83"/>
+      <Unknown index="15" dependencies="80"/>
+      <Unknown index="16" dependencies="79"/>
+      <Unknown index="17" dependencies="73 74 75 76"/>
+      <Unknown index="18" dependencies="73 74 75 76"/>
+      <Unknown index="19" dependencies="73 74 75 76"/>
+      <Unknown index="20" dependencies="73 74 75 76"/>
+      <Unknown index="21" dependencies="71 73 74 75 76 77 78"/>
+      <Unknown index="22" dependencies="72 73 74 75 76 77 78"/>
+      <Unknown index="23" dependencies="73 74 75 76 77 78"/>
+      <Unknown index="24" dependencies="73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="25" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="26" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="27" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="28" dependencies="77"/>
+      <Unknown index="29" dependencies="82"/>
+      <Unknown index="30" dependencies="79"/>
+      <Unknown index="31" dependencies="80"/>
+      <Unknown index="32" dependencies="81"/>
+      <Unknown index="33" dependencies="73 74 75 76 77 79 80 81"/>
+      <Unknown index="34" dependencies="73 74 75 76 79 80 81 82"/>
+      <Unknown index="35" dependencies="73 74 75 76 77 79 80 81"/>
+      <Unknown index="36" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="37" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="38" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="84" dependencies="80"/>
+      <Unknown index="85" dependencies="79"/>
+      <Unknown index="86" dependencies="74 75 76 79 80 81"/>
+      <Unknown index="87" dependencies="73 75 76 79 80 81"/>
+      <Unknown index="88" dependencies="73 74 76 79 80 81"/>
+      <Unknown index="89" dependencies="73 74 75 79 80 81"/>
+      <Unknown index="90" dependencies="82"/>
+      <Unknown index="91" dependencies="83"/>
+      <Unknown index="92" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="93" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="94" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="95" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+      <Unknown index="96" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="3"/>
       <Unknown index="4"/>
@@ -427,6 +561,32 @@
       <Unknown index="36"/>
       <Unknown index="37"/>
       <Unknown index="38"/>
+      <Unknown index="71"/>
+      <Unknown index="72"/>
+      <Unknown index="73"/>
+      <Unknown index="74"/>
+      <Unknown index="75"/>
+      <Unknown index="76"/>
+      <Unknown index="77"/>
+      <Unknown index="78"/>
+      <Unknown index="79"/>
+      <Unknown index="80"/>
+      <Unknown index="81"/>
+      <Unknown index="82"/>
+      <Unknown index="83"/>
+      <Unknown index="84"/>
+      <Unknown index="85"/>
+      <Unknown index="86"/>
+      <Unknown index="87"/>
+      <Unknown index="88"/>
+      <Unknown index="89"/>
+      <Unknown index="90"/>
+      <Unknown index="91"/>
+      <Unknown index="92"/>
+      <Unknown index="93"/>
+      <Unknown index="94"/>
+      <Unknown index="95"/>
+      <Unknown index="96"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

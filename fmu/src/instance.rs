@@ -1073,7 +1073,13 @@ fn tangents<const N: usize>(
         *v = Dual::new(y[i], seed(i));
     }
     let us = [Dual::new(inputs.tau_drive, seed(N_QSTATES)), Dual::new(inputs.tau_steer, seed(N_QSTATES + 1))];
-    let (yd, cf) = model.derivative_and_outputs_dual(&ys, &us)?;
+    let needs_outputs = unknowns.iter().any(|u| matches!(u, Unknown::Output(_)));
+    let (yd, cf) = if needs_outputs {
+        model.derivative_and_outputs_dual(&ys, &us)?
+    } else {
+        // State derivatives and states only: the derivative alone (no output equations).
+        (model.derivative_dual(&ys, &us)?, [Dual::new(0.0, [0.0; N]); N_CF_OUTPUTS])
+    };
     let needs_euler = unknowns.iter().any(|u| matches!(u, Unknown::Output(k) if chart_free_index(*k).is_none()));
     let euler = if needs_euler {
         use spherebot_plant::chartfree::model::IW;

@@ -80,7 +80,7 @@ fn exactly_the_34_functions_are_exported() {
         funcs.sort();
         let mut want: Vec<&str> = spherebot_fmu::EXPORTED_FUNCTIONS.to_vec();
         want.sort();
-        assert_eq!(funcs, want, "the .so must export exactly the 34 FMI 2.0 CS functions");
+        assert_eq!(funcs, want, "the .so must export exactly the 44 FMI 2.0 functions (common, CS, ME)");
     }
     assert_eq!(lib.types_platform(), "default");
     assert_eq!(lib.version(), "2.0");
@@ -341,6 +341,7 @@ fn illegal_call_sequences_are_errors_with_a_message() {
         assert_eq!(f!(m.lib, fmi2SetRealInputDerivatives)(m.c, vr0.as_ptr(), 1, o.as_ptr(), v.as_ptr()), ERROR);
         let mut out = [0.0];
         assert_eq!(f!(m.lib, fmi2GetRealOutputDerivatives)(m.c, vr0.as_ptr(), 1, o.as_ptr(), out.as_mut_ptr()), ERROR);
+        // `x` is an output, not a known (states and inputs are): refused with a message.
         assert_eq!(
             f!(m.lib, fmi2GetDirectionalDerivative)(
                 m.c,
@@ -438,10 +439,8 @@ fn instantiate_checks_guid_type_and_name() {
         .expect("NULL for a wrong GUID");
     assert!(matches!(e, spherebot_master::Error::Instantiate { .. }));
     assert!(error_messages(&e).iter().any(|t| t.contains("GUID mismatch")), "{e}");
-    let e = Fmu::try_new("model-exchange", &spherebot_fmu::guid(), Interface::ModelExchange, false)
-        .err()
-        .expect("NULL for Model Exchange");
-    assert!(error_messages(&e).iter().any(|t| t.contains("Co-Simulation only")), "{e}");
+    // Model Exchange is an interface of this FMU too (driven in fmu_me.rs).
+    assert!(Fmu::try_new("model-exchange", &spherebot_fmu::guid(), Interface::ModelExchange, false).is_ok());
     assert!(Fmu::try_new("", &spherebot_fmu::guid(), Interface::CoSimulation, false).is_err());
 }
 

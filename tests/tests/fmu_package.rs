@@ -115,6 +115,6 @@ fn nm_lists_exactly_the_34_functions() {
     funcs.sort();
     let mut want: Vec<&str> = spherebot_fmu::EXPORTED_FUNCTIONS.to_vec();
     want.sort();
-    assert_eq!(funcs, want, "the .so must export exactly the 34 FMI 2.0 CS functions");
+    assert_eq!(funcs, want, "the .so must export exactly the 44 FMI 2.0 functions (common, CS, ME)");
     let _ = std::fs::remove_dir_all(&dir);
 }
