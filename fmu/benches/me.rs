@@ -46,7 +46,8 @@ struct Me {
 
 fn open() -> Me {
     // SAFETY: the crate's own cdylib.
-    let lib = unsafe { libloading::Library::new(so()) }.expect("build the cdylib first: cargo build --release -p spherebot-fmu");
+    let lib = unsafe { libloading::Library::new(so()) }
+        .expect("build the cdylib first: cargo build --release -p spherebot-fmu");
     macro_rules! get {
         ($n:literal, $t:ty) => {{
             // SAFETY: the FMI function of that name, signature checked in the FMU against this type.
@@ -128,7 +129,9 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("model exchange");
     g.bench_function("fmi2GetDerivatives via .so", |b| b.iter(|| me.get_dx(black_box(&mut out))));
     g.bench_function("QuatModel::derivative", |b| b.iter(|| model.derivative(black_box(&y), inp).unwrap()));
-    g.bench_function("fmi2GetDirectionalDerivative, one column", |b| b.iter(|| me.column(knowns[9], black_box(&mut out))));
+    g.bench_function("fmi2GetDirectionalDerivative, one column", |b| {
+        b.iter(|| me.column(knowns[9], black_box(&mut out)))
+    });
     g.bench_function("full Jacobian (15 columns) by AD via .so", |b| {
         b.iter(|| {
             for k in &knowns {
@@ -139,7 +142,9 @@ fn bench(c: &mut Criterion) {
     g.bench_function("full Jacobian by central differences via .so", |b| {
         b.iter(|| fd_jacobian(&me, &y, &inp, &vr_in, &mut out));
     });
-    g.bench_function("QuatModel::jacobians (one Dual<15> pass)", |b| b.iter(|| model.jacobians(black_box(&y), inp).unwrap()));
+    g.bench_function("QuatModel::jacobians (one Dual<15> pass)", |b| {
+        b.iter(|| model.jacobians(black_box(&y), inp).unwrap())
+    });
     g.bench_function("30 x QuatModel::derivative_and_outputs", |b| {
         b.iter(|| {
             for k in 0..30 {
@@ -175,10 +180,30 @@ fn bench(c: &mut Criterion) {
         }
     });
     println!("best of 7, same run:");
-    println!("  fmi2GetDerivatives {:.1} ns vs QuatModel::derivative {:.1} ns: ratio {:.3}", t_dx * 1e9, t_lib * 1e9, t_dx / t_lib);
-    println!("  one directional-derivative column {:.1} ns vs fmi2GetDerivatives {:.1} ns: ratio {:.3}", t_col * 1e9, t_dx * 1e9, t_col / t_dx);
-    println!("  full Jacobian via .so: AD {:.2} us vs central differences {:.2} us: ratio {:.3}", t_ad * 1e6, t_fd * 1e6, t_ad / t_fd);
-    println!("  library: jacobians {:.2} us vs 30 derivative_and_outputs {:.2} us: ratio {:.3}", t_jac * 1e6, t_30 * 1e6, t_jac / t_30);
+    println!(
+        "  fmi2GetDerivatives {:.1} ns vs QuatModel::derivative {:.1} ns: ratio {:.3}",
+        t_dx * 1e9,
+        t_lib * 1e9,
+        t_dx / t_lib
+    );
+    println!(
+        "  one directional-derivative column {:.1} ns vs fmi2GetDerivatives {:.1} ns: ratio {:.3}",
+        t_col * 1e9,
+        t_dx * 1e9,
+        t_col / t_dx
+    );
+    println!(
+        "  full Jacobian via .so: AD {:.2} us vs central differences {:.2} us: ratio {:.3}",
+        t_ad * 1e6,
+        t_fd * 1e6,
+        t_ad / t_fd
+    );
+    println!(
+        "  library: jacobians {:.2} us vs 30 derivative_and_outputs {:.2} us: ratio {:.3}",
+        t_jac * 1e6,
+        t_30 * 1e6,
+        t_jac / t_30
+    );
 }
 
 /// Central differences of the state derivatives w.r.t. the 13 states and 2 inputs (30 evaluations).

@@ -298,8 +298,10 @@ pub fn output_dependencies(k: usize) -> Dependencies {
         o::heading | o::lean | o::spin | o::q_w | o::q_x | o::q_y | o::q_z => deps(&[&Q], false),
         o::swing => deps(&[&Q, &[ID]], false),
         o::tilt => deps(&[&[IB]], false),
-        // The chart rates: ω in the reported angles' B axes.
-        o::heading_rate | o::lean_rate | o::spin_rate => deps(&[&Q, &W], false),
+        // The chart rates: ω in the reported angles' B axes; lean_rate = ω_l is
+        // ω's component along the horizontal (cos h, sin h, 0), without ω_z.
+        o::heading_rate | o::spin_rate => deps(&[&Q, &W], false),
+        o::lean_rate => deps(&[&Q, &[IW, IW + 1]], false),
         o::swing_rate => deps(&[&Q, &W, &[IDD]], false),
         o::tilt_rate => deps(&[&[IBD]], false),
         o::vx => deps(&[&[IW + 1]], false),

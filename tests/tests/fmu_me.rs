@@ -336,11 +336,10 @@ fn every_model_exchange_entry_point_and_the_call_sequence() {
             assert_eq!(m.get_real(&state_vrs()).1, y.to_vec());
             // Chart-free outputs are the library's.
             let cf = model.outputs(&y, inp).unwrap();
-            assert_eq!(m.get_real(&[vr("contact_fz"), vr("imu_ax"), vr("energy")]).1, vec![
-                cf.contact_fz,
-                cf.imu_ax,
-                cf.energy
-            ]);
+            assert_eq!(
+                m.get_real(&[vr("contact_fz"), vr("imu_ax"), vr("energy")]).1,
+                vec![cf.contact_fz, cf.imu_ax, cf.energy]
+            );
         }
         // States and derivatives are not settable through fmi2SetReal.
         assert_eq!(m.set_real(&[STATES[0].vr], &[1.0]), ERROR);
@@ -722,7 +721,12 @@ fn declared_dependencies_match_the_jacobian_sparsity() {
     }
     for (i, row) in rows.iter().enumerate() {
         for j in 0..N + 2 {
-            assert!(!row.2[j] || seen[i][j], "{} declares a dependency on {} that is zero at every point", row.1, knowns[j]);
+            assert!(
+                !row.2[j] || seen[i][j],
+                "{} declares a dependency on {} that is zero at every point",
+                row.1,
+                knowns[j]
+            );
         }
     }
     // The declared lists are what the XML says.

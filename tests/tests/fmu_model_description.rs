@@ -45,11 +45,28 @@ fn initial_unknowns_and_outputs_follow_the_rules() {
         let b = xml.find(&format!("</{tag}>")).unwrap();
         xml[a..b].split("index=\"").skip(1).map(|s| s[..s.find('"').unwrap()].parse().unwrap()).collect()
     };
-    // Every output once in <Outputs>; InitialUnknowns = outputs with initial calculated (all of them),
-    // no calculated parameters, no Derivatives.
+    let of = |t: fn(&spherebot_fmu::vars::Target) -> bool| -> Vec<usize> {
+        vars.iter().enumerate().filter(|(_, v)| t(&v.target)).map(|(i, _)| i + 1).collect()
+    };
+    use spherebot_fmu::vars::Target;
+    let states = of(|t| matches!(t, Target::State(_)));
+    let derivatives = of(|t| matches!(t, Target::Derivative(_)));
+    assert_eq!((states.len(), derivatives.len()), (13, 13));
+    // Every output once in <Outputs>; every state derivative once in <Derivatives>, in state order;
+    // InitialUnknowns = outputs, states and derivatives (all initial calculated), by index; no
+    // calculated parameters.
     assert_eq!(section("Outputs"), outputs);
-    assert_eq!(section("InitialUnknowns"), outputs);
-    assert!(!xml.contains("<Derivatives"));
+    assert_eq!(section("Derivatives"), derivatives);
+    let mut initial: Vec<usize> = outputs.iter().chain(&states).chain(&derivatives).copied().collect();
+    initial.sort_unstable();
+    assert_eq!(section("InitialUnknowns"), initial);
+    // Each derivative points at its state.
+    for (d, s) in derivatives.iter().zip(&states) {
+        let at = xml.find(&format!("<!-- index {d} -->")).unwrap();
+        let tail = &xml[at..];
+        let real = &tail[..tail.find("</ScalarVariable>").unwrap()];
+        assert!(real.contains(&format!("derivative=\"{s}\"")), "{real}");
+    }
     // Every unit used is declared.
     for v in &vars {
         if !v.is_integer() {
