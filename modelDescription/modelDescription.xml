@@ -480,7 +480,7 @@
       <Unknown index="8" dependencies="73 74 75 76 77"/>
       <Unknown index="9" dependencies="78"/>
       <Unknown index="10" dependencies="73 74 75 76 79 80 81"/>
-      <Unknown index="11" dependencies="73 74 75 76 79 80 81"/>
+      <Unknown index="11" dependencies="73 74 75 76 79 80"/>
       <Unknown index="12" dependencies="73 74 75 76 79 80 81"/>
       <Unknown index="13" dependencies="73 74 75 76 79 80 81 82"/>
       <Unknown index="14" dependencies="83"/>

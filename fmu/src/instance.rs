@@ -443,6 +443,8 @@ pub struct Instance {
     pub resource_location: Option<String>,
     /// The variable table.
     table: Vec<Var>,
+    /// (value reference, index into `table`), sorted: the look-up by binary search.
+    by_vr: Vec<(u32, usize)>,
     /// The FMU state.
     pub core: Core,
     /// Outputs computed since the last change, cached.
@@ -495,10 +497,14 @@ impl Instance {
         if logging_on {
             enabled |= Category::Calls.bit();
         }
+        let table = vars::variables();
+        let mut by_vr: Vec<(u32, usize)> = table.iter().enumerate().map(|(i, v)| (v.vr, i)).collect();
+        by_vr.sort_unstable();
         let mut inst = Instance {
             name: name.to_string(),
             resource_location: resource_location.map(str::to_string),
-            table: vars::variables(),
+            table,
+            by_vr,
             core: Core::default(),
             outputs: None,
             enabled,
@@ -682,7 +688,10 @@ impl Instance {
     }
 
     fn var(&self, vr: u32, func: &'static str) -> Result<Var, FmuError> {
-        vars::lookup(&self.table, vr).copied().ok_or(FmuError::UnknownVr { func, vr })
+        match self.by_vr.binary_search_by_key(&vr, |e| e.0) {
+            Ok(k) => Ok(self.table[self.by_vr[k].1]),
+            Err(_) => Err(FmuError::UnknownVr { func, vr }),
+        }
     }
 
     fn current_outputs(&mut self, func: &'static str) -> Result<Outputs, FmuError> {

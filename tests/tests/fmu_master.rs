@@ -16,7 +16,7 @@ fn set_lean(m: &Fmu) {
 }
 
 #[test]
-fn exactly_the_34_functions_are_exported() {
+fn exactly_the_44_functions_are_exported() {
     // Loading resolves every function of the table; a missing one is an error naming it.
     let lib = lib();
     let table = lib.functions();

@@ -91,7 +91,7 @@ fn the_fmu_is_small_and_its_binary_is_stripped() {
 }
 
 #[test]
-fn nm_lists_exactly_the_34_functions() {
+fn nm_lists_exactly_the_44_functions() {
     // Guards issue 7 §8: this check passed silently when `nm` was missing.
     let dir = target_dir().join("fmu").join(format!("nm-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch directory");
