@@ -64,15 +64,19 @@ fn open() -> Me {
         componentEnvironment: ptr::null_mut(),
     };
     let (n, g) = (CString::new("bench-me").unwrap(), CString::new(spherebot_fmu::guid()).unwrap());
+    let set_real = get!("fmi2SetReal", fmi2SetRealTYPE).unwrap();
+    let enter_init = get!("fmi2EnterInitializationMode", fmi2EnterInitializationModeTYPE).unwrap();
+    let exit_init = get!("fmi2ExitInitializationMode", fmi2ExitInitializationModeTYPE).unwrap();
+    let enter_cont = get!("fmi2EnterContinuousTimeMode", fmi2EnterContinuousTimeModeTYPE).unwrap();
     // SAFETY: valid strings and callbacks; the calls follow the ME state machine.
     let c = unsafe {
         let c = inst(n.as_ptr(), fmi2Type_fmi2ModelExchange, g.as_ptr(), ptr::null(), &cb, 0, 0);
         assert!(!c.is_null());
         let vr = [303u32];
-        get!("fmi2SetReal", fmi2SetRealTYPE).unwrap()(c, vr.as_ptr(), 1, [std::f64::consts::FRAC_PI_4].as_ptr());
-        assert_eq!(get!("fmi2EnterInitializationMode", fmi2EnterInitializationModeTYPE).unwrap()(c), 0);
-        assert_eq!(get!("fmi2ExitInitializationMode", fmi2ExitInitializationModeTYPE).unwrap()(c), 0);
-        assert_eq!(get!("fmi2EnterContinuousTimeMode", fmi2EnterContinuousTimeModeTYPE).unwrap()(c), 0);
+        set_real(c, vr.as_ptr(), 1, [std::f64::consts::FRAC_PI_4].as_ptr());
+        assert_eq!(enter_init(c), 0);
+        assert_eq!(exit_init(c), 0);
+        assert_eq!(enter_cont(c), 0);
         c
     };
     Me {
