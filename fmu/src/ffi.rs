@@ -37,6 +37,20 @@ use crate::state_bytes;
 #[cfg(test)]
 mod tests;
 
+/// The FMI 3.0 functions: a child module, so that they share this module's
+/// registry, handles and pointer checks.
+#[path = "fmi3/ffi.rs"]
+mod fmi3;
+
+/// The FMI version an instance was created through, with its version's
+/// logger (FMI 2's is variadic, FMI 3's takes the message). A handle is only
+/// accepted by the functions of its own version.
+#[derive(Clone, Copy)]
+enum Api {
+    Fmi2(fmi2CallbackLogger),
+    Fmi3(fmi_sys::fmi3::fmi3LogMessageCallback, crate::fmi3::Kind),
+}
+
 /// The master's `componentEnvironment`, passed back to its logger unchanged.
 #[derive(Clone, Copy)]
 struct Env(fmi2ComponentEnvironment);
@@ -51,7 +65,7 @@ unsafe impl Sync for Env {}
 struct Component {
     /// Its own handle (for the states it owns).
     handle: usize,
-    logger: fmi2CallbackLogger,
+    api: Api,
     env: Env,
     cname: CString,
     inst: Mutex<Instance>,
@@ -133,8 +147,13 @@ fn c_text(s: &str) -> CString {
     CString::new(s.replace('\0', " ")).unwrap_or_default()
 }
 
-/// Call the master's logger with format "%s" and `text` as its argument.
-fn emit(logger: fmi2CallbackLogger, env: Env, name: &CStr, status: Status, category: &str, text: &str) {
+/// Call the master's logger: FMI 2's with format "%s" and `text` as its
+/// argument, FMI 3's with the message in FMI 3's words.
+fn emit(api: Api, env: Env, name: &CStr, status: Status, category: &str, text: &str) {
+    let logger = match api {
+        Api::Fmi2(logger) => logger,
+        Api::Fmi3(logger, _) => return fmi3::emit(logger, env, status, category, text),
+    };
     if let Some(log) = logger {
         let cat = c_text(category);
         let msg = c_text(text);
@@ -147,7 +166,7 @@ fn emit(logger: fmi2CallbackLogger, env: Env, name: &CStr, status: Status, categ
 
 fn flush(comp: &Component, msgs: Vec<LogMessage>) {
     for m in msgs {
-        emit(comp.logger, comp.env, &comp.cname, m.status, m.category.name(), &m.text);
+        emit(comp.api, comp.env, &comp.cname, m.status, m.category.name(), &m.text);
     }
 }
 
@@ -155,16 +174,21 @@ fn flush(comp: &Component, msgs: Vec<LogMessage>) {
 /// queued messages to the logger (with the instance unlocked). An unknown
 /// handle gets fmi2Error (there is no logger to tell).
 fn with(c: fmi2Component, fname: &'static str, f: impl FnOnce(&mut Instance) -> Status) -> fmi2Status {
-    let Some(comp) = component(c) else {
-        return ERROR;
-    };
+    match component(c) {
+        Some(comp) if matches!(comp.api, Api::Fmi2(_)) => with_component(comp, fname, f),
+        _ => ERROR,
+    }
+}
+
+/// [`with`] on a component already looked up (of either version).
+fn with_component(comp: Arc<Component>, fname: &'static str, f: impl FnOnce(&mut Instance) -> Status) -> fmi2Status {
     let (status, msgs) = {
         let mut inst = match comp.inst.try_lock() {
             Ok(g) => g,
             Err(TryLockError::Poisoned(p)) => p.into_inner(),
             Err(TryLockError::WouldBlock) => {
                 let e = FmuError::Busy { func: fname };
-                emit(comp.logger, comp.env, &comp.cname, e.status(), e.category().name(), &e.to_string());
+                emit(comp.api, comp.env, &comp.cname, e.status(), e.category().name(), &e.to_string());
                 return code(e.status());
             }
         };
@@ -374,7 +398,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let (name, guid, resources) = unsafe { (string(instanceName), string(fmuGUID), string(fmuResourceLocation)) };
         let cname = c_text(name.as_deref().unwrap_or(""));
         let fail = |e: FmuError| {
-            emit(cb.logger, env, &cname, e.status(), e.category().name(), &e.to_string());
+            emit(Api::Fmi2(cb.logger), env, &cname, e.status(), e.category().name(), &e.to_string());
             ptr::null_mut()
         };
         let Some(name) = name else {
@@ -390,7 +414,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 let handle = reg.issue();
                 let comp = Arc::new(Component {
                     handle,
-                    logger: cb.logger,
+                    api: Api::Fmi2(cb.logger),
                     env,
                     cname: cname.clone(),
                     inst: Mutex::new(inst),
@@ -413,9 +437,18 @@ pub unsafe extern "C" fn fmi2Instantiate(
 /// None: `c` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    free_instance(c, "fmi2FreeInstance", |api| matches!(api, Api::Fmi2(_)));
+}
+
+/// Free the instance behind `c` if `ours` accepts its version (a handle of the
+/// other version is left alone), with every FMU state it made.
+fn free_instance(c: *mut c_void, fname: &'static str, ours: fn(&Api) -> bool) {
     let _ = catch_unwind(AssertUnwindSafe(|| {
         let comp = {
             let mut reg = registry();
+            if !reg.instances.get(&handle_of(c)).is_some_and(|comp| ours(&comp.api)) {
+                return;
+            }
             let Some(comp) = reg.instances.remove(&handle_of(c)) else {
                 return;
             };
@@ -424,7 +457,7 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
         };
         let msgs = {
             let mut inst = comp.inst.lock().unwrap_or_else(PoisonError::into_inner);
-            inst.log(Status::Ok, Category::Calls, "fmi2FreeInstance");
+            inst.log(Status::Ok, Category::Calls, fname);
             inst.take_messages()
         };
         flush(&comp, msgs);

@@ -11,6 +11,11 @@
 //! * `ffi`: every `extern "C"` symbol (the 34 FMI 2.0 CS and common
 //!   functions), each inside `catch_unwind`, over a registry of issued
 //!   handles. The only module allowed `unsafe`.
+//! * [`fmi3`]: the FMI 3.0 layer beside it (`SphericalRobot-fmi3.fmu`): its
+//!   state table, instantiation token and model description; its 75
+//!   `extern "C"` functions live in `fmi3/ffi.rs`, a child of `ffi`, over the
+//!   same registry and the same [`instance::Instance`]. One library exports
+//!   both versions' functions and is packaged in both archives.
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 #![deny(unsafe_op_in_unsafe_fn)]
@@ -19,6 +24,7 @@
 pub mod error;
 #[allow(non_snake_case, unsafe_code)]
 mod ffi;
+pub mod fmi3;
 pub mod instance;
 pub mod state_bytes;
 pub mod vars;

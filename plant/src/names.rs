@@ -28,6 +28,11 @@ use serde::{Deserialize, Serialize};
 use crate::solver::Integrator;
 use crate::state::ix;
 
+/// FMI 3.0's independent variable `time` (s): the value reference the FMI 3
+/// model description gives it (FMI 3 value references are unique over the
+/// whole FMU, time included). Not an output of the plant.
+pub const TIME_VR: u32 = 900;
+
 /// Who gives a name its value (FMI causality).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {

@@ -1,0 +1,1475 @@
+//! Every FMI 3.0 `extern "C"` symbol: the 75 functions of `fmi3Functions.h`.
+//!
+//! A child of the crate's `ffi` module (declared there with `#[path]`): it
+//! uses the same handle registry, the same `catch_unwind` wrapper and the same
+//! pointer checks as the FMI 2 functions, and calls the same
+//! [`Instance`] methods. A handle is accepted only by the functions of the
+//! version that created it. What this file adds is the FMI 3 call sequence
+//! ([`Func3::mask`]), FMI 3's signatures and out-arguments, and the answers
+//! for capabilities the FMU does not have (clocks, scheduled execution,
+//! configuration mode, event mode in Co-Simulation, early return, output
+//! derivatives): `fmi3Error` with a logged message.
+
+use std::ffi::c_char;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ptr;
+use std::sync::{Arc, Mutex};
+
+use fmi_sys::fmi3::*;
+
+use super::{
+    c_text, component, flush, handle_of, one, out_slice, registry, slice, state_core, store, string, to_handle,
+    with_component, Api, Component, Env,
+};
+use crate::error::FmuError;
+use crate::fmi3::{instantiation_token, rename, Func3, Kind};
+use crate::instance::{Category, Instance, Mode, Status};
+use crate::state_bytes;
+use crate::vars;
+use spherebot_plant::names::TIME_VR;
+
+const ERROR: fmi3Status = fmi3Status_fmi3Error;
+
+/// Call the master's FMI 3 logger with the message in FMI 3's words.
+pub(super) fn emit(logger: fmi3LogMessageCallback, env: Env, status: Status, category: &str, text: &str) {
+    if let Some(log) = logger {
+        let cat = c_text(category);
+        let msg = c_text(&rename(text));
+        // SAFETY: the logger is the master's callback with the fmi3LogMessageCallback signature; both
+        // strings are valid NUL-terminated C strings that outlive the call.
+        unsafe { log(env.0, status as fmi3Status, cat.as_ptr(), msg.as_ptr()) };
+    }
+}
+
+/// Run `f` on the FMI 3 instance behind `c` (an FMI 2 handle, a foreign or
+/// freed one gets fmi3Error), inside the FMI 2 layer's `catch_unwind` and
+/// locking.
+fn with3(c: fmi3Instance, fname: &'static str, f: impl FnOnce(&mut Instance, Kind) -> Status) -> fmi3Status {
+    let Some(comp) = component(c) else {
+        return ERROR;
+    };
+    let Api::Fmi3(_, kind) = comp.api else {
+        return ERROR;
+    };
+    let st = with_component(comp, fname, |inst| f(inst, kind));
+    // fmi2Pending has no FMI 3 counterpart (and is never returned: no asynchronous steps).
+    if st > fmi3Status_fmi3Fatal {
+        ERROR
+    } else {
+        st
+    }
+}
+
+/// Check the FMI 3 call sequence: `Err(status)` (logged) if `f` is illegal now.
+fn guard(inst: &mut Instance, f: Func3, fname: &'static str) -> Result<(), Status> {
+    inst.log(Status::Ok, Category::Calls, fname);
+    if inst.poisoned && !f.allowed_when_poisoned() {
+        return Err(inst.fail(FmuError::Poisoned { func: fname }));
+    }
+    if f.mask() & (inst.core.mode as u16) == 0 {
+        return Err(inst.fail(FmuError::IllegalCall { func: fname, mode: inst.core.mode }));
+    }
+    Ok(())
+}
+
+macro_rules! guard {
+    ($inst:expr, $f:expr, $name:expr) => {
+        if let Err(s) = guard($inst, $f, $name) {
+            return s;
+        }
+    };
+}
+
+/// `nValues` must equal `nValueReferences`: every variable is a scalar.
+fn scalars(inst: &mut Instance, nvr: usize, n_values: usize, fname: &'static str) -> Result<(), Status> {
+    if n_values == nvr {
+        Ok(())
+    } else {
+        Err(inst.fail(FmuError::BadArgument {
+            func: fname,
+            name: "nValues",
+            value: n_values as f64,
+            bound: format!("must equal nValueReferences = {nvr} (every variable of this FMU is a scalar)"),
+        }))
+    }
+}
+
+/// `time` is the independent variable: never read or written with fmi3Get/SetFloat64.
+fn no_time(inst: &mut Instance, vrs: &[u32], fname: &'static str) -> Result<(), Status> {
+    if vrs.contains(&TIME_VR) {
+        Err(inst.fail(FmuError::Unsupported {
+            func: fname,
+            why: "value reference 900 is the independent variable time, whose value the importer gives \
+                  (fmi3DoStep, fmi3SetTime)",
+        }))
+    } else {
+        Ok(())
+    }
+}
+
+/// The answer of a function of a capability the FMU does not have.
+fn unsupported(c: fmi3Instance, fname: &'static str, why: &'static str) -> fmi3Status {
+    with3(c, fname, |inst, _| {
+        guard!(inst, Func3::Unsupported, fname);
+        inst.fail(FmuError::Unsupported { func: fname, why })
+    })
+}
+
+/// The answer of a Model Exchange function called on a Co-Simulation instance.
+fn model_exchange_only(inst: &mut Instance, kind: Kind, fname: &'static str) -> Result<(), Status> {
+    match kind {
+        Kind::ModelExchange => Ok(()),
+        Kind::CoSimulation => Err(inst.fail(FmuError::Unsupported {
+            func: fname,
+            why: "a Model Exchange function, and this instance was made by fmi3InstantiateCoSimulation \
+                  (hasEventMode=false)",
+        })),
+    }
+}
+
+// The signatures, checked against fmi-sys's bindings of fmi3Functions.h at compile time.
+macro_rules! check_type {
+    ($($f:ident: $t:ident),* $(,)?) => { $( const _: $t = Some($f); )* };
+}
+
+check_type! {
+    fmi3GetVersion: fmi3GetVersionTYPE,
+    fmi3SetDebugLogging: fmi3SetDebugLoggingTYPE,
+    fmi3InstantiateModelExchange: fmi3InstantiateModelExchangeTYPE,
+    fmi3InstantiateCoSimulation: fmi3InstantiateCoSimulationTYPE,
+    fmi3InstantiateScheduledExecution: fmi3InstantiateScheduledExecutionTYPE,
+    fmi3FreeInstance: fmi3FreeInstanceTYPE,
+    fmi3EnterInitializationMode: fmi3EnterInitializationModeTYPE,
+    fmi3ExitInitializationMode: fmi3ExitInitializationModeTYPE,
+    fmi3EnterEventMode: fmi3EnterEventModeTYPE,
+    fmi3Terminate: fmi3TerminateTYPE,
+    fmi3Reset: fmi3ResetTYPE,
+    fmi3GetFloat32: fmi3GetFloat32TYPE,
+    fmi3GetFloat64: fmi3GetFloat64TYPE,
+    fmi3GetInt8: fmi3GetInt8TYPE,
+    fmi3GetUInt8: fmi3GetUInt8TYPE,
+    fmi3GetInt16: fmi3GetInt16TYPE,
+    fmi3GetUInt16: fmi3GetUInt16TYPE,
+    fmi3GetInt32: fmi3GetInt32TYPE,
+    fmi3GetUInt32: fmi3GetUInt32TYPE,
+    fmi3GetInt64: fmi3GetInt64TYPE,
+    fmi3GetUInt64: fmi3GetUInt64TYPE,
+    fmi3GetBoolean: fmi3GetBooleanTYPE,
+    fmi3GetString: fmi3GetStringTYPE,
+    fmi3GetBinary: fmi3GetBinaryTYPE,
+    fmi3GetClock: fmi3GetClockTYPE,
+    fmi3SetFloat32: fmi3SetFloat32TYPE,
+    fmi3SetFloat64: fmi3SetFloat64TYPE,
+    fmi3SetInt8: fmi3SetInt8TYPE,
+    fmi3SetUInt8: fmi3SetUInt8TYPE,
+    fmi3SetInt16: fmi3SetInt16TYPE,
+    fmi3SetUInt16: fmi3SetUInt16TYPE,
+    fmi3SetInt32: fmi3SetInt32TYPE,
+    fmi3SetUInt32: fmi3SetUInt32TYPE,
+    fmi3SetInt64: fmi3SetInt64TYPE,
+    fmi3SetUInt64: fmi3SetUInt64TYPE,
+    fmi3SetBoolean: fmi3SetBooleanTYPE,
+    fmi3SetString: fmi3SetStringTYPE,
+    fmi3SetBinary: fmi3SetBinaryTYPE,
+    fmi3SetClock: fmi3SetClockTYPE,
+    fmi3GetNumberOfVariableDependencies: fmi3GetNumberOfVariableDependenciesTYPE,
+    fmi3GetVariableDependencies: fmi3GetVariableDependenciesTYPE,
+    fmi3GetFMUState: fmi3GetFMUStateTYPE,
+    fmi3SetFMUState: fmi3SetFMUStateTYPE,
+    fmi3FreeFMUState: fmi3FreeFMUStateTYPE,
+    fmi3SerializedFMUStateSize: fmi3SerializedFMUStateSizeTYPE,
+    fmi3SerializeFMUState: fmi3SerializeFMUStateTYPE,
+    fmi3DeserializeFMUState: fmi3DeserializeFMUStateTYPE,
+    fmi3GetDirectionalDerivative: fmi3GetDirectionalDerivativeTYPE,
+    fmi3GetAdjointDerivative: fmi3GetAdjointDerivativeTYPE,
+    fmi3EnterConfigurationMode: fmi3EnterConfigurationModeTYPE,
+    fmi3ExitConfigurationMode: fmi3ExitConfigurationModeTYPE,
+    fmi3GetIntervalDecimal: fmi3GetIntervalDecimalTYPE,
+    fmi3GetIntervalFraction: fmi3GetIntervalFractionTYPE,
+    fmi3GetShiftDecimal: fmi3GetShiftDecimalTYPE,
+    fmi3GetShiftFraction: fmi3GetShiftFractionTYPE,
+    fmi3SetIntervalDecimal: fmi3SetIntervalDecimalTYPE,
+    fmi3SetIntervalFraction: fmi3SetIntervalFractionTYPE,
+    fmi3SetShiftDecimal: fmi3SetShiftDecimalTYPE,
+    fmi3SetShiftFraction: fmi3SetShiftFractionTYPE,
+    fmi3EvaluateDiscreteStates: fmi3EvaluateDiscreteStatesTYPE,
+    fmi3UpdateDiscreteStates: fmi3UpdateDiscreteStatesTYPE,
+    fmi3EnterContinuousTimeMode: fmi3EnterContinuousTimeModeTYPE,
+    fmi3CompletedIntegratorStep: fmi3CompletedIntegratorStepTYPE,
+    fmi3SetTime: fmi3SetTimeTYPE,
+    fmi3SetContinuousStates: fmi3SetContinuousStatesTYPE,
+    fmi3GetContinuousStateDerivatives: fmi3GetContinuousStateDerivativesTYPE,
+    fmi3GetEventIndicators: fmi3GetEventIndicatorsTYPE,
+    fmi3GetContinuousStates: fmi3GetContinuousStatesTYPE,
+    fmi3GetNominalsOfContinuousStates: fmi3GetNominalsOfContinuousStatesTYPE,
+    fmi3GetNumberOfEventIndicators: fmi3GetNumberOfEventIndicatorsTYPE,
+    fmi3GetNumberOfContinuousStates: fmi3GetNumberOfContinuousStatesTYPE,
+    fmi3EnterStepMode: fmi3EnterStepModeTYPE,
+    fmi3GetOutputDerivatives: fmi3GetOutputDerivativesTYPE,
+    fmi3DoStep: fmi3DoStepTYPE,
+    fmi3ActivateModelPartition: fmi3ActivateModelPartitionTYPE,
+}
+
+// ---------------------------------------------------------------------------
+// Inquire version, logging, instantiation
+// ---------------------------------------------------------------------------
+
+/// Returns `"3.0"`.
+///
+/// # Safety
+/// None: no arguments.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetVersion() -> *const c_char {
+    c"3.0".as_ptr()
+}
+
+/// Switch log categories on or off (errors are always logged).
+///
+/// # Safety
+/// `categories` points to `n` pointers, each null or a valid C string, when non-null and `n > 0`.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetDebugLogging(
+    instance: fmi3Instance,
+    loggingOn: fmi3Boolean,
+    nCategories: usize,
+    categories: *const fmi3String,
+) -> fmi3Status {
+    const F: &str = "fmi3SetDebugLogging";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::SetDebugLogging, F);
+        // SAFETY: `categories` holds `nCategories` pointers when non-null, per the contract.
+        let cats = match unsafe { slice(categories, nCategories, F, "categories") } {
+            Ok(cats) => cats,
+            Err(e) => return inst.fail(e),
+        };
+        let mut names = Vec::with_capacity(nCategories);
+        for p in cats {
+            // SAFETY: each entry is a valid C string or null, per the contract.
+            match unsafe { string(*p) } {
+                Some(s) => names.push(s),
+                None => return inst.fail(FmuError::NullPointer { func: F, what: "a category name" }),
+            }
+        }
+        inst.set_debug_logging(loggingOn, &names)
+    })
+}
+
+/// Create an FMI 3 instance of `kind`; NULL (with the reason logged) on a
+/// token mismatch or a missing or empty name.
+///
+/// # Safety
+/// String arguments are null or valid C strings.
+unsafe fn instantiate(
+    kind: Kind,
+    fname: &'static str,
+    instanceName: fmi3String,
+    instantiationToken: fmi3String,
+    resourcePath: fmi3String,
+    loggingOn: fmi3Boolean,
+    env: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+) -> fmi3Instance {
+    let env = Env(env);
+    // SAFETY: null or valid C strings per the contract; all are copied.
+    let (name, token, resources) = unsafe { (string(instanceName), string(instantiationToken), string(resourcePath)) };
+    let fail = |text: String| {
+        emit(logMessage, env, Status::Error, Category::Error.name(), &text);
+        ptr::null_mut()
+    };
+    let Some(name) = name.filter(|n| !n.is_empty()) else {
+        return fail(format!("{fname}: instanceName is a null pointer or empty"));
+    };
+    let Some(token) = token else {
+        return fail(format!("{fname}: instantiationToken is a null pointer"));
+    };
+    let expected = instantiation_token();
+    if token != expected {
+        return fail(format!(
+            "{fname}: instantiationToken mismatch: got \"{token}\", this binary is \"{expected}\" (the \
+             modelDescription.xml does not belong to this binary)"
+        ));
+    }
+    // The FMI 2 GUID is this binary's own: the shared instance logic is created as for FMI 2.
+    match Instance::new(&name, &vars::guid(), true, resources.as_deref(), loggingOn) {
+        Ok(mut inst) => {
+            let msgs = inst.take_messages();
+            let mut reg = registry();
+            let handle = reg.issue();
+            let comp = Arc::new(Component {
+                handle,
+                api: Api::Fmi3(logMessage, kind),
+                env,
+                cname: c_text(&name),
+                inst: Mutex::new(inst),
+            });
+            reg.instances.insert(handle, comp.clone());
+            drop(reg);
+            flush(&comp, msgs);
+            to_handle(handle)
+        }
+        Err(e) => fail(e.to_string()),
+    }
+}
+
+/// Create a Model Exchange instance.
+///
+/// # Safety
+/// String arguments are null or valid C strings.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateModelExchange(
+    instanceName: fmi3String,
+    instantiationToken: fmi3String,
+    resourcePath: fmi3String,
+    _visible: fmi3Boolean,
+    loggingOn: fmi3Boolean,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+) -> fmi3Instance {
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: the strings per this function's contract.
+        unsafe {
+            instantiate(
+                Kind::ModelExchange,
+                "fmi3InstantiateModelExchange",
+                instanceName,
+                instantiationToken,
+                resourcePath,
+                loggingOn,
+                instanceEnvironment,
+                logMessage,
+            )
+        }
+    }));
+    r.unwrap_or(ptr::null_mut())
+}
+
+/// Create a Co-Simulation instance. `eventModeUsed` must be false
+/// (hasEventMode=false); `earlyReturnAllowed` and the required intermediate
+/// variables are accepted and unused (the FMU never returns early and
+/// provides no intermediate update).
+///
+/// # Safety
+/// String arguments are null or valid C strings.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
+    instanceName: fmi3String,
+    instantiationToken: fmi3String,
+    resourcePath: fmi3String,
+    _visible: fmi3Boolean,
+    loggingOn: fmi3Boolean,
+    eventModeUsed: fmi3Boolean,
+    _earlyReturnAllowed: fmi3Boolean,
+    _requiredIntermediateVariables: *const fmi3ValueReference,
+    _nRequiredIntermediateVariables: usize,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+    _intermediateUpdate: fmi3IntermediateUpdateCallback,
+) -> fmi3Instance {
+    const F: &str = "fmi3InstantiateCoSimulation";
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        if eventModeUsed {
+            let text = format!("{F}: eventModeUsed must be false: the FMU has no event mode in Co-Simulation (hasEventMode=false)");
+            emit(logMessage, Env(instanceEnvironment), Status::Error, Category::Error.name(), &text);
+            return ptr::null_mut();
+        }
+        // SAFETY: the strings per this function's contract.
+        unsafe {
+            instantiate(
+                Kind::CoSimulation,
+                F,
+                instanceName,
+                instantiationToken,
+                resourcePath,
+                loggingOn,
+                instanceEnvironment,
+                logMessage,
+            )
+        }
+    }));
+    r.unwrap_or(ptr::null_mut())
+}
+
+/// Not supported (no ScheduledExecution interface): NULL, with the reason logged.
+///
+/// # Safety
+/// None: no pointer is dereferenced; the logger is only called.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
+    _instanceName: fmi3String,
+    _instantiationToken: fmi3String,
+    _resourcePath: fmi3String,
+    _visible: fmi3Boolean,
+    _loggingOn: fmi3Boolean,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+    _clockUpdate: fmi3ClockUpdateCallback,
+    _lockPreemption: fmi3LockPreemptionCallback,
+    _unlockPreemption: fmi3UnlockPreemptionCallback,
+) -> fmi3Instance {
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        let text = "fmi3InstantiateScheduledExecution: not supported: the FMU has no ScheduledExecution \
+                    interface (it declares ModelExchange and CoSimulation)";
+        emit(logMessage, Env(instanceEnvironment), Status::Error, Category::Error.name(), text);
+    }));
+    ptr::null_mut()
+}
+
+/// Free an instance and every FMU state it made (NULL, an unknown handle, an
+/// FMI 2 handle and a second free are no-ops).
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
+    super::free_instance(instance, "fmi3FreeInstance", |api| matches!(api, Api::Fmi3(..)));
+}
+
+// ---------------------------------------------------------------------------
+// Initialization, termination, reset
+// ---------------------------------------------------------------------------
+
+/// Fix tolerance, start and stop time, and enter Initialization Mode (the
+/// plant is built from the parameters).
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterInitializationMode(
+    instance: fmi3Instance,
+    toleranceDefined: fmi3Boolean,
+    tolerance: fmi3Float64,
+    startTime: fmi3Float64,
+    stopTimeDefined: fmi3Boolean,
+    stopTime: fmi3Float64,
+) -> fmi3Status {
+    const F: &str = "fmi3EnterInitializationMode";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::EnterInitializationMode, F);
+        let st =
+            inst.setup_experiment(toleranceDefined.then_some(tolerance), startTime, stopTimeDefined.then_some(stopTime));
+        if st != Status::Ok {
+            return st;
+        }
+        inst.enter_initialization_mode()
+    })
+}
+
+/// Leave Initialization Mode: Co-Simulation goes to Step Mode.
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
+    const F: &str = "fmi3ExitInitializationMode";
+    with3(instance, F, |inst, kind| {
+        guard!(inst, Func3::ExitInitializationMode, F);
+        let _ = kind;
+        inst.exit_initialization_mode()
+    })
+}
+
+/// Terminate.
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
+    const F: &str = "fmi3Terminate";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::Terminate, F);
+        inst.terminate()
+    })
+}
+
+/// Back to Instantiated with every start value (clears a poisoned instance).
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
+    const F: &str = "fmi3Reset";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::Reset, F);
+        inst.reset()
+    })
+}
+
+// ---------------------------------------------------------------------------
+// Getting and setting variable values
+// ---------------------------------------------------------------------------
+
+/// Read Float64 variables into `values` (only written, so it may be uninitialised).
+///
+/// # Safety
+/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` writable
+/// places when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetFloat64(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut fmi3Float64,
+    nValues: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3GetFloat64";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::GetValues, F);
+        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
+            return s;
+        }
+        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
+        let args = unsafe {
+            slice(valueReferences, nValueReferences, F, "valueReferences")
+                .and_then(|v| Ok((v, out_slice(values, nValues, F, "values")?)))
+        };
+        match args {
+            Ok((v, out)) => match no_time(inst, v, F) {
+                Ok(()) => inst.get_real(v, out),
+                Err(s) => s,
+            },
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+/// Set Float64 variables; non-finite values are refused (nothing is applied).
+///
+/// # Safety
+/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` values
+/// when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetFloat64(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3Float64,
+    nValues: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3SetFloat64";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::SetValues, F);
+        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
+            return s;
+        }
+        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
+        let args = unsafe {
+            slice(valueReferences, nValueReferences, F, "valueReferences")
+                .and_then(|v| Ok((v, slice(values, nValues, F, "values")?)))
+        };
+        match args {
+            Ok((v, x)) => match no_time(inst, v, F) {
+                Ok(()) => inst.set_real(v, x),
+                Err(s) => s,
+            },
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+/// Read Int32 variables (`integrator`) into `values` (only written).
+///
+/// # Safety
+/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` writable
+/// places when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetInt32(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut fmi3Int32,
+    nValues: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3GetInt32";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::GetValues, F);
+        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
+            return s;
+        }
+        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
+        let args = unsafe {
+            slice(valueReferences, nValueReferences, F, "valueReferences")
+                .and_then(|v| Ok((v, out_slice(values, nValues, F, "values")?)))
+        };
+        match args {
+            Ok((v, out)) => inst.get_integer(v, out),
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+/// Set Int32 variables (`integrator`).
+///
+/// # Safety
+/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` values
+/// when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetInt32(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3Int32,
+    nValues: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3SetInt32";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::SetValues, F);
+        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
+            return s;
+        }
+        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
+        let args = unsafe {
+            slice(valueReferences, nValueReferences, F, "valueReferences")
+                .and_then(|v| Ok((v, slice(values, nValues, F, "values")?)))
+        };
+        match args {
+            Ok((v, x)) => inst.set_integer(v, x),
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+/// The body of a getter or setter of a type the FMU has no variables of:
+/// fmi3OK for no value references, otherwise fmi3Error naming the first.
+/// The values are never read or written, only checked for null.
+///
+/// # Safety
+/// `vr` points to `nvr` values when non-null.
+unsafe fn none_of_type<T>(
+    instance: fmi3Instance,
+    fname: &'static str,
+    get: bool,
+    vr: *const fmi3ValueReference,
+    nvr: usize,
+    values: *const T,
+    n_values: usize,
+) -> fmi3Status {
+    with3(instance, fname, |inst, _| {
+        guard!(inst, if get { Func3::GetValues } else { Func3::SetValues }, fname);
+        if let Err(s) = scalars(inst, nvr, n_values, fname) {
+            return s;
+        }
+        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract.
+        let checked = unsafe { slice(vr, nvr, fname, "valueReferences") }
+            .and_then(|v| if nvr > 0 { one(values, fname, "values").map(|()| v) } else { Ok(v) });
+        match checked {
+            Ok(v) if get => inst.get_none(v, fname),
+            Ok(v) => inst.set_none(v, fname),
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+/// Generates the getters and setters of the types the FMU has no variables of.
+macro_rules! no_variables_of_type {
+    ($($get:ident, $set:ident, $t:ty;)*) => {$(
+        #[doc = concat!("No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never written).")]
+        ///
+        /// # Safety
+        /// `valueReferences` points to `nValueReferences` values when non-null.
+        #[no_mangle]
+        pub unsafe extern "C" fn $get(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            values: *mut $t,
+            nValues: usize,
+        ) -> fmi3Status {
+            // SAFETY: per this function's contract.
+            unsafe { none_of_type(instance, stringify!($get), true, valueReferences, nValueReferences, values.cast_const(), nValues) }
+        }
+
+        #[doc = concat!("No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never read).")]
+        ///
+        /// # Safety
+        /// `valueReferences` points to `nValueReferences` values when non-null.
+        #[no_mangle]
+        pub unsafe extern "C" fn $set(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            values: *const $t,
+            nValues: usize,
+        ) -> fmi3Status {
+            // SAFETY: per this function's contract.
+            unsafe { none_of_type(instance, stringify!($set), false, valueReferences, nValueReferences, values, nValues) }
+        }
+    )*};
+}
+
+no_variables_of_type! {
+    fmi3GetFloat32, fmi3SetFloat32, fmi3Float32;
+    fmi3GetInt8, fmi3SetInt8, fmi3Int8;
+    fmi3GetUInt8, fmi3SetUInt8, fmi3UInt8;
+    fmi3GetInt16, fmi3SetInt16, fmi3Int16;
+    fmi3GetUInt16, fmi3SetUInt16, fmi3UInt16;
+    fmi3GetUInt32, fmi3SetUInt32, fmi3UInt32;
+    fmi3GetInt64, fmi3SetInt64, fmi3Int64;
+    fmi3GetUInt64, fmi3SetUInt64, fmi3UInt64;
+    fmi3GetBoolean, fmi3SetBoolean, fmi3Boolean;
+    fmi3GetString, fmi3SetString, fmi3String;
+}
+
+/// No Binary variables: fmi3OK for none, fmi3Error otherwise (nothing is written).
+///
+/// # Safety
+/// `valueReferences` points to `nValueReferences` values when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetBinary(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    _valueSizes: *mut usize,
+    values: *mut fmi3Binary,
+    nValues: usize,
+) -> fmi3Status {
+    // SAFETY: per this function's contract.
+    unsafe {
+        none_of_type(instance, "fmi3GetBinary", true, valueReferences, nValueReferences, values.cast_const(), nValues)
+    }
+}
+
+/// No Binary variables: fmi3OK for none, fmi3Error otherwise (nothing is read).
+///
+/// # Safety
+/// `valueReferences` points to `nValueReferences` values when non-null.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetBinary(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    _valueSizes: *const usize,
+    values: *const fmi3Binary,
+    nValues: usize,
+) -> fmi3Status {
+    // SAFETY: per this function's contract.
+    unsafe { none_of_type(instance, "fmi3SetBinary", false, valueReferences, nValueReferences, values, nValues) }
+}
+
+const NO_CLOCKS: &str = "the FMU has no clocks";
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read or written.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetClock(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _values: *mut fmi3Clock,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetClock", NO_CLOCKS)
+}
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read or written.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetClock(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _values: *const fmi3Clock,
+) -> fmi3Status {
+    unsupported(instance, "fmi3SetClock", NO_CLOCKS)
+}
+
+// ---------------------------------------------------------------------------
+// Variable dependencies
+// ---------------------------------------------------------------------------
+
+const NO_PER_ELEMENT: &str =
+    "providesPerElementDependencies=false: the dependencies are those of modelDescription.xml's ModelStructure";
+
+/// Not provided (providesPerElementDependencies=false): fmi3Error.
+///
+/// # Safety
+/// None: `nDependencies` is never written.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
+    instance: fmi3Instance,
+    _valueReference: fmi3ValueReference,
+    _nDependencies: *mut usize,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetNumberOfVariableDependencies", NO_PER_ELEMENT)
+}
+
+/// Not provided (providesPerElementDependencies=false): fmi3Error.
+///
+/// # Safety
+/// None: no array is written.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetVariableDependencies(
+    instance: fmi3Instance,
+    _dependent: fmi3ValueReference,
+    _elementIndicesOfDependent: *mut usize,
+    _independents: *mut fmi3ValueReference,
+    _elementIndicesOfIndependents: *mut usize,
+    _dependencyKinds: *mut fmi3DependencyKind,
+    _nDependencies: usize,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetVariableDependencies", NO_PER_ELEMENT)
+}
+
+// ---------------------------------------------------------------------------
+// FMU state: the same handles and the same versioned bytes as FMI 2
+// ---------------------------------------------------------------------------
+
+/// Save the FMU state (overwrites `*FMUState` in place when it is a live state).
+///
+/// # Safety
+/// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
+    const F: &str = "fmi3GetFMUState";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::FmuState, F);
+        if let Err(e) = one(FMUState, F, "FMUState") {
+            return inst.fail(e);
+        }
+        match inst.get_state() {
+            // SAFETY: `FMUState` per this function's contract.
+            Ok(core) => match unsafe { store(handle_of(instance), FMUState, core, F) } {
+                Ok(()) => Status::Ok,
+                Err(e) => inst.fail(e),
+            },
+            Err(s) => s,
+        }
+    })
+}
+
+/// Restore a saved FMU state.
+///
+/// # Safety
+/// None: `instance` and `FMUState` are only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3FMUState) -> fmi3Status {
+    const F: &str = "fmi3SetFMUState";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::FmuState, F);
+        if FMUState.is_null() {
+            return inst.fail(FmuError::NullPointer { func: F, what: "FMUState" });
+        }
+        match state_core(FMUState) {
+            Some(core) => inst.set_state(&core),
+            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUState" }),
+        }
+    })
+}
+
+/// Free a saved FMU state and null the pointer (a null state is a no-op).
+///
+/// # Safety
+/// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3FreeFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
+    const F: &str = "fmi3FreeFMUState";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::FmuState, F);
+        if let Err(e) = one(FMUState, F, "FMUState") {
+            return inst.fail(e);
+        }
+        // SAFETY: non-null and aligned (checked), readable per the contract.
+        let cur = unsafe { FMUState.read() };
+        if cur.is_null() {
+            return Status::Ok;
+        }
+        if registry().states.remove(&handle_of(cur)).is_none() {
+            return inst.fail(FmuError::ForeignState { func: F, what: "*FMUState" });
+        }
+        // SAFETY: non-null and aligned (checked), writable per the contract.
+        unsafe { FMUState.write(ptr::null_mut()) };
+        Status::Ok
+    })
+}
+
+/// Bytes needed to serialize `FMUState`.
+///
+/// # Safety
+/// `size` is null or points to a writable `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
+    instance: fmi3Instance,
+    FMUState: fmi3FMUState,
+    size: *mut usize,
+) -> fmi3Status {
+    const F: &str = "fmi3SerializedFMUStateSize";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::FmuState, F);
+        if FMUState.is_null() {
+            return inst.fail(FmuError::NullPointer { func: F, what: "FMUState" });
+        }
+        if let Err(e) = one(size, F, "size") {
+            return inst.fail(e);
+        }
+        match state_core(FMUState) {
+            Some(core) => {
+                // SAFETY: non-null and aligned (checked), writable per the contract.
+                unsafe { size.write(state_bytes::to_bytes(&core).len()) };
+                Status::Ok
+            }
+            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUState" }),
+        }
+    })
+}
+
+/// Serialize `FMUState` into the buffer of `size` bytes (only written).
+///
+/// # Safety
+/// `serializedState` is null or points to `size` writable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializeFMUState(
+    instance: fmi3Instance,
+    FMUState: fmi3FMUState,
+    serializedState: *mut fmi3Byte,
+    size: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3SerializeFMUState";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::FmuState, F);
+        if FMUState.is_null() {
+            return inst.fail(FmuError::NullPointer { func: F, what: "FMUState" });
+        }
+        if serializedState.is_null() {
+            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
+        }
+        let Some(core) = state_core(FMUState) else {
+            return inst.fail(FmuError::ForeignState { func: F, what: "FMUState" });
+        };
+        let bytes = state_bytes::to_bytes(&core);
+        if size < bytes.len() {
+            return inst.fail(FmuError::BufferTooSmall { size, needed: bytes.len() });
+        }
+        // SAFETY: `serializedState` is non-null and holds `size` >= bytes.len() writable bytes per
+        // the contract; a fresh Vec cannot overlap it. A raw copy: the old contents are never read.
+        unsafe { ptr::copy_nonoverlapping(bytes.as_ptr(), serializedState, bytes.len()) };
+        Status::Ok
+    })
+}
+
+/// Rebuild a state from bytes (versioned and checksummed: foreign, truncated
+/// or corrupted buffers are refused). FMI 2 and FMI 3 instances read each
+/// other's bytes.
+///
+/// # Safety
+/// `serializedState` is null or points to `size` readable bytes; `FMUState` is null or points
+/// to a readable and writable `fmi3FMUState` variable.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DeserializeFMUState(
+    instance: fmi3Instance,
+    serializedState: *const fmi3Byte,
+    size: usize,
+    FMUState: *mut fmi3FMUState,
+) -> fmi3Status {
+    const F: &str = "fmi3DeserializeFMUState";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::FmuState, F);
+        if let Err(e) = one(FMUState, F, "FMUState") {
+            return inst.fail(e);
+        }
+        if serializedState.is_null() {
+            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
+        }
+        // SAFETY: `size` readable bytes per the contract.
+        let bytes = match unsafe { slice(serializedState, size, F, "serializedState") } {
+            Ok(b) => b,
+            Err(e) => return inst.fail(e),
+        };
+        let result = state_bytes::from_bytes(bytes).map_err(FmuError::from).and_then(|core| {
+            // SAFETY: `FMUState` per this function's contract.
+            unsafe { store(handle_of(instance), FMUState, core, F) }
+        });
+        match result {
+            Ok(()) => Status::Ok,
+            Err(e) => inst.fail(e),
+        }
+    })
+}
+
+// ---------------------------------------------------------------------------
+// Partial derivatives
+// ---------------------------------------------------------------------------
+
+/// J·seed: the directional derivative of the unknowns (state derivatives,
+/// outputs) with respect to the knowns (states, inputs), exact
+/// (forward-mode automatic differentiation of the plant's equations).
+///
+/// # Safety
+/// Each array is null or holds its stated number of elements (`sensitivity` writable).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
+    instance: fmi3Instance,
+    _unknowns: *const fmi3ValueReference,
+    _nUnknowns: usize,
+    _knowns: *const fmi3ValueReference,
+    _nKnowns: usize,
+    _seed: *const fmi3Float64,
+    _nSeed: usize,
+    _sensitivity: *mut fmi3Float64,
+    _nSensitivity: usize,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetDirectionalDerivative", "not wired yet")
+}
+
+/// seedᵀ·J: the adjoint derivative of the unknowns with respect to the knowns, exact.
+///
+/// # Safety
+/// Each array is null or holds its stated number of elements (`sensitivity` writable).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetAdjointDerivative(
+    instance: fmi3Instance,
+    _unknowns: *const fmi3ValueReference,
+    _nUnknowns: usize,
+    _knowns: *const fmi3ValueReference,
+    _nKnowns: usize,
+    _seed: *const fmi3Float64,
+    _nSeed: usize,
+    _sensitivity: *mut fmi3Float64,
+    _nSensitivity: usize,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetAdjointDerivative", "not wired yet")
+}
+
+// ---------------------------------------------------------------------------
+// Configuration mode and clocks: not supported
+// ---------------------------------------------------------------------------
+
+const NO_STRUCTURAL: &str = "the FMU has no structural parameters";
+
+/// No structural parameters: fmi3Error.
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterConfigurationMode(instance: fmi3Instance) -> fmi3Status {
+    unsupported(instance, "fmi3EnterConfigurationMode", NO_STRUCTURAL)
+}
+
+/// No structural parameters: fmi3Error.
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3ExitConfigurationMode(instance: fmi3Instance) -> fmi3Status {
+    unsupported(instance, "fmi3ExitConfigurationMode", NO_STRUCTURAL)
+}
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read or written.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetIntervalDecimal(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _intervals: *mut fmi3Float64,
+    _qualifiers: *mut fmi3IntervalQualifier,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetIntervalDecimal", NO_CLOCKS)
+}
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read or written.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetIntervalFraction(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _counters: *mut fmi3UInt64,
+    _resolutions: *mut fmi3UInt64,
+    _qualifiers: *mut fmi3IntervalQualifier,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetIntervalFraction", NO_CLOCKS)
+}
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read or written.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetShiftDecimal(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _shifts: *mut fmi3Float64,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetShiftDecimal", NO_CLOCKS)
+}
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read or written.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetShiftFraction(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _counters: *mut fmi3UInt64,
+    _resolutions: *mut fmi3UInt64,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetShiftFraction", NO_CLOCKS)
+}
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetIntervalDecimal(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _intervals: *const fmi3Float64,
+) -> fmi3Status {
+    unsupported(instance, "fmi3SetIntervalDecimal", NO_CLOCKS)
+}
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetIntervalFraction(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _counters: *const fmi3UInt64,
+    _resolutions: *const fmi3UInt64,
+) -> fmi3Status {
+    unsupported(instance, "fmi3SetIntervalFraction", NO_CLOCKS)
+}
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetShiftDecimal(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _shifts: *const fmi3Float64,
+) -> fmi3Status {
+    unsupported(instance, "fmi3SetShiftDecimal", NO_CLOCKS)
+}
+
+/// No clocks: fmi3Error.
+///
+/// # Safety
+/// None: no array is read.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetShiftFraction(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _counters: *const fmi3UInt64,
+    _resolutions: *const fmi3UInt64,
+) -> fmi3Status {
+    unsupported(instance, "fmi3SetShiftFraction", NO_CLOCKS)
+}
+
+/// Not provided (providesEvaluateDiscreteStates=false): fmi3Error.
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(instance: fmi3Instance) -> fmi3Status {
+    unsupported(instance, "fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates=false")
+}
+
+/// No clocks, no scheduled execution: fmi3Error.
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3ActivateModelPartition(
+    instance: fmi3Instance,
+    _clockReference: fmi3ValueReference,
+    _activationTime: fmi3Float64,
+) -> fmi3Status {
+    unsupported(instance, "fmi3ActivateModelPartition", "the FMU has no ScheduledExecution interface and no clocks")
+}
+
+// ---------------------------------------------------------------------------
+// Model Exchange
+// ---------------------------------------------------------------------------
+
+/// Enter Event Mode (Model Exchange).
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterEventMode(instance: fmi3Instance) -> fmi3Status {
+    const F: &str = "fmi3EnterEventMode";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// Discrete-state update in Event Mode (Model Exchange).
+///
+/// # Safety
+/// Each pointer is null or points to a writable value of its type.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
+    instance: fmi3Instance,
+    _discreteStatesNeedUpdate: *mut fmi3Boolean,
+    _terminateSimulation: *mut fmi3Boolean,
+    _nominalsOfContinuousStatesChanged: *mut fmi3Boolean,
+    _valuesOfContinuousStatesChanged: *mut fmi3Boolean,
+    _nextEventTimeDefined: *mut fmi3Boolean,
+    _nextEventTime: *mut fmi3Float64,
+) -> fmi3Status {
+    const F: &str = "fmi3UpdateDiscreteStates";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// Enter Continuous-Time Mode (Model Exchange).
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(instance: fmi3Instance) -> fmi3Status {
+    const F: &str = "fmi3EnterContinuousTimeMode";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// An integrator step was completed (Model Exchange).
+///
+/// # Safety
+/// Each pointer is null or points to a writable `fmi3Boolean`.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
+    instance: fmi3Instance,
+    _noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
+    _enterEventMode: *mut fmi3Boolean,
+    _terminateSimulation: *mut fmi3Boolean,
+) -> fmi3Status {
+    const F: &str = "fmi3CompletedIntegratorStep";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// Set the time (Model Exchange).
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetTime(instance: fmi3Instance, _time: fmi3Float64) -> fmi3Status {
+    const F: &str = "fmi3SetTime";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// Set the continuous states (Model Exchange).
+///
+/// # Safety
+/// `continuousStates` is null or holds `nContinuousStates` values.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetContinuousStates(
+    instance: fmi3Instance,
+    _continuousStates: *const fmi3Float64,
+    _nContinuousStates: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3SetContinuousStates";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// The state derivatives (Model Exchange).
+///
+/// # Safety
+/// `derivatives` is null or holds `nContinuousStates` writable places.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
+    instance: fmi3Instance,
+    _derivatives: *mut fmi3Float64,
+    _nContinuousStates: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3GetContinuousStateDerivatives";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// The event indicators: there are none (Model Exchange).
+///
+/// # Safety
+/// `eventIndicators` is null or holds `nEventIndicators` writable places.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetEventIndicators(
+    instance: fmi3Instance,
+    _eventIndicators: *mut fmi3Float64,
+    _nEventIndicators: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3GetEventIndicators";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// The continuous states (Model Exchange).
+///
+/// # Safety
+/// `continuousStates` is null or holds `nContinuousStates` writable places.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetContinuousStates(
+    instance: fmi3Instance,
+    _continuousStates: *mut fmi3Float64,
+    _nContinuousStates: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3GetContinuousStates";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// The nominal values of the continuous states (Model Exchange).
+///
+/// # Safety
+/// `nominals` is null or holds `nContinuousStates` writable places.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
+    instance: fmi3Instance,
+    _nominals: *mut fmi3Float64,
+    _nContinuousStates: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3GetNominalsOfContinuousStates";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// The number of event indicators: 0.
+///
+/// # Safety
+/// `nEventIndicators` is null or points to a writable `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
+    instance: fmi3Instance,
+    _nEventIndicators: *mut usize,
+) -> fmi3Status {
+    const F: &str = "fmi3GetNumberOfEventIndicators";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+/// The number of continuous states.
+///
+/// # Safety
+/// `nContinuousStates` is null or points to a writable `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
+    instance: fmi3Instance,
+    _nContinuousStates: *mut usize,
+) -> fmi3Status {
+    const F: &str = "fmi3GetNumberOfContinuousStates";
+    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
+        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
+        Err(s) => s,
+    })
+}
+
+// ---------------------------------------------------------------------------
+// Co-Simulation
+// ---------------------------------------------------------------------------
+
+/// No event mode in Co-Simulation (hasEventMode=false): fmi3Error.
+///
+/// # Safety
+/// None: `instance` is only looked up, never dereferenced.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterStepMode(instance: fmi3Instance) -> fmi3Status {
+    unsupported(instance, "fmi3EnterStepMode", "hasEventMode=false: a Co-Simulation instance is in Step Mode from fmi3ExitInitializationMode on")
+}
+
+/// Not provided (maxOutputDerivativeOrder=0): fmi3Error.
+///
+/// # Safety
+/// None: no array is read or written.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetOutputDerivatives(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _orders: *const fmi3Int32,
+    _values: *mut fmi3Float64,
+    _nValues: usize,
+) -> fmi3Status {
+    unsupported(instance, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder=0")
+}
+
+/// Advance one communication step with the inputs held. The out-arguments
+/// are always written: no event handling, never terminate, never early
+/// return, and `lastSuccessfulTime` is the time the FMU is at (the end of the
+/// step, or its start when the step was discarded).
+///
+/// # Safety
+/// Each out-argument is null or points to a writable value of its type.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DoStep(
+    instance: fmi3Instance,
+    currentCommunicationPoint: fmi3Float64,
+    communicationStepSize: fmi3Float64,
+    noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
+    eventHandlingNeeded: *mut fmi3Boolean,
+    terminateSimulation: *mut fmi3Boolean,
+    earlyReturn: *mut fmi3Boolean,
+    lastSuccessfulTime: *mut fmi3Float64,
+) -> fmi3Status {
+    const F: &str = "fmi3DoStep";
+    with3(instance, F, |inst, kind| {
+        guard!(inst, Func3::DoStep, F);
+        if kind != Kind::CoSimulation {
+            return inst.fail(FmuError::Unsupported {
+                func: F,
+                why: "a Co-Simulation function, and this instance was made by fmi3InstantiateModelExchange",
+            });
+        }
+        let checked = one(eventHandlingNeeded, F, "eventHandlingNeeded")
+            .and_then(|()| one(terminateSimulation, F, "terminateSimulation"))
+            .and_then(|()| one(earlyReturn, F, "earlyReturn"))
+            .and_then(|()| one(lastSuccessfulTime, F, "lastSuccessfulTime"));
+        if let Err(e) = checked {
+            return inst.fail(e);
+        }
+        let st = inst.do_step(currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint);
+        // FMI 3 has no Step Failed state: a discarded step leaves the instance in Step Mode at its
+        // last good state, from which the importer may retry.
+        if inst.core.mode == Mode::StepFailed {
+            inst.core.mode = Mode::StepComplete;
+        }
+        // SAFETY: each pointer is non-null and aligned (checked) and writable per the contract.
+        unsafe {
+            eventHandlingNeeded.write(false);
+            terminateSimulation.write(false);
+            earlyReturn.write(false);
+            lastSuccessfulTime.write(inst.core.time);
+        }
+        st
+    })
+}

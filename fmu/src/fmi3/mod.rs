@@ -1,0 +1,386 @@
+//! The FMI 3.0 layer, safe part: the FMI 3 state table, the instantiation
+//! token, the names FMI 3 gives the functions, and `modelDescription.xml`
+//! for `SphericalRobot-fmi3.fmu`.
+//!
+//! The layer is thin, like the Reference FMUs' `fmi3Functions.c`: the
+//! `extern "C"` functions (`fmi3/ffi.rs`, a child of the crate's `ffi`
+//! module so that it shares its handle registry and pointer checks) check
+//! the FMI 3 call sequence with [`Func3::mask`], then call the same
+//! [`crate::instance::Instance`] methods the FMI 2 functions call. The model
+//! description comes from the same variable table ([`crate::vars`]) as the
+//! FMI 2 one, itself derived from the plant's one declaration of names
+//! ([`spherebot_plant::names`]).
+//!
+//! FMI 3 states map onto the instance's [`Mode`]: Instantiated and
+//! Initialization Mode are the same; Step Mode is [`Mode::StepComplete`];
+//! Terminated is the same. FMI 3 has no Step Failed state: after `fmi3DoStep`
+//! returns `fmi3Discard` the instance stays in Step Mode at its last good
+//! state (`lastSuccessfulTime`), and a retry from there is accepted.
+
+use spherebot_plant::names::TIME_VR;
+use spherebot_plant::SolverSettings;
+
+use crate::instance::Mode;
+use crate::vars::{self, Causality, Start, Target, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS};
+
+/// The 75 functions of `fmi3Functions.h` (FMI 3.0.2), all exported by the
+/// FMU's library, in the header's order.
+pub const EXPORTED_FUNCTIONS: [&str; 75] = [
+    "fmi3GetVersion",
+    "fmi3SetDebugLogging",
+    "fmi3InstantiateModelExchange",
+    "fmi3InstantiateCoSimulation",
+    "fmi3InstantiateScheduledExecution",
+    "fmi3FreeInstance",
+    "fmi3EnterInitializationMode",
+    "fmi3ExitInitializationMode",
+    "fmi3EnterEventMode",
+    "fmi3Terminate",
+    "fmi3Reset",
+    "fmi3GetFloat32",
+    "fmi3GetFloat64",
+    "fmi3GetInt8",
+    "fmi3GetUInt8",
+    "fmi3GetInt16",
+    "fmi3GetUInt16",
+    "fmi3GetInt32",
+    "fmi3GetUInt32",
+    "fmi3GetInt64",
+    "fmi3GetUInt64",
+    "fmi3GetBoolean",
+    "fmi3GetString",
+    "fmi3GetBinary",
+    "fmi3GetClock",
+    "fmi3SetFloat32",
+    "fmi3SetFloat64",
+    "fmi3SetInt8",
+    "fmi3SetUInt8",
+    "fmi3SetInt16",
+    "fmi3SetUInt16",
+    "fmi3SetInt32",
+    "fmi3SetUInt32",
+    "fmi3SetInt64",
+    "fmi3SetUInt64",
+    "fmi3SetBoolean",
+    "fmi3SetString",
+    "fmi3SetBinary",
+    "fmi3SetClock",
+    "fmi3GetNumberOfVariableDependencies",
+    "fmi3GetVariableDependencies",
+    "fmi3GetFMUState",
+    "fmi3SetFMUState",
+    "fmi3FreeFMUState",
+    "fmi3SerializedFMUStateSize",
+    "fmi3SerializeFMUState",
+    "fmi3DeserializeFMUState",
+    "fmi3GetDirectionalDerivative",
+    "fmi3GetAdjointDerivative",
+    "fmi3EnterConfigurationMode",
+    "fmi3ExitConfigurationMode",
+    "fmi3GetIntervalDecimal",
+    "fmi3GetIntervalFraction",
+    "fmi3GetShiftDecimal",
+    "fmi3GetShiftFraction",
+    "fmi3SetIntervalDecimal",
+    "fmi3SetIntervalFraction",
+    "fmi3SetShiftDecimal",
+    "fmi3SetShiftFraction",
+    "fmi3EvaluateDiscreteStates",
+    "fmi3UpdateDiscreteStates",
+    "fmi3EnterContinuousTimeMode",
+    "fmi3CompletedIntegratorStep",
+    "fmi3SetTime",
+    "fmi3SetContinuousStates",
+    "fmi3GetContinuousStateDerivatives",
+    "fmi3GetEventIndicators",
+    "fmi3GetContinuousStates",
+    "fmi3GetNominalsOfContinuousStates",
+    "fmi3GetNumberOfEventIndicators",
+    "fmi3GetNumberOfContinuousStates",
+    "fmi3EnterStepMode",
+    "fmi3GetOutputDerivatives",
+    "fmi3DoStep",
+    "fmi3ActivateModelPartition",
+];
+
+/// The FMI 3 interface an instance was created for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// fmi3InstantiateCoSimulation.
+    CoSimulation,
+    /// fmi3InstantiateModelExchange.
+    ModelExchange,
+}
+
+const INS: u16 = Mode::Instantiated as u16;
+const INIT: u16 = Mode::InitializationMode as u16;
+const STEP: u16 = Mode::StepComplete as u16;
+const TERM: u16 = Mode::Terminated as u16;
+const ERR: u16 = Mode::Error as u16;
+/// Every state an FMI 3 instance can be in (Step Failed, Step in Progress and
+/// Step Canceled are FMI 2 states an FMI 3 instance never enters).
+const ANY: u16 = INS | INIT | STEP | TERM | ERR;
+
+/// Every FMI 3 function that takes an instance, as far as its legal states
+/// differ by function (FMI 3.0.2, the state machines of §3.2 and §4.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum Func3 {
+    SetDebugLogging,
+    EnterInitializationMode,
+    ExitInitializationMode,
+    Terminate,
+    Reset,
+    GetValues,
+    SetValues,
+    FmuState,
+    DirectionalDerivative,
+    DoStep,
+    /// A function of a capability the FMU does not have: legal to call in any
+    /// state, always answered with fmi3Error and a message.
+    Unsupported,
+}
+
+impl Func3 {
+    /// States in which the call is legal.
+    pub const fn mask(self) -> u16 {
+        match self {
+            Func3::SetDebugLogging | Func3::Reset | Func3::Unsupported | Func3::FmuState => ANY,
+            Func3::EnterInitializationMode => INS,
+            Func3::ExitInitializationMode => INIT,
+            Func3::Terminate => STEP,
+            // Inputs may be set in Instantiated (as for FMI 2); per variable, `Instance::set_real` decides.
+            Func3::SetValues => INS | INIT | STEP,
+            Func3::GetValues => INIT | STEP | TERM | ERR,
+            Func3::DirectionalDerivative => INIT | STEP | TERM,
+            Func3::DoStep => STEP,
+        }
+    }
+
+    /// May the function run on a poisoned instance (one that panicked)?
+    pub const fn allowed_when_poisoned(self) -> bool {
+        matches!(self, Func3::Reset | Func3::SetDebugLogging)
+    }
+}
+
+/// The FMI 3 name of an FMI 2 function or status named in a message of the
+/// shared instance logic (`fmi2GetReal` → `fmi3GetFloat64`, `fmi2DoStep` →
+/// `fmi3DoStep`, `fmi2FMUstate` → `fmi3FMUState`, …).
+fn fmi3_name(word: &str) -> String {
+    let rest = &word["fmi2".len()..];
+    let mapped = match rest {
+        "GetReal" => "GetFloat64",
+        "SetReal" => "SetFloat64",
+        "GetInteger" => "GetInt32",
+        "SetInteger" => "SetInt32",
+        "SetupExperiment" => "EnterInitializationMode",
+        "DeSerializeFMUstate" => "DeserializeFMUState",
+        "Instantiate" => "InstantiateCoSimulation",
+        "GetDerivatives" => "GetContinuousStateDerivatives",
+        "NewDiscreteStates" => "UpdateDiscreteStates",
+        "Real" => "Float64",
+        "Integer" => "Int32",
+        other => return format!("fmi3{}", other.replace("FMUstate", "FMUState")),
+    };
+    format!("fmi3{mapped}")
+}
+
+/// A message of the shared instance logic in FMI 3's words: every FMI 2
+/// function name becomes its FMI 3 counterpart, and the FMI 2 Co-Simulation
+/// state names become FMI 3's (`StepComplete` → `StepMode`).
+pub fn rename(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 16);
+    let mut rest = text;
+    while let Some(i) = rest.find("fmi2") {
+        out.push_str(&rest[..i]);
+        let word = &rest[i..];
+        let end = word.find(|c: char| !c.is_ascii_alphanumeric() && c != '_').unwrap_or(word.len());
+        out.push_str(&fmi3_name(&word[..end]));
+        rest = &word[end..];
+    }
+    out.push_str(rest);
+    out.replace("state StepComplete", "state StepMode")
+        .replace("state StepFailed", "state StepMode")
+        .replace("FMI 2.0.5", "FMI 3.0")
+}
+
+fn fnv1a(seed: u64, bytes: &[u8]) -> u64 {
+    let mut h = seed;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The instantiation token: a 128-bit FNV-1a hash, in GUID form, of the FMI 2
+/// GUID (itself a hash of the variable table) and everything FMI 3 adds (the
+/// time variable's value reference).
+pub fn instantiation_token() -> String {
+    let c = format!("fmi3;{};{};time={TIME_VR}", MODEL_IDENTIFIER, vars::guid());
+    let a = fnv1a(0xcbf2_9ce4_8422_2325, c.as_bytes());
+    let b = fnv1a(a ^ 0x9e37_79b9_7f4a_7c15, c.as_bytes());
+    format!(
+        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+        a >> 32,
+        (a >> 16) & 0xffff,
+        a & 0xffff,
+        b >> 48,
+        b & 0xffff_ffff_ffff
+    )
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+fn real(v: f64) -> String {
+    format!("{v:?}")
+}
+
+fn join(v: impl IntoIterator<Item = u32>) -> String {
+    v.into_iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")
+}
+
+/// The complete FMI 3.0 `modelDescription.xml` of `SphericalRobot-fmi3.fmu`.
+pub fn model_description_xml() -> String {
+    let vars = vars::variables();
+    let d = SolverSettings::default();
+    let mut x = String::new();
+    x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    x.push_str(&format!(
+        "<fmiModelDescription\n  fmiVersion=\"3.0\"\n  modelName=\"{MODEL_IDENTIFIER}\"\n  \
+         instantiationToken=\"{}\"\n  \
+         description=\"Pendulum-driven spherical robot: exact nonholonomic dynamics (spherebot plant)\"\n  \
+         generationTool=\"spherebot xtask {}\"\n  variableNamingConvention=\"flat\">\n",
+        instantiation_token(),
+        env!("CARGO_PKG_VERSION")
+    ));
+    x.push_str(&format!(
+        "  <CoSimulation\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"\n    \
+         canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    \
+         canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"true\"\n    \
+         providesAdjointDerivatives=\"true\"\n    providesPerElementDependencies=\"false\"\n    \
+         canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    \
+         providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    \
+         canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    \
+         providesEvaluateDiscreteStates=\"false\"/>\n"
+    ));
+    x.push_str("  <UnitDefinitions>\n");
+    for (name, [kg, m, s, rad]) in UNITS {
+        let mut attrs = String::new();
+        for (k, e) in [("kg", kg), ("m", m), ("s", s), ("rad", rad)] {
+            if *e != 0 {
+                attrs.push_str(&format!(" {k}=\"{e}\""));
+            }
+        }
+        x.push_str(&format!("    <Unit name=\"{}\">\n      <BaseUnit{attrs}/>\n    </Unit>\n", esc(name)));
+    }
+    x.push_str("  </UnitDefinitions>\n");
+    x.push_str("  <LogCategories>\n");
+    for (name, desc) in LOG_CATEGORIES {
+        x.push_str(&format!("    <Category name=\"{name}\" description=\"{}\"/>\n", esc(&rename(desc))));
+    }
+    x.push_str("  </LogCategories>\n");
+    x.push_str(&format!(
+        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"{}\" stepSize=\"0.01\"/>\n",
+        real(d.rtol)
+    ));
+    x.push_str("  <ModelVariables>\n");
+    x.push_str(&format!(
+        "    <Float64 name=\"time\" valueReference=\"{TIME_VR}\" causality=\"independent\" \
+         variability=\"continuous\" unit=\"s\" description=\"simulation time\"/>\n"
+    ));
+    for v in &vars {
+        let (causality, variability, initial) = match v.causality {
+            Causality::Input => ("input", "continuous", ""),
+            Causality::Output => ("output", "continuous", ""),
+            Causality::Parameter => ("parameter", "fixed", " initial=\"exact\""),
+        };
+        let common = format!(
+            "name=\"{}\" valueReference=\"{}\" causality=\"{causality}\" variability=\"{variability}\"{initial} \
+             description=\"{}\"",
+            esc(v.name),
+            v.vr,
+            esc(&rename(v.description))
+        );
+        match v.start {
+            Start::Integer(s) => {
+                let (lo, hi) = v.integer_range.unwrap_or((i32::MIN as i64, i32::MAX as i64));
+                x.push_str(&format!("    <Int32 {common} min=\"{lo}\" max=\"{hi}\" start=\"{s}\"/>\n"));
+            }
+            Start::Real(s) => {
+                x.push_str(&format!("    <Float64 {common} unit=\"{}\" start=\"{}\"/>\n", esc(v.unit), real(s)))
+            }
+            Start::None => x.push_str(&format!("    <Float64 {common} unit=\"{}\"/>\n", esc(v.unit))),
+        }
+    }
+    x.push_str("  </ModelVariables>\n");
+    x.push_str("  <ModelStructure>\n");
+    let input_vr = |k: usize| -> u32 {
+        vars.iter().find(|v| v.target == Target::Input(k)).map(|v| v.vr).expect("every input is a variable")
+    };
+    for v in vars.iter().filter(|v| v.causality == Causality::Output) {
+        let deps = join(v.input_dependencies.iter().map(|&k| input_vr(k)));
+        x.push_str(&format!("    <Output valueReference=\"{}\" dependencies=\"{deps}\"/>\n", v.vr));
+    }
+    // Every output is calculated from the parameters and initial conditions
+    // (dependencies omitted: it may depend on all of them).
+    for v in vars.iter().filter(|v| v.causality == Causality::Output) {
+        x.push_str(&format!("    <InitialUnknown valueReference=\"{}\"/>\n", v.vr));
+    }
+    x.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
+    x
+}
+
+/// `documentation/index.html` of the FMI 3 archive: the FMI 2 page in FMI 3's
+/// words, with the instantiation token and platform of this archive.
+pub fn documentation_html() -> String {
+    rename(&vars::documentation_html())
+        .replace("FMI 2.0 Co-Simulation FMU", "FMI 3.0 FMU")
+        .replace(&format!("GUID <code>{}</code>", vars::guid()), &format!("instantiationToken <code>{}</code>", instantiation_token()))
+        .replace("platform linux64", "platform x86_64-linux")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fmi2_names_become_fmi3_names() {
+        assert_eq!(rename("fmi2GetReal: unknown value reference 7"), "fmi3GetFloat64: unknown value reference 7");
+        assert_eq!(
+            rename("fmi2DoStep: illegal call sequence: not allowed in state StepComplete"),
+            "fmi3DoStep: illegal call sequence: not allowed in state StepMode"
+        );
+        assert_eq!(rename("call fmi2Reset or fmi2FreeInstance."), "call fmi3Reset or fmi3FreeInstance.");
+        assert_eq!(rename("roll back with fmi2SetFMUstate"), "roll back with fmi3SetFMUState");
+        assert_eq!(rename("fmi2DeSerializeFMUstate: x"), "fmi3DeserializeFMUState: x");
+        assert_eq!(rename("no FMI names here"), "no FMI names here");
+    }
+
+    #[test]
+    fn the_function_list_has_75_distinct_names() {
+        let mut v = EXPORTED_FUNCTIONS.to_vec();
+        v.sort();
+        v.dedup();
+        assert_eq!(v.len(), 75);
+        assert!(v.iter().all(|f| f.starts_with("fmi3")));
+    }
+
+    #[test]
+    fn value_references_are_unique_over_the_whole_fmu() {
+        let mut vrs: Vec<u32> = vars::variables().iter().map(|v| v.vr).collect();
+        vrs.push(TIME_VR);
+        let n = vrs.len();
+        vrs.sort();
+        vrs.dedup();
+        assert_eq!(vrs.len(), n);
+    }
+
+    #[test]
+    fn the_token_differs_from_the_fmi2_guid() {
+        assert_ne!(instantiation_token(), vars::guid());
+        assert_eq!(instantiation_token().len(), vars::guid().len());
+    }
+}
