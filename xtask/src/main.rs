@@ -1,8 +1,10 @@
 //! Project tasks.
 //!
 //! * `cargo xtask fmu`: build the release cdylib, strip it (binutils `strip`) and write
-//!   `target/fmu/SphericalRobot.fmu`.
-//! * `cargo xtask model-description`: regenerate `modelDescription/modelDescription.xml`.
+//!   `target/fmu/SphericalRobot.fmu` (FMI 2.0) and `target/fmu/SphericalRobot-fmi3.fmu`
+//!   (FMI 3.0), both holding the same library (it exports both versions' functions).
+//! * `cargo xtask model-description`: regenerate `modelDescription/modelDescription.xml` and
+//!   `modelDescription/fmi3/modelDescription.xml`.
 //! * `cargo xtask bindings`: regenerate the bus's C header `bus/include/spherebot_bus.h` and Python
 //!   module `bus/python/spherebot_msgs.py` (runs the bus crate's `bindings` example, so that
 //!   xtask itself does not depend on the bus and its transports).
@@ -69,7 +71,35 @@ fn stripped(so: &Path, out: &Path) -> Result<Vec<u8>, String> {
     bytes
 }
 
-fn write_fmu(so: &Path, out: &Path) -> Result<(), String> {
+/// The FMI version of an archive: its model description, binary folder and documentation.
+#[derive(Clone, Copy)]
+enum Fmi {
+    V2,
+    V3,
+}
+
+impl Fmi {
+    fn model_description(self) -> String {
+        match self {
+            Fmi::V2 => model_description_xml(),
+            Fmi::V3 => spherebot_fmu::fmi3::model_description_xml(),
+        }
+    }
+    fn platform(self) -> &'static str {
+        match self {
+            Fmi::V2 => "linux64",
+            Fmi::V3 => "x86_64-linux",
+        }
+    }
+    fn documentation(self) -> String {
+        match self {
+            Fmi::V2 => documentation_html(),
+            Fmi::V3 => spherebot_fmu::fmi3::documentation_html(),
+        }
+    }
+}
+
+fn write_fmu(so: &Path, out: &Path, fmi: Fmi) -> Result<(), String> {
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
@@ -83,9 +113,9 @@ fn write_fmu(so: &Path, out: &Path) -> Result<(), String> {
     // well under 1.5 MB either way). Text entries are deflated.
     use zip::CompressionMethod::{Deflated, Stored};
     let entries: [(String, &[u8], u32, zip::CompressionMethod); 3] = [
-        ("modelDescription.xml".into(), model_description_xml().into_bytes().leak(), 0o644, Deflated),
-        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &so_bytes, 0o755, Stored),
-        ("documentation/index.html".into(), documentation_html().into_bytes().leak(), 0o644, Deflated),
+        ("modelDescription.xml".into(), fmi.model_description().into_bytes().leak(), 0o644, Deflated),
+        (format!("binaries/{}/{MODEL_IDENTIFIER}.so", fmi.platform()), &so_bytes, 0o755, Stored),
+        ("documentation/index.html".into(), fmi.documentation().into_bytes().leak(), 0o644, Deflated),
     ];
     for (name, bytes, mode, method) in entries {
         let opts = zip::write::SimpleFileOptions::default().compression_method(method).unix_permissions(mode);
@@ -102,7 +132,10 @@ fn run(args: &[String]) -> Result<(), String> {
         Some("fmu") => {
             let so = build_cdylib()?;
             let out = target_dir().join("fmu").join(format!("{MODEL_IDENTIFIER}.fmu"));
-            write_fmu(&so, &out)?;
+            write_fmu(&so, &out, Fmi::V2)?;
+            eprintln!("wrote {}", out.display());
+            let out = target_dir().join("fmu").join(format!("{MODEL_IDENTIFIER}-fmi3.fmu"));
+            write_fmu(&so, &out, Fmi::V3)?;
             eprintln!("wrote {}", out.display());
             Ok(())
         }
@@ -110,6 +143,11 @@ fn run(args: &[String]) -> Result<(), String> {
             let out = workspace_root().join("modelDescription").join("modelDescription.xml");
             std::fs::create_dir_all(out.parent().expect("has a parent")).map_err(|e| e.to_string())?;
             std::fs::write(&out, model_description_xml())
+                .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+            eprintln!("wrote {}", out.display());
+            let out = workspace_root().join("modelDescription").join("fmi3").join("modelDescription.xml");
+            std::fs::create_dir_all(out.parent().expect("has a parent")).map_err(|e| e.to_string())?;
+            std::fs::write(&out, spherebot_fmu::fmi3::model_description_xml())
                 .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
             eprintln!("wrote {}", out.display());
             Ok(())
