@@ -69,3 +69,11 @@ pub const EXPORTED_FUNCTIONS: [&str; 34] = [
     "fmi2GetBooleanStatus",
     "fmi2GetStringStatus",
 ];
+
+/// Every symbol the library exports: the FMI 2.0 functions
+/// ([`EXPORTED_FUNCTIONS`]) and the 75 FMI 3.0 functions
+/// ([`fmi3::EXPORTED_FUNCTIONS`]). The one library is packaged in both
+/// archives, `SphericalRobot.fmu` and `SphericalRobot-fmi3.fmu`.
+pub fn exported_symbols() -> Vec<&'static str> {
+    EXPORTED_FUNCTIONS.iter().chain(fmi3::EXPORTED_FUNCTIONS.iter()).copied().collect()
+}

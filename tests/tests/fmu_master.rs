@@ -78,9 +78,9 @@ fn exactly_the_34_functions_are_exported() {
             })
             .collect();
         funcs.sort();
-        let mut want: Vec<&str> = spherebot_fmu::EXPORTED_FUNCTIONS.to_vec();
+        let mut want: Vec<&str> = spherebot_fmu::exported_symbols();
         want.sort();
-        assert_eq!(funcs, want, "the .so must export exactly the 34 FMI 2.0 CS functions");
+        assert_eq!(funcs, want, "the .so must export exactly the FMI 2.0 functions and the 75 FMI 3.0 ones");
     }
     assert_eq!(lib.types_platform(), "default");
     assert_eq!(lib.version(), "2.0");

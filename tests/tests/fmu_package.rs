@@ -113,8 +113,8 @@ fn nm_lists_exactly_the_34_functions() {
         })
         .collect();
     funcs.sort();
-    let mut want: Vec<&str> = spherebot_fmu::EXPORTED_FUNCTIONS.to_vec();
+    let mut want: Vec<&str> = spherebot_fmu::exported_symbols();
     want.sort();
-    assert_eq!(funcs, want, "the .so must export exactly the 34 FMI 2.0 CS functions");
+    assert_eq!(funcs, want, "the .so must export exactly the FMI 2.0 functions and the 75 FMI 3.0 ones");
     let _ = std::fs::remove_dir_all(&dir);
 }
