@@ -2,10 +2,21 @@
 <fmiModelDescription
   fmiVersion="3.0"
   modelName="SphericalRobot"
-  instantiationToken="{c573287e-29a2-e033-3fd2-5f37a6ef2abe}"
+  instantiationToken="{f435eb49-624e-6cc3-81a9-5bae6d16a672}"
   description="Pendulum-driven spherical robot: exact nonholonomic dynamics (spherebot plant)"
   generationTool="spherebot xtask 0.1.0"
   variableNamingConvention="flat">
+  <ModelExchange
+    modelIdentifier="SphericalRobot"
+    needsExecutionTool="false"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canGetAndSetFMUState="true"
+    canSerializeFMUState="true"
+    providesDirectionalDerivatives="true"
+    providesAdjointDerivatives="true"
+    providesPerElementDependencies="false"
+    needsCompletedIntegratorStep="true"
+    providesEvaluateDiscreteStates="false"/>
   <CoSimulation
     modelIdentifier="SphericalRobot"
     needsExecutionTool="false"
@@ -58,6 +69,12 @@
     </Unit>
     <Unit name="rad/s">
       <BaseUnit s="-1" rad="1"/>
+    </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
+    </Unit>
+    <Unit name="1/s">
+      <BaseUnit s="-1"/>
     </Unit>
     <Unit name="s">
       <BaseUnit s="1"/>
@@ -144,44 +161,83 @@
     <Float64 name="rtol" valueReference="400" causality="parameter" variability="fixed" initial="exact" description="relative tolerance of dopri5; a tolerance given to fmi3EnterInitializationMode replaces it unless rtol was set" unit="1" start="1e-10"/>
     <Float64 name="atol" valueReference="401" causality="parameter" variability="fixed" initial="exact" description="absolute tolerance of dopri5 (m, rad, rad/s alike)" unit="1" start="1e-10"/>
     <Float64 name="max_step" valueReference="402" causality="parameter" variability="fixed" initial="exact" description="largest internal integrator step (the rk4 step), independent of the communication step; 0 = the integrator's default (rk4: 1 ms, dopri5: 50 ms)" unit="s" start="0.0"/>
+    <Float64 name="state_x" valueReference="500" causality="local" variability="continuous" description="x of the shell centre C" unit="m" nominal="1.0"/>
+    <Float64 name="state_y" valueReference="501" causality="local" variability="continuous" description="y of the shell centre C" unit="m" nominal="1.0"/>
+    <Float64 name="state_q_w" valueReference="502" causality="local" variability="continuous" description="shell orientation quaternion as integrated (not normalised), w" unit="1" nominal="1.0"/>
+    <Float64 name="state_q_x" valueReference="503" causality="local" variability="continuous" description="shell orientation quaternion as integrated, x" unit="1" nominal="1.0"/>
+    <Float64 name="state_q_y" valueReference="504" causality="local" variability="continuous" description="shell orientation quaternion as integrated, y" unit="1" nominal="1.0"/>
+    <Float64 name="state_q_z" valueReference="505" causality="local" variability="continuous" description="shell orientation quaternion as integrated, z" unit="1" nominal="1.0"/>
+    <Float64 name="state_drive_angle" valueReference="506" causality="local" variability="continuous" description="the shell relative to the gimbal about the axle" unit="rad" nominal="1.0"/>
+    <Float64 name="state_tilt" valueReference="507" causality="local" variability="continuous" description="pendulum tilt relative to the gimbal" unit="rad" nominal="1.0"/>
+    <Float64 name="state_shell_wx" valueReference="508" causality="local" variability="continuous" description="shell angular velocity, world x" unit="rad/s" nominal="1.0"/>
+    <Float64 name="state_shell_wy" valueReference="509" causality="local" variability="continuous" description="shell angular velocity, world y" unit="rad/s" nominal="1.0"/>
+    <Float64 name="state_shell_wz" valueReference="510" causality="local" variability="continuous" description="shell angular velocity, world z" unit="rad/s" nominal="1.0"/>
+    <Float64 name="state_drive_rate" valueReference="511" causality="local" variability="continuous" description="drive encoder rate" unit="rad/s" nominal="1.0"/>
+    <Float64 name="state_tilt_rate" valueReference="512" causality="local" variability="continuous" description="pendulum tilt rate" unit="rad/s" nominal="1.0"/>
+    <Float64 name="der(state_x)" valueReference="600" causality="local" variability="continuous" description="time derivative of the state" unit="m/s" derivative="500"/>
+    <Float64 name="der(state_y)" valueReference="601" causality="local" variability="continuous" description="time derivative of the state" unit="m/s" derivative="501"/>
+    <Float64 name="der(state_q_w)" valueReference="602" causality="local" variability="continuous" description="time derivative of the state" unit="1/s" derivative="502"/>
+    <Float64 name="der(state_q_x)" valueReference="603" causality="local" variability="continuous" description="time derivative of the state" unit="1/s" derivative="503"/>
+    <Float64 name="der(state_q_y)" valueReference="604" causality="local" variability="continuous" description="time derivative of the state" unit="1/s" derivative="504"/>
+    <Float64 name="der(state_q_z)" valueReference="605" causality="local" variability="continuous" description="time derivative of the state" unit="1/s" derivative="505"/>
+    <Float64 name="der(state_drive_angle)" valueReference="606" causality="local" variability="continuous" description="time derivative of the state" unit="rad/s" derivative="506"/>
+    <Float64 name="der(state_tilt)" valueReference="607" causality="local" variability="continuous" description="time derivative of the state" unit="rad/s" derivative="507"/>
+    <Float64 name="der(state_shell_wx)" valueReference="608" causality="local" variability="continuous" description="time derivative of the state" unit="rad/s2" derivative="508"/>
+    <Float64 name="der(state_shell_wy)" valueReference="609" causality="local" variability="continuous" description="time derivative of the state" unit="rad/s2" derivative="509"/>
+    <Float64 name="der(state_shell_wz)" valueReference="610" causality="local" variability="continuous" description="time derivative of the state" unit="rad/s2" derivative="510"/>
+    <Float64 name="der(state_drive_rate)" valueReference="611" causality="local" variability="continuous" description="time derivative of the state" unit="rad/s2" derivative="511"/>
+    <Float64 name="der(state_tilt_rate)" valueReference="612" causality="local" variability="continuous" description="time derivative of the state" unit="rad/s2" derivative="512"/>
   </ModelVariables>
   <ModelStructure>
-    <Output valueReference="100" dependencies=""/>
-    <Output valueReference="101" dependencies=""/>
-    <Output valueReference="102" dependencies=""/>
-    <Output valueReference="103" dependencies=""/>
-    <Output valueReference="104" dependencies=""/>
-    <Output valueReference="105" dependencies=""/>
-    <Output valueReference="106" dependencies=""/>
-    <Output valueReference="107" dependencies=""/>
-    <Output valueReference="108" dependencies=""/>
-    <Output valueReference="109" dependencies=""/>
-    <Output valueReference="110" dependencies=""/>
-    <Output valueReference="111" dependencies=""/>
-    <Output valueReference="112" dependencies=""/>
-    <Output valueReference="113" dependencies=""/>
-    <Output valueReference="114" dependencies=""/>
-    <Output valueReference="115" dependencies=""/>
-    <Output valueReference="116" dependencies=""/>
-    <Output valueReference="117" dependencies=""/>
-    <Output valueReference="118" dependencies=""/>
-    <Output valueReference="119" dependencies=""/>
-    <Output valueReference="120" dependencies=""/>
-    <Output valueReference="121" dependencies=""/>
-    <Output valueReference="122" dependencies="0 1"/>
-    <Output valueReference="123" dependencies="0 1"/>
-    <Output valueReference="124" dependencies="0 1"/>
-    <Output valueReference="125" dependencies=""/>
-    <Output valueReference="126" dependencies=""/>
-    <Output valueReference="127" dependencies=""/>
-    <Output valueReference="128" dependencies=""/>
-    <Output valueReference="129" dependencies=""/>
-    <Output valueReference="130" dependencies=""/>
-    <Output valueReference="131" dependencies=""/>
-    <Output valueReference="132" dependencies=""/>
-    <Output valueReference="133" dependencies="0 1"/>
-    <Output valueReference="134" dependencies="0 1"/>
-    <Output valueReference="135" dependencies="0 1"/>
+    <Output valueReference="100" dependencies="500"/>
+    <Output valueReference="101" dependencies="501"/>
+    <Output valueReference="102" dependencies="502 503 504 505"/>
+    <Output valueReference="103" dependencies="502 503 504 505"/>
+    <Output valueReference="104" dependencies="502 503 504 505"/>
+    <Output valueReference="105" dependencies="502 503 504 505 506"/>
+    <Output valueReference="106" dependencies="507"/>
+    <Output valueReference="107" dependencies="502 503 504 505 508 509 510"/>
+    <Output valueReference="108" dependencies="502 503 504 505 508 509 510"/>
+    <Output valueReference="109" dependencies="502 503 504 505 508 509 510"/>
+    <Output valueReference="110" dependencies="502 503 504 505 508 509 510 511"/>
+    <Output valueReference="111" dependencies="512"/>
+    <Output valueReference="112" dependencies="509"/>
+    <Output valueReference="113" dependencies="508"/>
+    <Output valueReference="114" dependencies="502 503 504 505"/>
+    <Output valueReference="115" dependencies="502 503 504 505"/>
+    <Output valueReference="116" dependencies="502 503 504 505"/>
+    <Output valueReference="117" dependencies="502 503 504 505"/>
+    <Output valueReference="118" dependencies="500 502 503 504 505 506 507"/>
+    <Output valueReference="119" dependencies="501 502 503 504 505 506 507"/>
+    <Output valueReference="120" dependencies="502 503 504 505 506 507"/>
+    <Output valueReference="121" dependencies="502 503 504 505 506 507 508 509 510 511 512"/>
+    <Output valueReference="122" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <Output valueReference="123" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <Output valueReference="124" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <Output valueReference="125" dependencies="506"/>
+    <Output valueReference="126" dependencies="511"/>
+    <Output valueReference="127" dependencies="508"/>
+    <Output valueReference="128" dependencies="509"/>
+    <Output valueReference="129" dependencies="510"/>
+    <Output valueReference="130" dependencies="502 503 504 505 506 508 509 510"/>
+    <Output valueReference="131" dependencies="502 503 504 505 508 509 510 511"/>
+    <Output valueReference="132" dependencies="502 503 504 505 506 508 509 510"/>
+    <Output valueReference="133" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <Output valueReference="134" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <Output valueReference="135" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <ContinuousStateDerivative valueReference="600" dependencies="509"/>
+    <ContinuousStateDerivative valueReference="601" dependencies="508"/>
+    <ContinuousStateDerivative valueReference="602" dependencies="503 504 505 508 509 510"/>
+    <ContinuousStateDerivative valueReference="603" dependencies="502 504 505 508 509 510"/>
+    <ContinuousStateDerivative valueReference="604" dependencies="502 503 505 508 509 510"/>
+    <ContinuousStateDerivative valueReference="605" dependencies="502 503 504 508 509 510"/>
+    <ContinuousStateDerivative valueReference="606" dependencies="511"/>
+    <ContinuousStateDerivative valueReference="607" dependencies="512"/>
+    <ContinuousStateDerivative valueReference="608" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <ContinuousStateDerivative valueReference="609" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <ContinuousStateDerivative valueReference="610" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <ContinuousStateDerivative valueReference="611" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
+    <ContinuousStateDerivative valueReference="612" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
     <InitialUnknown valueReference="100"/>
     <InitialUnknown valueReference="101"/>
     <InitialUnknown valueReference="102"/>
@@ -218,5 +274,31 @@
     <InitialUnknown valueReference="133"/>
     <InitialUnknown valueReference="134"/>
     <InitialUnknown valueReference="135"/>
+    <InitialUnknown valueReference="500"/>
+    <InitialUnknown valueReference="501"/>
+    <InitialUnknown valueReference="502"/>
+    <InitialUnknown valueReference="503"/>
+    <InitialUnknown valueReference="504"/>
+    <InitialUnknown valueReference="505"/>
+    <InitialUnknown valueReference="506"/>
+    <InitialUnknown valueReference="507"/>
+    <InitialUnknown valueReference="508"/>
+    <InitialUnknown valueReference="509"/>
+    <InitialUnknown valueReference="510"/>
+    <InitialUnknown valueReference="511"/>
+    <InitialUnknown valueReference="512"/>
+    <InitialUnknown valueReference="600"/>
+    <InitialUnknown valueReference="601"/>
+    <InitialUnknown valueReference="602"/>
+    <InitialUnknown valueReference="603"/>
+    <InitialUnknown valueReference="604"/>
+    <InitialUnknown valueReference="605"/>
+    <InitialUnknown valueReference="606"/>
+    <InitialUnknown valueReference="607"/>
+    <InitialUnknown valueReference="608"/>
+    <InitialUnknown valueReference="609"/>
+    <InitialUnknown valueReference="610"/>
+    <InitialUnknown valueReference="611"/>
+    <InitialUnknown valueReference="612"/>
   </ModelStructure>
 </fmiModelDescription>

@@ -23,7 +23,7 @@ use super::{
 };
 use crate::error::FmuError;
 use crate::fmi3::{instantiation_token, rename, Func3, Kind};
-use crate::instance::{Category, Instance, Mode, Status};
+use crate::instance::{Category, Instance, Mode, Status, N_EVENT_INDICATORS, N_STATES};
 use crate::state_bytes;
 use crate::vars;
 use spherebot_plant::names::TIME_VR;
@@ -290,7 +290,7 @@ unsafe fn instantiate(
         ));
     }
     // The FMI 2 GUID is this binary's own: the shared instance logic is created as for FMI 2.
-    match Instance::new(&name, &vars::guid(), true, resources.as_deref(), loggingOn) {
+    match Instance::new(&name, &vars::guid(), kind, resources.as_deref(), loggingOn) {
         Ok(mut inst) => {
             let msgs = inst.take_messages();
             let mut reg = registry();
@@ -463,6 +463,7 @@ pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> f
     const F: &str = "fmi3ExitInitializationMode";
     with3(instance, F, |inst, kind| {
         guard!(inst, Func3::ExitInitializationMode, F);
+        // Co-Simulation goes to Step Mode, Model Exchange to Event Mode (the shared logic decides).
         let _ = kind;
         inst.exit_initialization_mode()
     })
@@ -991,44 +992,84 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
 // Partial derivatives
 // ---------------------------------------------------------------------------
 
-/// J·seed: the directional derivative of the unknowns (state derivatives,
-/// outputs) with respect to the knowns (states, inputs), exact
-/// (forward-mode automatic differentiation of the plant's equations).
+/// J·seed: the directional derivative of the unknowns (outputs, state
+/// derivatives, states) with respect to the knowns (continuous states,
+/// inputs), exact (forward-mode automatic differentiation of the plant's
+/// equations; `Instance::directional_derivative`). `nSeed` = `nKnowns`,
+/// `nSensitivity` = `nUnknowns`.
 ///
 /// # Safety
 /// Each array is null or holds its stated number of elements (`sensitivity` writable).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
     instance: fmi3Instance,
-    _unknowns: *const fmi3ValueReference,
-    _nUnknowns: usize,
-    _knowns: *const fmi3ValueReference,
-    _nKnowns: usize,
-    _seed: *const fmi3Float64,
-    _nSeed: usize,
-    _sensitivity: *mut fmi3Float64,
-    _nSensitivity: usize,
+    unknowns: *const fmi3ValueReference,
+    nUnknowns: usize,
+    knowns: *const fmi3ValueReference,
+    nKnowns: usize,
+    seed: *const fmi3Float64,
+    nSeed: usize,
+    sensitivity: *mut fmi3Float64,
+    nSensitivity: usize,
 ) -> fmi3Status {
-    unsupported(instance, "fmi3GetDirectionalDerivative", "not wired yet")
+    const F: &str = "fmi3GetDirectionalDerivative";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::DirectionalDerivative, F);
+        // SAFETY: each array holds its stated number of elements when non-null, per the contract.
+        let args = unsafe {
+            slice(unknowns, nUnknowns, F, "unknowns").and_then(|u| {
+                Ok((
+                    u,
+                    slice(knowns, nKnowns, F, "knowns")?,
+                    slice(seed, nSeed, F, "seed")?,
+                    out_slice(sensitivity, nSensitivity, F, "sensitivity")?,
+                ))
+            })
+        };
+        match args {
+            Ok((u, k, sd, out)) => inst.directional_derivative(F, u, k, sd, out),
+            Err(e) => inst.fail(e),
+        }
+    })
 }
 
-/// seedᵀ·J: the adjoint derivative of the unknowns with respect to the knowns, exact.
+/// seedᵀ·J: the adjoint derivative of the unknowns with respect to the
+/// knowns, exact (`Instance::adjoint_derivative`). `nSeed` = `nUnknowns`,
+/// `nSensitivity` = `nKnowns`.
 ///
 /// # Safety
 /// Each array is null or holds its stated number of elements (`sensitivity` writable).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetAdjointDerivative(
     instance: fmi3Instance,
-    _unknowns: *const fmi3ValueReference,
-    _nUnknowns: usize,
-    _knowns: *const fmi3ValueReference,
-    _nKnowns: usize,
-    _seed: *const fmi3Float64,
-    _nSeed: usize,
-    _sensitivity: *mut fmi3Float64,
-    _nSensitivity: usize,
+    unknowns: *const fmi3ValueReference,
+    nUnknowns: usize,
+    knowns: *const fmi3ValueReference,
+    nKnowns: usize,
+    seed: *const fmi3Float64,
+    nSeed: usize,
+    sensitivity: *mut fmi3Float64,
+    nSensitivity: usize,
 ) -> fmi3Status {
-    unsupported(instance, "fmi3GetAdjointDerivative", "not wired yet")
+    const F: &str = "fmi3GetAdjointDerivative";
+    with3(instance, F, |inst, _| {
+        guard!(inst, Func3::DirectionalDerivative, F);
+        // SAFETY: each array holds its stated number of elements when non-null, per the contract.
+        let args = unsafe {
+            slice(unknowns, nUnknowns, F, "unknowns").and_then(|u| {
+                Ok((
+                    u,
+                    slice(knowns, nKnowns, F, "knowns")?,
+                    slice(seed, nSeed, F, "seed")?,
+                    out_slice(sensitivity, nSensitivity, F, "sensitivity")?,
+                ))
+            })
+        };
+        match args {
+            Ok((u, k, sd, out)) => inst.adjoint_derivative(F, u, k, sd, out),
+            Err(e) => inst.fail(e),
+        }
+    })
 }
 
 // ---------------------------------------------------------------------------
@@ -1199,6 +1240,20 @@ pub unsafe extern "C" fn fmi3ActivateModelPartition(
 // Model Exchange
 // ---------------------------------------------------------------------------
 
+/// Check the FMI 3 call sequence and that the instance is Model Exchange.
+fn me_guard(inst: &mut Instance, kind: Kind, f: Func3, fname: &'static str) -> Result<(), Status> {
+    model_exchange_only(inst, kind, fname)?;
+    guard(inst, f, fname)
+}
+
+macro_rules! me_guard {
+    ($inst:expr, $kind:expr, $f:expr, $name:expr) => {
+        if let Err(s) = me_guard($inst, $kind, $f, $name) {
+            return s;
+        }
+    };
+}
+
 /// Enter Event Mode (Model Exchange).
 ///
 /// # Safety
@@ -1206,30 +1261,54 @@ pub unsafe extern "C" fn fmi3ActivateModelPartition(
 #[no_mangle]
 pub unsafe extern "C" fn fmi3EnterEventMode(instance: fmi3Instance) -> fmi3Status {
     const F: &str = "fmi3EnterEventMode";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
+    with3(instance, F, |inst, kind| {
+        me_guard!(inst, kind, Func3::EnterEventMode, F);
+        inst.enter_event_mode(F)
     })
 }
 
-/// Discrete-state update in Event Mode (Model Exchange).
+/// Event iteration in Event Mode (Model Exchange): the Euler outputs' branch
+/// and windings advance and the quaternion is renormalised when its norm
+/// drifted (then `valuesOfContinuousStatesChanged`); one iteration settles
+/// it. The out-arguments are written when the status is OK or Warning.
 ///
 /// # Safety
 /// Each pointer is null or points to a writable value of its type.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     instance: fmi3Instance,
-    _discreteStatesNeedUpdate: *mut fmi3Boolean,
-    _terminateSimulation: *mut fmi3Boolean,
-    _nominalsOfContinuousStatesChanged: *mut fmi3Boolean,
-    _valuesOfContinuousStatesChanged: *mut fmi3Boolean,
-    _nextEventTimeDefined: *mut fmi3Boolean,
-    _nextEventTime: *mut fmi3Float64,
+    discreteStatesNeedUpdate: *mut fmi3Boolean,
+    terminateSimulation: *mut fmi3Boolean,
+    nominalsOfContinuousStatesChanged: *mut fmi3Boolean,
+    valuesOfContinuousStatesChanged: *mut fmi3Boolean,
+    nextEventTimeDefined: *mut fmi3Boolean,
+    nextEventTime: *mut fmi3Float64,
 ) -> fmi3Status {
     const F: &str = "fmi3UpdateDiscreteStates";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
+    with3(instance, F, |inst, kind| {
+        me_guard!(inst, kind, Func3::UpdateDiscreteStates, F);
+        let checked = one(discreteStatesNeedUpdate, F, "discreteStatesNeedUpdate")
+            .and_then(|()| one(terminateSimulation, F, "terminateSimulation"))
+            .and_then(|()| one(nominalsOfContinuousStatesChanged, F, "nominalsOfContinuousStatesChanged"))
+            .and_then(|()| one(valuesOfContinuousStatesChanged, F, "valuesOfContinuousStatesChanged"))
+            .and_then(|()| one(nextEventTimeDefined, F, "nextEventTimeDefined"))
+            .and_then(|()| one(nextEventTime, F, "nextEventTime"));
+        if let Err(e) = checked {
+            return inst.fail(e);
+        }
+        let (st, info) = inst.new_discrete_states(F);
+        if st <= Status::Warning {
+            // SAFETY: each pointer is non-null and aligned (checked) and writable per the contract.
+            unsafe {
+                discreteStatesNeedUpdate.write(info.new_discrete_states_needed);
+                terminateSimulation.write(info.terminate_simulation);
+                nominalsOfContinuousStatesChanged.write(info.nominals_of_continuous_states_changed);
+                valuesOfContinuousStatesChanged.write(info.values_of_continuous_states_changed);
+                nextEventTimeDefined.write(info.next_event_time_defined);
+                nextEventTime.write(info.next_event_time);
+            }
+        }
+        st
     })
 }
 
@@ -1240,158 +1319,154 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
 #[no_mangle]
 pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(instance: fmi3Instance) -> fmi3Status {
     const F: &str = "fmi3EnterContinuousTimeMode";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
+    with3(instance, F, |inst, kind| {
+        me_guard!(inst, kind, Func3::EnterContinuousTimeMode, F);
+        inst.enter_continuous_time_mode(F)
     })
 }
 
-/// An integrator step was completed (Model Exchange).
+/// An integrator step was completed (Model Exchange): the discrete states
+/// advance, the contact is checked (a violation is a warning), and Event
+/// Mode is asked for when the quaternion's norm drifted. The out-arguments
+/// are written when the status is OK or Warning.
 ///
 /// # Safety
 /// Each pointer is null or points to a writable `fmi3Boolean`.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
     instance: fmi3Instance,
-    _noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
-    _enterEventMode: *mut fmi3Boolean,
-    _terminateSimulation: *mut fmi3Boolean,
+    noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
+    enterEventMode: *mut fmi3Boolean,
+    terminateSimulation: *mut fmi3Boolean,
 ) -> fmi3Status {
     const F: &str = "fmi3CompletedIntegratorStep";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
+    with3(instance, F, |inst, kind| {
+        me_guard!(inst, kind, Func3::CompletedIntegratorStep, F);
+        let checked =
+            one(enterEventMode, F, "enterEventMode").and_then(|()| one(terminateSimulation, F, "terminateSimulation"));
+        if let Err(e) = checked {
+            return inst.fail(e);
+        }
+        let (st, ev) = inst.completed_integrator_step(F, noSetFMUStatePriorToCurrentPoint);
+        if st <= Status::Warning {
+            // SAFETY: both pointers are non-null and aligned (checked) and writable per the contract.
+            unsafe {
+                enterEventMode.write(ev.enter_event_mode);
+                terminateSimulation.write(ev.terminate_simulation);
+            }
+        }
+        st
     })
 }
 
-/// Set the time (Model Exchange).
+/// Set the independent variable (Model Exchange).
 ///
 /// # Safety
 /// None: `instance` is only looked up, never dereferenced.
 #[no_mangle]
-pub unsafe extern "C" fn fmi3SetTime(instance: fmi3Instance, _time: fmi3Float64) -> fmi3Status {
+pub unsafe extern "C" fn fmi3SetTime(instance: fmi3Instance, time: fmi3Float64) -> fmi3Status {
     const F: &str = "fmi3SetTime";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
+    with3(instance, F, |inst, kind| {
+        me_guard!(inst, kind, Func3::SetTime, F);
+        inst.set_time(F, time)
     })
 }
 
-/// Set the continuous states (Model Exchange).
+/// Set the 13 continuous states (Model Exchange); non-finite values or a
+/// zero quaternion are refused (nothing is applied).
 ///
 /// # Safety
 /// `continuousStates` is null or holds `nContinuousStates` values.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetContinuousStates(
     instance: fmi3Instance,
-    _continuousStates: *const fmi3Float64,
-    _nContinuousStates: usize,
+    continuousStates: *const fmi3Float64,
+    nContinuousStates: usize,
 ) -> fmi3Status {
     const F: &str = "fmi3SetContinuousStates";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
+    with3(instance, F, |inst, kind| {
+        me_guard!(inst, kind, Func3::SetContinuousStates, F);
+        // SAFETY: `nContinuousStates` values when non-null, per the contract.
+        match unsafe { slice(continuousStates, nContinuousStates, F, "continuousStates") } {
+            Ok(x) => inst.set_continuous_states(F, x),
+            Err(e) => inst.fail(e),
+        }
     })
 }
 
-/// The state derivatives (Model Exchange).
+/// Generates the Model Exchange getters of an array of `n` values.
+macro_rules! me_array_getter {
+    ($($(#[doc = $doc:literal])* $name:ident, $arg:ident, $n:ident, $f:expr, $method:ident;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        #[doc = concat!("`", stringify!($arg), "` is null or holds `", stringify!($n), "` writable places.")]
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(instance: fmi3Instance, $arg: *mut fmi3Float64, $n: usize) -> fmi3Status {
+            const F: &str = stringify!($name);
+            with3(instance, F, |inst, kind| {
+                me_guard!(inst, kind, $f, F);
+                // SAFETY: writable places per the contract; only written.
+                match unsafe { out_slice($arg, $n, F, stringify!($arg)) } {
+                    Ok(out) => inst.$method(F, out),
+                    Err(e) => inst.fail(e),
+                }
+            })
+        }
+    )*};
+}
+
+me_array_getter! {
+    /// The state derivatives at the current state and inputs (Model Exchange): the plant's own equations.
+    fmi3GetContinuousStateDerivatives, derivatives, nContinuousStates, Func3::GetContinuousStateDerivatives, get_derivatives;
+    /// The event indicators (Model Exchange): there are none, so only an empty array is accepted.
+    fmi3GetEventIndicators, eventIndicators, nEventIndicators, Func3::GetContinuousStates, get_event_indicators;
+    /// The 13 continuous states (Model Exchange).
+    fmi3GetContinuousStates, continuousStates, nContinuousStates, Func3::GetContinuousStates, get_continuous_states;
+    /// The nominals of the continuous states (Model Exchange).
+    fmi3GetNominalsOfContinuousStates, nominals, nContinuousStates, Func3::GetNominalsOfContinuousStates, get_nominals_of_continuous_states;
+}
+
+/// Write a count through the importer's pointer (Model Exchange).
 ///
 /// # Safety
-/// `derivatives` is null or holds `nContinuousStates` writable places.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
-    instance: fmi3Instance,
-    _derivatives: *mut fmi3Float64,
-    _nContinuousStates: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetContinuousStateDerivatives";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
+/// `p` is null or points to a writable `size_t`.
+unsafe fn count(instance: fmi3Instance, fname: &'static str, p: *mut usize, n: usize) -> fmi3Status {
+    with3(instance, fname, |inst, kind| {
+        me_guard!(inst, kind, Func3::GetNumbers, fname);
+        if let Err(e) = one(p, fname, "the count") {
+            return inst.fail(e);
+        }
+        // SAFETY: non-null and aligned (checked), writable per the contract.
+        unsafe { p.write(n) };
+        Status::Ok
     })
 }
 
-/// The event indicators: there are none (Model Exchange).
-///
-/// # Safety
-/// `eventIndicators` is null or holds `nEventIndicators` writable places.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetEventIndicators(
-    instance: fmi3Instance,
-    _eventIndicators: *mut fmi3Float64,
-    _nEventIndicators: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetEventIndicators";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
-    })
-}
-
-/// The continuous states (Model Exchange).
-///
-/// # Safety
-/// `continuousStates` is null or holds `nContinuousStates` writable places.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetContinuousStates(
-    instance: fmi3Instance,
-    _continuousStates: *mut fmi3Float64,
-    _nContinuousStates: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetContinuousStates";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
-    })
-}
-
-/// The nominal values of the continuous states (Model Exchange).
-///
-/// # Safety
-/// `nominals` is null or holds `nContinuousStates` writable places.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
-    instance: fmi3Instance,
-    _nominals: *mut fmi3Float64,
-    _nContinuousStates: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetNominalsOfContinuousStates";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
-    })
-}
-
-/// The number of event indicators: 0.
+/// The number of event indicators: 0 (Model Exchange).
 ///
 /// # Safety
 /// `nEventIndicators` is null or points to a writable `size_t`.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
     instance: fmi3Instance,
-    _nEventIndicators: *mut usize,
+    nEventIndicators: *mut usize,
 ) -> fmi3Status {
-    const F: &str = "fmi3GetNumberOfEventIndicators";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
-    })
+    // SAFETY: per this function's contract.
+    unsafe { count(instance, "fmi3GetNumberOfEventIndicators", nEventIndicators, N_EVENT_INDICATORS) }
 }
 
-/// The number of continuous states.
+/// The number of continuous states: 13 (Model Exchange).
 ///
 /// # Safety
 /// `nContinuousStates` is null or points to a writable `size_t`.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
     instance: fmi3Instance,
-    _nContinuousStates: *mut usize,
+    nContinuousStates: *mut usize,
 ) -> fmi3Status {
-    const F: &str = "fmi3GetNumberOfContinuousStates";
-    with3(instance, F, |inst, kind| match model_exchange_only(inst, kind, F) {
-        Ok(()) => inst.fail(FmuError::Unsupported { func: F, why: "not wired yet" }),
-        Err(s) => s,
-    })
+    // SAFETY: per this function's contract.
+    unsafe { count(instance, "fmi3GetNumberOfContinuousStates", nContinuousStates, N_STATES) }
 }
 
 // ---------------------------------------------------------------------------

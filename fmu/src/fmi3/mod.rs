@@ -21,7 +21,7 @@ use spherebot_plant::names::TIME_VR;
 use spherebot_plant::SolverSettings;
 
 use crate::instance::Mode;
-use crate::vars::{self, Causality, Start, Target, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS};
+use crate::vars::{self, derivative_dependencies, output_dependencies, Causality, Dependencies, Start, Target, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS};
 
 /// The 75 functions of `fmi3Functions.h` (FMI 3.0.2), all exported by the
 /// FMU's library, in the header's order.
@@ -103,23 +103,20 @@ pub const EXPORTED_FUNCTIONS: [&str; 75] = [
     "fmi3ActivateModelPartition",
 ];
 
-/// The FMI 3 interface an instance was created for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    /// fmi3InstantiateCoSimulation.
-    CoSimulation,
-    /// fmi3InstantiateModelExchange.
-    ModelExchange,
-}
+/// The FMI 3 interface an instance was created for: the shared instance
+/// logic's own [`crate::instance::Interface`].
+pub use crate::instance::Interface as Kind;
 
 const INS: u16 = Mode::Instantiated as u16;
 const INIT: u16 = Mode::InitializationMode as u16;
 const STEP: u16 = Mode::StepComplete as u16;
 const TERM: u16 = Mode::Terminated as u16;
 const ERR: u16 = Mode::Error as u16;
+const EVT: u16 = Mode::EventMode as u16;
+const CONT: u16 = Mode::ContinuousTimeMode as u16;
 /// Every state an FMI 3 instance can be in (Step Failed, Step in Progress and
 /// Step Canceled are FMI 2 states an FMI 3 instance never enters).
-const ANY: u16 = INS | INIT | STEP | TERM | ERR;
+const ANY: u16 = INS | INIT | STEP | TERM | ERR | EVT | CONT;
 
 /// Every FMI 3 function that takes an instance, as far as its legal states
 /// differ by function (FMI 3.0.2, the state machines of §3.2 and §4.2).
@@ -136,6 +133,18 @@ pub enum Func3 {
     FmuState,
     DirectionalDerivative,
     DoStep,
+    EnterEventMode,
+    UpdateDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    SetTime,
+    SetContinuousStates,
+    GetContinuousStateDerivatives,
+    /// fmi3GetContinuousStates and fmi3GetEventIndicators.
+    GetContinuousStates,
+    GetNominalsOfContinuousStates,
+    /// fmi3GetNumberOfContinuousStates and fmi3GetNumberOfEventIndicators.
+    GetNumbers,
     /// A function of a capability the FMU does not have: legal to call in any
     /// state, always answered with fmi3Error and a message.
     Unsupported,
@@ -148,12 +157,20 @@ impl Func3 {
             Func3::SetDebugLogging | Func3::Reset | Func3::Unsupported | Func3::FmuState => ANY,
             Func3::EnterInitializationMode => INS,
             Func3::ExitInitializationMode => INIT,
-            Func3::Terminate => STEP,
+            Func3::Terminate => STEP | EVT | CONT,
             // Inputs may be set in Instantiated (as for FMI 2); per variable, `Instance::set_real` decides.
-            Func3::SetValues => INS | INIT | STEP,
-            Func3::GetValues => INIT | STEP | TERM | ERR,
-            Func3::DirectionalDerivative => INIT | STEP | TERM,
+            Func3::SetValues => INS | INIT | STEP | EVT | CONT,
+            Func3::GetValues => INIT | STEP | TERM | ERR | EVT | CONT,
+            Func3::DirectionalDerivative => INIT | STEP | TERM | EVT | CONT,
             Func3::DoStep => STEP,
+            Func3::EnterEventMode => CONT,
+            Func3::UpdateDiscreteStates | Func3::EnterContinuousTimeMode => EVT,
+            Func3::CompletedIntegratorStep | Func3::SetContinuousStates => CONT,
+            Func3::SetTime => EVT | CONT,
+            Func3::GetContinuousStateDerivatives => EVT | CONT | TERM,
+            Func3::GetContinuousStates => INIT | EVT | CONT | TERM,
+            Func3::GetNominalsOfContinuousStates => INS | EVT | CONT | TERM,
+            Func3::GetNumbers => ANY,
         }
     }
 
@@ -257,6 +274,13 @@ pub fn model_description_xml() -> String {
         env!("CARGO_PKG_VERSION")
     ));
     x.push_str(&format!(
+        "  <ModelExchange\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"\n    \
+         canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    \
+         canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"true\"\n    \
+         providesAdjointDerivatives=\"true\"\n    providesPerElementDependencies=\"false\"\n    \
+         needsCompletedIntegratorStep=\"true\"\n    providesEvaluateDiscreteStates=\"false\"/>\n"
+    ));
+    x.push_str(&format!(
         "  <CoSimulation\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"\n    \
          canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    \
          canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"true\"\n    \
@@ -291,12 +315,21 @@ pub fn model_description_xml() -> String {
         "    <Float64 name=\"time\" valueReference=\"{TIME_VR}\" causality=\"independent\" \
          variability=\"continuous\" unit=\"s\" description=\"simulation time\"/>\n"
     ));
+    let vr_of = |t: Target| -> u32 { vars.iter().find(|v| v.target == t).map(|v| v.vr).expect("every target is a variable") };
     for v in &vars {
         let (causality, variability, initial) = match v.causality {
             Causality::Input => ("input", "continuous", ""),
             Causality::Output => ("output", "continuous", ""),
             Causality::Parameter => ("parameter", "fixed", " initial=\"exact\""),
+            Causality::Local => ("local", "continuous", ""),
         };
+        let mut extra = String::new();
+        if let Some(n) = v.nominal {
+            extra.push_str(&format!(" nominal=\"{}\"", real(n)));
+        }
+        if let Target::Derivative(k) = v.target {
+            extra.push_str(&format!(" derivative=\"{}\"", vr_of(Target::State(k))));
+        }
         let common = format!(
             "name=\"{}\" valueReference=\"{}\" causality=\"{causality}\" variability=\"{variability}\"{initial} \
              description=\"{}\"",
@@ -312,21 +345,40 @@ pub fn model_description_xml() -> String {
             Start::Real(s) => {
                 x.push_str(&format!("    <Float64 {common} unit=\"{}\" start=\"{}\"/>\n", esc(v.unit), real(s)))
             }
-            Start::None => x.push_str(&format!("    <Float64 {common} unit=\"{}\"/>\n", esc(v.unit))),
+            Start::None => x.push_str(&format!("    <Float64 {common} unit=\"{}\"{extra}/>\n", esc(v.unit))),
         }
     }
     x.push_str("  </ModelVariables>\n");
     x.push_str("  <ModelStructure>\n");
-    let input_vr = |k: usize| -> u32 {
-        vars.iter().find(|v| v.target == Target::Input(k)).map(|v| v.vr).expect("every input is a variable")
+    // Dependencies as value references of continuous states and inputs, ascending: the same
+    // exact structure as the FMI 2 description's (`vars::output_dependencies`, …).
+    let dep_list = |d: &Dependencies| -> String {
+        let mut v: Vec<u32> = d.states.iter().map(|&k| vr_of(Target::State(k))).collect();
+        v.extend(d.inputs.iter().map(|&k| vr_of(Target::Input(k))));
+        v.sort_unstable();
+        join(v)
     };
-    for v in vars.iter().filter(|v| v.causality == Causality::Output) {
-        let deps = join(v.input_dependencies.iter().map(|&k| input_vr(k)));
-        x.push_str(&format!("    <Output valueReference=\"{}\" dependencies=\"{deps}\"/>\n", v.vr));
+    for v in &vars {
+        if let (Causality::Output, Target::Output(k)) = (v.causality, v.target) {
+            x.push_str(&format!(
+                "    <Output valueReference=\"{}\" dependencies=\"{}\"/>\n",
+                v.vr,
+                dep_list(&output_dependencies(k))
+            ));
+        }
     }
-    // Every output is calculated from the parameters and initial conditions
-    // (dependencies omitted: it may depend on all of them).
-    for v in vars.iter().filter(|v| v.causality == Causality::Output) {
+    for v in &vars {
+        if let Target::Derivative(k) = v.target {
+            x.push_str(&format!(
+                "    <ContinuousStateDerivative valueReference=\"{}\" dependencies=\"{}\"/>\n",
+                v.vr,
+                dep_list(&derivative_dependencies(k))
+            ));
+        }
+    }
+    // Outputs, continuous states and their derivatives are calculated from the parameters,
+    // initial conditions and inputs (dependencies omitted: they may depend on all of them).
+    for v in vars.iter().filter(|v| matches!(v.causality, Causality::Output | Causality::Local)) {
         x.push_str(&format!("    <InitialUnknown valueReference=\"{}\"/>\n", v.vr));
     }
     x.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
