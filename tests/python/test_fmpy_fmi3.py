@@ -67,6 +67,11 @@ def test_model_description_is_fmi3_with_both_interfaces(fmu):
     vrs = [v.valueReference for v in md.modelVariables]
     assert len(vrs) == len(set(vrs)), "value references are unique over the whole FMU"
     assert len(outputs_of(fmu)) == 36
+    assert md.modelExchange is not None and md.modelExchange.modelIdentifier == "SphericalRobot"
+    assert md.modelExchange.providesDirectionalDerivatives and md.modelExchange.providesAdjointDerivatives
+    assert md.modelExchange.needsCompletedIntegratorStep
+    assert md.numberOfContinuousStates == 13
+    assert md.numberOfEventIndicators == 0
 
 
 def test_validate_fmu_reports_no_problems(fmu):
@@ -100,6 +105,34 @@ def test_co_simulation_matches_the_library(fmu, cli, tmp_path, scenario):
     # The same plant, the same steps: as for FMI 2, bit-identical up to the CSV's printing.
     worst = max(np.max(np.abs(res[n] - ref[n])) for n in outputs_of(fmu))
     assert worst <= 1e-9, f"largest difference to the library run: {worst}"
+
+
+# CVODE's relative tolerance for the Model Exchange runs (fmpy derives the
+# absolute tolerance from it and the states' nominals, all 1), as for FMI 2 ME.
+ME_RTOL = 1e-12
+
+
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
+def test_model_exchange_with_cvode_matches_the_library(fmu, cli, tmp_path, scenario):
+    """fmpy integrates FMI 3 Model Exchange with its bundled CVODE: fig3 over
+    its 10 s, fig4 over its first 15 s, every output within 1e-6 of the library."""
+    tau, stop = SCENARIOS[scenario]
+    ref = library_run(cli, scenario, tmp_path)
+    res = simulate_fmu(
+        fmu,
+        fmi_type="ModelExchange",
+        solver="CVode",
+        relative_tolerance=ME_RTOL,
+        start_time=0.0,
+        stop_time=stop,
+        output_interval=0.01,
+        start_values={"lean0": math.pi / 4, "tau_drive": tau},
+    )
+    n = len(res)
+    assert n == round(stop / 0.01) + 1
+    assert np.allclose(res["time"], ref["t"][:n], rtol=0, atol=1e-12)
+    worst, name = max((float(np.max(np.abs(res[k] - ref[k][:n]))), k) for k in outputs_of(fmu))
+    assert worst <= 1e-6, f"largest difference to the library run over {stop} s: {worst} ({name})"
 
 
 def _slave(fmu_dir, md, name):

@@ -115,7 +115,11 @@ fn call_sequence_errors_are_refused_with_a_message_and_change_nothing() {
     let m = I3::cs("sequence");
     // Instantiated: no values, no steps, no exit.
     assert_eq!(m.get(&[vr("x")]).0, ERROR);
-    assert!(m.last().starts_with("fmi3GetFloat64: illegal call sequence: not allowed in state Instantiated"), "{}", m.last());
+    assert!(
+        m.last().starts_with("fmi3GetFloat64: illegal call sequence: not allowed in state Instantiated"),
+        "{}",
+        m.last()
+    );
     assert_eq!(m.do_step(0.0, 0.01), ERROR);
     assert!(m.last().starts_with("fmi3DoStep: illegal call sequence"), "{}", m.last());
     assert_eq!(m.exit_init(), ERROR);
@@ -315,7 +319,15 @@ fn an_fmi2_handle_is_not_an_fmi3_instance() {
     let guid = CString::new(spherebot_fmu::guid()).unwrap();
     // SAFETY: valid strings and callbacks for the call.
     let c2 = unsafe {
-        lib2.fmi2Instantiate(c"two".as_ptr(), fmi_sys::fmi2::fmi2Type_fmi2CoSimulation, guid.as_ptr(), ptr::null(), &cb, 0, 0)
+        lib2.fmi2Instantiate(
+            c"two".as_ptr(),
+            fmi_sys::fmi2::fmi2Type_fmi2CoSimulation,
+            guid.as_ptr(),
+            ptr::null(),
+            &cb,
+            0,
+            0,
+        )
     };
     assert!(!c2.is_null());
     let (mut a, mut b, mut c, mut t) = (false, false, false, 0.0);
@@ -377,15 +389,7 @@ fn unsupported_capabilities_return_fmi3_error_with_a_message() {
             ("fmi3GetNumberOfVariableDependencies", l.fmi3GetNumberOfVariableDependencies(c, vr0[0], &mut n)),
             (
                 "fmi3GetVariableDependencies",
-                l.fmi3GetVariableDependencies(
-                    c,
-                    vr0[0],
-                    &mut n,
-                    dep.as_mut_ptr(),
-                    &mut n,
-                    kinds.as_mut_ptr(),
-                    1,
-                ),
+                l.fmi3GetVariableDependencies(c, vr0[0], &mut n, dep.as_mut_ptr(), &mut n, kinds.as_mut_ptr(), 1),
             ),
             // Model Exchange functions on a Co-Simulation instance.
             ("fmi3EnterEventMode", l.fmi3EnterEventMode(c)),

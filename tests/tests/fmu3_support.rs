@@ -77,23 +77,81 @@ pub fn lib() -> &'static Fmi3Binding {
             }};
         }
         let names = resolved!(
-            fmi3GetVersion, fmi3SetDebugLogging, fmi3InstantiateModelExchange, fmi3InstantiateCoSimulation,
-            fmi3InstantiateScheduledExecution, fmi3FreeInstance, fmi3EnterInitializationMode,
-            fmi3ExitInitializationMode, fmi3EnterEventMode, fmi3Terminate, fmi3Reset, fmi3GetFloat32,
-            fmi3GetFloat64, fmi3GetInt8, fmi3GetUInt8, fmi3GetInt16, fmi3GetUInt16, fmi3GetInt32, fmi3GetUInt32,
-            fmi3GetInt64, fmi3GetUInt64, fmi3GetBoolean, fmi3GetString, fmi3GetBinary, fmi3GetClock, fmi3SetFloat32,
-            fmi3SetFloat64, fmi3SetInt8, fmi3SetUInt8, fmi3SetInt16, fmi3SetUInt16, fmi3SetInt32, fmi3SetUInt32,
-            fmi3SetInt64, fmi3SetUInt64, fmi3SetBoolean, fmi3SetString, fmi3SetBinary, fmi3SetClock,
-            fmi3GetNumberOfVariableDependencies, fmi3GetVariableDependencies, fmi3GetFMUState, fmi3SetFMUState,
-            fmi3FreeFMUState, fmi3SerializedFMUStateSize, fmi3SerializeFMUState, fmi3DeserializeFMUState,
-            fmi3GetDirectionalDerivative, fmi3GetAdjointDerivative, fmi3EnterConfigurationMode,
-            fmi3ExitConfigurationMode, fmi3GetIntervalDecimal, fmi3GetIntervalFraction, fmi3GetShiftDecimal,
-            fmi3GetShiftFraction, fmi3SetIntervalDecimal, fmi3SetIntervalFraction, fmi3SetShiftDecimal,
-            fmi3SetShiftFraction, fmi3EvaluateDiscreteStates, fmi3UpdateDiscreteStates,
-            fmi3EnterContinuousTimeMode, fmi3CompletedIntegratorStep, fmi3SetTime, fmi3SetContinuousStates,
-            fmi3GetContinuousStateDerivatives, fmi3GetEventIndicators, fmi3GetContinuousStates,
-            fmi3GetNominalsOfContinuousStates, fmi3GetNumberOfEventIndicators, fmi3GetNumberOfContinuousStates,
-            fmi3EnterStepMode, fmi3GetOutputDerivatives, fmi3DoStep, fmi3ActivateModelPartition,
+            fmi3GetVersion,
+            fmi3SetDebugLogging,
+            fmi3InstantiateModelExchange,
+            fmi3InstantiateCoSimulation,
+            fmi3InstantiateScheduledExecution,
+            fmi3FreeInstance,
+            fmi3EnterInitializationMode,
+            fmi3ExitInitializationMode,
+            fmi3EnterEventMode,
+            fmi3Terminate,
+            fmi3Reset,
+            fmi3GetFloat32,
+            fmi3GetFloat64,
+            fmi3GetInt8,
+            fmi3GetUInt8,
+            fmi3GetInt16,
+            fmi3GetUInt16,
+            fmi3GetInt32,
+            fmi3GetUInt32,
+            fmi3GetInt64,
+            fmi3GetUInt64,
+            fmi3GetBoolean,
+            fmi3GetString,
+            fmi3GetBinary,
+            fmi3GetClock,
+            fmi3SetFloat32,
+            fmi3SetFloat64,
+            fmi3SetInt8,
+            fmi3SetUInt8,
+            fmi3SetInt16,
+            fmi3SetUInt16,
+            fmi3SetInt32,
+            fmi3SetUInt32,
+            fmi3SetInt64,
+            fmi3SetUInt64,
+            fmi3SetBoolean,
+            fmi3SetString,
+            fmi3SetBinary,
+            fmi3SetClock,
+            fmi3GetNumberOfVariableDependencies,
+            fmi3GetVariableDependencies,
+            fmi3GetFMUState,
+            fmi3SetFMUState,
+            fmi3FreeFMUState,
+            fmi3SerializedFMUStateSize,
+            fmi3SerializeFMUState,
+            fmi3DeserializeFMUState,
+            fmi3GetDirectionalDerivative,
+            fmi3GetAdjointDerivative,
+            fmi3EnterConfigurationMode,
+            fmi3ExitConfigurationMode,
+            fmi3GetIntervalDecimal,
+            fmi3GetIntervalFraction,
+            fmi3GetShiftDecimal,
+            fmi3GetShiftFraction,
+            fmi3SetIntervalDecimal,
+            fmi3SetIntervalFraction,
+            fmi3SetShiftDecimal,
+            fmi3SetShiftFraction,
+            fmi3EvaluateDiscreteStates,
+            fmi3UpdateDiscreteStates,
+            fmi3EnterContinuousTimeMode,
+            fmi3CompletedIntegratorStep,
+            fmi3SetTime,
+            fmi3SetContinuousStates,
+            fmi3GetContinuousStateDerivatives,
+            fmi3GetEventIndicators,
+            fmi3GetContinuousStates,
+            fmi3GetNominalsOfContinuousStates,
+            fmi3GetNumberOfEventIndicators,
+            fmi3GetNumberOfContinuousStates,
+            fmi3EnterStepMode,
+            fmi3GetOutputDerivatives,
+            fmi3DoStep,
+            fmi3ActivateModelPartition,
         );
         assert_eq!(names.len(), 75);
         lib
@@ -104,9 +162,20 @@ pub fn lib() -> &'static Fmi3Binding {
 static LOG: Mutex<Vec<(usize, fmi3Status, String, String)>> = Mutex::new(Vec::new());
 
 /// The FMI 3 logger: records (environment id, status, category, message).
-pub unsafe extern "C" fn logger(env: fmi3InstanceEnvironment, status: fmi3Status, category: fmi3String, msg: fmi3String) {
+pub unsafe extern "C" fn logger(
+    env: fmi3InstanceEnvironment,
+    status: fmi3Status,
+    category: fmi3String,
+    msg: fmi3String,
+) {
     // SAFETY: the FMU passes valid NUL-terminated strings (or null, checked).
-    let text = |p: fmi3String| if p.is_null() { String::new() } else { unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned() };
+    let text = |p: fmi3String| {
+        if p.is_null() {
+            String::new()
+        } else {
+            unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+        }
+    };
     LOG.lock().unwrap().push((env as usize, status, text(category), text(msg)));
 }
 
@@ -190,7 +259,15 @@ impl I3 {
         let (n, t) = (CString::new(name).unwrap(), CString::new(token()).unwrap());
         // SAFETY: valid C strings for the call; the environment is an id the FMU only hands back.
         let c = unsafe {
-            lib.fmi3InstantiateModelExchange(n.as_ptr(), t.as_ptr(), ptr::null(), false, false, env as *mut c_void, Some(logger))
+            lib.fmi3InstantiateModelExchange(
+                n.as_ptr(),
+                t.as_ptr(),
+                ptr::null(),
+                false,
+                false,
+                env as *mut c_void,
+                Some(logger),
+            )
         };
         assert!(!c.is_null(), "{:?}", messages_of(env));
         I3 { lib, c, env }

@@ -80,7 +80,10 @@ fn exactly_the_34_functions_are_exported() {
         funcs.sort();
         let mut want: Vec<&str> = spherebot_fmu::exported_symbols();
         want.sort();
-        assert_eq!(funcs, want, "the .so must export exactly the 44 FMI 2.0 functions (common, CS, ME) and the 75 FMI 3.0 ones");
+        assert_eq!(
+            funcs, want,
+            "the .so must export exactly the 44 FMI 2.0 functions (common, CS, ME) and the 75 FMI 3.0 ones"
+        );
     }
     assert_eq!(lib.types_platform(), "default");
     assert_eq!(lib.version(), "2.0");

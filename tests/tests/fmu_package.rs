@@ -115,6 +115,9 @@ fn nm_lists_exactly_the_34_functions() {
     funcs.sort();
     let mut want: Vec<&str> = spherebot_fmu::exported_symbols();
     want.sort();
-    assert_eq!(funcs, want, "the .so must export exactly the 44 FMI 2.0 functions (common, CS, ME) and the 75 FMI 3.0 ones");
+    assert_eq!(
+        funcs, want,
+        "the .so must export exactly the 44 FMI 2.0 functions (common, CS, ME) and the 75 FMI 3.0 ones"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -368,7 +368,9 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     const F: &str = "fmi3InstantiateCoSimulation";
     let r = catch_unwind(AssertUnwindSafe(|| {
         if eventModeUsed {
-            let text = format!("{F}: eventModeUsed must be false: the FMU has no event mode in Co-Simulation (hasEventMode=false)");
+            let text = format!(
+                "{F}: eventModeUsed must be false: the FMU has no event mode in Co-Simulation (hasEventMode=false)"
+            );
             emit(logMessage, Env(instanceEnvironment), Status::Error, Category::Error.name(), &text);
             return ptr::null_mut();
         }
@@ -445,8 +447,11 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     const F: &str = "fmi3EnterInitializationMode";
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::EnterInitializationMode, F);
-        let st =
-            inst.setup_experiment(toleranceDefined.then_some(tolerance), startTime, stopTimeDefined.then_some(stopTime));
+        let st = inst.setup_experiment(
+            toleranceDefined.then_some(tolerance),
+            startTime,
+            stopTimeDefined.then_some(stopTime),
+        );
         if st != Status::Ok {
             return st;
         }
@@ -650,8 +655,13 @@ unsafe fn none_of_type<T>(
             return s;
         }
         // SAFETY: `vr` holds `nvr` elements when non-null, per the contract.
-        let checked = unsafe { slice(vr, nvr, fname, "valueReferences") }
-            .and_then(|v| if nvr > 0 { one(values, fname, "values").map(|()| v) } else { Ok(v) });
+        let checked = unsafe { slice(vr, nvr, fname, "valueReferences") }.and_then(|v| {
+            if nvr > 0 {
+                one(values, fname, "values").map(|()| v)
+            } else {
+                Ok(v)
+            }
+        });
         match checked {
             Ok(v) if get => inst.get_none(v, fname),
             Ok(v) => inst.set_none(v, fname),
@@ -1479,7 +1489,11 @@ pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
 /// None: `instance` is only looked up, never dereferenced.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3EnterStepMode(instance: fmi3Instance) -> fmi3Status {
-    unsupported(instance, "fmi3EnterStepMode", "hasEventMode=false: a Co-Simulation instance is in Step Mode from fmi3ExitInitializationMode on")
+    unsupported(
+        instance,
+        "fmi3EnterStepMode",
+        "hasEventMode=false: a Co-Simulation instance is in Step Mode from fmi3ExitInitializationMode on",
+    )
 }
 
 /// Not provided (maxOutputDerivativeOrder=0): fmi3Error.

@@ -21,7 +21,10 @@ use spherebot_plant::names::TIME_VR;
 use spherebot_plant::SolverSettings;
 
 use crate::instance::Mode;
-use crate::vars::{self, derivative_dependencies, output_dependencies, Causality, Dependencies, Start, Target, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS};
+use crate::vars::{
+    self, derivative_dependencies, output_dependencies, Causality, Dependencies, Start, Target, LOG_CATEGORIES,
+    MODEL_IDENTIFIER, UNITS,
+};
 
 /// The 75 functions of `fmi3Functions.h` (FMI 3.0.2), all exported by the
 /// FMU's library, in the header's order.
@@ -315,7 +318,8 @@ pub fn model_description_xml() -> String {
         "    <Float64 name=\"time\" valueReference=\"{TIME_VR}\" causality=\"independent\" \
          variability=\"continuous\" unit=\"s\" description=\"simulation time\"/>\n"
     ));
-    let vr_of = |t: Target| -> u32 { vars.iter().find(|v| v.target == t).map(|v| v.vr).expect("every target is a variable") };
+    let vr_of =
+        |t: Target| -> u32 { vars.iter().find(|v| v.target == t).map(|v| v.vr).expect("every target is a variable") };
     for v in &vars {
         let (causality, variability, initial) = match v.causality {
             Causality::Input => ("input", "continuous", ""),
@@ -390,7 +394,10 @@ pub fn model_description_xml() -> String {
 pub fn documentation_html() -> String {
     rename(&vars::documentation_html())
         .replace("FMI 2.0 Co-Simulation FMU", "FMI 3.0 FMU")
-        .replace(&format!("GUID <code>{}</code>", vars::guid()), &format!("instantiationToken <code>{}</code>", instantiation_token()))
+        .replace(
+            &format!("GUID <code>{}</code>", vars::guid()),
+            &format!("instantiationToken <code>{}</code>", instantiation_token()),
+        )
         .replace("platform linux64", "platform x86_64-linux")
 }
 
