@@ -13,6 +13,8 @@ import math
 import os
 import shutil
 import subprocess
+import xml.etree.ElementTree as ET
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -68,7 +70,15 @@ def test_model_description_is_fmi3_with_both_interfaces(fmu):
     assert len(vrs) == len(set(vrs)), "value references are unique over the whole FMU"
     assert len(outputs_of(fmu)) == 36
     assert md.modelExchange is not None and md.modelExchange.modelIdentifier == "SphericalRobot"
-    assert md.modelExchange.providesDirectionalDerivatives and md.modelExchange.providesAdjointDerivatives
+    # fmpy 0.3.32 reads FMI 3 interface attributes by its own field names, which
+    # spell the XSD's providesDirectionalDerivatives in the singular: read the XML.
+    with zipfile.ZipFile(fmu) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    for kind in ("ModelExchange", "CoSimulation"):
+        el = root.find(kind)
+        for attr in ("providesDirectionalDerivatives", "providesAdjointDerivatives",
+                     "canGetAndSetFMUState", "canSerializeFMUState"):
+            assert el.get(attr) == "true", (kind, attr)
     assert md.modelExchange.needsCompletedIntegratorStep
     assert md.numberOfContinuousStates == 13
     assert md.numberOfEventIndicators == 0
