@@ -197,7 +197,7 @@
     <Output valueReference="105" dependencies="502 503 504 505 506"/>
     <Output valueReference="106" dependencies="507"/>
     <Output valueReference="107" dependencies="502 503 504 505 508 509 510"/>
-    <Output valueReference="108" dependencies="502 503 504 505 508 509 510"/>
+    <Output valueReference="108" dependencies="502 503 504 505 508 509"/>
     <Output valueReference="109" dependencies="502 503 504 505 508 509 510"/>
     <Output valueReference="110" dependencies="502 503 504 505 508 509 510 511"/>
     <Output valueReference="111" dependencies="512"/>
