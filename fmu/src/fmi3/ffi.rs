@@ -259,6 +259,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
 ///
 /// # Safety
 /// String arguments are null or valid C strings.
+#[allow(clippy::too_many_arguments)] // the arguments the two FMI 3 instantiate functions share
 unsafe fn instantiate(
     kind: Kind,
     fname: &'static str,
