@@ -4,6 +4,13 @@
 //! N = 1, 10, 100 robots (one client thread per robot, one process).
 //! Plant and controller run on threads of this process; iceoryx2 still goes
 //! through shared memory and its event sockets, Zenoh through loopback TCP.
+//!
+//! Fleets (issue 12 §1): the compute limit is `Fleet::step` in-process over
+//! all cores (RK4, 1 ms steps, paper-fig3), measured in the same run; then
+//! batched lockstep (one fleet command and one reply per step, one
+//! controller thread sharing the cores with the fleet plant) over iceoryx2
+//! and Zenoh at 100 and 1000 robots, as robot-steps/s and as a percentage of
+//! that limit, and the median latency of one batched round trip.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -11,8 +18,8 @@ use std::time::{Duration, Instant};
 
 use spherebot_bus::serve::{serve_with, Server};
 use spherebot_bus::zenoh_bus::{self, ZenohMode, ZenohOptions};
-use spherebot_bus::{Client, Clock, ConnectOptions, ServeControl, ServeOptions, Transport};
-use spherebot_plant::{Inputs, Plant, Scenario};
+use spherebot_bus::{Client, Clock, ConnectOptions, FleetClient, ServeControl, ServeOptions, Transport};
+use spherebot_plant::{Fleet, Inputs, Plant, Scenario, SolverSettings};
 
 const DT: f64 = 1e-3;
 
@@ -187,6 +194,89 @@ fn throughput(name: &str, t: Transport, robots: usize, secs: f64) {
     }
 }
 
+fn rk4_fleet_plants(robots: usize) -> Vec<Plant> {
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    vec![Plant::new(sc.params, sc.initial, SolverSettings::rk4(DT)).expect("plant"); robots]
+}
+
+fn fleet_inputs(robots: usize, k: usize) -> Vec<Inputs> {
+    (0..robots).map(|i| inputs(k + i)).collect()
+}
+
+/// The compute limit: `Fleet::step` in-process (all cores), robot-steps/s.
+fn fleet_limit(robots: usize, secs: f64) -> f64 {
+    let mut fleet = Fleet::new(rk4_fleet_plants(robots));
+    let u = fleet_inputs(robots, 0);
+    for _ in 0..10 {
+        fleet.step(DT, &u).expect("step");
+    }
+    let t0 = Instant::now();
+    let mut k = 0u64;
+    while t0.elapsed().as_secs_f64() < secs {
+        fleet.step(DT, &u).expect("step");
+        k += 1;
+    }
+    let rate = (k * robots as u64) as f64 / t0.elapsed().as_secs_f64();
+    println!("Fleet::step in-process      N = {robots:4}: {k:7} fleet steps = {rate:9.0} robot-steps/s (compute limit)");
+    rate
+}
+
+/// Batched lockstep over a transport: (robot-steps/s, median round trip s).
+fn fleet_batched(name: &str, t: Transport, robots: usize, secs: f64) -> (f64, Stats) {
+    let ctl = ServeControl::silent();
+    let fleet = format!("fleet-{}-{robots}-{}", std::process::id(), name.replace(' ', "_"));
+    let (c2, t2, f2) = (ctl.clone(), t.clone(), fleet.clone());
+    let h = std::thread::spawn(move || spherebot_bus::serve_fleet(&t2, &f2, Server::Plant, &c2).expect("serve"));
+    let mut o = ConnectOptions::new(t.clone(), &fleet);
+    o.timeout = Duration::from_secs(60);
+    let mut c = FleetClient::connect(&o).expect("connect");
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    c.reset(robots, &sc.params, &sc.initial, &SolverSettings::rk4(DT), &[]).expect("reset");
+    let u = fleet_inputs(robots, 0);
+    for _ in 0..10 {
+        c.step(DT, &u).expect("step");
+    }
+    let mut rtt = Vec::new();
+    let t0 = Instant::now();
+    while t0.elapsed().as_secs_f64() < secs {
+        let s = Instant::now();
+        c.step(DT, &u).expect("step");
+        rtt.push(s.elapsed().as_secs_f64());
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let rate = (rtt.len() * robots) as f64 / wall;
+    drop(c);
+    ctl.stop();
+    let _ = h.join();
+    (rate, stats(rtt))
+}
+
+fn fleets(prefix: &Option<String>, secs: f64) {
+    let mut rows = Vec::new();
+    for robots in [100, 1000] {
+        let limit = fleet_limit(robots, secs);
+        let ipc = fleet_batched("iceoryx2", Transport::Iceoryx2 { prefix: prefix.clone(), spin: false }, robots, secs);
+        let zen = fleet_batched("zenoh", Transport::Zenoh(zopts()), robots, secs);
+        let limit2 = fleet_limit(robots, secs);
+        rows.push((robots, limit, limit2, ipc, zen));
+    }
+    println!("\nbatched lockstep, RK4 1 ms, one controller; % of the compute limit (mean of the limit before and after)");
+    println!("| robots | compute limit (robot-steps/s) | batched iceoryx2 | batched Zenoh | RTT iceoryx2 (median / p99) | RTT Zenoh (median / p99) |");
+    println!("|---|---|---|---|---|---|");
+    for (robots, l1, l2, (ri, si), (rz, sz)) in rows {
+        let limit = 0.5 * (l1 + l2);
+        println!(
+            "| {robots} | {limit:.0} ({l1:.0} / {l2:.0}) | {ri:.0} = {:.1} % | {rz:.0} = {:.1} % | {} / {} | {} / {} |",
+            100.0 * ri / limit,
+            100.0 * rz / limit,
+            us(si.median).trim(),
+            us(si.p99).trim(),
+            us(sz.median).trim(),
+            us(sz.p99).trim()
+        );
+    }
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test --benches` runs this as a quick smoke test.
     let quick = !std::env::args().any(|a| a == "--bench");
@@ -207,4 +297,5 @@ fn main() {
     for robots in [1, 10, 100] {
         throughput("zenoh", Transport::Zenoh(zopts()), robots, secs);
     }
+    fleets(&prefix, secs);
 }

@@ -7,9 +7,19 @@
 use spherebot_plant::{InitialConditions, Outputs, Params};
 
 use crate::msg::{
-    Kind, Status, WireField, COMMAND_FIELDS, COMMAND_MAGIC, COMMAND_SIZE, FORMAT_VERSION, N_INITIAL, N_OUTPUTS,
-    N_PARAMS, STATE_FIELDS, STATE_FLAG_PERIODIC, STATE_MAGIC, STATE_SIZE,
+    FleetKind, Kind, Status, WireField, COMMAND_FIELDS, COMMAND_MAGIC, COMMAND_SIZE, FLEET_COMMAND_FIELDS,
+    FLEET_COMMAND_MAGIC, FLEET_COMMAND_SIZE, FLEET_FORMAT_VERSION, FLEET_STATE_FIELDS, FLEET_STATE_MAGIC,
+    FLEET_STATE_SIZE, FORMAT_VERSION, MAX_FLEET_ROBOTS, N_INITIAL, N_OUTPUTS, N_PARAMS, ROBOT_INPUT_FIELDS,
+    ROBOT_INPUT_SIZE, ROBOT_STATE_FIELDS, ROBOT_STATE_SIZE, STATE_FIELDS, STATE_FLAG_PERIODIC, STATE_MAGIC, STATE_SIZE,
 };
+
+/// The fleet messages: (C name, Python name / iceoryx2 type name, what, size, fields).
+const FLEET_STRUCTS: [(&str, &str, &str, usize, &[WireField]); 4] = [
+    ("spherebot_fleet_command", "FleetCommand", "Controller -> plant, fleet header", FLEET_COMMAND_SIZE, FLEET_COMMAND_FIELDS),
+    ("spherebot_robot_input", "RobotInput", "One robot's torques (fleet command entry)", ROBOT_INPUT_SIZE, ROBOT_INPUT_FIELDS),
+    ("spherebot_fleet_state", "FleetState", "Plant -> controller, fleet header", FLEET_STATE_SIZE, FLEET_STATE_FIELDS),
+    ("spherebot_robot_state", "RobotState", "One robot's state (fleet reply entry)", ROBOT_STATE_SIZE, ROBOT_STATE_FIELDS),
+];
 
 /// Path of the C header, relative to the workspace root.
 pub const C_HEADER_PATH: &str = "bus/include/spherebot_bus.h";
@@ -64,6 +74,10 @@ pub fn c_header() -> String {
     h.push_str(&format!("#define SPHEREBOT_COMMAND_MAGIC 0x{COMMAND_MAGIC:08X}u /* \"SBCM\" little-endian */\n"));
     h.push_str(&format!("#define SPHEREBOT_STATE_MAGIC 0x{STATE_MAGIC:08X}u   /* \"SBST\" little-endian */\n"));
     h.push_str(&format!("#define SPHEREBOT_FORMAT_VERSION {FORMAT_VERSION}u\n"));
+    h.push_str(&format!("#define SPHEREBOT_FLEET_COMMAND_MAGIC 0x{FLEET_COMMAND_MAGIC:08X}u /* \"SBFC\" little-endian */\n"));
+    h.push_str(&format!("#define SPHEREBOT_FLEET_STATE_MAGIC 0x{FLEET_STATE_MAGIC:08X}u   /* \"SBFS\" little-endian */\n"));
+    h.push_str(&format!("#define SPHEREBOT_FLEET_FORMAT_VERSION {FLEET_FORMAT_VERSION}u\n"));
+    h.push_str(&format!("#define SPHEREBOT_MAX_FLEET_ROBOTS {MAX_FLEET_ROBOTS}u\n"));
     for (n, v, _, _) in arrays() {
         h.push_str(&format!("#define SPHEREBOT_{n} {v}\n"));
     }
@@ -76,6 +90,10 @@ pub fn c_header() -> String {
     let st: Vec<String> =
         Status::ALL.iter().map(|s| format!("    SPHEREBOT_{} = {}", upper(s.name()), *s as u16)).collect();
     h.push_str(&st.join(",\n"));
+    h.push_str("\n};\n\n/* FleetCommand.kind */\nenum spherebot_fleet_kind {\n");
+    let fk: Vec<String> =
+        FleetKind::ALL.iter().map(|k| format!("    SPHEREBOT_FLEET_{} = {}", upper(k.name()), *k as u16)).collect();
+    h.push_str(&fk.join(",\n"));
     h.push_str("\n};\n\n");
     h.push_str("/* Index of each name in Command.initial, Command.params and State.outputs. */\n");
     for (n, _, names, _) in arrays() {
@@ -88,6 +106,23 @@ pub fn c_header() -> String {
     h.push('\n');
     c_struct(&mut h, "spherebot_command", "Controller -> plant", COMMAND_SIZE, COMMAND_FIELDS);
     c_struct(&mut h, "spherebot_state", "Plant -> controller", STATE_SIZE, STATE_FIELDS);
+    h.push_str(
+        "/* Fleet messages (format version SPHEREBOT_FLEET_FORMAT_VERSION): a header\n \
+         * followed by `count` entries. iceoryx2: the header is the sample's user\n \
+         * header, the entries its slice payload (type names \"spherebot::FleetCommand\",\n \
+         * \"spherebot::RobotInput\", \"spherebot::FleetState\", \"spherebot::RobotState\").\n \
+         * Zenoh: the header's bytes, then the entries'. */\n",
+    );
+    for (c, _, what, size, fields) in FLEET_STRUCTS {
+        c_struct(&mut h, c, what, size, fields);
+    }
+    for (c, _, _, size, _) in FLEET_STRUCTS {
+        h.push_str(&format!(
+            "#ifdef __cplusplus\nstatic_assert(sizeof({c}) == {size}, \"{c} layout\");\n#else\n\
+             _Static_assert(sizeof({c}) == {size}, \"{c} layout\");\n#endif\n"
+        ));
+    }
+    h.push('\n');
     h.push_str(&format!(
         "#ifdef __cplusplus\n\
          static_assert(sizeof(spherebot_command) == {COMMAND_SIZE}, \"spherebot_command layout\");\n\
@@ -149,9 +184,19 @@ pub fn python_module() -> String {
         p.push_str(&format!("{n} = {v}\n"));
     }
     p.push_str(&format!("STATE_FLAG_PERIODIC = {STATE_FLAG_PERIODIC}\n"));
-    p.push_str(&format!("COMMAND_SIZE = {COMMAND_SIZE}\nSTATE_SIZE = {STATE_SIZE}\n\n"));
+    p.push_str(&format!("COMMAND_SIZE = {COMMAND_SIZE}\nSTATE_SIZE = {STATE_SIZE}\n"));
+    p.push_str(&format!("FLEET_COMMAND_MAGIC = 0x{FLEET_COMMAND_MAGIC:08X}  # b\"SBFC\" little-endian\n"));
+    p.push_str(&format!("FLEET_STATE_MAGIC = 0x{FLEET_STATE_MAGIC:08X}  # b\"SBFS\" little-endian\n"));
+    p.push_str(&format!("FLEET_FORMAT_VERSION = {FLEET_FORMAT_VERSION}\nMAX_FLEET_ROBOTS = {MAX_FLEET_ROBOTS}\n"));
+    p.push_str(&format!(
+        "FLEET_COMMAND_SIZE = {FLEET_COMMAND_SIZE}\nROBOT_INPUT_SIZE = {ROBOT_INPUT_SIZE}\n\
+         FLEET_STATE_SIZE = {FLEET_STATE_SIZE}\nROBOT_STATE_SIZE = {ROBOT_STATE_SIZE}\n\n"
+    ));
     let names: Vec<String> = Kind::ALL.iter().map(|k| format!("KIND_{}", upper(k.name()))).collect();
     let codes: Vec<String> = Kind::ALL.iter().map(|k| (*k as u16).to_string()).collect();
+    p.push_str(&format!("{} = {}\n", names.join(", "), codes.join(", ")));
+    let names: Vec<String> = FleetKind::ALL.iter().map(|k| format!("FLEET_KIND_{}", upper(k.name()))).collect();
+    let codes: Vec<String> = FleetKind::ALL.iter().map(|k| (*k as u16).to_string()).collect();
     p.push_str(&format!("{} = {}\n\n", names.join(", "), codes.join(", ")));
     p.push_str("STATUS = {\n");
     for s in Status::ALL {
@@ -167,6 +212,11 @@ pub fn python_module() -> String {
     }
     py_struct(&mut p, "Command", "spherebot::Command", "Controller -> plant", COMMAND_SIZE, COMMAND_FIELDS);
     py_struct(&mut p, "State", "spherebot::State", "Plant -> controller", STATE_SIZE, STATE_FIELDS);
+    for (_, py, what, size, fields) in FLEET_STRUCTS {
+        py_struct(&mut p, py, &format!("spherebot::{py}"), what, size, fields);
+    }
     p.push_str("\n\nassert ctypes.sizeof(Command) == COMMAND_SIZE and ctypes.sizeof(State) == STATE_SIZE\n");
+    p.push_str("assert ctypes.sizeof(FleetCommand) == FLEET_COMMAND_SIZE and ctypes.sizeof(RobotInput) == ROBOT_INPUT_SIZE\n");
+    p.push_str("assert ctypes.sizeof(FleetState) == FLEET_STATE_SIZE and ctypes.sizeof(RobotState) == ROBOT_STATE_SIZE\n");
     p
 }

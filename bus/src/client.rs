@@ -56,6 +56,22 @@ pub enum ClientError {
         /// The whole reply.
         reply: Box<StateMsg>,
     },
+    /// The fleet plant answered with a fleet-level error status.
+    #[error("fleet plant error at seq {seq}: {} (status {code}, detail {detail}, robot {robot}, value {value})", status.map(|s| s.describe()).unwrap_or("unknown status"))]
+    Fleet {
+        /// The status.
+        status: Option<Status>,
+        /// Its code.
+        code: u16,
+        /// The command's seq.
+        seq: u64,
+        /// The status detail (see [`Status`]).
+        detail: u32,
+        /// The robot it names (a reset's non-finite torque), else 0.
+        robot: u32,
+        /// The status value (see [`Status`]).
+        value: f64,
+    },
     /// No run yet.
     #[error("no run: call reset first")]
     NoRun,

@@ -312,7 +312,7 @@ impl PlantServer {
     }
 }
 
-fn step_status(e: &StepError) -> (Status, f64) {
+pub(crate) fn step_status(e: &StepError) -> (Status, f64) {
     match *e {
         StepError::InvalidStep { dt } => (Status::InvalidDt, dt),
         StepError::NonFiniteInput { value, .. } => (Status::NonFinite, value),
@@ -324,7 +324,7 @@ fn step_status(e: &StepError) -> (Status, f64) {
 }
 
 /// The field (see [`field`]) and the value a plant build error names.
-fn build_error_field(e: &BuildError) -> (u32, f64) {
+pub(crate) fn build_error_field(e: &BuildError) -> (u32, f64) {
     match e {
         BuildError::Initial { name, value, .. } => {
             let i = InitialConditions::FIELDS.iter().position(|f| f.name == *name);

@@ -19,8 +19,12 @@ use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::waitset::{WaitSet, WaitSetRunResult};
 
-use crate::msg::{Command, StateMsg, STATE_FLAG_PERIODIC};
-use crate::transport::{ControllerTransport, PeerEvent, PlantBody, PlantSide, PlantTransport, Request, TransportError};
+use crate::fleet::{Entries, FleetHandler};
+use crate::msg::{Command, FleetCommand, FleetStateMsg, RobotInput, RobotStateMsg, StateMsg, STATE_FLAG_PERIODIC};
+use crate::transport::{
+    ControllerTransport, FleetBody, FleetControllerTransport, FleetPlantTransport, PeerEvent, PlantBody, PlantSide,
+    PlantTransport, Request, TransportError,
+};
 
 /// Event id: a command (or a state) is waiting.
 const EV_DATA: usize = 1;
@@ -188,6 +192,10 @@ impl PlantSide for IpcPlantSide {
         };
         body(&mut t)
     }
+
+    fn run_fleet(&self, fleet: &str, body: FleetBody<'_>) -> Result<(), TransportError> {
+        self.run_fleet_impl(fleet, body)
+    }
 }
 
 struct IpcPlant<'a> {
@@ -329,6 +337,261 @@ impl ControllerTransport for IpcController {
                 let s = *s.payload();
                 if s.client == self.client || s.flags & STATE_FLAG_PERIODIC != 0 {
                     return Ok(Some(s));
+                }
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(None);
+            }
+            match (&self.p.listener, self.spin) {
+                (Some(l), false) => {
+                    l.timed_wait(|_| {}, deadline - now).map_err(err("wait"))?;
+                }
+                _ => core::hint::spin_loop(),
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Fleets: one zero-copy sample each way per fleet step.
+// ---------------------------------------------------------------------------
+
+/// The iceoryx2 service names of one fleet (command, its event, state, its event).
+pub fn fleet_service_names(fleet: &str) -> [String; 4] {
+    [
+        format!("spherebot/{fleet}/fleet/command"),
+        format!("spherebot/{fleet}/fleet/command/event"),
+        format!("spherebot/{fleet}/fleet/state"),
+        format!("spherebot/{fleet}/fleet/state/event"),
+    ]
+}
+
+/// Slice length the fleet publishers start with; they grow (power of two) for larger fleets.
+const FLEET_INITIAL_SLICE: usize = 128;
+/// Samples a fleet subscriber buffers (lockstep has one in flight, plus re-sent duplicates).
+const FLEET_BUFFER: usize = 4;
+
+/// Ports of one side of a fleet: the sent message is `[Tx]` with header `TxH`.
+struct FleetPorts<TxH, Tx, RxH, Rx>
+where
+    TxH: core::fmt::Debug + ZeroCopySend + 'static,
+    Tx: core::fmt::Debug + ZeroCopySend + 'static,
+    RxH: core::fmt::Debug + ZeroCopySend + 'static,
+    Rx: core::fmt::Debug + ZeroCopySend + 'static,
+{
+    publisher: Publisher<ipc::Service, [Tx], TxH>,
+    notifier: Notifier<ipc::Service>,
+    subscriber: Subscriber<ipc::Service, [Rx], RxH>,
+    listener: Option<Listener<ipc::Service>>,
+    _services: (PubSubFactory<ipc::Service, [Tx], TxH>, PubSubFactory<ipc::Service, [Rx], RxH>),
+    _events: (EventFactory<ipc::Service>, EventFactory<ipc::Service>),
+    node: Node<ipc::Service>,
+}
+
+fn fleet_ports<TxH, Tx, RxH, Rx>(
+    config: &Config,
+    tx: &str,
+    rx: &str,
+    with_listener: bool,
+    signals: SignalHandlingMode,
+) -> Result<FleetPorts<TxH, Tx, RxH, Rx>, TransportError>
+where
+    TxH: core::fmt::Debug + ZeroCopySend + 'static,
+    Tx: core::fmt::Debug + ZeroCopySend + 'static,
+    RxH: core::fmt::Debug + ZeroCopySend + 'static,
+    Rx: core::fmt::Debug + ZeroCopySend + 'static,
+{
+    let node = NodeBuilder::new()
+        .config(config)
+        .signal_handling_mode(signals)
+        .create::<ipc::Service>()
+        .map_err(err("create node"))?;
+    let tx_ps = node
+        .service_builder(&tx.try_into().map_err(err(format!("service name {tx}")))?)
+        .publish_subscribe::<[Tx]>()
+        .user_header::<TxH>()
+        .subscriber_max_buffer_size(FLEET_BUFFER)
+        .open_or_create()
+        .map_err(err(format!("open service {tx}")))?;
+    let rx_ps = node
+        .service_builder(&rx.try_into().map_err(err(format!("service name {rx}")))?)
+        .publish_subscribe::<[Rx]>()
+        .user_header::<RxH>()
+        .subscriber_max_buffer_size(FLEET_BUFFER)
+        .open_or_create()
+        .map_err(err(format!("open service {rx}")))?;
+    let tx_ev = event_service(&node, &format!("{tx}/event"))?;
+    let rx_ev = event_service(&node, &format!("{rx}/event"))?;
+    let publisher = tx_ps
+        .publisher_builder()
+        .initial_max_slice_len(FLEET_INITIAL_SLICE)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .create()
+        .map_err(err("create publisher"))?;
+    let subscriber = rx_ps.subscriber_builder().create().map_err(err("create subscriber"))?;
+    let notifier = tx_ev.notifier_builder().create().map_err(err("create notifier"))?;
+    let listener =
+        if with_listener { Some(rx_ev.listener_builder().create().map_err(err("create listener"))?) } else { None };
+    Ok(FleetPorts {
+        publisher,
+        notifier,
+        subscriber,
+        listener,
+        _services: (tx_ps, rx_ps),
+        _events: (tx_ev, rx_ev),
+        node,
+    })
+}
+
+type PlantFleetPorts = FleetPorts<FleetStateMsg, RobotStateMsg, FleetCommand, RobotInput>;
+
+impl IpcPlantSide {
+    fn run_fleet_impl(&self, fleet: &str, body: FleetBody<'_>) -> Result<(), TransportError> {
+        let [cmd, _, state, _] = fleet_service_names(fleet);
+        let p: PlantFleetPorts =
+            fleet_ports(&self.cfg, &state, &cmd, !self.spin, SignalHandlingMode::HandleTerminationRequests)?;
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<ipc::Service>()
+            .map_err(err("create waitset"))?;
+        let _guard = match &p.listener {
+            Some(l) => Some(waitset.attach_notification(l).map_err(err("attach listener"))?),
+            None => None,
+        };
+        // The first call sweeps at once (dead nodes of a crashed predecessor).
+        let first = Instant::now().checked_sub(HOUSEKEEPING).unwrap_or_else(Instant::now);
+        let mut t = IpcFleetPlant { p: &p, waitset: &waitset, last_housekeeping: first };
+        body(&mut t)
+    }
+}
+
+struct IpcFleetPlant<'a> {
+    p: &'a PlantFleetPorts,
+    waitset: &'a WaitSet<ipc::Service>,
+    last_housekeeping: Instant,
+}
+
+impl IpcFleetPlant<'_> {
+    /// Answer the next waiting command, if any: the reply's entries are
+    /// written straight into the loaned sample.
+    fn answer(&self, handler: &mut dyn FleetHandler) -> Result<bool, TransportError> {
+        let Some(sample) = self.p.subscriber.receive().map_err(err("receive"))? else {
+            return Ok(false);
+        };
+        let header = handler.handle(sample.user_header(), Entries::Typed(sample.payload()));
+        drop(sample);
+        let mut out = self.p.publisher.loan_slice_uninit(header.count as usize).map_err(err("loan"))?;
+        *out.user_header_mut() = header;
+        let out = out.write_from_fn(|i| handler.entry(i));
+        out.send().map_err(err("send"))?;
+        self.p.notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
+        Ok(true)
+    }
+
+    /// Every 250 ms: the dead-node sweep and (spinning) the termination check.
+    fn housekeeping(&mut self, events: &mut dyn FnMut(PeerEvent)) {
+        if self.last_housekeeping.elapsed() < HOUSEKEEPING {
+            return;
+        }
+        self.last_housekeeping = Instant::now();
+        if self.p.listener.is_none()
+            && matches!(self.p.node.wait(Duration::ZERO), Err(NodeWaitFailure::TerminationRequest))
+        {
+            events(PeerEvent::TerminationRequested);
+        }
+        let nodes = self.p.node.try_cleanup_dead_nodes().cleanups;
+        if nodes > 0 {
+            events(PeerEvent::CleanedUp { nodes });
+        }
+    }
+}
+
+impl FleetPlantTransport for IpcFleetPlant<'_> {
+    fn serve_one(
+        &mut self,
+        timeout: Duration,
+        events: &mut dyn FnMut(PeerEvent),
+        handler: &mut dyn FleetHandler,
+    ) -> Result<bool, TransportError> {
+        if self.answer(handler)? {
+            return Ok(true);
+        }
+        self.housekeeping(events);
+        let deadline = Instant::now() + timeout.min(HOUSEKEEPING);
+        match &self.p.listener {
+            Some(listener) => {
+                let wait = deadline.saturating_duration_since(Instant::now());
+                let r = self
+                    .waitset
+                    .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, wait)
+                    .map_err(err("wait"))?;
+                if r == WaitSetRunResult::TerminationRequest {
+                    events(PeerEvent::TerminationRequested);
+                }
+                listener
+                    .try_wait(|ev| match ev.id.as_value() {
+                        EV_CREATED => events(PeerEvent::Connected { count: ev.count, who: None }),
+                        EV_DROPPED => events(PeerEvent::Left { count: ev.count, who: None }),
+                        EV_DEAD => events(PeerEvent::Died { count: ev.count }),
+                        _ => {}
+                    })
+                    .map_err(err("listener"))?;
+                self.answer(handler)
+            }
+            None => loop {
+                if self.answer(handler)? {
+                    return Ok(true);
+                }
+                if Instant::now() >= deadline {
+                    return Ok(false);
+                }
+                core::hint::spin_loop();
+            },
+        }
+    }
+}
+
+/// The controller side of one fleet over iceoryx2 (one sample each way per command).
+pub struct IpcFleetController {
+    p: FleetPorts<FleetCommand, RobotInput, FleetStateMsg, RobotStateMsg>,
+    spin: bool,
+    client: u64,
+}
+
+impl IpcFleetController {
+    /// Open (or create, if the plant is not up yet) the fleet's services, for
+    /// the controller with id `client`.
+    pub fn connect(fleet: &str, prefix: Option<&str>, spin: bool, client: u64) -> Result<Self, TransportError> {
+        let cfg = config(prefix)?;
+        let [cmd, _, state, _] = fleet_service_names(fleet);
+        let p = fleet_ports(&cfg, &cmd, &state, !spin, SignalHandlingMode::Disabled)?;
+        Ok(IpcFleetController { p, spin, client })
+    }
+}
+
+impl FleetControllerTransport for IpcFleetController {
+    fn send(&mut self, cmd: &FleetCommand, entries: &[RobotInput]) -> Result<(), TransportError> {
+        let mut s = self.p.publisher.loan_slice_uninit(entries.len()).map_err(err("loan"))?;
+        *s.user_header_mut() = FleetCommand { count: entries.len() as u32, ..*cmd };
+        s.write_from_slice(entries).send().map_err(err("send"))?;
+        self.p.notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
+        Ok(())
+    }
+
+    fn recv(
+        &mut self,
+        timeout: Duration,
+        entries: &mut Vec<RobotStateMsg>,
+    ) -> Result<Option<FleetStateMsg>, TransportError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            while let Some(s) = self.p.subscriber.receive().map_err(err("receive"))? {
+                let h = *s.user_header();
+                if h.client == self.client {
+                    entries.clear();
+                    entries.extend_from_slice(s.payload());
+                    return Ok(Some(h));
                 }
             }
             let now = Instant::now();

@@ -258,11 +258,14 @@ pub enum Status {
     /// (`detail` = the field index, `crate::core::field`; `value` = the
     /// rejected value). Previous run kept; no `seq` used.
     BadReset = 21,
+    /// Fleet messages only: the command's fleet size (`robots`) or entry
+    /// count does not fit (`detail` = the size or count expected, `value` = the one received).
+    FleetSize = 22,
 }
 
 impl Status {
     /// Every status, in wire-value order.
-    pub const ALL: [Status; 13] = {
+    pub const ALL: [Status; 14] = {
         use Status::*;
         [
             Ok,
@@ -278,6 +281,7 @@ impl Status {
             SessionMismatch,
             NeedsReset,
             BadReset,
+            FleetSize,
         ]
     };
 
@@ -302,6 +306,7 @@ impl Status {
             Status::SessionMismatch => "session_mismatch",
             Status::NeedsReset => "needs_reset",
             Status::BadReset => "bad_reset",
+            Status::FleetSize => "fleet_size",
         }
     }
 
@@ -326,6 +331,7 @@ impl Status {
             Status::SessionMismatch => "plant restarted: state lost, reset needed",
             Status::NeedsReset => "no run for this controller: reset needed",
             Status::BadReset => "reset rejected: invalid parameters, initial conditions or solver settings",
+            Status::FleetSize => "fleet size or entry count does not fit the fleet",
         }
     }
 }
@@ -584,6 +590,412 @@ impl StateMsg {
     }
 }
 
+// ---------------------------------------------------------------------------
+// Fleet messages: one command steps N robots, one reply carries all their states.
+// ---------------------------------------------------------------------------
+
+/// `FleetCommand::magic`: the bytes `SBFC` read as a little-endian u32.
+pub const FLEET_COMMAND_MAGIC: u32 = u32::from_le_bytes(*b"SBFC");
+/// `FleetStateMsg::magic`: the bytes `SBFS` read as a little-endian u32.
+pub const FLEET_STATE_MAGIC: u32 = u32::from_le_bytes(*b"SBFS");
+/// Format version of the four fleet messages ([`FleetCommand`], [`RobotInput`],
+/// [`FleetStateMsg`], [`RobotStateMsg`]); a plant answers any other with
+/// [`Status::BadVersion`]. Independent of [`FORMAT_VERSION`].
+pub const FLEET_FORMAT_VERSION: u16 = 1;
+/// The largest fleet a plant accepts (`FleetCommand::robots`).
+pub const MAX_FLEET_ROBOTS: u32 = 65_536;
+/// Size of the [`FleetCommand`] header in bytes.
+pub const FLEET_COMMAND_SIZE: usize = 328;
+/// Size of one [`RobotInput`] entry in bytes.
+pub const ROBOT_INPUT_SIZE: usize = 16;
+/// Size of the [`FleetStateMsg`] header in bytes.
+pub const FLEET_STATE_SIZE: usize = 56;
+/// Size of one [`RobotStateMsg`] entry in bytes.
+pub const ROBOT_STATE_SIZE: usize = 336;
+
+/// What a fleet command asks for (`FleetCommand::kind`). 1–4 mean what
+/// [`Kind`] means, for every robot of the fleet at once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u16)]
+pub enum FleetKind {
+    /// Advance every robot `dt` seconds, robot `i` with entry `i`'s torques.
+    Step = 1,
+    /// Start a fresh run of `robots` robots, all from the carried initial
+    /// conditions, parameters and solver settings; entry `i` (if any) holds
+    /// robot `i`'s initial torques. The sequence restarts at this command's `seq`.
+    Reset = 2,
+    /// Set every robot's held torques without stepping.
+    SetInputs = 3,
+    /// Report every robot's state, change nothing (no entries).
+    Get = 4,
+    /// In the running fleet, reset robots `first … first + count − 1` from the
+    /// carried contents (entries: their initial torques); the others keep
+    /// their run. A command of the sequence (seq = last + 1).
+    ResetRobots = 5,
+}
+
+impl FleetKind {
+    /// Every kind, in wire-value order.
+    pub const ALL: [FleetKind; 5] =
+        [FleetKind::Step, FleetKind::Reset, FleetKind::SetInputs, FleetKind::Get, FleetKind::ResetRobots];
+
+    /// From the wire value.
+    pub fn from_u16(v: u16) -> Option<FleetKind> {
+        FleetKind::ALL.into_iter().find(|k| *k as u16 == v)
+    }
+
+    /// The name the bindings use.
+    pub fn name(self) -> &'static str {
+        match self {
+            FleetKind::Step => "step",
+            FleetKind::Reset => "reset",
+            FleetKind::SetInputs => "set_inputs",
+            FleetKind::Get => "get",
+            FleetKind::ResetRobots => "reset_robots",
+        }
+    }
+}
+
+wire_struct! {
+/// Controller → plant, fleet command header. 328 bytes, alignment 8;
+/// followed by `count` [`RobotInput`] entries (iceoryx2: this is the
+/// sample's user header and the entries its slice payload; Zenoh: the
+/// header's bytes, then the entries').
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("spherebot::FleetCommand")]
+#[repr(C)]
+pub struct FleetCommand, FLEET_COMMAND_FIELDS {
+    /// [`FLEET_COMMAND_MAGIC`].
+    pub magic: u32,
+    /// [`FLEET_FORMAT_VERSION`].
+    pub version: u16,
+    /// [`FleetKind`] as u16.
+    pub kind: u16,
+    /// Flags, none defined yet: send 0.
+    pub flags: u32,
+    /// Number of RobotInput entries that follow.
+    pub count: u32,
+    /// Sequence number of the fleet; a Reset starts a run at its own seq, each later command is seq + 1.
+    pub seq: u64,
+    /// The plant session this command is meant for (from an earlier reply); 0 = any (Reset only).
+    pub session: u64,
+    /// The controller's id (random per connection), non-zero.
+    pub client: u64,
+    /// Step size, s, for every robot (Step).
+    pub dt: f64,
+    /// Fleet size: robots in the run (Reset: of the new run), 1 … MAX_FLEET_ROBOTS.
+    pub robots: u32,
+    /// First robot reset (ResetRobots), else 0.
+    pub first: u32,
+    /// Initial conditions in [`InitialConditions::FIELDS`] order (Reset, ResetRobots).
+    pub initial: [f64; N_INITIAL] => N_INITIAL,
+    /// Parameters in [`Params::FIELDS`] order (Reset, ResetRobots).
+    pub params: [f64; N_PARAMS] => N_PARAMS,
+    /// Integrator code (`Integrator::code`: see README) (Reset, ResetRobots).
+    pub solver_integrator: i32,
+    /// Explicit padding, 0.
+    pub _pad0: u32,
+    /// Relative tolerance (Reset, ResetRobots).
+    pub solver_rtol: f64,
+    /// Absolute tolerance (Reset, ResetRobots).
+    pub solver_atol: f64,
+    /// Largest internal step, s (Reset, ResetRobots).
+    pub solver_max_step: f64,
+    /// Smallest internal step, s (Reset, ResetRobots).
+    pub solver_min_step: f64,
+    /// Most internal steps per step (Reset, ResetRobots).
+    pub solver_max_steps: u64,
+}
+}
+
+wire_struct! {
+/// One robot's torques in a fleet command. 16 bytes, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("spherebot::RobotInput")]
+#[repr(C)]
+pub struct RobotInput, ROBOT_INPUT_FIELDS {
+    /// Drive torque, N·m (Step, SetInputs; Reset, ResetRobots: held from t = 0).
+    pub tau_drive: f64,
+    /// Steer torque, N·m (Step, SetInputs; Reset, ResetRobots: held from t = 0).
+    pub tau_steer: f64,
+}
+}
+
+wire_struct! {
+/// Plant → controller, fleet reply header. 56 bytes, alignment 8; followed
+/// by `count` [`RobotStateMsg`] entries, robot 0 first (iceoryx2: the
+/// sample's user header and slice payload; Zenoh: header bytes, then entries).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("spherebot::FleetState")]
+#[repr(C)]
+pub struct FleetStateMsg, FLEET_STATE_FIELDS {
+    /// [`FLEET_STATE_MAGIC`].
+    pub magic: u32,
+    /// [`FLEET_FORMAT_VERSION`].
+    pub version: u16,
+    /// Fleet-level [`Status`] as u16: Ok = carried out (each robot's own status is in its entry).
+    pub status: u16,
+    /// Status detail (see [`Status`]), else 0.
+    pub detail: u32,
+    /// Number of RobotState entries that follow: the fleet size when Ok, 0 after a fleet-level error.
+    pub count: u32,
+    /// The command's seq this answers (0 when it could not be read).
+    pub seq: u64,
+    /// This plant process's session id (random per start, non-zero).
+    pub session: u64,
+    /// The command's client id this answers.
+    pub client: u64,
+    /// Robots in the run (0: no run).
+    pub robots: u32,
+    /// The robot a fleet-level status names (NonFinite initial torque of a reset), else 0.
+    pub robot: u32,
+    /// Status value (see [`Status`]), else 0.
+    pub value: f64,
+}
+}
+
+wire_struct! {
+/// One robot's state in a fleet reply. 336 bytes, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("spherebot::RobotState")]
+#[repr(C)]
+pub struct RobotStateMsg, ROBOT_STATE_FIELDS {
+    /// This robot's [`Status`] as u16 (Ok, WarningContact, NonFinite, Tolerance, TooManySteps).
+    pub status: u16,
+    /// Explicit padding, 0.
+    pub _pad0: u16,
+    /// Status detail (as in `State.detail`), else 0.
+    pub detail: u32,
+    /// Internal integrator steps of this robot's step just done.
+    pub internal_steps: u64,
+    /// This robot's simulated time, s.
+    pub time: f64,
+    /// Status value (as in `State.value`), else 0.
+    pub value: f64,
+    /// Every public output of docs/model.md, in [`Outputs::FIELDS`] order.
+    pub outputs: [f64; N_OUTPUTS] => N_OUTPUTS,
+}
+}
+
+impl Default for FleetCommand {
+    fn default() -> Self {
+        FleetCommand {
+            magic: FLEET_COMMAND_MAGIC,
+            version: FLEET_FORMAT_VERSION,
+            kind: FleetKind::Get as u16,
+            flags: 0,
+            count: 0,
+            seq: 0,
+            session: 0,
+            client: 0,
+            dt: 0.0,
+            robots: 0,
+            first: 0,
+            initial: [0.0; N_INITIAL],
+            params: [0.0; N_PARAMS],
+            solver_integrator: 0,
+            _pad0: 0,
+            solver_rtol: 0.0,
+            solver_atol: 0.0,
+            solver_max_step: 0.0,
+            solver_min_step: 0.0,
+            solver_max_steps: 0,
+        }
+    }
+}
+
+impl Default for FleetStateMsg {
+    fn default() -> Self {
+        FleetStateMsg {
+            magic: FLEET_STATE_MAGIC,
+            version: FLEET_FORMAT_VERSION,
+            status: Status::Ok as u16,
+            detail: 0,
+            count: 0,
+            seq: 0,
+            session: 0,
+            client: 0,
+            robots: 0,
+            robot: 0,
+            value: 0.0,
+        }
+    }
+}
+
+impl Default for RobotStateMsg {
+    fn default() -> Self {
+        RobotStateMsg {
+            status: Status::Ok as u16,
+            _pad0: 0,
+            detail: 0,
+            internal_steps: 0,
+            time: 0.0,
+            value: 0.0,
+            outputs: [0.0; N_OUTPUTS],
+        }
+    }
+}
+
+impl RobotInput {
+    /// From the plant library's inputs.
+    pub fn new(inputs: Inputs) -> Self {
+        RobotInput { tau_drive: inputs.tau_drive, tau_steer: inputs.tau_steer }
+    }
+
+    /// As the plant library's inputs.
+    pub fn inputs(&self) -> Inputs {
+        Inputs::new(self.tau_drive, self.tau_steer)
+    }
+
+    /// Entry `i` of the little-endian entries `b` (`b` holds at least `i + 1`).
+    pub fn read_entry(b: &[u8], i: usize) -> Self {
+        RobotInput::read_le(&b[i * ROBOT_INPUT_SIZE..])
+    }
+}
+
+impl RobotStateMsg {
+    /// The status (`None` for a value this version does not know).
+    pub fn status(&self) -> Option<Status> {
+        Status::from_u16(self.status)
+    }
+
+    /// The outputs as the plant library's type.
+    pub fn outputs(&self) -> Outputs {
+        Outputs::from_array(&self.outputs)
+    }
+}
+
+/// Why bytes are not a fleet message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum FleetDecodeError {
+    /// Shorter than the header.
+    #[error("fleet message is {got} bytes, shorter than its {header}-byte header")]
+    Short {
+        /// Received.
+        got: usize,
+        /// Header size.
+        header: usize,
+    },
+    /// Wrong magic.
+    #[error("bad magic {0:#010x}")]
+    Magic(u32),
+    /// The length is not the header's plus `count` entries.
+    #[error("fleet message is {got} bytes, but its header announces {count} entries ({want} bytes)")]
+    Count {
+        /// Received.
+        got: usize,
+        /// Entries announced.
+        count: u32,
+        /// Bytes that would be.
+        want: usize,
+    },
+}
+
+impl FleetCommand {
+    /// The reset contents, as [`Command::reset`] carries them.
+    pub fn with_reset_contents(mut self, params: &Params, init: &InitialConditions, solver: &SolverSettings) -> Self {
+        self.initial = init.to_array();
+        self.params = params.to_array();
+        self.solver_integrator = solver.integrator.code();
+        self.solver_rtol = solver.rtol;
+        self.solver_atol = solver.atol;
+        self.solver_max_step = solver.max_step;
+        self.solver_min_step = solver.min_step;
+        self.solver_max_steps = solver.max_steps;
+        self
+    }
+
+    /// The reset's parameters, initial conditions and solver settings
+    /// (`None` for an unknown integrator code).
+    pub fn reset_contents(&self) -> Option<(Params, InitialConditions, SolverSettings)> {
+        let c = Command {
+            initial: self.initial,
+            params: self.params,
+            solver_integrator: self.solver_integrator,
+            solver_rtol: self.solver_rtol,
+            solver_atol: self.solver_atol,
+            solver_max_step: self.solver_max_step,
+            solver_min_step: self.solver_min_step,
+            solver_max_steps: self.solver_max_steps,
+            ..Default::default()
+        };
+        c.reset_contents()
+    }
+
+    /// Little-endian bytes of the header followed by the entries (the Zenoh
+    /// payload), written into `out` (cleared first; its capacity is reused).
+    pub fn encode_into(&self, entries: &[RobotInput], out: &mut Vec<u8>) {
+        out.clear();
+        out.resize(FLEET_COMMAND_SIZE + entries.len() * ROBOT_INPUT_SIZE, 0);
+        FleetCommand { count: entries.len() as u32, ..*self }.write_le(out);
+        for (i, e) in entries.iter().enumerate() {
+            e.write_le(&mut out[FLEET_COMMAND_SIZE + i * ROBOT_INPUT_SIZE..]);
+        }
+    }
+
+    /// The header and the entries' bytes (read them with
+    /// [`RobotInput::read_entry`]); size, magic and count checked. Version
+    /// and kind are the plant's business (it answers them).
+    pub fn decode(b: &[u8]) -> Result<(Self, &[u8]), FleetDecodeError> {
+        if b.len() < FLEET_COMMAND_SIZE {
+            return Err(FleetDecodeError::Short { got: b.len(), header: FLEET_COMMAND_SIZE });
+        }
+        let h = FleetCommand::read_le(b);
+        if h.magic != FLEET_COMMAND_MAGIC {
+            return Err(FleetDecodeError::Magic(h.magic));
+        }
+        let want = FLEET_COMMAND_SIZE + h.count as usize * ROBOT_INPUT_SIZE;
+        if b.len() != want {
+            return Err(FleetDecodeError::Count { got: b.len(), count: h.count, want });
+        }
+        Ok((h, &b[FLEET_COMMAND_SIZE..]))
+    }
+}
+
+impl FleetStateMsg {
+    /// The fleet-level status (`None` for a value this version does not know).
+    pub fn status(&self) -> Option<Status> {
+        Status::from_u16(self.status)
+    }
+
+    /// Little-endian bytes of the header and `self.count` entries, entry `i`
+    /// = `entry(i)` (the Zenoh payload), written into `out` (cleared first).
+    pub fn encode_into(&self, entry: &dyn Fn(usize) -> RobotStateMsg, out: &mut Vec<u8>) {
+        out.clear();
+        out.resize(FLEET_STATE_SIZE + self.count as usize * ROBOT_STATE_SIZE, 0);
+        self.write_le(out);
+        for i in 0..self.count as usize {
+            entry(i).write_le(&mut out[FLEET_STATE_SIZE + i * ROBOT_STATE_SIZE..]);
+        }
+    }
+
+    /// From little-endian bytes: the header, and the entries appended to
+    /// `entries` (cleared first; its capacity is reused).
+    pub fn decode_into(b: &[u8], entries: &mut Vec<RobotStateMsg>) -> Result<Self, FleetDecodeError> {
+        if b.len() < FLEET_STATE_SIZE {
+            return Err(FleetDecodeError::Short { got: b.len(), header: FLEET_STATE_SIZE });
+        }
+        let h = FleetStateMsg::read_le(b);
+        if h.magic != FLEET_STATE_MAGIC {
+            return Err(FleetDecodeError::Magic(h.magic));
+        }
+        let want = FLEET_STATE_SIZE + h.count as usize * ROBOT_STATE_SIZE;
+        if b.len() != want {
+            return Err(FleetDecodeError::Count { got: b.len(), count: h.count, want });
+        }
+        entries.clear();
+        entries.extend((0..h.count as usize).map(|i| RobotStateMsg::read_le(&b[FLEET_STATE_SIZE + i * ROBOT_STATE_SIZE..])));
+        Ok(h)
+    }
+}
+
+const _: () = assert!(
+    size_of::<FleetCommand>() == FLEET_COMMAND_SIZE
+        && size_of::<RobotInput>() == ROBOT_INPUT_SIZE
+        && size_of::<FleetStateMsg>() == FLEET_STATE_SIZE
+        && size_of::<RobotStateMsg>() == ROBOT_STATE_SIZE
+);
+
 // The sizes the README and the bindings state are the Rust layout's.
 const _: () = assert!(size_of::<Command>() == COMMAND_SIZE && size_of::<StateMsg>() == STATE_SIZE);
 
@@ -616,7 +1028,14 @@ mod tests {
 
     #[test]
     fn layout_tables_are_the_rust_layout() {
-        for (table, size) in [(COMMAND_FIELDS, COMMAND_SIZE), (STATE_FIELDS, STATE_SIZE)] {
+        for (table, size) in [
+            (COMMAND_FIELDS, COMMAND_SIZE),
+            (STATE_FIELDS, STATE_SIZE),
+            (FLEET_COMMAND_FIELDS, FLEET_COMMAND_SIZE),
+            (ROBOT_INPUT_FIELDS, ROBOT_INPUT_SIZE),
+            (FLEET_STATE_FIELDS, FLEET_STATE_SIZE),
+            (ROBOT_STATE_FIELDS, ROBOT_STATE_SIZE),
+        ] {
             // Contiguous: each field starts where the previous one ends, the last ends at the size.
             let mut at = 0;
             for f in table {
@@ -661,5 +1080,45 @@ mod tests {
         s.outputs[spherebot_plant::names::output::tau_steer] = 42.0;
         assert_eq!(StateMsg::decode(&s.encode()), Ok(s));
         assert!(matches!(Command::decode(&bytes[..10]), Err(DecodeError::Size { .. })));
+    }
+
+    #[test]
+    fn fleet_layout_and_codec() {
+        assert_eq!(align_of::<FleetCommand>(), 8);
+        assert_eq!(align_of::<RobotInput>(), 8);
+        assert_eq!(align_of::<FleetStateMsg>(), 8);
+        assert_eq!(align_of::<RobotStateMsg>(), 8);
+        assert_eq!(offset_of!(FleetCommand, seq), 16);
+        assert_eq!(offset_of!(FleetCommand, robots), 48);
+        assert_eq!(offset_of!(FleetCommand, initial), 56);
+        assert_eq!(offset_of!(FleetCommand, solver_max_steps), 320);
+        assert_eq!(offset_of!(FleetStateMsg, robots), 40);
+        assert_eq!(offset_of!(FleetStateMsg, value), 48);
+        assert_eq!(offset_of!(RobotStateMsg, outputs), 32);
+        // The per-robot messages' seq/session/client sit where the fleet's do.
+        assert_eq!(offset_of!(FleetCommand, client), offset_of!(Command, client));
+        assert_eq!(offset_of!(FleetStateMsg, client), offset_of!(StateMsg, client));
+        let sc = spherebot_plant::Scenario::builtin("paper-fig3").expect("builtin");
+        let h = FleetCommand { kind: FleetKind::Step as u16, seq: 4, session: 8, client: 3, dt: 1e-3, robots: 3, ..Default::default() }
+            .with_reset_contents(&sc.params, &sc.initial, &sc.solver);
+        let e = [RobotInput { tau_drive: 1.0, tau_steer: -2.0 }, RobotInput::default(), RobotInput { tau_drive: 0.5, tau_steer: 7.0 }];
+        let mut b = Vec::new();
+        h.encode_into(&e, &mut b);
+        assert_eq!(b.len(), FLEET_COMMAND_SIZE + 3 * ROBOT_INPUT_SIZE);
+        let (d, entries) = FleetCommand::decode(&b).expect("decode");
+        assert_eq!(d, FleetCommand { count: 3, ..h });
+        assert_eq!((0..3).map(|i| RobotInput::read_entry(entries, i)).collect::<Vec<_>>(), e);
+        assert_eq!(d.reset_contents(), Some((sc.params, sc.initial, sc.solver)));
+        assert_eq!(FleetCommand::decode(&b[..b.len() - 1]), Err(FleetDecodeError::Count { got: b.len() - 1, count: 3, want: b.len() }));
+        assert!(matches!(FleetCommand::decode(&b[..100]), Err(FleetDecodeError::Short { .. })));
+        let mut bad = b.clone();
+        bad[0] ^= 1;
+        assert!(matches!(FleetCommand::decode(&bad), Err(FleetDecodeError::Magic(_))));
+        let s = FleetStateMsg { count: 2, seq: 9, session: 1, client: 3, robots: 2, ..Default::default() };
+        let entry = |i: usize| RobotStateMsg { time: i as f64, status: Status::Tolerance as u16, value: -1.0, ..Default::default() };
+        s.encode_into(&entry, &mut b);
+        let mut back = Vec::new();
+        assert_eq!(FleetStateMsg::decode_into(&b, &mut back), Ok(s));
+        assert_eq!(back, vec![entry(0), entry(1)]);
     }
 }

@@ -4,9 +4,9 @@
 
 use std::time::Duration;
 
-use crate::ipc::{IpcController, IpcPlantSide};
-use crate::transport::{ControllerTransport, PlantSide, TransportError};
-use crate::zenoh_bus::{ZenohController, ZenohOptions, ZenohPlantSide};
+use crate::ipc::{IpcController, IpcFleetController, IpcPlantSide};
+use crate::transport::{ControllerTransport, FleetControllerTransport, PlantSide, TransportError};
+use crate::zenoh_bus::{ZenohController, ZenohFleetController, ZenohOptions, ZenohPlantSide};
 
 /// Which bus.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,6 +44,21 @@ impl Transport {
                 Box::new(IpcController::connect(robot, prefix.as_deref(), *spin, client)?)
             }
             Transport::Zenoh(z) => Box::new(ZenohController::connect(z, robot, client, timeout)?),
+        })
+    }
+
+    /// The controller side for fleet `fleet`, controller id `client` (as [`Transport::connect`]).
+    pub fn connect_fleet(
+        &self,
+        fleet: &str,
+        client: u64,
+        timeout: Duration,
+    ) -> Result<Box<dyn FleetControllerTransport>, TransportError> {
+        Ok(match self {
+            Transport::Iceoryx2 { prefix, spin } => {
+                Box::new(IpcFleetController::connect(fleet, prefix.as_deref(), *spin, client)?)
+            }
+            Transport::Zenoh(z) => Box::new(ZenohFleetController::connect(z, fleet, client, timeout)?),
         })
     }
 }

@@ -7,7 +7,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use crate::core::{bare_reply, Clock, PlantServer, Ticker};
+use crate::core::{bare_reply, random_id, Clock, PlantServer, Ticker};
+use crate::fleet::{BareFleet, FleetHandler, FleetServer};
 use crate::msg::{Command, Status};
 use crate::select::Transport;
 use crate::transport::{PeerEvent, PlantSide, PlantTransport, Request, TransportError};
@@ -215,4 +216,33 @@ pub fn serve_with(opts: &ServeOptions, kind: Server, ctl: &ServeControl) -> Resu
         }
     }
     first
+}
+
+/// Serve one fleet (`robots` robots behind one fleet command/reply pair,
+/// named `fleet`) on the transport, until stopped. Lockstep only: the fleet
+/// is stepped by its commands, in parallel over the cores.
+pub fn serve_fleet(transport: &Transport, fleet: &str, kind: Server, ctl: &ServeControl) -> Result<(), TransportError> {
+    let side = transport.plant_side()?;
+    let mut server = FleetServer::new();
+    let mut bare = BareFleet { session: random_id() };
+    let session = if kind == Server::Bare { bare.session } else { server.session() };
+    ctl.emit(&ServeEvent::Started { robot: fleet, session });
+    let r = side.run_fleet(fleet, &mut |t| {
+        let mut on_event = |event: PeerEvent| {
+            if event == PeerEvent::TerminationRequested {
+                ctl.stop();
+            }
+            ctl.emit(&ServeEvent::Peer { robot: fleet, event: &event });
+        };
+        let handler: &mut dyn FleetHandler = match kind {
+            Server::Plant => &mut server,
+            Server::Bare => &mut bare,
+        };
+        while !ctl.stopping() {
+            t.serve_one(IDLE, &mut on_event, handler)?;
+        }
+        Ok(())
+    });
+    ctl.emit(&ServeEvent::Stopped { robot: fleet, replies: server.replies, steps: server.steps, overruns: 0 });
+    r
 }

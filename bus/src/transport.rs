@@ -8,7 +8,8 @@
 
 use std::time::Duration;
 
-use crate::msg::{Command, DecodeError, StateMsg};
+use crate::fleet::FleetHandler;
+use crate::msg::{Command, DecodeError, FleetCommand, FleetDecodeError, FleetStateMsg, RobotInput, RobotStateMsg, StateMsg};
 
 /// Any underlying error (of iceoryx2, Zenoh, the OS).
 pub type BoxError = Box<dyn std::error::Error + Send + Sync + 'static>;
@@ -54,6 +55,17 @@ pub enum TransportError {
         /// The OS error.
         #[source]
         source: std::io::Error,
+    },
+    /// A fleet message from the other side could not be read.
+    #[error("{transport}: undecodable fleet {what}")]
+    FleetDecode {
+        /// The transport.
+        transport: &'static str,
+        /// Which message.
+        what: &'static str,
+        /// Why.
+        #[source]
+        source: FleetDecodeError,
     },
     /// A robot thread panicked (a bug).
     #[error("the thread of robot `{0}` panicked")]
@@ -140,6 +152,43 @@ pub trait PlantSide: Send + Sync {
     /// with it, and close it (the transport's ports may borrow each other,
     /// so they live on this call's stack).
     fn run(&self, robot: &str, body: PlantBody<'_>) -> Result<(), TransportError>;
+    /// Open fleet `fleet`'s plant side on the calling thread, run `body` with it, and close it.
+    fn run_fleet(&self, fleet: &str, body: FleetBody<'_>) -> Result<(), TransportError>;
+}
+
+/// The plant side of one fleet on one transport: one command in, one reply out.
+pub trait FleetPlantTransport {
+    /// Wait at most `timeout` for the next fleet command and answer it
+    /// through `handler` (the header, then its entries written straight into
+    /// the outgoing message). `Ok(true)` when a command was answered; peer
+    /// events seen while waiting go to `events`.
+    fn serve_one(
+        &mut self,
+        timeout: Duration,
+        events: &mut dyn FnMut(PeerEvent),
+        handler: &mut dyn FleetHandler,
+    ) -> Result<bool, TransportError>;
+}
+
+/// The body a [`PlantSide`] runs with a fleet's open plant transport.
+pub type FleetBody<'a> = &'a mut dyn FnMut(&mut dyn FleetPlantTransport) -> Result<(), TransportError>;
+
+/// The controller side of one fleet on one transport.
+pub trait FleetControllerTransport {
+    /// Send one fleet command with its entries (`cmd.count` is set to `entries.len()`).
+    fn send(&mut self, cmd: &FleetCommand, entries: &[RobotInput]) -> Result<(), TransportError>;
+    /// The next fleet reply for this controller, waiting at most `timeout`;
+    /// its entries replace the contents of `entries`. Other controllers'
+    /// replies are never returned.
+    fn recv(
+        &mut self,
+        timeout: Duration,
+        entries: &mut Vec<RobotStateMsg>,
+    ) -> Result<Option<FleetStateMsg>, TransportError>;
+    /// Has the plant left (where the transport can tell: Zenoh liveliness)?
+    fn plant_gone(&self) -> bool {
+        false
+    }
 }
 
 /// The controller side of one robot on one transport.

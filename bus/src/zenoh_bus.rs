@@ -18,8 +18,12 @@ use zenoh::query::{ConsolidationMode, Querier, Query, QueryTarget, Queryable, Re
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::{Session, Wait};
 
-use crate::msg::{Command, StateMsg};
-use crate::transport::{ControllerTransport, PeerEvent, PlantBody, PlantSide, PlantTransport, Request, TransportError};
+use crate::fleet::{Entries, FleetHandler};
+use crate::msg::{Command, FleetCommand, FleetStateMsg, RobotInput, RobotStateMsg, StateMsg};
+use crate::transport::{
+    ControllerTransport, FleetBody, FleetControllerTransport, FleetPlantTransport, PeerEvent, PlantBody, PlantSide,
+    PlantTransport, Request, TransportError,
+};
 
 /// Zenoh session mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -125,6 +129,10 @@ impl PlantSide for ZenohPlantSide {
             .map_err(zerr("declare liveliness token"))?;
         let mut t = ZenohPlant { queryable, publisher, controllers, pending: None };
         body(&mut t)
+    }
+
+    fn run_fleet(&self, fleet: &str, body: FleetBody<'_>) -> Result<(), TransportError> {
+        self.run_fleet_impl(fleet, body)
     }
 }
 
@@ -290,6 +298,180 @@ impl ControllerTransport for ZenohController {
                     let s = decode(&sample.payload().to_bytes())?;
                     self.pending = None;
                     Ok(Some(s))
+                }
+                Err(e) => Err(TransportError::Bus {
+                    transport: "zenoh",
+                    op: "query".into(),
+                    source: format!("error reply: {}", e.payload().try_to_string().unwrap_or_default()).into(),
+                }),
+            },
+            Ok(None) => Ok(None),
+            Err(_) => {
+                // The query ended without a reply (no queryable matched yet): wait, let the client re-send.
+                self.pending = None;
+                std::thread::sleep(timeout.min(Duration::from_millis(20)));
+                Ok(None)
+            }
+        }
+    }
+
+    fn plant_gone(&self) -> bool {
+        while let Ok(Some(s)) = self.plant_alive.try_recv() {
+            self.gone.set(s.kind() == SampleKind::Delete);
+        }
+        self.gone.get()
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Fleets: one query per fleet step (header + N entries each way).
+// ---------------------------------------------------------------------------
+
+/// Key of a fleet's command queryable.
+pub fn fleet_key(fleet: &str) -> String {
+    format!("spherebot/{fleet}/fleet")
+}
+
+/// Key of a fleet plant's liveliness token.
+pub fn fleet_alive_key(fleet: &str) -> String {
+    format!("spherebot/{fleet}/alive/fleet")
+}
+
+impl ZenohPlantSide {
+    fn run_fleet_impl(&self, fleet: &str, body: FleetBody<'_>) -> Result<(), TransportError> {
+        let session = &self.session;
+        let queryable = session.declare_queryable(fleet_key(fleet)).wait().map_err(zerr("declare queryable"))?;
+        let controllers = session
+            .liveliness()
+            .declare_subscriber(format!("spherebot/{fleet}/alive/controller/*"))
+            .wait()
+            .map_err(zerr("declare liveliness subscriber"))?;
+        let _token =
+            session.liveliness().declare_token(fleet_alive_key(fleet)).wait().map_err(zerr("declare liveliness token"))?;
+        let mut t = ZenohFleetPlant { queryable, controllers };
+        body(&mut t)
+    }
+}
+
+struct ZenohFleetPlant {
+    queryable: Queryable<FifoChannelHandler<Query>>,
+    controllers: Subscriber<FifoChannelHandler<Sample>>,
+}
+
+impl FleetPlantTransport for ZenohFleetPlant {
+    fn serve_one(
+        &mut self,
+        timeout: Duration,
+        events: &mut dyn FnMut(PeerEvent),
+        handler: &mut dyn FleetHandler,
+    ) -> Result<bool, TransportError> {
+        while let Ok(Some(s)) = self.controllers.try_recv() {
+            let who = Some(s.key_expr().to_string());
+            events(if s.kind() == SampleKind::Put {
+                PeerEvent::Connected { count: 1, who }
+            } else {
+                PeerEvent::Left { count: 1, who }
+            });
+        }
+        let Some(query) = self.queryable.recv_timeout(timeout).map_err(zerr("receive query"))? else {
+            return Ok(false);
+        };
+        let bytes = query.payload().map(|p| p.to_bytes()).unwrap_or_default();
+        let header = match FleetCommand::decode(&bytes) {
+            Ok((cmd, entries)) => handler.handle(&cmd, Entries::Bytes(entries)),
+            Err(_) => handler.malformed(&bytes),
+        };
+        let mut out = Vec::new();
+        header.encode_into(&|i| handler.entry(i), &mut out);
+        // The query is dropped right after its reply: that ends it for the querier.
+        query.reply(query.key_expr().clone(), out).wait().map_err(zerr("reply"))?;
+        Ok(true)
+    }
+}
+
+/// The controller side of one fleet over Zenoh.
+pub struct ZenohFleetController {
+    _session: Session,
+    querier: Querier<'static>,
+    pending: Option<FifoChannelHandler<Reply>>,
+    plant_alive: Subscriber<FifoChannelHandler<Sample>>,
+    gone: Cell<bool>,
+    buf: Vec<u8>,
+    _token: LivelinessToken,
+}
+
+impl ZenohFleetController {
+    /// Open a session, wait (at most `timeout`) for the fleet plant's
+    /// liveliness token, declare this controller's token and the querier.
+    pub fn connect(o: &ZenohOptions, fleet: &str, client: u64, timeout: Duration) -> Result<Self, TransportError> {
+        let start = Instant::now();
+        let session = ZenohController::open(o, timeout)?;
+        let plant_alive = session
+            .liveliness()
+            .declare_subscriber(fleet_alive_key(fleet))
+            .history(true)
+            .wait()
+            .map_err(zerr("declare liveliness subscriber"))?;
+        loop {
+            let left = timeout.saturating_sub(start.elapsed());
+            if left.is_zero() {
+                return Err(TransportError::NoPlant { robot: fleet.into(), secs: timeout.as_secs_f64() });
+            }
+            match plant_alive.recv_timeout(left.min(Duration::from_millis(500))) {
+                Ok(Some(s)) if s.kind() == SampleKind::Put => break,
+                Ok(_) => {}
+                Err(e) => return Err(zerr("wait for the fleet plant's liveliness token")(e)),
+            }
+        }
+        let querier = session
+            .declare_querier(fleet_key(fleet))
+            .consolidation(ConsolidationMode::None)
+            .target(QueryTarget::BestMatching)
+            .timeout(timeout)
+            .wait()
+            .map_err(zerr("declare querier"))?;
+        let token = session
+            .liveliness()
+            .declare_token(format!("spherebot/{fleet}/alive/controller/{client:016x}"))
+            .wait()
+            .map_err(zerr("declare liveliness token"))?;
+        Ok(ZenohFleetController {
+            _session: session,
+            querier,
+            pending: None,
+            plant_alive,
+            gone: Cell::new(false),
+            buf: Vec::new(),
+            _token: token,
+        })
+    }
+}
+
+impl FleetControllerTransport for ZenohFleetController {
+    fn send(&mut self, cmd: &FleetCommand, entries: &[RobotInput]) -> Result<(), TransportError> {
+        cmd.encode_into(entries, &mut self.buf);
+        let rx = self.querier.get().payload(self.buf.clone()).wait().map_err(zerr("query"))?;
+        self.pending = Some(rx);
+        Ok(())
+    }
+
+    fn recv(
+        &mut self,
+        timeout: Duration,
+        entries: &mut Vec<RobotStateMsg>,
+    ) -> Result<Option<FleetStateMsg>, TransportError> {
+        let Some(rx) = &self.pending else {
+            std::thread::sleep(timeout);
+            return Ok(None);
+        };
+        match rx.recv_timeout(timeout) {
+            Ok(Some(reply)) => match reply.result() {
+                Ok(sample) => {
+                    let h = FleetStateMsg::decode_into(&sample.payload().to_bytes(), entries).map_err(|source| {
+                        TransportError::FleetDecode { transport: "zenoh", what: "state", source }
+                    })?;
+                    self.pending = None;
+                    Ok(Some(h))
                 }
                 Err(e) => Err(TransportError::Bus {
                     transport: "zenoh",

@@ -92,6 +92,10 @@ pub struct ServeArgs {
     /// Serve N independent plants NAME-0 … NAME-(N-1), stepped in parallel.
     #[arg(long, default_value_t = 1)]
     pub robots: usize,
+    /// Serve one fleet named --robot: one command steps all its robots (their number is
+    /// set by the controller's fleet reset), in parallel over the cores. Lockstep only.
+    #[arg(long, conflicts_with = "robots")]
+    pub fleet: bool,
     /// Lockstep (one step per command) or realtime (wall clock).
     #[arg(long, value_enum, default_value = "lockstep")]
     pub clock: ClockName,
@@ -129,6 +133,9 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
         return Err("--robots must be at least 1".into());
     }
     if a.bus.transport == TransportName::Ros2 {
+        if a.fleet {
+            return Err("--fleet serves over --transport iceoryx2 or zenoh, not ros2".into());
+        }
         return run_serve_ros2(a);
     }
     let clock = match a.clock {
@@ -136,6 +143,9 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
         ClockName::Realtime if a.rate.is_finite() && a.rate > 0.0 => Clock::Realtime { rate: a.rate },
         ClockName::Realtime => return Err(format!("--rate must be finite and > 0, got {}", a.rate).into()),
     };
+    if a.fleet && clock != Clock::Lockstep {
+        return Err("--fleet serves in lockstep only (--clock lockstep)".into());
+    }
     let opts = ServeOptions { transport: a.bus.transport(), robot: a.bus.robot.clone(), robots: a.robots, clock };
     let quiet = a.quiet;
     let ctl = ServeControl::with_sink(move |e| show(e, quiet));
@@ -149,6 +159,10 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
             .map_err(|e| crate::CliError::caused("installing the SIGINT/SIGTERM handler failed", e))?;
     }
     install_logger(log::LevelFilter::Info, quiet);
+    if a.fleet {
+        return spherebot_bus::serve_fleet(&opts.transport, &opts.robot, spherebot_bus::serve::Server::Plant, &ctl)
+            .map_err(|e| crate::CliError::caused("serving the fleet failed", e));
+    }
     spherebot_bus::serve(&opts, &ctl).map_err(|e| crate::CliError::caused("serving the plant failed", e))
 }
 

@@ -6,6 +6,7 @@ use std::mem::{offset_of, size_of};
 use std::path::{Path, PathBuf};
 use std::process::Command as Proc;
 
+use spherebot_bus::msg::{FleetCommand, FleetStateMsg, RobotInput, RobotStateMsg};
 use spherebot_bus::{Command, StateMsg};
 
 fn root() -> PathBuf {
@@ -63,6 +64,33 @@ fn rust_layout() -> BTreeMap<String, usize> {
         outputs,
         value
     ));
+    m.extend(fields!(
+        FleetCommand,
+        "fleet_command",
+        magic,
+        version,
+        kind,
+        flags,
+        count,
+        seq,
+        session,
+        client,
+        dt,
+        robots,
+        first,
+        initial,
+        params,
+        solver_integrator,
+        _pad0,
+        solver_rtol,
+        solver_atol,
+        solver_max_step,
+        solver_min_step,
+        solver_max_steps
+    ));
+    m.extend(fields!(RobotInput, "robot_input", tau_drive, tau_steer));
+    m.extend(fields!(FleetStateMsg, "fleet_state", magic, version, status, detail, count, seq, session, client, robots, robot, value));
+    m.extend(fields!(RobotStateMsg, "robot_state", status, _pad0, detail, internal_steps, time, value, outputs));
     m
 }
 
@@ -115,11 +143,14 @@ fn python_module_matches_rust_layout() {
 import sys, ctypes
 sys.path.insert(0, sys.argv[1])
 import spherebot_msgs as m
-for name, t in (("command", m.Command), ("state", m.State)):
+for name, t in (("command", m.Command), ("state", m.State), ("fleet_command", m.FleetCommand),
+                ("robot_input", m.RobotInput), ("fleet_state", m.FleetState), ("robot_state", m.RobotState)):
     for f, _ in t._fields_:
         print(f"{name}.{f.lstrip('_')} {getattr(t, f).offset}")
     print(f"{name}.sizeof {ctypes.sizeof(t)}")
 assert m.Command.type_name() == "spherebot::Command" and m.State.type_name() == "spherebot::State"
+for t in (m.FleetCommand, m.RobotInput, m.FleetState, m.RobotState):
+    assert t.type_name() == "spherebot::" + t.__name__
 "#;
     let out = Proc::new("python3").arg("-c").arg(py).arg(root().join("bus/python")).output().expect("run python3");
     assert!(out.status.success(), "python failed: {}", String::from_utf8_lossy(&out.stderr));
@@ -133,6 +164,11 @@ fn rust_type_names_are_explicit() {
     let (c, s) = unsafe { (Command::type_name(), StateMsg::type_name()) };
     assert_eq!(c, "spherebot::Command");
     assert_eq!(s, "spherebot::State");
+    // SAFETY: as above.
+    let names = unsafe {
+        [FleetCommand::type_name(), RobotInput::type_name(), FleetStateMsg::type_name(), RobotStateMsg::type_name()]
+    };
+    assert_eq!(names, ["spherebot::FleetCommand", "spherebot::RobotInput", "spherebot::FleetState", "spherebot::RobotState"]);
 }
 
 const REGENERATE: &str = "run `cargo xtask bindings` to regenerate it, and commit the result";
@@ -179,6 +215,14 @@ fn rust_description() -> BTreeMap<String, String> {
         ("STATE_FLAG_PERIODIC", STATE_FLAG_PERIODIC as usize),
         ("COMMAND_SIZE", COMMAND_SIZE),
         ("STATE_SIZE", STATE_SIZE),
+        ("FLEET_COMMAND_MAGIC", FLEET_COMMAND_MAGIC as usize),
+        ("FLEET_STATE_MAGIC", FLEET_STATE_MAGIC as usize),
+        ("FLEET_FORMAT_VERSION", FLEET_FORMAT_VERSION as usize),
+        ("MAX_FLEET_ROBOTS", MAX_FLEET_ROBOTS as usize),
+        ("FLEET_COMMAND_SIZE", FLEET_COMMAND_SIZE),
+        ("ROBOT_INPUT_SIZE", ROBOT_INPUT_SIZE),
+        ("FLEET_STATE_SIZE", FLEET_STATE_SIZE),
+        ("ROBOT_STATE_SIZE", ROBOT_STATE_SIZE),
     ] {
         m.insert(k.into(), v.to_string());
     }
@@ -188,7 +232,17 @@ fn rust_description() -> BTreeMap<String, String> {
     for k in Kind::ALL {
         m.insert(format!("kind.{}", k.name()), (k as u16).to_string());
     }
-    for (t, fields) in [("command", COMMAND_FIELDS), ("state", STATE_FIELDS)] {
+    for k in FleetKind::ALL {
+        m.insert(format!("fleet_kind.{}", k.name()), (k as u16).to_string());
+    }
+    for (t, fields) in [
+        ("command", COMMAND_FIELDS),
+        ("state", STATE_FIELDS),
+        ("fleet_command", FLEET_COMMAND_FIELDS),
+        ("robot_input", ROBOT_INPUT_FIELDS),
+        ("fleet_state", FLEET_STATE_FIELDS),
+        ("robot_state", ROBOT_STATE_FIELDS),
+    ] {
         for f in fields {
             m.insert(format!("{t}.{}", f.name), format!("{} {} {}", f.offset, f.ty.size() * f.count, f.count));
         }
@@ -213,13 +267,22 @@ for k in ("COMMAND_MAGIC", "STATE_MAGIC", "FORMAT_VERSION", "N_INITIAL", "N_PARA
     print(k, getattr(m, k))
 print("COMMAND_SIZE", ctypes.sizeof(m.Command))
 print("STATE_SIZE", ctypes.sizeof(m.State))
+for k in ("FLEET_COMMAND_MAGIC", "FLEET_STATE_MAGIC", "FLEET_FORMAT_VERSION", "MAX_FLEET_ROBOTS"):
+    print(k, getattr(m, k))
+for k, t in (("FLEET_COMMAND_SIZE", m.FleetCommand), ("ROBOT_INPUT_SIZE", m.RobotInput),
+             ("FLEET_STATE_SIZE", m.FleetState), ("ROBOT_STATE_SIZE", m.RobotState)):
+    print(k, ctypes.sizeof(t))
+    assert getattr(m, k) == ctypes.sizeof(t), k
 for code, name in m.STATUS.items():
     print(f"status.{code} {name}")
     assert getattr(m, "STATUS_" + name.upper()) == code, name
 for k in dir(m):
     if k.startswith("KIND_"):
         print(f"kind.{k[5:].lower()} {getattr(m, k)}")
-for name, t in (("command", m.Command), ("state", m.State)):
+    if k.startswith("FLEET_KIND_"):
+        print(f"fleet_kind.{k[11:].lower()} {getattr(m, k)}")
+for name, t in (("command", m.Command), ("state", m.State), ("fleet_command", m.FleetCommand),
+                ("robot_input", m.RobotInput), ("fleet_state", m.FleetState), ("robot_state", m.RobotState)):
     for f, ty in t._fields_:
         d = getattr(t, f)
         n = getattr(ty, "_length_", 1)
