@@ -217,7 +217,9 @@ fn fleet_limit(robots: usize, secs: f64) -> f64 {
         k += 1;
     }
     let rate = (k * robots as u64) as f64 / t0.elapsed().as_secs_f64();
-    println!("Fleet::step in-process      N = {robots:4}: {k:7} fleet steps = {rate:9.0} robot-steps/s (compute limit)");
+    println!(
+        "Fleet::step in-process      N = {robots:4}: {k:7} fleet steps = {rate:9.0} robot-steps/s (compute limit)"
+    );
     rate
 }
 
@@ -260,7 +262,9 @@ fn fleets(prefix: &Option<String>, secs: f64) {
         let limit2 = fleet_limit(robots, secs);
         rows.push((robots, limit, limit2, ipc, zen));
     }
-    println!("\nbatched lockstep, RK4 1 ms, one controller; % of the compute limit (mean of the limit before and after)");
+    println!(
+        "\nbatched lockstep, RK4 1 ms, one controller; % of the compute limit (mean of the limit before and after)"
+    );
     println!("| robots | compute limit (robot-steps/s) | batched iceoryx2 | batched Zenoh | RTT iceoryx2 (median / p99) | RTT Zenoh (median / p99) |");
     println!("|---|---|---|---|---|---|");
     for (robots, l1, l2, (ri, si), (rz, sz)) in rows {

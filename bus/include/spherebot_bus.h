@@ -12,6 +12,10 @@
 #define SPHEREBOT_COMMAND_MAGIC 0x4D434253u /* "SBCM" little-endian */
 #define SPHEREBOT_STATE_MAGIC 0x54534253u   /* "SBST" little-endian */
 #define SPHEREBOT_FORMAT_VERSION 2u
+#define SPHEREBOT_FLEET_COMMAND_MAGIC 0x43464253u /* "SBFC" little-endian */
+#define SPHEREBOT_FLEET_STATE_MAGIC 0x53464253u   /* "SBFS" little-endian */
+#define SPHEREBOT_FLEET_FORMAT_VERSION 1u
+#define SPHEREBOT_MAX_FLEET_ROBOTS 65536u
 #define SPHEREBOT_N_INITIAL 12
 #define SPHEREBOT_N_PARAMS 16
 #define SPHEREBOT_N_OUTPUTS 38
@@ -39,7 +43,17 @@ enum spherebot_status {
     SPHEREBOT_SEQ_GAP = 18,
     SPHEREBOT_SESSION_MISMATCH = 19,
     SPHEREBOT_NEEDS_RESET = 20,
-    SPHEREBOT_BAD_RESET = 21
+    SPHEREBOT_BAD_RESET = 21,
+    SPHEREBOT_FLEET_SIZE = 22
+};
+
+/* FleetCommand.kind */
+enum spherebot_fleet_kind {
+    SPHEREBOT_FLEET_STEP = 1,
+    SPHEREBOT_FLEET_RESET = 2,
+    SPHEREBOT_FLEET_SET_INPUTS = 3,
+    SPHEREBOT_FLEET_GET = 4,
+    SPHEREBOT_FLEET_RESET_ROBOTS = 5
 };
 
 /* Index of each name in Command.initial, Command.params and State.outputs. */
@@ -156,6 +170,88 @@ typedef struct spherebot_state {
     double outputs[SPHEREBOT_N_OUTPUTS];   /*  64 Every public output of docs/model.md, in Outputs::FIELDS order */
     double value;                          /* 368 Status value (see Status), else 0 */
 } spherebot_state;
+
+/* Fleet messages (format version SPHEREBOT_FLEET_FORMAT_VERSION): a header
+ * followed by `count` entries. iceoryx2: the header is the sample's user
+ * header, the entries its slice payload (type names "spherebot::FleetCommand",
+ * "spherebot::RobotInput", "spherebot::FleetState", "spherebot::RobotState").
+ * Zenoh: the header's bytes, then the entries'. */
+/* Controller -> plant, fleet header, 328 bytes, alignment 8. */
+typedef struct spherebot_fleet_command {
+    uint32_t magic;                        /*   0 FLEET_COMMAND_MAGIC */
+    uint16_t version;                      /*   4 FLEET_FORMAT_VERSION */
+    uint16_t kind;                         /*   6 FleetKind as u16 */
+    uint32_t flags;                        /*   8 Flags, none defined yet: send 0 */
+    uint32_t count;                        /*  12 Number of RobotInput entries that follow */
+    uint64_t seq;                          /*  16 Sequence number of the fleet; a Reset starts a run at its own seq, each later command is seq + 1 */
+    uint64_t session;                      /*  24 The plant session this command is meant for (from an earlier reply); 0 = any (Reset only) */
+    uint64_t client;                       /*  32 The controller's id (random per connection), non-zero */
+    double dt;                             /*  40 Step size, s, for every robot (Step) */
+    uint32_t robots;                       /*  48 Fleet size: robots in the run (Reset: of the new run), 1 … MAX_FLEET_ROBOTS */
+    uint32_t first;                        /*  52 First robot reset (ResetRobots), else 0 */
+    double initial[SPHEREBOT_N_INITIAL];   /*  56 Initial conditions in InitialConditions::FIELDS order (Reset, ResetRobots) */
+    double params[SPHEREBOT_N_PARAMS];     /* 152 Parameters in Params::FIELDS order (Reset, ResetRobots) */
+    int32_t solver_integrator;             /* 280 Integrator code (Integrator::code: see README) (Reset, ResetRobots) */
+    uint32_t pad0;                         /* 284 Explicit padding, 0 */
+    double solver_rtol;                    /* 288 Relative tolerance (Reset, ResetRobots) */
+    double solver_atol;                    /* 296 Absolute tolerance (Reset, ResetRobots) */
+    double solver_max_step;                /* 304 Largest internal step, s (Reset, ResetRobots) */
+    double solver_min_step;                /* 312 Smallest internal step, s (Reset, ResetRobots) */
+    uint64_t solver_max_steps;             /* 320 Most internal steps per step (Reset, ResetRobots) */
+} spherebot_fleet_command;
+
+/* One robot's torques (fleet command entry), 16 bytes, alignment 8. */
+typedef struct spherebot_robot_input {
+    double tau_drive;                      /*   0 Drive torque, N·m (Step, SetInputs; Reset, ResetRobots: held from t = 0) */
+    double tau_steer;                      /*   8 Steer torque, N·m (Step, SetInputs; Reset, ResetRobots: held from t = 0) */
+} spherebot_robot_input;
+
+/* Plant -> controller, fleet header, 56 bytes, alignment 8. */
+typedef struct spherebot_fleet_state {
+    uint32_t magic;                        /*   0 FLEET_STATE_MAGIC */
+    uint16_t version;                      /*   4 FLEET_FORMAT_VERSION */
+    uint16_t status;                       /*   6 Fleet-level Status as u16: Ok = carried out (each robot's own status is in its entry) */
+    uint32_t detail;                       /*   8 Status detail (see Status), else 0 */
+    uint32_t count;                        /*  12 Number of RobotState entries that follow: the fleet size when Ok, 0 after a fleet-level error */
+    uint64_t seq;                          /*  16 The command's seq this answers (0 when it could not be read) */
+    uint64_t session;                      /*  24 This plant process's session id (random per start, non-zero) */
+    uint64_t client;                       /*  32 The command's client id this answers */
+    uint32_t robots;                       /*  40 Robots in the run (0: no run) */
+    uint32_t robot;                        /*  44 The robot a fleet-level status names (NonFinite initial torque of a reset), else 0 */
+    double value;                          /*  48 Status value (see Status), else 0 */
+} spherebot_fleet_state;
+
+/* One robot's state (fleet reply entry), 336 bytes, alignment 8. */
+typedef struct spherebot_robot_state {
+    uint16_t status;                       /*   0 This robot's Status as u16 (Ok, WarningContact, NonFinite, Tolerance, TooManySteps) */
+    uint16_t pad0;                         /*   2 Explicit padding, 0 */
+    uint32_t detail;                       /*   4 Status detail (as in State.detail), else 0 */
+    uint64_t internal_steps;               /*   8 Internal integrator steps of this robot's step just done */
+    double time;                           /*  16 This robot's simulated time, s */
+    double value;                          /*  24 Status value (as in State.value), else 0 */
+    double outputs[SPHEREBOT_N_OUTPUTS];   /*  32 Every public output of docs/model.md, in Outputs::FIELDS order */
+} spherebot_robot_state;
+
+#ifdef __cplusplus
+static_assert(sizeof(spherebot_fleet_command) == 328, "spherebot_fleet_command layout");
+#else
+_Static_assert(sizeof(spherebot_fleet_command) == 328, "spherebot_fleet_command layout");
+#endif
+#ifdef __cplusplus
+static_assert(sizeof(spherebot_robot_input) == 16, "spherebot_robot_input layout");
+#else
+_Static_assert(sizeof(spherebot_robot_input) == 16, "spherebot_robot_input layout");
+#endif
+#ifdef __cplusplus
+static_assert(sizeof(spherebot_fleet_state) == 56, "spherebot_fleet_state layout");
+#else
+_Static_assert(sizeof(spherebot_fleet_state) == 56, "spherebot_fleet_state layout");
+#endif
+#ifdef __cplusplus
+static_assert(sizeof(spherebot_robot_state) == 336, "spherebot_robot_state layout");
+#else
+_Static_assert(sizeof(spherebot_robot_state) == 336, "spherebot_robot_state layout");
+#endif
 
 #ifdef __cplusplus
 static_assert(sizeof(spherebot_command) == 336, "spherebot_command layout");

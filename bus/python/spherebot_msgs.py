@@ -18,8 +18,17 @@ N_OUTPUTS = 38
 STATE_FLAG_PERIODIC = 1
 COMMAND_SIZE = 336
 STATE_SIZE = 376
+FLEET_COMMAND_MAGIC = 0x43464253  # b"SBFC" little-endian
+FLEET_STATE_MAGIC = 0x53464253  # b"SBFS" little-endian
+FLEET_FORMAT_VERSION = 1
+MAX_FLEET_ROBOTS = 65536
+FLEET_COMMAND_SIZE = 328
+ROBOT_INPUT_SIZE = 16
+FLEET_STATE_SIZE = 56
+ROBOT_STATE_SIZE = 336
 
 KIND_STEP, KIND_RESET, KIND_SET_INPUTS, KIND_GET = 1, 2, 3, 4
+FLEET_KIND_STEP, FLEET_KIND_RESET, FLEET_KIND_SET_INPUTS, FLEET_KIND_GET, FLEET_KIND_RESET_ROBOTS = 1, 2, 3, 4, 5
 
 STATUS = {
     0: "ok",
@@ -35,6 +44,7 @@ STATUS = {
     19: "session_mismatch",
     20: "needs_reset",
     21: "bad_reset",
+    22: "fleet_size",
 }
 STATUS_OK = 0
 STATUS_WARNING_CONTACT = 1
@@ -49,6 +59,7 @@ STATUS_SEQ_GAP = 18
 STATUS_SESSION_MISMATCH = 19
 STATUS_NEEDS_RESET = 20
 STATUS_BAD_RESET = 21
+STATUS_FLEET_SIZE = 22
 
 INITIAL_NAMES = [
     "x0", "y0", "heading0", "lean0", "spin0", "swing0", "tilt0", "heading_rate0",
@@ -123,4 +134,90 @@ class State(ctypes.Structure):
         return "spherebot::State"
 
 
+class FleetCommand(ctypes.Structure):
+    """Controller -> plant, fleet header, 328 bytes."""
+
+    _fields_ = [
+        ("magic", ctypes.c_uint32),
+        ("version", ctypes.c_uint16),
+        ("kind", ctypes.c_uint16),
+        ("flags", ctypes.c_uint32),
+        ("count", ctypes.c_uint32),
+        ("seq", ctypes.c_uint64),
+        ("session", ctypes.c_uint64),
+        ("client", ctypes.c_uint64),
+        ("dt", ctypes.c_double),
+        ("robots", ctypes.c_uint32),
+        ("first", ctypes.c_uint32),
+        ("initial", ctypes.c_double * N_INITIAL),
+        ("params", ctypes.c_double * N_PARAMS),
+        ("solver_integrator", ctypes.c_int32),
+        ("_pad0", ctypes.c_uint32),
+        ("solver_rtol", ctypes.c_double),
+        ("solver_atol", ctypes.c_double),
+        ("solver_max_step", ctypes.c_double),
+        ("solver_min_step", ctypes.c_double),
+        ("solver_max_steps", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name():
+        return "spherebot::FleetCommand"
+
+
+class RobotInput(ctypes.Structure):
+    """One robot's torques (fleet command entry), 16 bytes."""
+
+    _fields_ = [
+        ("tau_drive", ctypes.c_double),
+        ("tau_steer", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name():
+        return "spherebot::RobotInput"
+
+
+class FleetState(ctypes.Structure):
+    """Plant -> controller, fleet header, 56 bytes."""
+
+    _fields_ = [
+        ("magic", ctypes.c_uint32),
+        ("version", ctypes.c_uint16),
+        ("status", ctypes.c_uint16),
+        ("detail", ctypes.c_uint32),
+        ("count", ctypes.c_uint32),
+        ("seq", ctypes.c_uint64),
+        ("session", ctypes.c_uint64),
+        ("client", ctypes.c_uint64),
+        ("robots", ctypes.c_uint32),
+        ("robot", ctypes.c_uint32),
+        ("value", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name():
+        return "spherebot::FleetState"
+
+
+class RobotState(ctypes.Structure):
+    """One robot's state (fleet reply entry), 336 bytes."""
+
+    _fields_ = [
+        ("status", ctypes.c_uint16),
+        ("_pad0", ctypes.c_uint16),
+        ("detail", ctypes.c_uint32),
+        ("internal_steps", ctypes.c_uint64),
+        ("time", ctypes.c_double),
+        ("value", ctypes.c_double),
+        ("outputs", ctypes.c_double * N_OUTPUTS),
+    ]
+
+    @staticmethod
+    def type_name():
+        return "spherebot::RobotState"
+
+
 assert ctypes.sizeof(Command) == COMMAND_SIZE and ctypes.sizeof(State) == STATE_SIZE
+assert ctypes.sizeof(FleetCommand) == FLEET_COMMAND_SIZE and ctypes.sizeof(RobotInput) == ROBOT_INPUT_SIZE
+assert ctypes.sizeof(FleetState) == FLEET_STATE_SIZE and ctypes.sizeof(RobotState) == ROBOT_STATE_SIZE

@@ -15,10 +15,28 @@ use crate::msg::{
 
 /// The fleet messages: (C name, Python name / iceoryx2 type name, what, size, fields).
 const FLEET_STRUCTS: [(&str, &str, &str, usize, &[WireField]); 4] = [
-    ("spherebot_fleet_command", "FleetCommand", "Controller -> plant, fleet header", FLEET_COMMAND_SIZE, FLEET_COMMAND_FIELDS),
-    ("spherebot_robot_input", "RobotInput", "One robot's torques (fleet command entry)", ROBOT_INPUT_SIZE, ROBOT_INPUT_FIELDS),
+    (
+        "spherebot_fleet_command",
+        "FleetCommand",
+        "Controller -> plant, fleet header",
+        FLEET_COMMAND_SIZE,
+        FLEET_COMMAND_FIELDS,
+    ),
+    (
+        "spherebot_robot_input",
+        "RobotInput",
+        "One robot's torques (fleet command entry)",
+        ROBOT_INPUT_SIZE,
+        ROBOT_INPUT_FIELDS,
+    ),
     ("spherebot_fleet_state", "FleetState", "Plant -> controller, fleet header", FLEET_STATE_SIZE, FLEET_STATE_FIELDS),
-    ("spherebot_robot_state", "RobotState", "One robot's state (fleet reply entry)", ROBOT_STATE_SIZE, ROBOT_STATE_FIELDS),
+    (
+        "spherebot_robot_state",
+        "RobotState",
+        "One robot's state (fleet reply entry)",
+        ROBOT_STATE_SIZE,
+        ROBOT_STATE_FIELDS,
+    ),
 ];
 
 /// Path of the C header, relative to the workspace root.
@@ -74,8 +92,12 @@ pub fn c_header() -> String {
     h.push_str(&format!("#define SPHEREBOT_COMMAND_MAGIC 0x{COMMAND_MAGIC:08X}u /* \"SBCM\" little-endian */\n"));
     h.push_str(&format!("#define SPHEREBOT_STATE_MAGIC 0x{STATE_MAGIC:08X}u   /* \"SBST\" little-endian */\n"));
     h.push_str(&format!("#define SPHEREBOT_FORMAT_VERSION {FORMAT_VERSION}u\n"));
-    h.push_str(&format!("#define SPHEREBOT_FLEET_COMMAND_MAGIC 0x{FLEET_COMMAND_MAGIC:08X}u /* \"SBFC\" little-endian */\n"));
-    h.push_str(&format!("#define SPHEREBOT_FLEET_STATE_MAGIC 0x{FLEET_STATE_MAGIC:08X}u   /* \"SBFS\" little-endian */\n"));
+    h.push_str(&format!(
+        "#define SPHEREBOT_FLEET_COMMAND_MAGIC 0x{FLEET_COMMAND_MAGIC:08X}u /* \"SBFC\" little-endian */\n"
+    ));
+    h.push_str(&format!(
+        "#define SPHEREBOT_FLEET_STATE_MAGIC 0x{FLEET_STATE_MAGIC:08X}u   /* \"SBFS\" little-endian */\n"
+    ));
     h.push_str(&format!("#define SPHEREBOT_FLEET_FORMAT_VERSION {FLEET_FORMAT_VERSION}u\n"));
     h.push_str(&format!("#define SPHEREBOT_MAX_FLEET_ROBOTS {MAX_FLEET_ROBOTS}u\n"));
     for (n, v, _, _) in arrays() {
@@ -216,7 +238,11 @@ pub fn python_module() -> String {
         py_struct(&mut p, py, &format!("spherebot::{py}"), what, size, fields);
     }
     p.push_str("\n\nassert ctypes.sizeof(Command) == COMMAND_SIZE and ctypes.sizeof(State) == STATE_SIZE\n");
-    p.push_str("assert ctypes.sizeof(FleetCommand) == FLEET_COMMAND_SIZE and ctypes.sizeof(RobotInput) == ROBOT_INPUT_SIZE\n");
-    p.push_str("assert ctypes.sizeof(FleetState) == FLEET_STATE_SIZE and ctypes.sizeof(RobotState) == ROBOT_STATE_SIZE\n");
+    p.push_str(
+        "assert ctypes.sizeof(FleetCommand) == FLEET_COMMAND_SIZE and ctypes.sizeof(RobotInput) == ROBOT_INPUT_SIZE\n",
+    );
+    p.push_str(
+        "assert ctypes.sizeof(FleetState) == FLEET_STATE_SIZE and ctypes.sizeof(RobotState) == ROBOT_STATE_SIZE\n",
+    );
     p
 }

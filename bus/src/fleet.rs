@@ -240,7 +240,8 @@ impl FleetServer {
         for i in 0..entries.len() {
             fleet.set_inputs(i, entries.get(i)).expect("index in range, torques finite (checked)");
         }
-        self.run = Some(FleetRun { fleet, client: cmd.client, last_seq: cmd.seq, last_reply: FleetStateMsg::default() });
+        self.run =
+            Some(FleetRun { fleet, client: cmd.client, last_seq: cmd.seq, last_reply: FleetStateMsg::default() });
         let reply = self.ok(cmd);
         self.run.as_mut().expect("just set").last_reply = reply;
         reply
@@ -271,20 +272,22 @@ impl FleetServer {
         if !(cmd.dt.is_finite() && cmd.dt > 0.0) {
             return self.error(cmd, Status::InvalidDt, 0, cmd.dt);
         }
-        let fleet = &mut self.run.as_mut().expect("checked by handle").fleet;
-        if entries.len() != fleet.len() {
-            return self.error(cmd, Status::FleetSize, fleet.len() as u32, entries.len() as f64);
+        let robots = self.run.as_ref().expect("checked by handle").fleet.len();
+        if entries.len() != robots {
+            return self.error(cmd, Status::FleetSize, robots as u32, entries.len() as f64);
         }
+        let fleet = &mut self.run.as_mut().expect("checked by handle").fleet;
         fleet.step_with(cmd.dt, entries.len(), |i| entries.get(i)).expect("size checked");
         self.steps += fleet.states().iter().filter(|s| s.result.is_ok()).count() as u64;
         self.ok(cmd)
     }
 
     fn set_inputs(&mut self, cmd: &FleetCommand, entries: Entries<'_>) -> FleetStateMsg {
-        let fleet = &mut self.run.as_mut().expect("checked by handle").fleet;
-        if entries.len() != fleet.len() {
-            return self.error(cmd, Status::FleetSize, fleet.len() as u32, entries.len() as f64);
+        let robots = self.run.as_ref().expect("checked by handle").fleet.len();
+        if entries.len() != robots {
+            return self.error(cmd, Status::FleetSize, robots as u32, entries.len() as f64);
         }
+        let fleet = &mut self.run.as_mut().expect("checked by handle").fleet;
         for i in 0..entries.len() {
             fleet.set_inputs(i, entries.get(i)).expect("index in range");
         }
@@ -328,7 +331,14 @@ pub struct BareFleet {
 impl FleetHandler for BareFleet {
     fn handle(&mut self, cmd: &FleetCommand, entries: Entries<'_>) -> FleetStateMsg {
         let n = entries.len() as u32;
-        FleetStateMsg { seq: cmd.seq, client: cmd.client, session: self.session, count: n, robots: n, ..Default::default() }
+        FleetStateMsg {
+            seq: cmd.seq,
+            client: cmd.client,
+            session: self.session,
+            count: n,
+            robots: n,
+            ..Default::default()
+        }
     }
     fn malformed(&mut self, _bytes: &[u8]) -> FleetStateMsg {
         FleetStateMsg { status: Status::Malformed as u16, session: self.session, ..Default::default() }
@@ -416,7 +426,14 @@ mod tests {
         let g = FleetCommand { kind: FleetKind::Get as u16, count: 0, ..step_cmd(6, 77, 3, 0) };
         assert_eq!(s.handle(&g, Entries::Typed(&[])).count, 3);
         // ResetRobots: robot 2 alone restarts.
-        let rr = FleetCommand { kind: FleetKind::ResetRobots as u16, seq: 7, session: 77, first: 2, count: 1, ..reset_cmd(0, 5, 3) };
+        let rr = FleetCommand {
+            kind: FleetKind::ResetRobots as u16,
+            seq: 7,
+            session: 77,
+            first: 2,
+            count: 1,
+            ..reset_cmd(0, 5, 3)
+        };
         let r = s.handle(&rr, Entries::Typed(&u[..1]));
         assert_eq!(r.status, Status::Ok as u16, "{r:?}");
         assert_eq!((s.entry(0).time, s.entry(2).time), (a.time, 0.0));

@@ -100,8 +100,13 @@ impl FleetClient {
         inputs: &[Inputs],
     ) -> Result<&[RobotStateMsg], ClientError> {
         self.seq = 0;
-        let cmd = FleetCommand { kind: FleetKind::Reset as u16, client: self.id, robots: robots as u32, ..Default::default() }
-            .with_reset_contents(params, init, solver);
+        let cmd = FleetCommand {
+            kind: FleetKind::Reset as u16,
+            client: self.id,
+            robots: robots as u32,
+            ..Default::default()
+        }
+        .with_reset_contents(params, init, solver);
         self.exchange(&cmd, inputs)?;
         self.session = self.header.session;
         self.robots = self.header.robots;
@@ -152,7 +157,13 @@ impl FleetClient {
             return Err(ClientError::NoRun);
         }
         self.seq += 1;
-        Ok(FleetCommand { seq: self.seq, session: self.session, client: self.id, robots: self.robots, ..Default::default() })
+        Ok(FleetCommand {
+            seq: self.seq,
+            session: self.session,
+            client: self.id,
+            robots: self.robots,
+            ..Default::default()
+        })
     }
 
     /// Send any command with its entries (tests: malformed, duplicate,

@@ -984,7 +984,9 @@ impl FleetStateMsg {
             return Err(FleetDecodeError::Count { got: b.len(), count: h.count, want });
         }
         entries.clear();
-        entries.extend((0..h.count as usize).map(|i| RobotStateMsg::read_le(&b[FLEET_STATE_SIZE + i * ROBOT_STATE_SIZE..])));
+        entries.extend(
+            (0..h.count as usize).map(|i| RobotStateMsg::read_le(&b[FLEET_STATE_SIZE + i * ROBOT_STATE_SIZE..])),
+        );
         Ok(h)
     }
 }
@@ -1099,9 +1101,21 @@ mod tests {
         assert_eq!(offset_of!(FleetCommand, client), offset_of!(Command, client));
         assert_eq!(offset_of!(FleetStateMsg, client), offset_of!(StateMsg, client));
         let sc = spherebot_plant::Scenario::builtin("paper-fig3").expect("builtin");
-        let h = FleetCommand { kind: FleetKind::Step as u16, seq: 4, session: 8, client: 3, dt: 1e-3, robots: 3, ..Default::default() }
-            .with_reset_contents(&sc.params, &sc.initial, &sc.solver);
-        let e = [RobotInput { tau_drive: 1.0, tau_steer: -2.0 }, RobotInput::default(), RobotInput { tau_drive: 0.5, tau_steer: 7.0 }];
+        let h = FleetCommand {
+            kind: FleetKind::Step as u16,
+            seq: 4,
+            session: 8,
+            client: 3,
+            dt: 1e-3,
+            robots: 3,
+            ..Default::default()
+        }
+        .with_reset_contents(&sc.params, &sc.initial, &sc.solver);
+        let e = [
+            RobotInput { tau_drive: 1.0, tau_steer: -2.0 },
+            RobotInput::default(),
+            RobotInput { tau_drive: 0.5, tau_steer: 7.0 },
+        ];
         let mut b = Vec::new();
         h.encode_into(&e, &mut b);
         assert_eq!(b.len(), FLEET_COMMAND_SIZE + 3 * ROBOT_INPUT_SIZE);
@@ -1109,13 +1123,21 @@ mod tests {
         assert_eq!(d, FleetCommand { count: 3, ..h });
         assert_eq!((0..3).map(|i| RobotInput::read_entry(entries, i)).collect::<Vec<_>>(), e);
         assert_eq!(d.reset_contents(), Some((sc.params, sc.initial, sc.solver)));
-        assert_eq!(FleetCommand::decode(&b[..b.len() - 1]), Err(FleetDecodeError::Count { got: b.len() - 1, count: 3, want: b.len() }));
+        assert_eq!(
+            FleetCommand::decode(&b[..b.len() - 1]),
+            Err(FleetDecodeError::Count { got: b.len() - 1, count: 3, want: b.len() })
+        );
         assert!(matches!(FleetCommand::decode(&b[..100]), Err(FleetDecodeError::Short { .. })));
         let mut bad = b.clone();
         bad[0] ^= 1;
         assert!(matches!(FleetCommand::decode(&bad), Err(FleetDecodeError::Magic(_))));
         let s = FleetStateMsg { count: 2, seq: 9, session: 1, client: 3, robots: 2, ..Default::default() };
-        let entry = |i: usize| RobotStateMsg { time: i as f64, status: Status::Tolerance as u16, value: -1.0, ..Default::default() };
+        let entry = |i: usize| RobotStateMsg {
+            time: i as f64,
+            status: Status::Tolerance as u16,
+            value: -1.0,
+            ..Default::default()
+        };
         s.encode_into(&entry, &mut b);
         let mut back = Vec::new();
         assert_eq!(FleetStateMsg::decode_into(&b, &mut back), Ok(s));

@@ -9,7 +9,9 @@
 use std::time::Duration;
 
 use crate::fleet::FleetHandler;
-use crate::msg::{Command, DecodeError, FleetCommand, FleetDecodeError, FleetStateMsg, RobotInput, RobotStateMsg, StateMsg};
+use crate::msg::{
+    Command, DecodeError, FleetCommand, FleetDecodeError, FleetStateMsg, RobotInput, RobotStateMsg, StateMsg,
+};
 
 /// Any underlying error (of iceoryx2, Zenoh, the OS).
 pub type BoxError = Box<dyn std::error::Error + Send + Sync + 'static>;

@@ -346,8 +346,11 @@ impl ZenohPlantSide {
             .declare_subscriber(format!("spherebot/{fleet}/alive/controller/*"))
             .wait()
             .map_err(zerr("declare liveliness subscriber"))?;
-        let _token =
-            session.liveliness().declare_token(fleet_alive_key(fleet)).wait().map_err(zerr("declare liveliness token"))?;
+        let _token = session
+            .liveliness()
+            .declare_token(fleet_alive_key(fleet))
+            .wait()
+            .map_err(zerr("declare liveliness token"))?;
         let mut t = ZenohFleetPlant { queryable, controllers };
         body(&mut t)
     }
@@ -467,9 +470,8 @@ impl FleetControllerTransport for ZenohFleetController {
         match rx.recv_timeout(timeout) {
             Ok(Some(reply)) => match reply.result() {
                 Ok(sample) => {
-                    let h = FleetStateMsg::decode_into(&sample.payload().to_bytes(), entries).map_err(|source| {
-                        TransportError::FleetDecode { transport: "zenoh", what: "state", source }
-                    })?;
+                    let h = FleetStateMsg::decode_into(&sample.payload().to_bytes(), entries)
+                        .map_err(|source| TransportError::FleetDecode { transport: "zenoh", what: "state", source })?;
                     self.pending = None;
                     Ok(Some(h))
                 }

@@ -139,13 +139,16 @@ impl Fleet {
         if n != self.len() {
             return Err(FleetError::InputCount { got: n, robots: self.len() });
         }
-        self.plants.par_iter_mut().zip(self.states.par_iter_mut()).enumerate().with_min_len(MIN_ROBOTS_PER_TASK).for_each(
-            |(i, (plant, state))| {
+        self.plants
+            .par_iter_mut()
+            .zip(self.states.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_ROBOTS_PER_TASK)
+            .for_each(|(i, (plant, state))| {
                 state.result = plant.step(dt, torque(i));
                 state.time = plant.time();
                 state.outputs = plant.outputs();
-            },
-        );
+            });
         Ok(&self.states)
     }
 }
@@ -232,7 +235,10 @@ mod tests {
     #[test]
     fn sizes_indices_and_resets() {
         let mut fleet = Fleet::new(plants(4));
-        assert_eq!(fleet.step(1e-3, &[Inputs::default(); 3]).unwrap_err(), FleetError::InputCount { got: 3, robots: 4 });
+        assert_eq!(
+            fleet.step(1e-3, &[Inputs::default(); 3]).unwrap_err(),
+            FleetError::InputCount { got: 3, robots: 4 }
+        );
         assert!(matches!(fleet.reset_robot(4, plants(1).remove(0)), Err(FleetError::Index { index: 4, robots: 4 })));
         fleet.step(1e-3, &[Inputs::new(1.0, 0.0); 4]).expect("step");
         let fresh = plants(4);

@@ -96,8 +96,9 @@ fn bit_identical(zenoh: bool, spin: bool, robots: usize) {
     for k in 0..300 {
         let u: Vec<Inputs> = (0..robots).map(|i| inputs(i, k)).collect();
         let dt = dts[k % 3];
-        let s = c.step(dt, &u).expect("step");
+        c.step(dt, &u).expect("step");
         assert_eq!(c.header().seq, robots as u64 + k as u64 + 1);
+        let s = c.states();
         for (i, p) in plants.iter_mut().enumerate() {
             let rep = p.step(dt, u[i]).expect("direct step");
             assert_eq!(s[i].status, Status::Ok as u16, "robot {i} step {k}");

@@ -89,7 +89,21 @@ fn rust_layout() -> BTreeMap<String, usize> {
         solver_max_steps
     ));
     m.extend(fields!(RobotInput, "robot_input", tau_drive, tau_steer));
-    m.extend(fields!(FleetStateMsg, "fleet_state", magic, version, status, detail, count, seq, session, client, robots, robot, value));
+    m.extend(fields!(
+        FleetStateMsg,
+        "fleet_state",
+        magic,
+        version,
+        status,
+        detail,
+        count,
+        seq,
+        session,
+        client,
+        robots,
+        robot,
+        value
+    ));
     m.extend(fields!(RobotStateMsg, "robot_state", status, _pad0, detail, internal_steps, time, value, outputs));
     m
 }
@@ -168,7 +182,10 @@ fn rust_type_names_are_explicit() {
     let names = unsafe {
         [FleetCommand::type_name(), RobotInput::type_name(), FleetStateMsg::type_name(), RobotStateMsg::type_name()]
     };
-    assert_eq!(names, ["spherebot::FleetCommand", "spherebot::RobotInput", "spherebot::FleetState", "spherebot::RobotState"]);
+    assert_eq!(
+        names,
+        ["spherebot::FleetCommand", "spherebot::RobotInput", "spherebot::FleetState", "spherebot::RobotState"]
+    );
 }
 
 const REGENERATE: &str = "run `cargo xtask bindings` to regenerate it, and commit the result";
