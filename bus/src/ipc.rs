@@ -384,7 +384,8 @@ where
     notifier: Notifier<ipc::Service>,
     subscriber: Subscriber<ipc::Service, [Rx], RxH>,
     listener: Option<Listener<ipc::Service>>,
-    _services: (PubSubFactory<ipc::Service, [Tx], TxH>, PubSubFactory<ipc::Service, [Rx], RxH>),
+    _tx_service: PubSubFactory<ipc::Service, [Tx], TxH>,
+    _rx_service: PubSubFactory<ipc::Service, [Rx], RxH>,
     _events: (EventFactory<ipc::Service>, EventFactory<ipc::Service>),
     node: Node<ipc::Service>,
 }
@@ -438,7 +439,8 @@ where
         notifier,
         subscriber,
         listener,
-        _services: (tx_ps, rx_ps),
+        _tx_service: tx_ps,
+        _rx_service: rx_ps,
         _events: (tx_ev, rx_ev),
         node,
     })
