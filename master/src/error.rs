@@ -69,6 +69,16 @@ impl fmt::Display for Status {
     }
 }
 
+/// The status named for the FMI version of `function` (`fmi3Error` for an `fmi3*` function).
+fn status_name(function: &str, status: Status) -> String {
+    let s = status.to_string();
+    if function.starts_with("fmi3") {
+        s.replacen("fmi2", "fmi3", 1)
+    } else {
+        s
+    }
+}
+
 /// One message an FMU passed to the logger callback.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Message {
@@ -133,9 +143,27 @@ pub enum DescriptionError {
     /// Two variables with one name.
     #[error("variable name `{0}` is declared twice")]
     DuplicateName(String),
-    /// An FMI version this master does not read (yet).
-    #[error("fmiVersion \"{0}\" is not supported (this master reads FMI 2.0)")]
+    /// An FMI version this master does not read.
+    #[error("fmiVersion \"{0}\" is not supported (this master reads FMI 2.0 and 3.0)")]
     UnsupportedVersion(String),
+    /// An attribute refers to a variable that does not exist.
+    #[error("<{element}> attribute `{attribute}` = {value} refers to no variable")]
+    BadReference {
+        /// The element (or variable name).
+        element: String,
+        /// The attribute.
+        attribute: &'static str,
+        /// The value found.
+        value: u32,
+    },
+    /// A state derivative in the model structure whose variable has no `derivative` attribute.
+    #[error("<{element}> lists `{variable}`, which is not the derivative of any state")]
+    NotADerivative {
+        /// The model-structure element.
+        element: String,
+        /// The variable.
+        variable: String,
+    },
     /// Neither `CoSimulation` nor `ModelExchange` is declared.
     #[error("neither <CoSimulation> nor <ModelExchange> is declared")]
     NoInterface,
@@ -197,19 +225,29 @@ pub enum Error {
         #[source]
         source: libloading::Error,
     },
+    /// An FMI 2.0 call on an FMI 3.0 FMU or the other way round.
+    #[error("the FMU is FMI {actual}, not FMI {expected}")]
+    WrongVersion {
+        /// The version the call needs.
+        expected: &'static str,
+        /// The FMU's version.
+        actual: &'static str,
+    },
     /// The model description declares no interface of this kind.
     #[error("the FMU has no {0} interface")]
     NoInterface(&'static str),
-    /// `fmi2Instantiate` returned NULL.
-    #[error("fmi2Instantiate of `{instance}` failed{messages}")]
+    /// `fmi2Instantiate` (or an `fmi3Instantiate*`) returned NULL.
+    #[error("{function} of `{instance}` failed{messages}")]
     Instantiate {
+        /// The function (`fmi2Instantiate`, `fmi3InstantiateCoSimulation`, ...).
+        function: &'static str,
         /// The instance name.
         instance: String,
         /// What the FMU logged during the call.
         messages: Messages,
     },
-    /// An FMI function returned a status other than `fmi2OK` or `fmi2Warning`.
-    #[error("{function} of `{instance}` returned {status}{messages}")]
+    /// An FMI function returned a status other than OK or Warning.
+    #[error("{function} of `{instance}` returned {}{messages}", status_name(function, *status))]
     Call {
         /// The FMI function.
         function: &'static str,
@@ -263,6 +301,16 @@ pub enum Error {
     /// An FMU state used with an instance it does not belong to.
     #[error("the FMU state belongs to another instance")]
     ForeignState,
+    /// A slice whose length is not the number the model description declares.
+    #[error("{function}: {len} values given, the FMU has {expected}")]
+    WrongCount {
+        /// The FMI function.
+        function: &'static str,
+        /// Values given.
+        len: usize,
+        /// Values the model description declares.
+        expected: usize,
+    },
     /// An FMU state that was moved or freed.
     #[error("the FMU state is empty")]
     EmptyState,

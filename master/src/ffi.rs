@@ -32,42 +32,36 @@ impl<F: Copy> FnPointer for Option<F> {
     type Fn = F;
 }
 
-type Resolved<T> = <T as FnPointer>::Fn;
-
-macro_rules! fmi2_table {
-    ($($name:ident : $ty:ident),* $(,)?) => {
-        /// Every function of the FMI 2.0 Co-Simulation interface, resolved from the library,
-        /// each with its `fmi-sys` type.
-        ///
-        /// This is the documented low-level escape for tests of hostile callers (null
-        /// pointers, illegal sequences): calling these is `unsafe`, and the pointers are
-        /// valid only while the [`Library`] they came from is loaded (an [`Instance`] keeps
-        /// it loaded). Never free a component of an [`Instance`] through them.
-        ///
-        /// [`Instance`]: crate::fmi2::Instance
+/// Declares a table of resolved functions: the struct (`$table`), the list of names (`$names`)
+/// and `resolve`, which fails naming the first missing function.
+macro_rules! fn_table {
+    ($(#[$doc:meta])* $table:ident, $names_doc:literal, $names:ident { $($name:ident : $ty:ty),* $(,)? }) => {
+        $(#[$doc])*
         #[allow(non_snake_case)]
         #[derive(Clone, Copy)]
-        pub struct Fmi2Functions {
+        pub struct $table {
             $(
                 #[doc = concat!("`", stringify!($name), "`.")]
-                pub $name: Resolved<$ty>,
+                pub $name: <$ty as $crate::ffi::FnPointer>::Fn,
             )*
         }
 
-        /// The names of the FMI 2.0 Co-Simulation functions (25 common and 9 Co-Simulation), in
-        /// the order of the standard's header.
-        pub const FMI2_CS_FUNCTIONS: &[&str] = &[$(stringify!($name)),*];
+        #[doc = $names_doc]
+        pub const $names: &[&str] = &[$(stringify!($name)),*];
 
-        impl Fmi2Functions {
-            fn resolve(lib: &libloading::Library, path: &Path) -> Result<Fmi2Functions> {
-                Ok(Fmi2Functions {
+        impl $table {
+            pub(crate) fn resolve(
+                lib: &libloading::Library,
+                path: &std::path::Path,
+            ) -> $crate::error::Result<$table> {
+                Ok($table {
                     $(
                         $name: {
-                            // SAFETY: the symbol is looked up with its type from the FMI 2.0
-                            // header (fmi-sys); the pointer is stored with the library it came
-                            // from and used only while that library is loaded.
+                            // SAFETY: the symbol is looked up with its type from the FMI header
+                            // (fmi-sys); the pointer is stored with the library it came from and
+                            // used only while that library is loaded.
                             let sym = unsafe { lib.get::<$ty>(concat!(stringify!($name), "\0").as_bytes()) };
-                            let sym = sym.map_err(|source| Error::MissingFunction {
+                            let sym = sym.map_err(|source| $crate::error::Error::MissingFunction {
                                 path: path.to_path_buf(),
                                 function: stringify!($name),
                                 source,
@@ -75,7 +69,7 @@ macro_rules! fmi2_table {
                             match *sym {
                                 Some(f) => f,
                                 None => {
-                                    return Err(Error::MissingFunction {
+                                    return Err($crate::error::Error::MissingFunction {
                                         path: path.to_path_buf(),
                                         function: stringify!($name),
                                         source: libloading::Error::DlSymUnknown,
@@ -89,8 +83,21 @@ macro_rules! fmi2_table {
         }
     };
 }
+pub(crate) use fn_table;
 
-fmi2_table! {
+fn_table! {
+    /// Every function of the FMI 2.0 Co-Simulation interface, resolved from the library,
+    /// each with its `fmi-sys` type.
+    ///
+    /// This is the documented low-level escape for tests of hostile callers (null
+    /// pointers, illegal sequences): calling these is `unsafe`, and the pointers are
+    /// valid only while the [`Library`] they came from is loaded (an [`Instance`] keeps
+    /// it loaded). Never free a component of an [`Instance`] through them.
+    ///
+    /// [`Instance`]: crate::fmi2::Instance
+    Fmi2Functions,
+    "The names of the FMI 2.0 Co-Simulation functions (25 common and 9 Co-Simulation), in the order of the standard's header.",
+    FMI2_CS_FUNCTIONS {
     fmi2GetTypesPlatform: fmi2GetTypesPlatformTYPE,
     fmi2GetVersion: fmi2GetVersionTYPE,
     fmi2SetDebugLogging: fmi2SetDebugLoggingTYPE,
@@ -126,10 +133,32 @@ fmi2_table! {
     fmi2GetBooleanStatus: fmi2GetBooleanStatusTYPE,
     fmi2GetStringStatus: fmi2GetStringStatusTYPE,
 }
+}
+
+fn_table! {
+    /// The 10 FMI 2.0 Model Exchange functions, resolved from the library (the same
+    /// low-level escape as [`Fmi2Functions`], with the same rules).
+    Fmi2MeFunctions,
+    "The names of the 10 FMI 2.0 Model Exchange functions, in the order of the standard's header.",
+    FMI2_ME_FUNCTIONS {
+    fmi2EnterEventMode: fmi2EnterEventModeTYPE,
+    fmi2NewDiscreteStates: fmi2NewDiscreteStatesTYPE,
+    fmi2EnterContinuousTimeMode: fmi2EnterContinuousTimeModeTYPE,
+    fmi2CompletedIntegratorStep: fmi2CompletedIntegratorStepTYPE,
+    fmi2SetTime: fmi2SetTimeTYPE,
+    fmi2SetContinuousStates: fmi2SetContinuousStatesTYPE,
+    fmi2GetDerivatives: fmi2GetDerivativesTYPE,
+    fmi2GetEventIndicators: fmi2GetEventIndicatorsTYPE,
+    fmi2GetContinuousStates: fmi2GetContinuousStatesTYPE,
+    fmi2GetNominalsOfContinuousStates: fmi2GetNominalsOfContinuousStatesTYPE,
+    }
+}
 
 /// A loaded FMU shared library with its FMI 2.0 Co-Simulation functions resolved.
 pub struct Library {
     fns: Fmi2Functions,
+    /// The Model Exchange functions, or the name of the first one missing.
+    me: std::result::Result<Fmi2MeFunctions, &'static str>,
     path: PathBuf,
     // Declared last: unloaded after everything that might still use a function pointer.
     _lib: libloading::Library,
@@ -142,8 +171,8 @@ impl std::fmt::Debug for Library {
 }
 
 impl Library {
-    /// Load the library at `path` and resolve all 34 FMI 2.0 Co-Simulation functions; a missing
-    /// one is an error naming it.
+    /// Load the library at `path` and resolve all 34 FMI 2.0 Co-Simulation functions (a missing
+    /// one is an error naming it) and, if present, the 10 Model Exchange functions.
     pub fn load(path: impl AsRef<Path>) -> Result<Arc<Library>> {
         let path = path.as_ref();
         // SAFETY: loading a shared library runs its initialisers. An FMU is loaded to run its
@@ -151,7 +180,20 @@ impl Library {
         let lib = unsafe { libloading::Library::new(path) }
             .map_err(|source| Error::Load { path: path.to_path_buf(), source })?;
         let fns = Fmi2Functions::resolve(&lib, path)?;
-        Ok(Arc::new(Library { fns, path: path.to_path_buf(), _lib: lib }))
+        let me = Fmi2MeFunctions::resolve(&lib, path).map_err(|e| match e {
+            Error::MissingFunction { function, .. } => function,
+            _ => "fmi2EnterEventMode",
+        });
+        Ok(Arc::new(Library { fns, me, path: path.to_path_buf(), _lib: lib }))
+    }
+
+    /// The 10 Model Exchange functions; an error naming the first one the library lacks.
+    pub fn model_exchange_functions(&self) -> Result<&Fmi2MeFunctions> {
+        self.me.as_ref().map_err(|&function| Error::MissingFunction {
+            path: self.path.clone(),
+            function,
+            source: libloading::Error::DlSymUnknown,
+        })
     }
 
     /// The resolved functions (the low-level escape; see [`Fmi2Functions`]).
@@ -180,7 +222,7 @@ impl Library {
 }
 
 /// Copy a C string the FMU returned; `None` for null or non-UTF-8.
-fn copy_c_string(p: *const c_char) -> Option<String> {
+pub(crate) fn copy_c_string(p: *const c_char) -> Option<String> {
     if p.is_null() {
         return None;
     }
@@ -219,7 +261,7 @@ impl LogSink {
         self.kept.lock().unwrap_or_else(|e| e.into_inner()).iter().cloned().collect()
     }
 
-    fn push(&self, m: Message) {
+    pub(crate) fn push(&self, m: Message) {
         let mut kept = self.kept.lock().unwrap_or_else(|e| e.into_inner());
         if kept.len() == KEPT_MESSAGES {
             kept.pop_front();
@@ -297,6 +339,11 @@ extern "C" fn spherebot_master_log_message(
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
+/// A fresh instance id (FMU states remember the instance that issued them).
+pub(crate) fn next_id() -> u64 {
+    NEXT_ID.fetch_add(1, Ordering::Relaxed)
+}
+
 /// Which FMI 2.0 interface to instantiate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Interface {
@@ -306,12 +353,12 @@ pub enum Interface {
     ModelExchange,
 }
 
-/// A saved FMU state (`fmi2FMUstate`) of one instance. Give it back to that instance's
+/// A saved FMU state (`fmi2FMUstate`, or `fmi3FMUState`: both are `void*`) of one instance. Give it back to that instance's
 /// `free_state`; a state not freed lives until the FMU frees its instance.
 #[derive(Debug)]
 pub struct State {
-    ptr: fmi2FMUstate,
-    owner: u64,
+    pub(crate) ptr: fmi2FMUstate,
+    pub(crate) owner: u64,
 }
 
 impl State {
@@ -625,6 +672,139 @@ impl Component {
             }
             None => Ok((st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))),
         }
+    }
+}
+
+/// What `fmi2NewDiscreteStates` reports (`fmi2EventInfo`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EventInfo {
+    /// `newDiscreteStatesNeeded`: call again before leaving Event Mode.
+    pub new_discrete_states_needed: bool,
+    /// `terminateSimulation`.
+    pub terminate_simulation: bool,
+    /// `nominalsOfContinuousStatesChanged`.
+    pub nominals_of_continuous_states_changed: bool,
+    /// `valuesOfContinuousStatesChanged`: the master must read the states again.
+    pub values_of_continuous_states_changed: bool,
+    /// `nextEventTime`, if `nextEventTimeDefined`.
+    pub next_event_time: Option<f64>,
+}
+
+/// Model Exchange (FMI 2.0) calls; each checks that the library has the function.
+impl Component {
+    fn me(&self) -> Result<&Fmi2MeFunctions> {
+        self.lib.model_exchange_functions()
+    }
+
+    /// The Model Exchange table, for the low-level escape.
+    pub(crate) fn raw_me(&self) -> Result<(&Fmi2MeFunctions, fmi2Component)> {
+        Ok((self.me()?, self.c))
+    }
+
+    pub(crate) fn enter_event_mode(&self) -> Result<Status> {
+        let f = self.me()?.fmi2EnterEventMode;
+        // SAFETY: live component.
+        Ok(Status::from_raw(unsafe { f(self.c) }))
+    }
+
+    pub(crate) fn new_discrete_states(&self) -> Result<(Status, EventInfo)> {
+        let f = self.me()?.fmi2NewDiscreteStates;
+        let mut e = fmi2EventInfo {
+            newDiscreteStatesNeeded: 0,
+            terminateSimulation: 0,
+            nominalsOfContinuousStatesChanged: 0,
+            valuesOfContinuousStatesChanged: 0,
+            nextEventTimeDefined: 0,
+            nextEventTime: 0.0,
+        };
+        // SAFETY: live component; `e` is a writable fmi2EventInfo.
+        let st = Status::from_raw(unsafe { f(self.c, &mut e) });
+        Ok((
+            st,
+            EventInfo {
+                new_discrete_states_needed: e.newDiscreteStatesNeeded != 0,
+                terminate_simulation: e.terminateSimulation != 0,
+                nominals_of_continuous_states_changed: e.nominalsOfContinuousStatesChanged != 0,
+                values_of_continuous_states_changed: e.valuesOfContinuousStatesChanged != 0,
+                next_event_time: (e.nextEventTimeDefined != 0).then_some(e.nextEventTime),
+            },
+        ))
+    }
+
+    pub(crate) fn enter_continuous_time_mode(&self) -> Result<Status> {
+        let f = self.me()?.fmi2EnterContinuousTimeMode;
+        // SAFETY: live component.
+        Ok(Status::from_raw(unsafe { f(self.c) }))
+    }
+
+    /// `fmi2CompletedIntegratorStep`: the status, `enterEventMode` and `terminateSimulation`.
+    pub(crate) fn completed_integrator_step(&self, no_set_prior: bool) -> Result<(Status, bool, bool)> {
+        let f = self.me()?.fmi2CompletedIntegratorStep;
+        let (mut enter, mut term) = (0, 0);
+        // SAFETY: live component; both flags are writable.
+        let st = Status::from_raw(unsafe { f(self.c, no_set_prior as fmi2Boolean, &mut enter, &mut term) });
+        Ok((st, enter != 0, term != 0))
+    }
+
+    pub(crate) fn set_time(&self, t: f64) -> Result<Status> {
+        let f = self.me()?.fmi2SetTime;
+        // SAFETY: live component; a scalar argument.
+        Ok(Status::from_raw(unsafe { f(self.c, t) }))
+    }
+
+    pub(crate) fn set_continuous_states(&self, x: &[f64]) -> Result<Status> {
+        let f = self.me()?.fmi2SetContinuousStates;
+        // SAFETY: live component; `x.len()` readable values.
+        Ok(Status::from_raw(unsafe { f(self.c, x.as_ptr(), x.len()) }))
+    }
+
+    pub(crate) fn get_derivatives(&self, dx: &mut [f64]) -> Result<Status> {
+        let f = self.me()?.fmi2GetDerivatives;
+        // SAFETY: live component; `dx.len()` writable values.
+        Ok(Status::from_raw(unsafe { f(self.c, dx.as_mut_ptr(), dx.len()) }))
+    }
+
+    pub(crate) fn get_event_indicators(&self, z: &mut [f64]) -> Result<Status> {
+        let f = self.me()?.fmi2GetEventIndicators;
+        // SAFETY: live component; `z.len()` writable values.
+        Ok(Status::from_raw(unsafe { f(self.c, z.as_mut_ptr(), z.len()) }))
+    }
+
+    pub(crate) fn get_continuous_states(&self, x: &mut [f64]) -> Result<Status> {
+        let f = self.me()?.fmi2GetContinuousStates;
+        // SAFETY: live component; `x.len()` writable values.
+        Ok(Status::from_raw(unsafe { f(self.c, x.as_mut_ptr(), x.len()) }))
+    }
+
+    pub(crate) fn get_nominals(&self, x: &mut [f64]) -> Result<Status> {
+        let f = self.me()?.fmi2GetNominalsOfContinuousStates;
+        // SAFETY: live component; `x.len()` writable values.
+        Ok(Status::from_raw(unsafe { f(self.c, x.as_mut_ptr(), x.len()) }))
+    }
+
+    /// `fmi2GetDirectionalDerivative`: ∂unknowns/∂knowns · seed into `out` (one per unknown).
+    pub(crate) fn get_directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<Status> {
+        check_len("fmi2GetDirectionalDerivative", knowns.len(), seed.len())?;
+        check_len("fmi2GetDirectionalDerivative", unknowns.len(), out.len())?;
+        // SAFETY: live component; `unknowns`/`out` hold nUnknown and `knowns`/`seed` nKnown
+        // elements.
+        Ok(Status::from_raw(unsafe {
+            (self.fns.fmi2GetDirectionalDerivative)(
+                self.c,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                seed.as_ptr(),
+                out.as_mut_ptr(),
+            )
+        }))
     }
 }
 

@@ -2,8 +2,9 @@
 //!
 //! Every call returns `Ok(status)` for `fmi2OK`/`fmi2Warning` and
 //! [`Error::Call`] otherwise, carrying the status and the messages the FMU
-//! logged during the call. Dropping an [`Instance`] frees it. Model Exchange
-//! functions (issue 9) go beside these, on the same [`Instance`] kind check.
+//! logged during the call. Dropping an [`Instance`] frees it. The Model
+//! Exchange functions are methods of the same [`Instance`] (the FMU refuses
+//! them on a Co-Simulation instance, as the standard's state machine says).
 
 use std::ffi::CString;
 use std::sync::Arc;
@@ -12,8 +13,8 @@ use fmi_sys::fmi2::{fmi2Component, fmi2StatusKind};
 
 use crate::description::{BaseType, ModelDescription};
 use crate::error::{Error, Message, Messages, Result, Status};
-use crate::ffi::{Component, Fmi2Functions, Instantiate, Library};
-pub use crate::ffi::{Interface, State};
+use crate::ffi::{Component, Fmi2Functions, Fmi2MeFunctions, Instantiate, Library};
+pub use crate::ffi::{EventInfo, Interface, State};
 
 /// What `fmi2GetXxxStatus` is asked about (`fmi2StatusKind`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -92,7 +93,7 @@ impl Instance {
             logging_on: cfg.logging_on,
         };
         let comp = Component::instantiate(lib, &args)
-            .map_err(|m| Error::Instantiate { instance: cfg.name.clone(), messages: Messages(m) })?;
+            .map_err(|m| Error::Instantiate { function: "fmi2Instantiate", instance: cfg.name.clone(), messages: Messages(m) })?;
         Ok(Instance { comp, name: cfg.name.clone(), interface: cfg.interface, description: None, _keep: None })
     }
 
@@ -410,5 +411,76 @@ impl Instance {
     /// `fmi2DeSerializeFMUstate` over `state` (in place).
     pub fn deserialize_state_into(&self, bytes: &[u8], state: &mut State) -> Result<Status> {
         self.call("fmi2DeSerializeFMUstate", |c| c.deserialize(bytes, Some(state)).map(|r| r.0))
+    }
+
+    /// The low-level escape for Model Exchange: the 10 ME functions and the raw component
+    /// (same rules as [`Instance::raw`]); an error if the library lacks them.
+    pub fn raw_model_exchange(&self) -> Result<(&Fmi2MeFunctions, fmi2Component)> {
+        self.comp.raw_me()
+    }
+
+    /// `fmi2EnterEventMode`.
+    pub fn enter_event_mode(&self) -> Result<Status> {
+        self.call("fmi2EnterEventMode", |c| c.enter_event_mode())
+    }
+
+    /// `fmi2NewDiscreteStates`: the event info.
+    pub fn new_discrete_states(&self) -> Result<EventInfo> {
+        let before = self.comp.sink().count();
+        let (st, e) = self.comp.new_discrete_states()?;
+        self.check("fmi2NewDiscreteStates", before, st).map(|_| e)
+    }
+
+    /// `fmi2EnterContinuousTimeMode`.
+    pub fn enter_continuous_time_mode(&self) -> Result<Status> {
+        self.call("fmi2EnterContinuousTimeMode", |c| c.enter_continuous_time_mode())
+    }
+
+    /// `fmi2CompletedIntegratorStep`: (`enterEventMode`, `terminateSimulation`).
+    pub fn completed_integrator_step(&self, no_set_fmu_state_prior: bool) -> Result<(bool, bool)> {
+        let before = self.comp.sink().count();
+        let (st, enter, term) = self.comp.completed_integrator_step(no_set_fmu_state_prior)?;
+        self.check("fmi2CompletedIntegratorStep", before, st).map(|_| (enter, term))
+    }
+
+    /// `fmi2SetTime`.
+    pub fn set_time(&self, t: f64) -> Result<Status> {
+        self.call("fmi2SetTime", |c| c.set_time(t))
+    }
+
+    /// `fmi2SetContinuousStates` (all of them, in the order of the model structure).
+    pub fn set_continuous_states(&self, x: &[f64]) -> Result<Status> {
+        self.call("fmi2SetContinuousStates", |c| c.set_continuous_states(x))
+    }
+
+    /// `fmi2GetDerivatives` into `dx`.
+    pub fn get_derivatives(&self, dx: &mut [f64]) -> Result<Status> {
+        self.call("fmi2GetDerivatives", |c| c.get_derivatives(dx))
+    }
+
+    /// `fmi2GetEventIndicators` into `z`.
+    pub fn get_event_indicators(&self, z: &mut [f64]) -> Result<Status> {
+        self.call("fmi2GetEventIndicators", |c| c.get_event_indicators(z))
+    }
+
+    /// `fmi2GetContinuousStates` into `x`.
+    pub fn get_continuous_states(&self, x: &mut [f64]) -> Result<Status> {
+        self.call("fmi2GetContinuousStates", |c| c.get_continuous_states(x))
+    }
+
+    /// `fmi2GetNominalsOfContinuousStates` into `x`.
+    pub fn get_nominals_of_continuous_states(&self, x: &mut [f64]) -> Result<Status> {
+        self.call("fmi2GetNominalsOfContinuousStates", |c| c.get_nominals(x))
+    }
+
+    /// `fmi2GetDirectionalDerivative`: `out` = ∂unknowns/∂knowns · `seed`.
+    pub fn get_directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<Status> {
+        self.call("fmi2GetDirectionalDerivative", |c| c.get_directional_derivative(unknowns, knowns, seed, out))
     }
 }

@@ -34,10 +34,17 @@
 pub mod description;
 mod error;
 mod ffi;
+mod ffi3;
 pub mod fmi2;
+pub mod fmi3;
 mod fmu;
+pub mod me;
 
 pub use description::{BaseType, Causality, FmiVersion, ModelDescription, Variability, Variable};
 pub use error::{DescriptionError, Error, Message, Messages, Result, Status};
-pub use ffi::{Fmi2Functions, Interface, Library, State, FMI2_CS_FUNCTIONS, KEPT_MESSAGES};
-pub use fmu::{file_uri, platform, Fmu};
+pub use ffi::{
+    EventInfo, Fmi2Functions, Fmi2MeFunctions, Interface, Library, State, FMI2_CS_FUNCTIONS, FMI2_ME_FUNCTIONS,
+    KEPT_MESSAGES,
+};
+pub use ffi3::{Fmi3Functions, Interface3, Library3, FMI3_FUNCTIONS};
+pub use fmu::{file_uri, platform, platform3, Fmu};

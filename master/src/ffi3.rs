@@ -1,0 +1,579 @@
+//! The foreign calls of FMI 3.0: the 75 functions of `fmi3Functions.h`
+//! resolved with their `fmi-sys` types, the logger callback (FMI 3's is not
+//! variadic, so it is a Rust `extern "C"` function), and one instance's
+//! calls with their slice arguments checked. Like [`crate::ffi`] for FMI 2,
+//! this is the only place the FMI 3 client is unsafe.
+#![allow(unsafe_code)]
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
+use std::ffi::{c_char, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::ptr;
+use std::sync::Arc;
+
+use fmi_sys::fmi3::*;
+
+use crate::error::{Error, Message, Result, Status};
+use crate::ffi::{copy_c_string, fn_table, next_id, LogSink, State};
+
+fn_table! {
+    /// Every FMI 3.0 function (all 75 of `fmi3Functions.h`), resolved from the library, each
+    /// with its `fmi-sys` type: the low-level escape for tests of hostile callers, as
+    /// [`Fmi2Functions`](crate::Fmi2Functions) is for FMI 2. Calling these is `unsafe`; the
+    /// pointers are valid while the [`Library3`] is loaded; never free an instance of an
+    /// [`Instance3`](crate::fmi3::Instance3) through them.
+    Fmi3Functions,
+    "The names of the 75 FMI 3.0 functions, in the order of `fmi3Functions.h`.",
+    FMI3_FUNCTIONS {
+    fmi3GetVersion: fmi3GetVersionTYPE,
+    fmi3SetDebugLogging: fmi3SetDebugLoggingTYPE,
+    fmi3InstantiateModelExchange: fmi3InstantiateModelExchangeTYPE,
+    fmi3InstantiateCoSimulation: fmi3InstantiateCoSimulationTYPE,
+    fmi3InstantiateScheduledExecution: fmi3InstantiateScheduledExecutionTYPE,
+    fmi3FreeInstance: fmi3FreeInstanceTYPE,
+    fmi3EnterInitializationMode: fmi3EnterInitializationModeTYPE,
+    fmi3ExitInitializationMode: fmi3ExitInitializationModeTYPE,
+    fmi3EnterEventMode: fmi3EnterEventModeTYPE,
+    fmi3Terminate: fmi3TerminateTYPE,
+    fmi3Reset: fmi3ResetTYPE,
+    fmi3GetFloat32: fmi3GetFloat32TYPE,
+    fmi3GetFloat64: fmi3GetFloat64TYPE,
+    fmi3GetInt8: fmi3GetInt8TYPE,
+    fmi3GetUInt8: fmi3GetUInt8TYPE,
+    fmi3GetInt16: fmi3GetInt16TYPE,
+    fmi3GetUInt16: fmi3GetUInt16TYPE,
+    fmi3GetInt32: fmi3GetInt32TYPE,
+    fmi3GetUInt32: fmi3GetUInt32TYPE,
+    fmi3GetInt64: fmi3GetInt64TYPE,
+    fmi3GetUInt64: fmi3GetUInt64TYPE,
+    fmi3GetBoolean: fmi3GetBooleanTYPE,
+    fmi3GetString: fmi3GetStringTYPE,
+    fmi3GetBinary: fmi3GetBinaryTYPE,
+    fmi3GetClock: fmi3GetClockTYPE,
+    fmi3SetFloat32: fmi3SetFloat32TYPE,
+    fmi3SetFloat64: fmi3SetFloat64TYPE,
+    fmi3SetInt8: fmi3SetInt8TYPE,
+    fmi3SetUInt8: fmi3SetUInt8TYPE,
+    fmi3SetInt16: fmi3SetInt16TYPE,
+    fmi3SetUInt16: fmi3SetUInt16TYPE,
+    fmi3SetInt32: fmi3SetInt32TYPE,
+    fmi3SetUInt32: fmi3SetUInt32TYPE,
+    fmi3SetInt64: fmi3SetInt64TYPE,
+    fmi3SetUInt64: fmi3SetUInt64TYPE,
+    fmi3SetBoolean: fmi3SetBooleanTYPE,
+    fmi3SetString: fmi3SetStringTYPE,
+    fmi3SetBinary: fmi3SetBinaryTYPE,
+    fmi3SetClock: fmi3SetClockTYPE,
+    fmi3GetNumberOfVariableDependencies: fmi3GetNumberOfVariableDependenciesTYPE,
+    fmi3GetVariableDependencies: fmi3GetVariableDependenciesTYPE,
+    fmi3GetFMUState: fmi3GetFMUStateTYPE,
+    fmi3SetFMUState: fmi3SetFMUStateTYPE,
+    fmi3FreeFMUState: fmi3FreeFMUStateTYPE,
+    fmi3SerializedFMUStateSize: fmi3SerializedFMUStateSizeTYPE,
+    fmi3SerializeFMUState: fmi3SerializeFMUStateTYPE,
+    fmi3DeserializeFMUState: fmi3DeserializeFMUStateTYPE,
+    fmi3GetDirectionalDerivative: fmi3GetDirectionalDerivativeTYPE,
+    fmi3GetAdjointDerivative: fmi3GetAdjointDerivativeTYPE,
+    fmi3EnterConfigurationMode: fmi3EnterConfigurationModeTYPE,
+    fmi3ExitConfigurationMode: fmi3ExitConfigurationModeTYPE,
+    fmi3GetIntervalDecimal: fmi3GetIntervalDecimalTYPE,
+    fmi3GetIntervalFraction: fmi3GetIntervalFractionTYPE,
+    fmi3GetShiftDecimal: fmi3GetShiftDecimalTYPE,
+    fmi3GetShiftFraction: fmi3GetShiftFractionTYPE,
+    fmi3SetIntervalDecimal: fmi3SetIntervalDecimalTYPE,
+    fmi3SetIntervalFraction: fmi3SetIntervalFractionTYPE,
+    fmi3SetShiftDecimal: fmi3SetShiftDecimalTYPE,
+    fmi3SetShiftFraction: fmi3SetShiftFractionTYPE,
+    fmi3EvaluateDiscreteStates: fmi3EvaluateDiscreteStatesTYPE,
+    fmi3UpdateDiscreteStates: fmi3UpdateDiscreteStatesTYPE,
+    fmi3EnterContinuousTimeMode: fmi3EnterContinuousTimeModeTYPE,
+    fmi3CompletedIntegratorStep: fmi3CompletedIntegratorStepTYPE,
+    fmi3SetTime: fmi3SetTimeTYPE,
+    fmi3SetContinuousStates: fmi3SetContinuousStatesTYPE,
+    fmi3GetContinuousStateDerivatives: fmi3GetContinuousStateDerivativesTYPE,
+    fmi3GetEventIndicators: fmi3GetEventIndicatorsTYPE,
+    fmi3GetContinuousStates: fmi3GetContinuousStatesTYPE,
+    fmi3GetNominalsOfContinuousStates: fmi3GetNominalsOfContinuousStatesTYPE,
+    fmi3GetNumberOfEventIndicators: fmi3GetNumberOfEventIndicatorsTYPE,
+    fmi3GetNumberOfContinuousStates: fmi3GetNumberOfContinuousStatesTYPE,
+    fmi3EnterStepMode: fmi3EnterStepModeTYPE,
+    fmi3GetOutputDerivatives: fmi3GetOutputDerivativesTYPE,
+    fmi3DoStep: fmi3DoStepTYPE,
+    fmi3ActivateModelPartition: fmi3ActivateModelPartitionTYPE,
+    }
+}
+
+/// A loaded FMI 3.0 library with all 75 functions resolved.
+pub struct Library3 {
+    fns: Fmi3Functions,
+    path: PathBuf,
+    // Declared last: unloaded after everything that might still use a function pointer.
+    _lib: libloading::Library,
+}
+
+impl std::fmt::Debug for Library3 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Library3").field("path", &self.path).finish_non_exhaustive()
+    }
+}
+
+impl Library3 {
+    /// Load the library at `path` and resolve all 75 FMI 3.0 functions; a missing one is an
+    /// error naming it.
+    pub fn load(path: impl AsRef<Path>) -> Result<Arc<Library3>> {
+        let path = path.as_ref();
+        // SAFETY: loading a shared library runs its initialisers. An FMU is loaded to run its
+        // code, so the caller trusts it as much as any FMI master must; nothing else is assumed.
+        let lib = unsafe { libloading::Library::new(path) }
+            .map_err(|source| Error::Load { path: path.to_path_buf(), source })?;
+        let fns = Fmi3Functions::resolve(&lib, path)?;
+        Ok(Arc::new(Library3 { fns, path: path.to_path_buf(), _lib: lib }))
+    }
+
+    /// The resolved functions (the low-level escape; see [`Fmi3Functions`]).
+    pub fn functions(&self) -> &Fmi3Functions {
+        &self.fns
+    }
+
+    /// The file the library was loaded from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// `fmi3GetVersion()`, copied.
+    pub fn version(&self) -> String {
+        // SAFETY: no arguments; the FMU returns a static C string or null, checked below.
+        let p = unsafe { (self.fns.fmi3GetVersion)() };
+        copy_c_string(p).unwrap_or_default()
+    }
+}
+
+/// The `instanceEnvironment` of one FMI 3 instance: where its messages go.
+#[derive(Debug, Default)]
+pub(crate) struct Env3 {
+    pub(crate) sink: LogSink,
+    name: String,
+}
+
+/// The `fmi3LogMessageCallback` given to every instance. Never unwinds into C.
+unsafe extern "C" fn log_message3(
+    env: fmi3InstanceEnvironment,
+    status: fmi3Status,
+    category: fmi3String,
+    message: fmi3String,
+) {
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        let lossy = |p: *const c_char| {
+            if p.is_null() {
+                None
+            } else {
+                // SAFETY: non-null; the FMU passes NUL-terminated strings valid for the duration
+                // of the callback, and this copies them within it.
+                Some(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+            }
+        };
+        let text = lossy(message).unwrap_or_else(|| "(the FMU logged a null message)".to_string());
+        let status = Status::from_raw(status);
+        let m = Message { status, category: lossy(category).unwrap_or_default(), text };
+        let level = match status {
+            Status::Ok => log::Level::Info,
+            Status::Warning | Status::Discard | Status::Pending | Status::Invalid(_) => log::Level::Warn,
+            Status::Error | Status::Fatal => log::Level::Error,
+        };
+        if env.is_null() {
+            log::log!(level, "{}", m.text);
+            return;
+        }
+        // SAFETY: a non-null environment is only ever the `Env3` of a live `Component3` (or of
+        // an instantiation in progress), kept alive by its `Arc` past every call into the FMU,
+        // including fmi3FreeInstance.
+        let env = unsafe { &*env.cast::<Env3>() };
+        log::logger().log(
+            &log::Record::builder()
+                .args(format_args!("{}", m.text))
+                .level(level)
+                .target(&env.name)
+                .module_path_static(Some(module_path!()))
+                .build(),
+        );
+        env.sink.push(m);
+    }));
+}
+
+/// Which FMI 3.0 interface an instance runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interface3 {
+    /// `fmi3InstantiateCoSimulation`.
+    CoSimulation,
+    /// `fmi3InstantiateModelExchange`.
+    ModelExchange,
+}
+
+/// The arguments of an `fmi3Instantiate*` call.
+pub(crate) struct Instantiate3<'a> {
+    pub name: &'a CStr,
+    pub interface: Interface3,
+    pub token: &'a CStr,
+    pub resource_path: Option<&'a CStr>,
+    pub visible: bool,
+    pub logging_on: bool,
+}
+
+/// What `fmi3UpdateDiscreteStates` reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DiscreteStatesUpdate {
+    /// `discreteStatesNeedUpdate`: call again before leaving Event Mode.
+    pub discrete_states_need_update: bool,
+    /// `terminateSimulation`.
+    pub terminate_simulation: bool,
+    /// `nominalsOfContinuousStatesChanged`.
+    pub nominals_of_continuous_states_changed: bool,
+    /// `valuesOfContinuousStatesChanged`.
+    pub values_of_continuous_states_changed: bool,
+    /// `nextEventTime`, if `nextEventTimeDefined`.
+    pub next_event_time: Option<f64>,
+}
+
+/// What `fmi3DoStep` reports besides its status.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepResult {
+    /// `eventHandlingNeeded`.
+    pub event_handling_needed: bool,
+    /// `terminateSimulation`.
+    pub terminate_simulation: bool,
+    /// `earlyReturn`.
+    pub early_return: bool,
+    /// `lastSuccessfulTime`.
+    pub last_successful_time: f64,
+}
+
+/// One live FMI 3.0 instance with its library and environment; `fmi3FreeInstance` on drop.
+pub(crate) struct Component3 {
+    c: fmi3Instance,
+    fns: Fmi3Functions,
+    id: u64,
+    env: Arc<Env3>,
+    _lib: Arc<Library3>,
+}
+
+fn check_len(function: &'static str, references: usize, values: usize) -> Result<()> {
+    if references == values {
+        Ok(())
+    } else {
+        Err(Error::LengthMismatch { function, references, values })
+    }
+}
+
+macro_rules! get_set {
+    ($get:ident, $set:ident, $t:ty, $fget:ident, $fset:ident) => {
+        pub(crate) fn $get(&self, vr: &[u32], out: &mut [$t]) -> Result<Status> {
+            check_len(stringify!($fget), vr.len(), out.len())?;
+            // SAFETY: live instance; both arrays hold `vr.len()` elements (one value per
+            // reference: this client reads scalar variables only).
+            Ok(Status::from_raw(unsafe {
+                (self.fns.$fget)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr(), out.len())
+            }))
+        }
+
+        pub(crate) fn $set(&self, vr: &[u32], v: &[$t]) -> Result<Status> {
+            check_len(stringify!($fset), vr.len(), v.len())?;
+            // SAFETY: live instance; both arrays hold `vr.len()` elements.
+            Ok(Status::from_raw(unsafe { (self.fns.$fset)(self.c, vr.as_ptr(), vr.len(), v.as_ptr(), v.len()) }))
+        }
+    };
+}
+
+impl Component3 {
+    pub(crate) fn instantiate(lib: &Arc<Library3>, a: &Instantiate3<'_>) -> std::result::Result<Component3, Vec<Message>> {
+        let env = Arc::new(Env3 { sink: LogSink::default(), name: a.name.to_string_lossy().into_owned() });
+        let env_ptr: fmi3InstanceEnvironment = Arc::as_ptr(&env).cast_mut().cast();
+        let resource = a.resource_path.map_or(ptr::null(), CStr::as_ptr);
+        let c = match a.interface {
+            // SAFETY: every string is NUL-terminated and lives past the call; the callback has
+            // the fmi3LogMessageCallback signature and the environment is `env`, which this
+            // instance owns; no intermediate variables (null array of length 0).
+            Interface3::CoSimulation => unsafe {
+                (lib.fns.fmi3InstantiateCoSimulation)(
+                    a.name.as_ptr(),
+                    a.token.as_ptr(),
+                    resource,
+                    a.visible,
+                    a.logging_on,
+                    false,
+                    false,
+                    ptr::null(),
+                    0,
+                    env_ptr,
+                    Some(log_message3),
+                    None,
+                )
+            },
+            // SAFETY: as above.
+            Interface3::ModelExchange => unsafe {
+                (lib.fns.fmi3InstantiateModelExchange)(
+                    a.name.as_ptr(),
+                    a.token.as_ptr(),
+                    resource,
+                    a.visible,
+                    a.logging_on,
+                    env_ptr,
+                    Some(log_message3),
+                )
+            },
+        };
+        if c.is_null() {
+            return Err(env.sink.all());
+        }
+        Ok(Component3 { c, fns: lib.fns, id: next_id(), env, _lib: lib.clone() })
+    }
+
+    pub(crate) fn sink(&self) -> &LogSink {
+        &self.env.sink
+    }
+
+    pub(crate) fn raw(&self) -> (&Fmi3Functions, fmi3Instance) {
+        (&self.fns, self.c)
+    }
+
+    pub(crate) fn set_debug_logging(&self, on: bool, categories: &[CString]) -> Status {
+        let cats: Vec<fmi3String> = categories.iter().map(|c| c.as_ptr()).collect();
+        let p = if cats.is_empty() { ptr::null() } else { cats.as_ptr() };
+        // SAFETY: live instance; `cats.len()` valid C strings that outlive the call.
+        Status::from_raw(unsafe { (self.fns.fmi3SetDebugLogging)(self.c, on, cats.len(), p) })
+    }
+
+    pub(crate) fn enter_initialization_mode(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Status {
+        // SAFETY: live instance; scalar arguments only.
+        Status::from_raw(unsafe {
+            (self.fns.fmi3EnterInitializationMode)(
+                self.c,
+                tolerance.is_some(),
+                tolerance.unwrap_or(0.0),
+                start,
+                stop.is_some(),
+                stop.unwrap_or(0.0),
+            )
+        })
+    }
+
+    /// A call without arguments besides the instance.
+    pub(crate) fn plain(&self, f: unsafe extern "C" fn(fmi3Instance) -> fmi3Status) -> Status {
+        // SAFETY: live instance; `f` is one of this library's functions taking only the instance.
+        Status::from_raw(unsafe { f(self.c) })
+    }
+
+    get_set!(get_float64, set_float64, f64, fmi3GetFloat64, fmi3SetFloat64);
+    get_set!(get_int32, set_int32, i32, fmi3GetInt32, fmi3SetInt32);
+    get_set!(get_int64, set_int64, i64, fmi3GetInt64, fmi3SetInt64);
+    get_set!(get_boolean, set_boolean, bool, fmi3GetBoolean, fmi3SetBoolean);
+
+    /// `fmi3GetString`, each string copied at once; `None` for a null or non-UTF-8 string.
+    pub(crate) fn get_string(&self, vr: &[u32]) -> (Status, Vec<Option<String>>) {
+        let mut out: Vec<fmi3String> = vec![ptr::null(); vr.len()];
+        // SAFETY: live instance; both arrays hold `vr.len()` elements.
+        let st = Status::from_raw(unsafe {
+            (self.fns.fmi3GetString)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr(), out.len())
+        });
+        if !st.is_success() {
+            return (st, vec![None; vr.len()]);
+        }
+        (st, out.into_iter().map(copy_c_string).collect())
+    }
+
+    pub(crate) fn do_step(&self, t: f64, h: f64, no_set_prior: bool) -> (Status, StepResult) {
+        let mut r = StepResult { last_successful_time: f64::NAN, ..Default::default() };
+        // SAFETY: live instance; the four outputs are writable.
+        let st = Status::from_raw(unsafe {
+            (self.fns.fmi3DoStep)(
+                self.c,
+                t,
+                h,
+                no_set_prior,
+                &mut r.event_handling_needed,
+                &mut r.terminate_simulation,
+                &mut r.early_return,
+                &mut r.last_successful_time,
+            )
+        });
+        (st, r)
+    }
+
+    pub(crate) fn update_discrete_states(&self) -> (Status, DiscreteStatesUpdate) {
+        let mut u = DiscreteStatesUpdate::default();
+        let (mut defined, mut next) = (false, 0.0);
+        // SAFETY: live instance; all six outputs are writable.
+        let st = Status::from_raw(unsafe {
+            (self.fns.fmi3UpdateDiscreteStates)(
+                self.c,
+                &mut u.discrete_states_need_update,
+                &mut u.terminate_simulation,
+                &mut u.nominals_of_continuous_states_changed,
+                &mut u.values_of_continuous_states_changed,
+                &mut defined,
+                &mut next,
+            )
+        });
+        u.next_event_time = defined.then_some(next);
+        (st, u)
+    }
+
+    /// `fmi3CompletedIntegratorStep`: the status, `enterEventMode` and `terminateSimulation`.
+    pub(crate) fn completed_integrator_step(&self, no_set_prior: bool) -> (Status, bool, bool) {
+        let (mut enter, mut term) = (false, false);
+        // SAFETY: live instance; both flags are writable.
+        let st =
+            Status::from_raw(unsafe { (self.fns.fmi3CompletedIntegratorStep)(self.c, no_set_prior, &mut enter, &mut term) });
+        (st, enter, term)
+    }
+
+    pub(crate) fn set_time(&self, t: f64) -> Status {
+        // SAFETY: live instance; a scalar argument.
+        Status::from_raw(unsafe { (self.fns.fmi3SetTime)(self.c, t) })
+    }
+
+    pub(crate) fn set_continuous_states(&self, x: &[f64]) -> Status {
+        // SAFETY: live instance; `x.len()` readable values.
+        Status::from_raw(unsafe { (self.fns.fmi3SetContinuousStates)(self.c, x.as_ptr(), x.len()) })
+    }
+
+    pub(crate) fn get_continuous_state_derivatives(&self, dx: &mut [f64]) -> Status {
+        // SAFETY: live instance; `dx.len()` writable values.
+        Status::from_raw(unsafe { (self.fns.fmi3GetContinuousStateDerivatives)(self.c, dx.as_mut_ptr(), dx.len()) })
+    }
+
+    pub(crate) fn get_event_indicators(&self, z: &mut [f64]) -> Status {
+        // SAFETY: live instance; `z.len()` writable values.
+        Status::from_raw(unsafe { (self.fns.fmi3GetEventIndicators)(self.c, z.as_mut_ptr(), z.len()) })
+    }
+
+    pub(crate) fn get_continuous_states(&self, x: &mut [f64]) -> Status {
+        // SAFETY: live instance; `x.len()` writable values.
+        Status::from_raw(unsafe { (self.fns.fmi3GetContinuousStates)(self.c, x.as_mut_ptr(), x.len()) })
+    }
+
+    pub(crate) fn get_nominals(&self, x: &mut [f64]) -> Status {
+        // SAFETY: live instance; `x.len()` writable values.
+        Status::from_raw(unsafe { (self.fns.fmi3GetNominalsOfContinuousStates)(self.c, x.as_mut_ptr(), x.len()) })
+    }
+
+    pub(crate) fn get_number_of_event_indicators(&self) -> (Status, usize) {
+        let mut n = 0;
+        // SAFETY: live instance; `n` is writable.
+        let st = Status::from_raw(unsafe { (self.fns.fmi3GetNumberOfEventIndicators)(self.c, &mut n) });
+        (st, n)
+    }
+
+    pub(crate) fn get_number_of_continuous_states(&self) -> (Status, usize) {
+        let mut n = 0;
+        // SAFETY: live instance; `n` is writable.
+        let st = Status::from_raw(unsafe { (self.fns.fmi3GetNumberOfContinuousStates)(self.c, &mut n) });
+        (st, n)
+    }
+
+    /// `fmi3GetDirectionalDerivative` (`adjoint` false) or `fmi3GetAdjointDerivative` (true).
+    pub(crate) fn derivative(
+        &self,
+        adjoint: bool,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<Status> {
+        let (function, f) = if adjoint {
+            ("fmi3GetAdjointDerivative", self.fns.fmi3GetAdjointDerivative)
+        } else {
+            ("fmi3GetDirectionalDerivative", self.fns.fmi3GetDirectionalDerivative)
+        };
+        // Forward: seed per known, sensitivity per unknown; adjoint: the other way round.
+        let (ns, no) = if adjoint { (unknowns.len(), knowns.len()) } else { (knowns.len(), unknowns.len()) };
+        check_len(function, ns, seed.len())?;
+        check_len(function, no, out.len())?;
+        // SAFETY: live instance; every array holds the count passed beside it.
+        Ok(Status::from_raw(unsafe {
+            f(
+                self.c,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                seed.as_ptr(),
+                seed.len(),
+                out.as_mut_ptr(),
+                out.len(),
+            )
+        }))
+    }
+
+    fn own(&self, s: &State) -> Result<()> {
+        if s.owner == self.id && !s.ptr.is_null() {
+            Ok(())
+        } else {
+            Err(Error::ForeignState)
+        }
+    }
+
+    /// `fmi3GetFMUState` into a new state.
+    pub(crate) fn get_state(&self) -> (Status, Option<State>) {
+        let mut p: fmi3FMUState = ptr::null_mut();
+        // SAFETY: live instance; `*p` is null, so the FMU allocates a new state.
+        let st = Status::from_raw(unsafe { (self.fns.fmi3GetFMUState)(self.c, &mut p) });
+        (st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))
+    }
+
+    /// `fmi3GetFMUState` over an existing state of this instance (in place).
+    pub(crate) fn update_state(&self, s: &mut State) -> Result<Status> {
+        self.own(s)?;
+        let mut p = s.ptr;
+        // SAFETY: live instance; `p` is a state this instance issued and has not freed.
+        let st = Status::from_raw(unsafe { (self.fns.fmi3GetFMUState)(self.c, &mut p) });
+        if !p.is_null() {
+            s.ptr = p;
+        }
+        Ok(st)
+    }
+
+    pub(crate) fn set_state(&self, s: &State) -> Result<Status> {
+        self.own(s)?;
+        // SAFETY: live instance; `s` is a state this instance issued and has not freed.
+        Ok(Status::from_raw(unsafe { (self.fns.fmi3SetFMUState)(self.c, s.ptr) }))
+    }
+
+    pub(crate) fn free_state(&self, mut s: State) -> Result<Status> {
+        self.own(&s)?;
+        // SAFETY: live instance; `s` is a state this instance issued, freed once here (consumed).
+        Ok(Status::from_raw(unsafe { (self.fns.fmi3FreeFMUState)(self.c, &mut s.ptr) }))
+    }
+
+    pub(crate) fn serialize(&self, s: &State) -> Result<(Status, Vec<u8>)> {
+        self.own(s)?;
+        let mut n = 0usize;
+        // SAFETY: live instance; a state of this instance; `n` is writable.
+        let st = Status::from_raw(unsafe { (self.fns.fmi3SerializedFMUStateSize)(self.c, s.ptr, &mut n) });
+        if !st.is_success() {
+            return Ok((st, Vec::new()));
+        }
+        let mut buf = vec![0u8; n];
+        // SAFETY: live instance; a state of this instance; a buffer of `n` initialised bytes.
+        let st = Status::from_raw(unsafe { (self.fns.fmi3SerializeFMUState)(self.c, s.ptr, buf.as_mut_ptr(), n) });
+        Ok((st, buf))
+    }
+
+    /// `fmi3DeserializeFMUState` into a new state.
+    pub(crate) fn deserialize(&self, bytes: &[u8]) -> (Status, Option<State>) {
+        let mut p: fmi3FMUState = ptr::null_mut();
+        // SAFETY: live instance; `bytes.len()` readable bytes; `p` is null (a new state).
+        let st =
+            Status::from_raw(unsafe { (self.fns.fmi3DeserializeFMUState)(self.c, bytes.as_ptr(), bytes.len(), &mut p) });
+        (st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))
+    }
+}
+
+impl Drop for Component3 {
+    fn drop(&mut self) {
+        // SAFETY: the instance came from an fmi3Instantiate* call and is freed exactly once,
+        // here; the environment and the library outlive the call (dropped after this body).
+        unsafe { (self.fns.fmi3FreeInstance)(self.c) };
+    }
+}
