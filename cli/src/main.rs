@@ -28,7 +28,7 @@ struct Cli {
 enum Command {
     /// Simulate a scenario with the plant library; write CSV and a PNG plot.
     Simulate(simulate::SimulateArgs),
-    /// Run a scenario through the FMU with the project's own FMI 2.0 master.
+    /// Run a scenario through an FMU (FMI 2.0 or 3.0, Co-Simulation or Model Exchange) with the project's own master.
     Cosim(cosim::CosimArgs),
     /// Serve the plant on a bus (iceoryx2 or Zenoh), stepped in lockstep by a controller.
     Serve(serve::ServeArgs),

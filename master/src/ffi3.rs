@@ -286,7 +286,10 @@ macro_rules! get_set {
 }
 
 impl Component3 {
-    pub(crate) fn instantiate(lib: &Arc<Library3>, a: &Instantiate3<'_>) -> std::result::Result<Component3, Vec<Message>> {
+    pub(crate) fn instantiate(
+        lib: &Arc<Library3>,
+        a: &Instantiate3<'_>,
+    ) -> std::result::Result<Component3, Vec<Message>> {
         let env = Arc::new(Env3 { sink: LogSink::default(), name: a.name.to_string_lossy().into_owned() });
         let env_ptr: fmi3InstanceEnvironment = Arc::as_ptr(&env).cast_mut().cast();
         let resource = a.resource_path.map_or(ptr::null(), CStr::as_ptr);
@@ -423,8 +426,9 @@ impl Component3 {
     pub(crate) fn completed_integrator_step(&self, no_set_prior: bool) -> (Status, bool, bool) {
         let (mut enter, mut term) = (false, false);
         // SAFETY: live instance; both flags are writable.
-        let st =
-            Status::from_raw(unsafe { (self.fns.fmi3CompletedIntegratorStep)(self.c, no_set_prior, &mut enter, &mut term) });
+        let st = Status::from_raw(unsafe {
+            (self.fns.fmi3CompletedIntegratorStep)(self.c, no_set_prior, &mut enter, &mut term)
+        });
         (st, enter, term)
     }
 
@@ -564,8 +568,9 @@ impl Component3 {
     pub(crate) fn deserialize(&self, bytes: &[u8]) -> (Status, Option<State>) {
         let mut p: fmi3FMUState = ptr::null_mut();
         // SAFETY: live instance; `bytes.len()` readable bytes; `p` is null (a new state).
-        let st =
-            Status::from_raw(unsafe { (self.fns.fmi3DeserializeFMUState)(self.c, bytes.as_ptr(), bytes.len(), &mut p) });
+        let st = Status::from_raw(unsafe {
+            (self.fns.fmi3DeserializeFMUState)(self.c, bytes.as_ptr(), bytes.len(), &mut p)
+        });
         (st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))
     }
 }

@@ -92,8 +92,11 @@ impl Instance {
             visible: cfg.visible,
             logging_on: cfg.logging_on,
         };
-        let comp = Component::instantiate(lib, &args)
-            .map_err(|m| Error::Instantiate { function: "fmi2Instantiate", instance: cfg.name.clone(), messages: Messages(m) })?;
+        let comp = Component::instantiate(lib, &args).map_err(|m| Error::Instantiate {
+            function: "fmi2Instantiate",
+            instance: cfg.name.clone(),
+            messages: Messages(m),
+        })?;
         Ok(Instance { comp, name: cfg.name.clone(), interface: cfg.interface, description: None, _keep: None })
     }
 

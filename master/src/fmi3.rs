@@ -46,7 +46,10 @@ pub struct Instance3 {
 
 impl std::fmt::Debug for Instance3 {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Instance3").field("name", &self.name).field("interface", &self.interface).finish_non_exhaustive()
+        f.debug_struct("Instance3")
+            .field("name", &self.name)
+            .field("interface", &self.interface)
+            .finish_non_exhaustive()
     }
 }
 
@@ -73,8 +76,11 @@ impl Instance3 {
             Interface3::CoSimulation => "fmi3InstantiateCoSimulation",
             Interface3::ModelExchange => "fmi3InstantiateModelExchange",
         };
-        let comp = Component3::instantiate(lib, &args)
-            .map_err(|m| Error::Instantiate { function, instance: cfg.name.clone(), messages: Messages(m) })?;
+        let comp = Component3::instantiate(lib, &args).map_err(|m| Error::Instantiate {
+            function,
+            instance: cfg.name.clone(),
+            messages: Messages(m),
+        })?;
         Ok(Instance3 { comp, name: cfg.name.clone(), interface: cfg.interface, description: None, _keep: None })
     }
 

@@ -155,9 +155,13 @@ impl Fmu {
             Interface::CoSimulation => {
                 (&self.cs, &self.me, &self.description.co_simulation, &self.description.model_exchange, "Co-Simulation")
             }
-            Interface::ModelExchange => {
-                (&self.me, &self.cs, &self.description.model_exchange, &self.description.co_simulation, "Model Exchange")
-            }
+            Interface::ModelExchange => (
+                &self.me,
+                &self.cs,
+                &self.description.model_exchange,
+                &self.description.co_simulation,
+                "Model Exchange",
+            ),
         };
         if let Some(l) = slot.get() {
             return Ok(l.clone());

@@ -467,6 +467,11 @@ impl<'a, M: MeInstance> MeDriver<'a, M> {
         f(self, t_end)
     }
 
+    /// The instance driven.
+    pub fn instance(&self) -> &'a M {
+        self.m
+    }
+
     /// The states now.
     pub fn states(&self) -> &[f64] {
         &self.x
@@ -538,4 +543,194 @@ fn integrate_n<M: MeInstance, const N: usize>(d: &mut MeDriver<'_, M>, t_end: f6
     d.m.me_set_time(t_end)?;
     d.m.me_set_states(&d.x)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::RefCell;
+
+    /// A model-exchange model in Rust: the oscillator x' = v, v' = −x on the unit circle,
+    /// which asks for a step event whenever its radius drifts by more than `tol` and
+    /// projects back in `NewDiscreteStates` (the quaternion case in miniature), and has a time
+    /// event at `t_kick` where v jumps by `kick`. It records the call sequence.
+    struct Osc {
+        t: Cell<f64>,
+        x: RefCell<[f64; 2]>,
+        mode: Cell<&'static str>,
+        tol: f64,
+        t_kick: f64,
+        kick: f64,
+        kicked: Cell<bool>,
+        pending_projection: Cell<bool>,
+        radius: Cell<f64>,
+        log: RefCell<Vec<&'static str>>,
+        indicator: Option<f64>,
+    }
+
+    fn call_err(function: &'static str) -> Error {
+        Error::Call { function, instance: "osc".into(), status: crate::Status::Error, messages: Default::default() }
+    }
+
+    impl Osc {
+        fn new(tol: f64, t_kick: f64, kick: f64) -> Osc {
+            Osc {
+                t: Cell::new(0.0),
+                x: RefCell::new([1.0, 0.0]),
+                mode: Cell::new("event"),
+                tol,
+                t_kick,
+                kick,
+                kicked: Cell::new(false),
+                pending_projection: Cell::new(false),
+                radius: Cell::new(1.0),
+                log: RefCell::new(Vec::new()),
+                indicator: None,
+            }
+        }
+        fn need(&self, mode: &'static str, f: &'static str) -> Result<(), Error> {
+            self.log.borrow_mut().push(f);
+            if self.mode.get() == mode {
+                Ok(())
+            } else {
+                Err(call_err(f))
+            }
+        }
+    }
+
+    impl MeInstance for Osc {
+        fn me_set_time(&self, t: f64) -> Result<(), Error> {
+            self.t.set(t);
+            Ok(())
+        }
+        fn me_set_states(&self, x: &[f64]) -> Result<(), Error> {
+            self.need("ct", "set_states")?;
+            self.x.borrow_mut().copy_from_slice(x);
+            Ok(())
+        }
+        fn me_derivatives(&self, dx: &mut [f64]) -> Result<(), Error> {
+            let x = *self.x.borrow();
+            dx.copy_from_slice(&[x[1], -x[0]]);
+            Ok(())
+        }
+        fn me_states(&self, x: &mut [f64]) -> Result<(), Error> {
+            x.copy_from_slice(&*self.x.borrow());
+            Ok(())
+        }
+        fn me_event_indicators(&self, z: &mut [f64]) -> Result<(), Error> {
+            // x − c: crosses zero when x passes c.
+            z[0] = self.x.borrow()[0] - self.indicator.unwrap_or(0.0);
+            Ok(())
+        }
+        fn me_completed_step(&self) -> Result<(bool, bool), Error> {
+            self.need("ct", "completed")?;
+            let x = *self.x.borrow();
+            let r = (x[0] * x[0] + x[1] * x[1]).sqrt();
+            self.pending_projection.set((r - self.radius.get()).abs() > self.tol);
+            Ok((self.pending_projection.get(), false))
+        }
+        fn me_enter_event_mode(&self) -> Result<(), Error> {
+            self.need("ct", "enter_event")?;
+            self.mode.set("event");
+            Ok(())
+        }
+        fn me_update_discrete(&self) -> Result<DiscreteUpdate, Error> {
+            self.need("event", "update")?;
+            let mut u = DiscreteUpdate::default();
+            if self.pending_projection.replace(false) {
+                let mut x = self.x.borrow_mut();
+                let r = (x[0] * x[0] + x[1] * x[1]).sqrt() / self.radius.get();
+                x[0] /= r;
+                x[1] /= r;
+                u.states_changed = true;
+                // A second pass is asked for, to exercise the iteration.
+                u.again = true;
+            }
+            if !self.kicked.get() && self.t.get() >= self.t_kick {
+                self.kicked.set(true);
+                let mut x = self.x.borrow_mut();
+                x[1] += self.kick;
+                self.radius.set((x[0] * x[0] + x[1] * x[1]).sqrt());
+                u.states_changed = true;
+            }
+            if !self.kicked.get() {
+                u.next_event_time = Some(self.t_kick);
+            }
+            Ok(u)
+        }
+        fn me_enter_continuous_time_mode(&self) -> Result<(), Error> {
+            self.need("event", "enter_ct")?;
+            self.mode.set("ct");
+            Ok(())
+        }
+    }
+
+    fn settings() -> Dopri5 {
+        Dopri5 { rtol: 1e-10, atol: 1e-10, h_max: 0.05, ..Dopri5::default() }
+    }
+
+    #[test]
+    fn integrates_to_the_exact_solution_through_step_and_time_events() {
+        // Projection when the radius drifts by 1e-15 (so: often), a kick of v by 0.5 at t = 1.3.
+        let osc = Osc::new(1e-15, 1.3, 0.5);
+        let mut d = MeDriver::start(&osc, 2, 0, true, settings(), 0.0).unwrap();
+        let mut t = 0.0;
+        for k in 1..=300 {
+            let target = k as f64 * 0.01;
+            d.advance_to(target).unwrap();
+            t = target;
+            let x = d.states();
+            // Exact: cos t before the kick; after it the circle of the kicked state.
+            let (e0, e1) = if t < 1.3 {
+                (t.cos(), -t.sin())
+            } else {
+                let (a, b) = (1.3f64.cos(), -1.3f64.sin() + 0.5);
+                let s = t - 1.3;
+                (a * s.cos() + b * s.sin(), -a * s.sin() + b * s.cos())
+            };
+            assert!((x[0] - e0).abs() < 1e-8 && (x[1] - e1).abs() < 1e-8, "t = {t}: {x:?} vs ({e0}, {e1})");
+        }
+        assert_eq!(d.time(), t);
+        let s = d.stats();
+        assert!(s.accepted_steps > 50, "{s:?}");
+        assert!(s.state_resets >= 10 && s.events > s.state_resets, "the kick and projections: {s:?}");
+        assert!(s.derivative_calls >= 6 * s.accepted_steps, "{s:?}");
+        // The time event ended an integration interval exactly at 1.3 and was handled there.
+        assert!(osc.kicked.get());
+        // Every ME call came in its mode (the mock errs otherwise) and projection events happened.
+        let log = osc.log.borrow();
+        assert!(log.windows(2).any(|w| w == ["enter_event", "update"]));
+        assert!(log.iter().filter(|&&f| f == "completed").count() as u64 == s.accepted_steps);
+    }
+
+    #[test]
+    fn a_state_event_is_reported_not_stepped_over() {
+        let mut osc = Osc::new(1.0, 1e9, 0.0);
+        osc.indicator = Some(0.0);
+        let mut d = MeDriver::start(&osc, 2, 1, true, settings(), 0.0).unwrap();
+        // x = cos t crosses 0 at pi/2.
+        let e = d.advance_to(2.0).unwrap_err();
+        match e {
+            MeError::StateEvent { index: 0, from, to } => {
+                assert!(from <= std::f64::consts::FRAC_PI_2 && std::f64::consts::FRAC_PI_2 <= to, "{from} {to}")
+            }
+            e => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn a_refused_call_stops_the_run_with_the_fmu_error() {
+        let osc = Osc::new(1.0, 1e9, 0.0);
+        let mut d = MeDriver::start(&osc, 2, 0, true, settings(), 0.0).unwrap();
+        d.advance_to(0.1).unwrap();
+        // Break the mode: the next SetContinuousStates is refused.
+        osc.mode.set("event");
+        let e = d.advance_to(0.2).unwrap_err();
+        assert!(matches!(e, MeError::Fmu(Error::Call { function: "set_states", .. })), "{e}");
+        assert!(matches!(MeDriver::start(&osc, 0, 0, true, settings(), 0.0), Err(MeError::TooManyStates(0))));
+        assert!(matches!(
+            MeDriver::start(&osc, MAX_STATES + 1, 0, true, settings(), 0.0),
+            Err(MeError::TooManyStates(_))
+        ));
+    }
 }
