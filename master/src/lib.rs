@@ -1,21 +1,26 @@
-//! A safe FMI master for the spherebot FMU, and for FMI 2.0 Co-Simulation FMUs in general.
+//! A safe FMI master for the spherebot FMU, and for FMI 2.0 and FMI 3.0 FMUs in general:
+//! Co-Simulation and Model Exchange.
 //!
 //! - [`Fmu`] opens an `.fmu` archive or an unpacked directory and reads its
-//!   [`ModelDescription`] with an XML parser;
-//! - [`Library`] loads the binary and resolves every FMI 2.0 Co-Simulation
-//!   function with its `fmi-sys` type ([`Fmi2Functions`]);
-//! - [`fmi2::Instance`] is one instance with a safe API returning
-//!   [`Error`], which carries the `fmi2Status` and the messages the FMU logged;
-//!   dropping it frees the instance.
+//!   [`ModelDescription`] with an XML parser (FMI 2.0 and 3.0: the version
+//!   decides the platform folder, `binaries/linux64` or `binaries/x86_64-linux`);
+//! - FMI 2.0: [`Library`] loads the binary and resolves the 34 Co-Simulation
+//!   functions ([`Fmi2Functions`]) and, when present, the 10 Model Exchange
+//!   ones ([`Fmi2MeFunctions`]); [`fmi2::Instance`] is one instance of either
+//!   interface with a safe API;
+//! - FMI 3.0: [`Library3`] resolves all 75 functions ([`Fmi3Functions`]);
+//!   [`fmi3::Instance3`] is one Co-Simulation or Model Exchange instance;
+//! - [`me`] integrates a Model Exchange instance (FMI 2 or 3) with the plant's
+//!   adaptive Dormand–Prince 5(4), with step events, time events and the
+//!   event iteration.
 //!
-//! All foreign calls are in one module (`ffi`); the rest is safe code. The
-//! logger callback is a small C trampoline that formats the FMU's variadic
-//! `printf`-style message and hands the text to Rust.
-//!
-//! Layout for what comes next (FMI 3.0, Model Exchange): the model
-//! description has an [`FmiVersion`]; the interface to instantiate is an
-//! [`Interface`]; new function tables and instance kinds go beside
-//! [`Fmi2Functions`] and [`fmi2::Instance`].
+//! Every call returns [`Error`] for a status other than OK or Warning,
+//! carrying the status and the messages the FMU logged during the call;
+//! dropping an instance frees it. All foreign calls are in two modules
+//! (`ffi` for FMI 2, `ffi3` for FMI 3); the rest is safe code. FMI 2's logger
+//! callback is variadic, so it is a small C trampoline that formats the
+//! `printf`-style message and hands the text to Rust; FMI 3's is a plain Rust
+//! `extern "C"` function.
 //!
 //! ```no_run
 //! let fmu = spherebot_master::Fmu::open("target/fmu/SphericalRobot.fmu")?;
@@ -27,6 +32,22 @@
 //! m.do_step(0.0, 0.01, true)?;
 //! println!("x = {}", m.get_real_by_name(&["x"])?[0]);
 //! # Ok::<(), spherebot_master::Error>(())
+//! ```
+//!
+//! Model Exchange, FMI 3.0:
+//!
+//! ```no_run
+//! use spherebot_master::{me::MeDriver, Fmu, Interface3};
+//! use spherebot_plant::chartfree::Dopri5;
+//! let fmu = Fmu::open("target/fmu/SphericalRobot-fmi3.fmu")?;
+//! let m = fmu.instantiate3(&fmu.config3("demo", Interface3::ModelExchange))?;
+//! m.enter_initialization_mode(None, 0.0, None)?;
+//! m.exit_initialization_mode()?;
+//! let md = fmu.description();
+//! let mut d = MeDriver::start(&m, md.continuous_states.len(), 0, true, Dopri5::default(), 0.0)?;
+//! d.advance_to(1.0)?;
+//! println!("{} derivative calls", d.stats().derivative_calls);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
