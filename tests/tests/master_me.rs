@@ -86,9 +86,10 @@ fn protocol_and_library_derivatives(m: &impl MeInstance, nominals: &[f64]) {
     let y0 = from_initial(&ic);
     assert_eq!(x, y0.to_vec(), "the states at t = 0 are the library's initial state");
     assert!(nominals.iter().all(|v| v.is_finite() && *v > 0.0), "{nominals:?}");
-    // A point off the trajectory: the library's derivative there, bit for bit.
+    // A point off the trajectory (the quaternion, y[IQ..IQ + 4], kept a unit one): the
+    // library's derivative there, bit for bit.
     let mut y = y0;
-    y[5] += 0.3;
+    y[IQ + 5] += 0.3;
     y[N_QSTATES - 1] -= 0.2;
     m.me_set_time(0.25).unwrap();
     m.me_set_states(&y).unwrap();
@@ -418,7 +419,10 @@ fn two_instances<M: MeInstance>(make: impl Fn(&str, f64) -> M) {
     let solo = |lean| {
         let m = make("solo", lean);
         let mut d = MeDriver::start(&m, n, 0, true, settings(), 0.0).unwrap();
-        d.advance_to(1.0).unwrap();
+        // The same output grid as below (the integrator's steps end at each point).
+        for k in 1..=10 {
+            d.advance_to(k as f64 * 0.1).unwrap();
+        }
         d.states().to_vec()
     };
     let (ref_a, ref_b) = (solo(0.2), solo(-0.4));

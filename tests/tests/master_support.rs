@@ -44,7 +44,9 @@ pub fn read_csv(p: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let header = lines.next().expect("a header").split(',').map(str::to_string).collect();
     let rows = lines
         .filter(|l| !l.is_empty())
-        .map(|l| l.split(',').map(|v| v.trim().parse::<f64>().unwrap_or_else(|_| panic!("not a number: {v}"))).collect())
+        .map(|l| {
+            l.split(',').map(|v| v.trim().parse::<f64>().unwrap_or_else(|_| panic!("not a number: {v}"))).collect()
+        })
         .collect();
     (header, rows)
 }
