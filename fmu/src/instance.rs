@@ -443,6 +443,8 @@ pub struct Instance {
     pub resource_location: Option<String>,
     /// The variable table.
     table: Vec<Var>,
+    /// (value reference, index into `table`), sorted: the look-up by binary search.
+    by_vr: Vec<(u32, usize)>,
     /// The FMU state.
     pub core: Core,
     /// Outputs computed since the last change, cached.
@@ -495,10 +497,14 @@ impl Instance {
         if logging_on {
             enabled |= Category::Calls.bit();
         }
+        let table = vars::variables();
+        let mut by_vr: Vec<(u32, usize)> = table.iter().enumerate().map(|(i, v)| (v.vr, i)).collect();
+        by_vr.sort_unstable();
         let mut inst = Instance {
             name: name.to_string(),
             resource_location: resource_location.map(str::to_string),
-            table: vars::variables(),
+            table,
+            by_vr,
             core: Core::default(),
             outputs: None,
             enabled,
@@ -682,7 +688,10 @@ impl Instance {
     }
 
     fn var(&self, vr: u32, func: &'static str) -> Result<Var, FmuError> {
-        vars::lookup(&self.table, vr).copied().ok_or(FmuError::UnknownVr { func, vr })
+        match self.by_vr.binary_search_by_key(&vr, |e| e.0) {
+            Ok(k) => Ok(self.table[self.by_vr[k].1]),
+            Err(_) => Err(FmuError::UnknownVr { func, vr }),
+        }
     }
 
     fn current_outputs(&mut self, func: &'static str) -> Result<Outputs, FmuError> {
@@ -1073,7 +1082,13 @@ fn tangents<const N: usize>(
         *v = Dual::new(y[i], seed(i));
     }
     let us = [Dual::new(inputs.tau_drive, seed(N_QSTATES)), Dual::new(inputs.tau_steer, seed(N_QSTATES + 1))];
-    let (yd, cf) = model.derivative_and_outputs_dual(&ys, &us)?;
+    let needs_outputs = unknowns.iter().any(|u| matches!(u, Unknown::Output(_)));
+    let (yd, cf) = if needs_outputs {
+        model.derivative_and_outputs_dual(&ys, &us)?
+    } else {
+        // State derivatives and states only: the derivative alone (no output equations).
+        (model.derivative_dual(&ys, &us)?, [Dual::new(0.0, [0.0; N]); N_CF_OUTPUTS])
+    };
     let needs_euler = unknowns.iter().any(|u| matches!(u, Unknown::Output(k) if chart_free_index(*k).is_none()));
     let euler = if needs_euler {
         use spherebot_plant::chartfree::model::IW;
