@@ -18,9 +18,10 @@ fn cs(name: &str) -> Instance3 {
     fmu3().instantiate3(&fmu3().config3(name, Interface3::CoSimulation)).unwrap()
 }
 
-/// A CS instance of paper-fig3 after initialization, tau_drive = 1.
+/// A CS instance of paper-fig3 (lean0 = pi/4) after initialization, tau_drive = 1.
 fn initialized(name: &str) -> Instance3 {
     let m = cs(name);
+    m.set_float64_by_name(&["lean0"], &[Scenario::builtin("paper-fig3").unwrap().initial.lean0]).unwrap();
     m.enter_initialization_mode(None, 0.0, None).unwrap();
     m.set_float64_by_name(&["tau_drive"], &[1.0]).unwrap();
     m.exit_initialization_mode().unwrap();
