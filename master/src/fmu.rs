@@ -36,10 +36,8 @@ pub fn platform() -> (&'static str, &'static str) {
 /// The FMI 3.0 platform tuple under `binaries/` (`x86_64-linux`, `aarch64-darwin`, ...) and the
 /// library extension.
 pub fn platform3() -> (String, &'static str) {
-    let arch = match std::env::consts::ARCH {
-        "x86" => "x86",
-        a => a,
-    };
+    // Rust's architecture names are the FMI 3 ones for x86_64, aarch64, x86.
+    let arch = std::env::consts::ARCH;
     let (os, ext) = if cfg!(target_os = "windows") {
         ("windows", "dll")
     } else if cfg!(target_os = "macos") {

@@ -5,6 +5,10 @@
 //! resolved) and drive the entry points directly, as a C importer would.
 //! Statuses are returned raw, as `fmi3Status`.
 #![allow(dead_code)]
+// The FMU state handles passed on here are the FMU's own opaque numbers,
+// never dereferenced by this side: the FMU looks them up (and rejects
+// foreign ones, which the hostile tests rely on).
+#![allow(clippy::not_unsafe_ptr_arg_deref)]
 
 use std::ffi::{c_void, CStr, CString};
 use std::path::{Path, PathBuf};
@@ -162,6 +166,11 @@ pub fn lib() -> &'static Fmi3Binding {
 static LOG: Mutex<Vec<(usize, fmi3Status, String, String)>> = Mutex::new(Vec::new());
 
 /// The FMI 3 logger: records (environment id, status, category, message).
+///
+/// # Safety
+///
+/// Called by the FMU only: `category` and `message` are null or valid
+/// NUL-terminated strings for the duration of the call.
 pub unsafe extern "C" fn logger(
     env: fmi3InstanceEnvironment,
     status: fmi3Status,
