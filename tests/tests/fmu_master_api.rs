@@ -25,7 +25,10 @@ fn opens_the_archive_and_the_directory_alike() {
     let md = a.description();
     assert_eq!(md.guid, spherebot_fmu::guid());
     assert_eq!(md.co_simulation.as_ref().unwrap().model_identifier, "SphericalRobot");
-    assert!(md.model_exchange.is_none());
+    // Model Exchange beside Co-Simulation, in the same binary, with exact derivatives.
+    let me = md.model_exchange.as_ref().expect("ModelExchange");
+    assert_eq!(me.model_identifier, "SphericalRobot");
+    assert!(me.provides_directional_derivative);
     // Every variable of the FMU's own table, with its value reference and type.
     let table = spherebot_fmu::vars::variables();
     assert_eq!(md.variables.len(), table.len());

@@ -99,7 +99,8 @@ fn model_description_as_the_crate_parses_it() {
     assert_eq!(cs.model_identifier, "SphericalRobot");
     assert_eq!(cs.can_get_and_set_fmu_state, Some(true));
     assert_eq!(cs.can_serialize_fmu_state, Some(true));
-    assert!(md.model_exchange.is_none());
+    let me = md.model_exchange.as_ref().expect("ModelExchange");
+    assert_eq!(me.model_identifier, "SphericalRobot");
     assert_eq!(md.num_variables(), spherebot_fmu::vars::variables().len());
     for v in spherebot_fmu::vars::variables() {
         assert_eq!(vr(&imp, v.name), v.vr, "{}", v.name);
