@@ -460,6 +460,19 @@ pub struct Instance {
     /// ME: a contact-validity warning was logged and the contact has not been valid since
     /// (one warning per episode, not one per integrator step).
     contact_warned: bool,
+    /// The value references of the last directional or adjoint derivative,
+    /// resolved: a master asks for the same sets call after call.
+    derivative_refs: Option<DerivativeRefs>,
+}
+
+/// Resolved unknowns and knowns of a derivative call, with the value
+/// references they were resolved from.
+#[derive(Debug)]
+struct DerivativeRefs {
+    unknowns: Vec<u32>,
+    knowns: Vec<u32>,
+    us: Vec<Unknown>,
+    ks: Vec<usize>,
 }
 
 /// Escape `#` as `##` (the FMI logger syntax reserves `#`).
@@ -512,6 +525,7 @@ impl Instance {
             poisoned: false,
             interface,
             contact_warned: false,
+            derivative_refs: None,
         };
         inst.trace(format!("fmi2Instantiate: instance {name:?} created"));
         Ok(inst)
@@ -1369,6 +1383,23 @@ impl Instance {
 
     /// Look up the unknowns and the knowns' directions of a directional or
     /// adjoint derivative.
+    /// [`Self::derivative_refs`], reusing the last call's resolution when the
+    /// value references are the same (put it back with `self.derivative_refs = Some(..)`).
+    fn resolved_refs(
+        &mut self,
+        fname: &'static str,
+        unknowns: &[u32],
+        knowns: &[u32],
+    ) -> Result<DerivativeRefs, FmuError> {
+        if let Some(r) = self.derivative_refs.take() {
+            if r.unknowns == unknowns && r.knowns == knowns {
+                return Ok(r);
+            }
+        }
+        let (us, ks) = self.derivative_refs(fname, unknowns, knowns)?;
+        Ok(DerivativeRefs { unknowns: unknowns.to_vec(), knowns: knowns.to_vec(), us, ks })
+    }
+
     fn derivative_refs(
         &self,
         fname: &'static str,
@@ -1411,9 +1442,9 @@ impl Instance {
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "dvKnown", seed.len(), knowns.len())?;
             Self::check_len(fname, "dvUnknown", out.len(), unknowns.len())?;
-            let (us, ks) = s.derivative_refs(fname, unknowns, knowns)?;
+            let refs = s.resolved_refs(fname, unknowns, knowns)?;
             let mut dir = [0.0; N_QSTATES + 2];
-            for (k, (d, v)) in ks.iter().zip(seed).enumerate() {
+            for (k, (d, v)) in refs.ks.iter().zip(seed).enumerate() {
                 if !v.is_finite() {
                     return Err(FmuError::NonFinite { func: fname, name: s.var(knowns[k], fname)?.name, value: *v });
                 }
@@ -1421,11 +1452,12 @@ impl Instance {
             }
             let (inputs, time) = (s.core.inputs, s.core.time);
             let p = s.plant_mut(fname)?;
-            let t = tangents::<1>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &us, |i| [dir[i]])
+            let t = tangents::<1>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &refs.us, |i| [dir[i]])
                 .map_err(|source| FmuError::Equations { func: fname, time, source })?;
             for (o, v) in out.iter_mut().zip(t) {
                 o.write(v[0]);
             }
+            s.derivative_refs = Some(refs);
             Ok(Status::Ok)
         })
     }
@@ -1447,7 +1479,7 @@ impl Instance {
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "seed", seed.len(), unknowns.len())?;
             Self::check_len(fname, "sensitivity", out.len(), knowns.len())?;
-            let (us, ks) = s.derivative_refs(fname, unknowns, knowns)?;
+            let refs = s.resolved_refs(fname, unknowns, knowns)?;
             for (k, v) in seed.iter().enumerate() {
                 if !v.is_finite() {
                     return Err(FmuError::NonFinite { func: fname, name: s.var(unknowns[k], fname)?.name, value: *v });
@@ -1455,15 +1487,16 @@ impl Instance {
             }
             let (inputs, time) = (s.core.inputs, s.core.time);
             let p = s.plant_mut(fname)?;
-            let t = tangents::<ND>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &us, |i| {
+            let t = tangents::<ND>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &refs.us, |i| {
                 let mut e = [0.0; ND];
                 e[i] = 1.0;
                 e
             })
             .map_err(|source| FmuError::Equations { func: fname, time, source })?;
-            for (o, d) in out.iter_mut().zip(&ks) {
+            for (o, d) in out.iter_mut().zip(&refs.ks) {
                 o.write(t.iter().zip(seed).map(|(row, w)| w * row[*d]).sum());
             }
+            s.derivative_refs = Some(refs);
             Ok(Status::Ok)
         })
     }
