@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import library_run
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
@@ -41,18 +42,6 @@ def fmu():
     return str(FMU3)
 
 
-@pytest.fixture(scope="session")
-def cli():
-    if not CLI.exists():
-        subprocess.run(["cargo", "build", "--release", "-p", "spherebot-cli"], cwd=ROOT, check=True)
-    return str(CLI)
-
-
-def library_run(cli, scenario, tmp_path):
-    """The plant library's own run of a built-in scenario (CSV from `spherebot simulate`)."""
-    ref_csv = (tmp_path / f"{scenario}.csv").resolve()
-    subprocess.run([cli, "simulate", "--scenario", scenario, "--out", str(ref_csv), "-q"], check=True)
-    return np.genfromtxt(ref_csv, delimiter=",", names=True)
 
 
 def outputs_of(fmu):

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import library_run
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
@@ -39,17 +40,6 @@ def fmu():
     return str(FMU)
 
 
-@pytest.fixture(scope="session")
-def cli():
-    if not CLI.exists():
-        subprocess.run(["cargo", "build", "--release", "-p", "spherebot-cli"], cwd=ROOT, check=True)
-    return str(CLI)
-
-
-def library_run(cli, scenario, tmp_path):
-    ref_csv = (tmp_path / f"{scenario}.csv").resolve()
-    subprocess.run([cli, "simulate", "--scenario", scenario, "--out", str(ref_csv), "-q"], check=True)
-    return np.genfromtxt(ref_csv, delimiter=",", names=True)
 
 
 def me_run(fmu, stop_time, tau_drive, **kw):
