@@ -525,68 +525,68 @@
       <Unknown index="96" dependencies="1 2 73 74 75 76 77 78 79 80 81 82 83"/>
     </Derivatives>
     <InitialUnknowns>
-      <Unknown index="3"/>
-      <Unknown index="4"/>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
-      <Unknown index="7"/>
-      <Unknown index="8"/>
-      <Unknown index="9"/>
-      <Unknown index="10"/>
-      <Unknown index="11"/>
-      <Unknown index="12"/>
-      <Unknown index="13"/>
-      <Unknown index="14"/>
-      <Unknown index="15"/>
-      <Unknown index="16"/>
-      <Unknown index="17"/>
-      <Unknown index="18"/>
-      <Unknown index="19"/>
-      <Unknown index="20"/>
-      <Unknown index="21"/>
-      <Unknown index="22"/>
-      <Unknown index="23"/>
-      <Unknown index="24"/>
-      <Unknown index="25"/>
-      <Unknown index="26"/>
-      <Unknown index="27"/>
-      <Unknown index="28"/>
-      <Unknown index="29"/>
-      <Unknown index="30"/>
-      <Unknown index="31"/>
-      <Unknown index="32"/>
-      <Unknown index="33"/>
-      <Unknown index="34"/>
-      <Unknown index="35"/>
-      <Unknown index="36"/>
-      <Unknown index="37"/>
-      <Unknown index="38"/>
-      <Unknown index="71"/>
-      <Unknown index="72"/>
-      <Unknown index="73"/>
-      <Unknown index="74"/>
-      <Unknown index="75"/>
-      <Unknown index="76"/>
-      <Unknown index="77"/>
-      <Unknown index="78"/>
-      <Unknown index="79"/>
-      <Unknown index="80"/>
-      <Unknown index="81"/>
-      <Unknown index="82"/>
-      <Unknown index="83"/>
-      <Unknown index="84"/>
-      <Unknown index="85"/>
-      <Unknown index="86"/>
-      <Unknown index="87"/>
-      <Unknown index="88"/>
-      <Unknown index="89"/>
-      <Unknown index="90"/>
-      <Unknown index="91"/>
-      <Unknown index="92"/>
-      <Unknown index="93"/>
-      <Unknown index="94"/>
-      <Unknown index="95"/>
-      <Unknown index="96"/>
+      <Unknown index="3" dependencies="55"/>
+      <Unknown index="4" dependencies="56"/>
+      <Unknown index="5" dependencies="57"/>
+      <Unknown index="6" dependencies="58"/>
+      <Unknown index="7" dependencies="59"/>
+      <Unknown index="8" dependencies="60"/>
+      <Unknown index="9" dependencies="61"/>
+      <Unknown index="10" dependencies="62"/>
+      <Unknown index="11" dependencies="63"/>
+      <Unknown index="12" dependencies="64"/>
+      <Unknown index="13" dependencies="65"/>
+      <Unknown index="14" dependencies="66"/>
+      <Unknown index="15" dependencies="39 57 58 63 64"/>
+      <Unknown index="16" dependencies="39 57 58 63 64"/>
+      <Unknown index="17" dependencies="57 58 59"/>
+      <Unknown index="18" dependencies="57 58 59"/>
+      <Unknown index="19" dependencies="57 58 59"/>
+      <Unknown index="20" dependencies="57 58 59"/>
+      <Unknown index="21" dependencies="40 55 57 58 60 61"/>
+      <Unknown index="22" dependencies="40 56 57 58 60 61"/>
+      <Unknown index="23" dependencies="39 40 58 60 61"/>
+      <Unknown index="24" dependencies="39 40 41 42 43 44 45 46 47 48 49 50 51 58 60 61 62 63 64 65 66"/>
+      <Unknown index="25" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 57 58 60 61 62 63 64 65 66"/>
+      <Unknown index="26" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 57 58 60 61 62 63 64 65 66"/>
+      <Unknown index="27" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 58 60 61 62 63 64 65 66"/>
+      <Unknown index="28" dependencies="59 60"/>
+      <Unknown index="29" dependencies="64 65"/>
+      <Unknown index="30" dependencies="57 58 63 64"/>
+      <Unknown index="31" dependencies="57 58 63 64"/>
+      <Unknown index="32" dependencies="58 62 64"/>
+      <Unknown index="33" dependencies="58 60 62 63"/>
+      <Unknown index="34" dependencies="58 62 65"/>
+      <Unknown index="35" dependencies="58 60 62 63"/>
+      <Unknown index="36" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 58 60 61 62 63 64 65 66"/>
+      <Unknown index="37" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 58 60 61 62 63 64 65 66"/>
+      <Unknown index="38" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 58 60 61 62 63 64 65 66"/>
+      <Unknown index="71" dependencies="55"/>
+      <Unknown index="72" dependencies="56"/>
+      <Unknown index="73" dependencies="57 58 59"/>
+      <Unknown index="74" dependencies="57 58 59"/>
+      <Unknown index="75" dependencies="57 58 59"/>
+      <Unknown index="76" dependencies="57 58 59"/>
+      <Unknown index="77" dependencies="59 60"/>
+      <Unknown index="78" dependencies="61"/>
+      <Unknown index="79" dependencies="57 58 63 64"/>
+      <Unknown index="80" dependencies="57 58 63 64"/>
+      <Unknown index="81" dependencies="58 62 64"/>
+      <Unknown index="82" dependencies="64 65"/>
+      <Unknown index="83" dependencies="66"/>
+      <Unknown index="84" dependencies="39 57 58 63 64"/>
+      <Unknown index="85" dependencies="39 57 58 63 64"/>
+      <Unknown index="86" dependencies="57 58 59 62 63 64"/>
+      <Unknown index="87" dependencies="57 58 59 62 63 64"/>
+      <Unknown index="88" dependencies="57 58 59 62 63 64"/>
+      <Unknown index="89" dependencies="57 58 59 62 63 64"/>
+      <Unknown index="90" dependencies="64 65"/>
+      <Unknown index="91" dependencies="66"/>
+      <Unknown index="92" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 57 58 60 61 62 63 64 65 66"/>
+      <Unknown index="93" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 57 58 60 61 62 63 64 65 66"/>
+      <Unknown index="94" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 58 60 61 62 63 64 65 66"/>
+      <Unknown index="95" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 58 60 61 62 63 64 65 66"/>
+      <Unknown index="96" dependencies="1 2 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 58 60 61 62 63 64 65 66"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

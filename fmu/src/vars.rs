@@ -330,6 +330,165 @@ pub fn output_dependencies(k: usize) -> Dependencies {
 
 const _: () = assert!(STATES.len() == N_QSTATES);
 
+/// The knowns of [`InitialDependencies`] as variable targets.
+pub fn initial_known_targets(d: &InitialDependencies) -> Vec<Target> {
+    let mut t: Vec<Target> = d.inputs.iter().map(|&k| Target::Input(k)).collect();
+    t.extend(d.params.iter().map(|&k| Target::Param(k)));
+    t.extend(d.initial.iter().map(|&k| Target::Initial(k)));
+    t
+}
+
+/// Numbers, ascending, space-separated.
+pub fn join_sorted<T: Ord + std::fmt::Display>(it: impl IntoIterator<Item = T>) -> String {
+    let mut v: Vec<T> = it.into_iter().collect();
+    v.sort_unstable();
+    v.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
+}
+
+/// What an initial unknown depends on in Initialization Mode, where the
+/// knowns are the inputs and the parameters (every parameter is
+/// initial="exact"; the continuous states are calculated from the initial
+/// conditions). Indices into `Inputs::FIELDS`, `Params::FIELDS` and
+/// `InitialConditions::FIELDS`, ascending. The solver settings change no
+/// initial value, so nothing depends on them.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct InitialDependencies {
+    /// Inputs (direct feedthrough).
+    pub inputs: Vec<usize>,
+    /// Physical parameters.
+    pub params: Vec<usize>,
+    /// Initial conditions.
+    pub initial: Vec<usize>,
+}
+
+/// The initial condition that sets each coordinate of the Euler-chart state
+/// ([`spherebot_plant::state::ix`] order: X, Y, u, v, φ, α, β and their
+/// rates): `InitialConditions::state` is this identity, so an output's
+/// declared dependencies on the chart state (`names::Outputs`, the
+/// `Depends` column) are its dependencies on the initial conditions.
+const INITIAL_OF_CHART: [usize; 12] = {
+    use spherebot_plant::names::initial as i;
+    [
+        i::x0,
+        i::y0,
+        i::lean0,
+        i::spin0,
+        i::heading0,
+        i::swing0,
+        i::tilt0,
+        i::lean_rate0,
+        i::spin_rate0,
+        i::heading_rate0,
+        i::swing_rate0,
+        i::tilt_rate0,
+    ]
+};
+
+/// Every physical parameter but the friction coefficient, which only the
+/// slip check reads: what the accelerations depend on (masses, inertias, R,
+/// l, g and the joint damping).
+fn dynamic_params() -> Vec<usize> {
+    (0..Params::FIELDS.len()).filter(|&k| k != param::friction_coefficient).collect()
+}
+
+/// The physical parameters output k's equation reads, besides the state
+/// (docs/model.md §13): ẋ = R·ω_y; the pendulum's centre C + R_G·(0, l sin β,
+/// −l cos β) lifted by R for its height; the energy's masses, inertias, R,
+/// l and g (no damping: it dissipates, it stores nothing); and the
+/// accelerations behind the contact force and the accelerometer.
+fn output_params(k: usize) -> Vec<usize> {
+    use output as o;
+    use param as p;
+    match k {
+        o::vx | o::vy => vec![p::R],
+        o::pendulum_x | o::pendulum_y => vec![p::l],
+        o::pendulum_z => vec![p::R, p::l],
+        o::energy => dynamic_params().into_iter().filter(|&k| k != p::damping_drive && k != p::damping_steer).collect(),
+        o::contact_fx | o::contact_fy | o::contact_fz | o::imu_ax | o::imu_ay | o::imu_az => dynamic_params(),
+        _ => Vec::new(),
+    }
+}
+
+fn initial_of_chart(chart: &[usize]) -> Vec<usize> {
+    let mut v: Vec<usize> = chart.iter().map(|&c| INITIAL_OF_CHART[c]).collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// The Initialization-Mode dependencies of an output, a continuous state or
+/// a state derivative (`InitialUnknowns`): exact, from the declarations.
+///
+/// * An output depends on the initial conditions its declared chart-state
+///   dependencies name (`names::Outputs`), on its inputs and on the
+///   parameters its equation reads ([`output_params`]).
+/// * Each continuous state equals the output of the same chart-free name at
+///   the initial instant (`state_q_w` is `q_w`, the quaternion being unit).
+/// * The derivatives, in the chart's terms (docs/model.md §4, §13.2): ẋ, ẏ
+///   are R·ω; q̇ moves with all three angles and their rates; ḋ and β̇ are
+///   the drive and tilt rates. The chart accelerations depend on lean,
+///   swing, tilt, the five rates, the torques and the dynamic parameters —
+///   not on x, y, heading or spin (the ground is level and uniform, the
+///   shell balanced and isotropic) — and ω̇'s horizontal components turn
+///   with the heading.
+///
+/// Returns `None` for a target that is not an initial unknown.
+pub fn initial_dependencies(t: Target) -> Option<InitialDependencies> {
+    use spherebot_plant::names::initial as i;
+    use spherebot_plant::state::ix;
+    let output_deps = |k: usize| InitialDependencies {
+        inputs: output_dependencies(k).inputs,
+        params: output_params(k),
+        initial: initial_of_chart(Outputs::FIELDS[k].depends.states),
+    };
+    let same_named_output = |k: usize| {
+        let name = STATES[k].name.strip_prefix("state_").expect("states are named state_<output>");
+        Outputs::FIELDS.iter().position(|f| f.name == name).expect("each state has an output of its name")
+    };
+    Some(match t {
+        Target::Output(k) => output_deps(k),
+        Target::State(k) => output_deps(same_named_output(k)),
+        Target::Derivative(k) => {
+            let rates = [ix::LEAN_RATE, ix::SPIN_RATE, ix::HEADING_RATE, ix::SWING_RATE, ix::TILT_RATE];
+            let accel = |heading: bool| {
+                let mut c = vec![ix::LEAN, ix::SWING, ix::TILT];
+                c.extend(rates);
+                if heading {
+                    c.push(ix::HEADING);
+                }
+                InitialDependencies {
+                    inputs: ALL_INPUTS.to_vec(),
+                    params: dynamic_params(),
+                    initial: initial_of_chart(&c),
+                }
+            };
+            match k {
+                IX | IY => {
+                    let mut d = output_deps(same_named_output(if k == IX { IW + 1 } else { IW }));
+                    d.params = vec![param::R];
+                    d
+                }
+                _ if (IQ..IQ + 4).contains(&k) => InitialDependencies {
+                    initial: initial_of_chart(&[
+                        ix::HEADING,
+                        ix::LEAN,
+                        ix::SPIN,
+                        ix::HEADING_RATE,
+                        ix::LEAN_RATE,
+                        ix::SPIN_RATE,
+                    ]),
+                    ..Default::default()
+                },
+                ID => InitialDependencies { initial: vec![i::spin_rate0, i::swing_rate0], ..Default::default() },
+                IB => InitialDependencies { initial: vec![i::tilt_rate0], ..Default::default() },
+                _ if k == IW || k == IW + 1 => accel(true),
+                _ => accel(false),
+            }
+        }
+        _ => return None,
+    })
+}
+
 /// Find a variable's target by value reference (a linear scan of the table
 /// built once per instance).
 pub fn lookup(table: &[Var], vr: u32) -> Option<&Var> {
@@ -525,11 +684,15 @@ pub fn model_description_xml() -> String {
         }
     }
     x.push_str("    </Derivatives>\n    <InitialUnknowns>\n");
-    // Outputs, states and derivatives (all initial = calculated), by index.
-    // Dependencies omitted: each may depend on every parameter and input.
+    // Outputs, states and derivatives (all initial = calculated), by index, each with its
+    // exact dependencies on the inputs and parameters ([`initial_dependencies`]).
     for (i, v) in vars.iter().enumerate() {
-        if matches!(v.causality, Causality::Output | Causality::Local) {
-            x.push_str(&format!("      <Unknown index=\"{}\"/>\n", i + 1));
+        if let Some(d) = initial_dependencies(v.target) {
+            x.push_str(&format!(
+                "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
+                i + 1,
+                join_sorted(initial_known_targets(&d).into_iter().map(&index_of))
+            ));
         }
     }
     x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");

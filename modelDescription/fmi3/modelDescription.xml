@@ -238,67 +238,67 @@
     <ContinuousStateDerivative valueReference="610" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
     <ContinuousStateDerivative valueReference="611" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
     <ContinuousStateDerivative valueReference="612" dependencies="0 1 502 503 504 505 506 507 508 509 510 511 512"/>
-    <InitialUnknown valueReference="100"/>
-    <InitialUnknown valueReference="101"/>
-    <InitialUnknown valueReference="102"/>
-    <InitialUnknown valueReference="103"/>
-    <InitialUnknown valueReference="104"/>
-    <InitialUnknown valueReference="105"/>
-    <InitialUnknown valueReference="106"/>
-    <InitialUnknown valueReference="107"/>
-    <InitialUnknown valueReference="108"/>
-    <InitialUnknown valueReference="109"/>
-    <InitialUnknown valueReference="110"/>
-    <InitialUnknown valueReference="111"/>
-    <InitialUnknown valueReference="112"/>
-    <InitialUnknown valueReference="113"/>
-    <InitialUnknown valueReference="114"/>
-    <InitialUnknown valueReference="115"/>
-    <InitialUnknown valueReference="116"/>
-    <InitialUnknown valueReference="117"/>
-    <InitialUnknown valueReference="118"/>
-    <InitialUnknown valueReference="119"/>
-    <InitialUnknown valueReference="120"/>
-    <InitialUnknown valueReference="121"/>
-    <InitialUnknown valueReference="122"/>
-    <InitialUnknown valueReference="123"/>
-    <InitialUnknown valueReference="124"/>
-    <InitialUnknown valueReference="125"/>
-    <InitialUnknown valueReference="126"/>
-    <InitialUnknown valueReference="127"/>
-    <InitialUnknown valueReference="128"/>
-    <InitialUnknown valueReference="129"/>
-    <InitialUnknown valueReference="130"/>
-    <InitialUnknown valueReference="131"/>
-    <InitialUnknown valueReference="132"/>
-    <InitialUnknown valueReference="133"/>
-    <InitialUnknown valueReference="134"/>
-    <InitialUnknown valueReference="135"/>
-    <InitialUnknown valueReference="500"/>
-    <InitialUnknown valueReference="501"/>
-    <InitialUnknown valueReference="502"/>
-    <InitialUnknown valueReference="503"/>
-    <InitialUnknown valueReference="504"/>
-    <InitialUnknown valueReference="505"/>
-    <InitialUnknown valueReference="506"/>
-    <InitialUnknown valueReference="507"/>
-    <InitialUnknown valueReference="508"/>
-    <InitialUnknown valueReference="509"/>
-    <InitialUnknown valueReference="510"/>
-    <InitialUnknown valueReference="511"/>
-    <InitialUnknown valueReference="512"/>
-    <InitialUnknown valueReference="600"/>
-    <InitialUnknown valueReference="601"/>
-    <InitialUnknown valueReference="602"/>
-    <InitialUnknown valueReference="603"/>
-    <InitialUnknown valueReference="604"/>
-    <InitialUnknown valueReference="605"/>
-    <InitialUnknown valueReference="606"/>
-    <InitialUnknown valueReference="607"/>
-    <InitialUnknown valueReference="608"/>
-    <InitialUnknown valueReference="609"/>
-    <InitialUnknown valueReference="610"/>
-    <InitialUnknown valueReference="611"/>
-    <InitialUnknown valueReference="612"/>
+    <InitialUnknown valueReference="100" dependencies="300"/>
+    <InitialUnknown valueReference="101" dependencies="301"/>
+    <InitialUnknown valueReference="102" dependencies="302"/>
+    <InitialUnknown valueReference="103" dependencies="303"/>
+    <InitialUnknown valueReference="104" dependencies="304"/>
+    <InitialUnknown valueReference="105" dependencies="305"/>
+    <InitialUnknown valueReference="106" dependencies="306"/>
+    <InitialUnknown valueReference="107" dependencies="307"/>
+    <InitialUnknown valueReference="108" dependencies="308"/>
+    <InitialUnknown valueReference="109" dependencies="309"/>
+    <InitialUnknown valueReference="110" dependencies="310"/>
+    <InitialUnknown valueReference="111" dependencies="311"/>
+    <InitialUnknown valueReference="112" dependencies="200 302 303 308 309"/>
+    <InitialUnknown valueReference="113" dependencies="200 302 303 308 309"/>
+    <InitialUnknown valueReference="114" dependencies="302 303 304"/>
+    <InitialUnknown valueReference="115" dependencies="302 303 304"/>
+    <InitialUnknown valueReference="116" dependencies="302 303 304"/>
+    <InitialUnknown valueReference="117" dependencies="302 303 304"/>
+    <InitialUnknown valueReference="118" dependencies="201 300 302 303 305 306"/>
+    <InitialUnknown valueReference="119" dependencies="201 301 302 303 305 306"/>
+    <InitialUnknown valueReference="120" dependencies="200 201 303 305 306"/>
+    <InitialUnknown valueReference="121" dependencies="200 201 202 203 204 205 206 207 208 209 210 211 212 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="122" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 302 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="123" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 302 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="124" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="125" dependencies="304 305"/>
+    <InitialUnknown valueReference="126" dependencies="309 310"/>
+    <InitialUnknown valueReference="127" dependencies="302 303 308 309"/>
+    <InitialUnknown valueReference="128" dependencies="302 303 308 309"/>
+    <InitialUnknown valueReference="129" dependencies="303 307 309"/>
+    <InitialUnknown valueReference="130" dependencies="303 305 307 308"/>
+    <InitialUnknown valueReference="131" dependencies="303 307 310"/>
+    <InitialUnknown valueReference="132" dependencies="303 305 307 308"/>
+    <InitialUnknown valueReference="133" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="134" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="135" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="500" dependencies="300"/>
+    <InitialUnknown valueReference="501" dependencies="301"/>
+    <InitialUnknown valueReference="502" dependencies="302 303 304"/>
+    <InitialUnknown valueReference="503" dependencies="302 303 304"/>
+    <InitialUnknown valueReference="504" dependencies="302 303 304"/>
+    <InitialUnknown valueReference="505" dependencies="302 303 304"/>
+    <InitialUnknown valueReference="506" dependencies="304 305"/>
+    <InitialUnknown valueReference="507" dependencies="306"/>
+    <InitialUnknown valueReference="508" dependencies="302 303 308 309"/>
+    <InitialUnknown valueReference="509" dependencies="302 303 308 309"/>
+    <InitialUnknown valueReference="510" dependencies="303 307 309"/>
+    <InitialUnknown valueReference="511" dependencies="309 310"/>
+    <InitialUnknown valueReference="512" dependencies="311"/>
+    <InitialUnknown valueReference="600" dependencies="200 302 303 308 309"/>
+    <InitialUnknown valueReference="601" dependencies="200 302 303 308 309"/>
+    <InitialUnknown valueReference="602" dependencies="302 303 304 307 308 309"/>
+    <InitialUnknown valueReference="603" dependencies="302 303 304 307 308 309"/>
+    <InitialUnknown valueReference="604" dependencies="302 303 304 307 308 309"/>
+    <InitialUnknown valueReference="605" dependencies="302 303 304 307 308 309"/>
+    <InitialUnknown valueReference="606" dependencies="309 310"/>
+    <InitialUnknown valueReference="607" dependencies="311"/>
+    <InitialUnknown valueReference="608" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 302 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="609" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 302 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="610" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="611" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 303 305 306 307 308 309 310 311"/>
+    <InitialUnknown valueReference="612" dependencies="0 1 200 201 202 203 204 205 206 207 208 209 210 211 212 213 214 303 305 306 307 308 309 310 311"/>
   </ModelStructure>
 </fmiModelDescription>

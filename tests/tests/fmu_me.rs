@@ -735,3 +735,145 @@ fn declared_dependencies_match_the_jacobian_sparsity() {
     assert!(xml.contains("providesDirectionalDerivative=\"true\""));
     let _ = output::x;
 }
+
+/// `<InitialUnknowns>` of a model description: each unknown's value reference with the value
+/// references of its dependencies. FMI 2 lists 1-based variable indices (mapped through the
+/// variable table), FMI 3 value references.
+fn initial_unknowns(xml: &str, fmi3: bool) -> Vec<(u32, Vec<u32>)> {
+    let vs = vars::variables();
+    let of_ref = |s: &str| -> u32 {
+        let n: u32 = s.parse().unwrap();
+        if fmi3 {
+            n
+        } else {
+            vs[n as usize - 1].vr
+        }
+    };
+    let (open, attr) = if fmi3 { ("<InitialUnknown ", "valueReference=\"") } else { ("<Unknown ", "index=\"") };
+    let section = if fmi3 {
+        &xml[xml.find("<ModelStructure>").unwrap()..]
+    } else {
+        &xml[xml.find("<InitialUnknowns>").unwrap()..xml.find("</InitialUnknowns>").unwrap()]
+    };
+    let quoted = |s: &str, key: &str| -> Option<String> {
+        let a = s.find(key)? + key.len();
+        Some(s[a..a + s[a..].find('"').unwrap()].to_string())
+    };
+    section
+        .split(open)
+        .skip(1)
+        .map(|e| {
+            let e = &e[..e.find("/>").unwrap()];
+            let deps = quoted(e, "dependencies=\"").expect("every initial unknown lists its dependencies");
+            (of_ref(&quoted(e, attr).unwrap()), deps.split_whitespace().map(of_ref).collect())
+        })
+        .collect()
+}
+
+/// The InitialUnknowns dependencies of both model descriptions are exact: at random parameters,
+/// initial conditions and inputs, moving one known of Initialization Mode (a parameter or an
+/// input) changes exactly the initial unknowns that list it, as the FMU itself computes them in
+/// Initialization Mode.
+#[test]
+fn initial_unknown_dependencies_are_exact() {
+    let vs = vars::variables();
+    let declared = initial_unknowns(&spherebot_fmu::model_description_xml(), false);
+    assert_eq!(
+        declared,
+        initial_unknowns(&spherebot_fmu::fmi3::model_description_xml(), true),
+        "the FMI 2 and FMI 3 descriptions declare the same initial dependencies"
+    );
+    let unknowns: Vec<u32> = declared.iter().map(|d| d.0).collect();
+    let mut expected: Vec<u32> = output_vrs().into_iter().chain(state_vrs()).chain(der_vrs()).collect();
+    expected.sort_unstable();
+    let mut listed = unknowns.clone();
+    listed.sort_unstable();
+    assert_eq!(listed, expected, "the initial unknowns are the outputs, states and derivatives");
+    // Every known of Initialization Mode: the parameters (all initial="exact") and the inputs.
+    let knowns: Vec<&vars::Var> =
+        vs.iter().filter(|v| matches!(v.causality, Causality::Parameter | Causality::Input)).collect();
+    let name = |vr: u32| vs.iter().find(|v| v.vr == vr).unwrap().name;
+    for (u, deps) in &declared {
+        for d in deps {
+            assert!(knowns.iter().any(|k| k.vr == *d), "{} lists {}, which is not a known", name(*u), name(*d));
+        }
+    }
+    // The initial unknowns' values with the knowns at `vals` (reals) and `integrator`.
+    let eval = |vals: &[f64], integrator: i32| -> Vec<f64> {
+        let mut m =
+            Model::new("init-deps", &spherebot_fmu::guid(), ModelInterface::ModelExchange, None, false).unwrap();
+        let (mut pv, mut pval, mut iv, mut ival) = (vec![], vec![], vec![], vec![]);
+        for (k, v) in knowns.iter().zip(vals) {
+            if k.is_integer() {
+                continue;
+            }
+            if k.causality == Causality::Input {
+                iv.push(k.vr);
+                ival.push(*v);
+            } else {
+                pv.push(k.vr);
+                pval.push(*v);
+            }
+        }
+        assert_eq!(m.set_real(&pv, &pval), Status::Ok);
+        assert_eq!(m.set_integer(&[vars::VR_INTEGRATOR], &[integrator]), Status::Ok);
+        assert_eq!(m.enter_initialization_mode(), Status::Ok);
+        assert_eq!(m.set_real(&iv, &ival), Status::Ok);
+        let mut out = vec![MaybeUninit::uninit(); unknowns.len()];
+        assert_eq!(m.get_real(&unknowns, &mut out), Status::Ok);
+        // SAFETY: every place was written on success.
+        out.into_iter().map(|v| unsafe { v.assume_init() }).collect()
+    };
+    let mut r = Rng(2026);
+    let mut seen = vec![vec![false; knowns.len()]; unknowns.len()];
+    for _ in 0..6 {
+        // A random regular point: parameters around their defaults (damping switched on),
+        // initial conditions away from the axle-vertical pose, torques in ±2 N·m.
+        let vals: Vec<f64> = knowns
+            .iter()
+            .map(|k| match k.target {
+                Target::Param(p) => match Params::FIELDS[p].default.unwrap() {
+                    0.0 => r.uniform(0.05, 0.5),
+                    d => d * r.uniform(0.7, 1.4),
+                },
+                Target::Initial(i) => match InitialConditions::FIELDS[i].name {
+                    "lean0" => r.uniform(-1.0, 1.0),
+                    _ => r.uniform(-1.5, 1.5),
+                },
+                Target::Input(_) => r.uniform(-2.0, 2.0),
+                Target::Rtol | Target::Atol => r.uniform(1e-10, 1e-8),
+                Target::MaxStep => r.uniform(0.0, 0.01),
+                _ => 0.0,
+            })
+            .collect();
+        let base = eval(&vals, 0);
+        for (j, k) in knowns.iter().enumerate() {
+            let moved = if k.is_integer() {
+                eval(&vals, 1)
+            } else {
+                let mut v = vals.clone();
+                v[j] += 1e-3 * v[j].abs().max(0.1);
+                eval(&v, 0)
+            };
+            for (i, (a, b)) in base.iter().zip(&moved).enumerate() {
+                // A true dependency moves the value by about 1e-4 times its partial; rounding
+                // (an angle read back off the quaternion, say) by about 1e-16.
+                if (a - b).abs() > 1e-10 * (1.0 + a.abs()) {
+                    assert!(
+                        declared[i].1.contains(&k.vr),
+                        "initially {} depends on {} ({a} -> {b}) but does not list it",
+                        name(unknowns[i]),
+                        k.name
+                    );
+                    seen[i][j] = true;
+                }
+            }
+        }
+    }
+    for (i, (u, deps)) in declared.iter().enumerate() {
+        for d in deps {
+            let j = knowns.iter().position(|k| k.vr == *d).unwrap();
+            assert!(seen[i][j], "{} lists {} but moved with it at no point", name(*u), name(*d));
+        }
+    }
+}

@@ -22,8 +22,8 @@ use spherebot_plant::SolverSettings;
 
 use crate::instance::Mode;
 use crate::vars::{
-    self, derivative_dependencies, output_dependencies, Causality, Dependencies, Start, Target, LOG_CATEGORIES,
-    MODEL_IDENTIFIER, UNITS,
+    self, derivative_dependencies, initial_dependencies, initial_known_targets, join_sorted, output_dependencies,
+    Causality, Dependencies, Start, Target, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS,
 };
 
 /// The 75 functions of `fmi3Functions.h` (FMI 3.0.2), all exported by the
@@ -381,9 +381,15 @@ pub fn model_description_xml() -> String {
         }
     }
     // Outputs, continuous states and their derivatives are calculated from the parameters,
-    // initial conditions and inputs (dependencies omitted: they may depend on all of them).
-    for v in vars.iter().filter(|v| matches!(v.causality, Causality::Output | Causality::Local)) {
-        x.push_str(&format!("    <InitialUnknown valueReference=\"{}\"/>\n", v.vr));
+    // initial conditions and inputs: the exact dependencies of the FMI 2 description's.
+    for v in &vars {
+        if let Some(d) = initial_dependencies(v.target) {
+            x.push_str(&format!(
+                "    <InitialUnknown valueReference=\"{}\" dependencies=\"{}\"/>\n",
+                v.vr,
+                join_sorted(initial_known_targets(&d).into_iter().map(vr_of))
+            ));
+        }
     }
     x.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
     x
