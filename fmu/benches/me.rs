@@ -18,7 +18,7 @@ use std::ffi::CString;
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::ptr;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use fmi_sys::fmi2::*;
@@ -42,6 +42,7 @@ struct Me {
     get_dx: fmi2GetDerivativesTYPE,
     dd: fmi2GetDirectionalDerivativeTYPE,
     set_real: fmi2SetRealTYPE,
+    nominals: fmi2GetNominalsOfContinuousStatesTYPE,
 }
 
 fn open() -> Me {
@@ -85,6 +86,7 @@ fn open() -> Me {
         get_dx: get!("fmi2GetDerivatives", fmi2GetDerivativesTYPE),
         dd: get!("fmi2GetDirectionalDerivative", fmi2GetDirectionalDerivativeTYPE),
         set_real: get!("fmi2SetReal", fmi2SetRealTYPE),
+        nominals: get!("fmi2GetNominalsOfContinuousStates", fmi2GetNominalsOfContinuousStatesTYPE),
         _lib: lib,
     }
 }
@@ -98,6 +100,10 @@ impl Me {
         // SAFETY: as above; N places.
         unsafe { self.get_dx.unwrap()(self.c, out.as_mut_ptr(), N) };
     }
+    fn nominals(&self, out: &mut [f64; N]) {
+        // SAFETY: as above; N places.
+        unsafe { self.nominals.unwrap()(self.c, out.as_mut_ptr(), N) };
+    }
     fn column(&self, known: u32, out: &mut [f64; N]) {
         let unknown: [u32; N] = std::array::from_fn(|i| STATES[i].der_vr);
         // SAFETY: as above; arrays of the lengths passed.
@@ -105,16 +111,16 @@ impl Me {
     }
 }
 
-fn best_of(reps: usize, n: usize, f: &mut dyn FnMut()) -> f64 {
-    let mut best = Duration::MAX;
-    for _ in 0..reps {
-        let s = Instant::now();
-        for _ in 0..n {
-            f();
-        }
-        best = best.min(s.elapsed());
+/// A figure of the interleaved rounds: its name, the calls per timing, the call.
+type Figure<'a> = (&'static str, usize, Box<dyn FnMut() + 'a>);
+
+/// Seconds per call of `f`, over `n` calls.
+fn time_per_call(n: usize, f: &mut dyn FnMut()) -> f64 {
+    let s = Instant::now();
+    for _ in 0..n {
+        f();
     }
-    best.as_secs_f64() / n as f64
+    s.elapsed().as_secs_f64() / n as f64
 }
 
 fn bench(c: &mut Criterion) {
@@ -132,7 +138,7 @@ fn bench(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("model exchange");
     g.bench_function("fmi2GetDerivatives via .so", |b| b.iter(|| me.get_dx(black_box(&mut out))));
-    g.bench_function("QuatModel::derivative", |b| b.iter(|| model.derivative(black_box(&y), inp).unwrap()));
+    g.bench_function("QuatModel::derivative", |b| b.iter(|| model.derivative(black_box(&y), black_box(inp)).unwrap()));
     g.bench_function("fmi2GetDirectionalDerivative, one column", |b| {
         b.iter(|| me.column(knowns[9], black_box(&mut out)))
     });
@@ -160,54 +166,111 @@ fn bench(c: &mut Criterion) {
     });
     g.finish();
 
-    // The ratios, interleaved best-of-7 in this run.
+    // The ratios: seven rounds, each timing every figure once in turn (so drifts in the
+    // machine's load reach all of them alike); the best round of each.
     me.set_x(&y);
-    let t_dx = best_of(7, 20_000, &mut || me.get_dx(black_box(&mut out)));
-    let t_lib = best_of(7, 20_000, &mut || {
-        black_box(model.derivative(black_box(&y), inp).unwrap());
-    });
-    let t_col = best_of(7, 20_000, &mut || me.column(knowns[9], black_box(&mut out)));
-    let t_ad = best_of(7, 2_000, &mut || {
-        for k in &knowns {
-            me.column(*k, black_box(&mut out));
+    let (me, model, knowns, vr_in) = (&me, &model, &knowns, &vr_in);
+    let mut figures: [Figure<'_>; 9] = [
+        ("fmi2GetDerivatives", 20_000, Box::new(move || me.get_dx(black_box(&mut [0.0; N])))),
+        ("fmi2GetNominalsOfContinuousStates", 20_000, Box::new(move || me.nominals(black_box(&mut [0.0; N])))),
+        (
+            "QuatModel::derivative, inlined in the loop",
+            20_000,
+            Box::new(move || {
+                black_box(model.derivative(black_box(&y), black_box(inp)).unwrap());
+            }),
+        ),
+        (
+            "QuatModel::derivative, called",
+            20_000,
+            Box::new(move || {
+                black_box(derivative_call(model, black_box(&y), black_box(inp)).unwrap());
+            }),
+        ),
+        ("one column", 20_000, Box::new(move || me.column(knowns[9], black_box(&mut [0.0; N])))),
+        (
+            "15 columns",
+            2_000,
+            Box::new(move || {
+                let mut out = [0.0; N];
+                for k in knowns {
+                    me.column(*k, black_box(&mut out));
+                }
+            }),
+        ),
+        ("central differences", 2_000, Box::new(move || fd_jacobian(me, &y, &inp, vr_in, &mut [0.0; N]))),
+        (
+            "jacobians",
+            2_000,
+            Box::new(move || {
+                black_box(model.jacobians(black_box(&y), black_box(inp)).unwrap());
+            }),
+        ),
+        (
+            "30 evaluations",
+            2_000,
+            Box::new(move || {
+                for k in 0..30 {
+                    let mut yy = y;
+                    yy[k % N] += 1e-6;
+                    black_box(model.derivative_and_outputs(black_box(&yy), black_box(inp)).unwrap());
+                }
+            }),
+        ),
+    ];
+    let mut best = [f64::INFINITY; 9];
+    for _ in 0..7 {
+        for (b, (_, n, f)) in best.iter_mut().zip(figures.iter_mut()) {
+            *b = b.min(time_per_call(*n, f));
         }
-    });
-    let t_fd = best_of(7, 2_000, &mut || fd_jacobian(&me, &y, &inp, &vr_in, &mut out));
-    let t_jac = best_of(7, 2_000, &mut || {
-        black_box(model.jacobians(black_box(&y), inp).unwrap());
-    });
-    let t_30 = best_of(7, 2_000, &mut || {
-        for k in 0..30 {
-            let mut yy = y;
-            yy[k % N] += 1e-6;
-            black_box(model.derivative_and_outputs(&yy, inp).unwrap());
-        }
-    });
-    println!("best of 7, same run:");
+    }
+    let [t_dx, t_nominal, t_lib_inlined, t_lib, t_col, t_ad, t_fd, t_jac, t_30] = best;
+    drop(figures);
+    println!("best of 7 interleaved rounds, same run:");
     println!(
-        "  fmi2GetDerivatives {:.1} ns vs QuatModel::derivative {:.1} ns: ratio {:.3}",
+        "  fmi2GetDerivatives {:.1} ns vs QuatModel::derivative called {:.1} ns: ratio {:.3} \
+         (vs the derivative inlined in the timing loop, {:.1} ns: ratio {:.3})",
         t_dx * 1e9,
         t_lib * 1e9,
-        t_dx / t_lib
+        t_dx / t_lib,
+        t_lib_inlined * 1e9,
+        t_dx / t_lib_inlined
     );
+    println!("  the boundary alone: fmi2GetNominalsOfContinuousStates (13 constants) {:.1} ns", t_nominal * 1e9);
     println!(
-        "  one directional-derivative column {:.1} ns vs fmi2GetDerivatives {:.1} ns: ratio {:.3}",
+        "  one directional-derivative column {:.1} ns vs fmi2GetDerivatives {:.1} ns: ratio {:.3} \
+         (vs QuatModel::derivative called: ratio {:.3})",
         t_col * 1e9,
         t_dx * 1e9,
-        t_col / t_dx
+        t_col / t_dx,
+        t_col / t_lib
     );
     println!(
-        "  full Jacobian via .so: AD {:.2} us vs central differences {:.2} us: ratio {:.3}",
+        "  full Jacobian via .so: AD (15 columns) {:.2} us vs central differences (30 x set states + \
+         get derivatives) {:.2} us: ratio {:.3}",
         t_ad * 1e6,
         t_fd * 1e6,
         t_ad / t_fd
     );
     println!(
-        "  library: jacobians {:.2} us vs 30 derivative_and_outputs {:.2} us: ratio {:.3}",
+        "  library: jacobians (one Dual<15> pass) {:.2} us vs 30 derivative_and_outputs {:.2} us: ratio {:.3}",
         t_jac * 1e6,
         t_30 * 1e6,
         t_jac / t_30
     );
+}
+
+/// One derivative evaluation as a caller that is not the timing loop gets
+/// it: a call the compiler may not inline into the loop (where it could keep
+/// the model's parameters in registers from one iteration to the next, which
+/// neither an integrator nor a master's call into the FMU can).
+#[inline(never)]
+fn derivative_call(
+    model: &QuatModel,
+    y: &[f64; N],
+    inp: Inputs,
+) -> Result<[f64; N], spherebot_plant::chartfree::NonFiniteState> {
+    model.derivative(y, inp)
 }
 
 /// Central differences of the state derivatives w.r.t. the 13 states and 2 inputs (30 evaluations).

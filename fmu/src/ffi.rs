@@ -22,12 +22,16 @@
 //!   instance while one runs (illegal for a master) gets fmi2Error. The
 //!   logger is called after the instance is unlocked, so it may call the FMU.
 
+use std::cell::RefCell;
+use std::cell::UnsafeCell;
 use std::collections::BTreeMap;
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::mem::{size_of, MaybeUninit};
+use std::ops::{Deref, DerefMut};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError, TryLockError};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use fmi_sys::fmi2::*;
 
@@ -62,6 +66,73 @@ unsafe impl Send for Env {}
 // SAFETY: as above: the pointer is only copied, never dereferenced.
 unsafe impl Sync for Env {}
 
+/// An instance's cell of exclusive access. FMI forbids concurrent calls on
+/// one instance, so a call that finds it busy gets an error
+/// ([`FmuError::Busy`]) rather than waiting; only fmi2FreeInstance waits.
+/// Entering is one atomic read-modify-write, leaving a plain release store
+/// (a `Mutex` pays a second read-modify-write to leave, for waiters this
+/// cell never has).
+pub(crate) struct Exclusive<T> {
+    busy: AtomicBool,
+    value: UnsafeCell<T>,
+}
+
+// SAFETY: `value` is reached only through an `Entered`, and the `busy` flag
+// (acquired with Acquire, released with Release) lets at most one exist at a
+// time, so the cell hands a `T` from thread to thread but never shares one:
+// `T: Send` suffices, as for `Mutex<T>`.
+unsafe impl<T: Send> Sync for Exclusive<T> {}
+
+impl<T> Exclusive<T> {
+    pub(crate) fn new(value: T) -> Self {
+        Exclusive { busy: AtomicBool::new(false), value: UnsafeCell::new(value) }
+    }
+
+    /// Exclusive access, or `None` while another call holds it.
+    fn try_enter(&self) -> Option<Entered<'_, T>> {
+        self.busy
+            .compare_exchange(false, true, Ordering::Acquire, Ordering::Relaxed)
+            .ok()
+            .map(|_| Entered { cell: self })
+    }
+
+    /// Exclusive access, waiting for a call in progress to leave.
+    fn enter(&self) -> Entered<'_, T> {
+        loop {
+            if let Some(e) = self.try_enter() {
+                return e;
+            }
+            std::thread::yield_now();
+        }
+    }
+}
+
+/// Exclusive access to an [`Exclusive`]'s value, until dropped.
+struct Entered<'a, T> {
+    cell: &'a Exclusive<T>,
+}
+
+impl<T> Deref for Entered<'_, T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        // SAFETY: this `Entered` holds the busy flag, so no other reference to the value exists.
+        unsafe { &*self.cell.value.get() }
+    }
+}
+
+impl<T> DerefMut for Entered<'_, T> {
+    fn deref_mut(&mut self) -> &mut T {
+        // SAFETY: as in `deref`; `&mut self` makes this the only reference through this `Entered`.
+        unsafe { &mut *self.cell.value.get() }
+    }
+}
+
+impl<T> Drop for Entered<'_, T> {
+    fn drop(&mut self) {
+        self.cell.busy.store(false, Ordering::Release);
+    }
+}
+
 /// What an `fmi2Component` handle refers to.
 struct Component {
     /// Its own handle (for the states it owns).
@@ -69,7 +140,7 @@ struct Component {
     api: Api,
     env: Env,
     cname: CString,
-    inst: Mutex<Instance>,
+    inst: Exclusive<Instance>,
 }
 
 /// An issued `fmi2FMUstate`: the state and the instance that made it.
@@ -114,11 +185,41 @@ fn to_handle(h: usize) -> *mut c_void {
     ptr::without_provenance_mut(h)
 }
 
-fn component(c: fmi2Component) -> Option<Arc<Component>> {
-    if c.is_null() {
-        return None;
+/// How many instances have been freed, bumped under the registry lock at
+/// each free: a thread's cached look-up ([`LAST`]) stays valid while this
+/// count is what it was when the look-up was made.
+static FREED: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    /// This thread's last look-up: (handle, [`FREED`] before the look-up, the
+    /// component). A master calls one instance many times in a row from one
+    /// thread; the cache spares each call the registry's lock and a
+    /// reference-count round trip.
+    static LAST: RefCell<Option<(usize, u64, Arc<Component>)>> = const { RefCell::new(None) };
+}
+
+/// Run `f` on the live component behind handle `c` (`None`: null, unknown
+/// or freed), from this thread's cache when no instance was freed since.
+fn on_component<R>(c: *mut c_void, f: impl FnOnce(Option<&Component>) -> R) -> R {
+    let h = handle_of(c);
+    if h == 0 {
+        return f(None);
     }
-    registry().instances.get(&handle_of(c)).cloned()
+    let freed = FREED.load(Ordering::Acquire);
+    LAST.with(|last| {
+        // A call made by the master's logger during a call (on this thread)
+        // finds the cache borrowed; it then looks up without caching.
+        let hit =
+            last.try_borrow().ok().filter(|e| matches!(e.as_ref(), Some((lh, lf, _)) if *lh == h && *lf == freed));
+        if let Some(entry) = hit {
+            return f(entry.as_ref().map(|e| &*e.2));
+        }
+        let comp = registry().instances.get(&h).cloned();
+        if let (Some(comp), Ok(mut entry)) = (&comp, last.try_borrow_mut()) {
+            *entry = Some((h, freed, comp.clone()));
+        }
+        f(comp.as_deref())
+    })
 }
 
 fn state_core(s: fmi2FMUstate) -> Option<Arc<Core>> {
@@ -175,19 +276,18 @@ fn flush(comp: &Component, msgs: Vec<LogMessage>) {
 /// queued messages to the logger (with the instance unlocked). An unknown
 /// handle gets fmi2Error (there is no logger to tell).
 fn with(c: fmi2Component, fname: &'static str, f: impl FnOnce(&mut Instance) -> Status) -> fmi2Status {
-    match component(c) {
+    on_component(c, |comp| match comp {
         Some(comp) if matches!(comp.api, Api::Fmi2(_)) => with_component(comp, fname, f),
         _ => ERROR,
-    }
+    })
 }
 
 /// [`with`] on a component already looked up (of either version).
-fn with_component(comp: Arc<Component>, fname: &'static str, f: impl FnOnce(&mut Instance) -> Status) -> fmi2Status {
+fn with_component(comp: &Component, fname: &'static str, f: impl FnOnce(&mut Instance) -> Status) -> fmi2Status {
     let (status, msgs) = {
-        let mut inst = match comp.inst.try_lock() {
-            Ok(g) => g,
-            Err(TryLockError::Poisoned(p)) => p.into_inner(),
-            Err(TryLockError::WouldBlock) => {
+        let mut inst = match comp.inst.try_enter() {
+            Some(g) => g,
+            None => {
                 let e = FmuError::Busy { func: fname };
                 emit(comp.api, comp.env, &comp.cname, e.status(), e.category().name(), &e.to_string());
                 return code(e.status());
@@ -197,10 +297,12 @@ fn with_component(comp: Arc<Component>, fname: &'static str, f: impl FnOnce(&mut
             Ok(s) => s,
             Err(p) => inst.poison(fname, panic_text(p.as_ref())),
         };
-        (status, inst.take_messages())
+        (status, inst.has_messages().then(|| inst.take_messages()))
     };
-    if catch_unwind(AssertUnwindSafe(|| flush(&comp, msgs))).is_err() {
-        return ERROR;
+    if let Some(msgs) = msgs {
+        if catch_unwind(AssertUnwindSafe(|| flush(comp, msgs))).is_err() {
+            return ERROR;
+        }
     }
     code(status)
 }
@@ -435,7 +537,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
                     api: Api::Fmi2(cb.logger),
                     env,
                     cname: cname.clone(),
-                    inst: Mutex::new(inst),
+                    inst: Exclusive::new(inst),
                 });
                 reg.instances.insert(handle, comp.clone());
                 drop(reg);
@@ -471,10 +573,19 @@ fn free_instance(c: *mut c_void, fname: &'static str, ours: fn(&Api) -> bool) {
                 return;
             };
             reg.states.retain(|_, slot| slot.owner != comp.handle);
+            FREED.fetch_add(1, Ordering::Release);
             comp
         };
+        // Drop this thread's cached reference now (other threads' go stale with FREED).
+        LAST.with(|last| {
+            if let Ok(mut entry) = last.try_borrow_mut() {
+                if entry.as_ref().is_some_and(|e| e.0 == comp.handle) {
+                    *entry = None;
+                }
+            }
+        });
         let msgs = {
-            let mut inst = comp.inst.lock().unwrap_or_else(PoisonError::into_inner);
+            let mut inst = comp.inst.enter();
             inst.log(Status::Ok, Category::Calls, fname);
             inst.take_messages()
         };

@@ -443,8 +443,9 @@ pub struct Instance {
     pub resource_location: Option<String>,
     /// The variable table.
     table: Vec<Var>,
-    /// (value reference, index into `table`), sorted: the look-up by binary search.
-    by_vr: Vec<(u32, usize)>,
+    /// Index into `table` of each value reference ([`NO_VAR`] for none):
+    /// the value references are small (below 1000), so the look-up is one load.
+    by_vr: Box<[u16]>,
     /// The FMU state.
     pub core: Core,
     /// Outputs computed since the last change, cached.
@@ -465,14 +466,19 @@ pub struct Instance {
     derivative_refs: Option<DerivativeRefs>,
 }
 
-/// Resolved unknowns and knowns of a derivative call, with the value
-/// references they were resolved from.
+/// No variable has this value reference (in `Instance::by_vr`).
+const NO_VAR: u16 = u16::MAX;
+
+/// The resolved unknowns of a derivative call, with the value references
+/// they were resolved from and which equations they need.
 #[derive(Debug)]
 struct DerivativeRefs {
     unknowns: Vec<u32>,
-    knowns: Vec<u32>,
     us: Vec<Unknown>,
-    ks: Vec<usize>,
+    /// Some unknown is an output: the output equations are evaluated.
+    needs_outputs: bool,
+    /// Some unknown is an Euler output: the tracker's chart is differentiated.
+    needs_euler: bool,
 }
 
 /// Escape `#` as `##` (the FMI logger syntax reserves `#`).
@@ -511,8 +517,11 @@ impl Instance {
             enabled |= Category::Calls.bit();
         }
         let table = vars::variables();
-        let mut by_vr: Vec<(u32, usize)> = table.iter().enumerate().map(|(i, v)| (v.vr, i)).collect();
-        by_vr.sort_unstable();
+        let top = table.iter().map(|v| v.vr as usize).max().unwrap_or(0);
+        let mut by_vr = vec![NO_VAR; top + 1].into_boxed_slice();
+        for (i, v) in table.iter().enumerate() {
+            by_vr[v.vr as usize] = u16::try_from(i).expect("fewer than 65535 variables");
+        }
         let mut inst = Instance {
             name: name.to_string(),
             resource_location: resource_location.map(str::to_string),
@@ -547,6 +556,11 @@ impl Instance {
         let status = e.status();
         self.log(status, e.category(), e.to_string());
         status
+    }
+
+    /// Are messages queued?
+    pub fn has_messages(&self) -> bool {
+        !self.pending.is_empty()
     }
 
     /// Messages queued since the last call.
@@ -702,9 +716,17 @@ impl Instance {
     }
 
     fn var(&self, vr: u32, func: &'static str) -> Result<Var, FmuError> {
-        match self.by_vr.binary_search_by_key(&vr, |e| e.0) {
-            Ok(k) => Ok(self.table[self.by_vr[k].1]),
-            Err(_) => Err(FmuError::UnknownVr { func, vr }),
+        match self.by_vr.get(vr as usize) {
+            Some(&k) if k != NO_VAR => Ok(self.table[k as usize]),
+            _ => Err(FmuError::UnknownVr { func, vr }),
+        }
+    }
+
+    /// What value reference `vr` addresses (the hot path of [`Self::var`]).
+    fn target(&self, vr: u32, func: &'static str) -> Result<Target, FmuError> {
+        match self.by_vr.get(vr as usize) {
+            Some(&k) if k != NO_VAR => Ok(self.table[k as usize].target),
+            _ => Err(FmuError::UnknownVr { func, vr }),
         }
     }
 
@@ -1053,11 +1075,16 @@ impl Instance {
     }
 }
 
-/// What an unknown of a directional derivative is.
+/// What an unknown of a directional derivative is, resolved once per set of
+/// value references.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Unknown {
-    /// Output k of `Outputs::FIELDS`.
-    Output(usize),
+    /// Chart-free output i (the order of the chart-free equations'
+    /// `OUTPUT_NAMES`).
+    ChartFree(usize),
+    /// Output k of `Outputs::FIELDS` that the chart-free equations do not
+    /// give: an Euler output of the tracker's chart.
+    Euler(usize),
     /// Continuous state k.
     State(usize),
     /// Derivative of continuous state k.
@@ -1065,92 +1092,83 @@ enum Unknown {
 }
 
 /// Direction index of a known: states 0..13, then the inputs 13, 14.
-fn known_direction(v: &Var) -> Option<usize> {
-    match v.target {
+fn known_direction(t: Target) -> Option<usize> {
+    match t {
         Target::State(k) => Some(k),
         Target::Input(k) => Some(N_QSTATES + k),
         _ => None,
     }
 }
 
-/// Index into the chart-free outputs of each output of `Outputs::FIELDS`
-/// that is chart-free, by name.
+/// Index among the chart-free outputs of output `k` of `Outputs::FIELDS`,
+/// by name, if it is one.
 fn chart_free_index(k: usize) -> Option<usize> {
     let name = Outputs::FIELDS[k].name;
     spherebot_plant::chartfree::model::OUTPUT_NAMES.iter().position(|n| *n == name)
 }
 
-/// The tangents (along N seeded directions) of the given unknowns at the
-/// current state, inputs and Euler branch. `seed(i)` is the seed of
-/// direction i (states 0..13, inputs 13, 14).
+/// Index among the chart-free outputs of a name that is one.
+fn chart_free_named(name: &str) -> usize {
+    spherebot_plant::chartfree::model::OUTPUT_NAMES.iter().position(|n| *n == name).expect("a chart-free name")
+}
+
+/// The tangents (along N seeded directions) of the unknowns of `refs` at
+/// the current state, inputs and Euler branch, handed to `put` as (position
+/// among the unknowns, tangent). `seed(i)` is the seed of direction i
+/// (states 0..13, inputs 13, 14).
 fn tangents<const N: usize>(
     model: &QuatModel,
     y: &QState,
     inputs: Inputs,
     tracker: &EulerTracker,
-    unknowns: &[Unknown],
+    refs: &DerivativeRefs,
     seed: impl Fn(usize) -> [f64; N],
-) -> Result<Vec<[f64; N]>, spherebot_plant::chartfree::NonFiniteState> {
+    mut put: impl FnMut(usize, [f64; N]),
+) -> Result<(), spherebot_plant::chartfree::NonFiniteState> {
     let mut ys = [Dual::<N>::new(0.0, [0.0; N]); N_QSTATES];
     for (i, v) in ys.iter_mut().enumerate() {
         *v = Dual::new(y[i], seed(i));
     }
     let us = [Dual::new(inputs.tau_drive, seed(N_QSTATES)), Dual::new(inputs.tau_steer, seed(N_QSTATES + 1))];
-    let needs_outputs = unknowns.iter().any(|u| matches!(u, Unknown::Output(_)));
-    let (yd, cf) = if needs_outputs {
+    let (yd, cf) = if refs.needs_outputs {
         model.derivative_and_outputs_dual(&ys, &us)?
     } else {
         // State derivatives and states only: the derivative alone (no output equations).
         (model.derivative_dual(&ys, &us)?, [Dual::new(0.0, [0.0; N]); N_CF_OUTPUTS])
     };
-    let needs_euler = unknowns.iter().any(|u| matches!(u, Unknown::Output(k) if chart_free_index(*k).is_none()));
-    let euler = if needs_euler {
+    let euler = if refs.needs_euler {
         use spherebot_plant::chartfree::model::IW;
         Some(tracker.follow_dual([ys[IQ], ys[IQ + 1], ys[IQ + 2], ys[IQ + 3]], [ys[IW], ys[IW + 1], ys[IW + 2]]))
     } else {
         None
     };
-    let cfi = |name: &str| {
-        spherebot_plant::chartfree::model::OUTPUT_NAMES.iter().position(|n| *n == name).expect("a chart-free name")
-    };
-    let mut out = Vec::with_capacity(unknowns.len());
-    for u in unknowns {
+    let sub = |a: [f64; N], b: [f64; N]| std::array::from_fn(|j| a[j] - b[j]);
+    for (i, u) in refs.us.iter().enumerate() {
         let t = match *u {
             Unknown::State(k) => ys[k].eps,
             Unknown::Derivative(k) => yd[k].eps,
-            Unknown::Output(k) => match chart_free_index(k) {
-                Some(i) => cf[i].eps,
-                None => {
-                    let e = euler.as_ref().expect("computed when an Euler output is asked for");
-                    let sub = |a: [f64; N], b: [f64; N]| {
-                        let mut r = [0.0; N];
-                        for j in 0..N {
-                            r[j] = a[j] - b[j];
-                        }
-                        r
-                    };
-                    match k {
-                        output::heading => e[0].eps,
-                        output::lean => e[1].eps,
-                        output::spin => e[2].eps,
-                        output::heading_rate => e[3].eps,
-                        output::lean_rate => e[4].eps,
-                        output::spin_rate => e[5].eps,
-                        output::swing => sub(e[2].eps, cf[cfi("drive_angle")].eps),
-                        output::swing_rate => sub(e[5].eps, cf[cfi("drive_rate")].eps),
-                        output::tau_drive => seed(N_QSTATES),
-                        output::tau_steer => seed(N_QSTATES + 1),
-                        _ => {
-                            unreachable!("output {} is neither chart-free nor an Euler output", Outputs::FIELDS[k].name)
-                        }
-                    }
+            Unknown::ChartFree(c) => cf[c].eps,
+            Unknown::Euler(k) => {
+                let e = euler.as_ref().expect("computed when an Euler output is asked for");
+                match k {
+                    output::heading => e[0].eps,
+                    output::lean => e[1].eps,
+                    output::spin => e[2].eps,
+                    output::heading_rate => e[3].eps,
+                    output::lean_rate => e[4].eps,
+                    output::spin_rate => e[5].eps,
+                    output::swing => sub(e[2].eps, cf[chart_free_named("drive_angle")].eps),
+                    output::swing_rate => sub(e[5].eps, cf[chart_free_named("drive_rate")].eps),
+                    output::tau_drive => seed(N_QSTATES),
+                    output::tau_steer => seed(N_QSTATES + 1),
+                    _ => unreachable!("output {} is neither chart-free nor an Euler output", Outputs::FIELDS[k].name),
                 }
-            },
+            }
         };
-        out.push(t);
+        put(i, t);
     }
     debug_assert_eq!(cf.len(), N_CF_OUTPUTS);
-    Ok(out)
+    Ok(())
 }
 
 fn norm4(q: [f64; 4]) -> f64 {
@@ -1244,11 +1262,18 @@ impl Instance {
     pub fn get_derivatives(&mut self, fname: &'static str, out: &mut [MaybeUninit<f64>]) -> Status {
         self.call(Func::GetDerivatives, fname, |s| {
             Self::check_len(fname, "derivatives", out.len(), N_STATES)?;
-            let d = s.state_derivative(fname)?;
-            for (o, v) in out.iter_mut().zip(d) {
-                o.write(v);
+            let (inputs, time) = (s.core.inputs, s.core.time);
+            let p = s.plant_mut(fname)?;
+            // Written straight from the model's result (the hot path of a master's integrator).
+            match p.quat_model().derivative(p.quat_state(), inputs) {
+                Ok(d) => {
+                    for (o, v) in out.iter_mut().zip(d) {
+                        o.write(v);
+                    }
+                    Ok(Status::Ok)
+                }
+                Err(source) => Err(FmuError::Equations { func: fname, time, source }),
             }
-            Ok(Status::Ok)
         })
     }
 
@@ -1381,47 +1406,37 @@ impl Instance {
         (st, ev)
     }
 
-    /// Look up the unknowns and the knowns' directions of a directional or
-    /// adjoint derivative.
-    /// [`Self::derivative_refs`], reusing the last call's resolution when the
-    /// value references are the same (put it back with `self.derivative_refs = Some(..)`).
-    fn resolved_refs(
-        &mut self,
-        fname: &'static str,
-        unknowns: &[u32],
-        knowns: &[u32],
-    ) -> Result<DerivativeRefs, FmuError> {
+    /// The resolved unknowns of a directional or adjoint derivative, reusing
+    /// the last call's when the value references are the same (a master asks
+    /// for the same unknowns column after column; put them back with
+    /// `self.derivative_refs = Some(..)`).
+    fn resolved_refs(&mut self, fname: &'static str, unknowns: &[u32]) -> Result<DerivativeRefs, FmuError> {
         if let Some(r) = self.derivative_refs.take() {
-            if r.unknowns == unknowns && r.knowns == knowns {
+            if r.unknowns == unknowns {
                 return Ok(r);
             }
         }
-        let (us, ks) = self.derivative_refs(fname, unknowns, knowns)?;
-        Ok(DerivativeRefs { unknowns: unknowns.to_vec(), knowns: knowns.to_vec(), us, ks })
-    }
-
-    fn derivative_refs(
-        &self,
-        fname: &'static str,
-        unknowns: &[u32],
-        knowns: &[u32],
-    ) -> Result<(Vec<Unknown>, Vec<usize>), FmuError> {
         let mut us = Vec::with_capacity(unknowns.len());
         for vr in unknowns {
-            let v = self.var(*vr, fname)?;
-            us.push(match v.target {
-                Target::Output(k) => Unknown::Output(k),
+            us.push(match self.target(*vr, fname)? {
+                Target::Output(k) => chart_free_index(k).map_or(Unknown::Euler(k), Unknown::ChartFree),
                 Target::State(k) => Unknown::State(k),
                 Target::Derivative(k) => Unknown::Derivative(k),
-                _ => return Err(FmuError::NotAnUnknown { func: fname, vr: *vr, name: v.name }),
+                _ => return Err(FmuError::NotAnUnknown { func: fname, vr: *vr, name: self.var(*vr, fname)?.name }),
             });
         }
-        let mut ks = Vec::with_capacity(knowns.len());
-        for vr in knowns {
-            let v = self.var(*vr, fname)?;
-            ks.push(known_direction(&v).ok_or(FmuError::NotAKnown { func: fname, vr: *vr, name: v.name })?);
-        }
-        Ok((us, ks))
+        let needs_outputs = us.iter().any(|u| matches!(u, Unknown::ChartFree(_) | Unknown::Euler(_)));
+        let needs_euler = us.iter().any(|u| matches!(u, Unknown::Euler(_)));
+        Ok(DerivativeRefs { unknowns: unknowns.to_vec(), us, needs_outputs, needs_euler })
+    }
+
+    /// The direction index of known `vr` (states 0..13, inputs 13, 14).
+    fn known(&self, fname: &'static str, vr: u32) -> Result<usize, FmuError> {
+        known_direction(self.target(vr, fname)?).ok_or_else(|| FmuError::NotAKnown {
+            func: fname,
+            vr,
+            name: self.table[self.by_vr[vr as usize] as usize].name,
+        })
     }
 
     /// The directional derivative Σⱼ ∂unknownᵢ/∂knownⱼ · seedⱼ of outputs,
@@ -1442,22 +1457,40 @@ impl Instance {
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "dvKnown", seed.len(), knowns.len())?;
             Self::check_len(fname, "dvUnknown", out.len(), unknowns.len())?;
-            let refs = s.resolved_refs(fname, unknowns, knowns)?;
-            let mut dir = [0.0; N_QSTATES + 2];
-            for (k, (d, v)) in refs.ks.iter().zip(seed).enumerate() {
-                if !v.is_finite() {
-                    return Err(FmuError::NonFinite { func: fname, name: s.var(knowns[k], fname)?.name, value: *v });
+            let refs = s.resolved_refs(fname, unknowns)?;
+            let dir = (|| {
+                let mut dir = [0.0; N_QSTATES + 2];
+                for (vr, v) in knowns.iter().zip(seed) {
+                    let d = s.known(fname, *vr)?;
+                    if !v.is_finite() {
+                        return Err(FmuError::NonFinite { func: fname, name: s.var(*vr, fname)?.name, value: *v });
+                    }
+                    dir[d] += v;
                 }
-                dir[*d] += v;
-            }
+                Ok(dir)
+            })();
+            let dir = match dir {
+                Ok(d) => d,
+                Err(e) => {
+                    s.derivative_refs = Some(refs);
+                    return Err(e);
+                }
+            };
             let (inputs, time) = (s.core.inputs, s.core.time);
             let p = s.plant_mut(fname)?;
-            let t = tangents::<1>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &refs.us, |i| [dir[i]])
-                .map_err(|source| FmuError::Equations { func: fname, time, source })?;
-            for (o, v) in out.iter_mut().zip(t) {
-                o.write(v[0]);
-            }
+            let r = tangents::<1>(
+                p.quat_model(),
+                p.quat_state(),
+                inputs,
+                p.tracker(),
+                &refs,
+                |i| [dir[i]],
+                |i, t| {
+                    out[i].write(t[0]);
+                },
+            );
             s.derivative_refs = Some(refs);
+            r.map_err(|source| FmuError::Equations { func: fname, time, source })?;
             Ok(Status::Ok)
         })
     }
@@ -1479,24 +1512,41 @@ impl Instance {
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "seed", seed.len(), unknowns.len())?;
             Self::check_len(fname, "sensitivity", out.len(), knowns.len())?;
-            let refs = s.resolved_refs(fname, unknowns, knowns)?;
-            for (k, v) in seed.iter().enumerate() {
-                if !v.is_finite() {
-                    return Err(FmuError::NonFinite { func: fname, name: s.var(unknowns[k], fname)?.name, value: *v });
+            let refs = s.resolved_refs(fname, unknowns)?;
+            let checked = (|| {
+                for vr in knowns {
+                    s.known(fname, *vr)?;
                 }
+                for (k, v) in seed.iter().enumerate() {
+                    if !v.is_finite() {
+                        return Err(FmuError::NonFinite {
+                            func: fname,
+                            name: s.var(unknowns[k], fname)?.name,
+                            value: *v,
+                        });
+                    }
+                }
+                Ok(())
+            })();
+            if let Err(e) = checked {
+                s.derivative_refs = Some(refs);
+                return Err(e);
             }
             let (inputs, time) = (s.core.inputs, s.core.time);
+            // Σᵢ seedᵢ · (row i of the Jacobian), over all 15 directions.
+            let mut g = [0.0; ND];
             let p = s.plant_mut(fname)?;
-            let t = tangents::<ND>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &refs.us, |i| {
-                let mut e = [0.0; ND];
-                e[i] = 1.0;
-                e
-            })
-            .map_err(|source| FmuError::Equations { func: fname, time, source })?;
-            for (o, d) in out.iter_mut().zip(&refs.ks) {
-                o.write(t.iter().zip(seed).map(|(row, w)| w * row[*d]).sum());
-            }
+            let unit = |i: usize| std::array::from_fn(|j| if j == i { 1.0 } else { 0.0 });
+            let r = tangents::<ND>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &refs, unit, |i, row| {
+                for (gd, rd) in g.iter_mut().zip(row) {
+                    *gd += seed[i] * rd;
+                }
+            });
             s.derivative_refs = Some(refs);
+            r.map_err(|source| FmuError::Equations { func: fname, time, source })?;
+            for (o, vr) in out.iter_mut().zip(knowns) {
+                o.write(g[s.known(fname, *vr)?]);
+            }
             Ok(Status::Ok)
         })
     }

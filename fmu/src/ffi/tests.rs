@@ -170,6 +170,87 @@ fn double_free_instance_and_calls_on_a_freed_or_foreign_instance_are_harmless() 
 }
 
 #[test]
+fn an_instance_freed_on_another_thread_is_dead_on_this_one() {
+    // Each thread caches its last look-up of a handle (`on_component`); a free on another
+    // thread must still make the handle dead here, and calls alternating between two instances
+    // must each reach their own.
+    let m = Fmu::initialized("ffi-cross-thread", 0.0, |_| {});
+    let other = Fmu::initialized("ffi-cross-thread-2", 0.0, |_| {});
+    let (c, o) = (m.c.addr(), other.c.addr());
+    let (go, wait) = std::sync::mpsc::channel::<()>();
+    let (done, freed) = std::sync::mpsc::channel::<()>();
+    let worker = std::thread::spawn(move || {
+        let (c, o): (fmi2Component, fmi2Component) = (ptr::without_provenance_mut(c), ptr::without_provenance_mut(o));
+        // SAFETY: handles issued by fmi2Instantiate; the FMU only looks them up.
+        unsafe {
+            assert_eq!(fmi2DoStep(c, 0.0, 0.01, 0), OK, "cached on this thread");
+            assert_eq!(fmi2DoStep(o, 0.0, 0.01, 0), OK);
+            assert_eq!(fmi2DoStep(c, 0.01, 0.01, 0), OK, "the cache follows the handle asked for");
+            done.send(()).unwrap();
+            wait.recv().unwrap();
+            assert_eq!(fmi2DoStep(c, 0.02, 0.01, 0), ERR, "freed on the main thread");
+            assert_eq!(fmi2DoStep(o, 0.01, 0.01, 0), OK, "the other instance lives on");
+        }
+    });
+    freed.recv().unwrap();
+    // SAFETY: as above.
+    unsafe { fmi2FreeInstance(m.c) };
+    go.send(()).unwrap();
+    worker.join().expect("the worker's assertions hold");
+    let (_, t) = other.get_real(&["x"]);
+    assert!(t[0].is_finite());
+}
+
+#[test]
+fn a_call_while_another_thread_is_inside_one_is_refused_as_busy() {
+    // FMI forbids concurrent calls on one instance; the FMU refuses the second (fmi2Error and a
+    // "busy" message) instead of racing, and the instance works on once the first call is done.
+    let m = Fmu::initialized("ffi-busy", 0.0, |m| {
+        // A long step: rk4 at 10 µs over 4 s is 400 000 sub-steps (a few hundred ms).
+        assert_eq!(m.set_real(&["max_step", "lean0"], &[1e-5, 0.3]), OK);
+        // SAFETY: a live instance handle; one value.
+        assert_eq!(unsafe { fmi2SetInteger(m.c, &vars::VR_INTEGRATOR, 1, &1) }, OK);
+    });
+    let c = m.c.addr();
+    let stepping = std::sync::atomic::AtomicBool::new(true);
+    let (busy, after) = std::thread::scope(|s| {
+        let stepper = s.spawn(|| {
+            let c: fmi2Component = ptr::without_provenance_mut(c);
+            // Under load the main thread's first probe can come first: a refused (busy) step
+            // changes nothing, so it is tried again.
+            let mut st = ERR;
+            for _ in 0..1000 {
+                // SAFETY: a live instance handle.
+                st = unsafe { fmi2DoStep(c, 0.0, 4.0, 0) };
+                if st != ERR {
+                    break;
+                }
+            }
+            stepping.store(false, std::sync::atomic::Ordering::Release);
+            st
+        });
+        // Let the step begin first (it takes several hundred ms; this wait, a small part of it).
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        let mut busy = 0;
+        while stepping.load(std::sync::atomic::Ordering::Acquire) {
+            if m.get_real(&["x"]).0 == ERR {
+                busy += 1;
+            }
+        }
+        assert_eq!(stepper.join().unwrap(), OK, "{:?}", m.messages());
+        (busy, m.get_real(&["x"]))
+    });
+    assert!(busy > 0, "no call was refused during a step of several hundred ms");
+    assert!(
+        m.messages().iter().any(|t| t.starts_with("fmi2GetReal: another call on this instance is still running")),
+        "{:?}",
+        m.messages()
+    );
+    assert_eq!(after.0, OK, "the instance works on");
+    assert!(after.1[0].is_finite());
+}
+
+#[test]
 fn foreign_and_freed_fmu_states_get_an_error() {
     // Guards issue 7 §5: the state's tag was read through the pointer before any check, so a
     // foreign pointer was dereferenced (a crash for an unmapped address) and a freed state

@@ -13,12 +13,12 @@
 use std::ffi::c_char;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use fmi_sys::fmi3::*;
 
 use super::{
-    c_text, component, flush, handle_of, one, out_slice, registry, slice, state_core, store, string, to_handle,
+    c_text, flush, handle_of, on_component, one, out_slice, registry, slice, state_core, store, string, to_handle,
     with_component, Api, Component, Env,
 };
 use crate::error::FmuError;
@@ -45,13 +45,15 @@ pub(super) fn emit(logger: fmi3LogMessageCallback, env: Env, status: Status, cat
 /// freed one gets fmi3Error), inside the FMI 2 layer's `catch_unwind` and
 /// locking.
 fn with3(c: fmi3Instance, fname: &'static str, f: impl FnOnce(&mut Instance, Kind) -> Status) -> fmi3Status {
-    let Some(comp) = component(c) else {
-        return ERROR;
-    };
-    let Api::Fmi3(_, kind) = comp.api else {
-        return ERROR;
-    };
-    let st = with_component(comp, fname, |inst| f(inst, kind));
+    let st = on_component(c, |comp| {
+        let Some(comp) = comp else {
+            return ERROR;
+        };
+        let Api::Fmi3(_, kind) = comp.api else {
+            return ERROR;
+        };
+        with_component(comp, fname, |inst| f(inst, kind))
+    });
     // fmi2Pending has no FMI 3 counterpart (and is never returned: no asynchronous steps).
     if st > fmi3Status_fmi3Fatal {
         ERROR
@@ -301,7 +303,7 @@ unsafe fn instantiate(
                 api: Api::Fmi3(logMessage, kind),
                 env,
                 cname: c_text(&name),
-                inst: Mutex::new(inst),
+                inst: super::Exclusive::new(inst),
             });
             reg.instances.insert(handle, comp.clone());
             drop(reg);
