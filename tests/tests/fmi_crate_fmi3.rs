@@ -19,6 +19,12 @@
 //! and `fmu_me.rs` (FMI 2).
 //!
 //! What the crate (fmi-0.8.0) does not drive, with its source lines:
+//! - It cannot import `SphericalRobot-fmi3.fmu` as it is: fmi-schema-0.8.0 parses `<Float64>`
+//!   strictly (src/fmi3/variable/mod.rs:250-251) and lacks the standard's `unit`, `nominal`,
+//!   `quantity`, `displayUnit`, `relativeQuantity` and `unbounded` attributes (mod.rs:252-291),
+//!   so `fmi::import::from_path` fails with `unknown field "unit" in element "FmiFloat64"`. Our
+//!   description is valid FMI 3.0 (fmpy and fmutool validate it); [`import3`] hands the same
+//!   archive, minus those two metadata attributes, to the crate's own `fmi::import::new`.
 //! - FMI 3 FMU state: `get_fmu_state`/`set_fmu_state` are compiled out (`#[cfg(false)]`,
 //!   src/fmi3/traits.rs:100-109 and src/fmi3/instance/common.rs:421-427); `Fmu3State`
 //!   (src/fmi3/instance/mod.rs:130) has no constructor; there is no wrapper of
