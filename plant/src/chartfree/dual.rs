@@ -36,6 +36,8 @@
 use std::fmt::Debug;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
+use super::model::{cholesky_factor, cholesky_substitute};
+
 /// A real scalar the chart-free equations can run on: `f64` or [`Dual<N>`].
 ///
 /// Arithmetic with `f64` on either side is part of the contract (the model's
@@ -64,6 +66,9 @@ pub trait Scalar:
     fn sin_cos(self) -> (Self, Self);
     /// The value and every derivative are finite.
     fn is_finite(self) -> bool;
+    /// Solve M x = f for a symmetric positive definite 5×5 M (upper
+    /// triangle read), by Cholesky; `None` unless M is positive definite.
+    fn solve_spd5(m: &[[Self; 5]; 5], f: &[Self; 5]) -> Option<[Self; 5]>;
 }
 
 /// `f64 ∘ T` for the four operations (implemented for `T = f64` and
@@ -93,6 +98,11 @@ impl Scalar for f64 {
     #[inline(always)]
     fn is_finite(self) -> bool {
         f64::is_finite(self)
+    }
+    #[inline(always)]
+    fn solve_spd5(m: &[[f64; 5]; 5], f: &[f64; 5]) -> Option<[f64; 5]> {
+        let (l, inv) = cholesky_factor(m)?;
+        Some(cholesky_substitute(&l, &inv, f))
     }
 }
 
@@ -155,6 +165,34 @@ impl<const N: usize> Scalar for Dual<N> {
     #[inline]
     fn is_finite(self) -> bool {
         self.re.is_finite() && self.eps.iter().all(|e| e.is_finite())
+    }
+    /// Differentiating M x = f gives M ẋ = ḟ − Ṁ x: the values' factor
+    /// serves every direction, so the tangents cost two substitutions and
+    /// one product with Ṁ each, not a factorization on duals.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // index loops over a symmetric matrix
+    fn solve_spd5(m: &[[Self; 5]; 5], f: &[Self; 5]) -> Option<[Self; 5]> {
+        let m0: [[f64; 5]; 5] = std::array::from_fn(|i| std::array::from_fn(|j| m[i][j].re));
+        let (l, inv) = cholesky_factor(&m0)?;
+        let x0 = cholesky_substitute(&l, &inv, &f.map(|v| v.re));
+        let mut x = x0.map(|v| Dual { re: v, eps: [0.0; N] });
+        for k in 0..N {
+            let mut r = [0.0; 5];
+            for i in 0..5 {
+                let mut s = f[i].eps[k];
+                for j in 0..5 {
+                    // The upper triangle stands for the symmetric matrix.
+                    let mij = if i <= j { m[i][j].eps[k] } else { m[j][i].eps[k] };
+                    s -= mij * x0[j];
+                }
+                r[i] = s;
+            }
+            let t = cholesky_substitute(&l, &inv, &r);
+            for i in 0..5 {
+                x[i].eps[k] = t[i];
+            }
+        }
+        Some(x)
     }
 }
 
@@ -306,5 +344,83 @@ pub(crate) mod f {
     #[inline(always)]
     pub(crate) fn div(a: f64, b: f64) -> f64 {
         a / b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// M(t) = A(t) A(t)ᵀ + I and f(t), with t seeded along each of two
+    /// directions; the lower triangle of the dual matrix is garbage, since
+    /// only the upper triangle may be read.
+    fn system(t: [Dual<2>; 2]) -> ([[Dual<2>; 5]; 5], [Dual<2>; 5]) {
+        let a: [[Dual<2>; 5]; 5] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                let c = ((i * 5 + j) as f64 * 0.37).sin();
+                t[0] * (0.3 * c) + t[1] * (0.2 * (c * 3.0).cos()) + c
+            })
+        });
+        let mut m = [[Dual::cst(0.0); 5]; 5];
+        for i in 0..5 {
+            for j in 0..5 {
+                let mut s = Dual::cst(if i == j { 1.0 } else { 0.0 });
+                for k in 0..5 {
+                    s = s + a[i][k] * a[j][k];
+                }
+                m[i][j] = if i <= j { s } else { Dual::cst(f64::NAN) };
+            }
+        }
+        let f = std::array::from_fn(|i| t[0] * (i as f64 + 1.0) - t[1] * t[1] * 0.5 + (i as f64).cos());
+        (m, f)
+    }
+
+    fn value_solve(t: [f64; 2]) -> [f64; 5] {
+        let (m, f) = system([Dual::cst(t[0]), Dual::cst(t[1])]);
+        let m0 = std::array::from_fn(|i| std::array::from_fn(|j| m[i][j].re));
+        f64::solve_spd5(&m0, &f.map(|v| v.re)).expect("positive definite")
+    }
+
+    #[test]
+    fn the_dual_solve_gives_the_solution_and_its_derivatives() {
+        let t0 = [0.4, -0.7];
+        let (m, f) = system([Dual::variable(t0[0], 0), Dual::variable(t0[1], 1)]);
+        let x = Dual::solve_spd5(&m, &f).expect("positive definite");
+        // The values: exactly the f64 solve.
+        assert_eq!(x.map(|v| v.re), value_solve(t0));
+        // The derivatives: central differences (error O(h²) ≈ 1e-10 here).
+        let h = 1e-5;
+        for k in 0..2 {
+            let (mut tp, mut tm) = (t0, t0);
+            tp[k] += h;
+            tm[k] -= h;
+            let (xp, xm) = (value_solve(tp), value_solve(tm));
+            for i in 0..5 {
+                let cd = (xp[i] - xm[i]) / (2.0 * h);
+                assert!((x[i].eps[k] - cd).abs() < 1e-8 * (1.0 + cd.abs()), "x{i} along t{k}: {} vs {cd}", x[i].eps[k]);
+            }
+        }
+        // Residual of the differentiated system M ẋ + Ṁ x = ḟ, to rounding.
+        for k in 0..2 {
+            for i in 0..5 {
+                let mut r = -f[i].eps[k];
+                for j in 0..5 {
+                    let mij = if i <= j { m[i][j] } else { m[j][i] };
+                    r += mij.re * x[j].eps[k] + mij.eps[k] * x[j].re;
+                }
+                assert!(r.abs() < 1e-12, "row {i} along t{k}: residual {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_matrix_that_is_not_positive_definite_is_refused() {
+        let mut m = [[Dual::<1>::cst(0.0); 5]; 5];
+        for (i, row) in m.iter_mut().enumerate() {
+            row[i] = Dual::cst(if i == 3 { -1.0 } else { 2.0 });
+        }
+        assert!(Dual::solve_spd5(&m, &[Dual::cst(1.0); 5]).is_none());
+        let m0 = std::array::from_fn(|i| std::array::from_fn(|j| m[i][j].re));
+        assert!(f64::solve_spd5(&m0, &[1.0; 5]).is_none());
     }
 }

@@ -802,21 +802,28 @@ fn to_world<T: Scalar>(g: &[[T; 3]; 3], v: [T; 3]) -> [T; 3] {
 
 /// Solve M x = f, M symmetric positive definite (upper triangle used), by
 /// an unrolled Cholesky factorization; `None` unless M is positive definite.
+/// On `f64` this is [`cholesky_factor`] then [`cholesky_substitute`]; on
+/// [`Dual<N>`] the factorization is done once, on the values, and the
+/// tangents solve with the same factor ([`Scalar::solve_spd5`]).
+#[inline(always)]
+fn cholesky_solve<T: Scalar>(m: &[[T; 5]; 5], f: &[T; 5]) -> Option<[T; 5]> {
+    T::solve_spd5(m, f)
+}
+
+/// The Cholesky factor M = L Lᵀ of a symmetric positive definite 5×5 `m`
+/// (upper triangle read): L below the diagonal and the reciprocals of its
+/// diagonal; `None` unless M is positive definite.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // index loops read as the textbook factorization
-fn cholesky_solve<T: Scalar>(m: &[[T; 5]; 5], f: &[T; 5]) -> Option<[T; 5]>
-where
-    f64: Mixed<T>,
-{
-    let zero = T::cst(0.0);
-    let mut l = [[zero; 5]; 5];
-    let mut inv = [zero; 5];
+pub(crate) fn cholesky_factor(m: &[[f64; 5]; 5]) -> Option<([[f64; 5]; 5], [f64; 5])> {
+    let mut l = [[0.0; 5]; 5];
+    let mut inv = [0.0; 5];
     for j in 0..5 {
         let mut d = m[j][j];
         for k in 0..j {
-            d = d - l[j][k] * l[j][k];
+            d -= l[j][k] * l[j][k];
         }
-        if d.re().is_nan() || d.re() <= 0.0 {
+        if d.is_nan() || d <= 0.0 {
             return None;
         }
         let ij = 1.0 / d.sqrt();
@@ -824,26 +831,33 @@ where
         for i in j + 1..5 {
             let mut s = m[j][i];
             for k in 0..j {
-                s = s - l[i][k] * l[j][k];
+                s -= l[i][k] * l[j][k];
             }
             l[i][j] = s * ij;
         }
     }
-    let mut z = [zero; 5];
+    Some((l, inv))
+}
+
+/// x = (L Lᵀ)⁻¹ f, with the factor of [`cholesky_factor`].
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // index loops read as the textbook substitutions
+pub(crate) fn cholesky_substitute(l: &[[f64; 5]; 5], inv: &[f64; 5], f: &[f64; 5]) -> [f64; 5] {
+    let mut z = [0.0; 5];
     for i in 0..5 {
         let mut s = f[i];
         for k in 0..i {
-            s = s - l[i][k] * z[k];
+            s -= l[i][k] * z[k];
         }
         z[i] = s * inv[i];
     }
-    let mut x = [zero; 5];
+    let mut x = [0.0; 5];
     for i in (0..5).rev() {
         let mut s = z[i];
         for k in i + 1..5 {
-            s = s - l[k][i] * x[k];
+            s -= l[k][i] * x[k];
         }
         x[i] = s * inv[i];
     }
-    Some(x)
+    x
 }
