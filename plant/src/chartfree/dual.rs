@@ -365,8 +365,8 @@ mod tests {
         for i in 0..5 {
             for j in 0..5 {
                 let mut s = Dual::cst(if i == j { 1.0 } else { 0.0 });
-                for k in 0..5 {
-                    s = s + a[i][k] * a[j][k];
+                for (aik, ajk) in a[i].iter().zip(&a[j]) {
+                    s = s + *aik * *ajk;
                 }
                 m[i][j] = if i <= j { s } else { Dual::cst(f64::NAN) };
             }
