@@ -421,7 +421,7 @@ fn initial_of_chart(chart: &[usize]) -> Vec<usize> {
 ///
 /// * An output depends on the initial conditions its declared chart-state
 ///   dependencies name (`names::Outputs`), on its inputs and on the
-///   parameters its equation reads ([`output_params`]).
+///   parameters its equation reads (`output_params`).
 /// * Each continuous state equals the output of the same chart-free name at
 ///   the initial instant (`state_q_w` is `q_w`, the quaternion being unit).
 /// * The derivatives, in the chart's terms (docs/model.md §4, §13.2): ẋ, ẏ
