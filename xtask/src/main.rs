@@ -36,12 +36,16 @@ fn target_dir() -> PathBuf {
 fn build_cdylib() -> Result<PathBuf, String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let status = Command::new(cargo)
-        .args(["build", "--release", "-p", "spherebot-fmu"])
+        // With xtask in the selection the features resolve exactly as for the
+        // `cargo run -p xtask` that started us (xtask depends on the FMU crate):
+        // `-p spherebot-fmu` alone resolves them differently, and the two builds
+        // would overwrite one another's unhashed cdylib, recompiling it every time.
+        .args(["build", "--release", "-p", "spherebot-fmu", "-p", "xtask"])
         .current_dir(workspace_root())
         .status()
         .map_err(|e| format!("cannot run cargo: {e}"))?;
     if !status.success() {
-        return Err(format!("cargo build --release -p spherebot-fmu failed ({status})"));
+        return Err(format!("cargo build --release -p spherebot-fmu -p xtask failed ({status})"));
     }
     let so = target_dir().join("release").join("libspherebot_fmu.so");
     if !so.exists() {
