@@ -22,7 +22,7 @@ use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use fmi_sys::fmi2::*;
-use spherebot_plant::chartfree::model::{from_initial, QuatModel};
+use spherebot_plant::chartfree::model::{from_initial, QState, QuatModel};
 use spherebot_plant::names::STATES;
 use spherebot_plant::{InitialConditions, Inputs, Params};
 
@@ -111,6 +111,23 @@ impl Me {
     }
 }
 
+/// The 13 × 15 Jacobian of the state derivatives, column by column through the `.so`.
+fn ad_jacobian(me: &Me, knowns: &[u32], out: &mut [f64; N]) {
+    for k in knowns {
+        me.column(*k, black_box(out));
+    }
+}
+
+/// The library's baseline for one `Dual<15>` pass: 30 evaluations of the derivative and the
+/// outputs (two per state and input, as central differences take).
+fn thirty_evaluations(model: &QuatModel, y: &QState, inp: Inputs) {
+    for k in 0..30 {
+        let mut yy = *y;
+        yy[k % N] += 1e-6;
+        black_box(model.derivative_and_outputs(black_box(&yy), black_box(inp)).unwrap());
+    }
+}
+
 /// A figure of the interleaved rounds: its name, the calls per timing, the call.
 type Figure<'a> = (&'static str, usize, Box<dyn FnMut() + 'a>);
 
@@ -142,28 +159,14 @@ fn bench(c: &mut Criterion) {
     g.bench_function("fmi2GetDirectionalDerivative, one column", |b| {
         b.iter(|| me.column(knowns[9], black_box(&mut out)))
     });
-    g.bench_function("full Jacobian (15 columns) by AD via .so", |b| {
-        b.iter(|| {
-            for k in &knowns {
-                me.column(*k, black_box(&mut out));
-            }
-        })
-    });
+    g.bench_function("full Jacobian (15 columns) by AD via .so", |b| b.iter(|| ad_jacobian(&me, &knowns, &mut out)));
     g.bench_function("full Jacobian by central differences via .so", |b| {
         b.iter(|| fd_jacobian(&me, &y, &inp, &vr_in, &mut out));
     });
     g.bench_function("QuatModel::jacobians (one Dual<15> pass)", |b| {
         b.iter(|| model.jacobians(black_box(&y), inp).unwrap())
     });
-    g.bench_function("30 x QuatModel::derivative_and_outputs", |b| {
-        b.iter(|| {
-            for k in 0..30 {
-                let mut yy = y;
-                yy[k % N] += 1e-6;
-                black_box(model.derivative_and_outputs(&yy, inp).unwrap());
-            }
-        })
-    });
+    g.bench_function("30 x QuatModel::derivative_and_outputs", |b| b.iter(|| thirty_evaluations(&model, &y, inp)));
     g.finish();
 
     // The ratios: seven rounds, each timing every figure once in turn (so drifts in the
@@ -188,16 +191,7 @@ fn bench(c: &mut Criterion) {
             }),
         ),
         ("one column", 20_000, Box::new(move || me.column(knowns[9], black_box(&mut [0.0; N])))),
-        (
-            "15 columns",
-            2_000,
-            Box::new(move || {
-                let mut out = [0.0; N];
-                for k in knowns {
-                    me.column(*k, black_box(&mut out));
-                }
-            }),
-        ),
+        ("15 columns", 2_000, Box::new(move || ad_jacobian(me, knowns, &mut [0.0; N]))),
         ("central differences", 2_000, Box::new(move || fd_jacobian(me, &y, &inp, vr_in, &mut [0.0; N]))),
         (
             "jacobians",
@@ -206,17 +200,7 @@ fn bench(c: &mut Criterion) {
                 black_box(model.jacobians(black_box(&y), black_box(inp)).unwrap());
             }),
         ),
-        (
-            "30 evaluations",
-            2_000,
-            Box::new(move || {
-                for k in 0..30 {
-                    let mut yy = y;
-                    yy[k % N] += 1e-6;
-                    black_box(model.derivative_and_outputs(black_box(&yy), black_box(inp)).unwrap());
-                }
-            }),
-        ),
+        ("30 evaluations", 2_000, Box::new(move || thirty_evaluations(model, &y, inp))),
     ];
     let mut best = [f64::INFINITY; 9];
     for _ in 0..7 {

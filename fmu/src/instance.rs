@@ -715,19 +715,16 @@ impl Instance {
         })
     }
 
-    fn var(&self, vr: u32, func: &'static str) -> Result<Var, FmuError> {
+    /// The variable of value reference `vr`: one indexed load.
+    fn var_ref(&self, vr: u32, func: &'static str) -> Result<&Var, FmuError> {
         match self.by_vr.get(vr as usize) {
-            Some(&k) if k != NO_VAR => Ok(self.table[k as usize]),
+            Some(&k) if k != NO_VAR => Ok(&self.table[k as usize]),
             _ => Err(FmuError::UnknownVr { func, vr }),
         }
     }
 
-    /// What value reference `vr` addresses (the hot path of [`Self::var`]).
-    fn target(&self, vr: u32, func: &'static str) -> Result<Target, FmuError> {
-        match self.by_vr.get(vr as usize) {
-            Some(&k) if k != NO_VAR => Ok(self.table[k as usize].target),
-            _ => Err(FmuError::UnknownVr { func, vr }),
-        }
+    fn var(&self, vr: u32, func: &'static str) -> Result<Var, FmuError> {
+        self.var_ref(vr, func).copied()
     }
 
     fn current_outputs(&mut self, func: &'static str) -> Result<Outputs, FmuError> {
@@ -1418,11 +1415,12 @@ impl Instance {
         }
         let mut us = Vec::with_capacity(unknowns.len());
         for vr in unknowns {
-            us.push(match self.target(*vr, fname)? {
+            let v = self.var_ref(*vr, fname)?;
+            us.push(match v.target {
                 Target::Output(k) => chart_free_index(k).map_or(Unknown::Euler(k), Unknown::ChartFree),
                 Target::State(k) => Unknown::State(k),
                 Target::Derivative(k) => Unknown::Derivative(k),
-                _ => return Err(FmuError::NotAnUnknown { func: fname, vr: *vr, name: self.var(*vr, fname)?.name }),
+                _ => return Err(FmuError::NotAnUnknown { func: fname, vr: *vr, name: v.name }),
             });
         }
         let needs_outputs = us.iter().any(|u| matches!(u, Unknown::ChartFree(_) | Unknown::Euler(_)));
@@ -1432,11 +1430,8 @@ impl Instance {
 
     /// The direction index of known `vr` (states 0..13, inputs 13, 14).
     fn known(&self, fname: &'static str, vr: u32) -> Result<usize, FmuError> {
-        known_direction(self.target(vr, fname)?).ok_or_else(|| FmuError::NotAKnown {
-            func: fname,
-            vr,
-            name: self.table[self.by_vr[vr as usize] as usize].name,
-        })
+        let v = self.var_ref(vr, fname)?;
+        known_direction(v.target).ok_or(FmuError::NotAKnown { func: fname, vr, name: v.name })
     }
 
     /// The directional derivative Σⱼ ∂unknownᵢ/∂knownⱼ · seedⱼ of outputs,
@@ -1457,25 +1452,17 @@ impl Instance {
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "dvKnown", seed.len(), knowns.len())?;
             Self::check_len(fname, "dvUnknown", out.len(), unknowns.len())?;
+            // The knowns and the seed first: the unknowns, once resolved, are
+            // held out of `s` until the tangents are written.
+            let mut dir = [0.0; N_QSTATES + 2];
+            for (vr, v) in knowns.iter().zip(seed) {
+                let d = s.known(fname, *vr)?;
+                if !v.is_finite() {
+                    return Err(FmuError::NonFinite { func: fname, name: s.var(*vr, fname)?.name, value: *v });
+                }
+                dir[d] += v;
+            }
             let refs = s.resolved_refs(fname, unknowns)?;
-            let dir = (|| {
-                let mut dir = [0.0; N_QSTATES + 2];
-                for (vr, v) in knowns.iter().zip(seed) {
-                    let d = s.known(fname, *vr)?;
-                    if !v.is_finite() {
-                        return Err(FmuError::NonFinite { func: fname, name: s.var(*vr, fname)?.name, value: *v });
-                    }
-                    dir[d] += v;
-                }
-                Ok(dir)
-            })();
-            let dir = match dir {
-                Ok(d) => d,
-                Err(e) => {
-                    s.derivative_refs = Some(refs);
-                    return Err(e);
-                }
-            };
             let (inputs, time) = (s.core.inputs, s.core.time);
             let p = s.plant_mut(fname)?;
             let r = tangents::<1>(
@@ -1512,26 +1499,15 @@ impl Instance {
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "seed", seed.len(), unknowns.len())?;
             Self::check_len(fname, "sensitivity", out.len(), knowns.len())?;
-            let refs = s.resolved_refs(fname, unknowns)?;
-            let checked = (|| {
-                for vr in knowns {
-                    s.known(fname, *vr)?;
-                }
-                for (k, v) in seed.iter().enumerate() {
-                    if !v.is_finite() {
-                        return Err(FmuError::NonFinite {
-                            func: fname,
-                            name: s.var(unknowns[k], fname)?.name,
-                            value: *v,
-                        });
-                    }
-                }
-                Ok(())
-            })();
-            if let Err(e) = checked {
-                s.derivative_refs = Some(refs);
-                return Err(e);
+            for vr in knowns {
+                s.known(fname, *vr)?;
             }
+            for (vr, v) in unknowns.iter().zip(seed) {
+                if !v.is_finite() {
+                    return Err(FmuError::NonFinite { func: fname, name: s.var(*vr, fname)?.name, value: *v });
+                }
+            }
+            let refs = s.resolved_refs(fname, unknowns)?;
             let (inputs, time) = (s.core.inputs, s.core.time);
             // Σᵢ seedᵢ · (row i of the Jacobian), over all 15 directions.
             let mut g = [0.0; ND];

@@ -330,6 +330,13 @@ pub fn output_dependencies(k: usize) -> Dependencies {
 
 const _: () = assert!(STATES.len() == N_QSTATES);
 
+/// The knowns of [`Dependencies`] as variable targets.
+pub fn known_targets(d: &Dependencies) -> Vec<Target> {
+    let mut t: Vec<Target> = d.states.iter().map(|&k| Target::State(k)).collect();
+    t.extend(d.inputs.iter().map(|&k| Target::Input(k)));
+    t
+}
+
 /// The knowns of [`InitialDependencies`] as variable targets.
 pub fn initial_known_targets(d: &InitialDependencies) -> Vec<Target> {
     let mut t: Vec<Target> = d.inputs.iter().map(|&k| Target::Input(k)).collect();
@@ -657,12 +664,7 @@ pub fn model_description_xml() -> String {
     }
     x.push_str("  </ModelVariables>\n");
     // Dependencies as 1-based variable indices, ascending.
-    let dep_list = |d: &Dependencies| -> String {
-        let mut ix: Vec<usize> = d.states.iter().map(|&k| index_of(Target::State(k))).collect();
-        ix.extend(d.inputs.iter().map(|&k| index_of(Target::Input(k))));
-        ix.sort_unstable();
-        ix.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
-    };
+    let dep_list = |d: &Dependencies| join_sorted(known_targets(d).into_iter().map(&index_of));
     x.push_str("  <ModelStructure>\n    <Outputs>\n");
     for (i, v) in vars.iter().enumerate() {
         if let (Causality::Output, Target::Output(k)) = (v.causality, v.target) {

@@ -22,8 +22,8 @@ use spherebot_plant::SolverSettings;
 
 use crate::instance::Mode;
 use crate::vars::{
-    self, derivative_dependencies, initial_dependencies, initial_known_targets, join_sorted, output_dependencies,
-    Causality, Dependencies, Start, Target, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS,
+    self, derivative_dependencies, initial_dependencies, initial_known_targets, join_sorted, known_targets,
+    output_dependencies, Causality, Dependencies, Start, Target, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS,
 };
 
 /// The 75 functions of `fmi3Functions.h` (FMI 3.0.2), all exported by the
@@ -258,10 +258,6 @@ fn real(v: f64) -> String {
     format!("{v:?}")
 }
 
-fn join(v: impl IntoIterator<Item = u32>) -> String {
-    v.into_iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")
-}
-
 /// The complete FMI 3.0 `modelDescription.xml` of `SphericalRobot-fmi3.fmu`.
 pub fn model_description_xml() -> String {
     let vars = vars::variables();
@@ -356,12 +352,7 @@ pub fn model_description_xml() -> String {
     x.push_str("  <ModelStructure>\n");
     // Dependencies as value references of continuous states and inputs, ascending: the same
     // exact structure as the FMI 2 description's (`vars::output_dependencies`, …).
-    let dep_list = |d: &Dependencies| -> String {
-        let mut v: Vec<u32> = d.states.iter().map(|&k| vr_of(Target::State(k))).collect();
-        v.extend(d.inputs.iter().map(|&k| vr_of(Target::Input(k))));
-        v.sort_unstable();
-        join(v)
-    };
+    let dep_list = |d: &Dependencies| join_sorted(known_targets(d).into_iter().map(vr_of));
     for v in &vars {
         if let (Causality::Output, Target::Output(k)) = (v.causality, v.target) {
             x.push_str(&format!(

@@ -429,7 +429,8 @@ impl QuatModel {
         f64: Mixed<T>,
     {
         let (m, f, bias) = self.system(fr, inp);
-        let xi = cholesky_solve(&m, &f).ok_or(NonFiniteState)?;
+        // Cholesky: on duals the values' factor also solves the tangents (`Scalar::solve_spd5`).
+        let xi = T::solve_spd5(&m, &f).ok_or(NonFiniteState)?;
         Ok((xi, bias))
     }
 
@@ -798,16 +799,6 @@ fn to_world<T: Scalar>(g: &[[T; 3]; 3], v: [T; 3]) -> [T; 3] {
         v[0] * g[0][1] + v[1] * g[1][1] + v[2] * g[2][1],
         v[0] * g[0][2] + v[1] * g[1][2] + v[2] * g[2][2],
     ]
-}
-
-/// Solve M x = f, M symmetric positive definite (upper triangle used), by
-/// an unrolled Cholesky factorization; `None` unless M is positive definite.
-/// On `f64` this is [`cholesky_factor`] then [`cholesky_substitute`]; on
-/// [`Dual<N>`] the factorization is done once, on the values, and the
-/// tangents solve with the same factor ([`Scalar::solve_spd5`]).
-#[inline(always)]
-fn cholesky_solve<T: Scalar>(m: &[[T; 5]; 5], f: &[T; 5]) -> Option<[T; 5]> {
-    T::solve_spd5(m, f)
 }
 
 /// The Cholesky factor M = L Lᵀ of a symmetric positive definite 5×5 `m`
