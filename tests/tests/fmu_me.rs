@@ -749,23 +749,20 @@ fn initial_unknowns(xml: &str, fmi3: bool) -> Vec<(u32, Vec<u32>)> {
             vs[n as usize - 1].vr
         }
     };
-    let (open, attr) = if fmi3 { ("<InitialUnknown ", "valueReference=\"") } else { ("<Unknown ", "index=\"") };
+    let doc = roxmltree::Document::parse(xml).expect("the model description parses");
+    let (tag, attr) = if fmi3 { ("InitialUnknown", "valueReference") } else { ("Unknown", "index") };
+    let structure = doc.descendants().find(|n| n.has_tag_name("ModelStructure")).expect("a ModelStructure");
     let section = if fmi3 {
-        &xml[xml.find("<ModelStructure>").unwrap()..]
+        structure
     } else {
-        &xml[xml.find("<InitialUnknowns>").unwrap()..xml.find("</InitialUnknowns>").unwrap()]
-    };
-    let quoted = |s: &str, key: &str| -> Option<String> {
-        let a = s.find(key)? + key.len();
-        Some(s[a..a + s[a..].find('"').unwrap()].to_string())
+        structure.children().find(|n| n.has_tag_name("InitialUnknowns")).expect("InitialUnknowns")
     };
     section
-        .split(open)
-        .skip(1)
+        .children()
+        .filter(|n| n.has_tag_name(tag))
         .map(|e| {
-            let e = &e[..e.find("/>").unwrap()];
-            let deps = quoted(e, "dependencies=\"").expect("every initial unknown lists its dependencies");
-            (of_ref(&quoted(e, attr).unwrap()), deps.split_whitespace().map(of_ref).collect())
+            let deps = e.attribute("dependencies").expect("every initial unknown lists its dependencies");
+            (of_ref(e.attribute(attr).unwrap()), deps.split_whitespace().map(of_ref).collect())
         })
         .collect()
 }
