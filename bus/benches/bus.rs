@@ -152,7 +152,7 @@ fn throughput(name: &str, t: Transport, robots: usize, secs: f64) {
                 let sc = Scenario::builtin("paper-fig3").expect("builtin");
                 let mut c = match (&t, zs) {
                     (Transport::Zenoh(z), Some(s)) => {
-                        let id = spherebot_bus::core::random_id();
+                        let id = spherebot_bus::random_id();
                         let ex =
                             zenoh_bus::ZenohController::with_session(s, &z.endpoint, &n, id, Duration::from_secs(30))
                                 .expect("connect");

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use spherebot_plant::{InitialConditions, Inputs, Params, SolverSettings};
 
-use crate::core::random_id;
+use crate::id::random_id;
 use crate::msg::{Command, StateMsg, Status, STATE_FLAG_PERIODIC};
 use crate::select::Transport;
 use crate::transport::{ControllerTransport, TransportError};

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use spherebot_plant::{InitialConditions, Inputs, Params, SolverSettings};
 
 use crate::client::{ClientError, ConnectOptions};
-use crate::core::random_id;
+use crate::id::random_id;
 use crate::msg::{FleetCommand, FleetKind, FleetStateMsg, RobotInput, RobotStateMsg, Status};
 use crate::transport::{FleetControllerTransport, TransportError};
 

@@ -2,8 +2,8 @@
 //! both directions (`spherebot/<robot>/command`, `…/command/event`,
 //! `…/state`, `…/state/event`). Zero-copy loans; the plant waits in a WaitSet
 //! on the command event (an idle plant uses no CPU) or, with `spin`, polls.
-//! It only moves messages: the protocol is the server's (layer 2), the loop
-//! the serve module's (layer 5).
+//! It only moves messages: the protocol is the server's (spherebot-proto),
+//! the loop the serve module's.
 
 use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 use std::sync::Arc;
@@ -20,11 +20,46 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use iceoryx2::waitset::{WaitSet, WaitSetRunResult};
 
 use crate::fleet::{Entries, FleetHandler};
-use crate::msg::{Command, FleetCommand, FleetStateMsg, RobotInput, RobotStateMsg, StateMsg, STATE_FLAG_PERIODIC};
+use crate::msg::{
+    Command, FleetCommand, FleetStateMsg, RobotInput, RobotStateMsg, StateMsg, WireMessage, STATE_FLAG_PERIODIC,
+};
 use crate::transport::{
     ControllerTransport, FleetBody, FleetControllerTransport, FleetPlantTransport, PeerEvent, PlantBody, PlantSide,
     PlantTransport, Request, TransportError,
 };
+
+/// A message as iceoryx2 carries it: the same bytes ([`WireMessage`] is a
+/// plain `#[repr(C)]` value), under the type name the bindings declare.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(transparent)]
+struct Shm<T>(T);
+
+// SAFETY: `Shm<T>` is `repr(transparent)` over a `WireMessage`: a `repr(C)`
+// struct of integers, floats and arrays of them with explicit padding, no
+// pointers or references, the same layout in every process and in the C and
+// Python bindings, which declare the same type name.
+#[allow(unsafe_code)]
+unsafe impl<T: WireMessage> ZeroCopySend for Shm<T> {
+    unsafe fn type_name() -> &'static str {
+        T::TYPE_NAME
+    }
+}
+
+#[allow(unsafe_code)]
+impl<T> Shm<T> {
+    /// The messages of a received slice payload, without a copy.
+    fn unwrap_slice(s: &[Shm<T>]) -> &[T] {
+        // SAFETY: `Shm<T>` is `repr(transparent)` over `T`, so a slice of one
+        // is a slice of the other with the same length and lifetime.
+        unsafe { core::slice::from_raw_parts(s.as_ptr().cast::<T>(), s.len()) }
+    }
+
+    /// Messages to send as a slice payload, without a copy.
+    fn wrap_slice(s: &[T]) -> &[Shm<T>] {
+        // SAFETY: as in `unwrap_slice`, the other way round.
+        unsafe { core::slice::from_raw_parts(s.as_ptr().cast::<Shm<T>>(), s.len()) }
+    }
+}
 
 /// Event id: a command (or a state) is waiting.
 const EV_DATA: usize = 1;
@@ -54,12 +89,12 @@ pub fn service_names(robot: &str) -> [String; 4] {
 /// Ports of one side. The service factories are held for the ports' life:
 /// each side keeps all four services alive (a spinning plant has no command
 /// listener, yet peers open `…/command/event`).
-struct Ports<Tx: core::fmt::Debug + ZeroCopySend + 'static, Rx: core::fmt::Debug + ZeroCopySend + 'static> {
-    publisher: Publisher<ipc::Service, Tx, ()>,
+struct Ports<Tx: WireMessage, Rx: WireMessage> {
+    publisher: Publisher<ipc::Service, Shm<Tx>, ()>,
     notifier: Notifier<ipc::Service>,
-    subscriber: Subscriber<ipc::Service, Rx, ()>,
+    subscriber: Subscriber<ipc::Service, Shm<Rx>, ()>,
     listener: Option<Listener<ipc::Service>>,
-    _services: (PubSubFactory<ipc::Service, Tx, ()>, PubSubFactory<ipc::Service, Rx, ()>),
+    _services: (PubSubFactory<ipc::Service, Shm<Tx>, ()>, PubSubFactory<ipc::Service, Shm<Rx>, ()>),
     _events: (EventFactory<ipc::Service>, EventFactory<ipc::Service>),
     node: Node<ipc::Service>,
 }
@@ -82,8 +117,8 @@ fn ports<Tx, Rx>(
     signals: SignalHandlingMode,
 ) -> Result<Ports<Tx, Rx>, TransportError>
 where
-    Tx: core::fmt::Debug + ZeroCopySend + 'static,
-    Rx: core::fmt::Debug + ZeroCopySend + 'static,
+    Tx: WireMessage,
+    Rx: WireMessage,
 {
     let node = NodeBuilder::new()
         .config(config)
@@ -92,13 +127,13 @@ where
         .map_err(err("create node"))?;
     let tx_ps = node
         .service_builder(&tx.try_into().map_err(err(format!("service name {tx}")))?)
-        .publish_subscribe::<Tx>()
+        .publish_subscribe::<Shm<Tx>>()
         .subscriber_max_buffer_size(8)
         .open_or_create()
         .map_err(err(format!("open service {tx}")))?;
     let rx_ps = node
         .service_builder(&rx.try_into().map_err(err(format!("service name {rx}")))?)
-        .publish_subscribe::<Rx>()
+        .publish_subscribe::<Shm<Rx>>()
         .subscriber_max_buffer_size(8)
         .open_or_create()
         .map_err(err(format!("open service {rx}")))?;
@@ -112,13 +147,13 @@ where
     Ok(Ports { publisher, notifier, subscriber, listener, _services: (tx_ps, rx_ps), _events: (tx_ev, rx_ev), node })
 }
 
-fn send<T: core::fmt::Debug + ZeroCopySend + 'static>(
-    publisher: &Publisher<ipc::Service, T, ()>,
+fn send<T: WireMessage>(
+    publisher: &Publisher<ipc::Service, Shm<T>, ()>,
     notifier: &Notifier<ipc::Service>,
     value: T,
 ) -> Result<(), TransportError> {
     let sample = publisher.loan_uninit().map_err(err("loan"))?;
-    sample.write_payload(value).send().map_err(err("send"))?;
+    sample.write_payload(Shm(value)).send().map_err(err("send"))?;
     notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
     Ok(())
 }
@@ -211,7 +246,7 @@ struct IpcPlant<'a> {
 impl IpcPlant<'_> {
     fn take(&self) -> Result<Option<Request>, TransportError> {
         match self.p.subscriber.receive().map_err(err("receive"))? {
-            Some(sample) => Ok(Some(Request::Command(*sample.payload()))),
+            Some(sample) => Ok(Some(Request::Command(sample.payload().0))),
             None => Ok(None),
         }
     }
@@ -334,7 +369,7 @@ impl ControllerTransport for IpcController {
         let deadline = Instant::now() + timeout;
         loop {
             while let Some(s) = self.p.subscriber.receive().map_err(err("receive"))? {
-                let s = *s.payload();
+                let s = s.payload().0;
                 if s.client == self.client || s.flags & STATE_FLAG_PERIODIC != 0 {
                     return Ok(Some(s));
                 }
@@ -375,17 +410,17 @@ const FLEET_BUFFER: usize = 4;
 /// Ports of one side of a fleet: the sent message is `[Tx]` with header `TxH`.
 struct FleetPorts<TxH, Tx, RxH, Rx>
 where
-    TxH: core::fmt::Debug + ZeroCopySend + 'static,
-    Tx: core::fmt::Debug + ZeroCopySend + 'static,
-    RxH: core::fmt::Debug + ZeroCopySend + 'static,
-    Rx: core::fmt::Debug + ZeroCopySend + 'static,
+    TxH: WireMessage,
+    Tx: WireMessage,
+    RxH: WireMessage,
+    Rx: WireMessage,
 {
-    publisher: Publisher<ipc::Service, [Tx], TxH>,
+    publisher: Publisher<ipc::Service, [Shm<Tx>], Shm<TxH>>,
     notifier: Notifier<ipc::Service>,
-    subscriber: Subscriber<ipc::Service, [Rx], RxH>,
+    subscriber: Subscriber<ipc::Service, [Shm<Rx>], Shm<RxH>>,
     listener: Option<Listener<ipc::Service>>,
-    _tx_service: PubSubFactory<ipc::Service, [Tx], TxH>,
-    _rx_service: PubSubFactory<ipc::Service, [Rx], RxH>,
+    _tx_service: PubSubFactory<ipc::Service, [Shm<Tx>], Shm<TxH>>,
+    _rx_service: PubSubFactory<ipc::Service, [Shm<Rx>], Shm<RxH>>,
     _events: (EventFactory<ipc::Service>, EventFactory<ipc::Service>),
     node: Node<ipc::Service>,
 }
@@ -398,10 +433,10 @@ fn fleet_ports<TxH, Tx, RxH, Rx>(
     signals: SignalHandlingMode,
 ) -> Result<FleetPorts<TxH, Tx, RxH, Rx>, TransportError>
 where
-    TxH: core::fmt::Debug + ZeroCopySend + 'static,
-    Tx: core::fmt::Debug + ZeroCopySend + 'static,
-    RxH: core::fmt::Debug + ZeroCopySend + 'static,
-    Rx: core::fmt::Debug + ZeroCopySend + 'static,
+    TxH: WireMessage,
+    Tx: WireMessage,
+    RxH: WireMessage,
+    Rx: WireMessage,
 {
     let node = NodeBuilder::new()
         .config(config)
@@ -410,15 +445,15 @@ where
         .map_err(err("create node"))?;
     let tx_ps = node
         .service_builder(&tx.try_into().map_err(err(format!("service name {tx}")))?)
-        .publish_subscribe::<[Tx]>()
-        .user_header::<TxH>()
+        .publish_subscribe::<[Shm<Tx>]>()
+        .user_header::<Shm<TxH>>()
         .subscriber_max_buffer_size(FLEET_BUFFER)
         .open_or_create()
         .map_err(err(format!("open service {tx}")))?;
     let rx_ps = node
         .service_builder(&rx.try_into().map_err(err(format!("service name {rx}")))?)
-        .publish_subscribe::<[Rx]>()
-        .user_header::<RxH>()
+        .publish_subscribe::<[Shm<Rx>]>()
+        .user_header::<Shm<RxH>>()
         .subscriber_max_buffer_size(FLEET_BUFFER)
         .open_or_create()
         .map_err(err(format!("open service {rx}")))?;
@@ -481,11 +516,11 @@ impl IpcFleetPlant<'_> {
         let Some(sample) = self.p.subscriber.receive().map_err(err("receive"))? else {
             return Ok(false);
         };
-        let header = handler.handle(sample.user_header(), Entries::Typed(sample.payload()));
+        let header = handler.handle(&sample.user_header().0, Entries::Typed(Shm::unwrap_slice(sample.payload())));
         drop(sample);
         let mut out = self.p.publisher.loan_slice_uninit(header.count as usize).map_err(err("loan"))?;
-        *out.user_header_mut() = header;
-        let out = out.write_from_fn(|i| handler.entry(i));
+        *out.user_header_mut() = Shm(header);
+        let out = out.write_from_fn(|i| Shm(handler.entry(i)));
         out.send().map_err(err("send"))?;
         self.p.notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
         Ok(true)
@@ -575,8 +610,8 @@ impl IpcFleetController {
 impl FleetControllerTransport for IpcFleetController {
     fn send(&mut self, cmd: &FleetCommand, entries: &[RobotInput]) -> Result<(), TransportError> {
         let mut s = self.p.publisher.loan_slice_uninit(entries.len()).map_err(err("loan"))?;
-        *s.user_header_mut() = FleetCommand { count: entries.len() as u32, ..*cmd };
-        s.write_from_slice(entries).send().map_err(err("send"))?;
+        *s.user_header_mut() = Shm(FleetCommand { count: entries.len() as u32, ..*cmd });
+        s.write_from_slice(Shm::wrap_slice(entries)).send().map_err(err("send"))?;
         self.p.notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
         Ok(())
     }
@@ -589,10 +624,10 @@ impl FleetControllerTransport for IpcFleetController {
         let deadline = Instant::now() + timeout;
         loop {
             while let Some(s) = self.p.subscriber.receive().map_err(err("receive"))? {
-                let h = *s.user_header();
+                let h = s.user_header().0;
                 if h.client == self.client {
                     entries.clear();
-                    entries.extend_from_slice(s.payload());
+                    entries.extend_from_slice(Shm::unwrap_slice(s.payload()));
                     return Ok(Some(h));
                 }
             }

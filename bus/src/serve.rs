@@ -7,8 +7,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use crate::core::{bare_reply, random_id, Clock, PlantServer, Ticker};
+use crate::core::{bare_reply, Clock, PlantServer, Ticker};
 use crate::fleet::{BareFleet, FleetHandler, FleetServer};
+use crate::id::random_id;
 use crate::msg::{Command, Status};
 use crate::select::Transport;
 use crate::transport::{PeerEvent, PlantSide, PlantTransport, Request, TransportError};
@@ -135,7 +136,7 @@ pub fn serve_robot(
     server_kind: Server,
     ctl: &ServeControl,
 ) -> Result<(), TransportError> {
-    let mut server = PlantServer::new();
+    let mut server = PlantServer::with_session(random_id());
     server.realtime = matches!(clock, Clock::Realtime { .. });
     ctl.emit(&ServeEvent::Started { robot, session: server.session() });
     let mut now = Instant::now;
@@ -223,7 +224,7 @@ pub fn serve_with(opts: &ServeOptions, kind: Server, ctl: &ServeControl) -> Resu
 /// is stepped by its commands, in parallel over the cores.
 pub fn serve_fleet(transport: &Transport, fleet: &str, kind: Server, ctl: &ServeControl) -> Result<(), TransportError> {
     let side = transport.plant_side()?;
-    let mut server = FleetServer::new();
+    let mut server = FleetServer::with_session(random_id());
     let mut bare = BareFleet { session: random_id() };
     let session = if kind == Server::Bare { bare.session } else { server.session() };
     ctl.emit(&ServeEvent::Started { robot: fleet, session });

@@ -42,15 +42,10 @@ pub enum ClockName {
     Realtime,
 }
 
-/// Options shared by `serve` and `drive`: which bus and how to reach it.
+/// How to reach a bus, for every command that uses one (`serve`, `drive`,
+/// `control`): the options of each transport.
 #[derive(Args, Clone, Debug)]
-pub struct BusArgs {
-    /// The bus.
-    #[arg(long, value_enum)]
-    pub transport: TransportName,
-    /// Robot name (services / key expressions `spherebot/<robot>/...`).
-    #[arg(long)]
-    pub robot: String,
+pub struct ReachArgs {
     /// iceoryx2: poll instead of blocking on events (lowest latency, one core busy).
     #[arg(long)]
     pub spin: bool,
@@ -68,9 +63,10 @@ pub struct BusArgs {
     pub zenoh_config: Option<PathBuf>,
 }
 
-impl BusArgs {
-    fn transport(&self) -> Transport {
-        match self.transport {
+impl ReachArgs {
+    /// The transport `name` with these options (ROS 2 runs on Zenoh).
+    pub fn transport(&self, name: TransportName) -> Transport {
+        match name {
             TransportName::Iceoryx2 => Transport::Iceoryx2 { prefix: self.iox_prefix.clone(), spin: self.spin },
             TransportName::Zenoh | TransportName::Ros2 => Transport::Zenoh(ZenohOptions {
                 endpoint: self.endpoint.clone(),
@@ -81,6 +77,25 @@ impl BusArgs {
                 config_file: self.zenoh_config.clone(),
             }),
         }
+    }
+}
+
+/// Options shared by `serve` and `drive`: which bus and how to reach it.
+#[derive(Args, Clone, Debug)]
+pub struct BusArgs {
+    /// The bus.
+    #[arg(long, value_enum)]
+    pub transport: TransportName,
+    /// Robot name (services / key expressions `spherebot/<robot>/...`).
+    #[arg(long)]
+    pub robot: String,
+    #[command(flatten)]
+    pub reach: ReachArgs,
+}
+
+impl BusArgs {
+    fn transport(&self) -> Transport {
+        self.reach.transport(self.transport)
     }
 }
 
@@ -182,7 +197,7 @@ fn run_serve_ros2(a: ServeArgs) -> crate::CliResult {
     };
     let scenario = crate::simulate::load_scenario(&a.scenario)?;
     scenario.validate().map_err(|e| crate::CliError::caused(format!("invalid scenario `{}`", scenario.name), e))?;
-    let opts = spherebot_bus::Ros2Options {
+    let opts = spherebot_ros2::Ros2Options {
         zenoh,
         robot: a.bus.robot.clone(),
         domain_id,
@@ -198,7 +213,7 @@ fn run_serve_ros2(a: ServeArgs) -> crate::CliResult {
             .map_err(|e| crate::CliError::caused("installing the SIGINT/SIGTERM handler failed", e))?;
     }
     install_logger(log::LevelFilter::Info, a.quiet);
-    spherebot_bus::serve_ros2(&opts, &ctl).map_err(|e| crate::CliError::caused("serving the ROS 2 node failed", e))
+    spherebot_ros2::serve_ros2(&opts, &ctl).map_err(|e| crate::CliError::caused("serving the ROS 2 node failed", e))
 }
 
 /// How `serve` shows what its robots report: the `serving` line on stdout,

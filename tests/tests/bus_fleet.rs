@@ -222,7 +222,9 @@ fn fleet_faults(zenoh: bool) {
     let r = *c.exchange_raw(&FleetCommand { version: FLEET_FORMAT_VERSION + 1, ..step(5) }, &u).expect("version");
     assert_eq!((r.status, r.detail), (Status::BadVersion as u16, FLEET_FORMAT_VERSION as u32 + 1));
     let r = *c.exchange_raw(&FleetCommand { kind: 99, ..step(5) }, &u).expect("kind");
-    assert_eq!((r.status, r.detail), (Status::Malformed as u16, 99));
+    assert_eq!((r.status, r.detail, r.value), (Status::Malformed as u16, 6, 99.0), "offset of kind, the kind");
+    let r = *c.exchange_raw(&FleetCommand { flags: 3, ..step(5) }, &u).expect("flags");
+    assert_eq!((r.status, r.detail, r.value), (Status::Malformed as u16, 8, 3.0), "a reserved field must be 0");
     let r = *c.exchange_raw(&FleetCommand { session: session ^ 1, ..step(5) }, &u).expect("session");
     assert_eq!(r.status, Status::SessionMismatch as u16);
     // The run goes on after all of that, at the next seq.

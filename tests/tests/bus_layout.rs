@@ -173,17 +173,11 @@ for t in (m.FleetCommand, m.RobotInput, m.FleetState, m.RobotState):
 
 #[test]
 fn rust_type_names_are_explicit() {
-    use iceoryx2::prelude::ZeroCopySend;
-    // SAFETY: type_name only returns the static name given by #[type_name].
-    let (c, s) = unsafe { (Command::type_name(), StateMsg::type_name()) };
-    assert_eq!(c, "spherebot::Command");
-    assert_eq!(s, "spherebot::State");
-    // SAFETY: as above.
-    let names = unsafe {
-        [FleetCommand::type_name(), RobotInput::type_name(), FleetStateMsg::type_name(), RobotStateMsg::type_name()]
-    };
+    use spherebot_proto::WireMessage;
+    assert_eq!(Command::TYPE_NAME, "spherebot::Command");
+    assert_eq!(StateMsg::TYPE_NAME, "spherebot::State");
     assert_eq!(
-        names,
+        [FleetCommand::TYPE_NAME, RobotInput::TYPE_NAME, FleetStateMsg::TYPE_NAME, RobotStateMsg::TYPE_NAME],
         ["spherebot::FleetCommand", "spherebot::RobotInput", "spherebot::FleetState", "spherebot::RobotState"]
     );
 }
@@ -196,7 +190,7 @@ fn assert_committed(rel: &str, generated: &str) {
         std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}; {REGENERATE}", path.display()));
     assert!(
         committed == generated,
-        "{} is out of date with bus/src/msg.rs and the plant's declaration of its names: {REGENERATE}",
+        "{} is out of date with proto/src/msg.rs and the plant's declaration of its names: {REGENERATE}",
         path.display()
     );
 }

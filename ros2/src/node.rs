@@ -1,18 +1,18 @@
-//! Layer 5 (beside `serve`): the plant as a ROS 2 node in rmw_zenoh's wire
+//! The plant as a ROS 2 node in rmw_zenoh's wire
 //! format (Jazzy and later). One Zenoh session in peer mode connecting to
 //! the given endpoint (a router `rmw_zenohd` at `tcp/localhost:7447`, or
 //! another peer), the node's and every entity's liveliness token, topic
 //! publications with the 33-byte attachment, the effort-command
 //! subscription and the simulation_interfaces 2.1.0 services as queryables.
 //!
-//! Why not a layer-4 [`crate::transport::PlantTransport`]: that interface
+//! Why not a layer-4 [`spherebot_bus::transport::PlantTransport`]: that interface
 //! carries the bus protocol's `Command` → `StateMsg` (one reply per command,
 //! resets with parameters in the command). A ROS 2 node has no such pairs:
 //! torques arrive on a subscription and are held, steps come from
 //! `StepSimulation` (N steps, topics published after each), resets carry
 //! only a scope, and the node has a simulation state (paused/playing). So
 //! the node drives the plant library directly, and reuses the Zenoh
-//! transport's session configuration ([`crate::zenoh_bus::config`]). Every
+//! transport's session configuration ([`spherebot_bus::zenoh_bus::config`]). Every
 //! formatting rule (key expressions, tokens, GIDs, attachment, CDR, the
 //! messages) is a pure function of `spherebot-ros2`.
 //!
@@ -22,24 +22,24 @@
 use std::sync::mpsc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use spherebot_plant::{Inputs, Plant, Scenario};
-use spherebot_ros2::mapping::{self, Frames, PlantSample};
-use spherebot_ros2::msgs::{
+use crate::mapping::{self, Frames, PlantSample};
+use crate::msgs::{
     Clock, GetSimulationStateResponse, GetSimulatorFeaturesResponse, Imu, JointState, Odometry, ResetSimulationRequest,
     ResetSimulationResponse, SetSimulationStateRequest, SetSimulationStateResponse, SimResult, SimulationState,
     SimulatorFeatures, StepSimulationRequest, StepSimulationResponse, StringMsg, TfMessage,
 };
-use spherebot_ros2::rmw_zenoh::{self, Attachment, EntityKind, NodeInfo, Qos, TypeInfo};
-use spherebot_ros2::{Message, Registry};
+use crate::rmw_zenoh::{self, Attachment, EntityKind, NodeInfo, Qos, TypeInfo};
+use crate::{Message, Registry};
+use spherebot_plant::{Inputs, Plant, Scenario};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::query::{Query, Queryable};
 use zenoh::{Session, Wait};
 
-use crate::serve::ServeControl;
-use crate::transport::TransportError;
-use crate::zenoh_bus::{config, ZenohMode, ZenohOptions};
+use spherebot_bus::serve::ServeControl;
+use spherebot_bus::transport::TransportError;
+use spherebot_bus::zenoh_bus::{config, ZenohMode, ZenohOptions};
 
 /// The node's name (it lives in the namespace `/NAME`).
 pub const NODE_NAME: &str = "spherebot_plant";
@@ -73,10 +73,10 @@ pub enum Ros2Error {
     Transport(#[from] TransportError),
     /// An interface definition or type hash could not be made (a bug).
     #[error("ROS 2 interface")]
-    Idl(#[from] spherebot_ros2::IdlError),
+    Idl(#[from] crate::IdlError),
     /// Bad robot name or non-finite output.
     #[error("ROS 2 message")]
-    Mapping(#[from] spherebot_ros2::MappingError),
+    Mapping(#[from] crate::MappingError),
     /// The scenario's plant could not be built.
     #[error("building the plant")]
     Build(#[from] spherebot_plant::BuildError),
@@ -282,7 +282,7 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
         imu: g.publisher(&ns("imu"), Imu::TYPE_NAME, q10)?,
         clock: g.publisher("/clock", Clock::TYPE_NAME, q10)?,
         robot_description: g.publisher(&ns("robot_description"), StringMsg::TYPE_NAME, q1)?,
-        urdf: spherebot_ros2::urdf::urdf(&o.robot, &o.scenario.params)?,
+        urdf: crate::urdf::urdf(&o.robot, &o.scenario.params)?,
         frames,
     };
 
@@ -399,7 +399,7 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
         match ev {
             Event::Command(bytes) => match mapping::effort_command(&bytes) {
                 Ok([d, st]) => sim.torques = Inputs::new(d, st),
-                Err(e @ spherebot_ros2::CommandError::Cdr(_)) => {
+                Err(e @ crate::CommandError::Cdr(_)) => {
                     log::error!("[{}] malformed effort command ignored ({} bytes): {e}", o.robot, bytes.len())
                 }
                 Err(e) => log::error!("[{}] effort command refused: {e}", o.robot),

@@ -2,16 +2,17 @@
 //! turns each fleet command into exactly one fleet reply, steps the fleet at
 //! most once per command ([`spherebot_plant::Fleet::step`]: in parallel over
 //! the cores, without allocating), and answers duplicates from its memory.
-//! The protocol is the per-robot one (README "Protocol") applied to the
+//! The protocol is the per-robot one (docs/protocol.md) applied to the
 //! fleet as a whole: one session, one client, one sequence; each robot's
 //! own result is in its entry.
 
 use spherebot_plant::{Fleet, Inputs, Plant, RobotState, StepError};
 
-use crate::core::{build_error_field, field, random_id, step_status};
+use crate::core::{
+    admit, build_error_field, check_header, field, malformed_fields, step_status, Admission, Cursor, Header,
+};
 use crate::msg::{
-    FleetCommand, FleetKind, FleetStateMsg, RobotInput, RobotStateMsg, Status, FLEET_FORMAT_VERSION, MAX_FLEET_ROBOTS,
-    N_INITIAL, N_PARAMS,
+    FleetCommand, FleetKind, FleetStateMsg, RobotInput, RobotStateMsg, Status, MAX_FLEET_ROBOTS, N_INITIAL, N_PARAMS,
 };
 
 /// The entries of a fleet command as they arrived.
@@ -65,7 +66,7 @@ struct FleetRun {
     last_reply: FleetStateMsg,
 }
 
-/// A fleet of plants behind the fleet protocol (README "Fleets").
+/// A fleet of plants behind the fleet protocol (docs/protocol.md, "Fleets").
 pub struct FleetServer {
     session: u64,
     run: Option<FleetRun>,
@@ -102,12 +103,7 @@ pub fn robot_entry(s: &RobotState) -> RobotStateMsg {
 }
 
 impl FleetServer {
-    /// A server with a fresh random session id and no run.
-    pub fn new() -> Self {
-        Self::with_session(random_id())
-    }
-
-    /// A server with a given session id (tests).
+    /// A server with no run, under the session id its caller chose.
     pub fn with_session(session: u64) -> Self {
         FleetServer { session, run: None, steps: 0, replies: 0 }
     }
@@ -145,44 +141,29 @@ impl FleetServer {
     }
 
     fn answer(&mut self, cmd: &FleetCommand, entries: Entries<'_>) -> FleetStateMsg {
-        if cmd.magic != crate::msg::FLEET_COMMAND_MAGIC {
-            return self.reply(cmd, Status::Malformed);
-        }
-        if cmd.version != FLEET_FORMAT_VERSION {
-            return self.error(cmd, Status::BadVersion, cmd.version as u32, 0.0);
-        }
-        let Some(kind) = FleetKind::from_u16(cmd.kind) else {
-            return self.error(cmd, Status::Malformed, cmd.kind as u32, 0.0);
+        let kind = FleetKind::from_u16(cmd.kind);
+        let header = Header {
+            magic_ok: cmd.magic == crate::msg::FLEET_COMMAND_MAGIC,
+            magic: cmd.magic,
+            version: cmd.version,
+            kind: (cmd.kind, kind.is_some()),
+            reserved: &cmd.reserved(),
         };
+        if let Some((status, detail, value)) = check_header(&header) {
+            return self.error(cmd, status, detail, value);
+        }
+        let kind = kind.expect("checked with the header");
         if entries.len() != cmd.count as usize {
             // The transport delivered another number of entries than the header says.
             return self.error(cmd, Status::FleetSize, cmd.count, entries.len() as f64);
         }
-        // A duplicate (same controller, same seq as the last answered) gets the stored reply.
-        if let Some(r) = &self.run {
-            if r.client == cmd.client && r.last_seq == cmd.seq {
-                return r.last_reply;
-            }
-        }
-        if kind == FleetKind::Reset {
-            if cmd.session != 0 && cmd.session != self.session {
-                return self.reply(cmd, Status::SessionMismatch);
-            }
-            return self.reset(cmd, entries);
-        }
-        if cmd.session != self.session {
-            return self.reply(cmd, if cmd.session == 0 { Status::NeedsReset } else { Status::SessionMismatch });
-        }
-        let Some(run) = &self.run else {
-            return self.reply(cmd, Status::NeedsReset);
+        let cursor = self.run.as_ref().map(|r| Cursor { client: r.client, last_seq: r.last_seq });
+        let run = match admit(self.session, cursor, (cmd.session, cmd.client, cmd.seq), kind == FleetKind::Reset) {
+            Admission::Duplicate => return self.run.as_ref().expect("a duplicate has a run").last_reply,
+            Admission::Reset => return self.reset(cmd, entries),
+            Admission::Refused(status, value) => return self.error(cmd, status, 0, value),
+            Admission::Next => self.run.as_ref().expect("admitted to a run"),
         };
-        if run.client != cmd.client {
-            return self.reply(cmd, Status::NeedsReset);
-        }
-        if cmd.seq != run.last_seq.wrapping_add(1) {
-            let status = if cmd.seq < run.last_seq { Status::StaleSeq } else { Status::SeqGap };
-            return self.error(cmd, status, 0, run.last_seq as f64);
-        }
         let robots = run.fleet.len();
         let reply = if cmd.robots as usize != robots {
             self.error(cmd, Status::FleetSize, robots as u32, cmd.robots as f64)
@@ -302,22 +283,14 @@ impl FleetHandler for FleetServer {
     }
 
     fn malformed(&mut self, bytes: &[u8]) -> FleetStateMsg {
-        let mut cmd = FleetCommand::default();
-        let word = |at: usize| bytes.get(at..at + 8).map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")));
-        cmd.seq = word(16).unwrap_or(0);
-        cmd.client = word(32).unwrap_or(0);
+        let (seq, client, detail, value) = malformed_fields(bytes, crate::msg::FLEET_COMMAND_MAGIC);
         self.replies += 1;
-        self.reply(&cmd, Status::Malformed)
+        let cmd = FleetCommand { seq, client, ..Default::default() };
+        self.error(&cmd, Status::Malformed, detail, value)
     }
 
     fn entry(&self, i: usize) -> RobotStateMsg {
         self.run.as_ref().map(|r| robot_entry(&r.fleet.states()[i])).unwrap_or_default()
-    }
-}
-
-impl Default for FleetServer {
-    fn default() -> Self {
-        Self::new()
     }
 }
 
@@ -408,7 +381,7 @@ mod tests {
         let mut bad = step_cmd(5, 77, 3, 3);
         bad.version = 9;
         assert_eq!((s.handle(&bad, e).status, s.handle(&bad, e).detail), (Status::BadVersion as u16, 9));
-        bad.version = FLEET_FORMAT_VERSION;
+        bad.version = crate::msg::FLEET_FORMAT_VERSION;
         bad.kind = 42;
         assert_eq!(s.handle(&bad, e).status, Status::Malformed as u16);
         assert_eq!(s.malformed(&[1, 2, 3]).status, Status::Malformed as u16);

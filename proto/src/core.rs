@@ -1,8 +1,8 @@
 //! Layer 2: the sans-IO plant server. One [`PlantServer`] per robot turns
 //! each command into exactly one reply, steps at most once per command, and
 //! answers duplicates from its memory; a [`Ticker`] is its realtime clock.
-//! Nothing here touches a transport, a thread or the wall clock: the serve
-//! loop passes every command and every instant in.
+//! Nothing here touches a transport, a thread, the wall clock or a random
+//! source: the serve loop passes every command, every instant and the session id in.
 
 use std::time::{Duration, Instant};
 
@@ -11,7 +11,7 @@ use spherebot_plant::{BuildError, ContactViolation, InitialConditions, Inputs, P
 use crate::msg::{Command, Kind, StateMsg, Status, FORMAT_VERSION, N_INITIAL, N_PARAMS, STATE_FLAG_PERIODIC};
 
 /// The numbering of a command's values used by `StateMsg::detail` for
-/// [`Status::BadReset`] and [`Status::NonFinite`] (bus/README.md, "detail"):
+/// [`Status::BadReset`] and [`Status::NonFinite`] (docs/protocol.md, "detail and value"):
 /// the index of the value in the command, counting `initial` (0–11),
 /// `params` (12–27), the solver settings (28–33), then the torques (34, 35).
 pub mod field {
@@ -41,14 +41,105 @@ pub mod field {
     pub const NONE: u32 = u32::MAX;
 }
 
-/// A random, non-zero id (seeded by the OS through `RandomState`, mixed with
-/// the time and process id), used for plant sessions and controller ids.
-pub fn random_id() -> u64 {
-    use std::hash::{BuildHasher, Hasher};
-    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-    h.write_u128(std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0));
-    h.write_u32(std::process::id());
-    h.finish().max(1)
+/// The header of a command, robot or fleet, as the checks before its kind read it.
+pub(crate) struct Header<'a> {
+    /// Whether `magic` is the one of its message.
+    pub magic_ok: bool,
+    pub magic: u32,
+    pub version: u16,
+    /// The kind, and whether it is one of the message's kinds.
+    pub kind: (u16, bool),
+    pub reserved: &'a [(usize, u64)],
+}
+
+/// The first thing wrong with a header, as (status, detail, value); the
+/// offsets are the same in [`Command`] and [`crate::msg::FleetCommand`].
+pub(crate) fn check_header(h: &Header<'_>) -> Option<(Status, u32, f64)> {
+    if !h.magic_ok {
+        return Some((Status::Malformed, 0, h.magic as f64));
+    }
+    if h.version != FORMAT_VERSION {
+        return Some((Status::BadVersion, h.version as u32, 0.0));
+    }
+    if let Some(&(at, v)) = h.reserved.iter().find(|(_, v)| *v != 0) {
+        return Some((Status::Malformed, at as u32, v as f64));
+    }
+    if !h.kind.1 {
+        return Some((Status::Malformed, KIND_OFFSET, h.kind.0 as f64));
+    }
+    None
+}
+
+/// Byte offset of `kind` (the detail of a Malformed unknown kind).
+const KIND_OFFSET: u32 = core::mem::offset_of!(Command, kind) as u32;
+
+/// What the reply to bytes that are not a command carries: (seq, client,
+/// detail, value). seq and client are read where the bytes reach them (the
+/// same offsets in every command), else 0; detail 0 with the magic found, or
+/// 0xFFFFFFFF with the number of bytes when the magic is right but the size is not.
+pub(crate) fn malformed_fields(bytes: &[u8], magic: u32) -> (u64, u64, u32, f64) {
+    let word = |at: usize| bytes.get(at..at + 8).map_or(0, |b| u64::from_le_bytes(b.try_into().expect("8 bytes")));
+    let found = bytes.get(..4).map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")));
+    let (detail, value) = match found {
+        Some(m) if m != magic => (0, m as f64),
+        _ => (u32::MAX, bytes.len() as f64),
+    };
+    (word(16), word(32), detail, value)
+}
+
+/// A run's place in its controller's sequence.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Cursor {
+    pub client: u64,
+    pub last_seq: u64,
+}
+
+/// What the session and sequence rules make of a command: the one state
+/// machine of both servers (a robot is a fleet of one).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Admission {
+    /// The last command again: answer with the stored reply.
+    Duplicate,
+    /// A reset this plant may carry out.
+    Reset,
+    /// The next command of the run.
+    Next,
+    /// Refused, with this status and value.
+    Refused(Status, f64),
+}
+
+/// Admit a command (`session`, `client`, `seq`, whether it is a reset) to
+/// the plant with session id `session` and run `run`.
+pub(crate) fn admit(session: u64, run: Option<Cursor>, cmd: (u64, u64, u64), reset: bool) -> Admission {
+    let (cmd_session, client, seq) = cmd;
+    if let Some(r) = run {
+        if r.client == client && r.last_seq == seq {
+            return Admission::Duplicate;
+        }
+    }
+    if reset {
+        return if cmd_session != 0 && cmd_session != session {
+            Admission::Refused(Status::SessionMismatch, 0.0)
+        } else {
+            Admission::Reset
+        };
+    }
+    // Session 0 is "any" for a Reset only: another command with session 0
+    // comes from a controller that never reset (NeedsReset); any other
+    // foreign session from one of a plant that has restarted.
+    if cmd_session != session {
+        return Admission::Refused(if cmd_session == 0 { Status::NeedsReset } else { Status::SessionMismatch }, 0.0);
+    }
+    let Some(r) = run.filter(|r| r.client == client) else {
+        return Admission::Refused(Status::NeedsReset, 0.0);
+    };
+    // The sequence counts modulo 2^64 (after u64::MAX comes 0): behind the
+    // last one by at most 2^63 is stale, any other distance but 1 a gap.
+    match seq.wrapping_sub(r.last_seq) {
+        1 => Admission::Next,
+        d if d >= 1 << 63 => Admission::Refused(Status::StaleSeq, r.last_seq as f64),
+        _ => Admission::Refused(Status::SeqGap, r.last_seq as f64),
+    }
 }
 
 /// The reply of a bare ping-pong server (benchmarks): Ok, echoing seq and client.
@@ -65,7 +156,7 @@ struct Run {
     fault: Option<(Status, f64)>,
 }
 
-/// One robot's plant behind the message protocol (README "Protocol").
+/// One robot's plant behind the message protocol (docs/protocol.md).
 pub struct PlantServer {
     session: u64,
     run: Option<Run>,
@@ -81,12 +172,8 @@ pub struct PlantServer {
 }
 
 impl PlantServer {
-    /// A server with a fresh random session id and no run.
-    pub fn new() -> Self {
-        Self::with_session(random_id())
-    }
-
-    /// A server with a given session id (tests).
+    /// A server with no run, under the session id its caller chose (a
+    /// random one per plant process: the protocol takes ids from its caller).
     pub fn with_session(session: u64) -> Self {
         PlantServer { session, run: None, steps: 0, replies: 0, overruns: 0, realtime: false }
     }
@@ -163,61 +250,34 @@ impl PlantServer {
     /// Bytes that are not a command (wrong size or magic): an error reply,
     /// with seq/client taken from the bytes where they are there.
     pub fn malformed(&mut self, bytes: &[u8]) -> StateMsg {
-        let mut cmd = Command::default();
-        let word = |at: usize| bytes.get(at..at + 8).map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")));
-        cmd.seq = word(16).unwrap_or(0);
-        cmd.client = word(32).unwrap_or(0);
+        let (seq, client, detail, value) = malformed_fields(bytes, crate::msg::COMMAND_MAGIC);
         self.replies += 1;
-        self.reply(&cmd, Status::Malformed)
+        let cmd = Command { seq, client, ..Default::default() };
+        StateMsg { detail, value, ..self.reply(&cmd, Status::Malformed) }
     }
 
     /// Answer one command. Exactly one reply; at most one step.
     pub fn handle(&mut self, cmd: &Command) -> StateMsg {
         self.replies += 1;
-        if cmd.magic != crate::msg::COMMAND_MAGIC {
-            return self.reply(cmd, Status::Malformed);
-        }
-        if cmd.version != FORMAT_VERSION {
-            let mut r = self.reply(cmd, Status::BadVersion);
-            r.detail = cmd.version as u32;
-            return r;
-        }
-        let Some(kind) = Kind::from_u16(cmd.kind) else {
-            let mut r = self.reply(cmd, Status::Malformed);
-            r.detail = cmd.kind as u32;
-            return r;
+        let kind = Kind::from_u16(cmd.kind);
+        let header = Header {
+            magic_ok: cmd.magic == crate::msg::COMMAND_MAGIC,
+            magic: cmd.magic,
+            version: cmd.version,
+            kind: (cmd.kind, kind.is_some()),
+            reserved: &cmd.reserved(),
         };
-        // A duplicate (same controller, same seq as the last answered) gets the stored reply.
-        if let Some(r) = &self.run {
-            if r.client == cmd.client && r.last_seq == cmd.seq {
-                return r.last_reply;
-            }
+        if let Some((status, detail, value)) = check_header(&header) {
+            return StateMsg { detail, value, ..self.reply(cmd, status) };
         }
-        if kind == Kind::Reset {
-            if cmd.session != 0 && cmd.session != self.session {
-                return self.reply(cmd, Status::SessionMismatch);
-            }
-            return self.reset(cmd);
-        }
-        // Session 0 is "any" for a Reset only: another command with session 0
-        // comes from a controller that never reset (NeedsReset); any other
-        // foreign session from one of a plant that has restarted.
-        if cmd.session != self.session {
-            return self.reply(cmd, if cmd.session == 0 { Status::NeedsReset } else { Status::SessionMismatch });
-        }
-        let Some(run) = &self.run else {
-            return self.reply(cmd, Status::NeedsReset);
+        let kind = kind.expect("checked with the header");
+        let cursor = self.run.as_ref().map(|r| Cursor { client: r.client, last_seq: r.last_seq });
+        let run = match admit(self.session, cursor, (cmd.session, cmd.client, cmd.seq), kind == Kind::Reset) {
+            Admission::Duplicate => return self.run.as_ref().expect("a duplicate has a run").last_reply,
+            Admission::Reset => return self.reset(cmd),
+            Admission::Refused(status, value) => return StateMsg { value, ..self.reply(cmd, status) },
+            Admission::Next => self.run.as_ref().expect("admitted to a run"),
         };
-        if run.client != cmd.client {
-            return self.reply(cmd, Status::NeedsReset);
-        }
-        // The sequence counts modulo 2^64: after u64::MAX comes 0.
-        if cmd.seq != run.last_seq.wrapping_add(1) {
-            let status = if cmd.seq < run.last_seq { Status::StaleSeq } else { Status::SeqGap };
-            let mut r = self.reply(cmd, status);
-            r.value = run.last_seq as f64;
-            return r;
-        }
         let reply = match (kind, run.fault) {
             (_, Some((status, value))) => {
                 let mut r = self.reply(cmd, status);
@@ -350,12 +410,6 @@ pub(crate) fn build_error_field(e: &BuildError) -> (u32, f64) {
     }
 }
 
-impl Default for PlantServer {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 /// How the plant's time advances.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Clock {
@@ -437,7 +491,7 @@ mod tests {
         let mut s = PlantServer::with_session(77);
         let step = |seq, session| Command::step(seq, session, 5, 0.01, Inputs::new(1.0, 0.0));
         // A Step with session 0 (a controller that never reset) gets NeedsReset,
-        // a foreign non-zero session SessionMismatch (README "Protocol").
+        // a foreign non-zero session SessionMismatch (docs/protocol.md).
         assert_eq!(s.handle(&step(1, 0)).status, Status::NeedsReset as u16);
         assert_eq!(s.handle(&step(1, 12)).status, Status::SessionMismatch as u16);
         let r = s.handle(&reset_cmd(0, 5));
@@ -467,18 +521,46 @@ mod tests {
         let mut bad = step(4, 77);
         bad.kind = 42;
         let r = s.handle(&bad);
-        assert_eq!((r.status, r.detail), (Status::Malformed as u16, 42), "Malformed detail = the unknown kind");
-        assert_eq!(s.malformed(&[1, 2, 3]).status, Status::Malformed as u16);
+        assert_eq!(
+            (r.status, r.detail, r.value),
+            (Status::Malformed as u16, 6, 42.0),
+            "Malformed: offset of kind, the kind"
+        );
+        for (at, set) in
+            [(8, (|c: &mut Command| c.flags = 5) as fn(&mut Command)), (12, |c| c._pad0 = 5), (292, |c| c._pad1 = 5)]
+        {
+            let mut bad = step(4, 77);
+            set(&mut bad);
+            let r = s.handle(&bad);
+            assert_eq!((r.status, r.detail, r.value), (Status::Malformed as u16, at, 5.0), "reserved field at {at}");
+        }
+        let r = s.malformed(&[1, 2, 3]);
+        assert_eq!((r.status, r.detail, r.value), (Status::Malformed as u16, u32::MAX, 3.0), "too short for a magic");
+        let r = s.malformed(&[7; 336]);
+        let magic = u32::from_le_bytes([7; 4]) as f64;
+        assert_eq!(
+            (r.status, r.detail, r.value),
+            (Status::Malformed as u16, 0, magic),
+            "wrong magic: offset 0, what it held"
+        );
+        let mut short = crate::msg::COMMAND_MAGIC.to_le_bytes().to_vec();
+        short.resize(100, 0);
+        let r = s.malformed(&short);
+        assert_eq!(
+            (r.status, r.detail, r.value),
+            (Status::Malformed as u16, u32::MAX, 100.0),
+            "wrong size: the length"
+        );
+        assert_eq!(s.steps, 1, "no malformed command stepped");
         let b = s.handle(&step(4, 77));
         assert_eq!(b.status, Status::Ok as u16);
         assert_eq!(s.steps, 2);
         assert!((b.time - 0.02).abs() < 1e-15);
     }
 
-    /// Regression (issue 7 §7): a Reset with seq = u64::MAX followed by a
-    /// Step overflowed `last_seq + 1` (a panic in debug builds, which ended
-    /// the server thread; in release the Step got StaleSeq). The sequence
-    /// now counts modulo 2^64.
+    /// Regression: a Reset with seq = u64::MAX followed by a Step overflowed
+    /// `last_seq + 1` (a panic in debug builds, which ended the server
+    /// thread; in release the Step got StaleSeq). The sequence counts modulo 2^64.
     #[test]
     fn reset_at_u64_max_then_step_wraps_to_zero() {
         let mut s = PlantServer::with_session(3);
@@ -486,16 +568,21 @@ mod tests {
         let r = s.handle(&Command::step(0, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
         assert_eq!(r.status, Status::Ok as u16, "{r:?}");
         assert_eq!(s.steps, 1);
-        // u64::MAX after 0 is compared as numbers: a skip ahead, not stepped.
+        // u64::MAX after 0 is one behind modulo 2^64: stale, not stepped.
         let r = s.handle(&Command::step(u64::MAX, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
+        assert_eq!((r.status, r.value), (Status::StaleSeq as u16, 0.0));
+        // 2^63 ahead is as far behind as ahead: counted as stale; 2^63 − 1 ahead is a gap.
+        let r = s.handle(&Command::step(1 << 63, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
+        assert_eq!(r.status, Status::StaleSeq as u16);
+        let r = s.handle(&Command::step((1 << 63) - 1, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
         assert_eq!(r.status, Status::SeqGap as u16);
         assert_eq!(s.steps, 1);
         assert_eq!(s.handle(&Command::step(1, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::Ok as u16);
         assert_eq!(s.handle(&Command::step(3, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::SeqGap as u16);
     }
 
-    /// Regression (issue 7 §7): BadReset's `detail` was u32::MAX for every
-    /// parameter and solver error; it is the field's index (README "detail").
+    /// Regression: BadReset's `detail` was u32::MAX for every
+    /// parameter and solver error; it is the field's index (docs/protocol.md, "detail and value").
     #[test]
     fn bad_reset_detail_is_the_field_index() {
         type Case = (&'static str, fn(&mut Command), u32, f64);

@@ -2,11 +2,11 @@
 //! (plant → controller). Fixed layout (`#[repr(C)]`, explicit padding, no
 //! implicit padding), little-endian on the wire. iceoryx2 sends them as they
 //! are in memory; Zenoh sends [`Command::encode`] / [`StateMsg::encode`] bytes.
-//! `bus/README.md` documents every field's offset, type and unit.
+//! `docs/protocol.md` lists every field's offset, type and unit, generated
+//! from the layout tables here (`cargo xtask docs`).
 
 use core::mem::{offset_of, size_of};
 
-use iceoryx2::prelude::ZeroCopySend;
 use spherebot_plant::{InitialConditions, Inputs, Integrator, Outputs, Params, SolverSettings};
 
 pub use spherebot_plant::{N_INITIAL, N_OUTPUTS, N_PARAMS};
@@ -15,11 +15,15 @@ pub use spherebot_plant::{N_INITIAL, N_OUTPUTS, N_PARAMS};
 pub const COMMAND_MAGIC: u32 = u32::from_le_bytes(*b"SBCM");
 /// `StateMsg::magic`: the bytes `SBST` read as a little-endian u32.
 pub const STATE_MAGIC: u32 = u32::from_le_bytes(*b"SBST");
-/// Format version of both messages. A plant answers any other version with
-/// [`Status::BadVersion`]. 2: the state message carries the outputs added
-/// with the singularity-free state (`drive_angle` … `imu_az`, after the
-/// earlier ones), and status 14 (`singularity`) is retired.
-pub const FORMAT_VERSION: u16 = 2;
+/// Format version of every message, robot and fleet alike. A plant answers
+/// any other version with [`Status::BadVersion`]. 2: the state message
+/// carries the outputs added with the singularity-free state (`drive_angle`
+/// … `imu_az`, after the earlier ones), and status 14 (`singularity`) is
+/// retired. 3: reserved fields (`flags`, `_pad…`) must be zero, a command
+/// with one that is not is [`Status::Malformed`] (`detail` = its byte
+/// offset); a seq behind the last one by less than 2^63 (mod 2^64) is
+/// [`Status::StaleSeq`]; the fleet messages share this version.
+pub const FORMAT_VERSION: u16 = 3;
 /// Status codes that are retired: never sent, never reused (14 was the lean
 /// singularity of format version 1).
 pub const RETIRED_STATUS_CODES: [u16; 1] = [14];
@@ -219,6 +223,16 @@ impl Kind {
             Kind::Get => "get",
         }
     }
+
+    /// What the kind does, one line (docs/protocol.md's table of kinds).
+    pub fn describe(self) -> &'static str {
+        match self {
+            Kind::Step => "advance `dt` seconds with the torques held (zero-order hold)",
+            Kind::Reset => "start a fresh run from the carried initial conditions, parameters and solver settings; the sequence restarts at this command's `seq`",
+            Kind::SetInputs => "set the held torques without stepping (outputs then show them)",
+            Kind::Get => "report the state, change nothing",
+        }
+    }
 }
 
 /// `StateMsg::status`.
@@ -230,7 +244,10 @@ pub enum Status {
     /// Done, but the contact-validity check failed during the step (lift-off
     /// or slip; `detail` = 1 lift-off, 2 slip; `value` = time of the violation).
     WarningContact = 1,
-    /// Not a command: wrong size or magic, unknown kind. State unchanged.
+    /// Not a command: wrong size or magic, unknown kind, a reserved field
+    /// not zero (`detail` = the byte offset of the first wrong field, `value`
+    /// = what it holds; a wrong size: `detail` = 0xFFFFFFFF, `value` = the
+    /// bytes received). State unchanged.
     Malformed = 10,
     /// `version` is not [`FORMAT_VERSION`]. State unchanged.
     BadVersion = 11,
@@ -246,9 +263,11 @@ pub enum Status {
     Tolerance = 15,
     /// The step needs more internal steps than allowed. State unchanged.
     TooManySteps = 16,
-    /// `seq` is older than the last one answered (`value` = last seq answered). Not stepped.
+    /// `seq` is behind the last one answered, by 1 to 2^63 counted modulo
+    /// 2^64 (`value` = last seq answered). Not stepped.
     StaleSeq = 17,
-    /// `seq` skips ahead of last + 1 (`value` = last seq answered). Not stepped.
+    /// `seq` is ahead of last + 1, by 1 to 2^63 − 1 counted modulo 2^64
+    /// (`value` = last seq answered). Not stepped.
     SeqGap = 18,
     /// `session` is not this plant's: the plant restarted, its state is lost, reset needed.
     SessionMismatch = 19,
@@ -320,7 +339,7 @@ impl Status {
         match self {
             Status::Ok => "ok",
             Status::WarningContact => "ok, but the contact-validity check failed (lift-off or slip)",
-            Status::Malformed => "malformed message (size, magic or kind)",
+            Status::Malformed => "malformed message (size, magic, kind or a reserved field not zero)",
             Status::BadVersion => "message format version not supported",
             Status::NonFinite => "a value is not finite",
             Status::InvalidDt => "step size dt must be finite and > 0",
@@ -337,9 +356,8 @@ impl Status {
 }
 
 wire_struct! {
-/// Controller → plant. 336 bytes, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("spherebot::Command")]
+/// Controller → plant. [`COMMAND_SIZE`] bytes, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C)]
 pub struct Command, COMMAND_FIELDS {
     /// [`COMMAND_MAGIC`].
@@ -348,9 +366,9 @@ pub struct Command, COMMAND_FIELDS {
     pub version: u16,
     /// [`Kind`] as u16.
     pub kind: u16,
-    /// Flags, none defined yet: send 0.
+    /// Flags, none defined yet: reserved, 0.
     pub flags: u32,
-    /// Explicit padding, 0.
+    /// Explicit padding: reserved, 0.
     pub _pad0: u32,
     /// Sequence number; a reset starts a run at its own seq, each later command is seq + 1.
     pub seq: u64,
@@ -368,9 +386,9 @@ pub struct Command, COMMAND_FIELDS {
     pub initial: [f64; N_INITIAL] => N_INITIAL,
     /// Parameters in [`Params::FIELDS`] order (Reset).
     pub params: [f64; N_PARAMS] => N_PARAMS,
-    /// Integrator code (`Integrator::code`: see README) (Reset).
+    /// Integrator code (`Integrator::code`: 0 dopri5, 1 rk4) (Reset).
     pub solver_integrator: i32,
-    /// Explicit padding, 0.
+    /// Explicit padding: reserved, 0.
     pub _pad1: u32,
     /// Relative tolerance (Reset).
     pub solver_rtol: f64,
@@ -386,9 +404,8 @@ pub struct Command, COMMAND_FIELDS {
 }
 
 wire_struct! {
-/// Plant → controller: the reply to one command. 288 bytes, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("spherebot::State")]
+/// Plant → controller: the reply to one command. [`STATE_SIZE`] bytes, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C)]
 pub struct StateMsg, STATE_FIELDS {
     /// [`STATE_MAGIC`].
@@ -484,6 +501,15 @@ pub enum DecodeError {
 }
 
 impl Command {
+    /// The reserved fields, which must be zero: (byte offset, value).
+    pub fn reserved(&self) -> [(usize, u64); 3] {
+        [
+            (offset_of!(Command, flags), self.flags.into()),
+            (offset_of!(Command, _pad0), self._pad0.into()),
+            (offset_of!(Command, _pad1), self._pad1.into()),
+        ]
+    }
+
     /// A step command.
     pub fn step(seq: u64, session: u64, client: u64, dt: f64, inputs: Inputs) -> Self {
         Command {
@@ -599,9 +625,9 @@ pub const FLEET_COMMAND_MAGIC: u32 = u32::from_le_bytes(*b"SBFC");
 /// `FleetStateMsg::magic`: the bytes `SBFS` read as a little-endian u32.
 pub const FLEET_STATE_MAGIC: u32 = u32::from_le_bytes(*b"SBFS");
 /// Format version of the four fleet messages ([`FleetCommand`], [`RobotInput`],
-/// [`FleetStateMsg`], [`RobotStateMsg`]); a plant answers any other with
-/// [`Status::BadVersion`]. Independent of [`FORMAT_VERSION`].
-pub const FLEET_FORMAT_VERSION: u16 = 1;
+/// [`FleetStateMsg`], [`RobotStateMsg`]): the protocol's one [`FORMAT_VERSION`]
+/// (the fleet messages had their own, 1, before version 3).
+pub const FLEET_FORMAT_VERSION: u16 = FORMAT_VERSION;
 /// The largest fleet a plant accepts (`FleetCommand::robots`).
 pub const MAX_FLEET_ROBOTS: u32 = 65_536;
 /// Size of the [`FleetCommand`] header in bytes.
@@ -654,6 +680,17 @@ impl FleetKind {
             FleetKind::ResetRobots => "reset_robots",
         }
     }
+
+    /// What the kind does, one line (docs/protocol.md's table of fleet kinds).
+    pub fn describe(self) -> &'static str {
+        match self {
+            FleetKind::Step => "step every robot by `dt` with its entry's torques (N entries)",
+            FleetKind::Reset => "start a fresh run of `robots` robots, all from the carried contents (0 or N entries: the initial torques)",
+            FleetKind::SetInputs => "set every robot's held torques without stepping (N entries)",
+            FleetKind::Get => "report every robot's state, change nothing (0 entries)",
+            FleetKind::ResetRobots => "restart robots `first` … `first + count − 1` from the carried contents (entries = their initial torques); a command of the sequence",
+        }
+    }
 }
 
 wire_struct! {
@@ -661,8 +698,7 @@ wire_struct! {
 /// followed by `count` [`RobotInput`] entries (iceoryx2: this is the
 /// sample's user header and the entries its slice payload; Zenoh: the
 /// header's bytes, then the entries').
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("spherebot::FleetCommand")]
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C)]
 pub struct FleetCommand, FLEET_COMMAND_FIELDS {
     /// [`FLEET_COMMAND_MAGIC`].
@@ -671,7 +707,7 @@ pub struct FleetCommand, FLEET_COMMAND_FIELDS {
     pub version: u16,
     /// [`FleetKind`] as u16.
     pub kind: u16,
-    /// Flags, none defined yet: send 0.
+    /// Flags, none defined yet: reserved, 0.
     pub flags: u32,
     /// Number of RobotInput entries that follow.
     pub count: u32,
@@ -691,9 +727,9 @@ pub struct FleetCommand, FLEET_COMMAND_FIELDS {
     pub initial: [f64; N_INITIAL] => N_INITIAL,
     /// Parameters in [`Params::FIELDS`] order (Reset, ResetRobots).
     pub params: [f64; N_PARAMS] => N_PARAMS,
-    /// Integrator code (`Integrator::code`: see README) (Reset, ResetRobots).
+    /// Integrator code (`Integrator::code`: 0 dopri5, 1 rk4) (Reset, ResetRobots).
     pub solver_integrator: i32,
-    /// Explicit padding, 0.
+    /// Explicit padding: reserved, 0.
     pub _pad0: u32,
     /// Relative tolerance (Reset, ResetRobots).
     pub solver_rtol: f64,
@@ -710,8 +746,7 @@ pub struct FleetCommand, FLEET_COMMAND_FIELDS {
 
 wire_struct! {
 /// One robot's torques in a fleet command. 16 bytes, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("spherebot::RobotInput")]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[repr(C)]
 pub struct RobotInput, ROBOT_INPUT_FIELDS {
     /// Drive torque, N·m (Step, SetInputs; Reset, ResetRobots: held from t = 0).
@@ -725,8 +760,7 @@ wire_struct! {
 /// Plant → controller, fleet reply header. 56 bytes, alignment 8; followed
 /// by `count` [`RobotStateMsg`] entries, robot 0 first (iceoryx2: the
 /// sample's user header and slice payload; Zenoh: header bytes, then entries).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("spherebot::FleetState")]
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C)]
 pub struct FleetStateMsg, FLEET_STATE_FIELDS {
     /// [`FLEET_STATE_MAGIC`].
@@ -756,13 +790,12 @@ pub struct FleetStateMsg, FLEET_STATE_FIELDS {
 
 wire_struct! {
 /// One robot's state in a fleet reply. 336 bytes, alignment 8.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("spherebot::RobotState")]
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C)]
 pub struct RobotStateMsg, ROBOT_STATE_FIELDS {
     /// This robot's [`Status`] as u16 (Ok, WarningContact, NonFinite, Tolerance, TooManySteps).
     pub status: u16,
-    /// Explicit padding, 0.
+    /// Explicit padding: reserved, 0.
     pub _pad0: u16,
     /// Status detail (as in `State.detail`), else 0.
     pub detail: u32,
@@ -892,6 +925,11 @@ pub enum FleetDecodeError {
 }
 
 impl FleetCommand {
+    /// The reserved fields, which must be zero: (byte offset, value).
+    pub fn reserved(&self) -> [(usize, u64); 2] {
+        [(offset_of!(FleetCommand, flags), self.flags.into()), (offset_of!(FleetCommand, _pad0), self._pad0.into())]
+    }
+
     /// The reset contents, as [`Command::reset`] carries them.
     pub fn with_reset_contents(mut self, params: &Params, init: &InitialConditions, solver: &SolverSettings) -> Self {
         self.initial = init.to_array();
@@ -998,8 +1036,35 @@ const _: () = assert!(
         && size_of::<RobotStateMsg>() == ROBOT_STATE_SIZE
 );
 
-// The sizes the README and the bindings state are the Rust layout's.
+// The sizes docs/protocol.md and the bindings state are the Rust layout's.
 const _: () = assert!(size_of::<Command>() == COMMAND_SIZE && size_of::<StateMsg>() == STATE_SIZE);
+
+/// A message type as it crosses a transport: a plain `#[repr(C)]` value
+/// (integers and floats, explicit padding, no pointers), known to iceoryx2
+/// and to the C and Python bindings by one type name.
+pub trait WireMessage: Copy + core::fmt::Debug + Send + Sync + 'static {
+    /// The name the bindings and iceoryx2's service type check use.
+    const TYPE_NAME: &'static str;
+}
+
+impl WireMessage for Command {
+    const TYPE_NAME: &'static str = "spherebot::Command";
+}
+impl WireMessage for StateMsg {
+    const TYPE_NAME: &'static str = "spherebot::State";
+}
+impl WireMessage for FleetCommand {
+    const TYPE_NAME: &'static str = "spherebot::FleetCommand";
+}
+impl WireMessage for RobotInput {
+    const TYPE_NAME: &'static str = "spherebot::RobotInput";
+}
+impl WireMessage for FleetStateMsg {
+    const TYPE_NAME: &'static str = "spherebot::FleetState";
+}
+impl WireMessage for RobotStateMsg {
+    const TYPE_NAME: &'static str = "spherebot::RobotState";
+}
 
 #[cfg(test)]
 mod tests {
