@@ -20,7 +20,7 @@ pub use error::{BuildError, ParamError, SolverError, StepError};
 pub use fleet::{Fleet, FleetError, RobotState};
 pub use names::{Bounds, Causality, Depends, Field, Limit, N_INITIAL, N_INPUTS, N_PARAMS, N_SOLVER};
 pub use params::Params;
-pub use plant::{Plant, Snapshot, SnapshotError, StepReport};
+pub use plant::{Plant, Snapshot, SnapshotError, StepReport, SNAPSHOT_MAGIC, SNAPSHOT_VERSION};
 pub use scenario::{DriveError, InputRow, InputSchedule, RunError, RunSummary, Scenario, ScenarioError, Stepper};
 pub use solver::{Integrator, SolverMemory, SolverSettings};
 pub use state::{ContactViolation, InitialConditions, Inputs, Outputs, State, N_OUTPUTS, N_STATES};

@@ -25,8 +25,90 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::solver::Integrator;
-use crate::state::ix;
+/// Number of states.
+pub const N_STATES: usize = 12;
+
+/// Indices into the integrator's state vector ([`crate::state::State::to_array`]). These
+/// are the plant's own layout, not public names: they change with the state
+/// (an output's [`Depends::states`] refers to them).
+pub mod ix {
+    /// `x`, m.
+    pub const X: usize = 0;
+    /// `y`, m.
+    pub const Y: usize = 1;
+    /// `lean` u, rad.
+    pub const LEAN: usize = 2;
+    /// `spin` v, rad.
+    pub const SPIN: usize = 3;
+    /// `heading` φ, rad.
+    pub const HEADING: usize = 4;
+    /// `swing` α, rad.
+    pub const SWING: usize = 5;
+    /// `tilt` β, rad.
+    pub const TILT: usize = 6;
+    /// `lean_rate` u̇, rad/s.
+    pub const LEAN_RATE: usize = 7;
+    /// `spin_rate` v̇, rad/s.
+    pub const SPIN_RATE: usize = 8;
+    /// `heading_rate` φ̇, rad/s.
+    pub const HEADING_RATE: usize = 9;
+    /// `swing_rate` α̇, rad/s.
+    pub const SWING_RATE: usize = 10;
+    /// `tilt_rate` β̇, rad/s.
+    pub const TILT_RATE: usize = 11;
+    /// Index of the first of the five independent rates (u̇, v̇, φ̇, α̇, β̇).
+    pub const RATES: usize = LEAN_RATE;
+}
+
+/// Which integrator advances the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Classical 4th-order Runge–Kutta with equal sub-steps no longer than `max_step`.
+    Rk4,
+    /// Dormand–Prince 5(4), adaptive, with error control by `rtol` and `atol`.
+    #[default]
+    Dopri5,
+}
+
+impl Integrator {
+    /// Name as used in scenario files, the command line and the FMU.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Rk4 => "rk4",
+            Integrator::Dopri5 => "dopri5",
+        }
+    }
+
+    /// Parse a name (`rk4`, `dopri5`).
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "rk4" => Some(Integrator::Rk4),
+            "dopri5" => Some(Integrator::Dopri5),
+            _ => None,
+        }
+    }
+
+    /// The FMU encodes the integrator as an Integer: 0 = dopri5, 1 = rk4.
+    pub fn code(self) -> i32 {
+        match self {
+            Integrator::Dopri5 => 0,
+            Integrator::Rk4 => 1,
+        }
+    }
+
+    /// Inverse of [`Integrator::code`].
+    pub fn from_code(c: i32) -> Option<Self> {
+        match c {
+            0 => Some(Integrator::Dopri5),
+            1 => Some(Integrator::Rk4),
+            _ => None,
+        }
+    }
+}
+
+/// Number of singularity-free states.
+pub const N_QSTATES: usize = 13;
 
 /// FMI 3.0's independent variable `time` (s): the value reference the FMI 3
 /// model description gives it (FMI 3 value references are unique over the
@@ -630,7 +712,7 @@ macro_rules! state_names {
     ($($name:literal, $vr:literal, $dvr:literal, $unit:literal, $dunit:literal, $nom:expr, $desc:literal;)*) => {
         /// The 13 continuous states, in the order of the singularity-free
         /// state ([`crate::chartfree::model`]'s `IX`, `IY`, `IQ`, … indices).
-        pub const STATES: [StateName; crate::chartfree::N_QSTATES] = [
+        pub const STATES: [StateName; N_QSTATES] = [
             $( StateName {
                 name: concat!("state_", $name),
                 der_name: concat!("der(state_", $name, ")"),

@@ -10,55 +10,8 @@ use crate::chartfree::model::{QState, IQ};
 use crate::chartfree::ode::{self, Dense, Dopri5, Dopri5Memory, OdeError};
 use crate::chartfree::{EulerTracker, HeldInputs, QuatModel, N_QSTATES};
 use crate::error::{SolverError, StepError};
-pub use crate::names::SolverSettings;
+pub use crate::names::{Integrator, SolverSettings};
 use crate::state::{check_contact, ContactViolation, Inputs};
-
-/// Which integrator advances the plant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Integrator {
-    /// Classical 4th-order Runge–Kutta with equal sub-steps no longer than `max_step`.
-    Rk4,
-    /// Dormand–Prince 5(4), adaptive, with error control by `rtol` and `atol`.
-    #[default]
-    Dopri5,
-}
-
-impl Integrator {
-    /// Name as used in scenario files, the command line and the FMU.
-    pub fn name(self) -> &'static str {
-        match self {
-            Integrator::Rk4 => "rk4",
-            Integrator::Dopri5 => "dopri5",
-        }
-    }
-
-    /// Parse a name (`rk4`, `dopri5`).
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "rk4" => Some(Integrator::Rk4),
-            "dopri5" => Some(Integrator::Dopri5),
-            _ => None,
-        }
-    }
-
-    /// The FMU encodes the integrator as an Integer: 0 = dopri5, 1 = rk4.
-    pub fn code(self) -> i32 {
-        match self {
-            Integrator::Dopri5 => 0,
-            Integrator::Rk4 => 1,
-        }
-    }
-
-    /// Inverse of [`Integrator::code`].
-    pub fn from_code(c: i32) -> Option<Self> {
-        match c {
-            0 => Some(Integrator::Dopri5),
-            1 => Some(Integrator::Rk4),
-            _ => None,
-        }
-    }
-}
 
 impl SolverSettings {
     /// Fixed-step RK4 with step `h`.

@@ -36,40 +36,7 @@ pub struct State {
     pub tilt_rate: f64,
 }
 
-/// Number of states.
-pub const N_STATES: usize = 12;
-
-/// Indices into the integrator's state vector ([`State::to_array`]). These
-/// are the plant's own layout, not public names: they change with the state
-/// (an output's [`crate::names::Depends::states`] refers to them).
-pub mod ix {
-    /// `x`, m.
-    pub const X: usize = 0;
-    /// `y`, m.
-    pub const Y: usize = 1;
-    /// `lean` u, rad.
-    pub const LEAN: usize = 2;
-    /// `spin` v, rad.
-    pub const SPIN: usize = 3;
-    /// `heading` φ, rad.
-    pub const HEADING: usize = 4;
-    /// `swing` α, rad.
-    pub const SWING: usize = 5;
-    /// `tilt` β, rad.
-    pub const TILT: usize = 6;
-    /// `lean_rate` u̇, rad/s.
-    pub const LEAN_RATE: usize = 7;
-    /// `spin_rate` v̇, rad/s.
-    pub const SPIN_RATE: usize = 8;
-    /// `heading_rate` φ̇, rad/s.
-    pub const HEADING_RATE: usize = 9;
-    /// `swing_rate` α̇, rad/s.
-    pub const SWING_RATE: usize = 10;
-    /// `tilt_rate` β̇, rad/s.
-    pub const TILT_RATE: usize = 11;
-    /// Index of the first of the five independent rates (u̇, v̇, φ̇, α̇, β̇).
-    pub const RATES: usize = LEAN_RATE;
-}
+pub use crate::names::{ix, N_STATES};
 
 impl State {
     /// As a vector in the paper's order (X, Y, u, v, φ, α, β, u̇, v̇, φ̇, α̇, β̇).

@@ -67,8 +67,7 @@ use super::dual::{f, Dual, Mixed, Scalar};
 use crate::params::Params;
 use crate::state::{InitialConditions, Inputs};
 
-/// Number of singularity-free states.
-pub const N_QSTATES: usize = 13;
+pub use crate::names::N_QSTATES;
 
 /// A singularity-free state, in the order of the module's table.
 pub type QState = [f64; N_QSTATES];
@@ -799,56 +798,4 @@ fn to_world<T: Scalar>(g: &[[T; 3]; 3], v: [T; 3]) -> [T; 3] {
         v[0] * g[0][1] + v[1] * g[1][1] + v[2] * g[2][1],
         v[0] * g[0][2] + v[1] * g[1][2] + v[2] * g[2][2],
     ]
-}
-
-/// The Cholesky factor M = L Lᵀ of a symmetric positive definite 5×5 `m`
-/// (upper triangle read): L below the diagonal and the reciprocals of its
-/// diagonal; `None` unless M is positive definite.
-#[inline(always)]
-#[allow(clippy::needless_range_loop)] // index loops read as the textbook factorization
-pub(crate) fn cholesky_factor(m: &[[f64; 5]; 5]) -> Option<([[f64; 5]; 5], [f64; 5])> {
-    let mut l = [[0.0; 5]; 5];
-    let mut inv = [0.0; 5];
-    for j in 0..5 {
-        let mut d = m[j][j];
-        for k in 0..j {
-            d -= l[j][k] * l[j][k];
-        }
-        if d.is_nan() || d <= 0.0 {
-            return None;
-        }
-        let ij = 1.0 / d.sqrt();
-        inv[j] = ij;
-        for i in j + 1..5 {
-            let mut s = m[j][i];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            l[i][j] = s * ij;
-        }
-    }
-    Some((l, inv))
-}
-
-/// x = (L Lᵀ)⁻¹ f, with the factor of [`cholesky_factor`].
-#[inline(always)]
-#[allow(clippy::needless_range_loop)] // index loops read as the textbook substitutions
-pub(crate) fn cholesky_substitute(l: &[[f64; 5]; 5], inv: &[f64; 5], f: &[f64; 5]) -> [f64; 5] {
-    let mut z = [0.0; 5];
-    for i in 0..5 {
-        let mut s = f[i];
-        for k in 0..i {
-            s -= l[i][k] * z[k];
-        }
-        z[i] = s * inv[i];
-    }
-    let mut x = [0.0; 5];
-    for i in (0..5).rev() {
-        let mut s = z[i];
-        for k in i + 1..5 {
-            s -= l[k][i] * x[k];
-        }
-        x[i] = s * inv[i];
-    }
-    x
 }
