@@ -6,8 +6,11 @@
 //! * `cargo xtask model-description`: regenerate `modelDescription/modelDescription.xml` and
 //!   `modelDescription/fmi3/modelDescription.xml`.
 //! * `cargo xtask bindings`: regenerate the bus's C header `bus/include/spherebot_bus.h` and Python
-//!   module `bus/python/spherebot_msgs.py` (runs the bus crate's `bindings` example, so that
-//!   xtask itself does not depend on the bus and its transports).
+//!   module `bus/python/spherebot_msgs.py` from `spherebot-proto` (which has no transport).
+//! * `cargo xtask docs [--check]`: rewrite the generated blocks of the Markdown pages
+//!   (`<!-- generated: NAME -->` … `<!-- end: NAME -->`, see `docs.rs`); `--check` only reports.
+
+mod docs;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -157,19 +160,26 @@ fn run(args: &[String]) -> Result<(), String> {
             Ok(())
         }
         Some("bindings") => {
-            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-            let status = Command::new(cargo)
-                .args(["run", "--release", "-p", "spherebot-bus", "--example", "bindings", "--"])
-                .arg(workspace_root())
-                .current_dir(workspace_root())
-                .status()
-                .map_err(|e| format!("cannot run cargo: {e}"))?;
-            if !status.success() {
-                return Err(format!("cargo run -p spherebot-bus --example bindings failed ({status})"));
+            use spherebot_proto::bindings::{c_header, python_module, C_HEADER_PATH, PYTHON_MODULE_PATH};
+            for (rel, text) in [(C_HEADER_PATH, c_header()), (PYTHON_MODULE_PATH, python_module())] {
+                let path = workspace_root().join(rel);
+                std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+                eprintln!("wrote {}", path.display());
             }
             Ok(())
         }
-        _ => Err("usage: cargo xtask fmu | cargo xtask model-description | cargo xtask bindings".into()),
+        Some("docs") => {
+            let check = args.get(1).map(String::as_str) == Some("--check");
+            let changed = docs::update(&workspace_root(), check)?;
+            for page in &changed {
+                eprintln!("{} {page}", if check { "out of date:" } else { "wrote" });
+            }
+            if check && !changed.is_empty() {
+                return Err("generated blocks are out of date: run `cargo xtask docs`".into());
+            }
+            Ok(())
+        }
+        _ => Err("usage: cargo xtask fmu | model-description | bindings | docs [--check]".into()),
     }
 }
 
