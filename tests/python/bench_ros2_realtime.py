@@ -15,7 +15,6 @@ tick-start lateness.
     .venv/bin/python tests/python/bench_ros2_realtime.py [SECONDS]
 """
 
-import math
 import random
 import statistics
 import subprocess
@@ -27,7 +26,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import zenoh  # noqa: E402
-import zenoh_controller as zc  # noqa: E402
+import doc_controller as dc  # noqa: E402
 import test_ros2_node as tn  # noqa: E402
 
 
@@ -94,7 +93,7 @@ def main():
             def zcb(sample):
                 if recording.is_set():
                     now = time.perf_counter()
-                    st = zc.state(sample.payload.to_bytes())
+                    st = dc.P.state(sample.payload.to_bytes())
                     with lock:
                         zen_ts.append(now)
                         zen_sim.append(st["time"])
@@ -103,23 +102,17 @@ def main():
             # parameters and lean0 = pi/4, tau_drive = 1 (as bench_ros2_rtt.py does).
             while not list(s.liveliness().get("spherebot/zrt/alive/plant", timeout=1.0)):
                 time.sleep(0.1)
-            r, i_shell = 0.3, 0.3
-            m_shell = i_shell / (0.4 * r * r)
-            params = (r, 0.15, m_shell, 25.0 - 6.0 - m_shell, 6.0, i_shell, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 9.81,
-                      0.0, 0.0, 1.0)
-            initial = [0.0] * 12
-            initial[3] = math.pi / 4
-            solver = (0, 1e-10, 1e-10, 0.0, 1e-12, 10_000_000)
+            params, initial = dc.paper_fig3()
             client = random.getrandbits(63) | 1
-            reset = zc.command(zc.RESET, 0, 0, client, initial=initial, params=params, solver=solver)
+            reset = dc.P.command(kind=dc.P.kinds["Reset"], seq=0, client=client, initial=initial, params=params, **dc.SOLVER)
             sess = None
             for _ in range(50):
                 for rep in s.get("spherebot/zrt/cmd", payload=reset, timeout=10.0):
-                    sess = zc.state(rep.ok.payload.to_bytes())["session"]
+                    sess = dc.P.state(rep.ok.payload.to_bytes())["session"]
                 if sess is not None:
                     break
                 time.sleep(0.05)
-            for rep in s.get("spherebot/zrt/cmd", payload=zc.command(zc.SET_INPUTS, 1, sess, client, tau=(1.0, 0.0)),
+            for rep in s.get("spherebot/zrt/cmd", payload=dc.P.command(kind=dc.P.kinds["SetInputs"], seq=1, session=sess, client=client, tau_drive=1.0),
                              timeout=10.0):
                 pass
             time.sleep(2.0)  # both clocks run; discovery settles

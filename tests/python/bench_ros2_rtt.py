@@ -13,7 +13,6 @@ published but, with no subscriber, Zenoh does not send them): the plant's
 own cost of a step without the delivery.
 """
 
-import math
 import random
 import statistics
 import struct
@@ -25,7 +24,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import zenoh  # noqa: E402
-import zenoh_controller as zc  # noqa: E402
+import doc_controller as dc  # noqa: E402
 import test_ros2_node as tn  # noqa: E402
 
 
@@ -92,24 +91,18 @@ def main():
             def ask(payload):
                 for _ in range(50):
                     for r in s.get(zkey, payload=payload, timeout=10.0):
-                        return zc.state(r.ok.payload.to_bytes())
+                        return dc.P.state(r.ok.payload.to_bytes())
                     time.sleep(0.05)
                 raise TimeoutError
 
-            r, i_shell = 0.3, 0.3
-            m_shell = i_shell / (0.4 * r * r)
-            params = (r, 0.15, m_shell, 25.0 - 6.0 - m_shell, 6.0, i_shell, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 9.81,
-                      0.0, 0.0, 1.0)
-            initial = [0.0] * 12
-            initial[3] = math.pi / 4
-            solver = (0, 1e-10, 1e-10, 0.0, 1e-12, 10_000_000)
-            sess = ask(zc.command(zc.RESET, 0, 0, client, initial=initial, params=params, solver=solver))["session"]
+            params, initial = dc.paper_fig3()
+            sess = ask(dc.P.command(kind=dc.P.kinds["Reset"], seq=0, client=client, initial=initial, params=params, **dc.SOLVER))["session"]
             seq = 0
 
             def zen_step():
                 nonlocal seq
                 seq += 1
-                cmd = zc.command(zc.STEP, seq, sess, client, dt=0.001, tau=(1.0, 0.0))
+                cmd = dc.P.command(kind=dc.P.kinds["Step"], seq=seq, session=sess, client=client, dt=0.001, tau_drive=1.0)
                 t0 = time.perf_counter()
                 st = ask(cmd)
                 dt = time.perf_counter() - t0

@@ -26,7 +26,7 @@ def read_csv(p):
 @pytest.fixture(scope="module")
 def simulated(tmp_path_factory):
     # A missing binary is a failure, not a skip: a skipped interop test would
-    # let a run pass without checking anything (issue 7 §8).
+    # let a run pass without checking anything.
     if not BIN.exists():
         pytest.fail(f"{BIN} missing: cargo build --release -p spherebot-cli", pytrace=False)
     out = tmp_path_factory.mktemp("sim") / "simulate.csv"
@@ -64,7 +64,7 @@ def test_iceoryx2_controller(simulated, tmp_path):
     robot, prefix = f"pyiox-{os.getpid()}", f"sbpy{os.getpid()}_"
     plant = serve(["--transport", "iceoryx2", "--robot", robot, "--iox-prefix", prefix])
     try:
-        got = run_controller("iceoryx2_controller.py", ["--robot", robot, "--prefix", prefix], tmp_path)
+        got = run_controller("doc_controller.py", ["--transport", "iceoryx2", "--robot", robot, "--prefix", prefix], tmp_path)
     finally:
         plant.terminate()  # SIGTERM: the plant removes its iceoryx2 resources
         plant.wait(timeout=20)
@@ -78,7 +78,7 @@ def test_zenoh_controller(simulated, tmp_path):
     robot, endpoint = f"pyzenoh-{os.getpid()}", f"tcp/127.0.0.1:{port}"
     plant = serve(["--transport", "zenoh", "--robot", robot, "--endpoint", endpoint])
     try:
-        got = run_controller("zenoh_controller.py", ["--robot", robot, "--endpoint", endpoint], tmp_path)
+        got = run_controller("doc_controller.py", ["--transport", "zenoh", "--robot", robot, "--endpoint", endpoint], tmp_path)
     finally:
         plant.kill()
         plant.wait(timeout=20)

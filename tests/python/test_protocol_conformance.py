@@ -1,0 +1,211 @@
+"""Black-box conformance of `spherebot serve` to docs/protocol.md, over
+Zenoh and iceoryx2: every struct format, size, magic, version, kind, status
+code and field index comes from the page's generated tables (parsed from
+the Markdown by protocol_doc.py, not from the generated module), and every
+reply is checked against what the page says it is.
+
+    cargo build --release -p spherebot-cli
+    .venv/bin/python -m pytest tests/python/test_protocol_conformance.py
+"""
+
+import math
+import os
+import random
+import socket
+import struct
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from bus_links import IoxFleetLink, IoxLink, ZenohFleetLink, ZenohLink, fleet_command
+from doc_controller import SOLVER, paper_fig3
+from protocol_doc import Protocol
+
+P = Protocol()
+ROOT = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release" / "spherebot"
+S = P.status
+CMD = P.layouts["Command"]
+
+
+def test_the_tables_agree_with_each_other():
+    """The layouts, the struct formats and the sizes of the page are one description."""
+    assert P.format_version == P.fleet_format_version, "one version number for every message"
+    for name, layout in P.layouts.items():
+        fmt, size = P.struct_formats[name]
+        assert layout.format == fmt, name
+        assert struct.calcsize(fmt) == size == P.messages[name]["size"], name
+        end = 0
+        for field, _, _, offset, fsize in layout.fields:
+            assert offset == end, f"{name}.{field}: no implicit padding"
+            end = offset + fsize
+        assert end == size, name
+    assert len(P.outputs) == dict(P.layouts["State"].unpack(bytes(P.messages["State"]["size"])))["outputs"].__len__()
+    assert set(S) >= {"Ok", "Malformed", "BadVersion", "NonFinite", "InvalidDt", "StaleSeq", "SeqGap",
+                      "SessionMismatch", "NeedsReset", "BadReset", "FleetSize"}
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def serve(transport, name, fleet=False):
+    """A `spherebot serve` and the arguments a link needs to reach it."""
+    if not BIN.exists():
+        pytest.fail(f"{BIN} missing: cargo build --release -p spherebot-cli", pytrace=False)
+    args = ["serve", "--transport", transport, "--robot", name]
+    if transport == "zenoh":
+        where = f"tcp/127.0.0.1:{free_port()}"
+        args += ["--endpoint", where]
+    else:
+        where = f"sbconf{os.getpid()}{'f' if fleet else 'r'}_"
+        args += ["--iox-prefix", where]
+    if fleet:
+        args.append("--fleet")
+    p = subprocess.Popen([str(BIN), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = p.stdout.readline()
+    assert line.startswith("serving"), line + p.stderr.read()
+    return p, where
+
+
+def stop(p):
+    p.terminate()
+    try:
+        p.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.wait(timeout=20)
+
+
+@pytest.fixture(params=["zenoh", "iceoryx2"])
+def robot(request):
+    name = f"conf-{request.param}-{os.getpid()}"
+    p, where = serve(request.param, name)
+    link = ZenohLink(name, where) if request.param == "zenoh" else IoxLink(name, where)
+    yield request.param, link
+    link.close()
+    stop(p)
+
+
+@pytest.fixture(params=["zenoh", "iceoryx2"])
+def fleet(request):
+    name = f"conffleet-{request.param}-{os.getpid()}"
+    p, where = serve(request.param, name, fleet=True)
+    link = ZenohFleetLink(name, where) if request.param == "zenoh" else IoxFleetLink(name, where)
+    yield request.param, link
+    link.close()
+    stop(p)
+
+
+def reset_fields():
+    params, initial = paper_fig3()
+    return dict(kind=P.kinds["Reset"], initial=initial, params=params, **SOLVER)
+
+
+def check(reply, status, detail=None, value=None, what=""):
+    got = (reply["status"], reply["detail"], reply["value"])
+    assert reply["status"] == S[status], f"{what}: want {status} ({S[status]}), got {got}"
+    if detail is not None:
+        assert reply["detail"] == detail, f"{what}: detail {got}"
+    if value is not None:
+        same = (math.isnan(value) and math.isnan(reply["value"])) or reply["value"] == value
+        assert same, f"{what}: value {got}"
+
+
+def test_robot_protocol(robot):
+    transport, link = robot
+    client = random.getrandbits(63) | 1
+
+    def ask(**f):
+        f.setdefault("client", client)
+        return link.request(P.command(**f))
+
+    r = ask(seq=0, **reset_fields())
+    check(r, "Ok", 0, 0.0, "Reset")
+    assert (r["magic"], r["version"]) == (P.messages["State"]["magic"], P.format_version)
+    session = r["session"]
+    assert session != 0 and r["time"] == 0.0
+    step = dict(kind=P.kinds["Step"], session=session, dt=0.01, tau_drive=1.0)
+    first = ask(seq=1, **step)
+    check(first, "Ok", what="Step")
+    assert first["time"] == 0.01 and first["outputs"][P.outputs.index("lean")] != 0.0
+    assert ask(seq=1, **step) == first, "a duplicate gets the stored reply"
+
+    # Refused before the sequence: none of these uses seq 2.
+    check(ask(seq=2, **{**step, "version": P.format_version + 1}), "BadVersion", P.format_version + 1, 0.0, "version")
+    for field in ("flags", "_pad0", "_pad1"):
+        check(ask(seq=2, **step, **{field: 7}), "Malformed", CMD.offset(field), 7.0, f"reserved {field}")
+    for kind in (0, 99):
+        check(ask(seq=2, **{**step, "kind": kind}), "Malformed", CMD.offset("kind"), float(kind), f"kind {kind}")
+    if transport == "zenoh":  # iceoryx2's typed samples cannot carry another size
+        short = P.command(seq=2, **{**step, "client": client})[:100]
+        r = P.state(link.request_raw(short))
+        check(r, "Malformed", 0xFFFFFFFF, 100.0, "wrong size")
+        assert (r["seq"], r["client"]) == (2, client), "seq and client read from the bytes"
+        bad_magic = P.command(seq=2, magic=0x11223344, **{**step, "client": client})
+        check(P.state(link.request_raw(bad_magic)), "Malformed", 0, float(0x11223344), "wrong magic")
+    check(ask(seq=2, **{**step, "session": session ^ 1}), "SessionMismatch", what="foreign session")
+    check(ask(seq=2, **{**step, "session": 0}), "NeedsReset", what="session 0 on a Step")
+    check(ask(seq=2, **{**step, "client": client ^ 2}), "NeedsReset", what="another controller")
+    check(ask(seq=3, **step), "SeqGap", 0, 1.0, "seq ahead")
+    check(ask(seq=0, **step), "StaleSeq", 0, 1.0, "seq behind")
+    bad = reset_fields()
+    first_param = min(i for name, i in P.field_index.items() if name in ("R", "l", "g"))
+    bad["params"][P.field_index["R"] - first_param] = -1.0
+    check(ask(seq=10, **bad), "BadReset", P.field_index["R"], -1.0, "negative R")
+
+    # Plant errors of a Step use their seq; the state stays.
+    check(ask(seq=2, **{**step, "dt": 0.0}), "InvalidDt", 0, 0.0, "dt 0")
+    check(ask(seq=3, **{**step, "dt": float("nan")}), "InvalidDt", 0, float("nan"), "dt NaN")
+    check(ask(seq=4, **{**step, "tau_steer": float("inf")}), "NonFinite", P.field_index["tau_steer"], float("inf"),
+          "tau_steer inf")
+    r = ask(seq=5, **step)
+    check(r, "Ok", what="the run goes on")
+    assert r["time"] == 0.02, "none of the refused commands stepped"
+    r = ask(seq=6, kind=P.kinds["Get"], session=session)
+    check(r, "Ok", what="Get")
+    assert r["time"] == 0.02
+
+
+def test_fleet_protocol(fleet):
+    transport, link = fleet
+    client = random.getrandbits(63) | 1
+    n = 3
+
+    def ask(entries=(), **h):
+        h.setdefault("client", client)
+        return link.fleet_request(*fleet_command(h, entries))
+
+    h, e = ask(seq=0, robots=n, **{k: v for k, v in reset_fields().items() if k != "kind"},
+               kind=P.fleet_kinds["Reset"])
+    check(h, "Ok", what="fleet Reset")
+    assert (h["magic"], h["version"], h["count"]) == (P.messages["FleetState"]["magic"], P.fleet_format_version, n)
+    session = h["session"]
+    torques = [dict(tau_drive=1.0, tau_steer=0.0)] * n
+    step = dict(kind=P.fleet_kinds["Step"], session=session, robots=n, dt=0.01)
+    h, e = ask(torques, seq=1, **step)
+    check(h, "Ok", what="fleet Step")
+    assert len(e) == n and all(x["status"] == S["Ok"] and x["time"] == 0.01 for x in e)
+    assert e[0]["outputs"] == e[2]["outputs"], "the same robot, the same numbers"
+    one_bad = [torques[0], dict(tau_drive=float("nan"), tau_steer=0.0), torques[2]]
+    h, e = ask(one_bad, seq=2, **step)
+    check(h, "Ok", what="one robot's NaN torque")
+    assert [x["status"] for x in e] == [S["Ok"], S["NonFinite"], S["Ok"]]
+    assert e[1]["detail"] == P.field_index["tau_drive"] and e[1]["time"] == 0.01
+    assert e[0]["time"] == e[2]["time"] == 0.02
+
+    check(ask(torques[:2], seq=3, **step)[0], "FleetSize", n, 2.0, "two entries for three robots")
+    check(ask(torques, seq=3, **{**step, "version": 99})[0], "BadVersion", 99, what="fleet version")
+    check(ask(torques, seq=3, flags=1, **step)[0], "Malformed", P.layouts["FleetCommand"].offset("flags"), 1.0,
+          "fleet reserved flags")
+    check(ask(torques, seq=5, **step)[0], "SeqGap", what="fleet seq ahead")
+    check(ask(seq=9, robots=0, kind=P.fleet_kinds["Reset"], **{k: v for k, v in reset_fields().items() if k != "kind"})[0],
+          "FleetSize", 65536, 0.0, "zero robots")
+    # The short Step used seq 3 (a refused Step uses its seq): sent again, the stored reply.
+    check(ask(torques, seq=3, **step)[0], "FleetSize", n, 2.0, "seq 3 again: the stored reply")
+    h, e = ask(torques, seq=4, **step)
+    check(h, "Ok", what="the fleet goes on")
+    assert [round(x["time"], 12) for x in e] == [0.03, 0.02, 0.03]
