@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::{Args, ValueEnum};
-use spherebot_bus::{Client, ClientError, ConnectOptions, Transport, ZenohMode, ZenohOptions};
+use spherebot_bus::{Client, ClientError, ConnectOptions};
 use spherebot_control::{
     parse_waypoints, run_waypoints, ClosedLoopReport, ControlConfig, InProcess, PlantAccess, Reading, RunConfig,
     RunError,
@@ -19,7 +19,7 @@ use spherebot_master::{BaseType, Fmu, Status};
 use spherebot_plant::{InitialConditions, Inputs, Outputs, Params, Plant, SolverSettings, N_OUTPUTS};
 
 use crate::output;
-use crate::serve::ZenohModeName;
+use crate::serve::{ReachArgs, TransportName};
 use crate::CliError;
 
 /// The buses `control` can reach a served plant on.
@@ -64,21 +64,8 @@ pub struct ControlArgs {
     /// --transport: the robot's name.
     #[arg(long)]
     pub robot: Option<String>,
-    /// --transport iceoryx2: poll instead of blocking on events.
-    #[arg(long)]
-    pub spin: bool,
-    /// --transport iceoryx2: override the config's `global.prefix`.
-    #[arg(long)]
-    pub iox_prefix: Option<String>,
-    /// --transport zenoh: the plant's listen endpoint (peer) or the router (client).
-    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
-    pub endpoint: String,
-    /// --transport zenoh: session mode.
-    #[arg(long, value_enum, default_value = "peer")]
-    pub zenoh_mode: ZenohModeName,
-    /// --transport zenoh: a Zenoh config file (json5), used as it is instead of --endpoint/--zenoh-mode.
-    #[arg(long)]
-    pub zenoh_config: Option<PathBuf>,
+    #[command(flatten)]
+    pub reach: ReachArgs,
     /// --transport: longest wait for the plant (and for one reply), wall-clock s.
     #[arg(long, default_value_t = 30.0)]
     pub wait: f64,
@@ -118,17 +105,10 @@ pub fn run(mut a: ControlArgs) -> crate::CliResult {
         if !(a.wait.is_finite() && a.wait > 0.0) {
             return Err(format!("--wait must be finite and > 0, got {}", a.wait).into());
         }
-        let transport = match tr {
-            ControlTransport::Iceoryx2 => Transport::Iceoryx2 { prefix: a.iox_prefix.clone(), spin: a.spin },
-            ControlTransport::Zenoh => Transport::Zenoh(ZenohOptions {
-                endpoint: a.endpoint.clone(),
-                mode: match a.zenoh_mode {
-                    ZenohModeName::Peer => ZenohMode::Peer,
-                    ZenohModeName::Client => ZenohMode::Client,
-                },
-                config_file: a.zenoh_config.clone(),
-            }),
-        };
+        let transport = a.reach.transport(match tr {
+            ControlTransport::Iceoryx2 => TransportName::Iceoryx2,
+            ControlTransport::Zenoh => TransportName::Zenoh,
+        });
         let what = format!("robot {robot} over {tr:?}");
         let mut opts = ConnectOptions::new(transport, &robot);
         opts.timeout = Duration::from_secs_f64(a.wait);
