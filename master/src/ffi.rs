@@ -1,11 +1,14 @@
-//! The one module of the master that calls into foreign code: it loads the
+//! The foreign calls of FMI 2.0, and those both versions share: it loads the
 //! shared library, resolves the FMI 2.0 functions with their `fmi-sys`
 //! types, receives the logger callback, and wraps each call in a safe
 //! method that checks its slice arguments and owns the component.
 //!
-//! Everything unsafe in the crate is here. The rest of the crate (typed
-//! errors, names, the FMU archive) is safe code over [`Component`].
-//! FMI 3.0 and Model Exchange calls belong here too, beside these.
+//! [`Handle`] is one live instance of either version: the calls whose C
+//! signature is the same in FMI 2 and FMI 3 (the instance and an FMU state
+//! are `void*`, a status an unsigned enumeration) are written there once, and
+//! [`crate::ffi3`] adds the FMI 3 rest. Everything unsafe in the crate is in
+//! these two modules; the rest (typed errors, names, the FMU archive) is safe
+//! code over [`Component`] and [`Handle`].
 #![allow(unsafe_code)]
 #![deny(unsafe_op_in_unsafe_fn)]
 #![deny(clippy::undocumented_unsafe_blocks)]
@@ -175,10 +178,7 @@ impl Library {
     /// one is an error naming it) and, if present, the 10 Model Exchange functions.
     pub fn load(path: impl AsRef<Path>) -> Result<Arc<Library>> {
         let path = path.as_ref();
-        // SAFETY: loading a shared library runs its initialisers. An FMU is loaded to run its
-        // code, so the caller trusts it as much as any FMI master must; nothing else is assumed.
-        let lib = unsafe { libloading::Library::new(path) }
-            .map_err(|source| Error::Load { path: path.to_path_buf(), source })?;
+        let lib = open(path)?;
         let fns = Fmi2Functions::resolve(&lib, path)?;
         let me = Fmi2MeFunctions::resolve(&lib, path).map_err(|e| match e {
             Error::MissingFunction { function, .. } => function,
@@ -219,6 +219,13 @@ impl Library {
         let p = unsafe { (self.fns.fmi2GetVersion)() };
         copy_c_string(p).unwrap_or_default()
     }
+}
+
+/// Load the shared library at `path` (either FMI version).
+pub(crate) fn open(path: &Path) -> Result<libloading::Library> {
+    // SAFETY: loading a shared library runs its initialisers. An FMU is loaded to run its
+    // code, so the caller trusts it as much as any FMI master must; nothing else is assumed.
+    unsafe { libloading::Library::new(path) }.map_err(|source| Error::Load { path: path.to_path_buf(), source })
 }
 
 /// Copy a C string the FMU returned; `None` for null or non-UTF-8.
@@ -284,13 +291,32 @@ unsafe extern "C" {
     );
 }
 
-fn lossy(p: *const c_char) -> String {
-    if p.is_null() {
-        return String::new();
-    }
+/// Copy a C string the FMU passed to a logger, invalid UTF-8 replaced; `None` for null.
+pub(crate) fn lossy(p: *const c_char) -> Option<String> {
     // SAFETY: non-null; the FMU passes NUL-terminated strings valid for the duration of the
     // logger call, and this copies them within it.
-    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+    (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+}
+
+/// The log level of a message's status.
+pub(crate) fn level(status: Status) -> log::Level {
+    match status {
+        Status::Ok => log::Level::Info,
+        Status::Warning | Status::Discard | Status::Pending | Status::Invalid(_) => log::Level::Warn,
+        Status::Error | Status::Fatal => log::Level::Error,
+    }
+}
+
+/// Hand a message to the `log` facade, with the instance name as its target.
+pub(crate) fn emit(m: &Message, target: &str, module: &'static str) {
+    log::logger().log(
+        &log::Record::builder()
+            .args(format_args!("{}", m.text))
+            .level(level(m.status))
+            .target(target)
+            .module_path_static(Some(module))
+            .build(),
+    );
 }
 
 /// Called by the C trampoline with the formatted text (`text[..len]`, or null if the format
@@ -311,22 +337,8 @@ extern "C" fn spherebot_master_log_message(
             // SAFETY: the trampoline passes `len` initialised bytes at `text`, valid for this call.
             String::from_utf8_lossy(unsafe { std::slice::from_raw_parts(text.cast::<u8>(), len) }).into_owned()
         };
-        let status = Status::from_raw(status);
-        let instance = lossy(instance);
-        let m = Message { status, category: lossy(category), text };
-        let level = match status {
-            Status::Ok => log::Level::Info,
-            Status::Warning | Status::Discard | Status::Pending | Status::Invalid(_) => log::Level::Warn,
-            Status::Error | Status::Fatal => log::Level::Error,
-        };
-        log::logger().log(
-            &log::Record::builder()
-                .args(format_args!("{}", m.text))
-                .level(level)
-                .target(&instance)
-                .module_path_static(Some(module_path!()))
-                .build(),
-        );
+        let m = Message { status: Status::from_raw(status), category: lossy(category).unwrap_or_default(), text };
+        emit(&m, &lossy(instance).unwrap_or_default(), module_path!());
         if !env.is_null() {
             // SAFETY: a non-null environment is only ever the `LogSink` of a live `Component`
             // (or of an instantiation in progress), kept alive by its `Arc` past every call into
@@ -374,11 +386,318 @@ impl State {
     }
 }
 
-/// One live FMI 2.0 component with its library and log sink; `fmi2FreeInstance` on drop.
-pub(crate) struct Component {
-    c: fmi2Component,
-    fns: Fmi2Functions,
+/// What `fmi2NewDiscreteStates` reports (`fmi2EventInfo`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EventInfo {
+    /// `newDiscreteStatesNeeded`: call again before leaving Event Mode.
+    pub new_discrete_states_needed: bool,
+    /// `terminateSimulation`.
+    pub terminate_simulation: bool,
+    /// `nominalsOfContinuousStatesChanged`.
+    pub nominals_of_continuous_states_changed: bool,
+    /// `valuesOfContinuousStatesChanged`: the master must read the states again.
+    pub values_of_continuous_states_changed: bool,
+    /// `nextEventTime`, if `nextEventTimeDefined`.
+    pub next_event_time: Option<f64>,
+}
+
+/// A raw instance (`fmi2Component`, `fmi3Instance`) or FMU state: `void*` in both versions.
+pub(crate) type Ptr = *mut c_void;
+/// A raw status (`fmi2Status`, `fmi3Status`): an unsigned enumeration in both versions.
+type Raw = c_uint;
+/// A function taking the instance only (`fmi2Terminate`, `fmi3Reset`, ...).
+pub(crate) type Plain = unsafe extern "C" fn(Ptr) -> Raw;
+/// `GetFMUstate` and `FreeFMUstate`: the instance and a state to write.
+type StateFn = unsafe extern "C" fn(Ptr, *mut Ptr) -> Raw;
+
+/// A call with one value per value reference: FMI 2's `(instance, vr, nvr, values)` or FMI 3's
+/// `(instance, vr, nvr, values, nValues)`; `P` is the pointer to the values.
+pub(crate) trait ArrayFn<P>: Copy {
+    /// Call with `vr` and `v`.
+    ///
+    /// # Safety
+    /// `c` is a live instance of the library `self` came from, and `v` points to `vr.len()`
+    /// values (readable for a setter, writable for a getter).
+    unsafe fn call(self, c: Ptr, vr: &[u32], v: P) -> Raw;
+}
+
+impl<P> ArrayFn<P> for unsafe extern "C" fn(Ptr, *const u32, usize, P) -> Raw {
+    unsafe fn call(self, c: Ptr, vr: &[u32], v: P) -> Raw {
+        // SAFETY: the caller's contract; `vr` holds `vr.len()` references.
+        unsafe { self(c, vr.as_ptr(), vr.len(), v) }
+    }
+}
+
+impl<P> ArrayFn<P> for unsafe extern "C" fn(Ptr, *const u32, usize, P, usize) -> Raw {
+    unsafe fn call(self, c: Ptr, vr: &[u32], v: P) -> Raw {
+        // SAFETY: the caller's contract; one value per reference (this master reads scalar
+        // variables only).
+        unsafe { self(c, vr.as_ptr(), vr.len(), v, vr.len()) }
+    }
+}
+
+/// One live instance of either FMI version: its pointer, the id its states carry, and the
+/// version's `FreeInstance`, called on drop. The calls both versions make with the same C
+/// signature are written here once.
+///
+/// Every method takes the function to call as an argument: the callers pass a function of
+/// the table of this instance's own library (kept loaded by the component that holds the
+/// handle), never another library's.
+pub(crate) struct Handle {
+    c: Ptr,
     id: u64,
+    free: unsafe extern "C" fn(Ptr),
+}
+
+impl Handle {
+    /// Wraps the non-null result of an `Instantiate` call; it is freed with `free` on drop.
+    pub(crate) fn new(c: Ptr, free: unsafe extern "C" fn(Ptr)) -> Handle {
+        Handle { c, id: next_id(), free }
+    }
+
+    /// The raw instance.
+    pub(crate) fn ptr(&self) -> Ptr {
+        self.c
+    }
+
+    /// A call without arguments besides the instance.
+    pub(crate) fn plain(&self, f: Plain) -> Status {
+        // SAFETY: live instance; `f` is one of its library's functions taking only the instance.
+        Status::from_raw(unsafe { f(self.c) })
+    }
+
+    /// `SetTime`.
+    pub(crate) fn set_time(&self, f: unsafe extern "C" fn(Ptr, f64) -> Raw, t: f64) -> Status {
+        // SAFETY: live instance; a scalar argument.
+        Status::from_raw(unsafe { f(self.c, t) })
+    }
+
+    /// A call that reads `x.len()` reals (`SetContinuousStates`).
+    pub(crate) fn put(&self, f: unsafe extern "C" fn(Ptr, *const f64, usize) -> Raw, x: &[f64]) -> Status {
+        // SAFETY: live instance; `x.len()` readable values.
+        Status::from_raw(unsafe { f(self.c, x.as_ptr(), x.len()) })
+    }
+
+    /// A call that writes `x.len()` reals (derivatives, event indicators, states, nominals).
+    pub(crate) fn take(&self, f: unsafe extern "C" fn(Ptr, *mut f64, usize) -> Raw, x: &mut [f64]) -> Status {
+        // SAFETY: live instance; `x.len()` writable values.
+        Status::from_raw(unsafe { f(self.c, x.as_mut_ptr(), x.len()) })
+    }
+
+    /// A count (`fmi3GetNumberOfEventIndicators`, `fmi3GetNumberOfContinuousStates`).
+    pub(crate) fn count(&self, f: unsafe extern "C" fn(Ptr, *mut usize) -> Raw) -> (Status, usize) {
+        let mut n = 0;
+        // SAFETY: live instance; `n` is writable.
+        let st = Status::from_raw(unsafe { f(self.c, &mut n) });
+        (st, n)
+    }
+
+    /// A typed getter (`function` names it in a length error) into `out`.
+    pub(crate) fn get<T>(
+        &self,
+        function: &'static str,
+        f: impl ArrayFn<*mut T>,
+        vr: &[u32],
+        out: &mut [T],
+    ) -> Result<Status> {
+        check_len(function, vr.len(), out.len())?;
+        // SAFETY: live instance; `out` holds `vr.len()` writable values.
+        Ok(Status::from_raw(unsafe { f.call(self.c, vr, out.as_mut_ptr()) }))
+    }
+
+    /// A typed setter (`function` names it in a length error).
+    pub(crate) fn set<T>(
+        &self,
+        function: &'static str,
+        f: impl ArrayFn<*const T>,
+        vr: &[u32],
+        v: &[T],
+    ) -> Result<Status> {
+        check_len(function, vr.len(), v.len())?;
+        // SAFETY: live instance; `v` holds `vr.len()` readable values.
+        Ok(Status::from_raw(unsafe { f.call(self.c, vr, v.as_ptr()) }))
+    }
+
+    /// `GetString`, each string copied at once; `None` for a null or non-UTF-8 string.
+    pub(crate) fn get_string(&self, f: impl ArrayFn<*mut *const c_char>, vr: &[u32]) -> (Status, Vec<Option<String>>) {
+        let mut out: Vec<*const c_char> = vec![ptr::null(); vr.len()];
+        // SAFETY: live instance; `out` holds `vr.len()` writable pointers.
+        let st = Status::from_raw(unsafe { f.call(self.c, vr, out.as_mut_ptr()) });
+        if !st.is_success() {
+            return (st, vec![None; vr.len()]);
+        }
+        // The strings stay valid until the next call into the FMU: copy them now.
+        (st, out.into_iter().map(copy_c_string).collect())
+    }
+
+    /// `SetString`.
+    pub(crate) fn set_string(
+        &self,
+        function: &'static str,
+        f: impl ArrayFn<*const *const c_char>,
+        vr: &[u32],
+        v: &[CString],
+    ) -> Result<Status> {
+        check_len(function, vr.len(), v.len())?;
+        let ptrs: Vec<*const c_char> = v.iter().map(|s| s.as_ptr()).collect();
+        // SAFETY: live instance; `ptrs` holds `vr.len()` strings that outlive the call (the FMU
+        // must copy them).
+        Ok(Status::from_raw(unsafe { f.call(self.c, vr, ptrs.as_ptr()) }))
+    }
+
+    /// `SetDebugLogging` (no categories: all of them); `B` is the version's Boolean.
+    pub(crate) fn set_debug_logging<B: From<bool>>(
+        &self,
+        f: unsafe extern "C" fn(Ptr, B, usize, *const *const c_char) -> Raw,
+        on: bool,
+        categories: &[CString],
+    ) -> Status {
+        let cats: Vec<*const c_char> = categories.iter().map(|c| c.as_ptr()).collect();
+        let p = if cats.is_empty() { ptr::null() } else { cats.as_ptr() };
+        // SAFETY: live instance; `cats.len()` valid C strings that outlive the call.
+        Status::from_raw(unsafe { f(self.c, on.into(), cats.len(), p) })
+    }
+
+    /// `fmi2SetupExperiment` or `fmi3EnterInitializationMode`: the same six arguments.
+    pub(crate) fn experiment<B: From<bool>>(
+        &self,
+        f: unsafe extern "C" fn(Ptr, B, f64, f64, B, f64) -> Raw,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Status {
+        // SAFETY: live instance; scalar arguments only.
+        Status::from_raw(unsafe {
+            f(
+                self.c,
+                tolerance.is_some().into(),
+                tolerance.unwrap_or(0.0),
+                start,
+                stop.is_some().into(),
+                stop.unwrap_or(0.0),
+            )
+        })
+    }
+
+    /// `CompletedIntegratorStep`: the status, `enterEventMode` and `terminateSimulation`.
+    pub(crate) fn completed_integrator_step<B: From<bool> + Default + PartialEq>(
+        &self,
+        f: unsafe extern "C" fn(Ptr, B, *mut B, *mut B) -> Raw,
+        no_set_prior: bool,
+    ) -> (Status, bool, bool) {
+        let (mut enter, mut term) = (B::default(), B::default());
+        // SAFETY: live instance; both flags are writable.
+        let st = Status::from_raw(unsafe { f(self.c, no_set_prior.into(), &mut enter, &mut term) });
+        (st, enter != B::default(), term != B::default())
+    }
+
+    fn own(&self, s: &State) -> Result<()> {
+        if s.owner == self.id && !s.ptr.is_null() {
+            Ok(())
+        } else {
+            Err(Error::ForeignState)
+        }
+    }
+
+    /// `GetFMUstate` into a new state.
+    pub(crate) fn get_state(&self, f: StateFn) -> (Status, Option<State>) {
+        let mut p: Ptr = ptr::null_mut();
+        // SAFETY: live instance; `*p` is null, so the FMU allocates a new state.
+        let st = Status::from_raw(unsafe { f(self.c, &mut p) });
+        (st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))
+    }
+
+    /// `GetFMUstate` over an existing state of this instance (in place).
+    pub(crate) fn update_state(&self, f: StateFn, s: &mut State) -> Result<Status> {
+        self.own(s)?;
+        let mut p = s.ptr;
+        // SAFETY: live instance; `p` is a state this instance issued and has not freed.
+        let st = Status::from_raw(unsafe { f(self.c, &mut p) });
+        if !p.is_null() {
+            s.ptr = p;
+        }
+        Ok(st)
+    }
+
+    /// `SetFMUstate`.
+    pub(crate) fn set_state(&self, f: unsafe extern "C" fn(Ptr, Ptr) -> Raw, s: &State) -> Result<Status> {
+        self.own(s)?;
+        // SAFETY: live instance; `s` is a state this instance issued and has not freed.
+        Ok(Status::from_raw(unsafe { f(self.c, s.ptr) }))
+    }
+
+    /// `FreeFMUstate`.
+    pub(crate) fn free_state(&self, f: StateFn, mut s: State) -> Result<Status> {
+        self.own(&s)?;
+        // SAFETY: live instance; `s` is a state this instance issued, freed once here (it is
+        // consumed).
+        Ok(Status::from_raw(unsafe { f(self.c, &mut s.ptr) }))
+    }
+
+    /// `SerializedFMUstateSize`, then `SerializeFMUstate` (`B` is the version's byte).
+    pub(crate) fn serialize<B>(
+        &self,
+        size: unsafe extern "C" fn(Ptr, Ptr, *mut usize) -> Raw,
+        f: unsafe extern "C" fn(Ptr, Ptr, *mut B, usize) -> Raw,
+        s: &State,
+    ) -> Result<(Status, Vec<u8>)> {
+        self.own(s)?;
+        let mut n = 0usize;
+        // SAFETY: live instance; a state of this instance; `n` is writable.
+        let st = Status::from_raw(unsafe { size(self.c, s.ptr, &mut n) });
+        if !st.is_success() {
+            return Ok((st, Vec::new()));
+        }
+        let mut buf = vec![0u8; n];
+        // SAFETY: live instance; a state of this instance; a buffer of `n` initialised bytes
+        // (`B` is a byte).
+        let st = Status::from_raw(unsafe { f(self.c, s.ptr, buf.as_mut_ptr().cast(), n) });
+        Ok((st, buf))
+    }
+
+    /// `DeSerializeFMUstate` into a new state, or over `into` (in place).
+    pub(crate) fn deserialize<B>(
+        &self,
+        f: unsafe extern "C" fn(Ptr, *const B, usize, *mut Ptr) -> Raw,
+        bytes: &[u8],
+        into: Option<&mut State>,
+    ) -> Result<(Status, Option<State>)> {
+        let mut p = match &into {
+            Some(s) => {
+                self.own(s)?;
+                s.ptr
+            }
+            None => ptr::null_mut(),
+        };
+        // SAFETY: live instance; `bytes.len()` readable bytes; `p` is null or a state of this
+        // instance.
+        let st = Status::from_raw(unsafe { f(self.c, bytes.as_ptr().cast(), bytes.len(), &mut p) });
+        match into {
+            Some(s) => {
+                if !p.is_null() {
+                    s.ptr = p;
+                }
+                Ok((st, None))
+            }
+            None => Ok((st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))),
+        }
+    }
+}
+
+impl Drop for Handle {
+    fn drop(&mut self) {
+        // SAFETY: the instance came from an `Instantiate` call of the library `free` belongs to
+        // and is freed exactly once, here; the component holding the handle drops its log sink
+        // and its library after it.
+        unsafe { (self.free)(self.c) };
+    }
+}
+
+/// One live FMI 2.0 component with its library and log sink.
+pub(crate) struct Component {
+    // Declared first: freed before the log sink and the library go.
+    h: Handle,
+    fns: Fmi2Functions,
     sink: Arc<LogSink>,
     lib: Arc<Library>,
 }
@@ -393,7 +712,7 @@ pub(crate) struct Instantiate<'a> {
     pub logging_on: bool,
 }
 
-fn check_len(function: &'static str, references: usize, values: usize) -> Result<()> {
+pub(crate) fn check_len(function: &'static str, references: usize, values: usize) -> Result<()> {
     if references == values {
         Ok(())
     } else {
@@ -434,7 +753,7 @@ impl Component {
         if c.is_null() {
             return Err(sink.all());
         }
-        Ok(Component { c, fns: lib.fns, id: NEXT_ID.fetch_add(1, Ordering::Relaxed), sink, lib: lib.clone() })
+        Ok(Component { h: Handle::new(c, lib.fns.fmi2FreeInstance), fns: lib.fns, sink, lib: lib.clone() })
     }
 
     pub(crate) fn sink(&self) -> &LogSink {
@@ -445,280 +764,76 @@ impl Component {
         &self.lib
     }
 
+    /// The instance, for the calls both versions share.
+    pub(crate) fn h(&self) -> &Handle {
+        &self.h
+    }
+
+    /// The Co-Simulation table (always present).
+    pub(crate) fn fns(&self) -> Result<&Fmi2Functions> {
+        Ok(&self.fns)
+    }
+
+    /// The Model Exchange table; an error naming the first function the library lacks.
+    pub(crate) fn me(&self) -> Result<&Fmi2MeFunctions> {
+        self.lib.model_exchange_functions()
+    }
+
     /// The raw component and the function table: the low-level escape.
     pub(crate) fn raw(&self) -> (&Fmi2Functions, fmi2Component) {
-        (&self.fns, self.c)
+        (&self.fns, self.h.c)
     }
 
-    pub(crate) fn set_debug_logging(&self, on: bool, categories: &[CString]) -> Status {
-        let cats: Vec<fmi2String> = categories.iter().map(|c| c.as_ptr()).collect();
-        let p = if cats.is_empty() { ptr::null() } else { cats.as_ptr() };
-        // SAFETY: live component; `cats.len()` valid C strings that outlive the call.
-        Status::from_raw(unsafe { (self.fns.fmi2SetDebugLogging)(self.c, on as fmi2Boolean, cats.len(), p) })
-    }
-
-    pub(crate) fn setup_experiment(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Status {
-        // SAFETY: live component; scalar arguments only.
-        Status::from_raw(unsafe {
-            (self.fns.fmi2SetupExperiment)(
-                self.c,
-                tolerance.is_some() as fmi2Boolean,
-                tolerance.unwrap_or(0.0),
-                start,
-                stop.is_some() as fmi2Boolean,
-                stop.unwrap_or(0.0),
-            )
-        })
-    }
-
-    pub(crate) fn enter_initialization_mode(&self) -> Status {
-        // SAFETY: live component.
-        Status::from_raw(unsafe { (self.fns.fmi2EnterInitializationMode)(self.c) })
-    }
-
-    pub(crate) fn exit_initialization_mode(&self) -> Status {
-        // SAFETY: live component.
-        Status::from_raw(unsafe { (self.fns.fmi2ExitInitializationMode)(self.c) })
-    }
-
-    pub(crate) fn terminate(&self) -> Status {
-        // SAFETY: live component.
-        Status::from_raw(unsafe { (self.fns.fmi2Terminate)(self.c) })
-    }
-
-    pub(crate) fn reset(&self) -> Status {
-        // SAFETY: live component.
-        Status::from_raw(unsafe { (self.fns.fmi2Reset)(self.c) })
-    }
-
-    pub(crate) fn get_real(&self, vr: &[u32], out: &mut [f64]) -> Result<Status> {
-        check_len("fmi2GetReal", vr.len(), out.len())?;
-        // SAFETY: live component; both arrays hold `vr.len()` elements.
-        Ok(Status::from_raw(unsafe { (self.fns.fmi2GetReal)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }))
-    }
-
-    pub(crate) fn set_real(&self, vr: &[u32], v: &[f64]) -> Result<Status> {
-        check_len("fmi2SetReal", vr.len(), v.len())?;
-        // SAFETY: live component; both arrays hold `vr.len()` elements.
-        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetReal)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }))
-    }
-
-    pub(crate) fn get_integer(&self, vr: &[u32], out: &mut [i32]) -> Result<Status> {
-        check_len("fmi2GetInteger", vr.len(), out.len())?;
-        // SAFETY: live component; both arrays hold `vr.len()` elements.
-        Ok(Status::from_raw(unsafe { (self.fns.fmi2GetInteger)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }))
-    }
-
-    pub(crate) fn set_integer(&self, vr: &[u32], v: &[i32]) -> Result<Status> {
-        check_len("fmi2SetInteger", vr.len(), v.len())?;
-        // SAFETY: live component; both arrays hold `vr.len()` elements.
-        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetInteger)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }))
-    }
-
-    pub(crate) fn get_boolean(&self, vr: &[u32], out: &mut [fmi2Boolean]) -> Result<Status> {
-        check_len("fmi2GetBoolean", vr.len(), out.len())?;
-        // SAFETY: live component; both arrays hold `vr.len()` elements.
-        Ok(Status::from_raw(unsafe { (self.fns.fmi2GetBoolean)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }))
-    }
-
-    pub(crate) fn set_boolean(&self, vr: &[u32], v: &[fmi2Boolean]) -> Result<Status> {
-        check_len("fmi2SetBoolean", vr.len(), v.len())?;
-        // SAFETY: live component; both arrays hold `vr.len()` elements.
-        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetBoolean)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }))
-    }
-
-    /// `fmi2GetString`, each string copied at once; `None` for a null or non-UTF-8 string.
-    pub(crate) fn get_string(&self, vr: &[u32]) -> (Status, Vec<Option<String>>) {
-        let mut out: Vec<fmi2String> = vec![ptr::null(); vr.len()];
-        // SAFETY: live component; both arrays hold `vr.len()` elements.
-        let st = Status::from_raw(unsafe { (self.fns.fmi2GetString)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) });
-        if !st.is_success() {
-            return (st, vec![None; vr.len()]);
-        }
-        // The strings stay valid until the next call into the FMU: copy them now.
-        (st, out.into_iter().map(copy_c_string).collect())
-    }
-
-    pub(crate) fn set_string(&self, vr: &[u32], v: &[CString]) -> Result<Status> {
-        check_len("fmi2SetString", vr.len(), v.len())?;
-        let ptrs: Vec<fmi2String> = v.iter().map(|s| s.as_ptr()).collect();
-        // SAFETY: live component; both arrays hold `vr.len()` elements and the strings outlive
-        // the call (the FMU must copy them).
-        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetString)(self.c, vr.as_ptr(), vr.len(), ptrs.as_ptr()) }))
+    /// The Model Exchange table, for the low-level escape.
+    pub(crate) fn raw_me(&self) -> Result<(&Fmi2MeFunctions, fmi2Component)> {
+        Ok((self.me()?, self.h.c))
     }
 
     pub(crate) fn do_step(&self, t: f64, h: f64, no_set_prior: bool) -> Status {
         // SAFETY: live component; scalar arguments only.
-        Status::from_raw(unsafe { (self.fns.fmi2DoStep)(self.c, t, h, no_set_prior as fmi2Boolean) })
-    }
-
-    pub(crate) fn cancel_step(&self) -> Status {
-        // SAFETY: live component.
-        Status::from_raw(unsafe { (self.fns.fmi2CancelStep)(self.c) })
+        Status::from_raw(unsafe { (self.fns.fmi2DoStep)(self.h.c, t, h, no_set_prior as fmi2Boolean) })
     }
 
     pub(crate) fn get_status(&self, kind: fmi2StatusKind) -> (Status, Status) {
         let mut v: fmi2Status = fmi2Status_fmi2Error;
         // SAFETY: live component; `v` is writable.
-        let st = Status::from_raw(unsafe { (self.fns.fmi2GetStatus)(self.c, kind, &mut v) });
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetStatus)(self.h.c, kind, &mut v) });
         (st, Status::from_raw(v))
     }
 
     pub(crate) fn get_real_status(&self, kind: fmi2StatusKind) -> (Status, f64) {
         let mut v = f64::NAN;
         // SAFETY: live component; `v` is writable.
-        let st = Status::from_raw(unsafe { (self.fns.fmi2GetRealStatus)(self.c, kind, &mut v) });
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetRealStatus)(self.h.c, kind, &mut v) });
         (st, v)
     }
 
     pub(crate) fn get_integer_status(&self, kind: fmi2StatusKind) -> (Status, i32) {
         let mut v = 0;
         // SAFETY: live component; `v` is writable.
-        let st = Status::from_raw(unsafe { (self.fns.fmi2GetIntegerStatus)(self.c, kind, &mut v) });
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetIntegerStatus)(self.h.c, kind, &mut v) });
         (st, v)
     }
 
     pub(crate) fn get_boolean_status(&self, kind: fmi2StatusKind) -> (Status, fmi2Boolean) {
         let mut v = 0;
         // SAFETY: live component; `v` is writable.
-        let st = Status::from_raw(unsafe { (self.fns.fmi2GetBooleanStatus)(self.c, kind, &mut v) });
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetBooleanStatus)(self.h.c, kind, &mut v) });
         (st, v)
     }
 
     pub(crate) fn get_string_status(&self, kind: fmi2StatusKind) -> (Status, Option<String>) {
         let mut v: fmi2String = ptr::null();
         // SAFETY: live component; `v` is writable.
-        let st = Status::from_raw(unsafe { (self.fns.fmi2GetStringStatus)(self.c, kind, &mut v) });
+        let st = Status::from_raw(unsafe { (self.fns.fmi2GetStringStatus)(self.h.c, kind, &mut v) });
         (st, if st.is_success() { copy_c_string(v) } else { None })
-    }
-
-    fn own(&self, s: &State) -> Result<()> {
-        if s.owner == self.id && !s.ptr.is_null() {
-            Ok(())
-        } else {
-            Err(Error::ForeignState)
-        }
-    }
-
-    /// `fmi2GetFMUstate` into a new state.
-    pub(crate) fn get_state(&self) -> (Status, Option<State>) {
-        let mut p: fmi2FMUstate = ptr::null_mut();
-        // SAFETY: live component; `*p` is null, so the FMU allocates a new state.
-        let st = Status::from_raw(unsafe { (self.fns.fmi2GetFMUstate)(self.c, &mut p) });
-        let state = (!p.is_null()).then_some(State { ptr: p, owner: self.id });
-        (st, state)
-    }
-
-    /// `fmi2GetFMUstate` over an existing state of this instance (in place).
-    pub(crate) fn update_state(&self, s: &mut State) -> Result<Status> {
-        self.own(s)?;
-        let mut p = s.ptr;
-        // SAFETY: live component; `p` is a state this component issued and has not freed.
-        let st = Status::from_raw(unsafe { (self.fns.fmi2GetFMUstate)(self.c, &mut p) });
-        if !p.is_null() {
-            s.ptr = p;
-        }
-        Ok(st)
-    }
-
-    pub(crate) fn set_state(&self, s: &State) -> Result<Status> {
-        self.own(s)?;
-        // SAFETY: live component; `s` is a state this component issued and has not freed.
-        Ok(Status::from_raw(unsafe { (self.fns.fmi2SetFMUstate)(self.c, s.ptr) }))
-    }
-
-    pub(crate) fn free_state(&self, mut s: State) -> Result<Status> {
-        self.own(&s)?;
-        // SAFETY: live component; `s` is a state this component issued, freed once here (it is
-        // consumed).
-        Ok(Status::from_raw(unsafe { (self.fns.fmi2FreeFMUstate)(self.c, &mut s.ptr) }))
-    }
-
-    pub(crate) fn serialize(&self, s: &State) -> Result<(Status, Vec<u8>)> {
-        self.own(s)?;
-        let mut n = 0usize;
-        // SAFETY: live component; a state of this component; `n` is writable.
-        let st = Status::from_raw(unsafe { (self.fns.fmi2SerializedFMUstateSize)(self.c, s.ptr, &mut n) });
-        if !st.is_success() {
-            return Ok((st, Vec::new()));
-        }
-        let mut buf = vec![0u8; n];
-        // SAFETY: live component; a state of this component; a buffer of `n` initialised bytes.
-        let st =
-            Status::from_raw(unsafe { (self.fns.fmi2SerializeFMUstate)(self.c, s.ptr, buf.as_mut_ptr().cast(), n) });
-        Ok((st, buf))
-    }
-
-    /// `fmi2DeSerializeFMUstate` into a new state, or over `into` (in place).
-    pub(crate) fn deserialize(&self, bytes: &[u8], into: Option<&mut State>) -> Result<(Status, Option<State>)> {
-        let mut p = match &into {
-            Some(s) => {
-                self.own(s)?;
-                s.ptr
-            }
-            None => ptr::null_mut(),
-        };
-        // SAFETY: live component; `bytes.len()` readable bytes; `p` is null or a state of this
-        // component.
-        let st = Status::from_raw(unsafe {
-            (self.fns.fmi2DeSerializeFMUstate)(self.c, bytes.as_ptr().cast(), bytes.len(), &mut p)
-        });
-        match into {
-            Some(s) => {
-                if !p.is_null() {
-                    s.ptr = p;
-                }
-                Ok((st, None))
-            }
-            None => Ok((st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))),
-        }
-    }
-}
-
-/// What `fmi2NewDiscreteStates` reports (`fmi2EventInfo`).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct EventInfo {
-    /// `newDiscreteStatesNeeded`: call again before leaving Event Mode.
-    pub new_discrete_states_needed: bool,
-    /// `terminateSimulation`.
-    pub terminate_simulation: bool,
-    /// `nominalsOfContinuousStatesChanged`.
-    pub nominals_of_continuous_states_changed: bool,
-    /// `valuesOfContinuousStatesChanged`: the master must read the states again.
-    pub values_of_continuous_states_changed: bool,
-    /// `nextEventTime`, if `nextEventTimeDefined`.
-    pub next_event_time: Option<f64>,
-}
-
-/// Model Exchange (FMI 2.0) calls; each checks that the library has the function.
-impl Component {
-    fn me(&self) -> Result<&Fmi2MeFunctions> {
-        self.lib.model_exchange_functions()
-    }
-
-    /// The Model Exchange table, for the low-level escape.
-    pub(crate) fn raw_me(&self) -> Result<(&Fmi2MeFunctions, fmi2Component)> {
-        Ok((self.me()?, self.c))
-    }
-
-    pub(crate) fn enter_event_mode(&self) -> Result<Status> {
-        let f = self.me()?.fmi2EnterEventMode;
-        // SAFETY: live component.
-        Ok(Status::from_raw(unsafe { f(self.c) }))
     }
 
     pub(crate) fn new_discrete_states(&self) -> Result<(Status, EventInfo)> {
         let f = self.me()?.fmi2NewDiscreteStates;
-        let mut e = fmi2EventInfo {
-            newDiscreteStatesNeeded: 0,
-            terminateSimulation: 0,
-            nominalsOfContinuousStatesChanged: 0,
-            valuesOfContinuousStatesChanged: 0,
-            nextEventTimeDefined: 0,
-            nextEventTime: 0.0,
-        };
+        let mut e = fmi2EventInfo::default();
         // SAFETY: live component; `e` is a writable fmi2EventInfo.
-        let st = Status::from_raw(unsafe { f(self.c, &mut e) });
+        let st = Status::from_raw(unsafe { f(self.h.c, &mut e) });
         Ok((
             st,
             EventInfo {
@@ -731,57 +846,6 @@ impl Component {
         ))
     }
 
-    pub(crate) fn enter_continuous_time_mode(&self) -> Result<Status> {
-        let f = self.me()?.fmi2EnterContinuousTimeMode;
-        // SAFETY: live component.
-        Ok(Status::from_raw(unsafe { f(self.c) }))
-    }
-
-    /// `fmi2CompletedIntegratorStep`: the status, `enterEventMode` and `terminateSimulation`.
-    pub(crate) fn completed_integrator_step(&self, no_set_prior: bool) -> Result<(Status, bool, bool)> {
-        let f = self.me()?.fmi2CompletedIntegratorStep;
-        let (mut enter, mut term) = (0, 0);
-        // SAFETY: live component; both flags are writable.
-        let st = Status::from_raw(unsafe { f(self.c, no_set_prior as fmi2Boolean, &mut enter, &mut term) });
-        Ok((st, enter != 0, term != 0))
-    }
-
-    pub(crate) fn set_time(&self, t: f64) -> Result<Status> {
-        let f = self.me()?.fmi2SetTime;
-        // SAFETY: live component; a scalar argument.
-        Ok(Status::from_raw(unsafe { f(self.c, t) }))
-    }
-
-    pub(crate) fn set_continuous_states(&self, x: &[f64]) -> Result<Status> {
-        let f = self.me()?.fmi2SetContinuousStates;
-        // SAFETY: live component; `x.len()` readable values.
-        Ok(Status::from_raw(unsafe { f(self.c, x.as_ptr(), x.len()) }))
-    }
-
-    pub(crate) fn get_derivatives(&self, dx: &mut [f64]) -> Result<Status> {
-        let f = self.me()?.fmi2GetDerivatives;
-        // SAFETY: live component; `dx.len()` writable values.
-        Ok(Status::from_raw(unsafe { f(self.c, dx.as_mut_ptr(), dx.len()) }))
-    }
-
-    pub(crate) fn get_event_indicators(&self, z: &mut [f64]) -> Result<Status> {
-        let f = self.me()?.fmi2GetEventIndicators;
-        // SAFETY: live component; `z.len()` writable values.
-        Ok(Status::from_raw(unsafe { f(self.c, z.as_mut_ptr(), z.len()) }))
-    }
-
-    pub(crate) fn get_continuous_states(&self, x: &mut [f64]) -> Result<Status> {
-        let f = self.me()?.fmi2GetContinuousStates;
-        // SAFETY: live component; `x.len()` writable values.
-        Ok(Status::from_raw(unsafe { f(self.c, x.as_mut_ptr(), x.len()) }))
-    }
-
-    pub(crate) fn get_nominals(&self, x: &mut [f64]) -> Result<Status> {
-        let f = self.me()?.fmi2GetNominalsOfContinuousStates;
-        // SAFETY: live component; `x.len()` writable values.
-        Ok(Status::from_raw(unsafe { f(self.c, x.as_mut_ptr(), x.len()) }))
-    }
-
     /// `fmi2GetDirectionalDerivative`: ∂unknowns/∂knowns · seed into `out` (one per unknown).
     pub(crate) fn get_directional_derivative(
         &self,
@@ -792,27 +856,13 @@ impl Component {
     ) -> Result<Status> {
         check_len("fmi2GetDirectionalDerivative", knowns.len(), seed.len())?;
         check_len("fmi2GetDirectionalDerivative", unknowns.len(), out.len())?;
+        let (c, f) = (self.h.c, self.fns.fmi2GetDirectionalDerivative);
         // SAFETY: live component; `unknowns`/`out` hold nUnknown and `knowns`/`seed` nKnown
         // elements.
-        Ok(Status::from_raw(unsafe {
-            (self.fns.fmi2GetDirectionalDerivative)(
-                self.c,
-                unknowns.as_ptr(),
-                unknowns.len(),
-                knowns.as_ptr(),
-                knowns.len(),
-                seed.as_ptr(),
-                out.as_mut_ptr(),
-            )
-        }))
-    }
-}
-
-impl Drop for Component {
-    fn drop(&mut self) {
-        // SAFETY: the component came from fmi2Instantiate and is freed exactly once, here; the
-        // log sink and the library outlive the call (they are dropped after this body).
-        unsafe { (self.fns.fmi2FreeInstance)(self.c) };
+        let st = unsafe {
+            f(c, unknowns.as_ptr(), unknowns.len(), knowns.as_ptr(), knowns.len(), seed.as_ptr(), out.as_mut_ptr())
+        };
+        Ok(Status::from_raw(st))
     }
 }
 

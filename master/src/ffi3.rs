@@ -7,7 +7,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 #![deny(clippy::undocumented_unsafe_blocks)]
 
-use std::ffi::{c_char, CStr, CString};
+use std::ffi::CStr;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::ptr;
@@ -15,8 +15,8 @@ use std::sync::Arc;
 
 use fmi_sys::fmi3::*;
 
-use crate::error::{Error, Message, Result, Status};
-use crate::ffi::{copy_c_string, fn_table, next_id, LogSink, State};
+use crate::error::{Message, Result, Status};
+use crate::ffi::{check_len, copy_c_string, emit, fn_table, level, lossy, open, Handle, LogSink};
 
 fn_table! {
     /// Every FMI 3.0 function (all 75 of `fmi3Functions.h`), resolved from the library, each
@@ -124,10 +124,7 @@ impl Library3 {
     /// error naming it.
     pub fn load(path: impl AsRef<Path>) -> Result<Arc<Library3>> {
         let path = path.as_ref();
-        // SAFETY: loading a shared library runs its initialisers. An FMU is loaded to run its
-        // code, so the caller trusts it as much as any FMI master must; nothing else is assumed.
-        let lib = unsafe { libloading::Library::new(path) }
-            .map_err(|source| Error::Load { path: path.to_path_buf(), source })?;
+        let lib = open(path)?;
         let fns = Fmi3Functions::resolve(&lib, path)?;
         Ok(Arc::new(Library3 { fns, path: path.to_path_buf(), _lib: lib }))
     }
@@ -165,39 +162,17 @@ unsafe extern "C" fn log_message3(
     message: fmi3String,
 ) {
     let _ = catch_unwind(AssertUnwindSafe(|| {
-        let lossy = |p: *const c_char| {
-            if p.is_null() {
-                None
-            } else {
-                // SAFETY: non-null; the FMU passes NUL-terminated strings valid for the duration
-                // of the callback, and this copies them within it.
-                Some(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
-            }
-        };
         let text = lossy(message).unwrap_or_else(|| "(the FMU logged a null message)".to_string());
-        let status = Status::from_raw(status);
-        let m = Message { status, category: lossy(category).unwrap_or_default(), text };
-        let level = match status {
-            Status::Ok => log::Level::Info,
-            Status::Warning | Status::Discard | Status::Pending | Status::Invalid(_) => log::Level::Warn,
-            Status::Error | Status::Fatal => log::Level::Error,
-        };
+        let m = Message { status: Status::from_raw(status), category: lossy(category).unwrap_or_default(), text };
         if env.is_null() {
-            log::log!(level, "{}", m.text);
+            log::log!(level(m.status), "{}", m.text);
             return;
         }
         // SAFETY: a non-null environment is only ever the `Env3` of a live `Component3` (or of
         // an instantiation in progress), kept alive by its `Arc` past every call into the FMU,
         // including fmi3FreeInstance.
         let env = unsafe { &*env.cast::<Env3>() };
-        log::logger().log(
-            &log::Record::builder()
-                .args(format_args!("{}", m.text))
-                .level(level)
-                .target(&env.name)
-                .module_path_static(Some(module_path!()))
-                .build(),
-        );
+        emit(&m, &env.name, module_path!());
         env.sink.push(m);
     }));
 }
@@ -249,40 +224,13 @@ pub struct StepResult {
     pub last_successful_time: f64,
 }
 
-/// One live FMI 3.0 instance with its library and environment; `fmi3FreeInstance` on drop.
+/// One live FMI 3.0 instance with its library and environment.
 pub(crate) struct Component3 {
-    c: fmi3Instance,
+    // Declared first: freed before the environment and the library go.
+    h: Handle,
     fns: Fmi3Functions,
-    id: u64,
     env: Arc<Env3>,
     _lib: Arc<Library3>,
-}
-
-fn check_len(function: &'static str, references: usize, values: usize) -> Result<()> {
-    if references == values {
-        Ok(())
-    } else {
-        Err(Error::LengthMismatch { function, references, values })
-    }
-}
-
-macro_rules! get_set {
-    ($get:ident, $set:ident, $t:ty, $fget:ident, $fset:ident) => {
-        pub(crate) fn $get(&self, vr: &[u32], out: &mut [$t]) -> Result<Status> {
-            check_len(stringify!($fget), vr.len(), out.len())?;
-            // SAFETY: live instance; both arrays hold `vr.len()` elements (one value per
-            // reference: this client reads scalar variables only).
-            Ok(Status::from_raw(unsafe {
-                (self.fns.$fget)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr(), out.len())
-            }))
-        }
-
-        pub(crate) fn $set(&self, vr: &[u32], v: &[$t]) -> Result<Status> {
-            check_len(stringify!($fset), vr.len(), v.len())?;
-            // SAFETY: live instance; both arrays hold `vr.len()` elements.
-            Ok(Status::from_raw(unsafe { (self.fns.$fset)(self.c, vr.as_ptr(), vr.len(), v.as_ptr(), v.len()) }))
-        }
-    };
 }
 
 impl Component3 {
@@ -329,60 +277,30 @@ impl Component3 {
         if c.is_null() {
             return Err(env.sink.all());
         }
-        Ok(Component3 { c, fns: lib.fns, id: next_id(), env, _lib: lib.clone() })
+        Ok(Component3 { h: Handle::new(c, lib.fns.fmi3FreeInstance), fns: lib.fns, env, _lib: lib.clone() })
     }
 
     pub(crate) fn sink(&self) -> &LogSink {
         &self.env.sink
     }
 
+    /// The instance, for the calls both versions share.
+    pub(crate) fn h(&self) -> &Handle {
+        &self.h
+    }
+
+    /// The function table (`fns` and `me` are the same table in FMI 3).
+    pub(crate) fn fns(&self) -> Result<&Fmi3Functions> {
+        Ok(&self.fns)
+    }
+
+    /// The function table, for the Model Exchange calls.
+    pub(crate) fn me(&self) -> Result<&Fmi3Functions> {
+        Ok(&self.fns)
+    }
+
     pub(crate) fn raw(&self) -> (&Fmi3Functions, fmi3Instance) {
-        (&self.fns, self.c)
-    }
-
-    pub(crate) fn set_debug_logging(&self, on: bool, categories: &[CString]) -> Status {
-        let cats: Vec<fmi3String> = categories.iter().map(|c| c.as_ptr()).collect();
-        let p = if cats.is_empty() { ptr::null() } else { cats.as_ptr() };
-        // SAFETY: live instance; `cats.len()` valid C strings that outlive the call.
-        Status::from_raw(unsafe { (self.fns.fmi3SetDebugLogging)(self.c, on, cats.len(), p) })
-    }
-
-    pub(crate) fn enter_initialization_mode(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Status {
-        // SAFETY: live instance; scalar arguments only.
-        Status::from_raw(unsafe {
-            (self.fns.fmi3EnterInitializationMode)(
-                self.c,
-                tolerance.is_some(),
-                tolerance.unwrap_or(0.0),
-                start,
-                stop.is_some(),
-                stop.unwrap_or(0.0),
-            )
-        })
-    }
-
-    /// A call without arguments besides the instance.
-    pub(crate) fn plain(&self, f: unsafe extern "C" fn(fmi3Instance) -> fmi3Status) -> Status {
-        // SAFETY: live instance; `f` is one of this library's functions taking only the instance.
-        Status::from_raw(unsafe { f(self.c) })
-    }
-
-    get_set!(get_float64, set_float64, f64, fmi3GetFloat64, fmi3SetFloat64);
-    get_set!(get_int32, set_int32, i32, fmi3GetInt32, fmi3SetInt32);
-    get_set!(get_int64, set_int64, i64, fmi3GetInt64, fmi3SetInt64);
-    get_set!(get_boolean, set_boolean, bool, fmi3GetBoolean, fmi3SetBoolean);
-
-    /// `fmi3GetString`, each string copied at once; `None` for a null or non-UTF-8 string.
-    pub(crate) fn get_string(&self, vr: &[u32]) -> (Status, Vec<Option<String>>) {
-        let mut out: Vec<fmi3String> = vec![ptr::null(); vr.len()];
-        // SAFETY: live instance; both arrays hold `vr.len()` elements.
-        let st = Status::from_raw(unsafe {
-            (self.fns.fmi3GetString)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr(), out.len())
-        });
-        if !st.is_success() {
-            return (st, vec![None; vr.len()]);
-        }
-        (st, out.into_iter().map(copy_c_string).collect())
+        (&self.fns, self.h.ptr())
     }
 
     pub(crate) fn do_step(&self, t: f64, h: f64, no_set_prior: bool) -> (Status, StepResult) {
@@ -390,7 +308,7 @@ impl Component3 {
         // SAFETY: live instance; the four outputs are writable.
         let st = Status::from_raw(unsafe {
             (self.fns.fmi3DoStep)(
-                self.c,
+                self.h.ptr(),
                 t,
                 h,
                 no_set_prior,
@@ -409,7 +327,7 @@ impl Component3 {
         // SAFETY: live instance; all six outputs are writable.
         let st = Status::from_raw(unsafe {
             (self.fns.fmi3UpdateDiscreteStates)(
-                self.c,
+                self.h.ptr(),
                 &mut u.discrete_states_need_update,
                 &mut u.terminate_simulation,
                 &mut u.nominals_of_continuous_states_changed,
@@ -420,60 +338,6 @@ impl Component3 {
         });
         u.next_event_time = defined.then_some(next);
         (st, u)
-    }
-
-    /// `fmi3CompletedIntegratorStep`: the status, `enterEventMode` and `terminateSimulation`.
-    pub(crate) fn completed_integrator_step(&self, no_set_prior: bool) -> (Status, bool, bool) {
-        let (mut enter, mut term) = (false, false);
-        // SAFETY: live instance; both flags are writable.
-        let st = Status::from_raw(unsafe {
-            (self.fns.fmi3CompletedIntegratorStep)(self.c, no_set_prior, &mut enter, &mut term)
-        });
-        (st, enter, term)
-    }
-
-    pub(crate) fn set_time(&self, t: f64) -> Status {
-        // SAFETY: live instance; a scalar argument.
-        Status::from_raw(unsafe { (self.fns.fmi3SetTime)(self.c, t) })
-    }
-
-    pub(crate) fn set_continuous_states(&self, x: &[f64]) -> Status {
-        // SAFETY: live instance; `x.len()` readable values.
-        Status::from_raw(unsafe { (self.fns.fmi3SetContinuousStates)(self.c, x.as_ptr(), x.len()) })
-    }
-
-    pub(crate) fn get_continuous_state_derivatives(&self, dx: &mut [f64]) -> Status {
-        // SAFETY: live instance; `dx.len()` writable values.
-        Status::from_raw(unsafe { (self.fns.fmi3GetContinuousStateDerivatives)(self.c, dx.as_mut_ptr(), dx.len()) })
-    }
-
-    pub(crate) fn get_event_indicators(&self, z: &mut [f64]) -> Status {
-        // SAFETY: live instance; `z.len()` writable values.
-        Status::from_raw(unsafe { (self.fns.fmi3GetEventIndicators)(self.c, z.as_mut_ptr(), z.len()) })
-    }
-
-    pub(crate) fn get_continuous_states(&self, x: &mut [f64]) -> Status {
-        // SAFETY: live instance; `x.len()` writable values.
-        Status::from_raw(unsafe { (self.fns.fmi3GetContinuousStates)(self.c, x.as_mut_ptr(), x.len()) })
-    }
-
-    pub(crate) fn get_nominals(&self, x: &mut [f64]) -> Status {
-        // SAFETY: live instance; `x.len()` writable values.
-        Status::from_raw(unsafe { (self.fns.fmi3GetNominalsOfContinuousStates)(self.c, x.as_mut_ptr(), x.len()) })
-    }
-
-    pub(crate) fn get_number_of_event_indicators(&self) -> (Status, usize) {
-        let mut n = 0;
-        // SAFETY: live instance; `n` is writable.
-        let st = Status::from_raw(unsafe { (self.fns.fmi3GetNumberOfEventIndicators)(self.c, &mut n) });
-        (st, n)
-    }
-
-    pub(crate) fn get_number_of_continuous_states(&self) -> (Status, usize) {
-        let mut n = 0;
-        // SAFETY: live instance; `n` is writable.
-        let st = Status::from_raw(unsafe { (self.fns.fmi3GetNumberOfContinuousStates)(self.c, &mut n) });
-        (st, n)
     }
 
     /// `fmi3GetDirectionalDerivative` (`adjoint` false) or `fmi3GetAdjointDerivative` (true).
@@ -497,7 +361,7 @@ impl Component3 {
         // SAFETY: live instance; every array holds the count passed beside it.
         Ok(Status::from_raw(unsafe {
             f(
-                self.c,
+                self.h.ptr(),
                 unknowns.as_ptr(),
                 unknowns.len(),
                 knowns.as_ptr(),
@@ -508,77 +372,5 @@ impl Component3 {
                 out.len(),
             )
         }))
-    }
-
-    fn own(&self, s: &State) -> Result<()> {
-        if s.owner == self.id && !s.ptr.is_null() {
-            Ok(())
-        } else {
-            Err(Error::ForeignState)
-        }
-    }
-
-    /// `fmi3GetFMUState` into a new state.
-    pub(crate) fn get_state(&self) -> (Status, Option<State>) {
-        let mut p: fmi3FMUState = ptr::null_mut();
-        // SAFETY: live instance; `*p` is null, so the FMU allocates a new state.
-        let st = Status::from_raw(unsafe { (self.fns.fmi3GetFMUState)(self.c, &mut p) });
-        (st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))
-    }
-
-    /// `fmi3GetFMUState` over an existing state of this instance (in place).
-    pub(crate) fn update_state(&self, s: &mut State) -> Result<Status> {
-        self.own(s)?;
-        let mut p = s.ptr;
-        // SAFETY: live instance; `p` is a state this instance issued and has not freed.
-        let st = Status::from_raw(unsafe { (self.fns.fmi3GetFMUState)(self.c, &mut p) });
-        if !p.is_null() {
-            s.ptr = p;
-        }
-        Ok(st)
-    }
-
-    pub(crate) fn set_state(&self, s: &State) -> Result<Status> {
-        self.own(s)?;
-        // SAFETY: live instance; `s` is a state this instance issued and has not freed.
-        Ok(Status::from_raw(unsafe { (self.fns.fmi3SetFMUState)(self.c, s.ptr) }))
-    }
-
-    pub(crate) fn free_state(&self, mut s: State) -> Result<Status> {
-        self.own(&s)?;
-        // SAFETY: live instance; `s` is a state this instance issued, freed once here (consumed).
-        Ok(Status::from_raw(unsafe { (self.fns.fmi3FreeFMUState)(self.c, &mut s.ptr) }))
-    }
-
-    pub(crate) fn serialize(&self, s: &State) -> Result<(Status, Vec<u8>)> {
-        self.own(s)?;
-        let mut n = 0usize;
-        // SAFETY: live instance; a state of this instance; `n` is writable.
-        let st = Status::from_raw(unsafe { (self.fns.fmi3SerializedFMUStateSize)(self.c, s.ptr, &mut n) });
-        if !st.is_success() {
-            return Ok((st, Vec::new()));
-        }
-        let mut buf = vec![0u8; n];
-        // SAFETY: live instance; a state of this instance; a buffer of `n` initialised bytes.
-        let st = Status::from_raw(unsafe { (self.fns.fmi3SerializeFMUState)(self.c, s.ptr, buf.as_mut_ptr(), n) });
-        Ok((st, buf))
-    }
-
-    /// `fmi3DeserializeFMUState` into a new state.
-    pub(crate) fn deserialize(&self, bytes: &[u8]) -> (Status, Option<State>) {
-        let mut p: fmi3FMUState = ptr::null_mut();
-        // SAFETY: live instance; `bytes.len()` readable bytes; `p` is null (a new state).
-        let st = Status::from_raw(unsafe {
-            (self.fns.fmi3DeserializeFMUState)(self.c, bytes.as_ptr(), bytes.len(), &mut p)
-        });
-        (st, (!p.is_null()).then_some(State { ptr: p, owner: self.id }))
-    }
-}
-
-impl Drop for Component3 {
-    fn drop(&mut self) {
-        // SAFETY: the instance came from an fmi3Instantiate* call and is freed exactly once,
-        // here; the environment and the library outlive the call (dropped after this body).
-        unsafe { (self.fns.fmi3FreeInstance)(self.c) };
     }
 }

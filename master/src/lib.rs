@@ -17,7 +17,9 @@
 //! Every call returns [`Error`] for a status other than OK or Warning,
 //! carrying the status and the messages the FMU logged during the call;
 //! dropping an instance frees it. All foreign calls are in two modules
-//! (`ffi` for FMI 2, `ffi3` for FMI 3); the rest is safe code. FMI 2's logger
+//! (`ffi` for FMI 2 and the calls whose C signature both versions share,
+//! `ffi3` for the rest of FMI 3); the rest is safe code, and what the two
+//! instance types share is written once (`instance`). FMI 2's logger
 //! callback is variadic, so it is a small C trampoline that formats the
 //! `printf`-style message and hands the text to Rust; FMI 3's is a plain Rust
 //! `extern "C"` function.
@@ -59,6 +61,7 @@ mod ffi3;
 pub mod fmi2;
 pub mod fmi3;
 mod fmu;
+mod instance;
 pub mod me;
 
 pub use description::{BaseType, Causality, FmiVersion, ModelDescription, Variability, Variable};

@@ -78,77 +78,50 @@ pub trait MeInstance {
     fn me_enter_continuous_time_mode(&self) -> Result<(), Error>;
 }
 
-impl MeInstance for Instance {
-    fn me_set_time(&self, t: f64) -> Result<(), Error> {
-        self.set_time(t).map(drop)
-    }
-    fn me_set_states(&self, x: &[f64]) -> Result<(), Error> {
-        self.set_continuous_states(x).map(drop)
-    }
-    fn me_derivatives(&self, dx: &mut [f64]) -> Result<(), Error> {
-        self.get_derivatives(dx).map(drop)
-    }
-    fn me_states(&self, x: &mut [f64]) -> Result<(), Error> {
-        self.get_continuous_states(x).map(drop)
-    }
-    fn me_event_indicators(&self, z: &mut [f64]) -> Result<(), Error> {
-        self.get_event_indicators(z).map(drop)
-    }
-    fn me_completed_step(&self) -> Result<(bool, bool), Error> {
-        self.completed_integrator_step(true)
-    }
-    fn me_enter_event_mode(&self) -> Result<(), Error> {
-        self.enter_event_mode().map(drop)
-    }
-    fn me_update_discrete(&self) -> Result<DiscreteUpdate, Error> {
-        let e = self.new_discrete_states()?;
-        Ok(DiscreteUpdate {
-            again: e.new_discrete_states_needed,
-            terminate: e.terminate_simulation,
-            states_changed: e.values_of_continuous_states_changed,
-            next_event_time: e.next_event_time,
-        })
-    }
-    fn me_enter_continuous_time_mode(&self) -> Result<(), Error> {
-        self.enter_continuous_time_mode().map(drop)
-    }
+/// `MeInstance` for an FMI instance type: the calls of the same name in both versions, and the
+/// two that differ (the derivatives, and the event update with its "again" flag).
+macro_rules! me_instance {
+    ($ty:ty, $derivatives:ident, $update:ident, $again:ident) => {
+        impl MeInstance for $ty {
+            fn me_set_time(&self, t: f64) -> Result<(), Error> {
+                self.set_time(t).map(drop)
+            }
+            fn me_set_states(&self, x: &[f64]) -> Result<(), Error> {
+                self.set_continuous_states(x).map(drop)
+            }
+            fn me_derivatives(&self, dx: &mut [f64]) -> Result<(), Error> {
+                self.$derivatives(dx).map(drop)
+            }
+            fn me_states(&self, x: &mut [f64]) -> Result<(), Error> {
+                self.get_continuous_states(x).map(drop)
+            }
+            fn me_event_indicators(&self, z: &mut [f64]) -> Result<(), Error> {
+                self.get_event_indicators(z).map(drop)
+            }
+            fn me_completed_step(&self) -> Result<(bool, bool), Error> {
+                self.completed_integrator_step(true)
+            }
+            fn me_enter_event_mode(&self) -> Result<(), Error> {
+                self.enter_event_mode().map(drop)
+            }
+            fn me_update_discrete(&self) -> Result<DiscreteUpdate, Error> {
+                let e = self.$update()?;
+                Ok(DiscreteUpdate {
+                    again: e.$again,
+                    terminate: e.terminate_simulation,
+                    states_changed: e.values_of_continuous_states_changed,
+                    next_event_time: e.next_event_time,
+                })
+            }
+            fn me_enter_continuous_time_mode(&self) -> Result<(), Error> {
+                self.enter_continuous_time_mode().map(drop)
+            }
+        }
+    };
 }
 
-impl MeInstance for Instance3 {
-    fn me_set_time(&self, t: f64) -> Result<(), Error> {
-        self.set_time(t).map(drop)
-    }
-    fn me_set_states(&self, x: &[f64]) -> Result<(), Error> {
-        self.set_continuous_states(x).map(drop)
-    }
-    fn me_derivatives(&self, dx: &mut [f64]) -> Result<(), Error> {
-        self.get_continuous_state_derivatives(dx).map(drop)
-    }
-    fn me_states(&self, x: &mut [f64]) -> Result<(), Error> {
-        self.get_continuous_states(x).map(drop)
-    }
-    fn me_event_indicators(&self, z: &mut [f64]) -> Result<(), Error> {
-        self.get_event_indicators(z).map(drop)
-    }
-    fn me_completed_step(&self) -> Result<(bool, bool), Error> {
-        self.completed_integrator_step(true)
-    }
-    fn me_enter_event_mode(&self) -> Result<(), Error> {
-        self.enter_event_mode().map(drop)
-    }
-    fn me_update_discrete(&self) -> Result<DiscreteUpdate, Error> {
-        let e = self.update_discrete_states()?;
-        Ok(DiscreteUpdate {
-            again: e.discrete_states_need_update,
-            terminate: e.terminate_simulation,
-            states_changed: e.values_of_continuous_states_changed,
-            next_event_time: e.next_event_time,
-        })
-    }
-    fn me_enter_continuous_time_mode(&self) -> Result<(), Error> {
-        self.enter_continuous_time_mode().map(drop)
-    }
-}
+me_instance!(Instance, get_derivatives, new_discrete_states, new_discrete_states_needed);
+me_instance!(Instance3, get_continuous_state_derivatives, update_discrete_states, discrete_states_need_update);
 
 /// Why a Model Exchange run stopped.
 #[derive(Debug, thiserror::Error)]
