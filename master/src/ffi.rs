@@ -436,6 +436,34 @@ impl<P> ArrayFn<P> for unsafe extern "C" fn(Ptr, *const u32, usize, P, usize) ->
     }
 }
 
+/// `GetDirectionalDerivative` (FMI 2 passes no length beside the seed and the result, FMI 3
+/// does) and FMI 3's `GetAdjointDerivative`: `(instance, unknowns, knowns, seed, out)`.
+pub(crate) trait DerivativeFn: Copy {
+    /// Call with the unknowns `u`, the knowns `k`, the seed `s` and the result `o`.
+    ///
+    /// # Safety
+    /// `c` is a live instance of the library `self` came from, and `s` and `o` hold as many
+    /// values as the call reads and writes.
+    unsafe fn call(self, c: Ptr, u: &[u32], k: &[u32], s: &[f64], o: &mut [f64]) -> Raw;
+}
+
+impl DerivativeFn for unsafe extern "C" fn(Ptr, *const u32, usize, *const u32, usize, *const f64, *mut f64) -> Raw {
+    unsafe fn call(self, c: Ptr, u: &[u32], k: &[u32], s: &[f64], o: &mut [f64]) -> Raw {
+        // SAFETY: the caller's contract; each array of references is passed with its length.
+        unsafe { self(c, u.as_ptr(), u.len(), k.as_ptr(), k.len(), s.as_ptr(), o.as_mut_ptr()) }
+    }
+}
+
+type Fmi3Derivative =
+    unsafe extern "C" fn(Ptr, *const u32, usize, *const u32, usize, *const f64, usize, *mut f64, usize) -> Raw;
+
+impl DerivativeFn for Fmi3Derivative {
+    unsafe fn call(self, c: Ptr, u: &[u32], k: &[u32], s: &[f64], o: &mut [f64]) -> Raw {
+        // SAFETY: the caller's contract; every array is passed with its length.
+        unsafe { self(c, u.as_ptr(), u.len(), k.as_ptr(), k.len(), s.as_ptr(), s.len(), o.as_mut_ptr(), o.len()) }
+    }
+}
+
 /// One live instance of either FMI version: its pointer, the id its states carry, and the
 /// version's `FreeInstance`, called on drop. The calls both versions make with the same C
 /// signature are written here once.
@@ -584,11 +612,32 @@ impl Handle {
         &self,
         f: unsafe extern "C" fn(Ptr, B, *mut B, *mut B) -> Raw,
         no_set_prior: bool,
-    ) -> (Status, bool, bool) {
+    ) -> (Status, (bool, bool)) {
         let (mut enter, mut term) = (B::default(), B::default());
         // SAFETY: live instance; both flags are writable.
         let st = Status::from_raw(unsafe { f(self.c, no_set_prior.into(), &mut enter, &mut term) });
-        (st, enter != B::default(), term != B::default())
+        (st, (enter != B::default(), term != B::default()))
+    }
+
+    /// `GetDirectionalDerivative`, or FMI 3's `GetAdjointDerivative` (`adjoint`): `seed` holds
+    /// one value per known and `out` one per unknown, the other way round for the adjoint
+    /// (`function` names the call in a length error).
+    pub(crate) fn derivative(
+        &self,
+        function: &'static str,
+        f: impl DerivativeFn,
+        adjoint: bool,
+        (unknowns, knowns): (&[u32], &[u32]),
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<Status> {
+        // Forward: seed per known, sensitivity per unknown; adjoint: the other way round.
+        let (ns, no) = if adjoint { (unknowns.len(), knowns.len()) } else { (knowns.len(), unknowns.len()) };
+        check_len(function, ns, seed.len())?;
+        check_len(function, no, out.len())?;
+        // SAFETY: live instance; `seed` and `out` hold as many values as the call reads and
+        // writes (checked above).
+        Ok(Status::from_raw(unsafe { f.call(self.c, unknowns, knowns, seed, out) }))
     }
 
     fn own(&self, s: &State) -> Result<()> {
@@ -702,12 +751,14 @@ pub(crate) struct Component {
     lib: Arc<Library>,
 }
 
-/// The arguments of `fmi2Instantiate`.
-pub(crate) struct Instantiate<'a> {
+/// The arguments of an `Instantiate` call of either version (`I` is its interface).
+pub(crate) struct Instantiate<'a, I> {
     pub name: &'a CStr,
-    pub interface: Interface,
-    pub guid: &'a CStr,
-    pub resource_uri: Option<&'a CStr>,
+    pub interface: I,
+    /// FMI 2's GUID, FMI 3's instantiation token.
+    pub token: &'a CStr,
+    /// FMI 2's resource URI, FMI 3's resource path.
+    pub resource: Option<&'a CStr>,
     pub visible: bool,
     pub logging_on: bool,
 }
@@ -722,7 +773,10 @@ pub(crate) fn check_len(function: &'static str, references: usize, values: usize
 
 impl Component {
     /// `fmi2Instantiate`; on NULL, the messages logged during the call.
-    pub(crate) fn instantiate(lib: &Arc<Library>, a: &Instantiate<'_>) -> std::result::Result<Component, Vec<Message>> {
+    pub(crate) fn instantiate(
+        lib: &Arc<Library>,
+        a: &Instantiate<'_, Interface>,
+    ) -> std::result::Result<Component, Vec<Message>> {
         let sink = Arc::new(LogSink::default());
         let callbacks = fmi2CallbackFunctions {
             logger: Some(spherebot_master_logger),
@@ -735,7 +789,7 @@ impl Component {
             Interface::CoSimulation => fmi2Type_fmi2CoSimulation,
             Interface::ModelExchange => fmi2Type_fmi2ModelExchange,
         };
-        let resource = a.resource_uri.map_or(ptr::null(), CStr::as_ptr);
+        let resource = a.resource.map_or(ptr::null(), CStr::as_ptr);
         // SAFETY: every string is NUL-terminated and lives past the call; the callback struct
         // lives past the call (the FMU must copy it); the logger is the trampoline with the
         // fmi2CallbackLogger signature and the environment is `sink`, which this component owns.
@@ -743,7 +797,7 @@ impl Component {
             (lib.fns.fmi2Instantiate)(
                 a.name.as_ptr(),
                 ty,
-                a.guid.as_ptr(),
+                a.token.as_ptr(),
                 resource,
                 &callbacks,
                 a.visible as fmi2Boolean,
@@ -844,25 +898,6 @@ impl Component {
                 next_event_time: (e.nextEventTimeDefined != 0).then_some(e.nextEventTime),
             },
         ))
-    }
-
-    /// `fmi2GetDirectionalDerivative`: ∂unknowns/∂knowns · seed into `out` (one per unknown).
-    pub(crate) fn get_directional_derivative(
-        &self,
-        unknowns: &[u32],
-        knowns: &[u32],
-        seed: &[f64],
-        out: &mut [f64],
-    ) -> Result<Status> {
-        check_len("fmi2GetDirectionalDerivative", knowns.len(), seed.len())?;
-        check_len("fmi2GetDirectionalDerivative", unknowns.len(), out.len())?;
-        let (c, f) = (self.h.c, self.fns.fmi2GetDirectionalDerivative);
-        // SAFETY: live component; `unknowns`/`out` hold nUnknown and `knowns`/`seed` nKnown
-        // elements.
-        let st = unsafe {
-            f(c, unknowns.as_ptr(), unknowns.len(), knowns.as_ptr(), knowns.len(), seed.as_ptr(), out.as_mut_ptr())
-        };
-        Ok(Status::from_raw(st))
     }
 }
 

@@ -16,7 +16,7 @@ use std::sync::Arc;
 use fmi_sys::fmi3::*;
 
 use crate::error::{Message, Result, Status};
-use crate::ffi::{check_len, copy_c_string, emit, fn_table, level, lossy, open, Handle, LogSink};
+use crate::ffi::{copy_c_string, emit, fn_table, level, lossy, open, Handle, Instantiate, LogSink};
 
 fn_table! {
     /// Every FMI 3.0 function (all 75 of `fmi3Functions.h`), resolved from the library, each
@@ -186,16 +186,6 @@ pub enum Interface3 {
     ModelExchange,
 }
 
-/// The arguments of an `fmi3Instantiate*` call.
-pub(crate) struct Instantiate3<'a> {
-    pub name: &'a CStr,
-    pub interface: Interface3,
-    pub token: &'a CStr,
-    pub resource_path: Option<&'a CStr>,
-    pub visible: bool,
-    pub logging_on: bool,
-}
-
 /// What `fmi3UpdateDiscreteStates` reports.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DiscreteStatesUpdate {
@@ -236,42 +226,25 @@ pub(crate) struct Component3 {
 impl Component3 {
     pub(crate) fn instantiate(
         lib: &Arc<Library3>,
-        a: &Instantiate3<'_>,
+        a: &Instantiate<'_, Interface3>,
     ) -> std::result::Result<Component3, Vec<Message>> {
         let env = Arc::new(Env3 { sink: LogSink::default(), name: a.name.to_string_lossy().into_owned() });
         let env_ptr: fmi3InstanceEnvironment = Arc::as_ptr(&env).cast_mut().cast();
-        let resource = a.resource_path.map_or(ptr::null(), CStr::as_ptr);
+        let log: fmi3LogMessageCallback = Some(log_message3);
+        let (name, token, visible, on) = (a.name.as_ptr(), a.token.as_ptr(), a.visible, a.logging_on);
+        let resource = a.resource.map_or(ptr::null(), CStr::as_ptr);
         let c = match a.interface {
             // SAFETY: every string is NUL-terminated and lives past the call; the callback has
             // the fmi3LogMessageCallback signature and the environment is `env`, which this
-            // instance owns; no intermediate variables (null array of length 0).
+            // instance owns; no event mode, no early return, no intermediate variables (null
+            // array of length 0).
             Interface3::CoSimulation => unsafe {
-                (lib.fns.fmi3InstantiateCoSimulation)(
-                    a.name.as_ptr(),
-                    a.token.as_ptr(),
-                    resource,
-                    a.visible,
-                    a.logging_on,
-                    false,
-                    false,
-                    ptr::null(),
-                    0,
-                    env_ptr,
-                    Some(log_message3),
-                    None,
-                )
+                let cs = lib.fns.fmi3InstantiateCoSimulation;
+                cs(name, token, resource, visible, on, false, false, ptr::null(), 0, env_ptr, log, None)
             },
             // SAFETY: as above.
             Interface3::ModelExchange => unsafe {
-                (lib.fns.fmi3InstantiateModelExchange)(
-                    a.name.as_ptr(),
-                    a.token.as_ptr(),
-                    resource,
-                    a.visible,
-                    a.logging_on,
-                    env_ptr,
-                    Some(log_message3),
-                )
+                (lib.fns.fmi3InstantiateModelExchange)(name, token, resource, visible, on, env_ptr, log)
             },
         };
         if c.is_null() {
@@ -338,39 +311,5 @@ impl Component3 {
         });
         u.next_event_time = defined.then_some(next);
         (st, u)
-    }
-
-    /// `fmi3GetDirectionalDerivative` (`adjoint` false) or `fmi3GetAdjointDerivative` (true).
-    pub(crate) fn derivative(
-        &self,
-        adjoint: bool,
-        unknowns: &[u32],
-        knowns: &[u32],
-        seed: &[f64],
-        out: &mut [f64],
-    ) -> Result<Status> {
-        let (function, f) = if adjoint {
-            ("fmi3GetAdjointDerivative", self.fns.fmi3GetAdjointDerivative)
-        } else {
-            ("fmi3GetDirectionalDerivative", self.fns.fmi3GetDirectionalDerivative)
-        };
-        // Forward: seed per known, sensitivity per unknown; adjoint: the other way round.
-        let (ns, no) = if adjoint { (unknowns.len(), knowns.len()) } else { (knowns.len(), unknowns.len()) };
-        check_len(function, ns, seed.len())?;
-        check_len(function, no, out.len())?;
-        // SAFETY: live instance; every array holds the count passed beside it.
-        Ok(Status::from_raw(unsafe {
-            f(
-                self.h.ptr(),
-                unknowns.as_ptr(),
-                unknowns.len(),
-                knowns.as_ptr(),
-                knowns.len(),
-                seed.as_ptr(),
-                seed.len(),
-                out.as_mut_ptr(),
-                out.len(),
-            )
-        }))
     }
 }

@@ -12,9 +12,9 @@ use fmi_sys::fmi2::{fmi2Component, fmi2StatusKind};
 
 use crate::description::{BaseType, ModelDescription};
 use crate::error::{Error, Message, Messages, Result, Status};
-use crate::ffi::{Component, Fmi2Functions, Fmi2MeFunctions, Instantiate, Library};
+use crate::ffi::{Component, Fmi2Functions, Fmi2MeFunctions, Library};
 pub use crate::ffi::{EventInfo, Interface, State};
-use crate::instance::{by_name, calls, common, cstring, typed};
+use crate::instance::{by_name, calls, common, config, cstring, instance_type, instantiate, typed};
 
 /// What `fmi2GetXxxStatus` is asked about (`fmi2StatusKind`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -40,60 +40,27 @@ impl StatusKind {
     }
 }
 
-/// The arguments of [`Instance::instantiate`].
-#[derive(Clone, Debug)]
-pub struct InstanceConfig {
-    /// The instance name (non-empty for a conforming FMU).
-    pub name: String,
-    /// The GUID from the model description (`fmuGUID`).
-    pub guid: String,
-    /// `fmuResourceLocation`, a `file:` URI, or `None` to pass NULL.
-    pub resource_uri: Option<String>,
-    /// The interface to instantiate.
-    pub interface: Interface,
-    /// `visible`.
-    pub visible: bool,
-    /// `loggingOn`.
-    pub logging_on: bool,
-}
-
-/// One FMI 2.0 instance (`fmi2Component`); `fmi2FreeInstance` on drop.
-pub struct Instance {
-    comp: Component,
-    name: String,
-    interface: Interface,
-    description: Option<Arc<ModelDescription>>,
-    // Keeps an unpacked FMU's directory (its resources) alive as long as the instance.
-    _keep: Option<Arc<dyn Send + Sync>>,
-}
-
-impl std::fmt::Debug for Instance {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Instance").field("name", &self.name).field("interface", &self.interface).finish_non_exhaustive()
+config! {
+    /// The arguments of [`Instance::instantiate`].
+    InstanceConfig(Interface), "The instance name (non-empty for a conforming FMU)." {
+        /// The GUID from the model description (`fmuGUID`).
+        guid: String,
+        /// `fmuResourceLocation`, a `file:` URI, or `None` to pass NULL.
+        resource_uri: Option<String>,
     }
 }
 
+instance_type! {
+    /// One FMI 2.0 instance (`fmi2Component`); `fmi2FreeInstance` on drop.
+    Instance(Component, Interface)
+}
+
 impl Instance {
-    /// `fmi2Instantiate` from a loaded library. Without a model description, variables are
-    /// addressed by value reference only.
-    pub fn instantiate(lib: &Arc<Library>, cfg: &InstanceConfig) -> Result<Instance> {
-        let name = cstring("the instance name", &cfg.name)?;
-        let guid = cstring("the GUID", &cfg.guid)?;
-        let resource = cfg.resource_uri.as_deref().map(|u| cstring("the resource URI", u)).transpose()?;
-        let args = Instantiate {
-            name: &name,
-            interface: cfg.interface,
-            guid: &guid,
-            resource_uri: resource.as_deref(),
-            visible: cfg.visible,
-            logging_on: cfg.logging_on,
-        };
-        let comp = Component::instantiate(lib, &args).map_err(|m| Error::Instantiate {
-            function: "fmi2Instantiate",
-            instance: cfg.name.clone(),
-            messages: Messages(m),
-        })?;
-        Ok(Instance { comp, name: cfg.name.clone(), interface: cfg.interface, description: None, _keep: None })
+    instantiate! {
+        /// `fmi2Instantiate` from a loaded library. Without a model description, variables are
+        /// addressed by value reference only.
+        Library, InstanceConfig, Component,
+        token: guid "the GUID", resource: resource_uri "the resource URI", function: |_| "fmi2Instantiate",
     }
 
     common!(
@@ -110,6 +77,9 @@ impl Instance {
         cancel_step: plain fns.fmi2CancelStep;
         enter_event_mode: plain me.fmi2EnterEventMode;
         enter_continuous_time_mode: plain me.fmi2EnterContinuousTimeMode;
+        setup_experiment: experiment fns.fmi2SetupExperiment;
+        completed_integrator_step: completed me.fmi2CompletedIntegratorStep;
+        get_directional_derivative: forward fns.fmi2GetDirectionalDerivative;
         set_time: time me.fmi2SetTime;
         set_continuous_states: put me.fmi2SetContinuousStates;
         get_derivatives: take me.fmi2GetDerivatives;
@@ -132,11 +102,6 @@ impl Instance {
     /// The library it runs in.
     pub fn library(&self) -> &Arc<Library> {
         self.comp.library()
-    }
-
-    /// `fmi2SetupExperiment`.
-    pub fn setup_experiment(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<Status> {
-        self.call("fmi2SetupExperiment", |c| Ok(c.h().experiment(c.fns()?.fmi2SetupExperiment, tolerance, start, stop)))
     }
 
     /// `fmi2GetBoolean` into `out`.
@@ -236,25 +201,5 @@ impl Instance {
     /// `fmi2NewDiscreteStates`: the event info.
     pub fn new_discrete_states(&self) -> Result<EventInfo> {
         self.call_with("fmi2NewDiscreteStates", |c| c.new_discrete_states())
-    }
-
-    /// `fmi2CompletedIntegratorStep`: (`enterEventMode`, `terminateSimulation`).
-    pub fn completed_integrator_step(&self, no_set_fmu_state_prior: bool) -> Result<(bool, bool)> {
-        self.call_with("fmi2CompletedIntegratorStep", |c| {
-            let (st, enter, term) =
-                c.h().completed_integrator_step(c.me()?.fmi2CompletedIntegratorStep, no_set_fmu_state_prior);
-            Ok((st, (enter, term)))
-        })
-    }
-
-    /// `fmi2GetDirectionalDerivative`: `out` = ∂unknowns/∂knowns · `seed`.
-    pub fn get_directional_derivative(
-        &self,
-        unknowns: &[u32],
-        knowns: &[u32],
-        seed: &[f64],
-        out: &mut [f64],
-    ) -> Result<Status> {
-        self.call("fmi2GetDirectionalDerivative", |c| c.get_directional_derivative(unknowns, knowns, seed, out))
     }
 }

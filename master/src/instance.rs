@@ -25,6 +25,85 @@ pub(crate) fn vr(md: Option<&ModelDescription>, name: &str, ty: BaseType, enum_a
     Ok(v.vr)
 }
 
+/// Declares a version's instance configuration: the name, the version's own fields (the GUID
+/// or token, the resource location), the interface and the two flags.
+macro_rules! config {
+    ($(#[$doc:meta])* $config:ident($iface:ty), $name_doc:literal { $($(#[$fdoc:meta])* $field:ident: $ty:ty,)* }) => {
+        $(#[$doc])*
+        #[derive(Clone, Debug)]
+        pub struct $config {
+            #[doc = $name_doc]
+            pub name: String,
+            $($(#[$fdoc])* pub $field: $ty,)*
+            /// The interface to instantiate.
+            pub interface: $iface,
+            /// `visible`.
+            pub visible: bool,
+            /// `loggingOn`.
+            pub logging_on: bool,
+        }
+    };
+}
+pub(crate) use config;
+
+/// Declares an instance type (its component, name, interface, model description and what must
+/// outlive it) and its `Debug`.
+macro_rules! instance_type {
+    ($(#[$doc:meta])* $name:ident($comp:ty, $iface:ty)) => {
+        $(#[$doc])*
+        pub struct $name {
+            comp: $comp,
+            name: String,
+            interface: $iface,
+            description: Option<std::sync::Arc<ModelDescription>>,
+            // Keeps an unpacked FMU's directory (its resources) alive as long as the instance.
+            _keep: Option<std::sync::Arc<dyn Send + Sync>>,
+        }
+
+        impl std::fmt::Debug for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.debug_struct(stringify!($name))
+                    .field("name", &self.name)
+                    .field("interface", &self.interface)
+                    .finish_non_exhaustive()
+            }
+        }
+    };
+}
+pub(crate) use instance_type;
+
+/// `instantiate` from a loaded library and a configuration: its strings checked for NUL bytes
+/// (`token` and `resource` name the configuration's fields and what an error calls them), then
+/// the component's `Instantiate`; NULL is an [`Error::Instantiate`] of `function(interface)`.
+macro_rules! instantiate {
+    (
+        $(#[$doc:meta])* $lib:ty, $cfg:ty, $comp:ident,
+        token: $token:ident $token_what:literal, resource: $res:ident $res_what:literal, function: $function:expr $(,)?
+    ) => {
+        $(#[$doc])*
+        pub fn instantiate(lib: &std::sync::Arc<$lib>, cfg: &$cfg) -> Result<Self> {
+            let name = cstring("the instance name", &cfg.name)?;
+            let token = cstring($token_what, &cfg.$token)?;
+            let resource = cfg.$res.as_deref().map(|u| cstring($res_what, u)).transpose()?;
+            let args = $crate::ffi::Instantiate {
+                name: &name,
+                interface: cfg.interface,
+                token: &token,
+                resource: resource.as_deref(),
+                visible: cfg.visible,
+                logging_on: cfg.logging_on,
+            };
+            let comp = $comp::instantiate(lib, &args).map_err(|m| Error::Instantiate {
+                function: ($function)(cfg.interface),
+                instance: cfg.name.clone(),
+                messages: Messages(m),
+            })?;
+            Ok(Self { comp, name: cfg.name.clone(), interface: cfg.interface, description: None, _keep: None })
+        }
+    };
+}
+pub(crate) use instantiate;
+
 /// The methods of both instance types: construction helpers, accessors, the status check, access
 /// by name, the debug logging, `GetString` and the FMU state calls but `GetFMUstate` into a new
 /// state (whose refusal differs).
@@ -158,7 +237,9 @@ pub(crate) use common;
 
 /// Calls through [`Handle`](crate::ffi::Handle) whose C signature both versions share: each
 /// entry is `method: kind table.function`, the kind one of `plain` (no arguments), `time`
-/// (`SetTime`), `put` (reads `x`) and `take` (writes `x`), the table `fns` or `me`.
+/// (`SetTime`), `put` (reads `x`), `take` (writes `x`), `experiment` (tolerance, start and
+/// stop), `completed` (`CompletedIntegratorStep`), `count` (a number), `forward` and `adjoint`
+/// (the derivatives), the table `fns` or `me`.
 macro_rules! calls {
     ($($name:ident: $kind:ident $table:ident.$f:ident;)*) => {
         $($crate::instance::calls!(@$kind $name $table $f);)*
@@ -185,6 +266,42 @@ macro_rules! calls {
         #[doc = concat!("`", stringify!($f), "` into `x`.")]
         pub fn $name(&self, x: &mut [f64]) -> Result<Status> {
             self.call(stringify!($f), |c| Ok(c.h().take(c.$table()?.$f, x)))
+        }
+    };
+    (@experiment $name:ident $table:ident $f:ident) => {
+        #[doc = concat!("`", stringify!($f), "`.")]
+        pub fn $name(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<Status> {
+            self.call(stringify!($f), |c| Ok(c.h().experiment(c.$table()?.$f, tolerance, start, stop)))
+        }
+    };
+    (@completed $name:ident $table:ident $f:ident) => {
+        #[doc = concat!("`", stringify!($f), "`: (`enterEventMode`, `terminateSimulation`).")]
+        pub fn $name(&self, no_set_fmu_state_prior: bool) -> Result<(bool, bool)> {
+            self.call_with(stringify!($f), |c| {
+                Ok(c.h().completed_integrator_step(c.$table()?.$f, no_set_fmu_state_prior))
+            })
+        }
+    };
+    (@count $name:ident $table:ident $f:ident) => {
+        #[doc = concat!("`", stringify!($f), "`.")]
+        pub fn $name(&self) -> Result<usize> {
+            self.call_with(stringify!($f), |c| Ok(c.h().count(c.$table()?.$f)))
+        }
+    };
+    (@forward $name:ident $table:ident $f:ident) => {
+        $crate::instance::calls!(@derivative $name $table $f false
+            "`out` (one per unknown) = ∂unknowns/∂knowns · `seed` (one per known).");
+    };
+    (@adjoint $name:ident $table:ident $f:ident) => {
+        $crate::instance::calls!(@derivative $name $table $f true
+            "`out` (one per known) = `seed`ᵀ (one per unknown) · ∂unknowns/∂knowns.");
+    };
+    (@derivative $name:ident $table:ident $f:ident $adjoint:literal $doc:literal) => {
+        #[doc = concat!("`", stringify!($f), "`: ", $doc)]
+        pub fn $name(&self, unknowns: &[u32], knowns: &[u32], seed: &[f64], out: &mut [f64]) -> Result<Status> {
+            self.call(stringify!($f), |c| {
+                c.h().derivative(stringify!($f), c.$table()?.$f, $adjoint, (unknowns, knowns), seed, out)
+            })
         }
     };
 }
