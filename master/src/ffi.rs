@@ -16,7 +16,7 @@
 use std::collections::VecDeque;
 use std::ffi::{c_char, c_uint, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::ptr;
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -157,19 +157,53 @@ fn_table! {
     }
 }
 
-/// A loaded FMU shared library with its FMI 2.0 Co-Simulation functions resolved.
-pub struct Library {
-    fns: Fmi2Functions,
-    /// The Model Exchange functions, or the name of the first one missing.
-    me: std::result::Result<Fmi2MeFunctions, &'static str>,
-    path: PathBuf,
-    // Declared last: unloaded after everything that might still use a function pointer.
-    _lib: libloading::Library,
-}
+/// Declares a loaded library type: its resolved table `fns`, the version's own fields, the path
+/// and the library itself; its `Debug`; and the accessors both versions have (`version` calls
+/// `$version`).
+macro_rules! library {
+    ($(#[$doc:meta])* $lib:ident($fns:ident, $version:ident) { $($(#[$fdoc:meta])* $field:ident: $ty:ty,)* }) => {
+        $(#[$doc])*
+        pub struct $lib {
+            fns: $fns,
+            $($(#[$fdoc])* $field: $ty,)*
+            path: std::path::PathBuf,
+            // Declared last: unloaded after everything that might still use a function pointer.
+            _lib: libloading::Library,
+        }
 
-impl std::fmt::Debug for Library {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Library").field("path", &self.path).finish_non_exhaustive()
+        impl std::fmt::Debug for $lib {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.debug_struct(stringify!($lib)).field("path", &self.path).finish_non_exhaustive()
+            }
+        }
+
+        impl $lib {
+            #[doc = concat!("The resolved functions (the low-level escape; see [`", stringify!($fns), "`]).")]
+            pub fn functions(&self) -> &$fns {
+                &self.fns
+            }
+
+            /// The file the library was loaded from.
+            pub fn path(&self) -> &std::path::Path {
+                &self.path
+            }
+
+            #[doc = concat!("`", stringify!($version), "()`, copied.")]
+            pub fn version(&self) -> String {
+                // SAFETY: no arguments; the FMU returns a static C string or null, checked below.
+                let p = unsafe { (self.fns.$version)() };
+                $crate::ffi::copy_c_string(p).unwrap_or_default()
+            }
+        }
+    };
+}
+pub(crate) use library;
+
+library! {
+    /// A loaded FMU shared library with its FMI 2.0 Co-Simulation functions resolved.
+    Library(Fmi2Functions, fmi2GetVersion) {
+        /// The Model Exchange functions, or the name of the first one missing.
+        me: std::result::Result<Fmi2MeFunctions, &'static str>,
     }
 }
 
@@ -196,27 +230,10 @@ impl Library {
         })
     }
 
-    /// The resolved functions (the low-level escape; see [`Fmi2Functions`]).
-    pub fn functions(&self) -> &Fmi2Functions {
-        &self.fns
-    }
-
-    /// The file the library was loaded from.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
     /// `fmi2GetTypesPlatform()`, copied.
     pub fn types_platform(&self) -> String {
         // SAFETY: no arguments; the FMU returns a static C string or null, checked below.
         let p = unsafe { (self.fns.fmi2GetTypesPlatform)() };
-        copy_c_string(p).unwrap_or_default()
-    }
-
-    /// `fmi2GetVersion()`, copied.
-    pub fn version(&self) -> String {
-        // SAFETY: no arguments; the FMU returns a static C string or null, checked below.
-        let p = unsafe { (self.fns.fmi2GetVersion)() };
         copy_c_string(p).unwrap_or_default()
     }
 }

@@ -9,14 +9,14 @@
 
 use std::ffi::CStr;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::ptr;
 use std::sync::Arc;
 
 use fmi_sys::fmi3::*;
 
 use crate::error::{Message, Result, Status};
-use crate::ffi::{copy_c_string, emit, fn_table, level, lossy, open, Handle, Instantiate, LogSink};
+use crate::ffi::{emit, fn_table, level, library, lossy, open, Handle, Instantiate, LogSink};
 
 fn_table! {
     /// Every FMI 3.0 function (all 75 of `fmi3Functions.h`), resolved from the library, each
@@ -105,18 +105,9 @@ fn_table! {
     }
 }
 
-/// A loaded FMI 3.0 library with all 75 functions resolved.
-pub struct Library3 {
-    fns: Fmi3Functions,
-    path: PathBuf,
-    // Declared last: unloaded after everything that might still use a function pointer.
-    _lib: libloading::Library,
-}
-
-impl std::fmt::Debug for Library3 {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Library3").field("path", &self.path).finish_non_exhaustive()
-    }
+library! {
+    /// A loaded FMI 3.0 library with all 75 functions resolved.
+    Library3(Fmi3Functions, fmi3GetVersion) {}
 }
 
 impl Library3 {
@@ -127,23 +118,6 @@ impl Library3 {
         let lib = open(path)?;
         let fns = Fmi3Functions::resolve(&lib, path)?;
         Ok(Arc::new(Library3 { fns, path: path.to_path_buf(), _lib: lib }))
-    }
-
-    /// The resolved functions (the low-level escape; see [`Fmi3Functions`]).
-    pub fn functions(&self) -> &Fmi3Functions {
-        &self.fns
-    }
-
-    /// The file the library was loaded from.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// `fmi3GetVersion()`, copied.
-    pub fn version(&self) -> String {
-        // SAFETY: no arguments; the FMU returns a static C string or null, checked below.
-        let p = unsafe { (self.fns.fmi3GetVersion)() };
-        copy_c_string(p).unwrap_or_default()
     }
 }
 
