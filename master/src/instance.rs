@@ -1,7 +1,8 @@
 //! What the FMI 2 [`Instance`](crate::fmi2::Instance) and the FMI 3
-//! [`Instance3`](crate::fmi3::Instance3) share, written once: the status check, access by
-//! name, the FMU state calls, and the calls whose C signature is the same in both versions.
-//! The macros expand inside each type's `impl` with that version's function names (the names
+//! [`Instance3`](crate::fmi3::Instance3) share, written once: the configuration, the type and
+//! `instantiate`, the status check, access by name, the FMU state calls, and the calls whose C
+//! signature is the same in both versions.
+//! The macros expand in each version's module with its types and function names (the names
 //! its errors carry); the foreign calls themselves are [`crate::ffi`]'s.
 
 use std::ffi::CString;
