@@ -5,7 +5,7 @@
 //! Plant and controller run on threads of this process; iceoryx2 still goes
 //! through shared memory and its event sockets, Zenoh through loopback TCP.
 //!
-//! Fleets (issue 12 §1): the compute limit is `Fleet::step` in-process over
+//! Fleets: the compute limit is `Fleet::step` in-process over
 //! all cores (RK4, 1 ms steps, paper-fig3), measured in the same run; then
 //! batched lockstep (one fleet command and one reply per step, one
 //! controller thread sharing the cores with the fleet plant) over iceoryx2

@@ -1,7 +1,7 @@
 //! Property tests of the two decoders that take outside bytes
 //! (`Command::decode`, `StateMsg::decode`) and of the server that answers
 //! them: random and mutated inputs give an error or a well-formed reply,
-//! never a panic (issue 7 §8).
+//! never a panic.
 
 use proptest::prelude::*;
 use spherebot_bus::msg::DecodeError;

@@ -89,7 +89,7 @@ pub fn run(mut a: ControlArgs) -> crate::CliResult {
         timeout: a.timeout,
         ..Default::default()
     };
-    // The robot of issue 11: default parameters, at rest at the origin, heading 0.
+    // The robot: default parameters, at rest at the origin, heading 0.
     let (params, initial, solver) = (Params::default(), InitialConditions::default(), SolverSettings::default());
     let (rep, via) = if let Some(path) = &a.fmu {
         let fmu = Fmu::open(path).map_err(|source| CliError::OpenFmu { path: path.clone(), source })?;

@@ -1,4 +1,4 @@
-//! The three waypoint sets of issue 11 §1, in-process, default parameters,
+//! The three waypoint sets of the control tests, in-process, default parameters,
 //! default solver (dopri5), starting at rest at the origin, heading 0, lean0 = 0.
 
 use spherebot_control::{run_waypoints, ClosedLoopReport, InProcess, RunConfig};

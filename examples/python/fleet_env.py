@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """A vectorised environment in the gymnasium style for N spherebot robots,
-stepped in lockstep as one fleet over iceoryx2 (issue 12 §1): one zero-copy
+stepped in lockstep as one fleet over iceoryx2: one zero-copy
 sample each way per step, whatever N.
 
 It uses only the generated message module ``bus/python/spherebot_msgs.py``

@@ -1,6 +1,6 @@
 //! Property tests of the serialized FMU state decoder, which takes bytes from
 //! outside (fmi2DeSerializeFMUstate): random and mutated inputs give an
-//! error, never a panic (issue 7 §8). Valid blobs round-trip.
+//! error, never a panic. Valid blobs round-trip.
 
 use proptest::prelude::*;
 use spherebot_fmu::instance::{Core, Mode};
@@ -109,7 +109,7 @@ fn valid_blobs_round_trip() {
 
 #[test]
 fn every_single_byte_change_is_refused() {
-    // Guards issue 7 §7: without a checksum most single-byte flips were accepted.
+    // Guards a regression: without a checksum most single-byte flips were accepted.
     for good in blobs() {
         for i in 0..good.len() {
             for x in 1..=255u8 {

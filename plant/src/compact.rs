@@ -31,7 +31,7 @@ mod tests {
 
     #[test]
     fn large_and_small_numbers_are_short_and_round_trip() {
-        // Guards issue 7 §7: 1e300 was printed as a 301-digit string.
+        // Guards a regression: 1e300 was printed as a 301-digit string.
         for (x, s) in [
             (1e300, "1e300"),
             (-1e100, "-1e100"),

@@ -149,7 +149,7 @@ impl Scenario {
             "paper-fig3" => (fig, Inputs::new(1.0, 0.0), 10.0),
             "paper-fig4" => (fig, Inputs::new(0.1, 0.0), 30.0),
             // From rest, upright: the steer torque alone rolls the sphere sideways and
-            // brings the axle through vertical (lean −π/2) after about 3 s (issue 8).
+            // brings the axle through vertical (lean −π/2) after about 3 s.
             "steer-from-rest" => (InitialConditions::default(), Inputs::new(0.0, 1.0), 10.0),
             _ => return None,
         };

@@ -161,7 +161,7 @@ pub enum ContactViolation {
 }
 
 impl std::fmt::Display for ContactViolation {
-    // Floats through `Compact`: 1e300 prints as 1e300, not 301 digits (issue 7 §7).
+    // Floats through `Compact`: 1e300 prints as 1e300, not 301 digits.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ContactViolation::LiftOff { time, fz } => write!(

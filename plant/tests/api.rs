@@ -111,7 +111,7 @@ fn invalid_initial_conditions_and_solver_settings() {
         Err(BuildError::Initial { name, .. }) => assert_eq!(name, "tilt_rate0"),
         r => panic!("{:?}", r.err()),
     }
-    // Any lean0 is allowed, ±π/2 included (issue 8: it was refused as singular).
+    // Any lean0 is allowed, ±π/2 included (it was refused as singular).
     for lean0 in [FRAC_PI_2, -FRAC_PI_2] {
         let plant =
             Plant::new(p, InitialConditions { lean0, ..Default::default() }, SolverSettings::default()).unwrap();
@@ -166,8 +166,8 @@ fn bad_step_arguments_leave_state_unchanged() {
 }
 
 /// Lean close to ±π/2 with a lean rate carrying it over. Before the
-/// singularity-free state this step failed with `StepError::Singularity`
-/// (issue 8); now the axle passes through vertical and the lean runs on past
+/// singularity-free state this step failed with `StepError::Singularity`;
+/// now the axle passes through vertical and the lean runs on past
 /// ±π/2 with every output finite.
 #[test]
 fn lean_through_the_pole_is_ordinary_motion() {

@@ -1,5 +1,4 @@
-//! Exact derivatives of the chart-free model (issue 9, "Exact directional
-//! derivatives"):
+//! Exact derivatives of the chart-free model:
 //!
 //! * the generic equations on f64 are bit-identical to the f64-only code
 //!   they replaced (kept verbatim in `benches/base/model.rs`);

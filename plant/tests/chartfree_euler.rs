@@ -203,7 +203,7 @@ fn a_start_on_the_pole_picks_the_branch_the_motion_goes_to() {
 
 #[test]
 fn random_torque_sweeps_keep_the_quaternion_of_the_angles() {
-    // From rest, random constant torques within ±3 N·m, 20 s (issue 8, "Steering").
+    // From rest, random constant torques within ±3 N·m, 20 s.
     let model = QuatModel::new(Params::default());
     let mut seed = 0x9E37_79B9_7F4A_7C15u64;
     let mut unit = || {

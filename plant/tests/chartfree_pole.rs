@@ -1,4 +1,4 @@
-//! Invariants through the pole (issue 8, "Checks"): a coast through the
+//! Invariants through the pole: a coast through the
 //! pole conserves energy to 1e-9 relative; with torques the power balance
 //! holds to 1e-8; the rolling constraint and the quaternion norm hold to
 //! rounding. Runs pass exactly through the axle vertical (lean0 = π/2) and

@@ -134,7 +134,7 @@ fn invariants(init: InitialConditions, inp: Inputs, t_end: f64) -> (f64, f64, f6
 
 #[test]
 fn invariants_through_the_pole_exactly() {
-    // lean0 = π/2: the axle starts vertical (allowed since issue 8).
+    // lean0 = π/2: the axle starts vertical.
     for (inp, what) in [(Inputs::default(), "coast"), (Inputs::new(0.7, -0.4), "torques")] {
         let init = InitialConditions { lean0: FRAC_PI_2, lean_rate0: 1.0, spin_rate0: 2.0, ..Default::default() };
         let (e, qn, roll, min_mh) = invariants(init, inp, 3.0);

@@ -151,7 +151,7 @@ fn bad_scenario_files_get_clear_errors() {
     let e = err("duration = 1\n[params]\nI_gimbal_x = 1.0\n").to_string();
     assert!(e.contains("I_gimbal_x") && e.contains("realisable"), "{e}");
 
-    // Any lean0 is allowed, the axle vertical included (issue 8: it was refused).
+    // Any lean0 is allowed, the axle vertical included (it was refused).
     let sc = Scenario::from_toml("duration = 1\n[initial]\nlean0 = 1.5707963267948966\n", "x").unwrap();
     assert_eq!(sc.initial.lean0, std::f64::consts::FRAC_PI_2);
     let e = err("duration = 1\n[initial]\nlean0 = nan\n").to_string();

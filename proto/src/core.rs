@@ -613,7 +613,7 @@ mod tests {
         assert_eq!(field::TAU_STEER, 35);
     }
 
-    /// Regression (issue 7 §7): NaN in a Reset value gave NonFinite with no
+    /// Regression: NaN in a Reset value gave NonFinite with no
     /// field named; `detail` is now the field's index, `value` the value.
     #[test]
     fn non_finite_reset_names_the_field() {
@@ -634,7 +634,7 @@ mod tests {
         }
     }
 
-    /// Regression (issue 7 §7): the Reset reply's contact force used zero
+    /// Regression: the Reset reply's contact force used zero
     /// torque. The Reset's torque fields are the initial torques, so the
     /// reply is `simulate`'s t = 0 row.
     #[test]
@@ -665,7 +665,7 @@ mod tests {
         assert_ne!(r0.outputs, r.outputs);
     }
 
-    /// Regression (issue 7 §7): in `--clock realtime`, `Ticker::tick` ignored
+    /// Regression: in `--clock realtime`, `Ticker::tick` ignored
     /// step errors and went on publishing Ok. The error is now published,
     /// the clock halts (no further steps) and replies carry it until a Reset.
     #[test]

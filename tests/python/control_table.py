@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The waypoint controller's figures for every waypoint set of issue 11 and
+"""The waypoint controller's figures for every waypoint set and
 every way of reaching the plant: `spherebot control` in-process, through the
 FMU (--fmu) and over a served plant (iceoryx2, Zenoh), and the Python
 examples (Zenoh; ROS 2, square only). Each run's CSV is judged here: arrival

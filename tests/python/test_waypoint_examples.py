@@ -29,7 +29,7 @@ WATCHDOG = 240  # s, wall clock, for one controller run
 
 
 def need_bin():
-    # A missing binary is a failure, not a skip (issue 7 §8).
+    # A missing binary is a failure, not a skip.
     if not BIN.exists():
         pytest.fail(f"{BIN} missing: cargo build --release -p spherebot-cli", pytrace=False)
     return BIN

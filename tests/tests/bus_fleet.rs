@@ -1,4 +1,4 @@
-//! Batched lockstep (issue 12 §1) over both transports, the fleet plant
+//! Batched lockstep over both transports, the fleet plant
 //! served in-process on a thread: bit-identical to N independent `Plant`s,
 //! a failing robot reports its own status while the others step on, the
 //! fleet protocol's answers to duplicate, stale, foreign-session, wrong-size

@@ -254,7 +254,7 @@ fn zenoh_realtime_clock_holds_torques_and_publishes() {
     realtime(true);
 }
 
-/// Regression (issue 7 §7): a `--spin` plant created no `command/event`
+/// Regression: a `--spin` plant created no `command/event`
 /// service (its factory was dropped with no listener attached), so a
 /// controller that opens it, as the README's Python snippet does, failed.
 #[test]
@@ -281,7 +281,7 @@ fn spin_plant_holds_all_four_iceoryx2_services() {
     }
 }
 
-/// Regression (issue 7 §7): over iceoryx2 every controller of a robot
+/// Regression: over iceoryx2 every controller of a robot
 /// received every reply. A controller's transport now returns only replies
 /// with its own `client` id (and realtime publications).
 #[test]

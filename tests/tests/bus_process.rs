@@ -329,7 +329,7 @@ fn iceoryx2_drive_started_before_the_plant_matches_simulate() {
     drive_matches_simulate(false, true);
 }
 
-/// Regression (issue 7 §7): the Zenoh plant had no SIGINT/SIGTERM handling
+/// Regression: the Zenoh plant had no SIGINT/SIGTERM handling
 /// and died without its exit summary. Now both transports stop cleanly on
 /// either signal, exit 0 and print `stopped after …`.
 fn signal_stops_with_summary(zenoh: bool, signal: &str) {

@@ -77,7 +77,7 @@ fn bad_arguments_get_a_clear_message_and_exit_1() {
 
 /// A run that fails midway (too many internal steps for a tolerance this
 /// tight) reports it, names the lean, and still writes the rows computed
-/// before the failure. (It failed at the lean singularity before issue 8.)
+/// before the failure. (It once failed at the lean singularity.)
 #[test]
 fn a_failed_run_keeps_its_rows_and_names_the_lean() {
     let sc = tmp("singular.toml");

@@ -1,4 +1,4 @@
-//! `spherebot control` over each way of reaching the plant (issue 11 §1):
+//! `spherebot control` over each way of reaching the plant:
 //! the FMU through the project's master (`--fmu`, the packaged
 //! `target/fmu/SphericalRobot.fmu`), and a served plant over iceoryx2 and
 //! over Zenoh (`--transport`, a `spherebot serve` spawned here with a unique
@@ -24,7 +24,7 @@ use std::time::Duration;
 
 use spherebot_tests::{free_port, scratch, spherebot_bin as bin, watchdog};
 
-/// The three sets of issue 11 with their time bounds, s.
+/// The three waypoint sets with their time bounds, s.
 const SETS: [(&str, &str, f64); 3] = [
     ("square", "3,0 3,3 0,3 0,0", 90.0),
     ("figure-eight", "2,2 4,0 2,-2 0,0 -2,2 -4,0 -2,-2 0,0", 180.0),

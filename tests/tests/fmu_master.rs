@@ -452,7 +452,7 @@ fn logging_honours_logging_on_and_set_debug_logging() {
     let m = Fmu::try_new("trace", &spherebot_fmu::guid(), Interface::CoSimulation, true).unwrap();
     assert_eq!(m.setup(None, None), OK);
     assert!(m.messages().iter().any(|t| t == "fmi2SetupExperiment"), "{:?}", m.messages());
-    // Everything off: the trace stops, errors still reach the logger (issue 7 §7).
+    // Everything off: the trace stops, errors still reach the logger.
     // SAFETY: live component; no categories array with n = 0.
     assert_eq!(unsafe { f!(m.lib, fmi2SetDebugLogging)(m.c, 0, 0, std::ptr::null()) }, OK);
     let n = m.messages().len();

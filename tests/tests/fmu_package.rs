@@ -78,7 +78,7 @@ fn elf_sections(b: &[u8]) -> Vec<String> {
 
 #[test]
 fn the_fmu_is_small_and_its_binary_is_stripped() {
-    // Guards issue 7 §7: SphericalRobot.so carried its debug info (6.8 MB, of which 0.5 MB
+    // Guards a regression: SphericalRobot.so carried its debug info (6.8 MB, of which 0.5 MB
     // code), and unzipping it dominated fmpy.simulate_fmu.
     let total: usize = entries().iter().map(|(_, b)| b.len()).sum();
     assert!(total < 1_500_000, "the FMU unzips to {total} bytes; it must stay under 1.5 MB");
@@ -92,7 +92,7 @@ fn the_fmu_is_small_and_its_binary_is_stripped() {
 
 #[test]
 fn nm_lists_exactly_the_44_functions() {
-    // Guards issue 7 §8: this check passed silently when `nm` was missing.
+    // Guards a regression: this check passed silently when `nm` was missing.
     let dir = target_dir().join("fmu").join(format!("nm-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch directory");
     let so = dir.join("SphericalRobot.so");
