@@ -8,7 +8,7 @@ use thiserror::Error;
 
 use spherebot_plant::chartfree::NonFiniteState;
 
-use crate::instance::{Category, Interface, Mode, Status};
+use crate::state::{Category, Interface, Mode, Status};
 use crate::state_bytes::StateError;
 
 /// Why an FMI call failed.

@@ -46,116 +46,11 @@ use spherebot_plant::chartfree::model::{quaternion_of_angles, QState, IQ, N_OUTP
 use spherebot_plant::chartfree::{EulerTracker, QuatModel, N_QSTATES};
 use spherebot_plant::names::{output, STATES};
 use spherebot_plant::state::check_contact;
-use spherebot_plant::{Compact, InitialConditions, Inputs, Integrator, Outputs, Params, Plant, SolverSettings};
+use spherebot_plant::{Compact, InitialConditions, Inputs, Integrator, Outputs, Params, Plant};
 
 use crate::error::FmuError;
+pub use crate::state::{Category, Core, Interface, Mode, Setup, Status};
 use crate::vars::{self, Target, Var};
-
-/// FMI status, the safe mirror of `fmi2Status`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Status {
-    /// fmi2OK
-    Ok = 0,
-    /// fmi2Warning
-    Warning = 1,
-    /// fmi2Discard
-    Discard = 2,
-    /// fmi2Error
-    Error = 3,
-    /// fmi2Fatal
-    Fatal = 4,
-    /// fmi2Pending
-    Pending = 5,
-}
-
-impl Status {
-    /// From the C enum value.
-    pub fn from_code(c: u32) -> Option<Status> {
-        Some(match c {
-            0 => Status::Ok,
-            1 => Status::Warning,
-            2 => Status::Discard,
-            3 => Status::Error,
-            4 => Status::Fatal,
-            5 => Status::Pending,
-            _ => return None,
-        })
-    }
-}
-
-/// The interface an instance was created for (fmi2Instantiate's fmuType).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Interface {
-    /// Model Exchange: the master integrates the continuous states.
-    ModelExchange,
-    /// Co-Simulation: the FMU integrates (fmi2DoStep).
-    CoSimulation,
-}
-
-impl std::fmt::Display for Interface {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Interface::ModelExchange => "Model Exchange",
-            Interface::CoSimulation => "Co-Simulation",
-        })
-    }
-}
-
-/// The instance states of the FMI 2.0 state machines (CS and ME; the
-/// discriminant is the state's bit in [`Func::mask`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u16)]
-pub enum Mode {
-    /// After fmi2Instantiate or fmi2Reset.
-    Instantiated = 1,
-    /// Between Enter- and ExitInitializationMode.
-    InitializationMode = 2,
-    /// slaveInitialized, step complete.
-    StepComplete = 4,
-    /// DoStep returned Pending (never happens: no asynchronous steps).
-    StepInProgress = 8,
-    /// DoStep returned Discard.
-    StepFailed = 16,
-    /// CancelStep (never reached).
-    StepCanceled = 32,
-    /// After fmi2Terminate.
-    Terminated = 64,
-    /// After an fmi2Error from which only Reset/Free lead back (a panic).
-    Error = 128,
-    /// Model Exchange: Event Mode (after fmi2ExitInitializationMode or fmi2EnterEventMode).
-    EventMode = 256,
-    /// Model Exchange: Continuous-Time Mode (after fmi2EnterContinuousTimeMode).
-    ContinuousTimeMode = 512,
-}
-
-impl Mode {
-    /// From the code stored in a serialized state.
-    pub fn from_code(c: u8) -> Option<Mode> {
-        Some(match c {
-            1 => Mode::Instantiated,
-            2 => Mode::InitializationMode,
-            4 => Mode::StepComplete,
-            8 => Mode::StepInProgress,
-            16 => Mode::StepFailed,
-            32 => Mode::StepCanceled,
-            64 => Mode::Terminated,
-            128 => Mode::Error,
-            3 => Mode::EventMode,
-            5 => Mode::ContinuousTimeMode,
-            _ => return None,
-        })
-    }
-
-    /// The code stored in a serialized state (one byte: the CS states' bit,
-    /// 3 for Event Mode and 5 for Continuous-Time Mode).
-    pub fn code(self) -> u8 {
-        match self {
-            Mode::EventMode => 3,
-            Mode::ContinuousTimeMode => 5,
-            m => m as u16 as u8,
-        }
-    }
-}
 
 const INS: u16 = Mode::Instantiated as u16;
 const INIT: u16 = Mode::InitializationMode as u16;
@@ -303,55 +198,6 @@ pub struct StepEvent {
     pub terminate_simulation: bool,
 }
 
-/// Log category of a message.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Category {
-    /// logStatusWarning
-    Warning,
-    /// logStatusDiscard
-    Discard,
-    /// logStatusError
-    Error,
-    /// logStatusFatal
-    Fatal,
-    /// logCalls (debug trace)
-    Calls,
-}
-
-impl Category {
-    /// The declared category name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Category::Warning => "logStatusWarning",
-            Category::Discard => "logStatusDiscard",
-            Category::Error => "logStatusError",
-            Category::Fatal => "logStatusFatal",
-            Category::Calls => "logCalls",
-        }
-    }
-    const ALL: [Category; 5] =
-        [Category::Warning, Category::Discard, Category::Error, Category::Fatal, Category::Calls];
-    fn bit(self) -> u8 {
-        1 << (self as u8)
-    }
-
-    /// The category a message accompanying `status` is logged in.
-    pub fn of(status: Status) -> Category {
-        match status {
-            Status::Warning => Category::Warning,
-            Status::Discard => Category::Discard,
-            Status::Fatal => Category::Fatal,
-            _ => Category::Error,
-        }
-    }
-
-    /// Errors and fatal errors reach the logger whatever fmi2SetDebugLogging
-    /// switched off, as other FMU SDKs do: a master must learn why a call failed.
-    fn always(self) -> bool {
-        matches!(self, Category::Error | Category::Fatal)
-    }
-}
-
 /// A message waiting for the logger.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogMessage {
@@ -361,74 +207,6 @@ pub struct LogMessage {
     pub category: Category,
     /// Text (`#` already escaped as `##`).
     pub text: String,
-}
-
-/// Fixed experiment setup (fmi2SetupExperiment).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Setup {
-    /// A tolerance was given.
-    pub tolerance: Option<f64>,
-    /// Start time, s.
-    pub start: f64,
-    /// Stop time, if defined, s.
-    pub stop: Option<f64>,
-}
-
-/// Everything that makes up the FMU's state (what fmi2GetFMUstate saves).
-#[derive(Debug, Clone)]
-pub struct Core {
-    /// State-machine state.
-    pub mode: Mode,
-    /// Communication time, s.
-    pub time: f64,
-    /// Inputs as last set.
-    pub inputs: Inputs,
-    /// Physical parameters.
-    pub params: Params,
-    /// Initial conditions.
-    pub initial: InitialConditions,
-    /// Solver settings (as set, before the tolerance override).
-    pub solver: SolverSettings,
-    /// `rtol` was set explicitly (then fmi2SetupExperiment's tolerance does not replace it).
-    pub rtol_set: bool,
-    /// Experiment setup.
-    pub setup: Setup,
-    /// The plant, from fmi2EnterInitializationMode on.
-    pub plant: Option<Plant>,
-    /// Status of the last fmi2DoStep.
-    pub last_step: Status,
-    /// fmi2Terminated. Always false since the state became singularity-free
-    /// (no step error is terminal); kept in the FMU state's layout.
-    pub terminated: bool,
-}
-
-impl Default for Core {
-    fn default() -> Self {
-        Core {
-            mode: Mode::Instantiated,
-            time: 0.0,
-            inputs: Inputs::default(),
-            params: Params::default(),
-            initial: InitialConditions::default(),
-            solver: SolverSettings::default(),
-            rtol_set: false,
-            setup: Setup::default(),
-            plant: None,
-            last_step: Status::Ok,
-            terminated: false,
-        }
-    }
-}
-
-impl Core {
-    /// Solver settings in effect: the tolerance of fmi2SetupExperiment replaces rtol unless rtol was set.
-    pub fn effective_solver(&self) -> SolverSettings {
-        let mut s = self.solver;
-        if let (Some(t), false) = (self.setup.tolerance, self.rtol_set) {
-            s.rtol = t;
-        }
-        s
-    }
 }
 
 /// The result of a call's body: the status of success, or the error.

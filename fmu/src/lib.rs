@@ -5,6 +5,8 @@
 //!   GUID and the binary's value-reference lookup all come from it.
 //! * [`instance`]: the FMI state machine (a mask of legal states per
 //!   function) and the instance logic over [`spherebot_plant::Plant`], safe Rust.
+//! * [`state`]: the FMU's state ([`state::Core`]) and the FMI status, modes,
+//!   interfaces and log categories; a leaf the other modules build on.
 //! * [`error`]: [`FmuError`], every failure of an FMI call, with the one
 //!   mapping to `fmi2Status` ([`FmuError::status`]).
 //! * [`state_bytes`]: the versioned, checksummed serialized FMU state.
@@ -26,6 +28,7 @@ pub mod error;
 mod ffi;
 pub mod fmi3;
 pub mod instance;
+pub mod state;
 pub mod state_bytes;
 pub mod vars;
 

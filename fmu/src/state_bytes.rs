@@ -12,7 +12,7 @@ use spherebot_plant::{
 };
 use thiserror::Error;
 
-use crate::instance::{Core, Mode, Setup, Status};
+use crate::state::{Core, Mode, Setup, Status};
 
 /// Magic number at the start of a serialized FMU state.
 pub const MAGIC: [u8; 4] = *b"SBFU";
