@@ -49,19 +49,10 @@ use spherebot_plant::state::check_contact;
 use spherebot_plant::{Compact, InitialConditions, Inputs, Integrator, Outputs, Params, Plant};
 
 use crate::error::FmuError;
+use crate::state::bits::{CANC, CONT, DONE, ERR, EVT, FAIL, INIT, INS, PROG, TERM};
 pub use crate::state::{Category, Core, Interface, Mode, Setup, Status};
 use crate::vars::{self, Target, Var};
 
-const INS: u16 = Mode::Instantiated as u16;
-const INIT: u16 = Mode::InitializationMode as u16;
-const DONE: u16 = Mode::StepComplete as u16;
-const PROG: u16 = Mode::StepInProgress as u16;
-const FAIL: u16 = Mode::StepFailed as u16;
-const CANC: u16 = Mode::StepCanceled as u16;
-const TERM: u16 = Mode::Terminated as u16;
-const ERR: u16 = Mode::Error as u16;
-const EVT: u16 = Mode::EventMode as u16;
-const CONT: u16 = Mode::ContinuousTimeMode as u16;
 const ANY: u16 = INS | INIT | DONE | PROG | FAIL | CANC | TERM | ERR | EVT | CONT;
 
 /// Every FMI function that takes an instance, with its mask of legal states

@@ -25,17 +25,12 @@ pub enum Status {
 }
 
 impl Status {
+    const ALL: [Status; 6] =
+        [Status::Ok, Status::Warning, Status::Discard, Status::Error, Status::Fatal, Status::Pending];
+
     /// From the C enum value.
     pub fn from_code(c: u32) -> Option<Status> {
-        Some(match c {
-            0 => Status::Ok,
-            1 => Status::Warning,
-            2 => Status::Discard,
-            3 => Status::Error,
-            4 => Status::Fatal,
-            5 => Status::Pending,
-            _ => return None,
-        })
+        Status::ALL.into_iter().find(|s| *s as u32 == c)
     }
 }
 
@@ -85,21 +80,22 @@ pub enum Mode {
 }
 
 impl Mode {
-    /// From the code stored in a serialized state.
+    const ALL: [Mode; 10] = [
+        Mode::Instantiated,
+        Mode::InitializationMode,
+        Mode::StepComplete,
+        Mode::StepInProgress,
+        Mode::StepFailed,
+        Mode::StepCanceled,
+        Mode::Terminated,
+        Mode::Error,
+        Mode::EventMode,
+        Mode::ContinuousTimeMode,
+    ];
+
+    /// From the code stored in a serialized state (the inverse of [`Mode::code`]).
     pub fn from_code(c: u8) -> Option<Mode> {
-        Some(match c {
-            1 => Mode::Instantiated,
-            2 => Mode::InitializationMode,
-            4 => Mode::StepComplete,
-            8 => Mode::StepInProgress,
-            16 => Mode::StepFailed,
-            32 => Mode::StepCanceled,
-            64 => Mode::Terminated,
-            128 => Mode::Error,
-            3 => Mode::EventMode,
-            5 => Mode::ContinuousTimeMode,
-            _ => return None,
-        })
+        Mode::ALL.into_iter().find(|m| m.code() == c)
     }
 
     /// The code stored in a serialized state (one byte: the CS states' bit,
@@ -111,6 +107,23 @@ impl Mode {
             m => m as u16 as u8,
         }
     }
+}
+
+/// Each mode's bit, for the masks of legal states of the FMI 2 and FMI 3
+/// state machines.
+pub(crate) mod bits {
+    use super::Mode;
+
+    pub(crate) const INS: u16 = Mode::Instantiated as u16;
+    pub(crate) const INIT: u16 = Mode::InitializationMode as u16;
+    pub(crate) const DONE: u16 = Mode::StepComplete as u16;
+    pub(crate) const PROG: u16 = Mode::StepInProgress as u16;
+    pub(crate) const FAIL: u16 = Mode::StepFailed as u16;
+    pub(crate) const CANC: u16 = Mode::StepCanceled as u16;
+    pub(crate) const TERM: u16 = Mode::Terminated as u16;
+    pub(crate) const ERR: u16 = Mode::Error as u16;
+    pub(crate) const EVT: u16 = Mode::EventMode as u16;
+    pub(crate) const CONT: u16 = Mode::ContinuousTimeMode as u16;
 }
 
 /// Log category of a message.

@@ -11,8 +11,8 @@
 //! FMI 2 one, itself derived from the plant's one declaration of names
 //! ([`spherebot_plant::names`]).
 //!
-//! FMI 3 states map onto the instance's [`Mode`]: Instantiated and
-//! Initialization Mode are the same; Step Mode is [`Mode::StepComplete`];
+//! FMI 3 states map onto the instance's [`Mode`](crate::state::Mode): Instantiated and
+//! Initialization Mode are the same; Step Mode is [`Mode::StepComplete`](crate::state::Mode::StepComplete);
 //! Terminated is the same. FMI 3 has no Step Failed state: after `fmi3DoStep`
 //! returns `fmi3Discard` the instance stays in Step Mode at its last good
 //! state (`lastSuccessfulTime`), and a retry from there is accepted.
@@ -20,7 +20,7 @@
 use spherebot_plant::names::TIME_VR;
 use spherebot_plant::SolverSettings;
 
-use crate::instance::Mode;
+use crate::state::bits::{CONT, DONE as STEP, ERR, EVT, INIT, INS, TERM};
 use crate::vars::{
     self, derivative_dependencies, initial_dependencies, initial_known_targets, join_sorted, known_targets,
     output_dependencies, Causality, Dependencies, Start, Target, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS,
@@ -110,13 +110,6 @@ pub const EXPORTED_FUNCTIONS: [&str; 75] = [
 /// logic's own [`crate::instance::Interface`].
 pub use crate::instance::Interface as Kind;
 
-const INS: u16 = Mode::Instantiated as u16;
-const INIT: u16 = Mode::InitializationMode as u16;
-const STEP: u16 = Mode::StepComplete as u16;
-const TERM: u16 = Mode::Terminated as u16;
-const ERR: u16 = Mode::Error as u16;
-const EVT: u16 = Mode::EventMode as u16;
-const CONT: u16 = Mode::ContinuousTimeMode as u16;
 /// Every state an FMI 3 instance can be in (Step Failed, Step in Progress and
 /// Step Canceled are FMI 2 states an FMI 3 instance never enters).
 const ANY: u16 = INS | INIT | STEP | TERM | ERR | EVT | CONT;
