@@ -551,7 +551,11 @@ fn canonical() -> String {
 
 /// The GUID, a 128-bit FNV-1a hash of the variable table, in GUID form.
 pub fn guid() -> String {
-    let c = canonical();
+    guid_of(&canonical())
+}
+
+/// A 128-bit FNV-1a hash of `c` in GUID form (the FMI 2 GUID, the FMI 3 instantiation token).
+pub(crate) fn guid_of(c: &str) -> String {
     let a = fnv1a(0xcbf2_9ce4_8422_2325, c.as_bytes());
     let b = fnv1a(a ^ 0x9e37_79b9_7f4a_7c15, c.as_bytes());
     format!(
@@ -569,42 +573,41 @@ pub fn fingerprint() -> u64 {
     fnv1a(0xcbf2_9ce4_8422_2325, canonical().as_bytes())
 }
 
-fn esc(s: &str) -> String {
+pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-fn real(v: f64) -> String {
+pub(crate) fn real(v: f64) -> String {
     // Rust's shortest round-trip form; XML needs an exponent as `e`.
     format!("{v:?}")
 }
 
-/// The complete modelDescription.xml.
-pub fn model_description_xml() -> String {
-    let vars = variables();
-    let d = SolverSettings::default();
-    let mut x = String::new();
-    x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    x.push_str(&format!(
-        "<fmiModelDescription\n  fmiVersion=\"2.0\"\n  modelName=\"{MODEL_IDENTIFIER}\"\n  guid=\"{}\"\n  \
+/// The opening both model descriptions share: the XML declaration, the root
+/// element (the standard's `version`, the binary's `id` attribute and the
+/// standard's own `root` attributes) and the ModelExchange and CoSimulation
+/// elements with their attributes after modelIdentifier and needsExecutionTool
+/// (`me`, `cs`: separated by spaces).
+pub(crate) fn description_head(version: &str, id: (&str, &str), root: &str, me: &str, cs: &str) -> String {
+    let element = |name: &str, attrs: &str| {
+        let attrs: String = attrs.split(' ').map(|a| format!("\n    {a}")).collect();
+        format!("  <{name}\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"{attrs}/>\n")
+    };
+    format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription\n  fmiVersion=\"{version}\"\n  \
+         modelName=\"{MODEL_IDENTIFIER}\"\n  {}=\"{}\"\n  \
          description=\"Pendulum-driven spherical robot: exact nonholonomic dynamics (spherebot plant)\"\n  \
-         generationTool=\"spherebot xtask {}\"\n  variableNamingConvention=\"flat\"\n  numberOfEventIndicators=\"0\">\n",
-        guid(),
-        env!("CARGO_PKG_VERSION")
-    ));
-    x.push_str(&format!(
-        "  <ModelExchange\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"\n    \
-         completedIntegratorStepNotNeeded=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    \
-         canNotUseMemoryManagementFunctions=\"true\"\n    canGetAndSetFMUstate=\"true\"\n    \
-         canSerializeFMUstate=\"true\"\n    providesDirectionalDerivative=\"true\"/>\n"
-    ));
-    x.push_str(&format!(
-        "  <CoSimulation\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"\n    \
-         canHandleVariableCommunicationStepSize=\"true\"\n    canInterpolateInputs=\"false\"\n    \
-         maxOutputDerivativeOrder=\"0\"\n    canRunAsynchronuously=\"false\"\n    \
-         canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canNotUseMemoryManagementFunctions=\"true\"\n    \
-         canGetAndSetFMUstate=\"true\"\n    canSerializeFMUstate=\"true\"\n    \
-         providesDirectionalDerivative=\"true\"/>\n"
-    ));
+         generationTool=\"spherebot xtask {}\"\n  variableNamingConvention=\"flat\"{root}>\n{}{}",
+        id.0,
+        id.1,
+        env!("CARGO_PKG_VERSION"),
+        element("ModelExchange", me),
+        element("CoSimulation", cs)
+    )
+}
+
+/// The part both model descriptions share, from UnitDefinitions to the
+/// opening of ModelVariables; `describe` words a log category's description.
+pub(crate) fn units_to_variables(x: &mut String, describe: fn(&str) -> String) {
     x.push_str("  <UnitDefinitions>\n");
     for (name, [kg, m, s, rad]) in UNITS {
         let mut attrs = String::new();
@@ -618,14 +621,56 @@ pub fn model_description_xml() -> String {
     x.push_str("  </UnitDefinitions>\n");
     x.push_str("  <LogCategories>\n");
     for (name, desc) in LOG_CATEGORIES {
-        x.push_str(&format!("    <Category name=\"{name}\" description=\"{}\"/>\n", esc(desc)));
+        x.push_str(&format!("    <Category name=\"{name}\" description=\"{}\"/>\n", esc(&describe(desc))));
     }
     x.push_str("  </LogCategories>\n");
     x.push_str(&format!(
         "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"{}\" stepSize=\"0.01\"/>\n",
-        real(d.rtol)
+        real(SolverSettings::default().rtol)
     ));
     x.push_str("  <ModelVariables>\n");
+}
+
+/// The entries of the ModelStructure's three lists, in variable order: the
+/// outputs, the state derivatives and the initial unknowns, each as the
+/// variable's position in `vars` and its dependencies, the targets' `id`s
+/// ascending.
+pub(crate) fn structure<T: Ord + std::fmt::Display>(
+    vars: &[Var],
+    id: impl Fn(Target) -> T,
+) -> [Vec<(usize, String)>; 3] {
+    let dep_list = |d: &Dependencies| join_sorted(known_targets(d).into_iter().map(&id));
+    let mut lists: [Vec<(usize, String)>; 3] = Default::default();
+    for (i, v) in vars.iter().enumerate() {
+        if let (Causality::Output, Target::Output(k)) = (v.causality, v.target) {
+            lists[0].push((i, dep_list(&output_dependencies(k))));
+        }
+        if let Target::Derivative(k) = v.target {
+            lists[1].push((i, dep_list(&derivative_dependencies(k))));
+        }
+        if let Some(d) = initial_dependencies(v.target) {
+            lists[2].push((i, join_sorted(initial_known_targets(&d).into_iter().map(&id))));
+        }
+    }
+    lists
+}
+
+/// The complete modelDescription.xml.
+pub fn model_description_xml() -> String {
+    let vars = variables();
+    let mut x = description_head(
+        "2.0",
+        ("guid", &guid()),
+        "\n  numberOfEventIndicators=\"0\"",
+        "completedIntegratorStepNotNeeded=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\" \
+         canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" \
+         providesDirectionalDerivative=\"true\"",
+        "canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\" \
+         maxOutputDerivativeOrder=\"0\" canRunAsynchronuously=\"false\" \
+         canBeInstantiatedOnlyOncePerProcess=\"false\" canNotUseMemoryManagementFunctions=\"true\" \
+         canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"true\"",
+    );
+    units_to_variables(&mut x, str::to_string);
     // The 1-based variable index of a target.
     let index_of =
         |t: Target| -> usize { vars.iter().position(|v| v.target == t).expect("every target is a variable") + 1 };
@@ -663,41 +708,18 @@ pub fn model_description_xml() -> String {
         x.push_str("    </ScalarVariable>\n");
     }
     x.push_str("  </ModelVariables>\n");
-    // Dependencies as 1-based variable indices, ascending.
-    let dep_list = |d: &Dependencies| join_sorted(known_targets(d).into_iter().map(&index_of));
-    x.push_str("  <ModelStructure>\n    <Outputs>\n");
-    for (i, v) in vars.iter().enumerate() {
-        if let (Causality::Output, Target::Output(k)) = (v.causality, v.target) {
-            x.push_str(&format!(
-                "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
-                i + 1,
-                dep_list(&output_dependencies(k))
-            ));
+    // Dependencies as 1-based variable indices, ascending; the initial unknowns are the outputs,
+    // states and derivatives (all initial = calculated), each with its exact dependencies on the
+    // inputs and parameters ([`initial_dependencies`]).
+    x.push_str("  <ModelStructure>\n");
+    for (list, entries) in ["Outputs", "Derivatives", "InitialUnknowns"].into_iter().zip(structure(&vars, index_of)) {
+        x.push_str(&format!("    <{list}>\n"));
+        for (i, deps) in entries {
+            x.push_str(&format!("      <Unknown index=\"{}\" dependencies=\"{deps}\"/>\n", i + 1));
         }
+        x.push_str(&format!("    </{list}>\n"));
     }
-    x.push_str("    </Outputs>\n    <Derivatives>\n");
-    for (i, v) in vars.iter().enumerate() {
-        if let Target::Derivative(k) = v.target {
-            x.push_str(&format!(
-                "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
-                i + 1,
-                dep_list(&derivative_dependencies(k))
-            ));
-        }
-    }
-    x.push_str("    </Derivatives>\n    <InitialUnknowns>\n");
-    // Outputs, states and derivatives (all initial = calculated), by index, each with its
-    // exact dependencies on the inputs and parameters ([`initial_dependencies`]).
-    for (i, v) in vars.iter().enumerate() {
-        if let Some(d) = initial_dependencies(v.target) {
-            x.push_str(&format!(
-                "      <Unknown index=\"{}\" dependencies=\"{}\"/>\n",
-                i + 1,
-                join_sorted(initial_known_targets(&d).into_iter().map(&index_of))
-            ));
-        }
-    }
-    x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
+    x.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
     x
 }
 

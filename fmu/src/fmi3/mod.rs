@@ -18,13 +18,9 @@
 //! state (`lastSuccessfulTime`), and a retry from there is accepted.
 
 use spherebot_plant::names::TIME_VR;
-use spherebot_plant::SolverSettings;
 
 use crate::state::bits::{CONT, DONE as STEP, ERR, EVT, INIT, INS, TERM};
-use crate::vars::{
-    self, derivative_dependencies, initial_dependencies, initial_known_targets, join_sorted, known_targets,
-    output_dependencies, Causality, Dependencies, Start, Target, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS,
-};
+use crate::vars::{self, esc, real, Causality, Start, Target, MODEL_IDENTIFIER};
 
 /// The 75 functions of `fmi3Functions.h` (FMI 3.0.2), all exported by the
 /// FMU's library, in the header's order.
@@ -217,92 +213,32 @@ pub fn rename(text: &str) -> String {
         .replace("FMI 2.0.5", "FMI 3.0")
 }
 
-fn fnv1a(seed: u64, bytes: &[u8]) -> u64 {
-    let mut h = seed;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 /// The instantiation token: a 128-bit FNV-1a hash, in GUID form, of the FMI 2
 /// GUID (itself a hash of the variable table) and everything FMI 3 adds (the
 /// time variable's value reference).
 pub fn instantiation_token() -> String {
-    let c = format!("fmi3;{};{};time={TIME_VR}", MODEL_IDENTIFIER, vars::guid());
-    let a = fnv1a(0xcbf2_9ce4_8422_2325, c.as_bytes());
-    let b = fnv1a(a ^ 0x9e37_79b9_7f4a_7c15, c.as_bytes());
-    format!(
-        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
-        a >> 32,
-        (a >> 16) & 0xffff,
-        a & 0xffff,
-        b >> 48,
-        b & 0xffff_ffff_ffff
-    )
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
-fn real(v: f64) -> String {
-    format!("{v:?}")
+    vars::guid_of(&format!("fmi3;{};{};time={TIME_VR}", MODEL_IDENTIFIER, vars::guid()))
 }
 
 /// The complete FMI 3.0 `modelDescription.xml` of `SphericalRobot-fmi3.fmu`.
 pub fn model_description_xml() -> String {
     let vars = vars::variables();
-    let d = SolverSettings::default();
-    let mut x = String::new();
-    x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    x.push_str(&format!(
-        "<fmiModelDescription\n  fmiVersion=\"3.0\"\n  modelName=\"{MODEL_IDENTIFIER}\"\n  \
-         instantiationToken=\"{}\"\n  \
-         description=\"Pendulum-driven spherical robot: exact nonholonomic dynamics (spherebot plant)\"\n  \
-         generationTool=\"spherebot xtask {}\"\n  variableNamingConvention=\"flat\">\n",
-        instantiation_token(),
-        env!("CARGO_PKG_VERSION")
-    ));
-    x.push_str(&format!(
-        "  <ModelExchange\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"\n    \
-         canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    \
-         canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"true\"\n    \
-         providesAdjointDerivatives=\"true\"\n    providesPerElementDependencies=\"false\"\n    \
-         needsCompletedIntegratorStep=\"true\"\n    providesEvaluateDiscreteStates=\"false\"/>\n"
-    ));
-    x.push_str(&format!(
-        "  <CoSimulation\n    modelIdentifier=\"{MODEL_IDENTIFIER}\"\n    needsExecutionTool=\"false\"\n    \
-         canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    \
-         canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"true\"\n    \
-         providesAdjointDerivatives=\"true\"\n    providesPerElementDependencies=\"false\"\n    \
-         canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    \
-         providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"\n    \
-         canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"false\"\n    \
-         providesEvaluateDiscreteStates=\"false\"/>\n"
-    ));
-    x.push_str("  <UnitDefinitions>\n");
-    for (name, [kg, m, s, rad]) in UNITS {
-        let mut attrs = String::new();
-        for (k, e) in [("kg", kg), ("m", m), ("s", s), ("rad", rad)] {
-            if *e != 0 {
-                attrs.push_str(&format!(" {k}=\"{e}\""));
-            }
-        }
-        x.push_str(&format!("    <Unit name=\"{}\">\n      <BaseUnit{attrs}/>\n    </Unit>\n", esc(name)));
-    }
-    x.push_str("  </UnitDefinitions>\n");
-    x.push_str("  <LogCategories>\n");
-    for (name, desc) in LOG_CATEGORIES {
-        x.push_str(&format!("    <Category name=\"{name}\" description=\"{}\"/>\n", esc(&rename(desc))));
-    }
-    x.push_str("  </LogCategories>\n");
-    x.push_str(&format!(
-        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"10.0\" tolerance=\"{}\" stepSize=\"0.01\"/>\n",
-        real(d.rtol)
-    ));
-    x.push_str("  <ModelVariables>\n");
+    let mut x = vars::description_head(
+        "3.0",
+        ("instantiationToken", &instantiation_token()),
+        "",
+        "canBeInstantiatedOnlyOncePerProcess=\"false\" canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\" \
+         providesDirectionalDerivatives=\"true\" providesAdjointDerivatives=\"true\" \
+         providesPerElementDependencies=\"false\" needsCompletedIntegratorStep=\"true\" \
+         providesEvaluateDiscreteStates=\"false\"",
+        "canBeInstantiatedOnlyOncePerProcess=\"false\" canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\" \
+         providesDirectionalDerivatives=\"true\" providesAdjointDerivatives=\"true\" \
+         providesPerElementDependencies=\"false\" canHandleVariableCommunicationStepSize=\"true\" \
+         maxOutputDerivativeOrder=\"0\" providesIntermediateUpdate=\"false\" mightReturnEarlyFromDoStep=\"false\" \
+         canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\" \
+         providesEvaluateDiscreteStates=\"false\"",
+    );
+    vars::units_to_variables(&mut x, rename);
     x.push_str(&format!(
         "    <Float64 name=\"time\" valueReference=\"{TIME_VR}\" causality=\"independent\" \
          variability=\"continuous\" unit=\"s\" description=\"simulation time\"/>\n"
@@ -342,37 +278,14 @@ pub fn model_description_xml() -> String {
         }
     }
     x.push_str("  </ModelVariables>\n");
-    x.push_str("  <ModelStructure>\n");
     // Dependencies as value references of continuous states and inputs, ascending: the same
-    // exact structure as the FMI 2 description's (`vars::output_dependencies`, …).
-    let dep_list = |d: &Dependencies| join_sorted(known_targets(d).into_iter().map(vr_of));
-    for v in &vars {
-        if let (Causality::Output, Target::Output(k)) = (v.causality, v.target) {
-            x.push_str(&format!(
-                "    <Output valueReference=\"{}\" dependencies=\"{}\"/>\n",
-                v.vr,
-                dep_list(&output_dependencies(k))
-            ));
-        }
-    }
-    for v in &vars {
-        if let Target::Derivative(k) = v.target {
-            x.push_str(&format!(
-                "    <ContinuousStateDerivative valueReference=\"{}\" dependencies=\"{}\"/>\n",
-                v.vr,
-                dep_list(&derivative_dependencies(k))
-            ));
-        }
-    }
-    // Outputs, continuous states and their derivatives are calculated from the parameters,
-    // initial conditions and inputs: the exact dependencies of the FMI 2 description's.
-    for v in &vars {
-        if let Some(d) = initial_dependencies(v.target) {
-            x.push_str(&format!(
-                "    <InitialUnknown valueReference=\"{}\" dependencies=\"{}\"/>\n",
-                v.vr,
-                join_sorted(initial_known_targets(&d).into_iter().map(vr_of))
-            ));
+    // exact structure as the FMI 2 description's (`vars::structure`). Outputs, continuous states
+    // and their derivatives are calculated from the parameters, initial conditions and inputs.
+    x.push_str("  <ModelStructure>\n");
+    let tags = ["Output", "ContinuousStateDerivative", "InitialUnknown"];
+    for (tag, entries) in tags.into_iter().zip(vars::structure(&vars, vr_of)) {
+        for (i, deps) in entries {
+            x.push_str(&format!("    <{tag} valueReference=\"{}\" dependencies=\"{deps}\"/>\n", vars[i].vr));
         }
     }
     x.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
