@@ -615,232 +615,221 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     })
 }
 
-/// Enter initialization mode (the plant is built from the parameters).
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2EnterInitializationMode", |inst| inst.enter_initialization_mode())
+/// Generates the functions that take only the instance: each runs `$body` on it, with `$f` its
+/// own name.
+macro_rules! instance_functions {
+    ($($(#[doc = $doc:literal])* $name:ident => |$inst:ident, $f:ident| $body:expr;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// None: `c` is only looked up, never dereferenced.
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component) -> fmi2Status {
+            let $f = stringify!($name);
+            with(c, $f, |$inst| $body)
+        }
+    )*};
 }
 
-/// Leave initialization mode.
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2ExitInitializationMode", |inst| inst.exit_initialization_mode())
+instance_functions! {
+    /// Enter initialization mode (the plant is built from the parameters).
+    fmi2EnterInitializationMode => |inst, _f| inst.enter_initialization_mode();
+    /// Leave initialization mode.
+    fmi2ExitInitializationMode => |inst, _f| inst.exit_initialization_mode();
+    /// Terminate.
+    fmi2Terminate => |inst, _f| inst.terminate();
+    /// Reset to the instantiated state with all start values (clears a poisoned instance).
+    fmi2Reset => |inst, _f| inst.reset();
+    /// No asynchronous steps: fmi2Error.
+    fmi2CancelStep => |inst, _f| inst.cancel_step();
+    /// Enter Event Mode (Model Exchange).
+    fmi2EnterEventMode => |inst, f| inst.enter_event_mode(f);
+    /// Enter Continuous-Time Mode (Model Exchange).
+    fmi2EnterContinuousTimeMode => |inst, f| inst.enter_continuous_time_mode(f);
 }
 
-/// Terminate.
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2Terminate", |inst| inst.terminate())
+/// A C array of the master's: values the FMU reads (`*const T`) or places
+/// it fills (`*mut T`, a getter's).
+trait CArray<'a> {
+    /// A getter's array.
+    const GET: bool;
+    /// The checked slice.
+    type Slice;
+    /// The slice over `n` elements, checked for null, alignment and length.
+    ///
+    /// # Safety
+    /// As for [`slice`] (`*const T`) or [`out_slice`] (`*mut T`).
+    unsafe fn checked(self, n: usize, func: &'static str, what: &'static str) -> Result<Self::Slice, FmuError>;
+    /// The pointer checked for null and alignment only (it is never read or written).
+    fn check_one(self, func: &'static str, what: &'static str) -> Result<(), FmuError>;
 }
 
-/// Reset to the instantiated state with all start values (clears a poisoned instance).
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2Reset", |inst| inst.reset())
+impl<'a, T: 'a> CArray<'a> for *const T {
+    const GET: bool = false;
+    type Slice = &'a [T];
+    unsafe fn checked(self, n: usize, func: &'static str, what: &'static str) -> Result<&'a [T], FmuError> {
+        // SAFETY: per the trait method's contract.
+        unsafe { slice(self, n, func, what) }
+    }
+    fn check_one(self, func: &'static str, what: &'static str) -> Result<(), FmuError> {
+        one(self, func, what)
+    }
 }
 
-/// Read Real variables into `value` (only written, so it may be uninitialised).
+impl<'a, T: 'a> CArray<'a> for *mut T {
+    const GET: bool = true;
+    type Slice = &'a mut [MaybeUninit<T>];
+    unsafe fn checked(self, n: usize, func: &'static str, what: &'static str) -> Result<Self::Slice, FmuError> {
+        // SAFETY: per the trait method's contract.
+        unsafe { out_slice(self, n, func, what) }
+    }
+    fn check_one(self, func: &'static str, what: &'static str) -> Result<(), FmuError> {
+        one(self, func, what)
+    }
+}
+
+/// `vr` and the values of a getter or setter, checked in this order (`names`:
+/// the two arguments' names).
 ///
 /// # Safety
-/// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetReal(
-    c: fmi2Component,
+/// `vr` points to `nvr` values and `values` to `n_values` values (writable places for a
+/// getter) when non-null.
+unsafe fn value_args<'a, P: CArray<'a>>(
     vr: *const fmi2ValueReference,
     nvr: usize,
-    value: *mut fmi2Real,
-) -> fmi2Status {
-    const F: &str = "fmi2GetReal";
-    with(c, F, |inst| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, out_slice(value, nvr, F, "value")?))) } {
-            Ok((v, out)) => inst.get_real(v, out),
-            Err(e) => inst.fail(e),
-        }
-    })
+    values: P,
+    n_values: usize,
+    fname: &'static str,
+    names: (&'static str, &'static str),
+) -> Result<(&'a [u32], P::Slice), FmuError> {
+    // SAFETY: per this function's contract.
+    unsafe { Ok((slice(vr, nvr, fname, names.0)?, values.checked(n_values, fname, names.1)?)) }
 }
 
-/// Read Integer variables (`integrator`) into `value` (only written).
-///
-/// # Safety
-/// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetInteger(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2Integer,
-) -> fmi2Status {
-    const F: &str = "fmi2GetInteger";
-    with(c, F, |inst| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, out_slice(value, nvr, F, "value")?))) } {
-            Ok((v, out)) => inst.get_integer(v, out),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Read Boolean variables (there are none; `value` is never written).
+/// `vr` of a getter or setter of a type without variables, checked; `values`
+/// is only checked for null and alignment when there is a reference (it is
+/// never read or written).
 ///
 /// # Safety
 /// `vr` points to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBoolean(
-    c: fmi2Component,
+unsafe fn refs_only<'a, P: CArray<'a>>(
     vr: *const fmi2ValueReference,
     nvr: usize,
-    value: *mut fmi2Boolean,
-) -> fmi2Status {
-    const F: &str = "fmi2GetBoolean";
-    with(c, F, |inst| {
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
-            if nvr > 0 {
-                one(value, F, "value").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        }) {
-            Ok(v) => inst.get_none(v, F),
-            Err(e) => inst.fail(e),
-        }
-    })
+    values: P,
+    fname: &'static str,
+    names: (&'static str, &'static str),
+) -> Result<&'a [u32], FmuError> {
+    // SAFETY: per this function's contract.
+    let v = unsafe { slice(vr, nvr, fname, names.0) }?;
+    if nvr > 0 {
+        values.check_one(fname, names.1)?;
+    }
+    Ok(v)
 }
 
-/// Read String variables (there are none; `value` is never written).
+/// The body of fmi2GetReal, fmi2GetInteger, fmi2SetReal and fmi2SetInteger:
+/// `body` reads the variables into `value` or applies it.
 ///
 /// # Safety
-/// `vr` points to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetString(
+/// `vr` and `value` point to `nvr` values (writable places for a getter) when non-null.
+unsafe fn typed_values<'a, P: CArray<'a>>(
     c: fmi2Component,
+    fname: &'static str,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    value: *mut fmi2String,
+    value: P,
+    body: fn(&mut Instance, &[u32], P::Slice) -> Status,
 ) -> fmi2Status {
-    const F: &str = "fmi2GetString";
-    with(c, F, |inst| {
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
-            if nvr > 0 {
-                one(value, F, "value").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        }) {
-            Ok(v) => inst.get_none(v, F),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Set Real variables; non-finite values are refused (nothing is applied).
-///
-/// # Safety
-/// `vr` and `value` point to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetReal(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Real,
-) -> fmi2Status {
-    const F: &str = "fmi2SetReal";
-    with(c, F, |inst| {
+    with(c, fname, |inst| {
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, slice(value, nvr, F, "value")?))) } {
-            Ok((v, x)) => inst.set_real(v, x),
+        match unsafe { value_args(vr, nvr, value, nvr, fname, ("vr", "value")) } {
+            Ok((v, x)) => body(inst, v, x),
             Err(e) => inst.fail(e),
         }
     })
 }
 
-/// Set Integer variables (`integrator`).
-///
-/// # Safety
-/// `vr` and `value` point to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetInteger(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Integer,
-) -> fmi2Status {
-    const F: &str = "fmi2SetInteger";
-    with(c, F, |inst| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, slice(value, nvr, F, "value")?))) } {
-            Ok((v, x)) => inst.set_integer(v, x),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Set Boolean variables (there are none; `value` is never read).
+/// The body of the getters and setters of the types without variables:
+/// `value` is never read or written.
 ///
 /// # Safety
 /// `vr` points to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetBoolean(
+unsafe fn no_values<'a, P: CArray<'a>>(
     c: fmi2Component,
+    fname: &'static str,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    value: *const fmi2Boolean,
+    value: P,
 ) -> fmi2Status {
-    const F: &str = "fmi2SetBoolean";
-    with(c, F, |inst| {
+    with(c, fname, |inst| {
         // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
-            if nvr > 0 {
-                one(value, F, "value").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        }) {
-            Ok(v) => inst.set_none(v, F),
+        match unsafe { refs_only(vr, nvr, value, fname, ("vr", "value")) } {
+            Ok(v) if P::GET => inst.get_none(v, fname),
+            Ok(v) => inst.set_none(v, fname),
             Err(e) => inst.fail(e),
         }
     })
 }
 
-/// Set String variables (there are none; `value` is never read).
-///
-/// # Safety
-/// `vr` points to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2String,
-) -> fmi2Status {
-    const F: &str = "fmi2SetString";
-    with(c, F, |inst| {
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
-            if nvr > 0 {
-                one(value, F, "value").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        }) {
-            Ok(v) => inst.set_none(v, F),
-            Err(e) => inst.fail(e),
+/// Generates the typed getters and setters: each hands its arguments to its
+/// body with the instance method (or, for no variables, the direction).
+macro_rules! value_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($value:ty) => $body:ident$(($arg:expr))?;)*) => {$(
+        $(#[doc = $doc])*
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: $value,
+        ) -> fmi2Status {
+            // SAFETY: the arrays per this function's contract.
+            unsafe { $body(c, stringify!($name), vr, nvr, value $(, $arg)?) }
         }
-    })
+    )*};
+}
+
+value_functions! {
+    /// Read Real variables into `value` (only written, so it may be uninitialised).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
+    fmi2GetReal(*mut fmi2Real) => typed_values(Instance::get_real);
+    /// Read Integer variables (`integrator`) into `value` (only written).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
+    fmi2GetInteger(*mut fmi2Integer) => typed_values(Instance::get_integer);
+    /// Read Boolean variables (there are none; `value` is never written).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values when non-null.
+    fmi2GetBoolean(*mut fmi2Boolean) => no_values;
+    /// Read String variables (there are none; `value` is never written).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values when non-null.
+    fmi2GetString(*mut fmi2String) => no_values;
+    /// Set Real variables; non-finite values are refused (nothing is applied).
+    ///
+    /// # Safety
+    /// `vr` and `value` point to `nvr` values when non-null.
+    fmi2SetReal(*const fmi2Real) => typed_values(Instance::set_real);
+    /// Set Integer variables (`integrator`).
+    ///
+    /// # Safety
+    /// `vr` and `value` point to `nvr` values when non-null.
+    fmi2SetInteger(*const fmi2Integer) => typed_values(Instance::set_integer);
+    /// Set Boolean variables (there are none; `value` is never read).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values when non-null.
+    fmi2SetBoolean(*const fmi2Boolean) => no_values;
+    /// Set String variables (there are none; `value` is never read).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values when non-null.
+    fmi2SetString(*const fmi2String) => no_values;
 }
 
 /// Store `core` through the master's `state` variable: replace the state in place when
@@ -1133,130 +1122,59 @@ pub unsafe extern "C" fn fmi2DoStep(
     })
 }
 
-/// No asynchronous steps: fmi2Error.
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2CancelStep", |inst| inst.cancel_step())
-}
-
-/// Write a status query's value through the master's pointer.
+/// The body of the status queries: `get` answers status kind `s`, written
+/// through `value` (only on success).
 ///
 /// # Safety
 /// `value` is null or points to a writable `T`.
-unsafe fn put<T>(inst: &mut Instance, value: *mut T, func: &'static str, got: Result<T, Status>) -> Status {
-    if let Err(e) = one(value, func, "value") {
-        return inst.fail(e);
-    }
-    match got {
-        Ok(v) => {
-            // SAFETY: non-null and aligned (checked), writable per the contract.
-            unsafe { value.write(v) };
-            Status::Ok
-        }
-        Err(st) => st,
-    }
-}
-
-/// fmi2DoStepStatus: the status of the last fmi2DoStep.
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2Status`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
-    const F: &str = "fmi2GetStatus";
-    with(c, F, |inst| {
-        if let Err(e) = one(value, F, "value") {
+unsafe fn status_query<T>(
+    c: fmi2Component,
+    fname: &'static str,
+    s: fmi2StatusKind,
+    value: *mut T,
+    get: fn(&mut Instance, &'static str, fmi2StatusKind) -> Result<T, Status>,
+) -> fmi2Status {
+    with(c, fname, |inst| {
+        if let Err(e) = one(value, fname, "value") {
             return inst.fail(e);
         }
-        let got = inst.get_status(s).map(code);
-        // SAFETY: `value` per this function's contract.
-        unsafe { put(inst, value, F, got) }
-    })
-}
-
-/// fmi2LastSuccessfulTime.
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2Real`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
-    const F: &str = "fmi2GetRealStatus";
-    with(c, F, |inst| {
-        if let Err(e) = one(value, F, "value") {
-            return inst.fail(e);
+        match get(inst, fname, s) {
+            Ok(v) => {
+                // SAFETY: non-null and aligned (checked), writable per the contract.
+                unsafe { value.write(v) };
+                Status::Ok
+            }
+            Err(st) => st,
         }
-        let got = inst.get_real_status(s);
-        // SAFETY: `value` per this function's contract.
-        unsafe { put(inst, value, F, got) }
     })
 }
 
-/// No Integer status: fmi2Discard.
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2Integer` (never written).
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(
-    c: fmi2Component,
-    s: fmi2StatusKind,
-    value: *mut fmi2Integer,
-) -> fmi2Status {
-    const F: &str = "fmi2GetIntegerStatus";
-    with(c, F, |inst| match one(value, F, "value") {
-        Ok(()) => inst.status_unavailable(F, s),
-        Err(e) => inst.fail(e),
-    })
-}
-
-/// fmi2Terminated: always false (no step error is terminal since the state is singularity-free).
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2Boolean`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(
-    c: fmi2Component,
-    s: fmi2StatusKind,
-    value: *mut fmi2Boolean,
-) -> fmi2Status {
-    const F: &str = "fmi2GetBooleanStatus";
-    with(c, F, |inst| {
-        if let Err(e) = one(value, F, "value") {
-            return inst.fail(e);
+/// Generates the status queries: each answers with its `get`.
+macro_rules! status_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($value:ty) => $get:expr;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        #[doc = concat!("`value` is null or points to a writable `", stringify!($value), "`.")]
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component, s: fmi2StatusKind, value: *mut $value) -> fmi2Status {
+            // SAFETY: `value` per this function's contract.
+            unsafe { status_query(c, stringify!($name), s, value, $get) }
         }
-        let got = inst.get_boolean_status(s).map(fmi2Boolean::from);
-        // SAFETY: `value` per this function's contract.
-        unsafe { put(inst, value, F, got) }
-    })
+    )*};
 }
 
-/// No String status (no asynchronous steps): fmi2Discard.
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2String` (never written).
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetStringStatus(
-    c: fmi2Component,
-    s: fmi2StatusKind,
-    value: *mut fmi2String,
-) -> fmi2Status {
-    const F: &str = "fmi2GetStringStatus";
-    with(c, F, |inst| match one(value, F, "value") {
-        Ok(()) => inst.status_unavailable(F, s),
-        Err(e) => inst.fail(e),
-    })
-}
-
-/// Enter Event Mode (Model Exchange).
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
-    const F: &str = "fmi2EnterEventMode";
-    with(c, F, |inst| inst.enter_event_mode(F))
+status_functions! {
+    /// fmi2DoStepStatus: the status of the last fmi2DoStep.
+    fmi2GetStatus(fmi2Status) => |inst, _, s| inst.get_status(s).map(code);
+    /// fmi2LastSuccessfulTime.
+    fmi2GetRealStatus(fmi2Real) => |inst, _, s| inst.get_real_status(s);
+    /// No Integer status: fmi2Discard (`value` is never written).
+    fmi2GetIntegerStatus(fmi2Integer) => |inst, f, s| Err(inst.status_unavailable(f, s));
+    /// fmi2Terminated: always false (no step error is terminal since the state is singularity-free).
+    fmi2GetBooleanStatus(fmi2Boolean) => |inst, _, s| inst.get_boolean_status(s).map(fmi2Boolean::from);
+    /// No String status (no asynchronous steps): fmi2Discard (`value` is never written).
+    fmi2GetStringStatus(fmi2String) => |inst, f, s| Err(inst.status_unavailable(f, s));
 }
 
 /// Event iteration: advance the discrete states (the Euler tracker), renormalise a drifted
@@ -1287,16 +1205,6 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, fmi2eventInfo: 
         }
         st
     })
-}
-
-/// Enter Continuous-Time Mode (Model Exchange).
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
-    const F: &str = "fmi2EnterContinuousTimeMode";
-    with(c, F, |inst| inst.enter_continuous_time_mode(F))
 }
 
 /// A completed integrator step: advance the Euler tracker, check the contact (a warning), and
@@ -1356,74 +1264,49 @@ pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, x: *const fmi
     })
 }
 
-/// The 13 state derivatives (only written).
+/// Check the array `p` of `n` places the FMU fills (only written) and `fill` it.
 ///
 /// # Safety
-/// `derivatives` points to `nx` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, derivatives: *mut fmi2Real, nx: usize) -> fmi2Status {
-    const F: &str = "fmi2GetDerivatives";
-    with(c, F, |inst| {
-        // SAFETY: `nx` writable places when non-null, per the contract.
-        match unsafe { out_slice(derivatives, nx, F, "derivatives") } {
-            Ok(out) => inst.get_derivatives(F, out),
-            Err(e) => inst.fail(e),
-        }
-    })
+/// `p` points to `n` writable places when non-null.
+unsafe fn fill_array(
+    inst: &mut Instance,
+    p: *mut f64,
+    n: usize,
+    fname: &'static str,
+    what: &'static str,
+    fill: fn(&mut Instance, &'static str, &mut [MaybeUninit<f64>]) -> Status,
+) -> Status {
+    // SAFETY: per this function's contract.
+    match unsafe { out_slice(p, n, fname, what) } {
+        Ok(out) => fill(inst, fname, out),
+        Err(e) => inst.fail(e),
+    }
 }
 
-/// The event indicators: there are none (`ni` must be 0).
-///
-/// # Safety
-/// `eventIndicators` points to `ni` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetEventIndicators(
-    c: fmi2Component,
-    eventIndicators: *mut fmi2Real,
-    ni: usize,
-) -> fmi2Status {
-    const F: &str = "fmi2GetEventIndicators";
-    with(c, F, |inst| {
-        // SAFETY: `ni` writable places when non-null, per the contract.
-        match unsafe { out_slice(eventIndicators, ni, F, "eventIndicators") } {
-            Ok(out) => inst.get_event_indicators(F, out),
-            Err(e) => inst.fail(e),
+/// Generates the Model Exchange getters of an array of `n` values.
+macro_rules! array_getters {
+    ($($(#[doc = $doc:literal])* $name:ident($arg:ident, $n:ident) => $method:ident;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        #[doc = concat!("`", stringify!($arg), "` points to `", stringify!($n), "` writable places when non-null.")]
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component, $arg: *mut fmi2Real, $n: usize) -> fmi2Status {
+            // SAFETY: per this function's contract.
+            with(c, stringify!($name), |inst| unsafe {
+                fill_array(inst, $arg, $n, stringify!($name), stringify!($arg), Instance::$method)
+            })
         }
-    })
+    )*};
 }
 
-/// The 13 continuous states (only written).
-///
-/// # Safety
-/// `x` points to `nx` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut fmi2Real, nx: usize) -> fmi2Status {
-    const F: &str = "fmi2GetContinuousStates";
-    with(c, F, |inst| {
-        // SAFETY: `nx` writable places when non-null, per the contract.
-        match unsafe { out_slice(x, nx, F, "x") } {
-            Ok(out) => inst.get_continuous_states(F, out),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// The nominals of the 13 continuous states (only written).
-///
-/// # Safety
-/// `x_nominal` points to `nx` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
-    c: fmi2Component,
-    x_nominal: *mut fmi2Real,
-    nx: usize,
-) -> fmi2Status {
-    const F: &str = "fmi2GetNominalsOfContinuousStates";
-    with(c, F, |inst| {
-        // SAFETY: `nx` writable places when non-null, per the contract.
-        match unsafe { out_slice(x_nominal, nx, F, "x_nominal") } {
-            Ok(out) => inst.get_nominals_of_continuous_states(F, out),
-            Err(e) => inst.fail(e),
-        }
-    })
+array_getters! {
+    /// The 13 state derivatives (only written).
+    fmi2GetDerivatives(derivatives, nx) => get_derivatives;
+    /// The event indicators: there are none (`ni` must be 0).
+    fmi2GetEventIndicators(eventIndicators, ni) => get_event_indicators;
+    /// The 13 continuous states (only written).
+    fmi2GetContinuousStates(x, nx) => get_continuous_states;
+    /// The nominals of the 13 continuous states (only written).
+    fmi2GetNominalsOfContinuousStates(x_nominal, nx) => get_nominals_of_continuous_states;
 }

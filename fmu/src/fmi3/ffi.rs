@@ -11,6 +11,7 @@
 //! derivatives): `fmi3Error` with a logged message.
 
 use std::ffi::c_char;
+use std::mem::MaybeUninit;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
 use std::sync::Arc;
@@ -18,8 +19,8 @@ use std::sync::Arc;
 use fmi_sys::fmi3::*;
 
 use super::{
-    c_text, flush, handle_of, on_component, one, out_slice, registry, slice, state_core, store, string, to_handle,
-    with_component, Api, Component, Env,
+    c_text, flush, handle_of, on_component, one, out_slice, refs_only, registry, slice, state_core, store, string,
+    to_handle, value_args, with_component, Api, CArray, Component, Env,
 };
 use crate::error::FmuError;
 use crate::fmi3::{instantiation_token, rename, Func3, Kind};
@@ -507,134 +508,42 @@ pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
 // Getting and setting variable values
 // ---------------------------------------------------------------------------
 
-/// Read Float64 variables into `values` (only written, so it may be uninitialised).
+/// The body of the getters and setters: the call sequence, one value per
+/// reference, then `body` reads the variables into `values` or applies them.
 ///
 /// # Safety
-/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` writable
-/// places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFloat64(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Float64,
-    nValues: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetFloat64";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::GetValues, F);
-        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
-            return s;
-        }
-        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
-        let args = unsafe {
-            slice(valueReferences, nValueReferences, F, "valueReferences")
-                .and_then(|v| Ok((v, out_slice(values, nValues, F, "values")?)))
-        };
-        match args {
-            Ok((v, out)) => match no_time(inst, v, F) {
-                Ok(()) => inst.get_real(v, out),
-                Err(s) => s,
-            },
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Set Float64 variables; non-finite values are refused (nothing is applied).
-///
-/// # Safety
-/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` values
+/// `vr` points to `nvr` values and `values` to `n_values` values (writable places for a getter)
 /// when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFloat64(
+unsafe fn typed_values<'a, P: CArray<'a>>(
     instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3Float64,
-    nValues: usize,
+    fname: &'static str,
+    vr: *const fmi3ValueReference,
+    nvr: usize,
+    values: P,
+    n_values: usize,
+    body: fn(&mut Instance, &[u32], P::Slice) -> Status,
 ) -> fmi3Status {
-    const F: &str = "fmi3SetFloat64";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::SetValues, F);
-        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
+    with3(instance, fname, |inst, _| {
+        guard!(inst, if P::GET { Func3::GetValues } else { Func3::SetValues }, fname);
+        if let Err(s) = scalars(inst, nvr, n_values, fname) {
             return s;
         }
-        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
-        let args = unsafe {
-            slice(valueReferences, nValueReferences, F, "valueReferences")
-                .and_then(|v| Ok((v, slice(values, nValues, F, "values")?)))
-        };
-        match args {
-            Ok((v, x)) => match no_time(inst, v, F) {
-                Ok(()) => inst.set_real(v, x),
-                Err(s) => s,
-            },
+        // SAFETY: arrays of `nvr` elements when non-null, per the contract (`n_values` is equal).
+        match unsafe { value_args(vr, nvr, values, n_values, fname, ("valueReferences", "values")) } {
+            Ok((v, x)) => body(inst, v, x),
             Err(e) => inst.fail(e),
         }
     })
 }
 
-/// Read Int32 variables (`integrator`) into `values` (only written).
-///
-/// # Safety
-/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` writable
-/// places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetInt32(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Int32,
-    nValues: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetInt32";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::GetValues, F);
-        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
-            return s;
-        }
-        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
-        let args = unsafe {
-            slice(valueReferences, nValueReferences, F, "valueReferences")
-                .and_then(|v| Ok((v, out_slice(values, nValues, F, "values")?)))
-        };
-        match args {
-            Ok((v, out)) => inst.get_integer(v, out),
-            Err(e) => inst.fail(e),
-        }
-    })
+/// fmi3GetFloat64's reading: never of `time`.
+fn get_float64(inst: &mut Instance, vrs: &[u32], out: &mut [MaybeUninit<f64>]) -> Status {
+    no_time(inst, vrs, "fmi3GetFloat64").map_or_else(|s| s, |()| inst.get_real(vrs, out))
 }
 
-/// Set Int32 variables (`integrator`).
-///
-/// # Safety
-/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` values
-/// when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetInt32(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3Int32,
-    nValues: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SetInt32";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::SetValues, F);
-        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
-            return s;
-        }
-        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
-        let args = unsafe {
-            slice(valueReferences, nValueReferences, F, "valueReferences")
-                .and_then(|v| Ok((v, slice(values, nValues, F, "values")?)))
-        };
-        match args {
-            Ok((v, x)) => inst.set_integer(v, x),
-            Err(e) => inst.fail(e),
-        }
-    })
+/// fmi3SetFloat64's applying: never of `time`.
+fn set_float64(inst: &mut Instance, vrs: &[u32], vals: &[f64]) -> Status {
+    no_time(inst, vrs, "fmi3SetFloat64").map_or_else(|s| s, |()| inst.set_real(vrs, vals))
 }
 
 /// The body of a getter or setter of a type the FMU has no variables of:
@@ -643,69 +552,70 @@ pub unsafe extern "C" fn fmi3SetInt32(
 ///
 /// # Safety
 /// `vr` points to `nvr` values when non-null.
-unsafe fn none_of_type<T>(
+unsafe fn none_of_type<'a, P: CArray<'a>>(
     instance: fmi3Instance,
     fname: &'static str,
-    get: bool,
     vr: *const fmi3ValueReference,
     nvr: usize,
-    values: *const T,
+    values: P,
     n_values: usize,
 ) -> fmi3Status {
     with3(instance, fname, |inst, _| {
-        guard!(inst, if get { Func3::GetValues } else { Func3::SetValues }, fname);
+        guard!(inst, if P::GET { Func3::GetValues } else { Func3::SetValues }, fname);
         if let Err(s) = scalars(inst, nvr, n_values, fname) {
             return s;
         }
         // SAFETY: `vr` holds `nvr` elements when non-null, per the contract.
-        let checked = unsafe { slice(vr, nvr, fname, "valueReferences") }.and_then(|v| {
-            if nvr > 0 {
-                one(values, fname, "values").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        });
-        match checked {
-            Ok(v) if get => inst.get_none(v, fname),
+        match unsafe { refs_only(vr, nvr, values, fname, ("valueReferences", "values")) } {
+            Ok(v) if P::GET => inst.get_none(v, fname),
             Ok(v) => inst.set_none(v, fname),
             Err(e) => inst.fail(e),
         }
     })
 }
 
+/// Generates the getters and setters: each hands its arguments to its body
+/// (with the instance's reading or applying, for the types with variables).
+macro_rules! value_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($values:ty) => $body:ident$(($arg:expr))?;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// `valueReferences` points to `nValueReferences` values and `values` to `nValues` values
+        /// (writable places for a getter) when non-null.
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            values: $values,
+            nValues: usize,
+        ) -> fmi3Status {
+            // SAFETY: the arrays per this function's contract.
+            unsafe { $body(instance, stringify!($name), valueReferences, nValueReferences, values, nValues $(, $arg)?) }
+        }
+    )*};
+}
+
+value_functions! {
+    /// Read Float64 variables into `values` (only written, so it may be uninitialised).
+    fmi3GetFloat64(*mut fmi3Float64) => typed_values(get_float64);
+    /// Set Float64 variables; non-finite values are refused (nothing is applied).
+    fmi3SetFloat64(*const fmi3Float64) => typed_values(set_float64);
+    /// Read Int32 variables (`integrator`) into `values` (only written).
+    fmi3GetInt32(*mut fmi3Int32) => typed_values(Instance::get_integer);
+    /// Set Int32 variables (`integrator`).
+    fmi3SetInt32(*const fmi3Int32) => typed_values(Instance::set_integer);
+}
+
 /// Generates the getters and setters of the types the FMU has no variables of.
 macro_rules! no_variables_of_type {
     ($($get:ident, $set:ident, $t:ty;)*) => {$(
-        #[doc = concat!("No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never written).")]
-        ///
-        /// # Safety
-        /// `valueReferences` points to `nValueReferences` values when non-null.
-        #[no_mangle]
-        pub unsafe extern "C" fn $get(
-            instance: fmi3Instance,
-            valueReferences: *const fmi3ValueReference,
-            nValueReferences: usize,
-            values: *mut $t,
-            nValues: usize,
-        ) -> fmi3Status {
-            // SAFETY: per this function's contract.
-            unsafe { none_of_type(instance, stringify!($get), true, valueReferences, nValueReferences, values.cast_const(), nValues) }
-        }
-
-        #[doc = concat!("No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never read).")]
-        ///
-        /// # Safety
-        /// `valueReferences` points to `nValueReferences` values when non-null.
-        #[no_mangle]
-        pub unsafe extern "C" fn $set(
-            instance: fmi3Instance,
-            valueReferences: *const fmi3ValueReference,
-            nValueReferences: usize,
-            values: *const $t,
-            nValues: usize,
-        ) -> fmi3Status {
-            // SAFETY: per this function's contract.
-            unsafe { none_of_type(instance, stringify!($set), false, valueReferences, nValueReferences, values, nValues) }
+        value_functions! {
+            /// No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never written).
+            $get(*mut $t) => none_of_type;
+            /// No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never read).
+            $set(*const $t) => none_of_type;
         }
     )*};
 }
@@ -737,9 +647,7 @@ pub unsafe extern "C" fn fmi3GetBinary(
     nValues: usize,
 ) -> fmi3Status {
     // SAFETY: per this function's contract.
-    unsafe {
-        none_of_type(instance, "fmi3GetBinary", true, valueReferences, nValueReferences, values.cast_const(), nValues)
-    }
+    unsafe { none_of_type(instance, "fmi3GetBinary", valueReferences, nValueReferences, values, nValues) }
 }
 
 /// No Binary variables: fmi3OK for none, fmi3Error otherwise (nothing is read).
@@ -756,7 +664,7 @@ pub unsafe extern "C" fn fmi3SetBinary(
     nValues: usize,
 ) -> fmi3Status {
     // SAFETY: per this function's contract.
-    unsafe { none_of_type(instance, "fmi3SetBinary", false, valueReferences, nValueReferences, values, nValues) }
+    unsafe { none_of_type(instance, "fmi3SetBinary", valueReferences, nValueReferences, values, nValues) }
 }
 
 const NO_CLOCKS: &str = "the FMU has no clocks";
