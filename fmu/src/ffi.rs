@@ -36,7 +36,7 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use fmi_sys::fmi2::*;
 
 use crate::error::FmuError;
-use crate::instance::{Category, Core, Func, Instance, Interface, LogMessage, Status};
+use crate::instance::{Category, Core, Func, Instance, Interface, LogMessage, Product, Status};
 use crate::state_bytes;
 
 #[cfg(test)]
@@ -860,6 +860,177 @@ unsafe fn store(owner: usize, state: *mut fmi2FMUstate, core: Core, func: &'stat
     }
 }
 
+/// The names a standard gives the FMU-state argument (FMI 2's `FMUstate`,
+/// FMI 3's `FMUState`) and the state it points to.
+#[derive(Clone, Copy)]
+struct StateNames {
+    arg: &'static str,
+    deref: &'static str,
+}
+
+const FMI2_STATE: StateNames = StateNames { arg: "FMUstate", deref: "*FMUstate" };
+
+/// The FMU-state functions' bodies, shared by FMI 2 and FMI 3 (after each
+/// standard's call-sequence check). `owner` is the calling instance's handle.
+mod state_calls {
+    use super::*;
+
+    /// Save the FMU state (overwrites `*state` in place when it is a live state).
+    ///
+    /// # Safety
+    /// `state` is null or points to a readable and writable state variable.
+    pub(super) unsafe fn get(
+        inst: &mut Instance,
+        owner: usize,
+        state: *mut fmi2FMUstate,
+        fname: &'static str,
+        names: StateNames,
+    ) -> Status {
+        if let Err(e) = one(state, fname, names.arg) {
+            return inst.fail(e);
+        }
+        match inst.get_state() {
+            // SAFETY: `state` per this function's contract.
+            Ok(core) => match unsafe { store(owner, state, core, fname) } {
+                Ok(()) => Status::Ok,
+                Err(e) => inst.fail(e),
+            },
+            Err(s) => s,
+        }
+    }
+
+    /// Restore a saved FMU state (only looked up, never dereferenced).
+    pub(super) fn set(inst: &mut Instance, state: fmi2FMUstate, fname: &'static str, names: StateNames) -> Status {
+        if state.is_null() {
+            return inst.fail(FmuError::NullPointer { func: fname, what: names.arg });
+        }
+        match state_core(state) {
+            Some(core) => inst.set_state(&core),
+            None => inst.fail(FmuError::ForeignState { func: fname, what: names.arg }),
+        }
+    }
+
+    /// Free a saved FMU state and null the pointer (a null state is a no-op).
+    ///
+    /// # Safety
+    /// `state` is null or points to a readable and writable state variable.
+    pub(super) unsafe fn free(
+        inst: &mut Instance,
+        state: *mut fmi2FMUstate,
+        fname: &'static str,
+        names: StateNames,
+    ) -> Status {
+        if let Err(e) = one(state, fname, names.arg) {
+            return inst.fail(e);
+        }
+        // SAFETY: non-null and aligned (checked), readable per the contract.
+        let cur = unsafe { state.read() };
+        if cur.is_null() {
+            return Status::Ok;
+        }
+        if registry().states.remove(&handle_of(cur)).is_none() {
+            return inst.fail(FmuError::ForeignState { func: fname, what: names.deref });
+        }
+        // SAFETY: non-null and aligned (checked), writable per the contract.
+        unsafe { state.write(ptr::null_mut()) };
+        Status::Ok
+    }
+
+    /// Bytes needed to serialize `state`, written through `size`.
+    ///
+    /// # Safety
+    /// `size` is null or points to a writable `size_t`.
+    pub(super) unsafe fn size(
+        inst: &mut Instance,
+        state: fmi2FMUstate,
+        size: *mut usize,
+        fname: &'static str,
+        names: StateNames,
+    ) -> Status {
+        if state.is_null() {
+            return inst.fail(FmuError::NullPointer { func: fname, what: names.arg });
+        }
+        if let Err(e) = one(size, fname, "size") {
+            return inst.fail(e);
+        }
+        match state_core(state) {
+            Some(core) => {
+                // SAFETY: non-null and aligned (checked), writable per the contract.
+                unsafe { size.write(state_bytes::to_bytes(&core).len()) };
+                Status::Ok
+            }
+            None => inst.fail(FmuError::ForeignState { func: fname, what: names.arg }),
+        }
+    }
+
+    /// Serialize `state` into the buffer of `size` bytes (only written, so it may be uninitialised).
+    ///
+    /// # Safety
+    /// `buf` is null or points to `size` writable bytes.
+    pub(super) unsafe fn serialize(
+        inst: &mut Instance,
+        state: fmi2FMUstate,
+        buf: *mut u8,
+        size: usize,
+        fname: &'static str,
+        names: StateNames,
+    ) -> Status {
+        if state.is_null() {
+            return inst.fail(FmuError::NullPointer { func: fname, what: names.arg });
+        }
+        if buf.is_null() {
+            return inst.fail(FmuError::NullPointer { func: fname, what: "serializedState" });
+        }
+        let Some(core) = state_core(state) else {
+            return inst.fail(FmuError::ForeignState { func: fname, what: names.arg });
+        };
+        let bytes = state_bytes::to_bytes(&core);
+        if size < bytes.len() {
+            return inst.fail(FmuError::BufferTooSmall { size, needed: bytes.len() });
+        }
+        // SAFETY: `buf` is non-null and holds `size` >= bytes.len() writable bytes per the
+        // contract; a fresh Vec cannot overlap the master's buffer. A raw copy: the buffer's
+        // old contents are never read, so uninitialised memory is fine.
+        unsafe { ptr::copy_nonoverlapping(bytes.as_ptr(), buf, bytes.len()) };
+        Status::Ok
+    }
+
+    /// Rebuild a state from bytes (versioned and checksummed: foreign, truncated or corrupted
+    /// buffers are refused), stored through `state`.
+    ///
+    /// # Safety
+    /// `buf` is null or points to `size` readable bytes; `state` is null or points to a readable
+    /// and writable state variable.
+    pub(super) unsafe fn deserialize(
+        inst: &mut Instance,
+        owner: usize,
+        (buf, size): (*const u8, usize),
+        state: *mut fmi2FMUstate,
+        fname: &'static str,
+        names: StateNames,
+    ) -> Status {
+        if let Err(e) = one(state, fname, names.arg) {
+            return inst.fail(e);
+        }
+        if buf.is_null() {
+            return inst.fail(FmuError::NullPointer { func: fname, what: "serializedState" });
+        }
+        // SAFETY: `size` readable bytes per the contract.
+        let bytes = match unsafe { slice(buf, size, fname, "serializedState") } {
+            Ok(b) => b,
+            Err(e) => return inst.fail(e),
+        };
+        let result = state_bytes::from_bytes(bytes).map_err(FmuError::from).and_then(|core| {
+            // SAFETY: `state` per this function's contract.
+            unsafe { store(owner, state, core, fname) }
+        });
+        match result {
+            Ok(()) => Status::Ok,
+            Err(e) => inst.fail(e),
+        }
+    }
+}
+
 /// Save the FMU state (overwrites `*state` in place when it is a live state).
 ///
 /// # Safety
@@ -867,19 +1038,8 @@ unsafe fn store(owner: usize, state: *mut fmi2FMUstate, core: Core, func: &'stat
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     const F: &str = "fmi2GetFMUstate";
-    with(c, F, |inst| {
-        if let Err(e) = one(state, F, "FMUstate") {
-            return inst.fail(e);
-        }
-        match inst.get_state() {
-            // SAFETY: `state` per this function's contract.
-            Ok(core) => match unsafe { store(handle_of(c), state, core, F) } {
-                Ok(()) => Status::Ok,
-                Err(e) => inst.fail(e),
-            },
-            Err(s) => s,
-        }
-    })
+    // SAFETY: `state` per this function's contract.
+    with(c, F, |inst| unsafe { state_calls::get(inst, handle_of(c), state, F, FMI2_STATE) })
 }
 
 /// Restore a saved FMU state.
@@ -889,15 +1049,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     const F: &str = "fmi2SetFMUstate";
-    with(c, F, |inst| {
-        if state.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUstate" });
-        }
-        match state_core(state) {
-            Some(core) => inst.set_state(&core),
-            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUstate" }),
-        }
-    })
+    with(c, F, |inst| state_calls::set(inst, state, F, FMI2_STATE))
 }
 
 /// Free a saved FMU state and null the pointer (a null state is a no-op).
@@ -907,24 +1059,10 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     const F: &str = "fmi2FreeFMUstate";
-    with(c, F, |inst| {
-        if let Err(s) = inst.guard(Func::FreeFMUstate, F) {
-            return s;
-        }
-        if let Err(e) = one(state, F, "FMUstate") {
-            return inst.fail(e);
-        }
-        // SAFETY: non-null and aligned (checked), readable per the contract.
-        let cur = unsafe { state.read() };
-        if cur.is_null() {
-            return Status::Ok;
-        }
-        if registry().states.remove(&handle_of(cur)).is_none() {
-            return inst.fail(FmuError::ForeignState { func: F, what: "*FMUstate" });
-        }
-        // SAFETY: non-null and aligned (checked), writable per the contract.
-        unsafe { state.write(ptr::null_mut()) };
-        Status::Ok
+    with(c, F, |inst| match inst.guard(Func::FreeFMUstate, F) {
+        // SAFETY: `state` per this function's contract.
+        Ok(()) => unsafe { state_calls::free(inst, state, F, FMI2_STATE) },
+        Err(s) => s,
     })
 }
 
@@ -939,24 +1077,10 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     size: *mut usize,
 ) -> fmi2Status {
     const F: &str = "fmi2SerializedFMUstateSize";
-    with(c, F, |inst| {
-        if let Err(s) = inst.guard(Func::SerializedFMUstateSize, F) {
-            return s;
-        }
-        if state.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUstate" });
-        }
-        if let Err(e) = one(size, F, "size") {
-            return inst.fail(e);
-        }
-        match state_core(state) {
-            Some(core) => {
-                // SAFETY: non-null and aligned (checked), writable per the contract.
-                unsafe { size.write(state_bytes::to_bytes(&core).len()) };
-                Status::Ok
-            }
-            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUstate" }),
-        }
+    with(c, F, |inst| match inst.guard(Func::SerializedFMUstateSize, F) {
+        // SAFETY: `size` per this function's contract.
+        Ok(()) => unsafe { state_calls::size(inst, state, size, F, FMI2_STATE) },
+        Err(s) => s,
     })
 }
 
@@ -972,28 +1096,10 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     const F: &str = "fmi2SerializeFMUstate";
-    with(c, F, |inst| {
-        if let Err(s) = inst.guard(Func::SerializeFMUstate, F) {
-            return s;
-        }
-        if state.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUstate" });
-        }
-        if buf.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
-        }
-        let Some(core) = state_core(state) else {
-            return inst.fail(FmuError::ForeignState { func: F, what: "FMUstate" });
-        };
-        let bytes = state_bytes::to_bytes(&core);
-        if size < bytes.len() {
-            return inst.fail(FmuError::BufferTooSmall { size, needed: bytes.len() });
-        }
-        // SAFETY: `buf` is non-null and holds `size` >= bytes.len() writable bytes per the
-        // contract; a fresh Vec cannot overlap the master's buffer. A raw copy: the buffer's
-        // old contents are never read, so uninitialised memory is fine.
-        unsafe { ptr::copy_nonoverlapping(bytes.as_ptr(), buf.cast::<u8>(), bytes.len()) };
-        Status::Ok
+    with(c, F, |inst| match inst.guard(Func::SerializeFMUstate, F) {
+        // SAFETY: `buf` per this function's contract.
+        Ok(()) => unsafe { state_calls::serialize(inst, state, buf.cast::<u8>(), size, F, FMI2_STATE) },
+        Err(s) => s,
     })
 }
 
@@ -1011,30 +1117,37 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     const F: &str = "fmi2DeSerializeFMUstate";
-    with(c, F, |inst| {
-        if let Err(s) = inst.guard(Func::DeSerializeFMUstate, F) {
-            return s;
-        }
-        if let Err(e) = one(state, F, "FMUstate") {
-            return inst.fail(e);
-        }
-        if buf.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
-        }
-        // SAFETY: `size` readable bytes per the contract.
-        let bytes = match unsafe { slice(buf.cast::<u8>(), size, F, "serializedState") } {
-            Ok(b) => b,
-            Err(e) => return inst.fail(e),
-        };
-        let result = state_bytes::from_bytes(bytes).map_err(FmuError::from).and_then(|core| {
-            // SAFETY: `state` per this function's contract.
-            unsafe { store(handle_of(c), state, core, F) }
-        });
-        match result {
-            Ok(()) => Status::Ok,
-            Err(e) => inst.fail(e),
-        }
+    with(c, F, |inst| match inst.guard(Func::DeSerializeFMUstate, F) {
+        // SAFETY: `buf` and `state` per this function's contract.
+        Ok(()) => unsafe {
+            state_calls::deserialize(inst, handle_of(c), (buf.cast::<u8>(), size), state, F, FMI2_STATE)
+        },
+        Err(s) => s,
     })
+}
+
+/// The arrays of a derivative product, checked in this order (`names`: the
+/// standard's names of the unknowns, knowns, seed and result arrays).
+///
+/// # Safety
+/// Each array is null or holds its stated number of elements (`out` writable).
+unsafe fn product<'a>(
+    fname: &'static str,
+    names: [&'static str; 4],
+    unknowns: (*const u32, usize),
+    knowns: (*const u32, usize),
+    seed: (*const f64, usize),
+    out: (*mut f64, usize),
+) -> Result<Product<'a>, FmuError> {
+    // SAFETY: per this function's contract.
+    unsafe {
+        Ok(Product {
+            unknowns: slice(unknowns.0, unknowns.1, fname, names[0])?,
+            knowns: slice(knowns.0, knowns.1, fname, names[1])?,
+            seed: slice(seed.0, seed.1, fname, names[2])?,
+            out: out_slice(out.0, out.1, fname, names[3])?,
+        })
+    }
 }
 
 /// The exact directional derivative of outputs, state derivatives or states
@@ -1055,20 +1168,14 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
     const F: &str = "fmi2GetDirectionalDerivative";
+    const NAMES: [&str; 4] = ["vUnknown_ref", "vKnown_ref", "dvKnown", "dvUnknown"];
     with(c, F, |inst| {
         // SAFETY: arrays of `nUnknown` and `nKnown` elements when non-null, per the contract.
         let args = unsafe {
-            slice(vUnknown_ref, nUnknown, F, "vUnknown_ref").and_then(|u| {
-                Ok((
-                    u,
-                    slice(vKnown_ref, nKnown, F, "vKnown_ref")?,
-                    slice(dvKnown, nKnown, F, "dvKnown")?,
-                    out_slice(dvUnknown, nUnknown, F, "dvUnknown")?,
-                ))
-            })
+            product(F, NAMES, (vUnknown_ref, nUnknown), (vKnown_ref, nKnown), (dvKnown, nKnown), (dvUnknown, nUnknown))
         };
         match args {
-            Ok((u, k, dk, du)) => inst.directional_derivative(F, u, k, dk, du),
+            Ok(p) => inst.directional_derivative(F, p),
             Err(e) => inst.fail(e),
         }
     })

@@ -189,6 +189,20 @@ pub struct StepEvent {
     pub terminate_simulation: bool,
 }
 
+/// The arrays of a derivative product (directional or adjoint): the unknowns'
+/// and knowns' value references, the seed and the places of the result.
+#[derive(Debug)]
+pub struct Product<'a> {
+    /// Value references of the unknowns.
+    pub unknowns: &'a [u32],
+    /// Value references of the knowns.
+    pub knowns: &'a [u32],
+    /// The seed: one value per known (directional) or per unknown (adjoint).
+    pub seed: &'a [f64],
+    /// The result, only written: one place per unknown (directional) or per known (adjoint).
+    pub out: &'a mut [MaybeUninit<f64>],
+}
+
 /// A message waiting for the logger.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogMessage {
@@ -1210,14 +1224,8 @@ impl Instance {
     /// pass on `Dual<1>`). `seed` has one value per known, `out` one place
     /// per unknown. Legal wherever fmi2GetDirectionalDerivative is, in both
     /// interfaces.
-    pub fn directional_derivative(
-        &mut self,
-        fname: &'static str,
-        unknowns: &[u32],
-        knowns: &[u32],
-        seed: &[f64],
-        out: &mut [MaybeUninit<f64>],
-    ) -> Status {
+    pub fn directional_derivative(&mut self, fname: &'static str, product: Product<'_>) -> Status {
+        let Product { unknowns, knowns, seed, out } = product;
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "dvKnown", seed.len(), knowns.len())?;
             Self::check_len(fname, "dvUnknown", out.len(), unknowns.len())?;
@@ -1256,14 +1264,8 @@ impl Instance {
     /// one place per known. Exact, from every column of the Jacobian in one
     /// forward pass on `Dual<15>` (13 states, 2 inputs), so adjoint and
     /// forward products agree to rounding.
-    pub fn adjoint_derivative(
-        &mut self,
-        fname: &'static str,
-        unknowns: &[u32],
-        knowns: &[u32],
-        seed: &[f64],
-        out: &mut [MaybeUninit<f64>],
-    ) -> Status {
+    pub fn adjoint_derivative(&mut self, fname: &'static str, product: Product<'_>) -> Status {
+        let Product { unknowns, knowns, seed, out } = product;
         const ND: usize = N_QSTATES + 2;
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "seed", seed.len(), unknowns.len())?;

@@ -58,25 +58,25 @@ impl std::fmt::Display for Interface {
 #[repr(u16)]
 pub enum Mode {
     /// After fmi2Instantiate or fmi2Reset.
-    Instantiated = 1,
+    Instantiated = 1 << 0,
     /// Between Enter- and ExitInitializationMode.
-    InitializationMode = 2,
+    InitializationMode = 1 << 1,
     /// slaveInitialized, step complete.
-    StepComplete = 4,
+    StepComplete = 1 << 2,
     /// DoStep returned Pending (never happens: no asynchronous steps).
-    StepInProgress = 8,
+    StepInProgress = 1 << 3,
     /// DoStep returned Discard.
-    StepFailed = 16,
+    StepFailed = 1 << 4,
     /// CancelStep (never reached).
-    StepCanceled = 32,
+    StepCanceled = 1 << 5,
     /// After fmi2Terminate.
-    Terminated = 64,
+    Terminated = 1 << 6,
     /// After an fmi2Error from which only Reset/Free lead back (a panic).
-    Error = 128,
+    Error = 1 << 7,
     /// Model Exchange: Event Mode (after fmi2ExitInitializationMode or fmi2EnterEventMode).
-    EventMode = 256,
+    EventMode = 1 << 8,
     /// Model Exchange: Continuous-Time Mode (after fmi2EnterContinuousTimeMode).
-    ContinuousTimeMode = 512,
+    ContinuousTimeMode = 1 << 9,
 }
 
 impl Mode {

@@ -19,13 +19,12 @@ use std::sync::Arc;
 use fmi_sys::fmi3::*;
 
 use super::{
-    c_text, flush, handle_of, on_component, one, out_slice, refs_only, registry, slice, state_core, store, string,
-    to_handle, value_args, with_component, Api, CArray, Component, Env,
+    c_text, flush, handle_of, on_component, one, out_slice, product, refs_only, registry, slice, state_calls, string,
+    to_handle, value_args, with_component, Api, CArray, Component, Env, StateNames,
 };
 use crate::error::FmuError;
 use crate::fmi3::{instantiation_token, rename, Func3, Kind};
 use crate::instance::{Category, Instance, Mode, Status, N_EVENT_INDICATORS, N_STATES};
-use crate::state_bytes;
 use crate::vars;
 use spherebot_plant::names::TIME_VR;
 
@@ -738,6 +737,8 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
 // FMU state: the same handles and the same versioned bytes as FMI 2
 // ---------------------------------------------------------------------------
 
+const NAMES: StateNames = StateNames { arg: "FMUState", deref: "*FMUState" };
+
 /// Save the FMU state (overwrites `*FMUState` in place when it is a live state).
 ///
 /// # Safety
@@ -747,17 +748,8 @@ pub unsafe extern "C" fn fmi3GetFMUState(instance: fmi3Instance, FMUState: *mut 
     const F: &str = "fmi3GetFMUState";
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::FmuState, F);
-        if let Err(e) = one(FMUState, F, "FMUState") {
-            return inst.fail(e);
-        }
-        match inst.get_state() {
-            // SAFETY: `FMUState` per this function's contract.
-            Ok(core) => match unsafe { store(handle_of(instance), FMUState, core, F) } {
-                Ok(()) => Status::Ok,
-                Err(e) => inst.fail(e),
-            },
-            Err(s) => s,
-        }
+        // SAFETY: `FMUState` per this function's contract.
+        unsafe { state_calls::get(inst, handle_of(instance), FMUState, F, NAMES) }
     })
 }
 
@@ -770,13 +762,7 @@ pub unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3F
     const F: &str = "fmi3SetFMUState";
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::FmuState, F);
-        if FMUState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUState" });
-        }
-        match state_core(FMUState) {
-            Some(core) => inst.set_state(&core),
-            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUState" }),
-        }
+        state_calls::set(inst, FMUState, F, NAMES)
     })
 }
 
@@ -789,20 +775,8 @@ pub unsafe extern "C" fn fmi3FreeFMUState(instance: fmi3Instance, FMUState: *mut
     const F: &str = "fmi3FreeFMUState";
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::FmuState, F);
-        if let Err(e) = one(FMUState, F, "FMUState") {
-            return inst.fail(e);
-        }
-        // SAFETY: non-null and aligned (checked), readable per the contract.
-        let cur = unsafe { FMUState.read() };
-        if cur.is_null() {
-            return Status::Ok;
-        }
-        if registry().states.remove(&handle_of(cur)).is_none() {
-            return inst.fail(FmuError::ForeignState { func: F, what: "*FMUState" });
-        }
-        // SAFETY: non-null and aligned (checked), writable per the contract.
-        unsafe { FMUState.write(ptr::null_mut()) };
-        Status::Ok
+        // SAFETY: `FMUState` per this function's contract.
+        unsafe { state_calls::free(inst, FMUState, F, NAMES) }
     })
 }
 
@@ -819,20 +793,8 @@ pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
     const F: &str = "fmi3SerializedFMUStateSize";
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::FmuState, F);
-        if FMUState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUState" });
-        }
-        if let Err(e) = one(size, F, "size") {
-            return inst.fail(e);
-        }
-        match state_core(FMUState) {
-            Some(core) => {
-                // SAFETY: non-null and aligned (checked), writable per the contract.
-                unsafe { size.write(state_bytes::to_bytes(&core).len()) };
-                Status::Ok
-            }
-            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUState" }),
-        }
+        // SAFETY: `size` per this function's contract.
+        unsafe { state_calls::size(inst, FMUState, size, F, NAMES) }
     })
 }
 
@@ -850,23 +812,8 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
     const F: &str = "fmi3SerializeFMUState";
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::FmuState, F);
-        if FMUState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUState" });
-        }
-        if serializedState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
-        }
-        let Some(core) = state_core(FMUState) else {
-            return inst.fail(FmuError::ForeignState { func: F, what: "FMUState" });
-        };
-        let bytes = state_bytes::to_bytes(&core);
-        if size < bytes.len() {
-            return inst.fail(FmuError::BufferTooSmall { size, needed: bytes.len() });
-        }
-        // SAFETY: `serializedState` is non-null and holds `size` >= bytes.len() writable bytes per
-        // the contract; a fresh Vec cannot overlap it. A raw copy: the old contents are never read.
-        unsafe { ptr::copy_nonoverlapping(bytes.as_ptr(), serializedState, bytes.len()) };
-        Status::Ok
+        // SAFETY: `serializedState` per this function's contract.
+        unsafe { state_calls::serialize(inst, FMUState, serializedState, size, F, NAMES) }
     })
 }
 
@@ -887,25 +834,8 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
     const F: &str = "fmi3DeserializeFMUState";
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::FmuState, F);
-        if let Err(e) = one(FMUState, F, "FMUState") {
-            return inst.fail(e);
-        }
-        if serializedState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
-        }
-        // SAFETY: `size` readable bytes per the contract.
-        let bytes = match unsafe { slice(serializedState, size, F, "serializedState") } {
-            Ok(b) => b,
-            Err(e) => return inst.fail(e),
-        };
-        let result = state_bytes::from_bytes(bytes).map_err(FmuError::from).and_then(|core| {
-            // SAFETY: `FMUState` per this function's contract.
-            unsafe { store(handle_of(instance), FMUState, core, F) }
-        });
-        match result {
-            Ok(()) => Status::Ok,
-            Err(e) => inst.fail(e),
-        }
+        // SAFETY: `serializedState` and `FMUState` per this function's contract.
+        unsafe { state_calls::deserialize(inst, handle_of(instance), (serializedState, size), FMUState, F, NAMES) }
     })
 }
 
@@ -913,84 +843,51 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
 // Partial derivatives
 // ---------------------------------------------------------------------------
 
-/// J·seed: the directional derivative of the unknowns (outputs, state
-/// derivatives, states) with respect to the knowns (continuous states,
-/// inputs), exact (forward-mode automatic differentiation of the plant's
-/// equations; `Instance::directional_derivative`). `nSeed` = `nKnowns`,
-/// `nSensitivity` = `nUnknowns`.
-///
-/// # Safety
-/// Each array is null or holds its stated number of elements (`sensitivity` writable).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
-    instance: fmi3Instance,
-    unknowns: *const fmi3ValueReference,
-    nUnknowns: usize,
-    knowns: *const fmi3ValueReference,
-    nKnowns: usize,
-    seed: *const fmi3Float64,
-    nSeed: usize,
-    sensitivity: *mut fmi3Float64,
-    nSensitivity: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetDirectionalDerivative";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::DirectionalDerivative, F);
-        // SAFETY: each array holds its stated number of elements when non-null, per the contract.
-        let args = unsafe {
-            slice(unknowns, nUnknowns, F, "unknowns").and_then(|u| {
-                Ok((
-                    u,
-                    slice(knowns, nKnowns, F, "knowns")?,
-                    slice(seed, nSeed, F, "seed")?,
-                    out_slice(sensitivity, nSensitivity, F, "sensitivity")?,
-                ))
+/// Generates the two derivative products of FMI 3: each checks its arrays
+/// and hands them to its instance method.
+macro_rules! derivative_functions {
+    ($($(#[doc = $doc:literal])* $name:ident => $method:ident;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// Each array is null or holds its stated number of elements (`sensitivity` writable).
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            instance: fmi3Instance,
+            unknowns: *const fmi3ValueReference,
+            nUnknowns: usize,
+            knowns: *const fmi3ValueReference,
+            nKnowns: usize,
+            seed: *const fmi3Float64,
+            nSeed: usize,
+            sensitivity: *mut fmi3Float64,
+            nSensitivity: usize,
+        ) -> fmi3Status {
+            const F: &str = stringify!($name);
+            with3(instance, F, |inst, _| {
+                guard!(inst, Func3::DirectionalDerivative, F);
+                let names = ["unknowns", "knowns", "seed", "sensitivity"];
+                // SAFETY: each array holds its stated number of elements when non-null, per the contract.
+                match unsafe { product(F, names, (unknowns, nUnknowns), (knowns, nKnowns), (seed, nSeed), (sensitivity, nSensitivity)) } {
+                    Ok(p) => inst.$method(F, p),
+                    Err(e) => inst.fail(e),
+                }
             })
-        };
-        match args {
-            Ok((u, k, sd, out)) => inst.directional_derivative(F, u, k, sd, out),
-            Err(e) => inst.fail(e),
         }
-    })
+    )*};
 }
 
-/// seedᵀ·J: the adjoint derivative of the unknowns with respect to the
-/// knowns, exact (`Instance::adjoint_derivative`). `nSeed` = `nUnknowns`,
-/// `nSensitivity` = `nKnowns`.
-///
-/// # Safety
-/// Each array is null or holds its stated number of elements (`sensitivity` writable).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetAdjointDerivative(
-    instance: fmi3Instance,
-    unknowns: *const fmi3ValueReference,
-    nUnknowns: usize,
-    knowns: *const fmi3ValueReference,
-    nKnowns: usize,
-    seed: *const fmi3Float64,
-    nSeed: usize,
-    sensitivity: *mut fmi3Float64,
-    nSensitivity: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetAdjointDerivative";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::DirectionalDerivative, F);
-        // SAFETY: each array holds its stated number of elements when non-null, per the contract.
-        let args = unsafe {
-            slice(unknowns, nUnknowns, F, "unknowns").and_then(|u| {
-                Ok((
-                    u,
-                    slice(knowns, nKnowns, F, "knowns")?,
-                    slice(seed, nSeed, F, "seed")?,
-                    out_slice(sensitivity, nSensitivity, F, "sensitivity")?,
-                ))
-            })
-        };
-        match args {
-            Ok((u, k, sd, out)) => inst.adjoint_derivative(F, u, k, sd, out),
-            Err(e) => inst.fail(e),
-        }
-    })
+derivative_functions! {
+    /// J·seed: the directional derivative of the unknowns (outputs, state
+    /// derivatives, states) with respect to the knowns (continuous states,
+    /// inputs), exact (forward-mode automatic differentiation of the plant's
+    /// equations; `Instance::directional_derivative`). `nSeed` = `nKnowns`,
+    /// `nSensitivity` = `nUnknowns`.
+    fmi3GetDirectionalDerivative => directional_derivative;
+    /// seedᵀ·J: the adjoint derivative of the unknowns with respect to the
+    /// knowns, exact (`Instance::adjoint_derivative`). `nSeed` = `nUnknowns`,
+    /// `nSensitivity` = `nKnowns`.
+    fmi3GetAdjointDerivative => adjoint_derivative;
 }
 
 // ---------------------------------------------------------------------------

@@ -116,10 +116,10 @@ const ANY: u16 = INS | INIT | STEP | TERM | ERR | EVT | CONT;
 #[allow(missing_docs)]
 pub enum Func3 {
     SetDebugLogging,
+    Reset,
     EnterInitializationMode,
     ExitInitializationMode,
     Terminate,
-    Reset,
     GetValues,
     SetValues,
     FmuState,
