@@ -312,14 +312,11 @@ fn fits<T>(n: usize) -> bool {
     n.checked_mul(size_of::<T>()).is_some_and(|b| b <= isize::MAX as usize)
 }
 
-/// A slice over a C array the master filled, checked for null, alignment and length.
-///
-/// # Safety
-/// If `p` is non-null, aligned and `n > 0`, `p` must point to `n` initialised values valid and
-/// not written to for `'a`.
-unsafe fn slice<'a, T>(p: *const T, n: usize, func: &'static str, what: &'static str) -> Result<&'a [T], FmuError> {
+/// Check a C array of `n` elements for null, alignment and length: `Ok(false)`
+/// for an empty one (whatever the pointer), `Ok(true)` for one a slice may cover.
+fn check_array<T>(p: *const T, n: usize, func: &'static str, what: &'static str) -> Result<bool, FmuError> {
     if n == 0 {
-        Ok(&[])
+        Ok(false)
     } else if p.is_null() {
         Err(FmuError::NullPointer { func, what })
     } else if !p.is_aligned() {
@@ -327,9 +324,21 @@ unsafe fn slice<'a, T>(p: *const T, n: usize, func: &'static str, what: &'static
     } else if !fits::<T>(n) {
         Err(FmuError::TooLong { func, what, n })
     } else {
-        // SAFETY: non-null, aligned, at most isize::MAX bytes, and by the contract `n` valid values.
-        Ok(unsafe { std::slice::from_raw_parts(p, n) })
+        Ok(true)
     }
+}
+
+/// A slice over a C array the master filled, checked for null, alignment and length.
+///
+/// # Safety
+/// If `p` is non-null, aligned and `n > 0`, `p` must point to `n` initialised values valid and
+/// not written to for `'a`.
+unsafe fn slice<'a, T>(p: *const T, n: usize, func: &'static str, what: &'static str) -> Result<&'a [T], FmuError> {
+    if !check_array(p, n, func, what)? {
+        return Ok(&[]);
+    }
+    // SAFETY: non-null, aligned, at most isize::MAX bytes, and by the contract `n` valid values.
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
 /// A slice of possibly uninitialised places over a C array the FMU fills. `MaybeUninit<T>`
@@ -345,19 +354,12 @@ unsafe fn out_slice<'a, T>(
     func: &'static str,
     what: &'static str,
 ) -> Result<&'a mut [MaybeUninit<T>], FmuError> {
-    if n == 0 {
-        Ok(&mut [])
-    } else if p.is_null() {
-        Err(FmuError::NullPointer { func, what })
-    } else if !p.is_aligned() {
-        Err(FmuError::Misaligned { func, what })
-    } else if !fits::<T>(n) {
-        Err(FmuError::TooLong { func, what, n })
-    } else {
-        // SAFETY: non-null, aligned, at most isize::MAX bytes; `n` writable places by the
-        // contract; MaybeUninit<T> has the layout of T and accepts uninitialised bytes.
-        Ok(unsafe { std::slice::from_raw_parts_mut(p.cast::<MaybeUninit<T>>(), n) })
+    if !check_array(p, n, func, what)? {
+        return Ok(&mut []);
     }
+    // SAFETY: non-null, aligned, at most isize::MAX bytes; `n` writable places by the
+    // contract; MaybeUninit<T> has the layout of T and accepts uninitialised bytes.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p.cast::<MaybeUninit<T>>(), n) })
 }
 
 /// Check a pointer to one value for null and alignment.
@@ -465,22 +467,8 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     categories: *const fmi2String,
 ) -> fmi2Status {
     const F: &str = "fmi2SetDebugLogging";
-    with(c, F, |inst| {
-        // SAFETY: `categories` holds `n` pointers when non-null, per the contract.
-        let cats = match unsafe { slice(categories, n, F, "categories") } {
-            Ok(cats) => cats,
-            Err(e) => return inst.fail(e),
-        };
-        let mut names = Vec::with_capacity(n);
-        for p in cats {
-            // SAFETY: each entry is a valid C string or null, per the contract.
-            match unsafe { string(*p) } {
-                Some(s) => names.push(s),
-                None => return inst.fail(FmuError::NullPointer { func: F, what: "a category name" }),
-            }
-        }
-        inst.set_debug_logging(on != 0, &names)
-    })
+    // SAFETY: `categories` per this function's contract.
+    with(c, F, |inst| unsafe { debug_logging(inst, on != 0, n, categories, F) })
 }
 
 /// Create an instance for Model Exchange or Co-Simulation (`fmuType`).
@@ -528,26 +516,51 @@ pub unsafe extern "C" fn fmi2Instantiate(
             other => return fail(FmuError::UnknownFmuType(other as i64)),
         };
         match Instance::new(&name, &guid, interface, resources.as_deref(), loggingOn != 0) {
-            Ok(mut inst) => {
-                let msgs = inst.take_messages();
-                let mut reg = registry();
-                let handle = reg.issue();
-                let comp = Arc::new(Component {
-                    handle,
-                    api: Api::Fmi2(cb.logger),
-                    env,
-                    cname: cname.clone(),
-                    inst: Exclusive::new(inst),
-                });
-                reg.instances.insert(handle, comp.clone());
-                drop(reg);
-                flush(&comp, msgs);
-                to_handle(handle)
-            }
+            Ok(inst) => register(inst, Api::Fmi2(cb.logger), env, cname.clone()),
             Err(e) => fail(e),
         }
     }));
     r.unwrap_or(ptr::null_mut())
+}
+
+/// Issue a handle for a new instance of `api` and pass its first messages to the logger.
+fn register(mut inst: Instance, api: Api, env: Env, cname: CString) -> *mut c_void {
+    let msgs = inst.take_messages();
+    let mut reg = registry();
+    let handle = reg.issue();
+    let comp = Arc::new(Component { handle, api, env, cname, inst: Exclusive::new(inst) });
+    reg.instances.insert(handle, comp.clone());
+    drop(reg);
+    flush(&comp, msgs);
+    to_handle(handle)
+}
+
+/// The body of fmi2SetDebugLogging and fmi3SetDebugLogging: the `n` category
+/// names of `categories`, copied, switched on or off.
+///
+/// # Safety
+/// `categories` points to `n` pointers, each null or a valid C string, when non-null and `n > 0`.
+unsafe fn debug_logging(
+    inst: &mut Instance,
+    on: bool,
+    n: usize,
+    categories: *const fmi2String,
+    fname: &'static str,
+) -> Status {
+    // SAFETY: `categories` holds `n` pointers when non-null, per the contract.
+    let cats = match unsafe { slice(categories, n, fname, "categories") } {
+        Ok(cats) => cats,
+        Err(e) => return inst.fail(e),
+    };
+    let mut names = Vec::with_capacity(n);
+    for p in cats {
+        // SAFETY: each entry is a valid C string or null, per the contract.
+        match unsafe { string(*p) } {
+            Some(s) => names.push(s),
+            None => return inst.fail(FmuError::NullPointer { func: fname, what: "a category name" }),
+        }
+    }
+    inst.set_debug_logging(on, &names)
 }
 
 /// Free an instance and every FMU state it made. NULL, an unknown handle and
@@ -706,25 +719,33 @@ unsafe fn value_args<'a, P: CArray<'a>>(
     unsafe { Ok((slice(vr, nvr, fname, names.0)?, values.checked(n_values, fname, names.1)?)) }
 }
 
-/// `vr` of a getter or setter of a type without variables, checked; `values`
-/// is only checked for null and alignment when there is a reference (it is
-/// never read or written).
+/// The answer of a getter or setter of a type without variables: `vr`
+/// checked, `values` only checked for null and alignment when there is a
+/// reference (it is never read or written), then fmi2OK for none and an error
+/// naming the first.
 ///
 /// # Safety
 /// `vr` points to `nvr` values when non-null.
-unsafe fn refs_only<'a, P: CArray<'a>>(
-    vr: *const fmi2ValueReference,
-    nvr: usize,
+unsafe fn no_variables<'a, P: CArray<'a>>(
+    inst: &mut Instance,
+    (vr, nvr): (*const fmi2ValueReference, usize),
     values: P,
     fname: &'static str,
     names: (&'static str, &'static str),
-) -> Result<&'a [u32], FmuError> {
+) -> Status {
     // SAFETY: per this function's contract.
-    let v = unsafe { slice(vr, nvr, fname, names.0) }?;
-    if nvr > 0 {
-        values.check_one(fname, names.1)?;
+    let checked = unsafe { slice(vr, nvr, fname, names.0) }.and_then(|v| {
+        if nvr > 0 {
+            values.check_one(fname, names.1).map(|()| v)
+        } else {
+            Ok(v)
+        }
+    });
+    match checked {
+        Ok(v) if P::GET => inst.get_none(v, fname),
+        Ok(v) => inst.set_none(v, fname),
+        Err(e) => inst.fail(e),
     }
-    Ok(v)
 }
 
 /// The body of fmi2GetReal, fmi2GetInteger, fmi2SetReal and fmi2SetInteger:
@@ -761,14 +782,8 @@ unsafe fn no_values<'a, P: CArray<'a>>(
     nvr: usize,
     value: P,
 ) -> fmi2Status {
-    with(c, fname, |inst| {
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { refs_only(vr, nvr, value, fname, ("vr", "value")) } {
-            Ok(v) if P::GET => inst.get_none(v, fname),
-            Ok(v) => inst.set_none(v, fname),
-            Err(e) => inst.fail(e),
-        }
-    })
+    // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
+    with(c, fname, |inst| unsafe { no_variables(inst, (vr, nvr), value, fname, ("vr", "value")) })
 }
 
 /// Generates the typed getters and setters: each hands its arguments to its
@@ -777,12 +792,7 @@ macro_rules! value_functions {
     ($($(#[doc = $doc:literal])* $name:ident($value:ty) => $body:ident$(($arg:expr))?;)*) => {$(
         $(#[doc = $doc])*
         #[no_mangle]
-        pub unsafe extern "C" fn $name(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: $value,
-        ) -> fmi2Status {
+        pub unsafe extern "C" fn $name(c: fmi2Component, vr: *const u32, nvr: usize, value: $value) -> fmi2Status {
             // SAFETY: the arrays per this function's contract.
             unsafe { $body(c, stringify!($name), vr, nvr, value $(, $arg)?) }
         }
@@ -875,26 +885,32 @@ const FMI2_STATE: StateNames = StateNames { arg: "FMUstate", deref: "*FMUstate" 
 mod state_calls {
     use super::*;
 
-    /// Save the FMU state (overwrites `*state` in place when it is a live state).
+    /// fmi2OK, or the error answered.
+    fn done(inst: &mut Instance, r: Result<(), FmuError>) -> Status {
+        match r {
+            Ok(()) => Status::Ok,
+            Err(e) => inst.fail(e),
+        }
+    }
+
+    /// Store the state `make` gives through `state` (checked first): in place when `*state` is
+    /// a live state, under a new handle owned by `owner` when it is null.
     ///
     /// # Safety
     /// `state` is null or points to a readable and writable state variable.
-    pub(super) unsafe fn get(
+    pub(super) unsafe fn save(
         inst: &mut Instance,
         owner: usize,
         state: *mut fmi2FMUstate,
-        fname: &'static str,
-        names: StateNames,
+        (fname, names): (&'static str, StateNames),
+        make: impl FnOnce(&mut Instance) -> Result<Core, Status>,
     ) -> Status {
         if let Err(e) = one(state, fname, names.arg) {
             return inst.fail(e);
         }
-        match inst.get_state() {
+        match make(inst) {
             // SAFETY: `state` per this function's contract.
-            Ok(core) => match unsafe { store(owner, state, core, fname) } {
-                Ok(()) => Status::Ok,
-                Err(e) => inst.fail(e),
-            },
+            Ok(core) => done(inst, unsafe { store(owner, state, core, fname) }),
             Err(s) => s,
         }
     }
@@ -995,39 +1011,22 @@ mod state_calls {
         Status::Ok
     }
 
-    /// Rebuild a state from bytes (versioned and checksummed: foreign, truncated or corrupted
-    /// buffers are refused), stored through `state`.
+    /// Rebuild a state from the bytes `buf` holds (versioned and checksummed: foreign,
+    /// truncated or corrupted buffers are refused).
     ///
     /// # Safety
-    /// `buf` is null or points to `size` readable bytes; `state` is null or points to a readable
-    /// and writable state variable.
+    /// `buf` is null or points to `size` readable bytes.
     pub(super) unsafe fn deserialize(
         inst: &mut Instance,
-        owner: usize,
         (buf, size): (*const u8, usize),
-        state: *mut fmi2FMUstate,
         fname: &'static str,
-        names: StateNames,
-    ) -> Status {
-        if let Err(e) = one(state, fname, names.arg) {
-            return inst.fail(e);
-        }
+    ) -> Result<Core, Status> {
         if buf.is_null() {
-            return inst.fail(FmuError::NullPointer { func: fname, what: "serializedState" });
+            return Err(inst.fail(FmuError::NullPointer { func: fname, what: "serializedState" }));
         }
         // SAFETY: `size` readable bytes per the contract.
-        let bytes = match unsafe { slice(buf, size, fname, "serializedState") } {
-            Ok(b) => b,
-            Err(e) => return inst.fail(e),
-        };
-        let result = state_bytes::from_bytes(bytes).map_err(FmuError::from).and_then(|core| {
-            // SAFETY: `state` per this function's contract.
-            unsafe { store(owner, state, core, fname) }
-        });
-        match result {
-            Ok(()) => Status::Ok,
-            Err(e) => inst.fail(e),
-        }
+        let bytes = unsafe { slice(buf, size, fname, "serializedState") }.map_err(|e| inst.fail(e))?;
+        state_bytes::from_bytes(bytes).map_err(|e| inst.fail(FmuError::from(e)))
     }
 }
 
@@ -1039,7 +1038,7 @@ mod state_calls {
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     const F: &str = "fmi2GetFMUstate";
     // SAFETY: `state` per this function's contract.
-    with(c, F, |inst| unsafe { state_calls::get(inst, handle_of(c), state, F, FMI2_STATE) })
+    with(c, F, |inst| unsafe { state_calls::save(inst, handle_of(c), state, (F, FMI2_STATE), Instance::get_state) })
 }
 
 /// Restore a saved FMU state.
@@ -1120,7 +1119,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     with(c, F, |inst| match inst.guard(Func::DeSerializeFMUstate, F) {
         // SAFETY: `buf` and `state` per this function's contract.
         Ok(()) => unsafe {
-            state_calls::deserialize(inst, handle_of(c), (buf.cast::<u8>(), size), state, F, FMI2_STATE)
+            state_calls::save(inst, handle_of(c), state, (F, FMI2_STATE), |inst| {
+                state_calls::deserialize(inst, (buf.cast::<u8>(), size), F)
+            })
         },
         Err(s) => s,
     })
@@ -1181,36 +1182,25 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     })
 }
 
-/// Not supported (canInterpolateInputs=false): fmi2Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *const fmi2Real,
-) -> fmi2Status {
-    const F: &str = "fmi2SetRealInputDerivatives";
-    with(c, F, |inst| inst.unsupported(Func::SetRealInputDerivatives, F, "canInterpolateInputs=false"))
+/// Generates the functions of capabilities the FMU does not have: fmi2Error, logged.
+macro_rules! unsupported_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($value:ty) => $func:ident, $why:literal;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// None: no array is read.
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component, _vr: *const u32, _nvr: usize, _order: *const i32, _value: $value) -> fmi2Status {
+            with(c, stringify!($name), |inst| inst.unsupported(Func::$func, stringify!($name), $why))
+        }
+    )*};
 }
 
-/// Not supported (maxOutputDerivativeOrder=0): fmi2Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *mut fmi2Real,
-) -> fmi2Status {
-    const F: &str = "fmi2GetRealOutputDerivatives";
-    with(c, F, |inst| inst.unsupported(Func::GetRealOutputDerivatives, F, "maxOutputDerivativeOrder=0"))
+unsupported_functions! {
+    /// Not supported (canInterpolateInputs=false): fmi2Error.
+    fmi2SetRealInputDerivatives(*const fmi2Real) => SetRealInputDerivatives, "canInterpolateInputs=false";
+    /// Not supported (maxOutputDerivativeOrder=0): fmi2Error.
+    fmi2GetRealOutputDerivatives(*mut fmi2Real) => GetRealOutputDerivatives, "maxOutputDerivativeOrder=0";
 }
 
 /// Advance one communication step with the inputs held.

@@ -14,13 +14,12 @@ use std::ffi::c_char;
 use std::mem::MaybeUninit;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
-use std::sync::Arc;
 
 use fmi_sys::fmi3::*;
 
 use super::{
-    c_text, flush, handle_of, on_component, one, out_slice, product, refs_only, registry, slice, state_calls, string,
-    to_handle, value_args, with_component, Api, CArray, Component, Env, StateNames,
+    c_text, debug_logging, handle_of, no_variables, on_component, one, out_slice, product, register, slice,
+    state_calls, string, value_args, with_component, Api, CArray, Env, StateNames,
 };
 use crate::error::FmuError;
 use crate::fmi3::{instantiation_token, rename, Func3, Kind};
@@ -239,20 +238,8 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     const F: &str = "fmi3SetDebugLogging";
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::SetDebugLogging, F);
-        // SAFETY: `categories` holds `nCategories` pointers when non-null, per the contract.
-        let cats = match unsafe { slice(categories, nCategories, F, "categories") } {
-            Ok(cats) => cats,
-            Err(e) => return inst.fail(e),
-        };
-        let mut names = Vec::with_capacity(nCategories);
-        for p in cats {
-            // SAFETY: each entry is a valid C string or null, per the contract.
-            match unsafe { string(*p) } {
-                Some(s) => names.push(s),
-                None => return inst.fail(FmuError::NullPointer { func: F, what: "a category name" }),
-            }
-        }
-        inst.set_debug_logging(loggingOn, &names)
+        // SAFETY: `categories` per this function's contract.
+        unsafe { debug_logging(inst, loggingOn, nCategories, categories, F) }
     })
 }
 
@@ -294,22 +281,7 @@ unsafe fn instantiate(
     }
     // The FMI 2 GUID is this binary's own: the shared instance logic is created as for FMI 2.
     match Instance::new(&name, &vars::guid(), kind, resources.as_deref(), loggingOn) {
-        Ok(mut inst) => {
-            let msgs = inst.take_messages();
-            let mut reg = registry();
-            let handle = reg.issue();
-            let comp = Arc::new(Component {
-                handle,
-                api: Api::Fmi3(logMessage, kind),
-                env,
-                cname: c_text(&name),
-                inst: super::Exclusive::new(inst),
-            });
-            reg.instances.insert(handle, comp.clone());
-            drop(reg);
-            flush(&comp, msgs);
-            to_handle(handle)
-        }
+        Ok(inst) => register(inst, Api::Fmi3(logMessage, kind), env, c_text(&name)),
         Err(e) => fail(e.to_string()),
     }
 }
@@ -565,11 +537,7 @@ unsafe fn none_of_type<'a, P: CArray<'a>>(
             return s;
         }
         // SAFETY: `vr` holds `nvr` elements when non-null, per the contract.
-        match unsafe { refs_only(vr, nvr, values, fname, ("valueReferences", "values")) } {
-            Ok(v) if P::GET => inst.get_none(v, fname),
-            Ok(v) => inst.set_none(v, fname),
-            Err(e) => inst.fail(e),
-        }
+        unsafe { no_variables(inst, (vr, nvr), values, fname, ("valueReferences", "values")) }
     })
 }
 
@@ -749,7 +717,7 @@ pub unsafe extern "C" fn fmi3GetFMUState(instance: fmi3Instance, FMUState: *mut 
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::FmuState, F);
         // SAFETY: `FMUState` per this function's contract.
-        unsafe { state_calls::get(inst, handle_of(instance), FMUState, F, NAMES) }
+        unsafe { state_calls::save(inst, handle_of(instance), FMUState, (F, NAMES), Instance::get_state) }
     })
 }
 
@@ -835,7 +803,11 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
     with3(instance, F, |inst, _| {
         guard!(inst, Func3::FmuState, F);
         // SAFETY: `serializedState` and `FMUState` per this function's contract.
-        unsafe { state_calls::deserialize(inst, handle_of(instance), (serializedState, size), FMUState, F, NAMES) }
+        unsafe {
+            state_calls::save(inst, handle_of(instance), FMUState, (F, NAMES), |inst| {
+                state_calls::deserialize(inst, (serializedState, size), F)
+            })
+        }
     })
 }
 
