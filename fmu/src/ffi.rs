@@ -42,10 +42,21 @@ use crate::state_bytes;
 #[cfg(test)]
 mod tests;
 
+/// Writes the list of a standard's exported functions (`EXPORTED_FUNCTIONS`)
+/// and checks each function's signature against fmi-sys's binding of it
+/// (`name: TYPE`) at compile time: one list for both.
+macro_rules! exported_functions {
+    ($(#[doc = $doc:literal])* [$n:literal] $($f:ident: $t:ident),* $(,)?) => {
+        $(#[doc = $doc])*
+        pub const EXPORTED_FUNCTIONS: [&str; $n] = [$(stringify!($f)),*];
+        $( const _: $t = Some($f); )*
+    };
+}
+
 /// The FMI 3.0 functions: a child module, so that they share this module's
 /// registry, handles and pointer checks.
 #[path = "fmi3/ffi.rs"]
-mod fmi3;
+pub(crate) mod fmi3;
 
 /// The FMI version an instance was created through, with its version's
 /// logger (FMI 2's is variadic, FMI 3's takes the message). A handle is only
@@ -386,11 +397,10 @@ unsafe fn string(p: fmi2String) -> Option<String> {
     }
 }
 
-macro_rules! check_type {
-    ($($f:ident: $t:ident),* $(,)?) => { $( const _: $t = Some($f); )* };
-}
-
-check_type! {
+exported_functions! {
+    /// The 44 functions this FMU exports, as a master looks them up (25 common,
+    /// 9 Co-Simulation, 10 Model Exchange).
+    [44]
     fmi2GetTypesPlatform: fmi2GetTypesPlatformTYPE,
     fmi2GetVersion: fmi2GetVersionTYPE,
     fmi2SetDebugLogging: fmi2SetDebugLoggingTYPE,

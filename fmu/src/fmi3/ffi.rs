@@ -73,12 +73,24 @@ fn guard(inst: &mut Instance, f: Func3, fname: &'static str) -> Result<(), Statu
     Ok(())
 }
 
-macro_rules! guard {
-    ($inst:expr, $f:expr, $name:expr) => {
-        if let Err(s) = guard($inst, $f, $name) {
-            return s;
-        }
-    };
+/// [`with3`] after the FMI 3 call-sequence check of `f`.
+fn guarded(
+    c: fmi3Instance,
+    fname: &'static str,
+    f: Func3,
+    body: impl FnOnce(&mut Instance, Kind) -> Status,
+) -> fmi3Status {
+    with3(c, fname, |inst, kind| guard(inst, f, fname).map_or_else(|s| s, |()| body(inst, kind)))
+}
+
+/// [`guarded`] for a Model Exchange function: a Co-Simulation instance gets fmi3Error.
+fn me_guarded(
+    c: fmi3Instance,
+    fname: &'static str,
+    f: Func3,
+    body: impl FnOnce(&mut Instance, Kind) -> Status,
+) -> fmi3Status {
+    with3(c, fname, |inst, kind| me_guard(inst, kind, f, fname).map_or_else(|s| s, |()| body(inst, kind)))
 }
 
 /// `nValues` must equal `nValueReferences`: every variable is a scalar.
@@ -110,10 +122,50 @@ fn no_time(inst: &mut Instance, vrs: &[u32], fname: &'static str) -> Result<(), 
 
 /// The answer of a function of a capability the FMU does not have.
 fn unsupported(c: fmi3Instance, fname: &'static str, why: &'static str) -> fmi3Status {
-    with3(c, fname, |inst, _| {
-        guard!(inst, Func3::Unsupported, fname);
-        inst.fail(FmuError::Unsupported { func: fname, why })
-    })
+    guarded(c, fname, Func3::Unsupported, |inst, _| inst.fail(FmuError::Unsupported { func: fname, why }))
+}
+
+/// Generates the functions of capabilities the FMU does not have: each
+/// answers fmi3Error, logged with why.
+macro_rules! unsupported_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($($arg:ident: $t:ty),*) => $why:expr;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// None: `instance` is only looked up; no other argument is read or written.
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(instance: fmi3Instance, $($arg: $t),*) -> fmi3Status {
+            unsupported(instance, stringify!($name), $why)
+        }
+    )*};
+}
+
+/// Generates the clock functions: [`unsupported_functions!`] with the clocks'
+/// value references before each function's own arguments.
+macro_rules! clock_functions {
+    ($($name:ident($($arg:ident: $t:ty),*);)*) => {
+        unsupported_functions! {$(
+            /// No clocks: fmi3Error.
+            $name(_valueReferences: *const fmi3ValueReference, _nValueReferences: usize, $($arg: $t),*) => NO_CLOCKS;
+        )*}
+    };
+}
+
+/// Generates the functions that take only the instance: each runs `$body`
+/// on it after its call-sequence check (`guarded` or `me_guarded`), with `$f`
+/// its own name.
+macro_rules! instance_functions {
+    ($($(#[doc = $doc:literal])* $name:ident => $guarded:ident($func:ident), |$inst:ident, $f:ident| $body:expr;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// None: `instance` is only looked up, never dereferenced.
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(instance: fmi3Instance) -> fmi3Status {
+            let $f = stringify!($name);
+            $guarded(instance, $f, Func3::$func, |$inst, _| $body)
+        }
+    )*};
 }
 
 /// The answer of a Model Exchange function called on a Co-Simulation instance.
@@ -128,12 +180,10 @@ fn model_exchange_only(inst: &mut Instance, kind: Kind, fname: &'static str) -> 
     }
 }
 
-// The signatures, checked against fmi-sys's bindings of fmi3Functions.h at compile time.
-macro_rules! check_type {
-    ($($f:ident: $t:ident),* $(,)?) => { $( const _: $t = Some($f); )* };
-}
-
-check_type! {
+exported_functions! {
+    /// The 75 functions of `fmi3Functions.h` (FMI 3.0.2), all exported by the
+    /// FMU's library, in the header's order.
+    [75]
     fmi3GetVersion: fmi3GetVersionTYPE,
     fmi3SetDebugLogging: fmi3SetDebugLoggingTYPE,
     fmi3InstantiateModelExchange: fmi3InstantiateModelExchangeTYPE,
@@ -236,8 +286,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     categories: *const fmi3String,
 ) -> fmi3Status {
     const F: &str = "fmi3SetDebugLogging";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::SetDebugLogging, F);
+    guarded(instance, F, Func3::SetDebugLogging, |inst, _| {
         // SAFETY: `categories` per this function's contract.
         unsafe { debug_logging(inst, loggingOn, nCategories, categories, F) }
     })
@@ -248,16 +297,12 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
 ///
 /// # Safety
 /// String arguments are null or valid C strings.
-#[allow(clippy::too_many_arguments)] // the arguments the two FMI 3 instantiate functions share
 unsafe fn instantiate(
     kind: Kind,
     fname: &'static str,
-    instanceName: fmi3String,
-    instantiationToken: fmi3String,
-    resourcePath: fmi3String,
+    [instanceName, instantiationToken, resourcePath]: [fmi3String; 3],
     loggingOn: fmi3Boolean,
-    env: fmi3InstanceEnvironment,
-    logMessage: fmi3LogMessageCallback,
+    (env, logMessage): (fmi3InstanceEnvironment, fmi3LogMessageCallback),
 ) -> fmi3Instance {
     let env = Env(env);
     // SAFETY: null or valid C strings per the contract; all are copied.
@@ -300,21 +345,11 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
 ) -> fmi3Instance {
-    let r = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: the strings per this function's contract.
-        unsafe {
-            instantiate(
-                Kind::ModelExchange,
-                "fmi3InstantiateModelExchange",
-                instanceName,
-                instantiationToken,
-                resourcePath,
-                loggingOn,
-                instanceEnvironment,
-                logMessage,
-            )
-        }
-    }));
+    const F: &str = "fmi3InstantiateModelExchange";
+    let (strings, logger) = ([instanceName, instantiationToken, resourcePath], (instanceEnvironment, logMessage));
+    // SAFETY: the strings per this function's contract.
+    let r =
+        catch_unwind(AssertUnwindSafe(|| unsafe { instantiate(Kind::ModelExchange, F, strings, loggingOn, logger) }));
     r.unwrap_or(ptr::null_mut())
 }
 
@@ -349,19 +384,9 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             emit(logMessage, Env(instanceEnvironment), Status::Error, Category::Error.name(), &text);
             return ptr::null_mut();
         }
+        let strings = [instanceName, instantiationToken, resourcePath];
         // SAFETY: the strings per this function's contract.
-        unsafe {
-            instantiate(
-                Kind::CoSimulation,
-                F,
-                instanceName,
-                instantiationToken,
-                resourcePath,
-                loggingOn,
-                instanceEnvironment,
-                logMessage,
-            )
-        }
+        unsafe { instantiate(Kind::CoSimulation, F, strings, loggingOn, (instanceEnvironment, logMessage)) }
     }));
     r.unwrap_or(ptr::null_mut())
 }
@@ -420,8 +445,7 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     stopTime: fmi3Float64,
 ) -> fmi3Status {
     const F: &str = "fmi3EnterInitializationMode";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::EnterInitializationMode, F);
+    guarded(instance, F, Func3::EnterInitializationMode, |inst, _| {
         let st = inst.setup_experiment(
             toleranceDefined.then_some(tolerance),
             startTime,
@@ -441,38 +465,18 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
 #[no_mangle]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
     const F: &str = "fmi3ExitInitializationMode";
-    with3(instance, F, |inst, kind| {
-        guard!(inst, Func3::ExitInitializationMode, F);
+    guarded(instance, F, Func3::ExitInitializationMode, |inst, kind| {
         // Co-Simulation goes to Step Mode, Model Exchange to Event Mode (the shared logic decides).
         let _ = kind;
         inst.exit_initialization_mode()
     })
 }
 
-/// Terminate.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3Terminate";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::Terminate, F);
-        inst.terminate()
-    })
-}
-
-/// Back to Instantiated with every start value (clears a poisoned instance).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3Reset";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::Reset, F);
-        inst.reset()
-    })
+instance_functions! {
+    /// Terminate.
+    fmi3Terminate => guarded(Terminate), |inst, f| inst.terminate();
+    /// Back to Instantiated with every start value (clears a poisoned instance).
+    fmi3Reset => guarded(Reset), |inst, f| inst.reset();
 }
 
 // ---------------------------------------------------------------------------
@@ -494,8 +498,7 @@ unsafe fn typed_values<'a, P: CArray<'a>>(
     n_values: usize,
     body: fn(&mut Instance, &[u32], P::Slice) -> Status,
 ) -> fmi3Status {
-    with3(instance, fname, |inst, _| {
-        guard!(inst, if P::GET { Func3::GetValues } else { Func3::SetValues }, fname);
+    guarded(instance, fname, if P::GET { Func3::GetValues } else { Func3::SetValues }, |inst, _| {
         if let Err(s) = scalars(inst, nvr, n_values, fname) {
             return s;
         }
@@ -531,8 +534,7 @@ unsafe fn none_of_type<'a, P: CArray<'a>>(
     values: P,
     n_values: usize,
 ) -> fmi3Status {
-    with3(instance, fname, |inst, _| {
-        guard!(inst, if P::GET { Func3::GetValues } else { Func3::SetValues }, fname);
+    guarded(instance, fname, if P::GET { Func3::GetValues } else { Func3::SetValues }, |inst, _| {
         if let Err(s) = scalars(inst, nvr, n_values, fname) {
             return s;
         }
@@ -636,32 +638,9 @@ pub unsafe extern "C" fn fmi3SetBinary(
 
 const NO_CLOCKS: &str = "the FMU has no clocks";
 
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetClock(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _values: *mut fmi3Clock,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetClock", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetClock(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _values: *const fmi3Clock,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetClock", NO_CLOCKS)
+clock_functions! {
+    fmi3GetClock(_values: *mut fmi3Clock);
+    fmi3SetClock(_values: *const fmi3Clock);
 }
 
 // ---------------------------------------------------------------------------
@@ -671,34 +650,16 @@ pub unsafe extern "C" fn fmi3SetClock(
 const NO_PER_ELEMENT: &str =
     "providesPerElementDependencies=false: the dependencies are those of modelDescription.xml's ModelStructure";
 
-/// Not provided (providesPerElementDependencies=false): fmi3Error.
-///
-/// # Safety
-/// None: `nDependencies` is never written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
-    instance: fmi3Instance,
-    _valueReference: fmi3ValueReference,
-    _nDependencies: *mut usize,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetNumberOfVariableDependencies", NO_PER_ELEMENT)
-}
-
-/// Not provided (providesPerElementDependencies=false): fmi3Error.
-///
-/// # Safety
-/// None: no array is written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetVariableDependencies(
-    instance: fmi3Instance,
-    _dependent: fmi3ValueReference,
-    _elementIndicesOfDependent: *mut usize,
-    _independents: *mut fmi3ValueReference,
-    _elementIndicesOfIndependents: *mut usize,
-    _dependencyKinds: *mut fmi3DependencyKind,
-    _nDependencies: usize,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetVariableDependencies", NO_PER_ELEMENT)
+unsupported_functions! {
+    /// Not provided (providesPerElementDependencies=false): fmi3Error.
+    fmi3GetNumberOfVariableDependencies(
+        _valueReference: fmi3ValueReference, _nDependencies: *mut usize
+    ) => NO_PER_ELEMENT;
+    /// Not provided (providesPerElementDependencies=false): fmi3Error.
+    fmi3GetVariableDependencies(
+        _dependent: fmi3ValueReference, _elementIndicesOfDependent: *mut usize, _independents: *mut fmi3ValueReference,
+        _elementIndicesOfIndependents: *mut usize, _dependencyKinds: *mut fmi3DependencyKind, _nDependencies: usize
+    ) => NO_PER_ELEMENT;
 }
 
 // ---------------------------------------------------------------------------
@@ -714,8 +675,7 @@ const NAMES: StateNames = StateNames { arg: "FMUState", deref: "*FMUState" };
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
     const F: &str = "fmi3GetFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
+    guarded(instance, F, Func3::FmuState, |inst, _| {
         // SAFETY: `FMUState` per this function's contract.
         unsafe { state_calls::save(inst, handle_of(instance), FMUState, (F, NAMES), Instance::get_state) }
     })
@@ -728,10 +688,7 @@ pub unsafe extern "C" fn fmi3GetFMUState(instance: fmi3Instance, FMUState: *mut 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3FMUState) -> fmi3Status {
     const F: &str = "fmi3SetFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
-        state_calls::set(inst, FMUState, F, NAMES)
-    })
+    guarded(instance, F, Func3::FmuState, |inst, _| state_calls::set(inst, FMUState, F, NAMES))
 }
 
 /// Free a saved FMU state and null the pointer (a null state is a no-op).
@@ -741,8 +698,7 @@ pub unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3F
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
     const F: &str = "fmi3FreeFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
+    guarded(instance, F, Func3::FmuState, |inst, _| {
         // SAFETY: `FMUState` per this function's contract.
         unsafe { state_calls::free(inst, FMUState, F, NAMES) }
     })
@@ -759,8 +715,7 @@ pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
     size: *mut usize,
 ) -> fmi3Status {
     const F: &str = "fmi3SerializedFMUStateSize";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
+    guarded(instance, F, Func3::FmuState, |inst, _| {
         // SAFETY: `size` per this function's contract.
         unsafe { state_calls::size(inst, FMUState, size, F, NAMES) }
     })
@@ -778,8 +733,7 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
     size: usize,
 ) -> fmi3Status {
     const F: &str = "fmi3SerializeFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
+    guarded(instance, F, Func3::FmuState, |inst, _| {
         // SAFETY: `serializedState` per this function's contract.
         unsafe { state_calls::serialize(inst, FMUState, serializedState, size, F, NAMES) }
     })
@@ -800,8 +754,7 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     const F: &str = "fmi3DeserializeFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
+    guarded(instance, F, Func3::FmuState, |inst, _| {
         // SAFETY: `serializedState` and `FMUState` per this function's contract.
         unsafe {
             state_calls::save(inst, handle_of(instance), FMUState, (F, NAMES), |inst| {
@@ -836,8 +789,7 @@ macro_rules! derivative_functions {
             nSensitivity: usize,
         ) -> fmi3Status {
             const F: &str = stringify!($name);
-            with3(instance, F, |inst, _| {
-                guard!(inst, Func3::DirectionalDerivative, F);
+            guarded(instance, F, Func3::DirectionalDerivative, |inst, _| {
                 let names = ["unknowns", "knowns", "seed", "sensitivity"];
                 // SAFETY: each array holds its stated number of elements when non-null, per the contract.
                 match unsafe { product(F, names, (unknowns, nUnknowns), (knowns, nKnowns), (seed, nSeed), (sensitivity, nSensitivity)) } {
@@ -868,162 +820,33 @@ derivative_functions! {
 
 const NO_STRUCTURAL: &str = "the FMU has no structural parameters";
 
-/// No structural parameters: fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterConfigurationMode(instance: fmi3Instance) -> fmi3Status {
-    unsupported(instance, "fmi3EnterConfigurationMode", NO_STRUCTURAL)
+unsupported_functions! {
+    /// No structural parameters: fmi3Error.
+    fmi3EnterConfigurationMode() => NO_STRUCTURAL;
+    /// No structural parameters: fmi3Error.
+    fmi3ExitConfigurationMode() => NO_STRUCTURAL;
 }
 
-/// No structural parameters: fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3ExitConfigurationMode(instance: fmi3Instance) -> fmi3Status {
-    unsupported(instance, "fmi3ExitConfigurationMode", NO_STRUCTURAL)
+clock_functions! {
+    fmi3GetIntervalDecimal(_intervals: *mut fmi3Float64, _qualifiers: *mut fmi3IntervalQualifier);
+    fmi3GetIntervalFraction(
+        _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64, _qualifiers: *mut fmi3IntervalQualifier
+    );
+    fmi3GetShiftDecimal(_shifts: *mut fmi3Float64);
+    fmi3GetShiftFraction(_counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64);
+    fmi3SetIntervalDecimal(_intervals: *const fmi3Float64);
+    fmi3SetIntervalFraction(_counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64);
+    fmi3SetShiftDecimal(_shifts: *const fmi3Float64);
+    fmi3SetShiftFraction(_counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64);
 }
 
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetIntervalDecimal(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _intervals: *mut fmi3Float64,
-    _qualifiers: *mut fmi3IntervalQualifier,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetIntervalDecimal", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetIntervalFraction(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _counters: *mut fmi3UInt64,
-    _resolutions: *mut fmi3UInt64,
-    _qualifiers: *mut fmi3IntervalQualifier,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetIntervalFraction", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetShiftDecimal(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _shifts: *mut fmi3Float64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetShiftDecimal", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetShiftFraction(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _counters: *mut fmi3UInt64,
-    _resolutions: *mut fmi3UInt64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetShiftFraction", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetIntervalDecimal(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _intervals: *const fmi3Float64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetIntervalDecimal", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetIntervalFraction(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _counters: *const fmi3UInt64,
-    _resolutions: *const fmi3UInt64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetIntervalFraction", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetShiftDecimal(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _shifts: *const fmi3Float64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetShiftDecimal", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetShiftFraction(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _counters: *const fmi3UInt64,
-    _resolutions: *const fmi3UInt64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetShiftFraction", NO_CLOCKS)
-}
-
-/// Not provided (providesEvaluateDiscreteStates=false): fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(instance: fmi3Instance) -> fmi3Status {
-    unsupported(instance, "fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates=false")
-}
-
-/// No clocks, no scheduled execution: fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3ActivateModelPartition(
-    instance: fmi3Instance,
-    _clockReference: fmi3ValueReference,
-    _activationTime: fmi3Float64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3ActivateModelPartition", "the FMU has no ScheduledExecution interface and no clocks")
+unsupported_functions! {
+    /// Not provided (providesEvaluateDiscreteStates=false): fmi3Error.
+    fmi3EvaluateDiscreteStates() => "providesEvaluateDiscreteStates=false";
+    /// No clocks, no scheduled execution: fmi3Error.
+    fmi3ActivateModelPartition(
+        _clockReference: fmi3ValueReference, _activationTime: fmi3Float64
+    ) => "the FMU has no ScheduledExecution interface and no clocks";
 }
 
 // ---------------------------------------------------------------------------
@@ -1036,25 +859,11 @@ fn me_guard(inst: &mut Instance, kind: Kind, f: Func3, fname: &'static str) -> R
     guard(inst, f, fname)
 }
 
-macro_rules! me_guard {
-    ($inst:expr, $kind:expr, $f:expr, $name:expr) => {
-        if let Err(s) = me_guard($inst, $kind, $f, $name) {
-            return s;
-        }
-    };
-}
-
-/// Enter Event Mode (Model Exchange).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterEventMode(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3EnterEventMode";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::EnterEventMode, F);
-        inst.enter_event_mode(F)
-    })
+instance_functions! {
+    /// Enter Event Mode (Model Exchange).
+    fmi3EnterEventMode => me_guarded(EnterEventMode), |inst, f| inst.enter_event_mode(f);
+    /// Enter Continuous-Time Mode (Model Exchange).
+    fmi3EnterContinuousTimeMode => me_guarded(EnterContinuousTimeMode), |inst, f| inst.enter_continuous_time_mode(f);
 }
 
 /// Event iteration in Event Mode (Model Exchange): the Euler outputs' branch
@@ -1075,8 +884,7 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     nextEventTime: *mut fmi3Float64,
 ) -> fmi3Status {
     const F: &str = "fmi3UpdateDiscreteStates";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::UpdateDiscreteStates, F);
+    me_guarded(instance, F, Func3::UpdateDiscreteStates, |inst, _| {
         let checked = one(discreteStatesNeedUpdate, F, "discreteStatesNeedUpdate")
             .and_then(|()| one(terminateSimulation, F, "terminateSimulation"))
             .and_then(|()| one(nominalsOfContinuousStatesChanged, F, "nominalsOfContinuousStatesChanged"))
@@ -1102,19 +910,6 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     })
 }
 
-/// Enter Continuous-Time Mode (Model Exchange).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3EnterContinuousTimeMode";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::EnterContinuousTimeMode, F);
-        inst.enter_continuous_time_mode(F)
-    })
-}
-
 /// An integrator step was completed (Model Exchange): the discrete states
 /// advance, the contact is checked (a violation is a warning), and Event
 /// Mode is asked for when the quaternion's norm drifted. The out-arguments
@@ -1130,8 +925,7 @@ pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
     terminateSimulation: *mut fmi3Boolean,
 ) -> fmi3Status {
     const F: &str = "fmi3CompletedIntegratorStep";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::CompletedIntegratorStep, F);
+    me_guarded(instance, F, Func3::CompletedIntegratorStep, |inst, _| {
         let checked =
             one(enterEventMode, F, "enterEventMode").and_then(|()| one(terminateSimulation, F, "terminateSimulation"));
         if let Err(e) = checked {
@@ -1156,10 +950,7 @@ pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetTime(instance: fmi3Instance, time: fmi3Float64) -> fmi3Status {
     const F: &str = "fmi3SetTime";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::SetTime, F);
-        inst.set_time(F, time)
-    })
+    me_guarded(instance, F, Func3::SetTime, |inst, _| inst.set_time(F, time))
 }
 
 /// Set the 13 continuous states (Model Exchange); non-finite values or a
@@ -1174,8 +965,7 @@ pub unsafe extern "C" fn fmi3SetContinuousStates(
     nContinuousStates: usize,
 ) -> fmi3Status {
     const F: &str = "fmi3SetContinuousStates";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::SetContinuousStates, F);
+    me_guarded(instance, F, Func3::SetContinuousStates, |inst, _| {
         // SAFETY: `nContinuousStates` values when non-null, per the contract.
         match unsafe { slice(continuousStates, nContinuousStates, F, "continuousStates") } {
             Ok(x) => inst.set_continuous_states(F, x),
@@ -1194,8 +984,7 @@ macro_rules! me_array_getter {
         #[no_mangle]
         pub unsafe extern "C" fn $name(instance: fmi3Instance, $arg: *mut fmi3Float64, $n: usize) -> fmi3Status {
             const F: &str = stringify!($name);
-            with3(instance, F, |inst, kind| {
-                me_guard!(inst, kind, $f, F);
+            me_guarded(instance, F, $f, |inst, _| {
                 // SAFETY: writable places per the contract; only written.
                 match unsafe { out_slice($arg, $n, F, stringify!($arg)) } {
                     Ok(out) => inst.$method(F, out),
@@ -1222,8 +1011,7 @@ me_array_getter! {
 /// # Safety
 /// `p` is null or points to a writable `size_t`.
 unsafe fn count(instance: fmi3Instance, fname: &'static str, p: *mut usize, n: usize) -> fmi3Status {
-    with3(instance, fname, |inst, kind| {
-        me_guard!(inst, kind, Func3::GetNumbers, fname);
+    me_guarded(instance, fname, Func3::GetNumbers, |inst, _| {
         if let Err(e) = one(p, fname, "the count") {
             return inst.fail(e);
         }
@@ -1263,33 +1051,15 @@ pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
 // Co-Simulation
 // ---------------------------------------------------------------------------
 
-/// No event mode in Co-Simulation (hasEventMode=false): fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterStepMode(instance: fmi3Instance) -> fmi3Status {
-    unsupported(
-        instance,
-        "fmi3EnterStepMode",
-        "hasEventMode=false: a Co-Simulation instance is in Step Mode from fmi3ExitInitializationMode on",
-    )
-}
-
-/// Not provided (maxOutputDerivativeOrder=0): fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetOutputDerivatives(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _orders: *const fmi3Int32,
-    _values: *mut fmi3Float64,
-    _nValues: usize,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder=0")
+unsupported_functions! {
+    /// No event mode in Co-Simulation (hasEventMode=false): fmi3Error.
+    fmi3EnterStepMode() =>
+        "hasEventMode=false: a Co-Simulation instance is in Step Mode from fmi3ExitInitializationMode on";
+    /// Not provided (maxOutputDerivativeOrder=0): fmi3Error.
+    fmi3GetOutputDerivatives(
+        _valueReferences: *const fmi3ValueReference, _nValueReferences: usize, _orders: *const fmi3Int32,
+        _values: *mut fmi3Float64, _nValues: usize
+    ) => "maxOutputDerivativeOrder=0";
 }
 
 /// Advance one communication step with the inputs held. The out-arguments
@@ -1311,8 +1081,7 @@ pub unsafe extern "C" fn fmi3DoStep(
     lastSuccessfulTime: *mut fmi3Float64,
 ) -> fmi3Status {
     const F: &str = "fmi3DoStep";
-    with3(instance, F, |inst, kind| {
-        guard!(inst, Func3::DoStep, F);
+    guarded(instance, F, Func3::DoStep, |inst, kind| {
         if kind != Kind::CoSimulation {
             return inst.fail(FmuError::Unsupported {
                 func: F,
