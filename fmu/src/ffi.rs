@@ -42,21 +42,26 @@ use crate::state_bytes;
 #[cfg(test)]
 mod tests;
 
-/// Writes the list of a standard's exported functions (`EXPORTED_FUNCTIONS`)
-/// and checks each function's signature against fmi-sys's binding of it
-/// (`name: TYPE`) at compile time: one list for both.
+/// Checks each function's signature against fmi-sys's binding of it (`name:
+/// TYPE`) at compile time.
+macro_rules! check_signatures {
+    ($(#[doc = $doc:literal])* [$n:literal] $($f:ident: $t:ident),* $(,)?) => { $( const _: $t = Some($f); )* };
+}
+
+/// Writes the list of FMI 2's exported functions (`EXPORTED_FUNCTIONS`) and
+/// checks their signatures: one list for both.
 macro_rules! exported_functions {
     ($(#[doc = $doc:literal])* [$n:literal] $($f:ident: $t:ident),* $(,)?) => {
         $(#[doc = $doc])*
         pub const EXPORTED_FUNCTIONS: [&str; $n] = [$(stringify!($f)),*];
-        $( const _: $t = Some($f); )*
+        check_signatures! { [$n] $($f: $t),* }
     };
 }
 
 /// The FMI 3.0 functions: a child module, so that they share this module's
 /// registry, handles and pointer checks.
 #[path = "fmi3/ffi.rs"]
-pub(crate) mod fmi3;
+mod fmi3;
 
 /// The FMI version an instance was created through, with its version's
 /// logger (FMI 2's is variadic, FMI 3's takes the message). A handle is only
@@ -711,6 +716,9 @@ impl<'a, T: 'a> CArray<'a> for *mut T {
     }
 }
 
+/// A getter's reading of the variables or a setter's applying of the values.
+type ValuesBody<'a, P> = fn(&mut Instance, &[u32], <P as CArray<'a>>::Slice) -> Status;
+
 /// `vr` and the values of a getter or setter, checked in this order (`names`:
 /// the two arguments' names).
 ///
@@ -769,7 +777,7 @@ unsafe fn typed_values<'a, P: CArray<'a>>(
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: P,
-    body: fn(&mut Instance, &[u32], P::Slice) -> Status,
+    body: ValuesBody<'a, P>,
 ) -> fmi2Status {
     with(c, fname, |inst| {
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
@@ -1186,7 +1194,7 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
             product(F, NAMES, (vUnknown_ref, nUnknown), (vKnown_ref, nKnown), (dvKnown, nKnown), (dvUnknown, nUnknown))
         };
         match args {
-            Ok(p) => inst.directional_derivative(F, p),
+            Ok(p) => inst.directional(F, p),
             Err(e) => inst.fail(e),
         }
     })

@@ -189,18 +189,36 @@ pub struct StepEvent {
     pub terminate_simulation: bool,
 }
 
+/// Generates the public derivative products over their bodies on a
+/// [`Product`]: the same arguments for both.
+macro_rules! products {
+    ($($(#[doc = $doc:literal])* $name:ident => $body:ident;)*) => {$(
+        $(#[doc = $doc])*
+        pub fn $name(
+            &mut self,
+            fname: &'static str,
+            unknowns: &[u32],
+            knowns: &[u32],
+            seed: &[f64],
+            out: &mut [MaybeUninit<f64>],
+        ) -> Status {
+            self.$body(fname, Product { unknowns, knowns, seed, out })
+        }
+    )*};
+}
+
 /// The arrays of a derivative product (directional or adjoint): the unknowns'
 /// and knowns' value references, the seed and the places of the result.
 #[derive(Debug)]
-pub struct Product<'a> {
+pub(crate) struct Product<'a> {
     /// Value references of the unknowns.
-    pub unknowns: &'a [u32],
+    pub(crate) unknowns: &'a [u32],
     /// Value references of the knowns.
-    pub knowns: &'a [u32],
+    pub(crate) knowns: &'a [u32],
     /// The seed: one value per known (directional) or per unknown (adjoint).
-    pub seed: &'a [f64],
+    pub(crate) seed: &'a [f64],
     /// The result, only written: one place per unknown (directional) or per known (adjoint).
-    pub out: &'a mut [MaybeUninit<f64>],
+    pub(crate) out: &'a mut [MaybeUninit<f64>],
 }
 
 /// A message waiting for the logger.
@@ -1217,14 +1235,25 @@ impl Instance {
         known_direction(v.target).ok_or(FmuError::NotAKnown { func: fname, vr, name: v.name })
     }
 
-    /// The directional derivative Σⱼ ∂unknownᵢ/∂knownⱼ · seedⱼ of outputs,
-    /// state derivatives or states (`unknowns`) with respect to continuous
-    /// states and inputs (`knowns`), at the current state, inputs and Euler
-    /// branch: exact, by forward-mode AD of the plant's own equations (one
-    /// pass on `Dual<1>`). `seed` has one value per known, `out` one place
-    /// per unknown. Legal wherever fmi2GetDirectionalDerivative is, in both
-    /// interfaces.
-    pub fn directional_derivative(&mut self, fname: &'static str, product: Product<'_>) -> Status {
+    products! {
+        /// The directional derivative Σⱼ ∂unknownᵢ/∂knownⱼ · seedⱼ of outputs,
+        /// state derivatives or states (`unknowns`) with respect to continuous
+        /// states and inputs (`knowns`), at the current state, inputs and Euler
+        /// branch: exact, by forward-mode AD of the plant's own equations (one
+        /// pass on `Dual<1>`). `seed` has one value per known, `out` one place
+        /// per unknown. Legal wherever fmi2GetDirectionalDerivative is, in both
+        /// interfaces.
+        directional_derivative => directional;
+        /// The adjoint derivative Σᵢ seedᵢ · ∂unknownᵢ/∂knownⱼ (for
+        /// fmi3GetAdjointDerivative): `seed` has one value per unknown, `out`
+        /// one place per known. Exact, from every column of the Jacobian in one
+        /// forward pass on `Dual<15>` (13 states, 2 inputs), so adjoint and
+        /// forward products agree to rounding.
+        adjoint_derivative => adjoint;
+    }
+
+    /// [`Instance::directional_derivative`] on checked arrays.
+    pub(crate) fn directional(&mut self, fname: &'static str, product: Product<'_>) -> Status {
         let Product { unknowns, knowns, seed, out } = product;
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "dvKnown", seed.len(), knowns.len())?;
@@ -1259,12 +1288,8 @@ impl Instance {
         })
     }
 
-    /// The adjoint derivative Σᵢ seedᵢ · ∂unknownᵢ/∂knownⱼ (for
-    /// fmi3GetAdjointDerivative): `seed` has one value per unknown, `out`
-    /// one place per known. Exact, from every column of the Jacobian in one
-    /// forward pass on `Dual<15>` (13 states, 2 inputs), so adjoint and
-    /// forward products agree to rounding.
-    pub fn adjoint_derivative(&mut self, fname: &'static str, product: Product<'_>) -> Status {
+    /// [`Instance::adjoint_derivative`] on checked arrays.
+    pub(crate) fn adjoint(&mut self, fname: &'static str, product: Product<'_>) -> Status {
         let Product { unknowns, knowns, seed, out } = product;
         const ND: usize = N_QSTATES + 2;
         self.call(Func::GetDirectionalDerivative, fname, |s| {

@@ -19,7 +19,7 @@ use fmi_sys::fmi3::*;
 
 use super::{
     c_text, debug_logging, handle_of, no_variables, on_component, one, out_slice, product, register, slice,
-    state_calls, string, value_args, with_component, Api, CArray, Env, StateNames,
+    state_calls, string, value_args, with_component, Api, CArray, Env, StateNames, ValuesBody,
 };
 use crate::error::FmuError;
 use crate::fmi3::{instantiation_token, rename, Func3, Kind};
@@ -168,6 +168,14 @@ macro_rules! instance_functions {
     )*};
 }
 
+/// The out-arguments `$p`, each checked for null and alignment in turn and
+/// named after its variable: the first error.
+macro_rules! out_args {
+    ($f:expr; $($p:ident),+) => {
+        Ok(())$(.and_then(|()| one($p, $f, stringify!($p))))+
+    };
+}
+
 /// The answer of a Model Exchange function called on a Co-Simulation instance.
 fn model_exchange_only(inst: &mut Instance, kind: Kind, fname: &'static str) -> Result<(), Status> {
     match kind {
@@ -180,86 +188,8 @@ fn model_exchange_only(inst: &mut Instance, kind: Kind, fname: &'static str) -> 
     }
 }
 
-exported_functions! {
-    /// The 75 functions of `fmi3Functions.h` (FMI 3.0.2), all exported by the
-    /// FMU's library, in the header's order.
-    [75]
-    fmi3GetVersion: fmi3GetVersionTYPE,
-    fmi3SetDebugLogging: fmi3SetDebugLoggingTYPE,
-    fmi3InstantiateModelExchange: fmi3InstantiateModelExchangeTYPE,
-    fmi3InstantiateCoSimulation: fmi3InstantiateCoSimulationTYPE,
-    fmi3InstantiateScheduledExecution: fmi3InstantiateScheduledExecutionTYPE,
-    fmi3FreeInstance: fmi3FreeInstanceTYPE,
-    fmi3EnterInitializationMode: fmi3EnterInitializationModeTYPE,
-    fmi3ExitInitializationMode: fmi3ExitInitializationModeTYPE,
-    fmi3EnterEventMode: fmi3EnterEventModeTYPE,
-    fmi3Terminate: fmi3TerminateTYPE,
-    fmi3Reset: fmi3ResetTYPE,
-    fmi3GetFloat32: fmi3GetFloat32TYPE,
-    fmi3GetFloat64: fmi3GetFloat64TYPE,
-    fmi3GetInt8: fmi3GetInt8TYPE,
-    fmi3GetUInt8: fmi3GetUInt8TYPE,
-    fmi3GetInt16: fmi3GetInt16TYPE,
-    fmi3GetUInt16: fmi3GetUInt16TYPE,
-    fmi3GetInt32: fmi3GetInt32TYPE,
-    fmi3GetUInt32: fmi3GetUInt32TYPE,
-    fmi3GetInt64: fmi3GetInt64TYPE,
-    fmi3GetUInt64: fmi3GetUInt64TYPE,
-    fmi3GetBoolean: fmi3GetBooleanTYPE,
-    fmi3GetString: fmi3GetStringTYPE,
-    fmi3GetBinary: fmi3GetBinaryTYPE,
-    fmi3GetClock: fmi3GetClockTYPE,
-    fmi3SetFloat32: fmi3SetFloat32TYPE,
-    fmi3SetFloat64: fmi3SetFloat64TYPE,
-    fmi3SetInt8: fmi3SetInt8TYPE,
-    fmi3SetUInt8: fmi3SetUInt8TYPE,
-    fmi3SetInt16: fmi3SetInt16TYPE,
-    fmi3SetUInt16: fmi3SetUInt16TYPE,
-    fmi3SetInt32: fmi3SetInt32TYPE,
-    fmi3SetUInt32: fmi3SetUInt32TYPE,
-    fmi3SetInt64: fmi3SetInt64TYPE,
-    fmi3SetUInt64: fmi3SetUInt64TYPE,
-    fmi3SetBoolean: fmi3SetBooleanTYPE,
-    fmi3SetString: fmi3SetStringTYPE,
-    fmi3SetBinary: fmi3SetBinaryTYPE,
-    fmi3SetClock: fmi3SetClockTYPE,
-    fmi3GetNumberOfVariableDependencies: fmi3GetNumberOfVariableDependenciesTYPE,
-    fmi3GetVariableDependencies: fmi3GetVariableDependenciesTYPE,
-    fmi3GetFMUState: fmi3GetFMUStateTYPE,
-    fmi3SetFMUState: fmi3SetFMUStateTYPE,
-    fmi3FreeFMUState: fmi3FreeFMUStateTYPE,
-    fmi3SerializedFMUStateSize: fmi3SerializedFMUStateSizeTYPE,
-    fmi3SerializeFMUState: fmi3SerializeFMUStateTYPE,
-    fmi3DeserializeFMUState: fmi3DeserializeFMUStateTYPE,
-    fmi3GetDirectionalDerivative: fmi3GetDirectionalDerivativeTYPE,
-    fmi3GetAdjointDerivative: fmi3GetAdjointDerivativeTYPE,
-    fmi3EnterConfigurationMode: fmi3EnterConfigurationModeTYPE,
-    fmi3ExitConfigurationMode: fmi3ExitConfigurationModeTYPE,
-    fmi3GetIntervalDecimal: fmi3GetIntervalDecimalTYPE,
-    fmi3GetIntervalFraction: fmi3GetIntervalFractionTYPE,
-    fmi3GetShiftDecimal: fmi3GetShiftDecimalTYPE,
-    fmi3GetShiftFraction: fmi3GetShiftFractionTYPE,
-    fmi3SetIntervalDecimal: fmi3SetIntervalDecimalTYPE,
-    fmi3SetIntervalFraction: fmi3SetIntervalFractionTYPE,
-    fmi3SetShiftDecimal: fmi3SetShiftDecimalTYPE,
-    fmi3SetShiftFraction: fmi3SetShiftFractionTYPE,
-    fmi3EvaluateDiscreteStates: fmi3EvaluateDiscreteStatesTYPE,
-    fmi3UpdateDiscreteStates: fmi3UpdateDiscreteStatesTYPE,
-    fmi3EnterContinuousTimeMode: fmi3EnterContinuousTimeModeTYPE,
-    fmi3CompletedIntegratorStep: fmi3CompletedIntegratorStepTYPE,
-    fmi3SetTime: fmi3SetTimeTYPE,
-    fmi3SetContinuousStates: fmi3SetContinuousStatesTYPE,
-    fmi3GetContinuousStateDerivatives: fmi3GetContinuousStateDerivativesTYPE,
-    fmi3GetEventIndicators: fmi3GetEventIndicatorsTYPE,
-    fmi3GetContinuousStates: fmi3GetContinuousStatesTYPE,
-    fmi3GetNominalsOfContinuousStates: fmi3GetNominalsOfContinuousStatesTYPE,
-    fmi3GetNumberOfEventIndicators: fmi3GetNumberOfEventIndicatorsTYPE,
-    fmi3GetNumberOfContinuousStates: fmi3GetNumberOfContinuousStatesTYPE,
-    fmi3EnterStepMode: fmi3EnterStepModeTYPE,
-    fmi3GetOutputDerivatives: fmi3GetOutputDerivativesTYPE,
-    fmi3DoStep: fmi3DoStepTYPE,
-    fmi3ActivateModelPartition: fmi3ActivateModelPartitionTYPE,
-}
+// The signatures, checked against fmi-sys's bindings of fmi3Functions.h at compile time.
+fmi3_functions!(check_signatures);
 
 // ---------------------------------------------------------------------------
 // Inquire version, logging, instantiation
@@ -483,27 +413,35 @@ instance_functions! {
 // Getting and setting variable values
 // ---------------------------------------------------------------------------
 
-/// The body of the getters and setters: the call sequence, one value per
-/// reference, then `body` reads the variables into `values` or applies them.
+/// The body of every getter and setter: the call sequence, one value per
+/// reference, then `body` reads the variables into `values` or applies them;
+/// for a type without variables (`None`) `values` is never read or written,
+/// only checked for null: fmi3OK for no value references, otherwise fmi3Error
+/// naming the first.
 ///
 /// # Safety
 /// `vr` points to `nvr` values and `values` to `n_values` values (writable places for a getter)
 /// when non-null.
-unsafe fn typed_values<'a, P: CArray<'a>>(
+unsafe fn get_or_set<'a, P: CArray<'a>>(
     instance: fmi3Instance,
     fname: &'static str,
     vr: *const fmi3ValueReference,
     nvr: usize,
     values: P,
     n_values: usize,
-    body: fn(&mut Instance, &[u32], P::Slice) -> Status,
+    body: Option<ValuesBody<'a, P>>,
 ) -> fmi3Status {
+    const NAMES: (&str, &str) = ("valueReferences", "values");
     guarded(instance, fname, if P::GET { Func3::GetValues } else { Func3::SetValues }, |inst, _| {
         if let Err(s) = scalars(inst, nvr, n_values, fname) {
             return s;
         }
+        let Some(body) = body else {
+            // SAFETY: `vr` holds `nvr` elements when non-null, per the contract.
+            return unsafe { no_variables(inst, (vr, nvr), values, fname, NAMES) };
+        };
         // SAFETY: arrays of `nvr` elements when non-null, per the contract (`n_values` is equal).
-        match unsafe { value_args(vr, nvr, values, n_values, fname, ("valueReferences", "values")) } {
+        match unsafe { value_args(vr, nvr, values, n_values, fname, NAMES) } {
             Ok((v, x)) => body(inst, v, x),
             Err(e) => inst.fail(e),
         }
@@ -520,33 +458,10 @@ fn set_float64(inst: &mut Instance, vrs: &[u32], vals: &[f64]) -> Status {
     no_time(inst, vrs, "fmi3SetFloat64").map_or_else(|s| s, |()| inst.set_real(vrs, vals))
 }
 
-/// The body of a getter or setter of a type the FMU has no variables of:
-/// fmi3OK for no value references, otherwise fmi3Error naming the first.
-/// The values are never read or written, only checked for null.
-///
-/// # Safety
-/// `vr` points to `nvr` values when non-null.
-unsafe fn none_of_type<'a, P: CArray<'a>>(
-    instance: fmi3Instance,
-    fname: &'static str,
-    vr: *const fmi3ValueReference,
-    nvr: usize,
-    values: P,
-    n_values: usize,
-) -> fmi3Status {
-    guarded(instance, fname, if P::GET { Func3::GetValues } else { Func3::SetValues }, |inst, _| {
-        if let Err(s) = scalars(inst, nvr, n_values, fname) {
-            return s;
-        }
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract.
-        unsafe { no_variables(inst, (vr, nvr), values, fname, ("valueReferences", "values")) }
-    })
-}
-
 /// Generates the getters and setters: each hands its arguments to its body
 /// (with the instance's reading or applying, for the types with variables).
 macro_rules! value_functions {
-    ($($(#[doc = $doc:literal])* $name:ident($values:ty) => $body:ident$(($arg:expr))?;)*) => {$(
+    ($($(#[doc = $doc:literal])* $name:ident($values:ty) => $body:expr;)*) => {$(
         $(#[doc = $doc])*
         ///
         /// # Safety
@@ -561,20 +476,20 @@ macro_rules! value_functions {
             nValues: usize,
         ) -> fmi3Status {
             // SAFETY: the arrays per this function's contract.
-            unsafe { $body(instance, stringify!($name), valueReferences, nValueReferences, values, nValues $(, $arg)?) }
+            unsafe { get_or_set(instance, stringify!($name), valueReferences, nValueReferences, values, nValues, $body) }
         }
     )*};
 }
 
 value_functions! {
     /// Read Float64 variables into `values` (only written, so it may be uninitialised).
-    fmi3GetFloat64(*mut fmi3Float64) => typed_values(get_float64);
+    fmi3GetFloat64(*mut fmi3Float64) => Some(get_float64);
     /// Set Float64 variables; non-finite values are refused (nothing is applied).
-    fmi3SetFloat64(*const fmi3Float64) => typed_values(set_float64);
+    fmi3SetFloat64(*const fmi3Float64) => Some(set_float64);
     /// Read Int32 variables (`integrator`) into `values` (only written).
-    fmi3GetInt32(*mut fmi3Int32) => typed_values(Instance::get_integer);
+    fmi3GetInt32(*mut fmi3Int32) => Some(Instance::get_integer);
     /// Set Int32 variables (`integrator`).
-    fmi3SetInt32(*const fmi3Int32) => typed_values(Instance::set_integer);
+    fmi3SetInt32(*const fmi3Int32) => Some(Instance::set_integer);
 }
 
 /// Generates the getters and setters of the types the FMU has no variables of.
@@ -582,9 +497,9 @@ macro_rules! no_variables_of_type {
     ($($get:ident, $set:ident, $t:ty;)*) => {$(
         value_functions! {
             /// No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never written).
-            $get(*mut $t) => none_of_type;
+            $get(*mut $t) => None;
             /// No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never read).
-            $set(*const $t) => none_of_type;
+            $set(*const $t) => None;
         }
     )*};
 }
@@ -616,7 +531,7 @@ pub unsafe extern "C" fn fmi3GetBinary(
     nValues: usize,
 ) -> fmi3Status {
     // SAFETY: per this function's contract.
-    unsafe { none_of_type(instance, "fmi3GetBinary", valueReferences, nValueReferences, values, nValues) }
+    unsafe { get_or_set(instance, "fmi3GetBinary", valueReferences, nValueReferences, values, nValues, None) }
 }
 
 /// No Binary variables: fmi3OK for none, fmi3Error otherwise (nothing is read).
@@ -633,7 +548,7 @@ pub unsafe extern "C" fn fmi3SetBinary(
     nValues: usize,
 ) -> fmi3Status {
     // SAFETY: per this function's contract.
-    unsafe { none_of_type(instance, "fmi3SetBinary", valueReferences, nValueReferences, values, nValues) }
+    unsafe { get_or_set(instance, "fmi3SetBinary", valueReferences, nValueReferences, values, nValues, None) }
 }
 
 const NO_CLOCKS: &str = "the FMU has no clocks";
@@ -807,11 +722,11 @@ derivative_functions! {
     /// inputs), exact (forward-mode automatic differentiation of the plant's
     /// equations; `Instance::directional_derivative`). `nSeed` = `nKnowns`,
     /// `nSensitivity` = `nUnknowns`.
-    fmi3GetDirectionalDerivative => directional_derivative;
+    fmi3GetDirectionalDerivative => directional;
     /// seedᵀ·J: the adjoint derivative of the unknowns with respect to the
     /// knowns, exact (`Instance::adjoint_derivative`). `nSeed` = `nUnknowns`,
     /// `nSensitivity` = `nKnowns`.
-    fmi3GetAdjointDerivative => adjoint_derivative;
+    fmi3GetAdjointDerivative => adjoint;
 }
 
 // ---------------------------------------------------------------------------
@@ -885,12 +800,15 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
 ) -> fmi3Status {
     const F: &str = "fmi3UpdateDiscreteStates";
     me_guarded(instance, F, Func3::UpdateDiscreteStates, |inst, _| {
-        let checked = one(discreteStatesNeedUpdate, F, "discreteStatesNeedUpdate")
-            .and_then(|()| one(terminateSimulation, F, "terminateSimulation"))
-            .and_then(|()| one(nominalsOfContinuousStatesChanged, F, "nominalsOfContinuousStatesChanged"))
-            .and_then(|()| one(valuesOfContinuousStatesChanged, F, "valuesOfContinuousStatesChanged"))
-            .and_then(|()| one(nextEventTimeDefined, F, "nextEventTimeDefined"))
-            .and_then(|()| one(nextEventTime, F, "nextEventTime"));
+        let checked = out_args!(
+            F;
+            discreteStatesNeedUpdate,
+            terminateSimulation,
+            nominalsOfContinuousStatesChanged,
+            valuesOfContinuousStatesChanged,
+            nextEventTimeDefined,
+            nextEventTime
+        );
         if let Err(e) = checked {
             return inst.fail(e);
         }
@@ -926,8 +844,7 @@ pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
 ) -> fmi3Status {
     const F: &str = "fmi3CompletedIntegratorStep";
     me_guarded(instance, F, Func3::CompletedIntegratorStep, |inst, _| {
-        let checked =
-            one(enterEventMode, F, "enterEventMode").and_then(|()| one(terminateSimulation, F, "terminateSimulation"));
+        let checked = out_args!(F; enterEventMode, terminateSimulation);
         if let Err(e) = checked {
             return inst.fail(e);
         }
@@ -1088,10 +1005,7 @@ pub unsafe extern "C" fn fmi3DoStep(
                 why: "a Co-Simulation function, and this instance was made by fmi3InstantiateModelExchange",
             });
         }
-        let checked = one(eventHandlingNeeded, F, "eventHandlingNeeded")
-            .and_then(|()| one(terminateSimulation, F, "terminateSimulation"))
-            .and_then(|()| one(earlyReturn, F, "earlyReturn"))
-            .and_then(|()| one(lastSuccessfulTime, F, "lastSuccessfulTime"));
+        let checked = out_args!(F; eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime);
         if let Err(e) = checked {
             return inst.fail(e);
         }

@@ -22,7 +22,15 @@ use spherebot_plant::names::TIME_VR;
 use crate::state::bits::{CONT, DONE as STEP, ERR, EVT, INIT, INS, TERM};
 use crate::vars::{self, esc, real, Causality, Start, Target, MODEL_IDENTIFIER};
 
-pub use crate::ffi::fmi3::EXPORTED_FUNCTIONS;
+/// Writes `EXPORTED_FUNCTIONS` from a function list.
+macro_rules! function_names {
+    ($(#[doc = $doc:literal])* [$n:literal] $($f:ident: $t:ident),* $(,)?) => {
+        $(#[doc = $doc])*
+        pub const EXPORTED_FUNCTIONS: [&str; $n] = [$(stringify!($f)),*];
+    };
+}
+
+fmi3_functions!(function_names);
 
 /// The FMI 3 interface an instance was created for: the shared instance
 /// logic's own [`crate::instance::Interface`].
