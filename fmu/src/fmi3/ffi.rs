@@ -151,19 +151,17 @@ macro_rules! clock_functions {
     };
 }
 
-/// Generates the functions that take only the instance: each runs `$body`
-/// on it after its call-sequence check (`guarded` or `me_guarded`), with `$f`
-/// its own name.
-macro_rules! instance_functions {
-    ($($(#[doc = $doc:literal])* $name:ident => $guarded:ident($func:ident), |$inst:ident, $f:ident| $body:expr;)*) => {$(
+/// Generates FMI 3 functions that run `$body` on their instance after the
+/// call-sequence check (`guarded`, or `me_guarded` for a Model Exchange
+/// function), with `$f` the function's name. `$instance` names the instance
+/// argument, the other arguments follow it.
+macro_rules! guarded_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($instance:ident $(, $arg:ident: $t:ty)*) => $guarded:ident($func:ident), |$inst:ident, $f:ident| $body:expr;)*) => {$(
         $(#[doc = $doc])*
-        ///
-        /// # Safety
-        /// None: `instance` is only looked up, never dereferenced.
         #[no_mangle]
-        pub unsafe extern "C" fn $name(instance: fmi3Instance) -> fmi3Status {
+        pub unsafe extern "C" fn $name($instance: fmi3Instance $(, $arg: $t)*) -> fmi3Status {
             let $f = stringify!($name);
-            $guarded(instance, $f, Func3::$func, |$inst, _| $body)
+            $guarded($instance, $f, Func3::$func, |$inst, _| $body)
         }
     )*};
 }
@@ -204,22 +202,20 @@ pub unsafe extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
-/// Switch log categories on or off (errors are always logged).
-///
-/// # Safety
-/// `categories` points to `n` pointers, each null or a valid C string, when non-null and `n > 0`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetDebugLogging(
-    instance: fmi3Instance,
-    loggingOn: fmi3Boolean,
-    nCategories: usize,
-    categories: *const fmi3String,
-) -> fmi3Status {
-    const F: &str = "fmi3SetDebugLogging";
-    guarded(instance, F, Func3::SetDebugLogging, |inst, _| {
+guarded_functions! {
+    /// Switch log categories on or off (errors are always logged).
+    ///
+    /// # Safety
+    /// `categories` points to `n` pointers, each null or a valid C string, when non-null and `n > 0`.
+    fmi3SetDebugLogging(
+        instance,
+        loggingOn: fmi3Boolean,
+        nCategories: usize,
+        categories: *const fmi3String
+    ) => guarded(SetDebugLogging), |inst, f| {
         // SAFETY: `categories` per this function's contract.
-        unsafe { debug_logging(inst, loggingOn, nCategories, categories, F) }
-    })
+        unsafe { debug_logging(inst, loggingOn, nCategories, categories, f) }
+    };
 }
 
 /// Create an FMI 3 instance of `kind`; NULL (with the reason logged) on a
@@ -360,22 +356,20 @@ pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
 // Initialization, termination, reset
 // ---------------------------------------------------------------------------
 
-/// Fix tolerance, start and stop time, and enter Initialization Mode (the
-/// plant is built from the parameters).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterInitializationMode(
-    instance: fmi3Instance,
-    toleranceDefined: fmi3Boolean,
-    tolerance: fmi3Float64,
-    startTime: fmi3Float64,
-    stopTimeDefined: fmi3Boolean,
-    stopTime: fmi3Float64,
-) -> fmi3Status {
-    const F: &str = "fmi3EnterInitializationMode";
-    guarded(instance, F, Func3::EnterInitializationMode, |inst, _| {
+guarded_functions! {
+    /// Fix tolerance, start and stop time, and enter Initialization Mode (the
+    /// plant is built from the parameters).
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3EnterInitializationMode(
+        instance,
+        toleranceDefined: fmi3Boolean,
+        tolerance: fmi3Float64,
+        startTime: fmi3Float64,
+        stopTimeDefined: fmi3Boolean,
+        stopTime: fmi3Float64
+    ) => guarded(EnterInitializationMode), |inst, f| {
         let st = inst.setup_experiment(
             toleranceDefined.then_some(tolerance),
             startTime,
@@ -385,28 +379,28 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
             return st;
         }
         inst.enter_initialization_mode()
-    })
-}
-
-/// Leave Initialization Mode: Co-Simulation goes to Step Mode.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3ExitInitializationMode";
-    guarded(instance, F, Func3::ExitInitializationMode, |inst, kind| {
+    };
+    /// Leave Initialization Mode: Co-Simulation goes to Step Mode.
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3ExitInitializationMode(instance) => guarded(ExitInitializationMode), |inst, f| {
         // Co-Simulation goes to Step Mode, Model Exchange to Event Mode (the shared logic decides).
-        let _ = kind;
         inst.exit_initialization_mode()
-    })
+    };
 }
 
-instance_functions! {
+guarded_functions! {
     /// Terminate.
-    fmi3Terminate => guarded(Terminate), |inst, f| inst.terminate();
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3Terminate(instance) => guarded(Terminate), |inst, f| inst.terminate();
     /// Back to Instantiated with every start value (clears a poisoned instance).
-    fmi3Reset => guarded(Reset), |inst, f| inst.reset();
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3Reset(instance) => guarded(Reset), |inst, f| inst.reset();
 }
 
 // ---------------------------------------------------------------------------
@@ -583,100 +577,72 @@ unsupported_functions! {
 
 const NAMES: StateNames = StateNames { arg: "FMUState", deref: "*FMUState" };
 
-/// Save the FMU state (overwrites `*FMUState` in place when it is a live state).
-///
-/// # Safety
-/// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
-    const F: &str = "fmi3GetFMUState";
-    guarded(instance, F, Func3::FmuState, |inst, _| {
+guarded_functions! {
+    /// Save the FMU state (overwrites `*FMUState` in place when it is a live state).
+    ///
+    /// # Safety
+    /// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
+    fmi3GetFMUState(instance, FMUState: *mut fmi3FMUState) => guarded(FmuState), |inst, f| {
         // SAFETY: `FMUState` per this function's contract.
-        unsafe { state_calls::save(inst, handle_of(instance), FMUState, (F, NAMES), Instance::get_state) }
-    })
-}
-
-/// Restore a saved FMU state.
-///
-/// # Safety
-/// None: `instance` and `FMUState` are only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3FMUState) -> fmi3Status {
-    const F: &str = "fmi3SetFMUState";
-    guarded(instance, F, Func3::FmuState, |inst, _| state_calls::set(inst, FMUState, F, NAMES))
-}
-
-/// Free a saved FMU state and null the pointer (a null state is a no-op).
-///
-/// # Safety
-/// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3FreeFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
-    const F: &str = "fmi3FreeFMUState";
-    guarded(instance, F, Func3::FmuState, |inst, _| {
+        unsafe { state_calls::save(inst, handle_of(instance), FMUState, (f, NAMES), Instance::get_state) }
+    };
+    /// Restore a saved FMU state.
+    ///
+    /// # Safety
+    /// None: `instance` and `FMUState` are only looked up, never dereferenced.
+    fmi3SetFMUState(
+        instance,
+        FMUState: fmi3FMUState
+    ) => guarded(FmuState), |inst, f| state_calls::set(inst, FMUState, f, NAMES);
+    /// Free a saved FMU state and null the pointer (a null state is a no-op).
+    ///
+    /// # Safety
+    /// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
+    fmi3FreeFMUState(instance, FMUState: *mut fmi3FMUState) => guarded(FmuState), |inst, f| {
         // SAFETY: `FMUState` per this function's contract.
-        unsafe { state_calls::free(inst, FMUState, F, NAMES) }
-    })
-}
-
-/// Bytes needed to serialize `FMUState`.
-///
-/// # Safety
-/// `size` is null or points to a writable `size_t`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
-    instance: fmi3Instance,
-    FMUState: fmi3FMUState,
-    size: *mut usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SerializedFMUStateSize";
-    guarded(instance, F, Func3::FmuState, |inst, _| {
+        unsafe { state_calls::free(inst, FMUState, f, NAMES) }
+    };
+    /// Bytes needed to serialize `FMUState`.
+    ///
+    /// # Safety
+    /// `size` is null or points to a writable `size_t`.
+    fmi3SerializedFMUStateSize(instance, FMUState: fmi3FMUState, size: *mut usize) => guarded(FmuState), |inst, f| {
         // SAFETY: `size` per this function's contract.
-        unsafe { state_calls::size(inst, FMUState, size, F, NAMES) }
-    })
-}
-
-/// Serialize `FMUState` into the buffer of `size` bytes (only written).
-///
-/// # Safety
-/// `serializedState` is null or points to `size` writable bytes.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SerializeFMUState(
-    instance: fmi3Instance,
-    FMUState: fmi3FMUState,
-    serializedState: *mut fmi3Byte,
-    size: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SerializeFMUState";
-    guarded(instance, F, Func3::FmuState, |inst, _| {
+        unsafe { state_calls::size(inst, FMUState, size, f, NAMES) }
+    };
+    /// Serialize `FMUState` into the buffer of `size` bytes (only written).
+    ///
+    /// # Safety
+    /// `serializedState` is null or points to `size` writable bytes.
+    fmi3SerializeFMUState(
+        instance,
+        FMUState: fmi3FMUState,
+        serializedState: *mut fmi3Byte,
+        size: usize
+    ) => guarded(FmuState), |inst, f| {
         // SAFETY: `serializedState` per this function's contract.
-        unsafe { state_calls::serialize(inst, FMUState, serializedState, size, F, NAMES) }
-    })
-}
-
-/// Rebuild a state from bytes (versioned and checksummed: foreign, truncated
-/// or corrupted buffers are refused). FMI 2 and FMI 3 instances read each
-/// other's bytes.
-///
-/// # Safety
-/// `serializedState` is null or points to `size` readable bytes; `FMUState` is null or points
-/// to a readable and writable `fmi3FMUState` variable.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3DeserializeFMUState(
-    instance: fmi3Instance,
-    serializedState: *const fmi3Byte,
-    size: usize,
-    FMUState: *mut fmi3FMUState,
-) -> fmi3Status {
-    const F: &str = "fmi3DeserializeFMUState";
-    guarded(instance, F, Func3::FmuState, |inst, _| {
+        unsafe { state_calls::serialize(inst, FMUState, serializedState, size, f, NAMES) }
+    };
+    /// Rebuild a state from bytes (versioned and checksummed: foreign, truncated
+    /// or corrupted buffers are refused). FMI 2 and FMI 3 instances read each
+    /// other's bytes.
+    ///
+    /// # Safety
+    /// `serializedState` is null or points to `size` readable bytes; `FMUState` is null or points
+    /// to a readable and writable `fmi3FMUState` variable.
+    fmi3DeserializeFMUState(
+        instance,
+        serializedState: *const fmi3Byte,
+        size: usize,
+        FMUState: *mut fmi3FMUState
+    ) => guarded(FmuState), |inst, f| {
         // SAFETY: `serializedState` and `FMUState` per this function's contract.
         unsafe {
-            state_calls::save(inst, handle_of(instance), FMUState, (F, NAMES), |inst| {
-                state_calls::deserialize(inst, (serializedState, size), F)
+            state_calls::save(inst, handle_of(instance), FMUState, (f, NAMES), |inst| {
+                state_calls::deserialize(inst, (serializedState, size), f)
             })
         }
-    })
+    };
 }
 
 // ---------------------------------------------------------------------------
@@ -774,34 +740,34 @@ fn me_guard(inst: &mut Instance, kind: Kind, f: Func3, fname: &'static str) -> R
     guard(inst, f, fname)
 }
 
-instance_functions! {
+guarded_functions! {
     /// Enter Event Mode (Model Exchange).
-    fmi3EnterEventMode => me_guarded(EnterEventMode), |inst, f| inst.enter_event_mode(f);
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3EnterEventMode(instance) => me_guarded(EnterEventMode), |inst, f| inst.enter_event_mode(f);
     /// Enter Continuous-Time Mode (Model Exchange).
-    fmi3EnterContinuousTimeMode => me_guarded(EnterContinuousTimeMode), |inst, f| inst.enter_continuous_time_mode(f);
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3EnterContinuousTimeMode(instance) => me_guarded(EnterContinuousTimeMode), |inst, f| inst.enter_continuous_time_mode(f);
 }
 
-/// Event iteration in Event Mode (Model Exchange): the Euler outputs' branch
-/// and windings advance and the quaternion is renormalised when its norm
-/// drifted (then `valuesOfContinuousStatesChanged`); one iteration settles
-/// it. The out-arguments are written when the status is OK or Warning.
-///
-/// # Safety
-/// Each pointer is null or points to a writable value of its type.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
-    instance: fmi3Instance,
-    discreteStatesNeedUpdate: *mut fmi3Boolean,
-    terminateSimulation: *mut fmi3Boolean,
-    nominalsOfContinuousStatesChanged: *mut fmi3Boolean,
-    valuesOfContinuousStatesChanged: *mut fmi3Boolean,
-    nextEventTimeDefined: *mut fmi3Boolean,
-    nextEventTime: *mut fmi3Float64,
-) -> fmi3Status {
-    const F: &str = "fmi3UpdateDiscreteStates";
-    me_guarded(instance, F, Func3::UpdateDiscreteStates, |inst, _| {
+guarded_functions! {
+    /// Event iteration in Event Mode (Model Exchange): the Euler outputs' branch
+    /// and windings advance and the quaternion is renormalised when its norm
+    /// drifted (then `valuesOfContinuousStatesChanged`); one iteration settles
+    /// it. The out-arguments are written when the status is OK or Warning.
+    ///
+    /// # Safety
+    /// Each pointer is null or points to a writable value of its type.
+    fmi3UpdateDiscreteStates(
+        instance, discreteStatesNeedUpdate: *mut fmi3Boolean, terminateSimulation: *mut fmi3Boolean,
+        nominalsOfContinuousStatesChanged: *mut fmi3Boolean, valuesOfContinuousStatesChanged: *mut fmi3Boolean,
+        nextEventTimeDefined: *mut fmi3Boolean, nextEventTime: *mut fmi3Float64
+    ) => me_guarded(UpdateDiscreteStates), |inst, f| {
         let checked = out_args!(
-            F;
+            f;
             discreteStatesNeedUpdate,
             terminateSimulation,
             nominalsOfContinuousStatesChanged,
@@ -812,7 +778,7 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
         if let Err(e) = checked {
             return inst.fail(e);
         }
-        let (st, info) = inst.new_discrete_states(F);
+        let (st, info) = inst.new_discrete_states(f);
         if st <= Status::Warning {
             // SAFETY: each pointer is non-null and aligned (checked) and writable per the contract.
             unsafe {
@@ -825,30 +791,26 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
             }
         }
         st
-    })
+    };
 }
 
-/// An integrator step was completed (Model Exchange): the discrete states
-/// advance, the contact is checked (a violation is a warning), and Event
-/// Mode is asked for when the quaternion's norm drifted. The out-arguments
-/// are written when the status is OK or Warning.
-///
-/// # Safety
-/// Each pointer is null or points to a writable `fmi3Boolean`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
-    instance: fmi3Instance,
-    noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
-    enterEventMode: *mut fmi3Boolean,
-    terminateSimulation: *mut fmi3Boolean,
-) -> fmi3Status {
-    const F: &str = "fmi3CompletedIntegratorStep";
-    me_guarded(instance, F, Func3::CompletedIntegratorStep, |inst, _| {
-        let checked = out_args!(F; enterEventMode, terminateSimulation);
+guarded_functions! {
+    /// An integrator step was completed (Model Exchange): the discrete states
+    /// advance, the contact is checked (a violation is a warning), and Event
+    /// Mode is asked for when the quaternion's norm drifted. The out-arguments
+    /// are written when the status is OK or Warning.
+    ///
+    /// # Safety
+    /// Each pointer is null or points to a writable `fmi3Boolean`.
+    fmi3CompletedIntegratorStep(
+        instance, noSetFMUStatePriorToCurrentPoint: fmi3Boolean, enterEventMode: *mut fmi3Boolean,
+        terminateSimulation: *mut fmi3Boolean
+    ) => me_guarded(CompletedIntegratorStep), |inst, f| {
+        let checked = out_args!(f; enterEventMode, terminateSimulation);
         if let Err(e) = checked {
             return inst.fail(e);
         }
-        let (st, ev) = inst.completed_integrator_step(F, noSetFMUStatePriorToCurrentPoint);
+        let (st, ev) = inst.completed_integrator_step(f, noSetFMUStatePriorToCurrentPoint);
         if st <= Status::Warning {
             // SAFETY: both pointers are non-null and aligned (checked) and writable per the contract.
             unsafe {
@@ -857,38 +819,31 @@ pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
             }
         }
         st
-    })
+    };
 }
 
-/// Set the independent variable (Model Exchange).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetTime(instance: fmi3Instance, time: fmi3Float64) -> fmi3Status {
-    const F: &str = "fmi3SetTime";
-    me_guarded(instance, F, Func3::SetTime, |inst, _| inst.set_time(F, time))
-}
-
-/// Set the 13 continuous states (Model Exchange); non-finite values or a
-/// zero quaternion are refused (nothing is applied).
-///
-/// # Safety
-/// `continuousStates` is null or holds `nContinuousStates` values.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetContinuousStates(
-    instance: fmi3Instance,
-    continuousStates: *const fmi3Float64,
-    nContinuousStates: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SetContinuousStates";
-    me_guarded(instance, F, Func3::SetContinuousStates, |inst, _| {
+guarded_functions! {
+    /// Set the independent variable (Model Exchange).
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3SetTime(instance, time: fmi3Float64) => me_guarded(SetTime), |inst, f| inst.set_time(f, time);
+    /// Set the 13 continuous states (Model Exchange); non-finite values or a
+    /// zero quaternion are refused (nothing is applied).
+    ///
+    /// # Safety
+    /// `continuousStates` is null or holds `nContinuousStates` values.
+    fmi3SetContinuousStates(
+        instance,
+        continuousStates: *const fmi3Float64,
+        nContinuousStates: usize
+    ) => me_guarded(SetContinuousStates), |inst, f| {
         // SAFETY: `nContinuousStates` values when non-null, per the contract.
-        match unsafe { slice(continuousStates, nContinuousStates, F, "continuousStates") } {
-            Ok(x) => inst.set_continuous_states(F, x),
+        match unsafe { slice(continuousStates, nContinuousStates, f, "continuousStates") } {
+            Ok(x) => inst.set_continuous_states(f, x),
             Err(e) => inst.fail(e),
         }
-    })
+    };
 }
 
 /// Generates the Model Exchange getters of an array of `n` values.
