@@ -36,11 +36,27 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use fmi_sys::fmi2::*;
 
 use crate::error::FmuError;
-use crate::instance::{Category, Core, Func, Instance, Interface, LogMessage, Status};
+use crate::instance::{Category, Core, Func, Instance, Interface, LogMessage, Product, Status};
 use crate::state_bytes;
 
 #[cfg(test)]
 mod tests;
+
+/// Checks each function's signature against fmi-sys's binding of it (`name:
+/// TYPE`) at compile time.
+macro_rules! check_signatures {
+    ($(#[doc = $doc:literal])* [$n:literal] $($f:ident: $t:ident),* $(,)?) => { $( const _: $t = Some($f); )* };
+}
+
+/// Writes the list of FMI 2's exported functions (`EXPORTED_FUNCTIONS`) and
+/// checks their signatures: one list for both.
+macro_rules! exported_functions {
+    ($(#[doc = $doc:literal])* [$n:literal] $($f:ident: $t:ident),* $(,)?) => {
+        $(#[doc = $doc])*
+        pub const EXPORTED_FUNCTIONS: [&str; $n] = [$(stringify!($f)),*];
+        check_signatures! { [$n] $($f: $t),* }
+    };
+}
 
 /// The FMI 3.0 functions: a child module, so that they share this module's
 /// registry, handles and pointer checks.
@@ -312,14 +328,11 @@ fn fits<T>(n: usize) -> bool {
     n.checked_mul(size_of::<T>()).is_some_and(|b| b <= isize::MAX as usize)
 }
 
-/// A slice over a C array the master filled, checked for null, alignment and length.
-///
-/// # Safety
-/// If `p` is non-null, aligned and `n > 0`, `p` must point to `n` initialised values valid and
-/// not written to for `'a`.
-unsafe fn slice<'a, T>(p: *const T, n: usize, func: &'static str, what: &'static str) -> Result<&'a [T], FmuError> {
+/// Check a C array of `n` elements for null, alignment and length: `Ok(false)`
+/// for an empty one (whatever the pointer), `Ok(true)` for one a slice may cover.
+fn check_array<T>(p: *const T, n: usize, func: &'static str, what: &'static str) -> Result<bool, FmuError> {
     if n == 0 {
-        Ok(&[])
+        Ok(false)
     } else if p.is_null() {
         Err(FmuError::NullPointer { func, what })
     } else if !p.is_aligned() {
@@ -327,9 +340,21 @@ unsafe fn slice<'a, T>(p: *const T, n: usize, func: &'static str, what: &'static
     } else if !fits::<T>(n) {
         Err(FmuError::TooLong { func, what, n })
     } else {
-        // SAFETY: non-null, aligned, at most isize::MAX bytes, and by the contract `n` valid values.
-        Ok(unsafe { std::slice::from_raw_parts(p, n) })
+        Ok(true)
     }
+}
+
+/// A slice over a C array the master filled, checked for null, alignment and length.
+///
+/// # Safety
+/// If `p` is non-null, aligned and `n > 0`, `p` must point to `n` initialised values valid and
+/// not written to for `'a`.
+unsafe fn slice<'a, T>(p: *const T, n: usize, func: &'static str, what: &'static str) -> Result<&'a [T], FmuError> {
+    if !check_array(p, n, func, what)? {
+        return Ok(&[]);
+    }
+    // SAFETY: non-null, aligned, at most isize::MAX bytes, and by the contract `n` valid values.
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
 /// A slice of possibly uninitialised places over a C array the FMU fills. `MaybeUninit<T>`
@@ -345,19 +370,12 @@ unsafe fn out_slice<'a, T>(
     func: &'static str,
     what: &'static str,
 ) -> Result<&'a mut [MaybeUninit<T>], FmuError> {
-    if n == 0 {
-        Ok(&mut [])
-    } else if p.is_null() {
-        Err(FmuError::NullPointer { func, what })
-    } else if !p.is_aligned() {
-        Err(FmuError::Misaligned { func, what })
-    } else if !fits::<T>(n) {
-        Err(FmuError::TooLong { func, what, n })
-    } else {
-        // SAFETY: non-null, aligned, at most isize::MAX bytes; `n` writable places by the
-        // contract; MaybeUninit<T> has the layout of T and accepts uninitialised bytes.
-        Ok(unsafe { std::slice::from_raw_parts_mut(p.cast::<MaybeUninit<T>>(), n) })
+    if !check_array(p, n, func, what)? {
+        return Ok(&mut []);
     }
+    // SAFETY: non-null, aligned, at most isize::MAX bytes; `n` writable places by the
+    // contract; MaybeUninit<T> has the layout of T and accepts uninitialised bytes.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p.cast::<MaybeUninit<T>>(), n) })
 }
 
 /// Check a pointer to one value for null and alignment.
@@ -384,11 +402,10 @@ unsafe fn string(p: fmi2String) -> Option<String> {
     }
 }
 
-macro_rules! check_type {
-    ($($f:ident: $t:ident),* $(,)?) => { $( const _: $t = Some($f); )* };
-}
-
-check_type! {
+exported_functions! {
+    /// The 44 functions this FMU exports, as a master looks them up (25 common,
+    /// 9 Co-Simulation, 10 Model Exchange).
+    [44]
     fmi2GetTypesPlatform: fmi2GetTypesPlatformTYPE,
     fmi2GetVersion: fmi2GetVersionTYPE,
     fmi2SetDebugLogging: fmi2SetDebugLoggingTYPE,
@@ -465,22 +482,8 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     categories: *const fmi2String,
 ) -> fmi2Status {
     const F: &str = "fmi2SetDebugLogging";
-    with(c, F, |inst| {
-        // SAFETY: `categories` holds `n` pointers when non-null, per the contract.
-        let cats = match unsafe { slice(categories, n, F, "categories") } {
-            Ok(cats) => cats,
-            Err(e) => return inst.fail(e),
-        };
-        let mut names = Vec::with_capacity(n);
-        for p in cats {
-            // SAFETY: each entry is a valid C string or null, per the contract.
-            match unsafe { string(*p) } {
-                Some(s) => names.push(s),
-                None => return inst.fail(FmuError::NullPointer { func: F, what: "a category name" }),
-            }
-        }
-        inst.set_debug_logging(on != 0, &names)
-    })
+    // SAFETY: `categories` per this function's contract.
+    with(c, F, |inst| unsafe { debug_logging(inst, on != 0, n, categories, F) })
 }
 
 /// Create an instance for Model Exchange or Co-Simulation (`fmuType`).
@@ -528,26 +531,51 @@ pub unsafe extern "C" fn fmi2Instantiate(
             other => return fail(FmuError::UnknownFmuType(other as i64)),
         };
         match Instance::new(&name, &guid, interface, resources.as_deref(), loggingOn != 0) {
-            Ok(mut inst) => {
-                let msgs = inst.take_messages();
-                let mut reg = registry();
-                let handle = reg.issue();
-                let comp = Arc::new(Component {
-                    handle,
-                    api: Api::Fmi2(cb.logger),
-                    env,
-                    cname: cname.clone(),
-                    inst: Exclusive::new(inst),
-                });
-                reg.instances.insert(handle, comp.clone());
-                drop(reg);
-                flush(&comp, msgs);
-                to_handle(handle)
-            }
+            Ok(inst) => register(inst, Api::Fmi2(cb.logger), env, cname.clone()),
             Err(e) => fail(e),
         }
     }));
     r.unwrap_or(ptr::null_mut())
+}
+
+/// Issue a handle for a new instance of `api` and pass its first messages to the logger.
+fn register(mut inst: Instance, api: Api, env: Env, cname: CString) -> *mut c_void {
+    let msgs = inst.take_messages();
+    let mut reg = registry();
+    let handle = reg.issue();
+    let comp = Arc::new(Component { handle, api, env, cname, inst: Exclusive::new(inst) });
+    reg.instances.insert(handle, comp.clone());
+    drop(reg);
+    flush(&comp, msgs);
+    to_handle(handle)
+}
+
+/// The body of fmi2SetDebugLogging and fmi3SetDebugLogging: the `n` category
+/// names of `categories`, copied, switched on or off.
+///
+/// # Safety
+/// `categories` points to `n` pointers, each null or a valid C string, when non-null and `n > 0`.
+unsafe fn debug_logging(
+    inst: &mut Instance,
+    on: bool,
+    n: usize,
+    categories: *const fmi2String,
+    fname: &'static str,
+) -> Status {
+    // SAFETY: `categories` holds `n` pointers when non-null, per the contract.
+    let cats = match unsafe { slice(categories, n, fname, "categories") } {
+        Ok(cats) => cats,
+        Err(e) => return inst.fail(e),
+    };
+    let mut names = Vec::with_capacity(n);
+    for p in cats {
+        // SAFETY: each entry is a valid C string or null, per the contract.
+        match unsafe { string(*p) } {
+            Some(s) => names.push(s),
+            None => return inst.fail(FmuError::NullPointer { func: fname, what: "a category name" }),
+        }
+    }
+    inst.set_debug_logging(on, &names)
 }
 
 /// Free an instance and every FMU state it made. NULL, an unknown handle and
@@ -615,232 +643,221 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     })
 }
 
-/// Enter initialization mode (the plant is built from the parameters).
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2EnterInitializationMode", |inst| inst.enter_initialization_mode())
+/// Generates the functions that take only the instance: each runs `$body` on it, with `$f` its
+/// own name.
+macro_rules! instance_functions {
+    ($($(#[doc = $doc:literal])* $name:ident => |$inst:ident, $f:ident| $body:expr;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// None: `c` is only looked up, never dereferenced.
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component) -> fmi2Status {
+            let $f = stringify!($name);
+            with(c, $f, |$inst| $body)
+        }
+    )*};
 }
 
-/// Leave initialization mode.
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2ExitInitializationMode", |inst| inst.exit_initialization_mode())
+instance_functions! {
+    /// Enter initialization mode (the plant is built from the parameters).
+    fmi2EnterInitializationMode => |inst, _f| inst.enter_initialization_mode();
+    /// Leave initialization mode.
+    fmi2ExitInitializationMode => |inst, _f| inst.exit_initialization_mode();
+    /// Terminate.
+    fmi2Terminate => |inst, _f| inst.terminate();
+    /// Reset to the instantiated state with all start values (clears a poisoned instance).
+    fmi2Reset => |inst, _f| inst.reset();
+    /// No asynchronous steps: fmi2Error.
+    fmi2CancelStep => |inst, _f| inst.cancel_step();
+    /// Enter Event Mode (Model Exchange).
+    fmi2EnterEventMode => |inst, f| inst.enter_event_mode(f);
+    /// Enter Continuous-Time Mode (Model Exchange).
+    fmi2EnterContinuousTimeMode => |inst, f| inst.enter_continuous_time_mode(f);
 }
 
-/// Terminate.
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2Terminate", |inst| inst.terminate())
+/// A C array of the master's: values the FMU reads (`*const T`) or places
+/// it fills (`*mut T`, a getter's).
+trait CArray<'a> {
+    /// A getter's array.
+    const GET: bool;
+    /// The checked slice.
+    type Slice;
+    /// The slice over `n` elements, checked for null, alignment and length.
+    ///
+    /// # Safety
+    /// As for [`slice`] (`*const T`) or [`out_slice`] (`*mut T`).
+    unsafe fn checked(self, n: usize, func: &'static str, what: &'static str) -> Result<Self::Slice, FmuError>;
+    /// The pointer checked for null and alignment only (it is never read or written).
+    fn check_one(self, func: &'static str, what: &'static str) -> Result<(), FmuError>;
 }
 
-/// Reset to the instantiated state with all start values (clears a poisoned instance).
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2Reset", |inst| inst.reset())
+impl<'a, T: 'a> CArray<'a> for *const T {
+    const GET: bool = false;
+    type Slice = &'a [T];
+    unsafe fn checked(self, n: usize, func: &'static str, what: &'static str) -> Result<&'a [T], FmuError> {
+        // SAFETY: per the trait method's contract.
+        unsafe { slice(self, n, func, what) }
+    }
+    fn check_one(self, func: &'static str, what: &'static str) -> Result<(), FmuError> {
+        one(self, func, what)
+    }
 }
 
-/// Read Real variables into `value` (only written, so it may be uninitialised).
+impl<'a, T: 'a> CArray<'a> for *mut T {
+    const GET: bool = true;
+    type Slice = &'a mut [MaybeUninit<T>];
+    unsafe fn checked(self, n: usize, func: &'static str, what: &'static str) -> Result<Self::Slice, FmuError> {
+        // SAFETY: per the trait method's contract.
+        unsafe { out_slice(self, n, func, what) }
+    }
+    fn check_one(self, func: &'static str, what: &'static str) -> Result<(), FmuError> {
+        one(self, func, what)
+    }
+}
+
+/// A getter's reading of the variables or a setter's applying of the values.
+type ValuesBody<'a, P> = fn(&mut Instance, &[u32], <P as CArray<'a>>::Slice) -> Status;
+
+/// `vr` and the values of a getter or setter, checked in this order (`names`:
+/// the two arguments' names).
 ///
 /// # Safety
-/// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetReal(
-    c: fmi2Component,
+/// `vr` points to `nvr` values and `values` to `n_values` values (writable places for a
+/// getter) when non-null.
+unsafe fn value_args<'a, P: CArray<'a>>(
     vr: *const fmi2ValueReference,
     nvr: usize,
-    value: *mut fmi2Real,
-) -> fmi2Status {
-    const F: &str = "fmi2GetReal";
-    with(c, F, |inst| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, out_slice(value, nvr, F, "value")?))) } {
-            Ok((v, out)) => inst.get_real(v, out),
-            Err(e) => inst.fail(e),
-        }
-    })
+    values: P,
+    n_values: usize,
+    fname: &'static str,
+    names: (&'static str, &'static str),
+) -> Result<(&'a [u32], P::Slice), FmuError> {
+    // SAFETY: per this function's contract.
+    unsafe { Ok((slice(vr, nvr, fname, names.0)?, values.checked(n_values, fname, names.1)?)) }
 }
 
-/// Read Integer variables (`integrator`) into `value` (only written).
-///
-/// # Safety
-/// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetInteger(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2Integer,
-) -> fmi2Status {
-    const F: &str = "fmi2GetInteger";
-    with(c, F, |inst| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, out_slice(value, nvr, F, "value")?))) } {
-            Ok((v, out)) => inst.get_integer(v, out),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Read Boolean variables (there are none; `value` is never written).
+/// The answer of a getter or setter of a type without variables: `vr`
+/// checked, `values` only checked for null and alignment when there is a
+/// reference (it is never read or written), then fmi2OK for none and an error
+/// naming the first.
 ///
 /// # Safety
 /// `vr` points to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBoolean(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2Boolean,
-) -> fmi2Status {
-    const F: &str = "fmi2GetBoolean";
-    with(c, F, |inst| {
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
-            if nvr > 0 {
-                one(value, F, "value").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        }) {
-            Ok(v) => inst.get_none(v, F),
-            Err(e) => inst.fail(e),
+unsafe fn no_variables<'a, P: CArray<'a>>(
+    inst: &mut Instance,
+    (vr, nvr): (*const fmi2ValueReference, usize),
+    values: P,
+    fname: &'static str,
+    names: (&'static str, &'static str),
+) -> Status {
+    // SAFETY: per this function's contract.
+    let checked = unsafe { slice(vr, nvr, fname, names.0) }.and_then(|v| {
+        if nvr > 0 {
+            values.check_one(fname, names.1).map(|()| v)
+        } else {
+            Ok(v)
         }
-    })
+    });
+    match checked {
+        Ok(v) if P::GET => inst.get_none(v, fname),
+        Ok(v) => inst.set_none(v, fname),
+        Err(e) => inst.fail(e),
+    }
 }
 
-/// Read String variables (there are none; `value` is never written).
+/// The body of fmi2GetReal, fmi2GetInteger, fmi2SetReal and fmi2SetInteger:
+/// `body` reads the variables into `value` or applies it.
 ///
 /// # Safety
-/// `vr` points to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetString(
+/// `vr` and `value` point to `nvr` values (writable places for a getter) when non-null.
+unsafe fn typed_values<'a, P: CArray<'a>>(
     c: fmi2Component,
+    fname: &'static str,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    value: *mut fmi2String,
+    value: P,
+    body: ValuesBody<'a, P>,
 ) -> fmi2Status {
-    const F: &str = "fmi2GetString";
-    with(c, F, |inst| {
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
-            if nvr > 0 {
-                one(value, F, "value").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        }) {
-            Ok(v) => inst.get_none(v, F),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Set Real variables; non-finite values are refused (nothing is applied).
-///
-/// # Safety
-/// `vr` and `value` point to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetReal(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Real,
-) -> fmi2Status {
-    const F: &str = "fmi2SetReal";
-    with(c, F, |inst| {
+    with(c, fname, |inst| {
         // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, slice(value, nvr, F, "value")?))) } {
-            Ok((v, x)) => inst.set_real(v, x),
+        match unsafe { value_args(vr, nvr, value, nvr, fname, ("vr", "value")) } {
+            Ok((v, x)) => body(inst, v, x),
             Err(e) => inst.fail(e),
         }
     })
 }
 
-/// Set Integer variables (`integrator`).
-///
-/// # Safety
-/// `vr` and `value` point to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetInteger(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Integer,
-) -> fmi2Status {
-    const F: &str = "fmi2SetInteger";
-    with(c, F, |inst| {
-        // SAFETY: arrays of `nvr` elements when non-null, per the contract.
-        match unsafe { slice(vr, nvr, F, "vr").and_then(|v| Ok((v, slice(value, nvr, F, "value")?))) } {
-            Ok((v, x)) => inst.set_integer(v, x),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Set Boolean variables (there are none; `value` is never read).
+/// The body of the getters and setters of the types without variables:
+/// `value` is never read or written.
 ///
 /// # Safety
 /// `vr` points to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetBoolean(
+unsafe fn no_values<'a, P: CArray<'a>>(
     c: fmi2Component,
+    fname: &'static str,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    value: *const fmi2Boolean,
+    value: P,
 ) -> fmi2Status {
-    const F: &str = "fmi2SetBoolean";
-    with(c, F, |inst| {
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
-            if nvr > 0 {
-                one(value, F, "value").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        }) {
-            Ok(v) => inst.set_none(v, F),
-            Err(e) => inst.fail(e),
-        }
-    })
+    // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
+    with(c, fname, |inst| unsafe { no_variables(inst, (vr, nvr), value, fname, ("vr", "value")) })
 }
 
-/// Set String variables (there are none; `value` is never read).
-///
-/// # Safety
-/// `vr` points to `nvr` values when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2String,
-) -> fmi2Status {
-    const F: &str = "fmi2SetString";
-    with(c, F, |inst| {
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract; `value` is only checked.
-        match unsafe { slice(vr, nvr, F, "vr") }.and_then(|v| {
-            if nvr > 0 {
-                one(value, F, "value").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        }) {
-            Ok(v) => inst.set_none(v, F),
-            Err(e) => inst.fail(e),
+/// Generates the typed getters and setters: each hands its arguments to its
+/// body with the instance method (or, for no variables, the direction).
+macro_rules! value_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($value:ty) => $body:ident$(($arg:expr))?;)*) => {$(
+        $(#[doc = $doc])*
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component, vr: *const u32, nvr: usize, value: $value) -> fmi2Status {
+            // SAFETY: the arrays per this function's contract.
+            unsafe { $body(c, stringify!($name), vr, nvr, value $(, $arg)?) }
         }
-    })
+    )*};
+}
+
+value_functions! {
+    /// Read Real variables into `value` (only written, so it may be uninitialised).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
+    fmi2GetReal(*mut fmi2Real) => typed_values(Instance::get_real);
+    /// Read Integer variables (`integrator`) into `value` (only written).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values and `value` to `nvr` writable places when non-null.
+    fmi2GetInteger(*mut fmi2Integer) => typed_values(Instance::get_integer);
+    /// Read Boolean variables (there are none; `value` is never written).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values when non-null.
+    fmi2GetBoolean(*mut fmi2Boolean) => no_values;
+    /// Read String variables (there are none; `value` is never written).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values when non-null.
+    fmi2GetString(*mut fmi2String) => no_values;
+    /// Set Real variables; non-finite values are refused (nothing is applied).
+    ///
+    /// # Safety
+    /// `vr` and `value` point to `nvr` values when non-null.
+    fmi2SetReal(*const fmi2Real) => typed_values(Instance::set_real);
+    /// Set Integer variables (`integrator`).
+    ///
+    /// # Safety
+    /// `vr` and `value` point to `nvr` values when non-null.
+    fmi2SetInteger(*const fmi2Integer) => typed_values(Instance::set_integer);
+    /// Set Boolean variables (there are none; `value` is never read).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values when non-null.
+    fmi2SetBoolean(*const fmi2Boolean) => no_values;
+    /// Set String variables (there are none; `value` is never read).
+    ///
+    /// # Safety
+    /// `vr` points to `nvr` values when non-null.
+    fmi2SetString(*const fmi2String) => no_values;
 }
 
 /// Store `core` through the master's `state` variable: replace the state in place when
@@ -871,6 +888,166 @@ unsafe fn store(owner: usize, state: *mut fmi2FMUstate, core: Core, func: &'stat
     }
 }
 
+/// The names a standard gives the FMU-state argument (FMI 2's `FMUstate`,
+/// FMI 3's `FMUState`) and the state it points to.
+#[derive(Clone, Copy)]
+struct StateNames {
+    arg: &'static str,
+    deref: &'static str,
+}
+
+const FMI2_STATE: StateNames = StateNames { arg: "FMUstate", deref: "*FMUstate" };
+
+/// The FMU-state functions' bodies, shared by FMI 2 and FMI 3 (after each
+/// standard's call-sequence check). `owner` is the calling instance's handle.
+mod state_calls {
+    use super::*;
+
+    /// fmi2OK, or the error answered.
+    fn done(inst: &mut Instance, r: Result<(), FmuError>) -> Status {
+        match r {
+            Ok(()) => Status::Ok,
+            Err(e) => inst.fail(e),
+        }
+    }
+
+    /// Store the state `make` gives through `state` (checked first): in place when `*state` is
+    /// a live state, under a new handle owned by `owner` when it is null.
+    ///
+    /// # Safety
+    /// `state` is null or points to a readable and writable state variable.
+    pub(super) unsafe fn save(
+        inst: &mut Instance,
+        owner: usize,
+        state: *mut fmi2FMUstate,
+        (fname, names): (&'static str, StateNames),
+        make: impl FnOnce(&mut Instance) -> Result<Core, Status>,
+    ) -> Status {
+        if let Err(e) = one(state, fname, names.arg) {
+            return inst.fail(e);
+        }
+        match make(inst) {
+            // SAFETY: `state` per this function's contract.
+            Ok(core) => done(inst, unsafe { store(owner, state, core, fname) }),
+            Err(s) => s,
+        }
+    }
+
+    /// Restore a saved FMU state (only looked up, never dereferenced).
+    pub(super) fn set(inst: &mut Instance, state: fmi2FMUstate, fname: &'static str, names: StateNames) -> Status {
+        if state.is_null() {
+            return inst.fail(FmuError::NullPointer { func: fname, what: names.arg });
+        }
+        match state_core(state) {
+            Some(core) => inst.set_state(&core),
+            None => inst.fail(FmuError::ForeignState { func: fname, what: names.arg }),
+        }
+    }
+
+    /// Free a saved FMU state and null the pointer (a null state is a no-op).
+    ///
+    /// # Safety
+    /// `state` is null or points to a readable and writable state variable.
+    pub(super) unsafe fn free(
+        inst: &mut Instance,
+        state: *mut fmi2FMUstate,
+        fname: &'static str,
+        names: StateNames,
+    ) -> Status {
+        if let Err(e) = one(state, fname, names.arg) {
+            return inst.fail(e);
+        }
+        // SAFETY: non-null and aligned (checked), readable per the contract.
+        let cur = unsafe { state.read() };
+        if cur.is_null() {
+            return Status::Ok;
+        }
+        if registry().states.remove(&handle_of(cur)).is_none() {
+            return inst.fail(FmuError::ForeignState { func: fname, what: names.deref });
+        }
+        // SAFETY: non-null and aligned (checked), writable per the contract.
+        unsafe { state.write(ptr::null_mut()) };
+        Status::Ok
+    }
+
+    /// Bytes needed to serialize `state`, written through `size`.
+    ///
+    /// # Safety
+    /// `size` is null or points to a writable `size_t`.
+    pub(super) unsafe fn size(
+        inst: &mut Instance,
+        state: fmi2FMUstate,
+        size: *mut usize,
+        fname: &'static str,
+        names: StateNames,
+    ) -> Status {
+        if state.is_null() {
+            return inst.fail(FmuError::NullPointer { func: fname, what: names.arg });
+        }
+        if let Err(e) = one(size, fname, "size") {
+            return inst.fail(e);
+        }
+        match state_core(state) {
+            Some(core) => {
+                // SAFETY: non-null and aligned (checked), writable per the contract.
+                unsafe { size.write(state_bytes::to_bytes(&core).len()) };
+                Status::Ok
+            }
+            None => inst.fail(FmuError::ForeignState { func: fname, what: names.arg }),
+        }
+    }
+
+    /// Serialize `state` into the buffer of `size` bytes (only written, so it may be uninitialised).
+    ///
+    /// # Safety
+    /// `buf` is null or points to `size` writable bytes.
+    pub(super) unsafe fn serialize(
+        inst: &mut Instance,
+        state: fmi2FMUstate,
+        buf: *mut u8,
+        size: usize,
+        fname: &'static str,
+        names: StateNames,
+    ) -> Status {
+        if state.is_null() {
+            return inst.fail(FmuError::NullPointer { func: fname, what: names.arg });
+        }
+        if buf.is_null() {
+            return inst.fail(FmuError::NullPointer { func: fname, what: "serializedState" });
+        }
+        let Some(core) = state_core(state) else {
+            return inst.fail(FmuError::ForeignState { func: fname, what: names.arg });
+        };
+        let bytes = state_bytes::to_bytes(&core);
+        if size < bytes.len() {
+            return inst.fail(FmuError::BufferTooSmall { size, needed: bytes.len() });
+        }
+        // SAFETY: `buf` is non-null and holds `size` >= bytes.len() writable bytes per the
+        // contract; a fresh Vec cannot overlap the master's buffer. A raw copy: the buffer's
+        // old contents are never read, so uninitialised memory is fine.
+        unsafe { ptr::copy_nonoverlapping(bytes.as_ptr(), buf, bytes.len()) };
+        Status::Ok
+    }
+
+    /// Rebuild a state from the bytes `buf` holds (versioned and checksummed: foreign,
+    /// truncated or corrupted buffers are refused).
+    ///
+    /// # Safety
+    /// `buf` is null or points to `size` readable bytes.
+    pub(super) unsafe fn deserialize(
+        inst: &mut Instance,
+        (buf, size): (*const u8, usize),
+        fname: &'static str,
+    ) -> Result<Core, Status> {
+        if buf.is_null() {
+            return Err(inst.fail(FmuError::NullPointer { func: fname, what: "serializedState" }));
+        }
+        // SAFETY: `size` readable bytes per the contract.
+        let bytes = unsafe { slice(buf, size, fname, "serializedState") }.map_err(|e| inst.fail(e))?;
+        state_bytes::from_bytes(bytes).map_err(|e| inst.fail(FmuError::from(e)))
+    }
+}
+
 /// Save the FMU state (overwrites `*state` in place when it is a live state).
 ///
 /// # Safety
@@ -878,19 +1055,8 @@ unsafe fn store(owner: usize, state: *mut fmi2FMUstate, core: Core, func: &'stat
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     const F: &str = "fmi2GetFMUstate";
-    with(c, F, |inst| {
-        if let Err(e) = one(state, F, "FMUstate") {
-            return inst.fail(e);
-        }
-        match inst.get_state() {
-            // SAFETY: `state` per this function's contract.
-            Ok(core) => match unsafe { store(handle_of(c), state, core, F) } {
-                Ok(()) => Status::Ok,
-                Err(e) => inst.fail(e),
-            },
-            Err(s) => s,
-        }
-    })
+    // SAFETY: `state` per this function's contract.
+    with(c, F, |inst| unsafe { state_calls::save(inst, handle_of(c), state, (F, FMI2_STATE), Instance::get_state) })
 }
 
 /// Restore a saved FMU state.
@@ -900,15 +1066,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     const F: &str = "fmi2SetFMUstate";
-    with(c, F, |inst| {
-        if state.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUstate" });
-        }
-        match state_core(state) {
-            Some(core) => inst.set_state(&core),
-            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUstate" }),
-        }
-    })
+    with(c, F, |inst| state_calls::set(inst, state, F, FMI2_STATE))
 }
 
 /// Free a saved FMU state and null the pointer (a null state is a no-op).
@@ -918,24 +1076,10 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     const F: &str = "fmi2FreeFMUstate";
-    with(c, F, |inst| {
-        if let Err(s) = inst.guard(Func::FreeFMUstate, F) {
-            return s;
-        }
-        if let Err(e) = one(state, F, "FMUstate") {
-            return inst.fail(e);
-        }
-        // SAFETY: non-null and aligned (checked), readable per the contract.
-        let cur = unsafe { state.read() };
-        if cur.is_null() {
-            return Status::Ok;
-        }
-        if registry().states.remove(&handle_of(cur)).is_none() {
-            return inst.fail(FmuError::ForeignState { func: F, what: "*FMUstate" });
-        }
-        // SAFETY: non-null and aligned (checked), writable per the contract.
-        unsafe { state.write(ptr::null_mut()) };
-        Status::Ok
+    with(c, F, |inst| match inst.guard(Func::FreeFMUstate, F) {
+        // SAFETY: `state` per this function's contract.
+        Ok(()) => unsafe { state_calls::free(inst, state, F, FMI2_STATE) },
+        Err(s) => s,
     })
 }
 
@@ -950,24 +1094,10 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     size: *mut usize,
 ) -> fmi2Status {
     const F: &str = "fmi2SerializedFMUstateSize";
-    with(c, F, |inst| {
-        if let Err(s) = inst.guard(Func::SerializedFMUstateSize, F) {
-            return s;
-        }
-        if state.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUstate" });
-        }
-        if let Err(e) = one(size, F, "size") {
-            return inst.fail(e);
-        }
-        match state_core(state) {
-            Some(core) => {
-                // SAFETY: non-null and aligned (checked), writable per the contract.
-                unsafe { size.write(state_bytes::to_bytes(&core).len()) };
-                Status::Ok
-            }
-            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUstate" }),
-        }
+    with(c, F, |inst| match inst.guard(Func::SerializedFMUstateSize, F) {
+        // SAFETY: `size` per this function's contract.
+        Ok(()) => unsafe { state_calls::size(inst, state, size, F, FMI2_STATE) },
+        Err(s) => s,
     })
 }
 
@@ -983,28 +1113,10 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     const F: &str = "fmi2SerializeFMUstate";
-    with(c, F, |inst| {
-        if let Err(s) = inst.guard(Func::SerializeFMUstate, F) {
-            return s;
-        }
-        if state.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUstate" });
-        }
-        if buf.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
-        }
-        let Some(core) = state_core(state) else {
-            return inst.fail(FmuError::ForeignState { func: F, what: "FMUstate" });
-        };
-        let bytes = state_bytes::to_bytes(&core);
-        if size < bytes.len() {
-            return inst.fail(FmuError::BufferTooSmall { size, needed: bytes.len() });
-        }
-        // SAFETY: `buf` is non-null and holds `size` >= bytes.len() writable bytes per the
-        // contract; a fresh Vec cannot overlap the master's buffer. A raw copy: the buffer's
-        // old contents are never read, so uninitialised memory is fine.
-        unsafe { ptr::copy_nonoverlapping(bytes.as_ptr(), buf.cast::<u8>(), bytes.len()) };
-        Status::Ok
+    with(c, F, |inst| match inst.guard(Func::SerializeFMUstate, F) {
+        // SAFETY: `buf` per this function's contract.
+        Ok(()) => unsafe { state_calls::serialize(inst, state, buf.cast::<u8>(), size, F, FMI2_STATE) },
+        Err(s) => s,
     })
 }
 
@@ -1022,30 +1134,39 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     const F: &str = "fmi2DeSerializeFMUstate";
-    with(c, F, |inst| {
-        if let Err(s) = inst.guard(Func::DeSerializeFMUstate, F) {
-            return s;
-        }
-        if let Err(e) = one(state, F, "FMUstate") {
-            return inst.fail(e);
-        }
-        if buf.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
-        }
-        // SAFETY: `size` readable bytes per the contract.
-        let bytes = match unsafe { slice(buf.cast::<u8>(), size, F, "serializedState") } {
-            Ok(b) => b,
-            Err(e) => return inst.fail(e),
-        };
-        let result = state_bytes::from_bytes(bytes).map_err(FmuError::from).and_then(|core| {
-            // SAFETY: `state` per this function's contract.
-            unsafe { store(handle_of(c), state, core, F) }
-        });
-        match result {
-            Ok(()) => Status::Ok,
-            Err(e) => inst.fail(e),
-        }
+    with(c, F, |inst| match inst.guard(Func::DeSerializeFMUstate, F) {
+        // SAFETY: `buf` and `state` per this function's contract.
+        Ok(()) => unsafe {
+            state_calls::save(inst, handle_of(c), state, (F, FMI2_STATE), |inst| {
+                state_calls::deserialize(inst, (buf.cast::<u8>(), size), F)
+            })
+        },
+        Err(s) => s,
     })
+}
+
+/// The arrays of a derivative product, checked in this order (`names`: the
+/// standard's names of the unknowns, knowns, seed and result arrays).
+///
+/// # Safety
+/// Each array is null or holds its stated number of elements (`out` writable).
+unsafe fn product<'a>(
+    fname: &'static str,
+    names: [&'static str; 4],
+    unknowns: (*const u32, usize),
+    knowns: (*const u32, usize),
+    seed: (*const f64, usize),
+    out: (*mut f64, usize),
+) -> Result<Product<'a>, FmuError> {
+    // SAFETY: per this function's contract.
+    unsafe {
+        Ok(Product {
+            unknowns: slice(unknowns.0, unknowns.1, fname, names[0])?,
+            knowns: slice(knowns.0, knowns.1, fname, names[1])?,
+            seed: slice(seed.0, seed.1, fname, names[2])?,
+            out: out_slice(out.0, out.1, fname, names[3])?,
+        })
+    }
 }
 
 /// The exact directional derivative of outputs, state derivatives or states
@@ -1066,55 +1187,38 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
     const F: &str = "fmi2GetDirectionalDerivative";
+    const NAMES: [&str; 4] = ["vUnknown_ref", "vKnown_ref", "dvKnown", "dvUnknown"];
     with(c, F, |inst| {
         // SAFETY: arrays of `nUnknown` and `nKnown` elements when non-null, per the contract.
         let args = unsafe {
-            slice(vUnknown_ref, nUnknown, F, "vUnknown_ref").and_then(|u| {
-                Ok((
-                    u,
-                    slice(vKnown_ref, nKnown, F, "vKnown_ref")?,
-                    slice(dvKnown, nKnown, F, "dvKnown")?,
-                    out_slice(dvUnknown, nUnknown, F, "dvUnknown")?,
-                ))
-            })
+            product(F, NAMES, (vUnknown_ref, nUnknown), (vKnown_ref, nKnown), (dvKnown, nKnown), (dvUnknown, nUnknown))
         };
         match args {
-            Ok((u, k, dk, du)) => inst.directional_derivative(F, u, k, dk, du),
+            Ok(p) => inst.directional(F, p),
             Err(e) => inst.fail(e),
         }
     })
 }
 
-/// Not supported (canInterpolateInputs=false): fmi2Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *const fmi2Real,
-) -> fmi2Status {
-    const F: &str = "fmi2SetRealInputDerivatives";
-    with(c, F, |inst| inst.unsupported(Func::SetRealInputDerivatives, F, "canInterpolateInputs=false"))
+/// Generates the functions of capabilities the FMU does not have: fmi2Error, logged.
+macro_rules! unsupported_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($value:ty) => $func:ident, $why:literal;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// None: no array is read.
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component, _vr: *const u32, _nvr: usize, _order: *const i32, _value: $value) -> fmi2Status {
+            with(c, stringify!($name), |inst| inst.unsupported(Func::$func, stringify!($name), $why))
+        }
+    )*};
 }
 
-/// Not supported (maxOutputDerivativeOrder=0): fmi2Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *mut fmi2Real,
-) -> fmi2Status {
-    const F: &str = "fmi2GetRealOutputDerivatives";
-    with(c, F, |inst| inst.unsupported(Func::GetRealOutputDerivatives, F, "maxOutputDerivativeOrder=0"))
+unsupported_functions! {
+    /// Not supported (canInterpolateInputs=false): fmi2Error.
+    fmi2SetRealInputDerivatives(*const fmi2Real) => SetRealInputDerivatives, "canInterpolateInputs=false";
+    /// Not supported (maxOutputDerivativeOrder=0): fmi2Error.
+    fmi2GetRealOutputDerivatives(*mut fmi2Real) => GetRealOutputDerivatives, "maxOutputDerivativeOrder=0";
 }
 
 /// Advance one communication step with the inputs held.
@@ -1133,130 +1237,59 @@ pub unsafe extern "C" fn fmi2DoStep(
     })
 }
 
-/// No asynchronous steps: fmi2Error.
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2CancelStep", |inst| inst.cancel_step())
-}
-
-/// Write a status query's value through the master's pointer.
+/// The body of the status queries: `get` answers status kind `s`, written
+/// through `value` (only on success).
 ///
 /// # Safety
 /// `value` is null or points to a writable `T`.
-unsafe fn put<T>(inst: &mut Instance, value: *mut T, func: &'static str, got: Result<T, Status>) -> Status {
-    if let Err(e) = one(value, func, "value") {
-        return inst.fail(e);
-    }
-    match got {
-        Ok(v) => {
-            // SAFETY: non-null and aligned (checked), writable per the contract.
-            unsafe { value.write(v) };
-            Status::Ok
-        }
-        Err(st) => st,
-    }
-}
-
-/// fmi2DoStepStatus: the status of the last fmi2DoStep.
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2Status`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
-    const F: &str = "fmi2GetStatus";
-    with(c, F, |inst| {
-        if let Err(e) = one(value, F, "value") {
+unsafe fn status_query<T>(
+    c: fmi2Component,
+    fname: &'static str,
+    s: fmi2StatusKind,
+    value: *mut T,
+    get: fn(&mut Instance, &'static str, fmi2StatusKind) -> Result<T, Status>,
+) -> fmi2Status {
+    with(c, fname, |inst| {
+        if let Err(e) = one(value, fname, "value") {
             return inst.fail(e);
         }
-        let got = inst.get_status(s).map(code);
-        // SAFETY: `value` per this function's contract.
-        unsafe { put(inst, value, F, got) }
-    })
-}
-
-/// fmi2LastSuccessfulTime.
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2Real`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
-    const F: &str = "fmi2GetRealStatus";
-    with(c, F, |inst| {
-        if let Err(e) = one(value, F, "value") {
-            return inst.fail(e);
+        match get(inst, fname, s) {
+            Ok(v) => {
+                // SAFETY: non-null and aligned (checked), writable per the contract.
+                unsafe { value.write(v) };
+                Status::Ok
+            }
+            Err(st) => st,
         }
-        let got = inst.get_real_status(s);
-        // SAFETY: `value` per this function's contract.
-        unsafe { put(inst, value, F, got) }
     })
 }
 
-/// No Integer status: fmi2Discard.
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2Integer` (never written).
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(
-    c: fmi2Component,
-    s: fmi2StatusKind,
-    value: *mut fmi2Integer,
-) -> fmi2Status {
-    const F: &str = "fmi2GetIntegerStatus";
-    with(c, F, |inst| match one(value, F, "value") {
-        Ok(()) => inst.status_unavailable(F, s),
-        Err(e) => inst.fail(e),
-    })
-}
-
-/// fmi2Terminated: always false (no step error is terminal since the state is singularity-free).
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2Boolean`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(
-    c: fmi2Component,
-    s: fmi2StatusKind,
-    value: *mut fmi2Boolean,
-) -> fmi2Status {
-    const F: &str = "fmi2GetBooleanStatus";
-    with(c, F, |inst| {
-        if let Err(e) = one(value, F, "value") {
-            return inst.fail(e);
+/// Generates the status queries: each answers with its `get`.
+macro_rules! status_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($value:ty) => $get:expr;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        #[doc = concat!("`value` is null or points to a writable `", stringify!($value), "`.")]
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component, s: fmi2StatusKind, value: *mut $value) -> fmi2Status {
+            // SAFETY: `value` per this function's contract.
+            unsafe { status_query(c, stringify!($name), s, value, $get) }
         }
-        let got = inst.get_boolean_status(s).map(fmi2Boolean::from);
-        // SAFETY: `value` per this function's contract.
-        unsafe { put(inst, value, F, got) }
-    })
+    )*};
 }
 
-/// No String status (no asynchronous steps): fmi2Discard.
-///
-/// # Safety
-/// `value` is null or points to a writable `fmi2String` (never written).
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetStringStatus(
-    c: fmi2Component,
-    s: fmi2StatusKind,
-    value: *mut fmi2String,
-) -> fmi2Status {
-    const F: &str = "fmi2GetStringStatus";
-    with(c, F, |inst| match one(value, F, "value") {
-        Ok(()) => inst.status_unavailable(F, s),
-        Err(e) => inst.fail(e),
-    })
-}
-
-/// Enter Event Mode (Model Exchange).
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
-    const F: &str = "fmi2EnterEventMode";
-    with(c, F, |inst| inst.enter_event_mode(F))
+status_functions! {
+    /// fmi2DoStepStatus: the status of the last fmi2DoStep.
+    fmi2GetStatus(fmi2Status) => |inst, _, s| inst.get_status(s).map(code);
+    /// fmi2LastSuccessfulTime.
+    fmi2GetRealStatus(fmi2Real) => |inst, _, s| inst.get_real_status(s);
+    /// No Integer status: fmi2Discard (`value` is never written).
+    fmi2GetIntegerStatus(fmi2Integer) => |inst, f, s| Err(inst.status_unavailable(f, s));
+    /// fmi2Terminated: always false (no step error is terminal since the state is singularity-free).
+    fmi2GetBooleanStatus(fmi2Boolean) => |inst, _, s| inst.get_boolean_status(s).map(fmi2Boolean::from);
+    /// No String status (no asynchronous steps): fmi2Discard (`value` is never written).
+    fmi2GetStringStatus(fmi2String) => |inst, f, s| Err(inst.status_unavailable(f, s));
 }
 
 /// Event iteration: advance the discrete states (the Euler tracker), renormalise a drifted
@@ -1287,16 +1320,6 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, fmi2eventInfo: 
         }
         st
     })
-}
-
-/// Enter Continuous-Time Mode (Model Exchange).
-///
-/// # Safety
-/// None: `c` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
-    const F: &str = "fmi2EnterContinuousTimeMode";
-    with(c, F, |inst| inst.enter_continuous_time_mode(F))
 }
 
 /// A completed integrator step: advance the Euler tracker, check the contact (a warning), and
@@ -1356,74 +1379,49 @@ pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, x: *const fmi
     })
 }
 
-/// The 13 state derivatives (only written).
+/// Check the array `p` of `n` places the FMU fills (only written) and `fill` it.
 ///
 /// # Safety
-/// `derivatives` points to `nx` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, derivatives: *mut fmi2Real, nx: usize) -> fmi2Status {
-    const F: &str = "fmi2GetDerivatives";
-    with(c, F, |inst| {
-        // SAFETY: `nx` writable places when non-null, per the contract.
-        match unsafe { out_slice(derivatives, nx, F, "derivatives") } {
-            Ok(out) => inst.get_derivatives(F, out),
-            Err(e) => inst.fail(e),
-        }
-    })
+/// `p` points to `n` writable places when non-null.
+unsafe fn fill_array(
+    inst: &mut Instance,
+    p: *mut f64,
+    n: usize,
+    fname: &'static str,
+    what: &'static str,
+    fill: fn(&mut Instance, &'static str, &mut [MaybeUninit<f64>]) -> Status,
+) -> Status {
+    // SAFETY: per this function's contract.
+    match unsafe { out_slice(p, n, fname, what) } {
+        Ok(out) => fill(inst, fname, out),
+        Err(e) => inst.fail(e),
+    }
 }
 
-/// The event indicators: there are none (`ni` must be 0).
-///
-/// # Safety
-/// `eventIndicators` points to `ni` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetEventIndicators(
-    c: fmi2Component,
-    eventIndicators: *mut fmi2Real,
-    ni: usize,
-) -> fmi2Status {
-    const F: &str = "fmi2GetEventIndicators";
-    with(c, F, |inst| {
-        // SAFETY: `ni` writable places when non-null, per the contract.
-        match unsafe { out_slice(eventIndicators, ni, F, "eventIndicators") } {
-            Ok(out) => inst.get_event_indicators(F, out),
-            Err(e) => inst.fail(e),
+/// Generates the Model Exchange getters of an array of `n` values.
+macro_rules! array_getters {
+    ($($(#[doc = $doc:literal])* $name:ident($arg:ident, $n:ident) => $method:ident;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        #[doc = concat!("`", stringify!($arg), "` points to `", stringify!($n), "` writable places when non-null.")]
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(c: fmi2Component, $arg: *mut fmi2Real, $n: usize) -> fmi2Status {
+            // SAFETY: per this function's contract.
+            with(c, stringify!($name), |inst| unsafe {
+                fill_array(inst, $arg, $n, stringify!($name), stringify!($arg), Instance::$method)
+            })
         }
-    })
+    )*};
 }
 
-/// The 13 continuous states (only written).
-///
-/// # Safety
-/// `x` points to `nx` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut fmi2Real, nx: usize) -> fmi2Status {
-    const F: &str = "fmi2GetContinuousStates";
-    with(c, F, |inst| {
-        // SAFETY: `nx` writable places when non-null, per the contract.
-        match unsafe { out_slice(x, nx, F, "x") } {
-            Ok(out) => inst.get_continuous_states(F, out),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// The nominals of the 13 continuous states (only written).
-///
-/// # Safety
-/// `x_nominal` points to `nx` writable places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
-    c: fmi2Component,
-    x_nominal: *mut fmi2Real,
-    nx: usize,
-) -> fmi2Status {
-    const F: &str = "fmi2GetNominalsOfContinuousStates";
-    with(c, F, |inst| {
-        // SAFETY: `nx` writable places when non-null, per the contract.
-        match unsafe { out_slice(x_nominal, nx, F, "x_nominal") } {
-            Ok(out) => inst.get_nominals_of_continuous_states(F, out),
-            Err(e) => inst.fail(e),
-        }
-    })
+array_getters! {
+    /// The 13 state derivatives (only written).
+    fmi2GetDerivatives(derivatives, nx) => get_derivatives;
+    /// The event indicators: there are none (`ni` must be 0).
+    fmi2GetEventIndicators(eventIndicators, ni) => get_event_indicators;
+    /// The 13 continuous states (only written).
+    fmi2GetContinuousStates(x, nx) => get_continuous_states;
+    /// The nominals of the 13 continuous states (only written).
+    fmi2GetNominalsOfContinuousStates(x_nominal, nx) => get_nominals_of_continuous_states;
 }

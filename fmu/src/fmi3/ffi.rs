@@ -11,20 +11,19 @@
 //! derivatives): `fmi3Error` with a logged message.
 
 use std::ffi::c_char;
+use std::mem::MaybeUninit;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
-use std::sync::Arc;
 
 use fmi_sys::fmi3::*;
 
 use super::{
-    c_text, flush, handle_of, on_component, one, out_slice, registry, slice, state_core, store, string, to_handle,
-    with_component, Api, Component, Env,
+    c_text, debug_logging, handle_of, no_variables, on_component, one, out_slice, product, register, slice,
+    state_calls, string, value_args, with_component, Api, CArray, Env, StateNames, ValuesBody,
 };
 use crate::error::FmuError;
 use crate::fmi3::{instantiation_token, rename, Func3, Kind};
 use crate::instance::{Category, Instance, Mode, Status, N_EVENT_INDICATORS, N_STATES};
-use crate::state_bytes;
 use crate::vars;
 use spherebot_plant::names::TIME_VR;
 
@@ -74,12 +73,24 @@ fn guard(inst: &mut Instance, f: Func3, fname: &'static str) -> Result<(), Statu
     Ok(())
 }
 
-macro_rules! guard {
-    ($inst:expr, $f:expr, $name:expr) => {
-        if let Err(s) = guard($inst, $f, $name) {
-            return s;
-        }
-    };
+/// [`with3`] after the FMI 3 call-sequence check of `f`.
+fn guarded(
+    c: fmi3Instance,
+    fname: &'static str,
+    f: Func3,
+    body: impl FnOnce(&mut Instance, Kind) -> Status,
+) -> fmi3Status {
+    with3(c, fname, |inst, kind| guard(inst, f, fname).map_or_else(|s| s, |()| body(inst, kind)))
+}
+
+/// [`guarded`] for a Model Exchange function: a Co-Simulation instance gets fmi3Error.
+fn me_guarded(
+    c: fmi3Instance,
+    fname: &'static str,
+    f: Func3,
+    body: impl FnOnce(&mut Instance, Kind) -> Status,
+) -> fmi3Status {
+    with3(c, fname, |inst, kind| me_guard(inst, kind, f, fname).map_or_else(|s| s, |()| body(inst, kind)))
 }
 
 /// `nValues` must equal `nValueReferences`: every variable is a scalar.
@@ -111,10 +122,56 @@ fn no_time(inst: &mut Instance, vrs: &[u32], fname: &'static str) -> Result<(), 
 
 /// The answer of a function of a capability the FMU does not have.
 fn unsupported(c: fmi3Instance, fname: &'static str, why: &'static str) -> fmi3Status {
-    with3(c, fname, |inst, _| {
-        guard!(inst, Func3::Unsupported, fname);
-        inst.fail(FmuError::Unsupported { func: fname, why })
-    })
+    guarded(c, fname, Func3::Unsupported, |inst, _| inst.fail(FmuError::Unsupported { func: fname, why }))
+}
+
+/// Generates the functions of capabilities the FMU does not have: each
+/// answers fmi3Error, logged with why.
+macro_rules! unsupported_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($($arg:ident: $t:ty),*) => $why:expr;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// None: `instance` is only looked up; no other argument is read or written.
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(instance: fmi3Instance, $($arg: $t),*) -> fmi3Status {
+            unsupported(instance, stringify!($name), $why)
+        }
+    )*};
+}
+
+/// Generates the clock functions: [`unsupported_functions!`] with the clocks'
+/// value references before each function's own arguments.
+macro_rules! clock_functions {
+    ($($name:ident($($arg:ident: $t:ty),*);)*) => {
+        unsupported_functions! {$(
+            /// No clocks: fmi3Error.
+            $name(_valueReferences: *const fmi3ValueReference, _nValueReferences: usize, $($arg: $t),*) => NO_CLOCKS;
+        )*}
+    };
+}
+
+/// Generates FMI 3 functions that run `$body` on their instance after the
+/// call-sequence check (`guarded`, or `me_guarded` for a Model Exchange
+/// function), with `$f` the function's name. `$instance` names the instance
+/// argument, the other arguments follow it.
+macro_rules! guarded_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($instance:ident $(, $arg:ident: $t:ty)*) => $guarded:ident($func:ident), |$inst:ident, $f:ident| $body:expr;)*) => {$(
+        $(#[doc = $doc])*
+        #[no_mangle]
+        pub unsafe extern "C" fn $name($instance: fmi3Instance $(, $arg: $t)*) -> fmi3Status {
+            let $f = stringify!($name);
+            $guarded($instance, $f, Func3::$func, |$inst, _| $body)
+        }
+    )*};
+}
+
+/// The out-arguments `$p`, each checked for null and alignment in turn and
+/// named after its variable: the first error.
+macro_rules! out_args {
+    ($f:expr; $($p:ident),+) => {
+        Ok(())$(.and_then(|()| one($p, $f, stringify!($p))))+
+    };
 }
 
 /// The answer of a Model Exchange function called on a Co-Simulation instance.
@@ -130,87 +187,7 @@ fn model_exchange_only(inst: &mut Instance, kind: Kind, fname: &'static str) -> 
 }
 
 // The signatures, checked against fmi-sys's bindings of fmi3Functions.h at compile time.
-macro_rules! check_type {
-    ($($f:ident: $t:ident),* $(,)?) => { $( const _: $t = Some($f); )* };
-}
-
-check_type! {
-    fmi3GetVersion: fmi3GetVersionTYPE,
-    fmi3SetDebugLogging: fmi3SetDebugLoggingTYPE,
-    fmi3InstantiateModelExchange: fmi3InstantiateModelExchangeTYPE,
-    fmi3InstantiateCoSimulation: fmi3InstantiateCoSimulationTYPE,
-    fmi3InstantiateScheduledExecution: fmi3InstantiateScheduledExecutionTYPE,
-    fmi3FreeInstance: fmi3FreeInstanceTYPE,
-    fmi3EnterInitializationMode: fmi3EnterInitializationModeTYPE,
-    fmi3ExitInitializationMode: fmi3ExitInitializationModeTYPE,
-    fmi3EnterEventMode: fmi3EnterEventModeTYPE,
-    fmi3Terminate: fmi3TerminateTYPE,
-    fmi3Reset: fmi3ResetTYPE,
-    fmi3GetFloat32: fmi3GetFloat32TYPE,
-    fmi3GetFloat64: fmi3GetFloat64TYPE,
-    fmi3GetInt8: fmi3GetInt8TYPE,
-    fmi3GetUInt8: fmi3GetUInt8TYPE,
-    fmi3GetInt16: fmi3GetInt16TYPE,
-    fmi3GetUInt16: fmi3GetUInt16TYPE,
-    fmi3GetInt32: fmi3GetInt32TYPE,
-    fmi3GetUInt32: fmi3GetUInt32TYPE,
-    fmi3GetInt64: fmi3GetInt64TYPE,
-    fmi3GetUInt64: fmi3GetUInt64TYPE,
-    fmi3GetBoolean: fmi3GetBooleanTYPE,
-    fmi3GetString: fmi3GetStringTYPE,
-    fmi3GetBinary: fmi3GetBinaryTYPE,
-    fmi3GetClock: fmi3GetClockTYPE,
-    fmi3SetFloat32: fmi3SetFloat32TYPE,
-    fmi3SetFloat64: fmi3SetFloat64TYPE,
-    fmi3SetInt8: fmi3SetInt8TYPE,
-    fmi3SetUInt8: fmi3SetUInt8TYPE,
-    fmi3SetInt16: fmi3SetInt16TYPE,
-    fmi3SetUInt16: fmi3SetUInt16TYPE,
-    fmi3SetInt32: fmi3SetInt32TYPE,
-    fmi3SetUInt32: fmi3SetUInt32TYPE,
-    fmi3SetInt64: fmi3SetInt64TYPE,
-    fmi3SetUInt64: fmi3SetUInt64TYPE,
-    fmi3SetBoolean: fmi3SetBooleanTYPE,
-    fmi3SetString: fmi3SetStringTYPE,
-    fmi3SetBinary: fmi3SetBinaryTYPE,
-    fmi3SetClock: fmi3SetClockTYPE,
-    fmi3GetNumberOfVariableDependencies: fmi3GetNumberOfVariableDependenciesTYPE,
-    fmi3GetVariableDependencies: fmi3GetVariableDependenciesTYPE,
-    fmi3GetFMUState: fmi3GetFMUStateTYPE,
-    fmi3SetFMUState: fmi3SetFMUStateTYPE,
-    fmi3FreeFMUState: fmi3FreeFMUStateTYPE,
-    fmi3SerializedFMUStateSize: fmi3SerializedFMUStateSizeTYPE,
-    fmi3SerializeFMUState: fmi3SerializeFMUStateTYPE,
-    fmi3DeserializeFMUState: fmi3DeserializeFMUStateTYPE,
-    fmi3GetDirectionalDerivative: fmi3GetDirectionalDerivativeTYPE,
-    fmi3GetAdjointDerivative: fmi3GetAdjointDerivativeTYPE,
-    fmi3EnterConfigurationMode: fmi3EnterConfigurationModeTYPE,
-    fmi3ExitConfigurationMode: fmi3ExitConfigurationModeTYPE,
-    fmi3GetIntervalDecimal: fmi3GetIntervalDecimalTYPE,
-    fmi3GetIntervalFraction: fmi3GetIntervalFractionTYPE,
-    fmi3GetShiftDecimal: fmi3GetShiftDecimalTYPE,
-    fmi3GetShiftFraction: fmi3GetShiftFractionTYPE,
-    fmi3SetIntervalDecimal: fmi3SetIntervalDecimalTYPE,
-    fmi3SetIntervalFraction: fmi3SetIntervalFractionTYPE,
-    fmi3SetShiftDecimal: fmi3SetShiftDecimalTYPE,
-    fmi3SetShiftFraction: fmi3SetShiftFractionTYPE,
-    fmi3EvaluateDiscreteStates: fmi3EvaluateDiscreteStatesTYPE,
-    fmi3UpdateDiscreteStates: fmi3UpdateDiscreteStatesTYPE,
-    fmi3EnterContinuousTimeMode: fmi3EnterContinuousTimeModeTYPE,
-    fmi3CompletedIntegratorStep: fmi3CompletedIntegratorStepTYPE,
-    fmi3SetTime: fmi3SetTimeTYPE,
-    fmi3SetContinuousStates: fmi3SetContinuousStatesTYPE,
-    fmi3GetContinuousStateDerivatives: fmi3GetContinuousStateDerivativesTYPE,
-    fmi3GetEventIndicators: fmi3GetEventIndicatorsTYPE,
-    fmi3GetContinuousStates: fmi3GetContinuousStatesTYPE,
-    fmi3GetNominalsOfContinuousStates: fmi3GetNominalsOfContinuousStatesTYPE,
-    fmi3GetNumberOfEventIndicators: fmi3GetNumberOfEventIndicatorsTYPE,
-    fmi3GetNumberOfContinuousStates: fmi3GetNumberOfContinuousStatesTYPE,
-    fmi3EnterStepMode: fmi3EnterStepModeTYPE,
-    fmi3GetOutputDerivatives: fmi3GetOutputDerivativesTYPE,
-    fmi3DoStep: fmi3DoStepTYPE,
-    fmi3ActivateModelPartition: fmi3ActivateModelPartitionTYPE,
-}
+fmi3_functions!(check_signatures);
 
 // ---------------------------------------------------------------------------
 // Inquire version, logging, instantiation
@@ -225,35 +202,20 @@ pub unsafe extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
-/// Switch log categories on or off (errors are always logged).
-///
-/// # Safety
-/// `categories` points to `n` pointers, each null or a valid C string, when non-null and `n > 0`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetDebugLogging(
-    instance: fmi3Instance,
-    loggingOn: fmi3Boolean,
-    nCategories: usize,
-    categories: *const fmi3String,
-) -> fmi3Status {
-    const F: &str = "fmi3SetDebugLogging";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::SetDebugLogging, F);
-        // SAFETY: `categories` holds `nCategories` pointers when non-null, per the contract.
-        let cats = match unsafe { slice(categories, nCategories, F, "categories") } {
-            Ok(cats) => cats,
-            Err(e) => return inst.fail(e),
-        };
-        let mut names = Vec::with_capacity(nCategories);
-        for p in cats {
-            // SAFETY: each entry is a valid C string or null, per the contract.
-            match unsafe { string(*p) } {
-                Some(s) => names.push(s),
-                None => return inst.fail(FmuError::NullPointer { func: F, what: "a category name" }),
-            }
-        }
-        inst.set_debug_logging(loggingOn, &names)
-    })
+guarded_functions! {
+    /// Switch log categories on or off (errors are always logged).
+    ///
+    /// # Safety
+    /// `categories` points to `n` pointers, each null or a valid C string, when non-null and `n > 0`.
+    fmi3SetDebugLogging(
+        instance,
+        loggingOn: fmi3Boolean,
+        nCategories: usize,
+        categories: *const fmi3String
+    ) => guarded(SetDebugLogging), |inst, f| {
+        // SAFETY: `categories` per this function's contract.
+        unsafe { debug_logging(inst, loggingOn, nCategories, categories, f) }
+    };
 }
 
 /// Create an FMI 3 instance of `kind`; NULL (with the reason logged) on a
@@ -261,16 +223,12 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
 ///
 /// # Safety
 /// String arguments are null or valid C strings.
-#[allow(clippy::too_many_arguments)] // the arguments the two FMI 3 instantiate functions share
 unsafe fn instantiate(
     kind: Kind,
     fname: &'static str,
-    instanceName: fmi3String,
-    instantiationToken: fmi3String,
-    resourcePath: fmi3String,
+    [instanceName, instantiationToken, resourcePath]: [fmi3String; 3],
     loggingOn: fmi3Boolean,
-    env: fmi3InstanceEnvironment,
-    logMessage: fmi3LogMessageCallback,
+    (env, logMessage): (fmi3InstanceEnvironment, fmi3LogMessageCallback),
 ) -> fmi3Instance {
     let env = Env(env);
     // SAFETY: null or valid C strings per the contract; all are copied.
@@ -294,22 +252,7 @@ unsafe fn instantiate(
     }
     // The FMI 2 GUID is this binary's own: the shared instance logic is created as for FMI 2.
     match Instance::new(&name, &vars::guid(), kind, resources.as_deref(), loggingOn) {
-        Ok(mut inst) => {
-            let msgs = inst.take_messages();
-            let mut reg = registry();
-            let handle = reg.issue();
-            let comp = Arc::new(Component {
-                handle,
-                api: Api::Fmi3(logMessage, kind),
-                env,
-                cname: c_text(&name),
-                inst: super::Exclusive::new(inst),
-            });
-            reg.instances.insert(handle, comp.clone());
-            drop(reg);
-            flush(&comp, msgs);
-            to_handle(handle)
-        }
+        Ok(inst) => register(inst, Api::Fmi3(logMessage, kind), env, c_text(&name)),
         Err(e) => fail(e.to_string()),
     }
 }
@@ -328,21 +271,11 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
 ) -> fmi3Instance {
-    let r = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: the strings per this function's contract.
-        unsafe {
-            instantiate(
-                Kind::ModelExchange,
-                "fmi3InstantiateModelExchange",
-                instanceName,
-                instantiationToken,
-                resourcePath,
-                loggingOn,
-                instanceEnvironment,
-                logMessage,
-            )
-        }
-    }));
+    const F: &str = "fmi3InstantiateModelExchange";
+    let (strings, logger) = ([instanceName, instantiationToken, resourcePath], (instanceEnvironment, logMessage));
+    // SAFETY: the strings per this function's contract.
+    let r =
+        catch_unwind(AssertUnwindSafe(|| unsafe { instantiate(Kind::ModelExchange, F, strings, loggingOn, logger) }));
     r.unwrap_or(ptr::null_mut())
 }
 
@@ -377,19 +310,9 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             emit(logMessage, Env(instanceEnvironment), Status::Error, Category::Error.name(), &text);
             return ptr::null_mut();
         }
+        let strings = [instanceName, instantiationToken, resourcePath];
         // SAFETY: the strings per this function's contract.
-        unsafe {
-            instantiate(
-                Kind::CoSimulation,
-                F,
-                instanceName,
-                instantiationToken,
-                resourcePath,
-                loggingOn,
-                instanceEnvironment,
-                logMessage,
-            )
-        }
+        unsafe { instantiate(Kind::CoSimulation, F, strings, loggingOn, (instanceEnvironment, logMessage)) }
     }));
     r.unwrap_or(ptr::null_mut())
 }
@@ -433,23 +356,20 @@ pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
 // Initialization, termination, reset
 // ---------------------------------------------------------------------------
 
-/// Fix tolerance, start and stop time, and enter Initialization Mode (the
-/// plant is built from the parameters).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterInitializationMode(
-    instance: fmi3Instance,
-    toleranceDefined: fmi3Boolean,
-    tolerance: fmi3Float64,
-    startTime: fmi3Float64,
-    stopTimeDefined: fmi3Boolean,
-    stopTime: fmi3Float64,
-) -> fmi3Status {
-    const F: &str = "fmi3EnterInitializationMode";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::EnterInitializationMode, F);
+guarded_functions! {
+    /// Fix tolerance, start and stop time, and enter Initialization Mode (the
+    /// plant is built from the parameters).
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3EnterInitializationMode(
+        instance,
+        toleranceDefined: fmi3Boolean,
+        tolerance: fmi3Float64,
+        startTime: fmi3Float64,
+        stopTimeDefined: fmi3Boolean,
+        stopTime: fmi3Float64
+    ) => guarded(EnterInitializationMode), |inst, f| {
         let st = inst.setup_experiment(
             toleranceDefined.then_some(tolerance),
             startTime,
@@ -459,253 +379,121 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
             return st;
         }
         inst.enter_initialization_mode()
-    })
-}
-
-/// Leave Initialization Mode: Co-Simulation goes to Step Mode.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3ExitInitializationMode";
-    with3(instance, F, |inst, kind| {
-        guard!(inst, Func3::ExitInitializationMode, F);
+    };
+    /// Leave Initialization Mode: Co-Simulation goes to Step Mode.
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3ExitInitializationMode(instance) => guarded(ExitInitializationMode), |inst, f| {
         // Co-Simulation goes to Step Mode, Model Exchange to Event Mode (the shared logic decides).
-        let _ = kind;
         inst.exit_initialization_mode()
-    })
+    };
 }
 
-/// Terminate.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3Terminate";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::Terminate, F);
-        inst.terminate()
-    })
-}
-
-/// Back to Instantiated with every start value (clears a poisoned instance).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3Reset";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::Reset, F);
-        inst.reset()
-    })
+guarded_functions! {
+    /// Terminate.
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3Terminate(instance) => guarded(Terminate), |inst, f| inst.terminate();
+    /// Back to Instantiated with every start value (clears a poisoned instance).
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3Reset(instance) => guarded(Reset), |inst, f| inst.reset();
 }
 
 // ---------------------------------------------------------------------------
 // Getting and setting variable values
 // ---------------------------------------------------------------------------
 
-/// Read Float64 variables into `values` (only written, so it may be uninitialised).
+/// The body of every getter and setter: the call sequence, one value per
+/// reference, then `body` reads the variables into `values` or applies them;
+/// for a type without variables (`None`) `values` is never read or written,
+/// only checked for null: fmi3OK for no value references, otherwise fmi3Error
+/// naming the first.
 ///
 /// # Safety
-/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` writable
-/// places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFloat64(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Float64,
-    nValues: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetFloat64";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::GetValues, F);
-        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
-            return s;
-        }
-        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
-        let args = unsafe {
-            slice(valueReferences, nValueReferences, F, "valueReferences")
-                .and_then(|v| Ok((v, out_slice(values, nValues, F, "values")?)))
-        };
-        match args {
-            Ok((v, out)) => match no_time(inst, v, F) {
-                Ok(()) => inst.get_real(v, out),
-                Err(s) => s,
-            },
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Set Float64 variables; non-finite values are refused (nothing is applied).
-///
-/// # Safety
-/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` values
+/// `vr` points to `nvr` values and `values` to `n_values` values (writable places for a getter)
 /// when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFloat64(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3Float64,
-    nValues: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SetFloat64";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::SetValues, F);
-        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
-            return s;
-        }
-        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
-        let args = unsafe {
-            slice(valueReferences, nValueReferences, F, "valueReferences")
-                .and_then(|v| Ok((v, slice(values, nValues, F, "values")?)))
-        };
-        match args {
-            Ok((v, x)) => match no_time(inst, v, F) {
-                Ok(()) => inst.set_real(v, x),
-                Err(s) => s,
-            },
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Read Int32 variables (`integrator`) into `values` (only written).
-///
-/// # Safety
-/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` writable
-/// places when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetInt32(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Int32,
-    nValues: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetInt32";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::GetValues, F);
-        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
-            return s;
-        }
-        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
-        let args = unsafe {
-            slice(valueReferences, nValueReferences, F, "valueReferences")
-                .and_then(|v| Ok((v, out_slice(values, nValues, F, "values")?)))
-        };
-        match args {
-            Ok((v, out)) => inst.get_integer(v, out),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// Set Int32 variables (`integrator`).
-///
-/// # Safety
-/// `valueReferences` points to `nValueReferences` values and `values` to `nValues` values
-/// when non-null.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetInt32(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3Int32,
-    nValues: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SetInt32";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::SetValues, F);
-        if let Err(s) = scalars(inst, nValueReferences, nValues, F) {
-            return s;
-        }
-        // SAFETY: arrays of `nValueReferences` elements when non-null, per the contract (nValues is equal).
-        let args = unsafe {
-            slice(valueReferences, nValueReferences, F, "valueReferences")
-                .and_then(|v| Ok((v, slice(values, nValues, F, "values")?)))
-        };
-        match args {
-            Ok((v, x)) => inst.set_integer(v, x),
-            Err(e) => inst.fail(e),
-        }
-    })
-}
-
-/// The body of a getter or setter of a type the FMU has no variables of:
-/// fmi3OK for no value references, otherwise fmi3Error naming the first.
-/// The values are never read or written, only checked for null.
-///
-/// # Safety
-/// `vr` points to `nvr` values when non-null.
-unsafe fn none_of_type<T>(
+unsafe fn get_or_set<'a, P: CArray<'a>>(
     instance: fmi3Instance,
     fname: &'static str,
-    get: bool,
     vr: *const fmi3ValueReference,
     nvr: usize,
-    values: *const T,
+    values: P,
     n_values: usize,
+    body: Option<ValuesBody<'a, P>>,
 ) -> fmi3Status {
-    with3(instance, fname, |inst, _| {
-        guard!(inst, if get { Func3::GetValues } else { Func3::SetValues }, fname);
+    const NAMES: (&str, &str) = ("valueReferences", "values");
+    guarded(instance, fname, if P::GET { Func3::GetValues } else { Func3::SetValues }, |inst, _| {
         if let Err(s) = scalars(inst, nvr, n_values, fname) {
             return s;
         }
-        // SAFETY: `vr` holds `nvr` elements when non-null, per the contract.
-        let checked = unsafe { slice(vr, nvr, fname, "valueReferences") }.and_then(|v| {
-            if nvr > 0 {
-                one(values, fname, "values").map(|()| v)
-            } else {
-                Ok(v)
-            }
-        });
-        match checked {
-            Ok(v) if get => inst.get_none(v, fname),
-            Ok(v) => inst.set_none(v, fname),
+        let Some(body) = body else {
+            // SAFETY: `vr` holds `nvr` elements when non-null, per the contract.
+            return unsafe { no_variables(inst, (vr, nvr), values, fname, NAMES) };
+        };
+        // SAFETY: arrays of `nvr` elements when non-null, per the contract (`n_values` is equal).
+        match unsafe { value_args(vr, nvr, values, n_values, fname, NAMES) } {
+            Ok((v, x)) => body(inst, v, x),
             Err(e) => inst.fail(e),
         }
     })
+}
+
+/// fmi3GetFloat64's reading: never of `time`.
+fn get_float64(inst: &mut Instance, vrs: &[u32], out: &mut [MaybeUninit<f64>]) -> Status {
+    no_time(inst, vrs, "fmi3GetFloat64").map_or_else(|s| s, |()| inst.get_real(vrs, out))
+}
+
+/// fmi3SetFloat64's applying: never of `time`.
+fn set_float64(inst: &mut Instance, vrs: &[u32], vals: &[f64]) -> Status {
+    no_time(inst, vrs, "fmi3SetFloat64").map_or_else(|s| s, |()| inst.set_real(vrs, vals))
+}
+
+/// Generates the getters and setters: each hands its arguments to its body
+/// (with the instance's reading or applying, for the types with variables).
+macro_rules! value_functions {
+    ($($(#[doc = $doc:literal])* $name:ident($values:ty) => $body:expr;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// `valueReferences` points to `nValueReferences` values and `values` to `nValues` values
+        /// (writable places for a getter) when non-null.
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            values: $values,
+            nValues: usize,
+        ) -> fmi3Status {
+            // SAFETY: the arrays per this function's contract.
+            unsafe { get_or_set(instance, stringify!($name), valueReferences, nValueReferences, values, nValues, $body) }
+        }
+    )*};
+}
+
+value_functions! {
+    /// Read Float64 variables into `values` (only written, so it may be uninitialised).
+    fmi3GetFloat64(*mut fmi3Float64) => Some(get_float64);
+    /// Set Float64 variables; non-finite values are refused (nothing is applied).
+    fmi3SetFloat64(*const fmi3Float64) => Some(set_float64);
+    /// Read Int32 variables (`integrator`) into `values` (only written).
+    fmi3GetInt32(*mut fmi3Int32) => Some(Instance::get_integer);
+    /// Set Int32 variables (`integrator`).
+    fmi3SetInt32(*const fmi3Int32) => Some(Instance::set_integer);
 }
 
 /// Generates the getters and setters of the types the FMU has no variables of.
 macro_rules! no_variables_of_type {
     ($($get:ident, $set:ident, $t:ty;)*) => {$(
-        #[doc = concat!("No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never written).")]
-        ///
-        /// # Safety
-        /// `valueReferences` points to `nValueReferences` values when non-null.
-        #[no_mangle]
-        pub unsafe extern "C" fn $get(
-            instance: fmi3Instance,
-            valueReferences: *const fmi3ValueReference,
-            nValueReferences: usize,
-            values: *mut $t,
-            nValues: usize,
-        ) -> fmi3Status {
-            // SAFETY: per this function's contract.
-            unsafe { none_of_type(instance, stringify!($get), true, valueReferences, nValueReferences, values.cast_const(), nValues) }
-        }
-
-        #[doc = concat!("No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never read).")]
-        ///
-        /// # Safety
-        /// `valueReferences` points to `nValueReferences` values when non-null.
-        #[no_mangle]
-        pub unsafe extern "C" fn $set(
-            instance: fmi3Instance,
-            valueReferences: *const fmi3ValueReference,
-            nValueReferences: usize,
-            values: *const $t,
-            nValues: usize,
-        ) -> fmi3Status {
-            // SAFETY: per this function's contract.
-            unsafe { none_of_type(instance, stringify!($set), false, valueReferences, nValueReferences, values, nValues) }
+        value_functions! {
+            /// No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never written).
+            $get(*mut $t) => None;
+            /// No variables of this type: fmi3OK for none, fmi3Error otherwise (`values` is never read).
+            $set(*const $t) => None;
         }
     )*};
 }
@@ -737,9 +525,7 @@ pub unsafe extern "C" fn fmi3GetBinary(
     nValues: usize,
 ) -> fmi3Status {
     // SAFETY: per this function's contract.
-    unsafe {
-        none_of_type(instance, "fmi3GetBinary", true, valueReferences, nValueReferences, values.cast_const(), nValues)
-    }
+    unsafe { get_or_set(instance, "fmi3GetBinary", valueReferences, nValueReferences, values, nValues, None) }
 }
 
 /// No Binary variables: fmi3OK for none, fmi3Error otherwise (nothing is read).
@@ -756,37 +542,14 @@ pub unsafe extern "C" fn fmi3SetBinary(
     nValues: usize,
 ) -> fmi3Status {
     // SAFETY: per this function's contract.
-    unsafe { none_of_type(instance, "fmi3SetBinary", false, valueReferences, nValueReferences, values, nValues) }
+    unsafe { get_or_set(instance, "fmi3SetBinary", valueReferences, nValueReferences, values, nValues, None) }
 }
 
 const NO_CLOCKS: &str = "the FMU has no clocks";
 
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetClock(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _values: *mut fmi3Clock,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetClock", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetClock(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _values: *const fmi3Clock,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetClock", NO_CLOCKS)
+clock_functions! {
+    fmi3GetClock(_values: *mut fmi3Clock);
+    fmi3SetClock(_values: *const fmi3Clock);
 }
 
 // ---------------------------------------------------------------------------
@@ -796,293 +559,140 @@ pub unsafe extern "C" fn fmi3SetClock(
 const NO_PER_ELEMENT: &str =
     "providesPerElementDependencies=false: the dependencies are those of modelDescription.xml's ModelStructure";
 
-/// Not provided (providesPerElementDependencies=false): fmi3Error.
-///
-/// # Safety
-/// None: `nDependencies` is never written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
-    instance: fmi3Instance,
-    _valueReference: fmi3ValueReference,
-    _nDependencies: *mut usize,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetNumberOfVariableDependencies", NO_PER_ELEMENT)
-}
-
-/// Not provided (providesPerElementDependencies=false): fmi3Error.
-///
-/// # Safety
-/// None: no array is written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetVariableDependencies(
-    instance: fmi3Instance,
-    _dependent: fmi3ValueReference,
-    _elementIndicesOfDependent: *mut usize,
-    _independents: *mut fmi3ValueReference,
-    _elementIndicesOfIndependents: *mut usize,
-    _dependencyKinds: *mut fmi3DependencyKind,
-    _nDependencies: usize,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetVariableDependencies", NO_PER_ELEMENT)
+unsupported_functions! {
+    /// Not provided (providesPerElementDependencies=false): fmi3Error.
+    fmi3GetNumberOfVariableDependencies(
+        _valueReference: fmi3ValueReference, _nDependencies: *mut usize
+    ) => NO_PER_ELEMENT;
+    /// Not provided (providesPerElementDependencies=false): fmi3Error.
+    fmi3GetVariableDependencies(
+        _dependent: fmi3ValueReference, _elementIndicesOfDependent: *mut usize, _independents: *mut fmi3ValueReference,
+        _elementIndicesOfIndependents: *mut usize, _dependencyKinds: *mut fmi3DependencyKind, _nDependencies: usize
+    ) => NO_PER_ELEMENT;
 }
 
 // ---------------------------------------------------------------------------
 // FMU state: the same handles and the same versioned bytes as FMI 2
 // ---------------------------------------------------------------------------
 
-/// Save the FMU state (overwrites `*FMUState` in place when it is a live state).
-///
-/// # Safety
-/// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
-    const F: &str = "fmi3GetFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
-        if let Err(e) = one(FMUState, F, "FMUState") {
-            return inst.fail(e);
-        }
-        match inst.get_state() {
-            // SAFETY: `FMUState` per this function's contract.
-            Ok(core) => match unsafe { store(handle_of(instance), FMUState, core, F) } {
-                Ok(()) => Status::Ok,
-                Err(e) => inst.fail(e),
-            },
-            Err(s) => s,
-        }
-    })
-}
+const NAMES: StateNames = StateNames { arg: "FMUState", deref: "*FMUState" };
 
-/// Restore a saved FMU state.
-///
-/// # Safety
-/// None: `instance` and `FMUState` are only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3FMUState) -> fmi3Status {
-    const F: &str = "fmi3SetFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
-        if FMUState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUState" });
+guarded_functions! {
+    /// Save the FMU state (overwrites `*FMUState` in place when it is a live state).
+    ///
+    /// # Safety
+    /// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
+    fmi3GetFMUState(instance, FMUState: *mut fmi3FMUState) => guarded(FmuState), |inst, f| {
+        // SAFETY: `FMUState` per this function's contract.
+        unsafe { state_calls::save(inst, handle_of(instance), FMUState, (f, NAMES), Instance::get_state) }
+    };
+    /// Restore a saved FMU state.
+    ///
+    /// # Safety
+    /// None: `instance` and `FMUState` are only looked up, never dereferenced.
+    fmi3SetFMUState(
+        instance,
+        FMUState: fmi3FMUState
+    ) => guarded(FmuState), |inst, f| state_calls::set(inst, FMUState, f, NAMES);
+    /// Free a saved FMU state and null the pointer (a null state is a no-op).
+    ///
+    /// # Safety
+    /// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
+    fmi3FreeFMUState(instance, FMUState: *mut fmi3FMUState) => guarded(FmuState), |inst, f| {
+        // SAFETY: `FMUState` per this function's contract.
+        unsafe { state_calls::free(inst, FMUState, f, NAMES) }
+    };
+    /// Bytes needed to serialize `FMUState`.
+    ///
+    /// # Safety
+    /// `size` is null or points to a writable `size_t`.
+    fmi3SerializedFMUStateSize(instance, FMUState: fmi3FMUState, size: *mut usize) => guarded(FmuState), |inst, f| {
+        // SAFETY: `size` per this function's contract.
+        unsafe { state_calls::size(inst, FMUState, size, f, NAMES) }
+    };
+    /// Serialize `FMUState` into the buffer of `size` bytes (only written).
+    ///
+    /// # Safety
+    /// `serializedState` is null or points to `size` writable bytes.
+    fmi3SerializeFMUState(
+        instance,
+        FMUState: fmi3FMUState,
+        serializedState: *mut fmi3Byte,
+        size: usize
+    ) => guarded(FmuState), |inst, f| {
+        // SAFETY: `serializedState` per this function's contract.
+        unsafe { state_calls::serialize(inst, FMUState, serializedState, size, f, NAMES) }
+    };
+    /// Rebuild a state from bytes (versioned and checksummed: foreign, truncated
+    /// or corrupted buffers are refused). FMI 2 and FMI 3 instances read each
+    /// other's bytes.
+    ///
+    /// # Safety
+    /// `serializedState` is null or points to `size` readable bytes; `FMUState` is null or points
+    /// to a readable and writable `fmi3FMUState` variable.
+    fmi3DeserializeFMUState(
+        instance,
+        serializedState: *const fmi3Byte,
+        size: usize,
+        FMUState: *mut fmi3FMUState
+    ) => guarded(FmuState), |inst, f| {
+        // SAFETY: `serializedState` and `FMUState` per this function's contract.
+        unsafe {
+            state_calls::save(inst, handle_of(instance), FMUState, (f, NAMES), |inst| {
+                state_calls::deserialize(inst, (serializedState, size), f)
+            })
         }
-        match state_core(FMUState) {
-            Some(core) => inst.set_state(&core),
-            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUState" }),
-        }
-    })
-}
-
-/// Free a saved FMU state and null the pointer (a null state is a no-op).
-///
-/// # Safety
-/// `FMUState` is null or points to a readable and writable `fmi3FMUState` variable.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3FreeFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
-    const F: &str = "fmi3FreeFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
-        if let Err(e) = one(FMUState, F, "FMUState") {
-            return inst.fail(e);
-        }
-        // SAFETY: non-null and aligned (checked), readable per the contract.
-        let cur = unsafe { FMUState.read() };
-        if cur.is_null() {
-            return Status::Ok;
-        }
-        if registry().states.remove(&handle_of(cur)).is_none() {
-            return inst.fail(FmuError::ForeignState { func: F, what: "*FMUState" });
-        }
-        // SAFETY: non-null and aligned (checked), writable per the contract.
-        unsafe { FMUState.write(ptr::null_mut()) };
-        Status::Ok
-    })
-}
-
-/// Bytes needed to serialize `FMUState`.
-///
-/// # Safety
-/// `size` is null or points to a writable `size_t`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
-    instance: fmi3Instance,
-    FMUState: fmi3FMUState,
-    size: *mut usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SerializedFMUStateSize";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
-        if FMUState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUState" });
-        }
-        if let Err(e) = one(size, F, "size") {
-            return inst.fail(e);
-        }
-        match state_core(FMUState) {
-            Some(core) => {
-                // SAFETY: non-null and aligned (checked), writable per the contract.
-                unsafe { size.write(state_bytes::to_bytes(&core).len()) };
-                Status::Ok
-            }
-            None => inst.fail(FmuError::ForeignState { func: F, what: "FMUState" }),
-        }
-    })
-}
-
-/// Serialize `FMUState` into the buffer of `size` bytes (only written).
-///
-/// # Safety
-/// `serializedState` is null or points to `size` writable bytes.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SerializeFMUState(
-    instance: fmi3Instance,
-    FMUState: fmi3FMUState,
-    serializedState: *mut fmi3Byte,
-    size: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SerializeFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
-        if FMUState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "FMUState" });
-        }
-        if serializedState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
-        }
-        let Some(core) = state_core(FMUState) else {
-            return inst.fail(FmuError::ForeignState { func: F, what: "FMUState" });
-        };
-        let bytes = state_bytes::to_bytes(&core);
-        if size < bytes.len() {
-            return inst.fail(FmuError::BufferTooSmall { size, needed: bytes.len() });
-        }
-        // SAFETY: `serializedState` is non-null and holds `size` >= bytes.len() writable bytes per
-        // the contract; a fresh Vec cannot overlap it. A raw copy: the old contents are never read.
-        unsafe { ptr::copy_nonoverlapping(bytes.as_ptr(), serializedState, bytes.len()) };
-        Status::Ok
-    })
-}
-
-/// Rebuild a state from bytes (versioned and checksummed: foreign, truncated
-/// or corrupted buffers are refused). FMI 2 and FMI 3 instances read each
-/// other's bytes.
-///
-/// # Safety
-/// `serializedState` is null or points to `size` readable bytes; `FMUState` is null or points
-/// to a readable and writable `fmi3FMUState` variable.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3DeserializeFMUState(
-    instance: fmi3Instance,
-    serializedState: *const fmi3Byte,
-    size: usize,
-    FMUState: *mut fmi3FMUState,
-) -> fmi3Status {
-    const F: &str = "fmi3DeserializeFMUState";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::FmuState, F);
-        if let Err(e) = one(FMUState, F, "FMUState") {
-            return inst.fail(e);
-        }
-        if serializedState.is_null() {
-            return inst.fail(FmuError::NullPointer { func: F, what: "serializedState" });
-        }
-        // SAFETY: `size` readable bytes per the contract.
-        let bytes = match unsafe { slice(serializedState, size, F, "serializedState") } {
-            Ok(b) => b,
-            Err(e) => return inst.fail(e),
-        };
-        let result = state_bytes::from_bytes(bytes).map_err(FmuError::from).and_then(|core| {
-            // SAFETY: `FMUState` per this function's contract.
-            unsafe { store(handle_of(instance), FMUState, core, F) }
-        });
-        match result {
-            Ok(()) => Status::Ok,
-            Err(e) => inst.fail(e),
-        }
-    })
+    };
 }
 
 // ---------------------------------------------------------------------------
 // Partial derivatives
 // ---------------------------------------------------------------------------
 
-/// J·seed: the directional derivative of the unknowns (outputs, state
-/// derivatives, states) with respect to the knowns (continuous states,
-/// inputs), exact (forward-mode automatic differentiation of the plant's
-/// equations; `Instance::directional_derivative`). `nSeed` = `nKnowns`,
-/// `nSensitivity` = `nUnknowns`.
-///
-/// # Safety
-/// Each array is null or holds its stated number of elements (`sensitivity` writable).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
-    instance: fmi3Instance,
-    unknowns: *const fmi3ValueReference,
-    nUnknowns: usize,
-    knowns: *const fmi3ValueReference,
-    nKnowns: usize,
-    seed: *const fmi3Float64,
-    nSeed: usize,
-    sensitivity: *mut fmi3Float64,
-    nSensitivity: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetDirectionalDerivative";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::DirectionalDerivative, F);
-        // SAFETY: each array holds its stated number of elements when non-null, per the contract.
-        let args = unsafe {
-            slice(unknowns, nUnknowns, F, "unknowns").and_then(|u| {
-                Ok((
-                    u,
-                    slice(knowns, nKnowns, F, "knowns")?,
-                    slice(seed, nSeed, F, "seed")?,
-                    out_slice(sensitivity, nSensitivity, F, "sensitivity")?,
-                ))
+/// Generates the two derivative products of FMI 3: each checks its arrays
+/// and hands them to its instance method.
+macro_rules! derivative_functions {
+    ($($(#[doc = $doc:literal])* $name:ident => $method:ident;)*) => {$(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        /// Each array is null or holds its stated number of elements (`sensitivity` writable).
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            instance: fmi3Instance,
+            unknowns: *const fmi3ValueReference,
+            nUnknowns: usize,
+            knowns: *const fmi3ValueReference,
+            nKnowns: usize,
+            seed: *const fmi3Float64,
+            nSeed: usize,
+            sensitivity: *mut fmi3Float64,
+            nSensitivity: usize,
+        ) -> fmi3Status {
+            const F: &str = stringify!($name);
+            guarded(instance, F, Func3::DirectionalDerivative, |inst, _| {
+                let names = ["unknowns", "knowns", "seed", "sensitivity"];
+                // SAFETY: each array holds its stated number of elements when non-null, per the contract.
+                match unsafe { product(F, names, (unknowns, nUnknowns), (knowns, nKnowns), (seed, nSeed), (sensitivity, nSensitivity)) } {
+                    Ok(p) => inst.$method(F, p),
+                    Err(e) => inst.fail(e),
+                }
             })
-        };
-        match args {
-            Ok((u, k, sd, out)) => inst.directional_derivative(F, u, k, sd, out),
-            Err(e) => inst.fail(e),
         }
-    })
+    )*};
 }
 
-/// seedᵀ·J: the adjoint derivative of the unknowns with respect to the
-/// knowns, exact (`Instance::adjoint_derivative`). `nSeed` = `nUnknowns`,
-/// `nSensitivity` = `nKnowns`.
-///
-/// # Safety
-/// Each array is null or holds its stated number of elements (`sensitivity` writable).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetAdjointDerivative(
-    instance: fmi3Instance,
-    unknowns: *const fmi3ValueReference,
-    nUnknowns: usize,
-    knowns: *const fmi3ValueReference,
-    nKnowns: usize,
-    seed: *const fmi3Float64,
-    nSeed: usize,
-    sensitivity: *mut fmi3Float64,
-    nSensitivity: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetAdjointDerivative";
-    with3(instance, F, |inst, _| {
-        guard!(inst, Func3::DirectionalDerivative, F);
-        // SAFETY: each array holds its stated number of elements when non-null, per the contract.
-        let args = unsafe {
-            slice(unknowns, nUnknowns, F, "unknowns").and_then(|u| {
-                Ok((
-                    u,
-                    slice(knowns, nKnowns, F, "knowns")?,
-                    slice(seed, nSeed, F, "seed")?,
-                    out_slice(sensitivity, nSensitivity, F, "sensitivity")?,
-                ))
-            })
-        };
-        match args {
-            Ok((u, k, sd, out)) => inst.adjoint_derivative(F, u, k, sd, out),
-            Err(e) => inst.fail(e),
-        }
-    })
+derivative_functions! {
+    /// J·seed: the directional derivative of the unknowns (outputs, state
+    /// derivatives, states) with respect to the knowns (continuous states,
+    /// inputs), exact (forward-mode automatic differentiation of the plant's
+    /// equations; `Instance::directional_derivative`). `nSeed` = `nKnowns`,
+    /// `nSensitivity` = `nUnknowns`.
+    fmi3GetDirectionalDerivative => directional;
+    /// seedᵀ·J: the adjoint derivative of the unknowns with respect to the
+    /// knowns, exact (`Instance::adjoint_derivative`). `nSeed` = `nUnknowns`,
+    /// `nSensitivity` = `nKnowns`.
+    fmi3GetAdjointDerivative => adjoint;
 }
 
 // ---------------------------------------------------------------------------
@@ -1091,162 +701,33 @@ pub unsafe extern "C" fn fmi3GetAdjointDerivative(
 
 const NO_STRUCTURAL: &str = "the FMU has no structural parameters";
 
-/// No structural parameters: fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterConfigurationMode(instance: fmi3Instance) -> fmi3Status {
-    unsupported(instance, "fmi3EnterConfigurationMode", NO_STRUCTURAL)
+unsupported_functions! {
+    /// No structural parameters: fmi3Error.
+    fmi3EnterConfigurationMode() => NO_STRUCTURAL;
+    /// No structural parameters: fmi3Error.
+    fmi3ExitConfigurationMode() => NO_STRUCTURAL;
 }
 
-/// No structural parameters: fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3ExitConfigurationMode(instance: fmi3Instance) -> fmi3Status {
-    unsupported(instance, "fmi3ExitConfigurationMode", NO_STRUCTURAL)
+clock_functions! {
+    fmi3GetIntervalDecimal(_intervals: *mut fmi3Float64, _qualifiers: *mut fmi3IntervalQualifier);
+    fmi3GetIntervalFraction(
+        _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64, _qualifiers: *mut fmi3IntervalQualifier
+    );
+    fmi3GetShiftDecimal(_shifts: *mut fmi3Float64);
+    fmi3GetShiftFraction(_counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64);
+    fmi3SetIntervalDecimal(_intervals: *const fmi3Float64);
+    fmi3SetIntervalFraction(_counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64);
+    fmi3SetShiftDecimal(_shifts: *const fmi3Float64);
+    fmi3SetShiftFraction(_counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64);
 }
 
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetIntervalDecimal(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _intervals: *mut fmi3Float64,
-    _qualifiers: *mut fmi3IntervalQualifier,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetIntervalDecimal", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetIntervalFraction(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _counters: *mut fmi3UInt64,
-    _resolutions: *mut fmi3UInt64,
-    _qualifiers: *mut fmi3IntervalQualifier,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetIntervalFraction", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetShiftDecimal(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _shifts: *mut fmi3Float64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetShiftDecimal", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetShiftFraction(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _counters: *mut fmi3UInt64,
-    _resolutions: *mut fmi3UInt64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetShiftFraction", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetIntervalDecimal(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _intervals: *const fmi3Float64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetIntervalDecimal", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetIntervalFraction(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _counters: *const fmi3UInt64,
-    _resolutions: *const fmi3UInt64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetIntervalFraction", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetShiftDecimal(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _shifts: *const fmi3Float64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetShiftDecimal", NO_CLOCKS)
-}
-
-/// No clocks: fmi3Error.
-///
-/// # Safety
-/// None: no array is read.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetShiftFraction(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _counters: *const fmi3UInt64,
-    _resolutions: *const fmi3UInt64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3SetShiftFraction", NO_CLOCKS)
-}
-
-/// Not provided (providesEvaluateDiscreteStates=false): fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(instance: fmi3Instance) -> fmi3Status {
-    unsupported(instance, "fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates=false")
-}
-
-/// No clocks, no scheduled execution: fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3ActivateModelPartition(
-    instance: fmi3Instance,
-    _clockReference: fmi3ValueReference,
-    _activationTime: fmi3Float64,
-) -> fmi3Status {
-    unsupported(instance, "fmi3ActivateModelPartition", "the FMU has no ScheduledExecution interface and no clocks")
+unsupported_functions! {
+    /// Not provided (providesEvaluateDiscreteStates=false): fmi3Error.
+    fmi3EvaluateDiscreteStates() => "providesEvaluateDiscreteStates=false";
+    /// No clocks, no scheduled execution: fmi3Error.
+    fmi3ActivateModelPartition(
+        _clockReference: fmi3ValueReference, _activationTime: fmi3Float64
+    ) => "the FMU has no ScheduledExecution interface and no clocks";
 }
 
 // ---------------------------------------------------------------------------
@@ -1259,57 +740,45 @@ fn me_guard(inst: &mut Instance, kind: Kind, f: Func3, fname: &'static str) -> R
     guard(inst, f, fname)
 }
 
-macro_rules! me_guard {
-    ($inst:expr, $kind:expr, $f:expr, $name:expr) => {
-        if let Err(s) = me_guard($inst, $kind, $f, $name) {
-            return s;
-        }
-    };
+guarded_functions! {
+    /// Enter Event Mode (Model Exchange).
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3EnterEventMode(instance) => me_guarded(EnterEventMode), |inst, f| inst.enter_event_mode(f);
+    /// Enter Continuous-Time Mode (Model Exchange).
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3EnterContinuousTimeMode(instance) => me_guarded(EnterContinuousTimeMode), |inst, f| inst.enter_continuous_time_mode(f);
 }
 
-/// Enter Event Mode (Model Exchange).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterEventMode(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3EnterEventMode";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::EnterEventMode, F);
-        inst.enter_event_mode(F)
-    })
-}
-
-/// Event iteration in Event Mode (Model Exchange): the Euler outputs' branch
-/// and windings advance and the quaternion is renormalised when its norm
-/// drifted (then `valuesOfContinuousStatesChanged`); one iteration settles
-/// it. The out-arguments are written when the status is OK or Warning.
-///
-/// # Safety
-/// Each pointer is null or points to a writable value of its type.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
-    instance: fmi3Instance,
-    discreteStatesNeedUpdate: *mut fmi3Boolean,
-    terminateSimulation: *mut fmi3Boolean,
-    nominalsOfContinuousStatesChanged: *mut fmi3Boolean,
-    valuesOfContinuousStatesChanged: *mut fmi3Boolean,
-    nextEventTimeDefined: *mut fmi3Boolean,
-    nextEventTime: *mut fmi3Float64,
-) -> fmi3Status {
-    const F: &str = "fmi3UpdateDiscreteStates";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::UpdateDiscreteStates, F);
-        let checked = one(discreteStatesNeedUpdate, F, "discreteStatesNeedUpdate")
-            .and_then(|()| one(terminateSimulation, F, "terminateSimulation"))
-            .and_then(|()| one(nominalsOfContinuousStatesChanged, F, "nominalsOfContinuousStatesChanged"))
-            .and_then(|()| one(valuesOfContinuousStatesChanged, F, "valuesOfContinuousStatesChanged"))
-            .and_then(|()| one(nextEventTimeDefined, F, "nextEventTimeDefined"))
-            .and_then(|()| one(nextEventTime, F, "nextEventTime"));
+guarded_functions! {
+    /// Event iteration in Event Mode (Model Exchange): the Euler outputs' branch
+    /// and windings advance and the quaternion is renormalised when its norm
+    /// drifted (then `valuesOfContinuousStatesChanged`); one iteration settles
+    /// it. The out-arguments are written when the status is OK or Warning.
+    ///
+    /// # Safety
+    /// Each pointer is null or points to a writable value of its type.
+    fmi3UpdateDiscreteStates(
+        instance, discreteStatesNeedUpdate: *mut fmi3Boolean, terminateSimulation: *mut fmi3Boolean,
+        nominalsOfContinuousStatesChanged: *mut fmi3Boolean, valuesOfContinuousStatesChanged: *mut fmi3Boolean,
+        nextEventTimeDefined: *mut fmi3Boolean, nextEventTime: *mut fmi3Float64
+    ) => me_guarded(UpdateDiscreteStates), |inst, f| {
+        let checked = out_args!(
+            f;
+            discreteStatesNeedUpdate,
+            terminateSimulation,
+            nominalsOfContinuousStatesChanged,
+            valuesOfContinuousStatesChanged,
+            nextEventTimeDefined,
+            nextEventTime
+        );
         if let Err(e) = checked {
             return inst.fail(e);
         }
-        let (st, info) = inst.new_discrete_states(F);
+        let (st, info) = inst.new_discrete_states(f);
         if st <= Status::Warning {
             // SAFETY: each pointer is non-null and aligned (checked) and writable per the contract.
             unsafe {
@@ -1322,45 +791,26 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
             }
         }
         st
-    })
+    };
 }
 
-/// Enter Continuous-Time Mode (Model Exchange).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(instance: fmi3Instance) -> fmi3Status {
-    const F: &str = "fmi3EnterContinuousTimeMode";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::EnterContinuousTimeMode, F);
-        inst.enter_continuous_time_mode(F)
-    })
-}
-
-/// An integrator step was completed (Model Exchange): the discrete states
-/// advance, the contact is checked (a violation is a warning), and Event
-/// Mode is asked for when the quaternion's norm drifted. The out-arguments
-/// are written when the status is OK or Warning.
-///
-/// # Safety
-/// Each pointer is null or points to a writable `fmi3Boolean`.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
-    instance: fmi3Instance,
-    noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
-    enterEventMode: *mut fmi3Boolean,
-    terminateSimulation: *mut fmi3Boolean,
-) -> fmi3Status {
-    const F: &str = "fmi3CompletedIntegratorStep";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::CompletedIntegratorStep, F);
-        let checked =
-            one(enterEventMode, F, "enterEventMode").and_then(|()| one(terminateSimulation, F, "terminateSimulation"));
+guarded_functions! {
+    /// An integrator step was completed (Model Exchange): the discrete states
+    /// advance, the contact is checked (a violation is a warning), and Event
+    /// Mode is asked for when the quaternion's norm drifted. The out-arguments
+    /// are written when the status is OK or Warning.
+    ///
+    /// # Safety
+    /// Each pointer is null or points to a writable `fmi3Boolean`.
+    fmi3CompletedIntegratorStep(
+        instance, noSetFMUStatePriorToCurrentPoint: fmi3Boolean, enterEventMode: *mut fmi3Boolean,
+        terminateSimulation: *mut fmi3Boolean
+    ) => me_guarded(CompletedIntegratorStep), |inst, f| {
+        let checked = out_args!(f; enterEventMode, terminateSimulation);
         if let Err(e) = checked {
             return inst.fail(e);
         }
-        let (st, ev) = inst.completed_integrator_step(F, noSetFMUStatePriorToCurrentPoint);
+        let (st, ev) = inst.completed_integrator_step(f, noSetFMUStatePriorToCurrentPoint);
         if st <= Status::Warning {
             // SAFETY: both pointers are non-null and aligned (checked) and writable per the contract.
             unsafe {
@@ -1369,42 +819,31 @@ pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
             }
         }
         st
-    })
+    };
 }
 
-/// Set the independent variable (Model Exchange).
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetTime(instance: fmi3Instance, time: fmi3Float64) -> fmi3Status {
-    const F: &str = "fmi3SetTime";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::SetTime, F);
-        inst.set_time(F, time)
-    })
-}
-
-/// Set the 13 continuous states (Model Exchange); non-finite values or a
-/// zero quaternion are refused (nothing is applied).
-///
-/// # Safety
-/// `continuousStates` is null or holds `nContinuousStates` values.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetContinuousStates(
-    instance: fmi3Instance,
-    continuousStates: *const fmi3Float64,
-    nContinuousStates: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SetContinuousStates";
-    with3(instance, F, |inst, kind| {
-        me_guard!(inst, kind, Func3::SetContinuousStates, F);
+guarded_functions! {
+    /// Set the independent variable (Model Exchange).
+    ///
+    /// # Safety
+    /// None: `instance` is only looked up, never dereferenced.
+    fmi3SetTime(instance, time: fmi3Float64) => me_guarded(SetTime), |inst, f| inst.set_time(f, time);
+    /// Set the 13 continuous states (Model Exchange); non-finite values or a
+    /// zero quaternion are refused (nothing is applied).
+    ///
+    /// # Safety
+    /// `continuousStates` is null or holds `nContinuousStates` values.
+    fmi3SetContinuousStates(
+        instance,
+        continuousStates: *const fmi3Float64,
+        nContinuousStates: usize
+    ) => me_guarded(SetContinuousStates), |inst, f| {
         // SAFETY: `nContinuousStates` values when non-null, per the contract.
-        match unsafe { slice(continuousStates, nContinuousStates, F, "continuousStates") } {
-            Ok(x) => inst.set_continuous_states(F, x),
+        match unsafe { slice(continuousStates, nContinuousStates, f, "continuousStates") } {
+            Ok(x) => inst.set_continuous_states(f, x),
             Err(e) => inst.fail(e),
         }
-    })
+    };
 }
 
 /// Generates the Model Exchange getters of an array of `n` values.
@@ -1417,8 +856,7 @@ macro_rules! me_array_getter {
         #[no_mangle]
         pub unsafe extern "C" fn $name(instance: fmi3Instance, $arg: *mut fmi3Float64, $n: usize) -> fmi3Status {
             const F: &str = stringify!($name);
-            with3(instance, F, |inst, kind| {
-                me_guard!(inst, kind, $f, F);
+            me_guarded(instance, F, $f, |inst, _| {
                 // SAFETY: writable places per the contract; only written.
                 match unsafe { out_slice($arg, $n, F, stringify!($arg)) } {
                     Ok(out) => inst.$method(F, out),
@@ -1445,8 +883,7 @@ me_array_getter! {
 /// # Safety
 /// `p` is null or points to a writable `size_t`.
 unsafe fn count(instance: fmi3Instance, fname: &'static str, p: *mut usize, n: usize) -> fmi3Status {
-    with3(instance, fname, |inst, kind| {
-        me_guard!(inst, kind, Func3::GetNumbers, fname);
+    me_guarded(instance, fname, Func3::GetNumbers, |inst, _| {
         if let Err(e) = one(p, fname, "the count") {
             return inst.fail(e);
         }
@@ -1486,33 +923,15 @@ pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
 // Co-Simulation
 // ---------------------------------------------------------------------------
 
-/// No event mode in Co-Simulation (hasEventMode=false): fmi3Error.
-///
-/// # Safety
-/// None: `instance` is only looked up, never dereferenced.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterStepMode(instance: fmi3Instance) -> fmi3Status {
-    unsupported(
-        instance,
-        "fmi3EnterStepMode",
-        "hasEventMode=false: a Co-Simulation instance is in Step Mode from fmi3ExitInitializationMode on",
-    )
-}
-
-/// Not provided (maxOutputDerivativeOrder=0): fmi3Error.
-///
-/// # Safety
-/// None: no array is read or written.
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetOutputDerivatives(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _orders: *const fmi3Int32,
-    _values: *mut fmi3Float64,
-    _nValues: usize,
-) -> fmi3Status {
-    unsupported(instance, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder=0")
+unsupported_functions! {
+    /// No event mode in Co-Simulation (hasEventMode=false): fmi3Error.
+    fmi3EnterStepMode() =>
+        "hasEventMode=false: a Co-Simulation instance is in Step Mode from fmi3ExitInitializationMode on";
+    /// Not provided (maxOutputDerivativeOrder=0): fmi3Error.
+    fmi3GetOutputDerivatives(
+        _valueReferences: *const fmi3ValueReference, _nValueReferences: usize, _orders: *const fmi3Int32,
+        _values: *mut fmi3Float64, _nValues: usize
+    ) => "maxOutputDerivativeOrder=0";
 }
 
 /// Advance one communication step with the inputs held. The out-arguments
@@ -1534,18 +953,14 @@ pub unsafe extern "C" fn fmi3DoStep(
     lastSuccessfulTime: *mut fmi3Float64,
 ) -> fmi3Status {
     const F: &str = "fmi3DoStep";
-    with3(instance, F, |inst, kind| {
-        guard!(inst, Func3::DoStep, F);
+    guarded(instance, F, Func3::DoStep, |inst, kind| {
         if kind != Kind::CoSimulation {
             return inst.fail(FmuError::Unsupported {
                 func: F,
                 why: "a Co-Simulation function, and this instance was made by fmi3InstantiateModelExchange",
             });
         }
-        let checked = one(eventHandlingNeeded, F, "eventHandlingNeeded")
-            .and_then(|()| one(terminateSimulation, F, "terminateSimulation"))
-            .and_then(|()| one(earlyReturn, F, "earlyReturn"))
-            .and_then(|()| one(lastSuccessfulTime, F, "lastSuccessfulTime"));
+        let checked = out_args!(F; eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime);
         if let Err(e) = checked {
             return inst.fail(e);
         }
