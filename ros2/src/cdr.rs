@@ -24,6 +24,17 @@ impl Default for Writer {
     }
 }
 
+/// Writer methods for fixed-size little-endian primitives, aligned to their size (CDR).
+macro_rules! put_le {
+    ($($(#[$doc:meta])* $name:ident: $t:ty,)*) => {$(
+        $(#[$doc])*
+        pub fn $name(&mut self, v: $t) {
+            self.align(core::mem::size_of::<$t>());
+            self.buf.extend_from_slice(&v.to_le_bytes());
+        }
+    )*};
+}
+
 impl Writer {
     /// A payload that starts with [`HEADER_LE`].
     pub fn new() -> Self {
@@ -46,35 +57,19 @@ impl Writer {
     pub fn bool(&mut self, v: bool) {
         self.buf.push(v as u8);
     }
-    /// `uint16`.
-    pub fn u16(&mut self, v: u16) {
-        self.align(2);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// `int32`.
-    pub fn i32(&mut self, v: i32) {
-        self.align(4);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// `uint32`.
-    pub fn u32(&mut self, v: u32) {
-        self.align(4);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// `int64`.
-    pub fn i64(&mut self, v: i64) {
-        self.align(8);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// `uint64`.
-    pub fn u64(&mut self, v: u64) {
-        self.align(8);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// `float64`.
-    pub fn f64(&mut self, v: f64) {
-        self.align(8);
-        self.buf.extend_from_slice(&v.to_le_bytes());
+    put_le! {
+        /// `uint16`.
+        u16: u16,
+        /// `int32`.
+        i32: i32,
+        /// `uint32`.
+        u32: u32,
+        /// `int64`.
+        i64: i64,
+        /// `uint64`.
+        u64: u64,
+        /// `float64`.
+        f64: f64,
     }
     /// A sequence length or string length (`u32`). Lengths beyond `u32` are
     /// not representable in CDR; the messages of this crate never build them.

@@ -20,64 +20,44 @@ use sha2::{Digest, Sha256};
 
 use crate::error::IdlError;
 
+/// The definition files: (path under `interfaces/`, text), each path written once.
+macro_rules! definition_files {
+    ($($path:literal),* $(,)?) => {
+        &[$(($path, include_str!(concat!("../interfaces/", $path)))),*]
+    };
+}
+
 /// Every interface definition file of the crate: (path under `interfaces/`, text).
-pub const DEFINITION_FILES: &[(&str, &str)] = &[
-    ("builtin_interfaces/msg/Time.msg", include_str!("../interfaces/builtin_interfaces/msg/Time.msg")),
-    ("geometry_msgs/msg/Point.msg", include_str!("../interfaces/geometry_msgs/msg/Point.msg")),
-    ("geometry_msgs/msg/Pose.msg", include_str!("../interfaces/geometry_msgs/msg/Pose.msg")),
-    (
-        "geometry_msgs/msg/PoseWithCovariance.msg",
-        include_str!("../interfaces/geometry_msgs/msg/PoseWithCovariance.msg"),
-    ),
-    ("geometry_msgs/msg/Quaternion.msg", include_str!("../interfaces/geometry_msgs/msg/Quaternion.msg")),
-    ("geometry_msgs/msg/Transform.msg", include_str!("../interfaces/geometry_msgs/msg/Transform.msg")),
-    ("geometry_msgs/msg/TransformStamped.msg", include_str!("../interfaces/geometry_msgs/msg/TransformStamped.msg")),
-    ("geometry_msgs/msg/Twist.msg", include_str!("../interfaces/geometry_msgs/msg/Twist.msg")),
-    (
-        "geometry_msgs/msg/TwistWithCovariance.msg",
-        include_str!("../interfaces/geometry_msgs/msg/TwistWithCovariance.msg"),
-    ),
-    ("geometry_msgs/msg/Vector3.msg", include_str!("../interfaces/geometry_msgs/msg/Vector3.msg")),
-    ("nav_msgs/msg/Odometry.msg", include_str!("../interfaces/nav_msgs/msg/Odometry.msg")),
-    ("rosgraph_msgs/msg/Clock.msg", include_str!("../interfaces/rosgraph_msgs/msg/Clock.msg")),
-    ("sensor_msgs/msg/Imu.msg", include_str!("../interfaces/sensor_msgs/msg/Imu.msg")),
-    ("sensor_msgs/msg/JointState.msg", include_str!("../interfaces/sensor_msgs/msg/JointState.msg")),
-    ("service_msgs/msg/ServiceEventInfo.msg", include_str!("../interfaces/service_msgs/msg/ServiceEventInfo.msg")),
-    ("simulation_interfaces/msg/Result.msg", include_str!("../interfaces/simulation_interfaces/msg/Result.msg")),
-    (
-        "simulation_interfaces/msg/SimulationState.msg",
-        include_str!("../interfaces/simulation_interfaces/msg/SimulationState.msg"),
-    ),
-    (
-        "simulation_interfaces/msg/SimulatorFeatures.msg",
-        include_str!("../interfaces/simulation_interfaces/msg/SimulatorFeatures.msg"),
-    ),
-    (
-        "simulation_interfaces/srv/GetSimulationState.srv",
-        include_str!("../interfaces/simulation_interfaces/srv/GetSimulationState.srv"),
-    ),
-    (
-        "simulation_interfaces/srv/GetSimulatorFeatures.srv",
-        include_str!("../interfaces/simulation_interfaces/srv/GetSimulatorFeatures.srv"),
-    ),
-    (
-        "simulation_interfaces/srv/ResetSimulation.srv",
-        include_str!("../interfaces/simulation_interfaces/srv/ResetSimulation.srv"),
-    ),
-    (
-        "simulation_interfaces/srv/SetSimulationState.srv",
-        include_str!("../interfaces/simulation_interfaces/srv/SetSimulationState.srv"),
-    ),
-    (
-        "simulation_interfaces/srv/StepSimulation.srv",
-        include_str!("../interfaces/simulation_interfaces/srv/StepSimulation.srv"),
-    ),
-    ("std_msgs/msg/Float64MultiArray.msg", include_str!("../interfaces/std_msgs/msg/Float64MultiArray.msg")),
-    ("std_msgs/msg/Header.msg", include_str!("../interfaces/std_msgs/msg/Header.msg")),
-    ("std_msgs/msg/MultiArrayDimension.msg", include_str!("../interfaces/std_msgs/msg/MultiArrayDimension.msg")),
-    ("std_msgs/msg/MultiArrayLayout.msg", include_str!("../interfaces/std_msgs/msg/MultiArrayLayout.msg")),
-    ("std_msgs/msg/String.msg", include_str!("../interfaces/std_msgs/msg/String.msg")),
-    ("tf2_msgs/msg/TFMessage.msg", include_str!("../interfaces/tf2_msgs/msg/TFMessage.msg")),
+pub const DEFINITION_FILES: &[(&str, &str)] = definition_files![
+    "builtin_interfaces/msg/Time.msg",
+    "geometry_msgs/msg/Point.msg",
+    "geometry_msgs/msg/Pose.msg",
+    "geometry_msgs/msg/PoseWithCovariance.msg",
+    "geometry_msgs/msg/Quaternion.msg",
+    "geometry_msgs/msg/Transform.msg",
+    "geometry_msgs/msg/TransformStamped.msg",
+    "geometry_msgs/msg/Twist.msg",
+    "geometry_msgs/msg/TwistWithCovariance.msg",
+    "geometry_msgs/msg/Vector3.msg",
+    "nav_msgs/msg/Odometry.msg",
+    "rosgraph_msgs/msg/Clock.msg",
+    "sensor_msgs/msg/Imu.msg",
+    "sensor_msgs/msg/JointState.msg",
+    "service_msgs/msg/ServiceEventInfo.msg",
+    "simulation_interfaces/msg/Result.msg",
+    "simulation_interfaces/msg/SimulationState.msg",
+    "simulation_interfaces/msg/SimulatorFeatures.msg",
+    "simulation_interfaces/srv/GetSimulationState.srv",
+    "simulation_interfaces/srv/GetSimulatorFeatures.srv",
+    "simulation_interfaces/srv/ResetSimulation.srv",
+    "simulation_interfaces/srv/SetSimulationState.srv",
+    "simulation_interfaces/srv/StepSimulation.srv",
+    "std_msgs/msg/Float64MultiArray.msg",
+    "std_msgs/msg/Header.msg",
+    "std_msgs/msg/MultiArrayDimension.msg",
+    "std_msgs/msg/MultiArrayLayout.msg",
+    "std_msgs/msg/String.msg",
+    "tf2_msgs/msg/TFMessage.msg",
 ];
 
 /// The value type of a field (REP 2011's `FIELD_TYPE_*` without the container suffix).

@@ -294,51 +294,35 @@ msg!(
     }
 );
 
-/// `geometry_msgs/msg/PoseWithCovariance`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PoseWithCovariance {
-    /// Pose.
-    pub pose: Pose,
-    /// Row-major 6×6 covariance.
-    pub covariance: [f64; 36],
+/// A message of a value and its row-major 6×6 covariance.
+macro_rules! with_covariance {
+    ($name:ident, $type:literal, $field:ident: $inner:ident) => {
+        #[doc = concat!("`", $type, "`.")]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct $name {
+            #[doc = concat!("The ", stringify!($inner), ".")]
+            pub $field: $inner,
+            /// Row-major 6×6 covariance.
+            pub covariance: [f64; 36],
+        }
+        impl Default for $name {
+            fn default() -> Self {
+                $name { $field: $inner::default(), covariance: [0.0; 36] }
+            }
+        }
+        msg!(
+            $name,
+            $type,
+            |s, w| {
+                s.$field.write(w);
+                w.f64_array(&s.covariance);
+            },
+            |r| $name { $field: $inner::read(r)?, covariance: r.f64_array(concat!(stringify!($name), ".covariance"))? }
+        );
+    };
 }
-impl Default for PoseWithCovariance {
-    fn default() -> Self {
-        PoseWithCovariance { pose: Pose::default(), covariance: [0.0; 36] }
-    }
-}
-msg!(
-    PoseWithCovariance,
-    "geometry_msgs/msg/PoseWithCovariance",
-    |s, w| {
-        s.pose.write(w);
-        w.f64_array(&s.covariance);
-    },
-    |r| PoseWithCovariance { pose: Pose::read(r)?, covariance: r.f64_array("PoseWithCovariance.covariance")? }
-);
-
-/// `geometry_msgs/msg/TwistWithCovariance`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TwistWithCovariance {
-    /// Twist.
-    pub twist: Twist,
-    /// Row-major 6×6 covariance.
-    pub covariance: [f64; 36],
-}
-impl Default for TwistWithCovariance {
-    fn default() -> Self {
-        TwistWithCovariance { twist: Twist::default(), covariance: [0.0; 36] }
-    }
-}
-msg!(
-    TwistWithCovariance,
-    "geometry_msgs/msg/TwistWithCovariance",
-    |s, w| {
-        s.twist.write(w);
-        w.f64_array(&s.covariance);
-    },
-    |r| TwistWithCovariance { twist: Twist::read(r)?, covariance: r.f64_array("TwistWithCovariance.covariance")? }
-);
+with_covariance!(PoseWithCovariance, "geometry_msgs/msg/PoseWithCovariance", pose: Pose);
+with_covariance!(TwistWithCovariance, "geometry_msgs/msg/TwistWithCovariance", twist: Twist);
 
 /// `tf2_msgs/msg/TFMessage`.
 #[derive(Debug, Clone, PartialEq, Default)]

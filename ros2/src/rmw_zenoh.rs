@@ -1,7 +1,7 @@
 //! rmw_zenoh's wire format (ROS 2 Jazzy and later, zenoh 1.x) as pure
 //! functions: key expressions of topics and services, liveliness tokens of
 //! the graph, QoS text, publisher GIDs and the 33-byte sample attachment.
-//! See `docs/design.md` of ros2/rmw_zenoh and `../shared/notes/ROS2.md`.
+//! The format is described in docs/ros2.md.
 
 use crate::error::IdlError;
 use crate::idl::{dds_type_name, Registry, TypeHash};
