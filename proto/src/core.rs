@@ -41,31 +41,27 @@ pub mod field {
     pub const NONE: u32 = u32::MAX;
 }
 
-/// The header of a command, robot or fleet, as the checks before its kind read it.
-pub(crate) struct Header<'a> {
-    /// Whether `magic` is the one of its message.
-    pub magic_ok: bool,
-    pub magic: u32,
-    pub version: u16,
-    /// The kind, and whether it is one of the message's kinds.
-    pub kind: (u16, bool),
-    pub reserved: &'a [(usize, u64)],
-}
-
-/// The first thing wrong with a header, as (status, detail, value); the
-/// offsets are the same in [`Command`] and [`crate::msg::FleetCommand`].
-pub(crate) fn check_header(h: &Header<'_>) -> Option<(Status, u32, f64)> {
-    if !h.magic_ok {
-        return Some((Status::Malformed, 0, h.magic as f64));
+/// The first thing wrong with the header of a command, robot or fleet, as
+/// (status, detail, value): its magic (against `want_magic`), version,
+/// reserved fields (offset, value) and kind (value, whether it is known).
+/// The offsets are the same in [`Command`] and [`crate::msg::FleetCommand`].
+pub(crate) fn check_header(
+    want_magic: u32,
+    (magic, version): (u32, u16),
+    kind: (u16, bool),
+    reserved: &[(usize, u64)],
+) -> Option<(Status, u32, f64)> {
+    if magic != want_magic {
+        return Some((Status::Malformed, 0, magic as f64));
     }
-    if h.version != FORMAT_VERSION {
-        return Some((Status::BadVersion, h.version as u32, 0.0));
+    if version != FORMAT_VERSION {
+        return Some((Status::BadVersion, version as u32, 0.0));
     }
-    if let Some(&(at, v)) = h.reserved.iter().find(|(_, v)| *v != 0) {
+    if let Some(&(at, v)) = reserved.iter().find(|(_, v)| *v != 0) {
         return Some((Status::Malformed, at as u32, v as f64));
     }
-    if !h.kind.1 {
-        return Some((Status::Malformed, KIND_OFFSET, h.kind.0 as f64));
+    if !kind.1 {
+        return Some((Status::Malformed, KIND_OFFSET, kind.0 as f64));
     }
     None
 }
@@ -260,14 +256,10 @@ impl PlantServer {
     pub fn handle(&mut self, cmd: &Command) -> StateMsg {
         self.replies += 1;
         let kind = Kind::from_u16(cmd.kind);
-        let header = Header {
-            magic_ok: cmd.magic == crate::msg::COMMAND_MAGIC,
-            magic: cmd.magic,
-            version: cmd.version,
-            kind: (cmd.kind, kind.is_some()),
-            reserved: &cmd.reserved(),
-        };
-        if let Some((status, detail, value)) = check_header(&header) {
+        let header = (cmd.magic, cmd.version);
+        if let Some((status, detail, value)) =
+            check_header(crate::msg::COMMAND_MAGIC, header, (cmd.kind, kind.is_some()), &cmd.reserved())
+        {
             return StateMsg { detail, value, ..self.reply(cmd, status) };
         }
         let kind = kind.expect("checked with the header");

@@ -8,9 +8,7 @@
 
 use spherebot_plant::{Fleet, Inputs, Plant, RobotState, StepError};
 
-use crate::core::{
-    admit, build_error_field, check_header, field, malformed_fields, step_status, Admission, Cursor, Header,
-};
+use crate::core::{admit, build_error_field, check_header, field, malformed_fields, step_status, Admission, Cursor};
 use crate::msg::{
     FleetCommand, FleetKind, FleetStateMsg, RobotInput, RobotStateMsg, Status, MAX_FLEET_ROBOTS, N_INITIAL, N_PARAMS,
 };
@@ -142,14 +140,10 @@ impl FleetServer {
 
     fn answer(&mut self, cmd: &FleetCommand, entries: Entries<'_>) -> FleetStateMsg {
         let kind = FleetKind::from_u16(cmd.kind);
-        let header = Header {
-            magic_ok: cmd.magic == crate::msg::FLEET_COMMAND_MAGIC,
-            magic: cmd.magic,
-            version: cmd.version,
-            kind: (cmd.kind, kind.is_some()),
-            reserved: &cmd.reserved(),
-        };
-        if let Some((status, detail, value)) = check_header(&header) {
+        let header = (cmd.magic, cmd.version);
+        if let Some((status, detail, value)) =
+            check_header(crate::msg::FLEET_COMMAND_MAGIC, header, (cmd.kind, kind.is_some()), &cmd.reserved())
+        {
             return self.error(cmd, status, detail, value);
         }
         let kind = kind.expect("checked with the header");

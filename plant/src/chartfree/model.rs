@@ -95,104 +95,98 @@ pub const IBD: usize = 12;
 #[error("the equations of motion gave a non-finite value at this state (overflow, or a zero or non-finite quaternion)")]
 pub struct NonFiniteState;
 
-/// The chart-free outputs of docs/model.md at one instant (every public name
-/// that does not depend on the Euler chart).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct ChartFreeOutputs {
-    /// `x`, m.
-    pub x: f64,
-    /// `y`, m.
-    pub y: f64,
-    /// `vx`, m/s.
-    pub vx: f64,
-    /// `vy`, m/s.
-    pub vy: f64,
-    /// `q_w` (normalised).
-    pub q_w: f64,
-    /// `q_x`.
-    pub q_x: f64,
-    /// `q_y`.
-    pub q_y: f64,
-    /// `q_z`.
-    pub q_z: f64,
-    /// `pendulum_x`, m.
-    pub pendulum_x: f64,
-    /// `pendulum_y`, m.
-    pub pendulum_y: f64,
-    /// `pendulum_z`, m.
-    pub pendulum_z: f64,
-    /// `energy`, J.
-    pub energy: f64,
-    /// `contact_fx`, N.
-    pub contact_fx: f64,
-    /// `contact_fy`, N.
-    pub contact_fy: f64,
-    /// `contact_fz`, N.
-    pub contact_fz: f64,
-    /// `tilt`, rad.
-    pub tilt: f64,
-    /// `tilt_rate`, rad/s.
-    pub tilt_rate: f64,
-    /// `drive_angle`, rad.
-    pub drive_angle: f64,
-    /// `drive_rate`, rad/s.
-    pub drive_rate: f64,
-    /// `shell_wx`, rad/s (world axes).
-    pub shell_wx: f64,
-    /// `shell_wy`, rad/s.
-    pub shell_wy: f64,
-    /// `shell_wz`, rad/s.
-    pub shell_wz: f64,
-    /// `imu_wx`: gimbal angular velocity, gimbal axes, rad/s.
-    pub imu_wx: f64,
-    /// `imu_wy`, rad/s.
-    pub imu_wy: f64,
-    /// `imu_wz`, rad/s.
-    pub imu_wz: f64,
-    /// `imu_ax`: specific force R_Gᵀ(a_C + g e_Z), gimbal axes, m/s².
-    pub imu_ax: f64,
-    /// `imu_ay`, m/s².
-    pub imu_ay: f64,
-    /// `imu_az`, m/s².
-    pub imu_az: f64,
+/// Declares the chart-free outputs once: the struct's fields, their order
+/// ([`OUTPUT_NAMES`], the rows of the output Jacobians) and the array forms.
+macro_rules! chart_free_outputs {
+    ($($(#[doc = $doc:literal])* $f:ident,)*) => {
+        /// The chart-free outputs of docs/model.md at one instant (every public name
+        /// that does not depend on the Euler chart).
+        #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+        pub struct ChartFreeOutputs {
+            $($(#[doc = $doc])* pub $f: f64,)*
+        }
+
+        /// Number of chart-free outputs, in the order of [`OUTPUT_NAMES`].
+        pub const N_OUTPUTS: usize = [$(stringify!($f)),*].len();
+
+        /// The chart-free outputs' public names, in the order of the fields of
+        /// [`ChartFreeOutputs`] and of [`ChartFreeOutputs::to_array`].
+        pub const OUTPUT_NAMES: [&str; N_OUTPUTS] = [$(stringify!($f)),*];
+
+        impl ChartFreeOutputs {
+            /// The outputs in the order of [`OUTPUT_NAMES`].
+            pub fn to_array(&self) -> [f64; N_OUTPUTS] {
+                [$(self.$f),*]
+            }
+
+            /// The outputs from an array in the order of [`OUTPUT_NAMES`].
+            pub fn from_array(a: &[f64; N_OUTPUTS]) -> Self {
+                let mut v = a.iter().copied();
+                // Field initializers run in the order written: the order of OUTPUT_NAMES.
+                ChartFreeOutputs { $($f: v.next().unwrap_or_default(),)* }
+            }
+        }
+    };
 }
 
-/// Number of chart-free outputs, in the order of [`OUTPUT_NAMES`].
-pub const N_OUTPUTS: usize = 28;
-
-/// The chart-free outputs' public names, in the order of the fields of
-/// [`ChartFreeOutputs`] and of [`ChartFreeOutputs::to_array`] (the rows of
-/// the output Jacobians).
-pub const OUTPUT_NAMES: [&str; N_OUTPUTS] = [
-    "x",
-    "y",
-    "vx",
-    "vy",
-    "q_w",
-    "q_x",
-    "q_y",
-    "q_z",
-    "pendulum_x",
-    "pendulum_y",
-    "pendulum_z",
-    "energy",
-    "contact_fx",
-    "contact_fy",
-    "contact_fz",
-    "tilt",
-    "tilt_rate",
-    "drive_angle",
-    "drive_rate",
-    "shell_wx",
-    "shell_wy",
-    "shell_wz",
-    "imu_wx",
-    "imu_wy",
-    "imu_wz",
-    "imu_ax",
-    "imu_ay",
-    "imu_az",
-];
+chart_free_outputs! {
+    /// `x`, m.
+    x,
+    /// `y`, m.
+    y,
+    /// `vx`, m/s.
+    vx,
+    /// `vy`, m/s.
+    vy,
+    /// `q_w` (normalised).
+    q_w,
+    /// `q_x`.
+    q_x,
+    /// `q_y`.
+    q_y,
+    /// `q_z`.
+    q_z,
+    /// `pendulum_x`, m.
+    pendulum_x,
+    /// `pendulum_y`, m.
+    pendulum_y,
+    /// `pendulum_z`, m.
+    pendulum_z,
+    /// `energy`, J.
+    energy,
+    /// `contact_fx`, N.
+    contact_fx,
+    /// `contact_fy`, N.
+    contact_fy,
+    /// `contact_fz`, N.
+    contact_fz,
+    /// `tilt`, rad.
+    tilt,
+    /// `tilt_rate`, rad/s.
+    tilt_rate,
+    /// `drive_angle`, rad.
+    drive_angle,
+    /// `drive_rate`, rad/s.
+    drive_rate,
+    /// `shell_wx`, rad/s (world axes).
+    shell_wx,
+    /// `shell_wy`, rad/s.
+    shell_wy,
+    /// `shell_wz`, rad/s.
+    shell_wz,
+    /// `imu_wx`: gimbal angular velocity, gimbal axes, rad/s.
+    imu_wx,
+    /// `imu_wy`, rad/s.
+    imu_wy,
+    /// `imu_wz`, rad/s.
+    imu_wz,
+    /// `imu_ax`: specific force R_Gᵀ(a_C + g e_Z), gimbal axes, m/s².
+    imu_ax,
+    /// `imu_ay`, m/s².
+    imu_ay,
+    /// `imu_az`, m/s².
+    imu_az,
+}
 
 /// Indices into [`OUTPUT_NAMES`] of the outputs whose finiteness the
 /// equations check (the others are states or their algebraic images).
@@ -719,74 +713,6 @@ impl ChartFreeOutputs {
     /// (`contact_fx`, `contact_fy`, `contact_fz`).
     pub fn contact(&self) -> [f64; 3] {
         [self.contact_fx, self.contact_fy, self.contact_fz]
-    }
-
-    /// The outputs in the order of [`OUTPUT_NAMES`].
-    pub fn to_array(&self) -> [f64; N_OUTPUTS] {
-        [
-            self.x,
-            self.y,
-            self.vx,
-            self.vy,
-            self.q_w,
-            self.q_x,
-            self.q_y,
-            self.q_z,
-            self.pendulum_x,
-            self.pendulum_y,
-            self.pendulum_z,
-            self.energy,
-            self.contact_fx,
-            self.contact_fy,
-            self.contact_fz,
-            self.tilt,
-            self.tilt_rate,
-            self.drive_angle,
-            self.drive_rate,
-            self.shell_wx,
-            self.shell_wy,
-            self.shell_wz,
-            self.imu_wx,
-            self.imu_wy,
-            self.imu_wz,
-            self.imu_ax,
-            self.imu_ay,
-            self.imu_az,
-        ]
-    }
-
-    /// The outputs from an array in the order of [`OUTPUT_NAMES`].
-    pub fn from_array(a: &[f64; N_OUTPUTS]) -> Self {
-        ChartFreeOutputs {
-            x: a[0],
-            y: a[1],
-            vx: a[2],
-            vy: a[3],
-            q_w: a[4],
-            q_x: a[5],
-            q_y: a[6],
-            q_z: a[7],
-            pendulum_x: a[8],
-            pendulum_y: a[9],
-            pendulum_z: a[10],
-            energy: a[11],
-            contact_fx: a[12],
-            contact_fy: a[13],
-            contact_fz: a[14],
-            tilt: a[15],
-            tilt_rate: a[16],
-            drive_angle: a[17],
-            drive_rate: a[18],
-            shell_wx: a[19],
-            shell_wy: a[20],
-            shell_wz: a[21],
-            imu_wx: a[22],
-            imu_wy: a[23],
-            imu_wz: a[24],
-            imu_ax: a[25],
-            imu_ay: a[26],
-            imu_az: a[27],
-        }
     }
 }
 
