@@ -39,7 +39,7 @@ import zenoh
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from waypoint_law import FixClock, WaypointController  # noqa: E402
+from waypoint_law import FixClock, WaypointController, add_run_arguments, parse_waypoints  # noqa: E402
 
 IMU, JOINTS, ODOM = "sensor_msgs/msg/Imu", "sensor_msgs/msg/JointState", "nav_msgs/msg/Odometry"
 EFFORT = "std_msgs/msg/Float64MultiArray"
@@ -135,14 +135,10 @@ def stamp_ns(msg):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--robot", required=True)
-    ap.add_argument("--endpoint", default="tcp/127.0.0.1:7447")
+    add_run_arguments(ap, "longest wait for the node or a reply, wall-clock s")
     ap.add_argument("--listen", action="store_true", help="listen on --endpoint (no router): the node connects")
-    ap.add_argument("--waypoints", default="3,0 3,3 0,3 0,0")
     ap.add_argument("--step", type=float, default=0.001, help="the node's --step, s")
     ap.add_argument("--period", type=float, default=0.01, help="control period, s (a multiple of --step)")
-    ap.add_argument("--fix-rate", type=float, default=10.0, help="position fixes per second")
-    ap.add_argument("--duration", type=float, default=90.0, help="give up after this simulated time, s")
-    ap.add_argument("--timeout", type=float, default=20.0, help="longest wait for the node or a reply, wall-clock s")
     ap.add_argument("--out", required=True, help="CSV: t, odom x, y, the torques in force (joint_states effort)")
     a = ap.parse_args()
     steps = round(a.period / a.step)
@@ -177,7 +173,7 @@ def main():
     r = node.call(reset_key, "ResetSimulation", ResetReq(scope=255), a.timeout)
     assert r.result.result == RESULT_OK, r.result.error_message
     wait_for(0)
-    law = WaypointController([tuple(float(v) for v in p.split(",")) for p in a.waypoints.split()])
+    law = WaypointController(parse_waypoints(a.waypoints))
     fixes = FixClock(a.fix_rate)
     rows = []
     k, stop_at = 0, None

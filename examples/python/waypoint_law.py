@@ -223,3 +223,17 @@ class FixClock:
                 self.next += self.period
             return True
         return False
+
+
+def parse_waypoints(s):
+    """ "x1,y1 x2,y2 …" as a list of (x, y), m."""
+    return [tuple(float(v) for v in p.split(",")) for p in s.split()]
+
+
+def add_run_arguments(ap, timeout_help):
+    """The command-line options every example controller of this law takes."""
+    ap.add_argument("--endpoint", default="tcp/127.0.0.1:7447")
+    ap.add_argument("--waypoints", default="3,0 3,3 0,3 0,0")
+    ap.add_argument("--fix-rate", type=float, default=10.0, help="position fixes per second")
+    ap.add_argument("--duration", type=float, default=90.0, help="give up after this simulated time, s")
+    ap.add_argument("--timeout", type=float, default=20.0, help=timeout_help)

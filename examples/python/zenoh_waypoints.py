@@ -27,7 +27,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent.parent / "bus" / "python"))
 import spherebot_msgs as msgs  # noqa: E402  (generated: cargo xtask bindings)
-from waypoint_law import FixClock, WaypointController  # noqa: E402
+from waypoint_law import FixClock, WaypointController, add_run_arguments, parse_waypoints  # noqa: E402
 
 # The default parameters of docs/model.md (R, l, m_shell, m_gimbal, m_pendulum,
 # I_shell, I_gimbal_xyz, I_pendulum_xyz, g, damping_drive, damping_steer,
@@ -37,10 +37,6 @@ PARAMS = (0.3, 0.15, M_SHELL, 25.0 - 6.0 - M_SHELL, 6.0, 0.3, 0.1, 0.1, 0.1, 0.1
 SOLVER = dict(solver_integrator=0, solver_rtol=1e-10, solver_atol=1e-10, solver_max_step=0.0, solver_min_step=1e-12,
               solver_max_steps=10_000_000)
 OUT = {n: i for i, n in enumerate(msgs.OUTPUT_NAMES)}
-
-
-def parse_waypoints(s):
-    return [tuple(float(v) for v in p.split(",")) for p in s.split()]
 
 
 class Plant:
@@ -91,12 +87,8 @@ class Plant:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--robot", required=True)
-    ap.add_argument("--endpoint", default="tcp/127.0.0.1:7447")
-    ap.add_argument("--waypoints", default="3,0 3,3 0,3 0,0")
+    add_run_arguments(ap, "longest wait for the plant, wall-clock s")
     ap.add_argument("--period", type=float, default=0.01, help="control period, s")
-    ap.add_argument("--fix-rate", type=float, default=10.0, help="position fixes per second")
-    ap.add_argument("--duration", type=float, default=90.0, help="give up after this simulated time, s")
-    ap.add_argument("--timeout", type=float, default=20.0, help="longest wait for the plant, wall-clock s")
     ap.add_argument("--out", required=True, help="CSV of every output at every control instant")
     a = ap.parse_args()
 
