@@ -394,7 +394,7 @@ mod tests {
 
     #[test]
     fn numbers_print_compactly() {
-        // Guards issue 7 §7: 1e300 was printed as a 301-digit string.
+        // Guards a regression: 1e300 was printed as a 301-digit string.
         let e = FmuError::NonFinite { func: "fmi2SetReal", name: "tau_drive", value: f64::INFINITY };
         assert_eq!(e.to_string(), "fmi2SetReal: tau_drive = inf is not finite; not applied");
         let e = FmuError::CommunicationPoint { t: 1e300, time: 1e17 };

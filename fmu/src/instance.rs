@@ -56,7 +56,7 @@ use crate::vars::{self, Target, Var};
 const ANY: u16 = INS | INIT | DONE | PROG | FAIL | CANC | TERM | ERR | EVT | CONT;
 
 /// Every FMI function that takes an instance, with its mask of legal states
-/// (FMI 2.0.5 table, see FMI2.md §1.2).
+/// (the FMI 2.0.5 state tables, sections 4.2.4 (CS) and 3.2.3 (ME) of the standard).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[allow(missing_docs)]
 pub enum Func {
@@ -94,8 +94,8 @@ pub enum Func {
 }
 
 impl Func {
-    /// States in which the call is legal: the FMI 2.0.5 CS table (FMI2.md
-    /// §1.2) and ME table (spec 3.2.3) in one, since their states are
+    /// States in which the call is legal: the FMI 2.0.5 CS table (section
+    /// 4.2.4) and ME table (section 3.2.3) in one, since their states are
     /// disjoint (an instance of one interface never reaches the other's).
     pub const fn mask(self) -> u16 {
         match self {
@@ -608,7 +608,7 @@ impl Instance {
         })
     }
 
-    /// May `v` be set in the current state? (FMI2.md §1.2 conditions 1, 3, 6, plus inputs in Instantiated.)
+    /// May `v` be set in the current state? (The standard's variability and causality conditions 1, 3 and 6, plus inputs in Instantiated.)
     fn check_set(&self, v: &Var, func: &'static str) -> Result<(), FmuError> {
         use vars::Causality::*;
         let ok = match (self.core.mode, v.causality) {
@@ -731,7 +731,7 @@ impl Instance {
             }
             let end = time + h;
             // A step that does not move the time would be accepted again and again at
-            // the same communication point (issue 7: startTime 1e17, h = 1).
+            // the same communication point (startTime 1e17, h = 1).
             if end <= time {
                 return Err(FmuError::NoProgress { h, time });
             }

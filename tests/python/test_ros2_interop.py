@@ -76,7 +76,7 @@ STANDARD = [
 # `char` to uint8 (rosidl_adapter/msg/__init__.py: 'char': 'uint8'), so rosbags
 # gives RIHS01_83f8... where ROS gives RIHS01_41bc... (PUBLISHED below).
 
-# Published values quoted in shared/notes/ROS2.md (rosbags, Jazzy).
+# Published values (rosbags, Jazzy).
 PUBLISHED = {
     "geometry_msgs/msg/Twist": "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a",
     "nav_msgs/msg/Odometry": "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0",
@@ -251,7 +251,7 @@ def test_cdr_bytes_match_rosbags(fixtures, store):
 
 def test_liveliness_token_gid_attachment(fixtures):
     tok = next(f for f in fixtures if f["kind"] == "token")
-    # The example of shared/notes/ROS2.md, written out by hand.
+    # A token of rmw_zenoh's published design example, written out by hand.
     string_hash = "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
     assert tok["token"] == ("@ros2_lv/0/8b20917502ee955ac4476e0266340d5c/0/10/MP/%/%/talker/%chatter/"
                             "std_msgs::msg::dds_::String_/" + string_hash + "/::,7:,:,:,,")

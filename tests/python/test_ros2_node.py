@@ -1,7 +1,8 @@
 """`spherebot serve --transport ros2` against a ROS 2 client the project did
 not write: eclipse-zenoh (the session) and rosbags (type hashes and CDR),
 with rmw_zenoh's key expressions and the 33-byte attachment written here
-from shared/notes/ROS2.md, not taken from the plant's code.
+from rmw_zenoh's published design (as docs/ros2.md states it), not taken
+from the plant's code.
 
     cargo build --release -p spherebot-cli
     .venv/bin/python -m pytest tests/python/test_ros2_node.py

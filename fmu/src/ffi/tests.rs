@@ -144,7 +144,7 @@ const FOREIGN: usize = 0x10;
 
 #[test]
 fn double_free_instance_and_calls_on_a_freed_or_foreign_instance_are_harmless() {
-    // Guards issue 7 §5: a second fmi2FreeInstance aborted the host with
+    // Guards a regression: a second fmi2FreeInstance aborted the host with
     // "double free detected"; a call on a freed or foreign component was undefined behaviour.
     let m = Fmu::initialized("ffi-double-free", 0.0, |_| {});
     // SAFETY: the handle was issued by fmi2Instantiate; the FMU only looks it up from here on.
@@ -252,7 +252,7 @@ fn a_call_while_another_thread_is_inside_one_is_refused_as_busy() {
 
 #[test]
 fn foreign_and_freed_fmu_states_get_an_error() {
-    // Guards issue 7 §5: the state's tag was read through the pointer before any check, so a
+    // Guards a regression: the state's tag was read through the pointer before any check, so a
     // foreign pointer was dereferenced (a crash for an unmapped address) and a freed state
     // was read after free (and freed twice by a second fmi2FreeFMUstate).
     let m = Fmu::initialized("ffi-states", 0.0, |_| {});
@@ -304,7 +304,7 @@ fn states_are_freed_with_their_instance() {
 
 #[test]
 fn outputs_are_written_into_uninitialised_buffers() {
-    // Guards issue 7 §5: `value` was turned into `&mut [f64]` over the master's possibly
+    // Guards a regression: `value` was turned into `&mut [f64]` over the master's possibly
     // uninitialised array. Now it is only written; check the values arrive.
     let m = Fmu::initialized("ffi-uninit", 0.0, |m| {
         assert_eq!(m.set_real(&["lean0"], &[0.25]), OK);
@@ -357,7 +357,7 @@ fn bad_lengths_and_misaligned_arrays_are_errors() {
 
 #[test]
 fn errors_reach_the_logger_after_debug_logging_is_switched_off() {
-    // Guards issue 7 §7: after fmi2SetDebugLogging(fmi2False) error messages were dropped.
+    // Guards a regression: after fmi2SetDebugLogging(fmi2False) error messages were dropped.
     let m = Fmu::new("ffi-logging-off");
     // SAFETY: live instance; no categories with n = 0, then one valid category string.
     unsafe {
@@ -396,7 +396,7 @@ fn assert_overflow_not_singularity(m: &Fmu, what: &str) {
 
 #[test]
 fn huge_torque_is_an_overflow_not_the_lean_singularity() {
-    // Guards issue 7 §7: a torque of 1e100 was reported as the lean singularity with
+    // Guards a regression: a torque of 1e100 was reported as the lean singularity with
     // lean = 0 and cos = 1, and set fmi2Terminated.
     for integrator in [0, 1] {
         let m = Fmu::initialized(&format!("ffi-torque-1e100-{integrator}"), 0.0, |m| {
@@ -413,7 +413,7 @@ fn huge_torque_is_an_overflow_not_the_lean_singularity() {
 
 #[test]
 fn huge_parameters_and_rates_are_overflows_not_the_lean_singularity() {
-    // Guards issue 7 §7: any parameter or rate of 1e300 was reported as the lean singularity.
+    // Guards a regression: any parameter or rate of 1e300 was reported as the lean singularity.
     let mut discarded = 0;
     for v in vars::variables() {
         let rate = matches!(v.target, Target::Initial(_)) && v.name.ends_with("_rate0");
@@ -449,7 +449,7 @@ fn huge_parameters_and_rates_are_overflows_not_the_lean_singularity() {
 
 #[test]
 fn a_step_that_cannot_advance_time_is_an_error() {
-    // Guards issue 7 §7: with startTime 1e17 and h = 1, fmi2DoStep returned OK, changed the
+    // Guards a regression: with startTime 1e17 and h = 1, fmi2DoStep returned OK, changed the
     // state and left the time at 1e17, so the same communication point was accepted again.
     let m = Fmu::initialized("ffi-no-progress", 1e17, |m| {
         assert_eq!(m.set_real(&["lean0"], &[0.3]), OK);
@@ -476,7 +476,7 @@ fn a_step_of_one_ulp_of_time_still_advances() {
 
 #[test]
 fn every_single_byte_corruption_of_a_serialized_state_is_refused() {
-    // Guards issue 7 §7: serialized state had no checksum; of 518 single-byte flips about
+    // Guards a regression: serialized state had no checksum; of 518 single-byte flips about
     // 440 were accepted.
     let m = Fmu::initialized("ffi-corrupt", 0.0, |m| {
         assert_eq!(m.set_real(&["lean0"], &[0.4]), OK);
@@ -512,7 +512,7 @@ fn every_single_byte_corruption_of_a_serialized_state_is_refused() {
 
 #[test]
 fn messages_print_floats_compactly() {
-    // Guards issue 7 §7: messages printed floats in full decimal (1e300: 301 digits).
+    // Guards a regression: messages printed floats in full decimal (1e300: 301 digits).
     let m = Fmu::new("ffi-compact");
     // SAFETY: a live handle.
     assert_eq!(unsafe { fmi2SetupExperiment(m.c, 0, 0.0, 1e300, 1, -1e300) }, ERR);
@@ -532,7 +532,7 @@ fn messages_print_floats_compactly() {
 
 #[test]
 fn max_step_below_the_smallest_step_names_max_step() {
-    // Guards issue 7 §7: the dopri5 error for max_step < 1e-12 named `min_step`, which is
+    // Guards a regression: the dopri5 error for max_step < 1e-12 named `min_step`, which is
     // not an FMU variable.
     let m = Fmu::new("ffi-max-step");
     assert_eq!(m.set_real(&["max_step"], &[1e-13]), OK);
