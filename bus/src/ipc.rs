@@ -34,6 +34,9 @@ use crate::transport::{
 #[repr(transparent)]
 struct Shm<T>(T);
 
+/// A robot pub/sub service of messages `T`.
+type Factory<T> = PubSubFactory<ipc::Service, Shm<T>, ()>;
+
 // SAFETY: `Shm<T>` is `repr(transparent)` over a `WireMessage`: a `repr(C)`
 // struct of integers, floats and arrays of them with explicit padding, no
 // pointers or references, the same layout in every process and in the C and
@@ -94,7 +97,7 @@ struct Ports<Tx: WireMessage, Rx: WireMessage> {
     notifier: Notifier<ipc::Service>,
     subscriber: Subscriber<ipc::Service, Shm<Rx>, ()>,
     listener: Option<Listener<ipc::Service>>,
-    _services: (PubSubFactory<ipc::Service, Shm<Tx>, ()>, PubSubFactory<ipc::Service, Shm<Rx>, ()>),
+    _services: (Factory<Tx>, Factory<Rx>),
     _events: (EventFactory<ipc::Service>, EventFactory<ipc::Service>),
     node: Node<ipc::Service>,
 }

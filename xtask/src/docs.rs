@@ -251,11 +251,35 @@ fn model_blocks() -> Vec<Block> {
     vec![b("outputs", outputs), b("output-count", count), b("snapshot-format", formats)]
 }
 
+/// The project crates each crate of the workspace depends on (normal
+/// dependencies of its `Cargo.toml`), as a table of the README.
+fn crate_dependencies(root: &Path) -> Result<String, String> {
+    let read = |p: &Path| -> Result<toml::Table, String> {
+        let text = std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+        text.parse::<toml::Table>().map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let ws = read(&root.join("Cargo.toml"))?;
+    let members = ws["workspace"]["members"].as_array().ok_or("workspace.members is not a list")?;
+    let mut rows = Vec::new();
+    for m in members.iter().filter_map(|m| m.as_str()) {
+        let t = read(&root.join(m).join("Cargo.toml"))?;
+        let name = t["package"]["name"].as_str().unwrap_or(m).to_string();
+        let deps: Vec<String> = t
+            .get("dependencies")
+            .and_then(|d| d.as_table())
+            .map(|d| d.keys().filter(|k| k.starts_with("spherebot-")).map(|k| format!("`{k}`")).collect())
+            .unwrap_or_default();
+        rows.push([format!("`{name}`"), format!("`{m}/`"), if deps.is_empty() { "–".into() } else { deps.join(", ") }]);
+    }
+    Ok(table(["crate", "folder", "depends on (project crates)"], rows))
+}
+
 /// Every generated block of every page.
-pub fn blocks() -> Vec<Block> {
+pub fn blocks(root: &Path) -> Result<Vec<Block>, String> {
     let mut v = protocol_blocks();
     v.extend(model_blocks());
-    v
+    v.push(Block { page: "README.md", name: "crate-dependencies", text: crate_dependencies(root)? });
+    Ok(v)
 }
 
 /// `text` (the page `page`) with every generated block replaced by its
@@ -300,7 +324,7 @@ pub fn pages(blocks: &[Block]) -> Vec<&'static str> {
 
 /// Rewrite every page under `root` (`check`: only report); returns the pages that were (or would be) changed.
 pub fn update(root: &Path, check: bool) -> Result<Vec<String>, String> {
-    let blocks = blocks();
+    let blocks = blocks(root)?;
     let mut changed = Vec::new();
     for page in pages(&blocks) {
         let path = root.join(page);
@@ -332,7 +356,7 @@ mod tests {
 
     #[test]
     fn a_hand_edit_inside_a_block_is_found() {
-        let blocks = blocks();
+        let blocks = blocks(&root()).unwrap();
         let text = std::fs::read_to_string(root().join(PROTOCOL)).unwrap();
         let edited = text.replacen("| `StaleSeq` |", "| `Stale` |", 1);
         assert_ne!(edited, text, "the status table has a `StaleSeq` row");

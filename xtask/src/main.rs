@@ -36,21 +36,29 @@ fn target_dir() -> PathBuf {
     }
 }
 
+/// Where xtask builds the FMU library: apart from the workspace build.
+fn xtask_target() -> PathBuf {
+    target_dir().join("xtask")
+}
+
 fn build_cdylib() -> Result<PathBuf, String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let status = Command::new(cargo)
-        // With xtask in the selection the features resolve exactly as for the
-        // `cargo run -p xtask` that started us (xtask depends on the FMU crate):
-        // `-p spherebot-fmu` alone resolves them differently, and the two builds
-        // would overwrite one another's unhashed cdylib, recompiling it every time.
-        .args(["build", "--release", "-p", "spherebot-fmu", "-p", "xtask"])
+        // In xtask's own target directory (the alias `cargo xtask` builds there
+        // too), with the same selection as that `cargo run -p xtask`: these
+        // features resolve otherwise than the workspace build's, and sharing
+        // `target/release` would overwrite the workspace's unhashed cdylib, so
+        // that the next `cargo build`/`cargo test` compiled the FMU crate and
+        // everything above it again.
+        .args(["build", "--release", "-p", "spherebot-fmu", "-p", "xtask", "--target-dir"])
+        .arg(xtask_target())
         .current_dir(workspace_root())
         .status()
         .map_err(|e| format!("cannot run cargo: {e}"))?;
     if !status.success() {
         return Err(format!("cargo build --release -p spherebot-fmu -p xtask failed ({status})"));
     }
-    let so = target_dir().join("release").join("libspherebot_fmu.so");
+    let so = xtask_target().join("release").join("libspherebot_fmu.so");
     if !so.exists() {
         return Err(format!("{} was not built", so.display()));
     }
