@@ -666,27 +666,17 @@ mod tests {
             Some(d) => d.to_vec(),
             None => c("spin").iter().zip(c("swing")).map(|(s, a)| s - a).collect(),
         };
-        let (r, l, rms) = fit_geometry(
-            c("x"),
-            c("y"),
-            [c("q_w"), c("q_x"), c("q_y"), c("q_z")],
-            &da,
-            c("tilt"),
-            [c("pendulum_x"), c("pendulum_y"), c("pendulum_z")],
-        );
+        let fit = |da: &[f64]| {
+            let q = [c("q_w"), c("q_x"), c("q_y"), c("q_z")];
+            fit_geometry(c("x"), c("y"), q, da, c("tilt"), [c("pendulum_x"), c("pendulum_y"), c("pendulum_z")])
+        };
+        let (r, l, rms) = fit(&da);
         assert!((r - sc.params.R).abs() < 1e-9, "R = {r}");
         assert!((l - sc.params.l).abs() < 1e-9, "l = {l}");
         assert!(rms < 1e-9, "misfit {rms}");
         // And the same pose with the drive angle negated does not fit.
         let wrong: Vec<f64> = da.iter().map(|d| -d).collect();
-        let (_, _, rms_wrong) = fit_geometry(
-            c("x"),
-            c("y"),
-            [c("q_w"), c("q_x"), c("q_y"), c("q_z")],
-            &wrong,
-            c("tilt"),
-            [c("pendulum_x"), c("pendulum_y"), c("pendulum_z")],
-        );
+        let (_, _, rms_wrong) = fit(&wrong);
         assert!(rms_wrong > 1e-3, "a wrong pose fits too: {rms_wrong}");
     }
 }

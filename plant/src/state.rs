@@ -38,41 +38,28 @@ pub struct State {
 
 pub use crate::names::{ix, N_STATES};
 
-impl State {
-    /// As a vector in the paper's order (X, Y, u, v, φ, α, β, u̇, v̇, φ̇, α̇, β̇).
-    pub fn to_array(&self) -> [f64; N_STATES] {
-        let mut a = [0.0; N_STATES];
-        a[ix::X] = self.x;
-        a[ix::Y] = self.y;
-        a[ix::LEAN] = self.lean;
-        a[ix::SPIN] = self.spin;
-        a[ix::HEADING] = self.heading;
-        a[ix::SWING] = self.swing;
-        a[ix::TILT] = self.tilt;
-        a[ix::LEAN_RATE] = self.lean_rate;
-        a[ix::SPIN_RATE] = self.spin_rate;
-        a[ix::HEADING_RATE] = self.heading_rate;
-        a[ix::SWING_RATE] = self.swing_rate;
-        a[ix::TILT_RATE] = self.tilt_rate;
-        a
-    }
-
-    /// From a vector in the order of [`State::to_array`].
-    pub fn from_array(a: &[f64; N_STATES]) -> Self {
-        State {
-            x: a[ix::X],
-            y: a[ix::Y],
-            lean: a[ix::LEAN],
-            spin: a[ix::SPIN],
-            heading: a[ix::HEADING],
-            swing: a[ix::SWING],
-            tilt: a[ix::TILT],
-            lean_rate: a[ix::LEAN_RATE],
-            spin_rate: a[ix::SPIN_RATE],
-            heading_rate: a[ix::HEADING_RATE],
-            swing_rate: a[ix::SWING_RATE],
-            tilt_rate: a[ix::TILT_RATE],
+/// `State::to_array` and `State::from_array`: each field at its index of [`ix`], written once.
+macro_rules! state_arrays {
+    ($($f:ident: $i:ident,)*) => {
+        /// As a vector in the paper's order (X, Y, u, v, φ, α, β, u̇, v̇, φ̇, α̇, β̇).
+        pub fn to_array(&self) -> [f64; N_STATES] {
+            let mut a = [0.0; N_STATES];
+            $(a[ix::$i] = self.$f;)*
+            a
         }
+
+        /// From a vector in the order of [`State::to_array`].
+        pub fn from_array(a: &[f64; N_STATES]) -> Self {
+            State { $($f: a[ix::$i],)* }
+        }
+    };
+}
+
+impl State {
+    state_arrays! {
+        x: X, y: Y, lean: LEAN, spin: SPIN, heading: HEADING, swing: SWING, tilt: TILT,
+        lean_rate: LEAN_RATE, spin_rate: SPIN_RATE, heading_rate: HEADING_RATE, swing_rate: SWING_RATE,
+        tilt_rate: TILT_RATE,
     }
 
     /// True when every component is finite.

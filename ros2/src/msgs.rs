@@ -6,7 +6,7 @@ use crate::cdr::{Message, Reader, Writer};
 use crate::error::CdrError;
 
 macro_rules! msg {
-    ($ty:ident, $name:literal, |$s:ident, $w:ident| $write:block, |$r:ident| $read:expr) => {
+    ($ty:ident, $name:expr, |$s:ident, $w:ident| $write:block, |$r:ident| $read:expr) => {
         impl Message for $ty {
             const TYPE_NAME: &'static str = $name;
             fn write(&self, $w: &mut Writer) {
@@ -652,19 +652,29 @@ msg!(
     |r| SetSimulationStateRequest { state: SimulationState::read(r)? }
 );
 
-/// `simulation_interfaces/srv/SetSimulationState` response.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub struct SetSimulationStateResponse {
-    /// Result (also `ALREADY_IN_TARGET_STATE` 101, `STATE_TRANSITION_ERROR` 102, `INCORRECT_TRANSITION` 103).
-    pub result: SimResult,
+/// A service response that is only a `simulation_interfaces/msg/Result`.
+macro_rules! result_response {
+    ($name:ident, $srv:literal, $doc:literal) => {
+        #[doc = concat!("`simulation_interfaces/srv/", $srv, "` response.")]
+        #[derive(Debug, Clone, PartialEq, Eq, Default)]
+        pub struct $name {
+            #[doc = $doc]
+            pub result: SimResult,
+        }
+        msg!(
+            $name,
+            concat!("simulation_interfaces/srv/", $srv, "_Response"),
+            |s, w| {
+                s.result.write(w);
+            },
+            |r| $name { result: SimResult::read(r)? }
+        );
+    };
 }
-msg!(
+result_response!(
     SetSimulationStateResponse,
-    "simulation_interfaces/srv/SetSimulationState_Response",
-    |s, w| {
-        s.result.write(w);
-    },
-    |r| SetSimulationStateResponse { result: SimResult::read(r)? }
+    "SetSimulationState",
+    "Result (also `ALREADY_IN_TARGET_STATE` 101, `STATE_TRANSITION_ERROR` 102, `INCORRECT_TRANSITION` 103)."
 );
 
 /// `simulation_interfaces/srv/ResetSimulation` request.
@@ -682,20 +692,7 @@ msg!(
     |r| ResetSimulationRequest { scope: r.u8("ResetSimulation_Request.scope")? }
 );
 
-/// `simulation_interfaces/srv/ResetSimulation` response.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub struct ResetSimulationResponse {
-    /// Result.
-    pub result: SimResult,
-}
-msg!(
-    ResetSimulationResponse,
-    "simulation_interfaces/srv/ResetSimulation_Response",
-    |s, w| {
-        s.result.write(w);
-    },
-    |r| ResetSimulationResponse { result: SimResult::read(r)? }
-);
+result_response!(ResetSimulationResponse, "ResetSimulation", "Result.");
 
 /// `simulation_interfaces/srv/StepSimulation` request.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -717,17 +714,4 @@ msg!(
     |r| StepSimulationRequest { steps: r.u64("StepSimulation_Request.steps")? }
 );
 
-/// `simulation_interfaces/srv/StepSimulation` response.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub struct StepSimulationResponse {
-    /// Result.
-    pub result: SimResult,
-}
-msg!(
-    StepSimulationResponse,
-    "simulation_interfaces/srv/StepSimulation_Response",
-    |s, w| {
-        s.result.write(w);
-    },
-    |r| StepSimulationResponse { result: SimResult::read(r)? }
-);
+result_response!(StepSimulationResponse, "StepSimulation", "Result.");
