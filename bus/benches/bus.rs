@@ -228,7 +228,7 @@ fn fleet_batched(name: &str, t: Transport, robots: usize, secs: f64) -> (f64, St
     let ctl = ServeControl::silent();
     let fleet = format!("fleet-{}-{robots}-{}", std::process::id(), name.replace(' ', "_"));
     let (c2, t2, f2) = (ctl.clone(), t.clone(), fleet.clone());
-    let h = std::thread::spawn(move || spherebot_bus::serve_fleet(&t2, &f2, Server::Plant, &c2).expect("serve"));
+    let h = std::thread::spawn(move || spherebot_bus::serve_fleet(&t2, &f2, Server::Plant, 0, &c2).expect("serve"));
     let mut o = ConnectOptions::new(t.clone(), &fleet);
     o.timeout = Duration::from_secs(60);
     let mut c = FleetClient::connect(&o).expect("connect");

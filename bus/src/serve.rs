@@ -221,10 +221,21 @@ pub fn serve_with(opts: &ServeOptions, kind: Server, ctl: &ServeControl) -> Resu
 
 /// Serve one fleet (`robots` robots behind one fleet command/reply pair,
 /// named `fleet`) on the transport, until stopped. Lockstep only: the fleet
-/// is stepped by its commands, in parallel over the cores.
-pub fn serve_fleet(transport: &Transport, fleet: &str, kind: Server, ctl: &ServeControl) -> Result<(), TransportError> {
+/// is stepped by its commands, in parallel on a pool of `threads` threads
+/// (0: one per core) that this serve loop owns.
+pub fn serve_fleet(
+    transport: &Transport,
+    fleet: &str,
+    kind: Server,
+    threads: usize,
+    ctl: &ServeControl,
+) -> Result<(), TransportError> {
     let side = transport.plant_side()?;
-    let mut server = FleetServer::with_session(random_id());
+    let pool = spherebot_plant::pool(threads).map_err(|e| TransportError::Spawn {
+        robot: fleet.to_string(),
+        source: std::io::Error::other(e.to_string()),
+    })?;
+    let mut server = FleetServer::with_session(random_id()).on(pool);
     let mut bare = BareFleet { session: random_id() };
     let session = if kind == Server::Bare { bare.session } else { server.session() };
     ctl.emit(&ServeEvent::Started { robot: fleet, session });

@@ -108,9 +108,12 @@ pub struct ServeArgs {
     #[arg(long, default_value_t = 1)]
     pub robots: usize,
     /// Serve one fleet named --robot: one command steps all its robots (their number is
-    /// set by the controller's fleet reset), in parallel over the cores. Lockstep only.
+    /// set by the controller's fleet reset), in parallel over --threads. Lockstep only.
     #[arg(long, conflicts_with = "robots")]
     pub fleet: bool,
+    /// --fleet: the threads the fleet steps on (0: one per core).
+    #[arg(long, default_value_t = 0, requires = "fleet")]
+    pub threads: usize,
     /// Lockstep (one step per command) or realtime (wall clock).
     #[arg(long, value_enum, default_value = "lockstep")]
     pub clock: ClockName,
@@ -177,8 +180,14 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
     }
     install_logger(log::LevelFilter::Info, quiet);
     if a.fleet {
-        return spherebot_bus::serve_fleet(&opts.transport, &opts.robot, spherebot_bus::serve::Server::Plant, &ctl)
-            .map_err(|e| crate::CliError::caused("serving the fleet failed", e));
+        return spherebot_bus::serve_fleet(
+            &opts.transport,
+            &opts.robot,
+            spherebot_bus::serve::Server::Plant,
+            a.threads,
+            &ctl,
+        )
+        .map_err(|e| crate::CliError::caused("serving the fleet failed", e));
     }
     spherebot_bus::serve(&opts, &ctl).map_err(|e| crate::CliError::caused("serving the plant failed", e))
 }

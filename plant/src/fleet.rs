@@ -1,6 +1,7 @@
 //! Many independent plants stepped together: [`Fleet::step`] advances every
-//! robot by the same `dt`, each with its own torques, in parallel over the
-//! cores (rayon's global pool), and returns every robot's result and
+//! robot by the same `dt`, each with its own torques, in parallel on the
+//! caller's thread pool ([`Fleet::on`]; rayon's global pool when none is
+//! given), and returns every robot's result and
 //! outputs. Each robot's step is exactly [`Plant::step`] followed by
 //! [`Plant::outputs`], so a fleet is bit-identical to N separate plants. A
 //! robot whose step fails reports its own error and keeps its state (as
@@ -46,6 +47,9 @@ pub enum FleetError {
         /// Robots in the fleet.
         robots: usize,
     },
+    /// The thread pool could not be built.
+    #[error("cannot start the fleet's threads: {0}")]
+    Pool(String),
     /// A robot index past the end.
     #[error("robot index {index} is out of range: the fleet has {robots} robots")]
     Index {
@@ -56,18 +60,34 @@ pub enum FleetError {
     },
 }
 
+/// The threads a fleet steps on, chosen by its caller ([`pool`]).
+pub type Pool = std::sync::Arc<rayon::ThreadPool>;
+
+/// A pool of `threads` threads (0: one per core) to step fleets on.
+pub fn pool(threads: usize) -> Result<Pool, FleetError> {
+    let p = rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(|i| format!("fleet-{i}")).build();
+    p.map(std::sync::Arc::new).map_err(|e| FleetError::Pool(e.to_string()))
+}
+
 /// N plants stepped in lockstep.
 #[derive(Debug, Clone)]
 pub struct Fleet {
     plants: Vec<Plant>,
     states: Vec<RobotState>,
+    pool: Option<Pool>,
 }
 
 impl Fleet {
     /// A fleet of these plants (robot `i` is `plants[i]`).
     pub fn new(plants: Vec<Plant>) -> Self {
         let states = plants.iter().map(RobotState::of).collect();
-        Fleet { plants, states }
+        Fleet { plants, states, pool: None }
+    }
+
+    /// The fleet stepping on `pool` (else on rayon's global pool).
+    pub fn on(mut self, pool: Option<Pool>) -> Self {
+        self.pool = pool;
+        self
     }
 
     /// Number of robots.
@@ -139,16 +159,20 @@ impl Fleet {
         if n != self.len() {
             return Err(FleetError::InputCount { got: n, robots: self.len() });
         }
-        self.plants
-            .par_iter_mut()
-            .zip(self.states.par_iter_mut())
-            .enumerate()
-            .with_min_len(MIN_ROBOTS_PER_TASK)
-            .for_each(|(i, (plant, state))| {
-                state.result = plant.step(dt, torque(i));
-                state.time = plant.time();
-                state.outputs = plant.outputs();
-            });
+        let Fleet { plants, states, pool } = self;
+        let work = || {
+            plants.par_iter_mut().zip(states.par_iter_mut()).enumerate().with_min_len(MIN_ROBOTS_PER_TASK).for_each(
+                |(i, (plant, state))| {
+                    state.result = plant.step(dt, torque(i));
+                    state.time = plant.time();
+                    state.outputs = plant.outputs();
+                },
+            )
+        };
+        match pool {
+            Some(p) => p.install(work),
+            None => work(),
+        }
         Ok(&self.states)
     }
 }

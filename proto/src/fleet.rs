@@ -1,12 +1,12 @@
 //! Layer 2: the sans-IO fleet server. One [`FleetServer`] per served fleet
 //! turns each fleet command into exactly one fleet reply, steps the fleet at
-//! most once per command ([`spherebot_plant::Fleet::step`]: in parallel over
-//! the cores, without allocating), and answers duplicates from its memory.
+//! most once per command ([`spherebot_plant::Fleet::step`]: in parallel on
+//! the caller's pool, [`FleetServer::on`], without allocating), and answers duplicates from its memory.
 //! The protocol is the per-robot one (docs/protocol.md) applied to the
 //! fleet as a whole: one session, one client, one sequence; each robot's
 //! own result is in its entry.
 
-use spherebot_plant::{Fleet, Inputs, Plant, RobotState, StepError};
+use spherebot_plant::{Fleet, Inputs, Plant, Pool, RobotState, StepError};
 
 use crate::core::{admit, build_error_field, check_header, field, malformed_fields, step_status, Admission, Cursor};
 use crate::msg::{
@@ -68,6 +68,7 @@ struct FleetRun {
 pub struct FleetServer {
     session: u64,
     run: Option<FleetRun>,
+    pool: Option<Pool>,
     /// Robot-steps taken (one per robot per stepped command).
     pub steps: u64,
     /// Commands answered.
@@ -103,7 +104,13 @@ pub fn robot_entry(s: &RobotState) -> RobotStateMsg {
 impl FleetServer {
     /// A server with no run, under the session id its caller chose.
     pub fn with_session(session: u64) -> Self {
-        FleetServer { session, run: None, steps: 0, replies: 0 }
+        FleetServer { session, run: None, pool: None, steps: 0, replies: 0 }
+    }
+
+    /// The server stepping its fleets on the caller's `pool` (else on rayon's global pool).
+    pub fn on(mut self, pool: Pool) -> Self {
+        self.pool = Some(pool);
+        self
     }
 
     /// This plant's session id.
@@ -211,7 +218,7 @@ impl FleetServer {
             Ok(p) => p,
             Err(r) => return r,
         };
-        let mut fleet = Fleet::new(vec![plant; cmd.robots as usize]);
+        let mut fleet = Fleet::new(vec![plant; cmd.robots as usize]).on(self.pool.clone());
         for i in 0..entries.len() {
             fleet.set_inputs(i, entries.get(i)).expect("index in range, torques finite (checked)");
         }

@@ -8,7 +8,7 @@
 //!
 //! Nothing here opens a socket, reads a clock, draws a random number or
 //! starts a thread: the caller passes every message, every instant and every
-//! id in, and steps a fleet on whatever thread pool it runs the server in.
+//! id in, and gives the thread pool a fleet steps on ([`FleetServer::on`]).
 //! The transports (`spherebot-bus`) only move the bytes. The protocol is
 //! described in `docs/protocol.md`.
 #![warn(missing_docs)]

@@ -52,7 +52,7 @@ fn serve(zenoh: bool, spin: bool) -> Served {
     let fleet = format!("fleet-{}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst));
     let ctl = ServeControl::silent();
     let (c2, t2, f2) = (ctl.clone(), t.clone(), fleet.clone());
-    let handle = std::thread::spawn(move || serve_fleet(&t2, &f2, Server::Plant, &c2).expect("serve fleet"));
+    let handle = std::thread::spawn(move || serve_fleet(&t2, &f2, Server::Plant, 0, &c2).expect("serve fleet"));
     Served { ctl, handle: Some(handle), transport: t, fleet }
 }
 
@@ -283,7 +283,7 @@ fn iceoryx2_restarted_fleet_plant_is_reported() {
     let start = || {
         let ctl = ServeControl::silent();
         let (c2, t2, f2) = (ctl.clone(), t.clone(), fleet.clone());
-        let h = std::thread::spawn(move || serve_fleet(&t2, &f2, Server::Plant, &c2).expect("serve fleet"));
+        let h = std::thread::spawn(move || serve_fleet(&t2, &f2, Server::Plant, 0, &c2).expect("serve fleet"));
         Served { ctl, handle: Some(h), transport: t.clone(), fleet: fleet.clone() }
     };
     let served = start();
