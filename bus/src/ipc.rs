@@ -99,8 +99,18 @@ struct Ports<Tx: WireMessage, Rx: WireMessage> {
     node: Node<ipc::Service>,
 }
 
-fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventFactory<ipc::Service>, TransportError> {
-    node.service_builder(&name.try_into().map_err(err(format!("service name {name}")))?)
+fn node(config: &Config, signals: SignalHandlingMode) -> Result<Node<ipc::Service>, TransportError> {
+    NodeBuilder::new().config(config).signal_handling_mode(signals).create::<ipc::Service>().map_err(err("create node"))
+}
+
+fn service_name(name: &str) -> Result<ServiceName, TransportError> {
+    name.try_into().map_err(err(format!("service name {name}")))
+}
+
+/// The event service `{service}/event`.
+fn event_service(node: &Node<ipc::Service>, service: &str) -> Result<EventFactory<ipc::Service>, TransportError> {
+    let name = format!("{service}/event");
+    node.service_builder(&service_name(&name)?)
         .event()
         .notifier_created_event(EventId::new(EV_CREATED))
         .notifier_dropped_event(EventId::new(EV_DROPPED))
@@ -109,42 +119,34 @@ fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventFactory<i
         .map_err(err(format!("open event service {name}")))
 }
 
-fn ports<Tx, Rx>(
+fn ports<Tx: WireMessage, Rx: WireMessage>(
     config: &Config,
     tx: &str,
     rx: &str,
     with_listener: bool,
     signals: SignalHandlingMode,
-) -> Result<Ports<Tx, Rx>, TransportError>
-where
-    Tx: WireMessage,
-    Rx: WireMessage,
-{
-    let node = NodeBuilder::new()
-        .config(config)
-        .signal_handling_mode(signals)
-        .create::<ipc::Service>()
-        .map_err(err("create node"))?;
-    let tx_ps = node
-        .service_builder(&tx.try_into().map_err(err(format!("service name {tx}")))?)
-        .publish_subscribe::<Shm<Tx>>()
-        .subscriber_max_buffer_size(8)
-        .open_or_create()
-        .map_err(err(format!("open service {tx}")))?;
-    let rx_ps = node
-        .service_builder(&rx.try_into().map_err(err(format!("service name {rx}")))?)
-        .publish_subscribe::<Shm<Rx>>()
-        .subscriber_max_buffer_size(8)
-        .open_or_create()
-        .map_err(err(format!("open service {rx}")))?;
-    let tx_ev = event_service(&node, &format!("{tx}/event"))?;
-    let rx_ev = event_service(&node, &format!("{rx}/event"))?;
+) -> Result<Ports<Tx, Rx>, TransportError> {
+    let node = node(config, signals)?;
+    let (tx_ps, rx_ps) = (service(&node, tx)?, service(&node, rx)?);
+    let (tx_ev, rx_ev) = (event_service(&node, tx)?, event_service(&node, rx)?);
     let publisher = tx_ps.publisher_builder().create().map_err(err("create publisher"))?;
     let subscriber = rx_ps.subscriber_builder().create().map_err(err("create subscriber"))?;
     let notifier = tx_ev.notifier_builder().create().map_err(err("create notifier"))?;
     let listener =
         if with_listener { Some(rx_ev.listener_builder().create().map_err(err("create listener"))?) } else { None };
     Ok(Ports { publisher, notifier, subscriber, listener, _services: (tx_ps, rx_ps), _events: (tx_ev, rx_ev), node })
+}
+
+/// The pub/sub service `name` of single messages.
+fn service<T: WireMessage>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<PubSubFactory<ipc::Service, Shm<T>, ()>, TransportError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<Shm<T>>()
+        .subscriber_max_buffer_size(8)
+        .open_or_create()
+        .map_err(err(format!("open service {name}")))
 }
 
 fn send<T: WireMessage>(
@@ -156,6 +158,19 @@ fn send<T: WireMessage>(
     sample.write_payload(Shm(value)).send().map_err(err("send"))?;
     notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
     Ok(())
+}
+
+/// A controller's ports by `open` (`ports`, `fleet_ports`) on the
+/// services `names`: it sends commands and receives states, and waits on
+/// events unless `spin`.
+fn controller_ports<P>(
+    names: [String; 4],
+    prefix: Option<&str>,
+    spin: bool,
+    open: impl FnOnce(&Config, &str, &str, bool, SignalHandlingMode) -> Result<P, TransportError>,
+) -> Result<P, TransportError> {
+    let [cmd, _, state, _] = names;
+    open(&config(prefix)?, &cmd, &state, !spin, SignalHandlingMode::Disabled)
 }
 
 /// The iceoryx2 config: the global one, or one with its `global.prefix` replaced
@@ -175,12 +190,7 @@ pub fn config(prefix: Option<&str>) -> Result<Config, TransportError> {
 /// Remove the resources of dead nodes (crashed plants or controllers) under
 /// a prefix; returns how many nodes were cleaned up.
 pub fn cleanup_dead_nodes(prefix: Option<&str>) -> Result<u64, TransportError> {
-    let cfg = config(prefix)?;
-    let node = NodeBuilder::new()
-        .config(&cfg)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(err("create node"))?;
+    let node = node(&config(prefix)?, SignalHandlingMode::Disabled)?;
     Ok(node.try_cleanup_dead_nodes().cleanups)
 }
 
@@ -207,29 +217,135 @@ impl PlantSide for IpcPlantSide {
         // SIGINT/SIGTERM end the loop, so the plant removes its resources on the way out.
         let p: Ports<StateMsg, Command> =
             ports(&self.cfg, &state, &cmd, !self.spin, SignalHandlingMode::HandleTerminationRequests)?;
-        let waitset = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-            .create::<ipc::Service>()
-            .map_err(err("create waitset"))?;
-        let _guard = match &p.listener {
-            Some(l) => Some(waitset.attach_notification(l).map_err(err("attach listener"))?),
-            None => None,
-        };
-        let housekeeper = self.housekeeper.compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst).is_ok();
-        let mut t = IpcPlant {
-            p: &p,
-            waitset: &waitset,
-            spin: self.spin,
-            housekeeper,
-            peers: &self.peers,
-            first_sweep: true,
-            last_housekeeping: Instant::now(),
-        };
-        body(&mut t)
+        with_waitset(p.listener.as_ref(), |waitset| {
+            let housekeeper =
+                self.housekeeper.compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst).is_ok();
+            let mut t = IpcPlant {
+                p: &p,
+                waitset,
+                spin: self.spin,
+                housekeeper,
+                peers: &self.peers,
+                first_sweep: true,
+                last_housekeeping: Instant::now(),
+            };
+            body(&mut t)
+        })
     }
 
     fn run_fleet(&self, fleet: &str, body: FleetBody<'_>) -> Result<(), TransportError> {
         self.run_fleet_impl(fleet, body)
+    }
+}
+
+/// Run `body` with a waitset (SIGINT/SIGTERM seen) that wakes on `listener`, if any.
+fn with_waitset(
+    listener: Option<&Listener<ipc::Service>>,
+    body: impl FnOnce(&WaitSet<ipc::Service>) -> Result<(), TransportError>,
+) -> Result<(), TransportError> {
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(err("create waitset"))?;
+    let _guard = match listener {
+        Some(l) => Some(waitset.attach_notification(l).map_err(err("attach listener"))?),
+        None => None,
+    };
+    body(&waitset)
+}
+
+/// Until `deadline`, wait for what `take` takes (a command): with a
+/// listener, once on the waitset (termination requests and the listener's
+/// peer events go to `events`; `peers`, if given, counts the connected
+/// controllers), then `take`; without one, spinning on `take`.
+fn wait_for<R>(
+    waitset: &WaitSet<ipc::Service>,
+    listener: Option<&Listener<ipc::Service>>,
+    deadline: Instant,
+    peers: Option<&AtomicI64>,
+    events: &mut dyn FnMut(PeerEvent),
+    mut take: impl FnMut() -> Result<Option<R>, TransportError>,
+) -> Result<Option<R>, TransportError> {
+    let Some(listener) = listener else {
+        loop {
+            if let Some(r) = take()? {
+                return Ok(Some(r));
+            }
+            if Instant::now() >= deadline {
+                return Ok(None);
+            }
+            core::hint::spin_loop();
+        }
+    };
+    let wait = deadline.saturating_duration_since(Instant::now());
+    let r = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, wait).map_err(err("wait"))?;
+    if r == WaitSetRunResult::TerminationRequest {
+        events(PeerEvent::TerminationRequested);
+    }
+    let count_peers = |op: fn(&AtomicI64, i64, Ordering) -> i64, count: u64| {
+        if let Some(p) = peers {
+            op(p, count as i64, Ordering::SeqCst);
+        }
+    };
+    listener
+        .try_wait(|ev| {
+            let count = ev.count;
+            match ev.id.as_value() {
+                EV_CREATED => {
+                    count_peers(AtomicI64::fetch_add, count);
+                    events(PeerEvent::Connected { count, who: None })
+                }
+                EV_DROPPED => {
+                    count_peers(AtomicI64::fetch_sub, count);
+                    events(PeerEvent::Left { count, who: None })
+                }
+                EV_DEAD => {
+                    count_peers(AtomicI64::fetch_sub, count);
+                    events(PeerEvent::Died { count })
+                }
+                _ => {}
+            }
+        })
+        .map_err(err("listener"))?;
+    take()
+}
+
+/// Until `deadline`, wait for a data event on `listener` (none: spin once);
+/// `false` once the deadline has passed.
+fn wait_data(listener: Option<&Listener<ipc::Service>>, deadline: Instant) -> Result<bool, TransportError> {
+    let now = Instant::now();
+    if now >= deadline {
+        return Ok(false);
+    }
+    match listener {
+        Some(l) => {
+            l.timed_wait(|_| {}, deadline - now).map_err(err("wait"))?;
+        }
+        None => core::hint::spin_loop(),
+    }
+    Ok(true)
+}
+
+/// Every 250 ms (`last`: when it last ran): spinning, the termination
+/// check (else the waitset sees termination requests), then, if `sweep()`
+/// says so, the dead-node sweep.
+fn housekeeping(
+    node: &Node<ipc::Service>,
+    last: &mut Instant,
+    spin: bool,
+    sweep: impl FnOnce() -> bool,
+    events: &mut dyn FnMut(PeerEvent),
+) {
+    if last.elapsed() < HOUSEKEEPING {
+        return;
+    }
+    *last = Instant::now();
+    if spin && matches!(node.wait(Duration::ZERO), Err(NodeWaitFailure::TerminationRequest)) {
+        events(PeerEvent::TerminationRequested);
+    }
+    let nodes = if sweep() { node.try_cleanup_dead_nodes().cleanups } else { 0 };
+    if nodes > 0 {
+        events(PeerEvent::CleanedUp { nodes });
     }
 }
 
@@ -250,26 +366,6 @@ impl IpcPlant<'_> {
             None => Ok(None),
         }
     }
-
-    /// Every 250 ms: dead-node sweeps (one robot per process, and only at
-    /// start or while a controller is connected: blocking mode counts
-    /// notifier created/dropped/dead events of all robots; spin mode cannot,
-    /// so it always sweeps), and, spinning, the termination check.
-    fn housekeeping(&mut self, events: &mut dyn FnMut(PeerEvent)) {
-        if self.last_housekeeping.elapsed() < HOUSEKEEPING {
-            return;
-        }
-        self.last_housekeeping = Instant::now();
-        if self.spin && matches!(self.p.node.wait(Duration::ZERO), Err(NodeWaitFailure::TerminationRequest)) {
-            events(PeerEvent::TerminationRequested);
-        }
-        let sweep = self.housekeeper && (self.spin || self.first_sweep || self.peers.load(Ordering::SeqCst) > 0);
-        self.first_sweep = false;
-        let nodes = if sweep { self.p.node.try_cleanup_dead_nodes().cleanups } else { 0 };
-        if nodes > 0 {
-            events(PeerEvent::CleanedUp { nodes });
-        }
-    }
 }
 
 impl PlantTransport for IpcPlant<'_> {
@@ -283,51 +379,18 @@ impl PlantTransport for IpcPlant<'_> {
         if let Some(r) = self.take()? {
             return Ok(Some(r));
         }
-        self.housekeeping(events);
+        // Dead-node sweeps: one robot per process, and only at start or while
+        // a controller is connected (blocking mode counts notifier
+        // created/dropped/dead events of all robots; spin mode cannot, so it
+        // always sweeps).
+        let sweep = || {
+            let sweep = self.housekeeper && (self.spin || self.first_sweep || self.peers.load(Ordering::SeqCst) > 0);
+            self.first_sweep = false;
+            sweep
+        };
+        housekeeping(&self.p.node, &mut self.last_housekeeping, self.spin, sweep, events);
         let deadline = Instant::now() + timeout.min(HOUSEKEEPING.saturating_sub(self.last_housekeeping.elapsed()));
-        match &self.p.listener {
-            Some(listener) => {
-                let wait = deadline.saturating_duration_since(Instant::now());
-                let r = self
-                    .waitset
-                    .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, wait)
-                    .map_err(err("wait"))?;
-                if r == WaitSetRunResult::TerminationRequest {
-                    events(PeerEvent::TerminationRequested);
-                }
-                let peers = self.peers;
-                listener
-                    .try_wait(|ev| {
-                        let count = ev.count;
-                        match ev.id.as_value() {
-                            EV_CREATED => {
-                                peers.fetch_add(count as i64, Ordering::SeqCst);
-                                events(PeerEvent::Connected { count, who: None })
-                            }
-                            EV_DROPPED => {
-                                peers.fetch_sub(count as i64, Ordering::SeqCst);
-                                events(PeerEvent::Left { count, who: None })
-                            }
-                            EV_DEAD => {
-                                peers.fetch_sub(count as i64, Ordering::SeqCst);
-                                events(PeerEvent::Died { count })
-                            }
-                            _ => {}
-                        }
-                    })
-                    .map_err(err("listener"))?;
-                self.take()
-            }
-            None => loop {
-                if let Some(r) = self.take()? {
-                    return Ok(Some(r));
-                }
-                if Instant::now() >= deadline {
-                    return Ok(None);
-                }
-                core::hint::spin_loop();
-            },
-        }
+        wait_for(self.waitset, self.p.listener.as_ref(), deadline, Some(self.peers), events, || self.take())
     }
 
     fn reply(&mut self, state: &StateMsg) -> Result<(), TransportError> {
@@ -345,7 +408,6 @@ impl PlantTransport for IpcPlant<'_> {
 /// returns only this controller's replies and the realtime publications.
 pub struct IpcController {
     p: Ports<Command, StateMsg>,
-    spin: bool,
     client: u64,
 }
 
@@ -353,10 +415,7 @@ impl IpcController {
     /// Open (or create, if the plant is not up yet) the robot's services, for
     /// the controller with id `client`.
     pub fn connect(robot: &str, prefix: Option<&str>, spin: bool, client: u64) -> Result<Self, TransportError> {
-        let cfg = config(prefix)?;
-        let [cmd, _, state, _] = service_names(robot);
-        let p = ports(&cfg, &cmd, &state, !spin, SignalHandlingMode::Disabled)?;
-        Ok(IpcController { p, spin, client })
+        Ok(IpcController { p: controller_ports(service_names(robot), prefix, spin, ports)?, client })
     }
 }
 
@@ -374,15 +433,8 @@ impl ControllerTransport for IpcController {
                     return Ok(Some(s));
                 }
             }
-            let now = Instant::now();
-            if now >= deadline {
+            if !wait_data(self.p.listener.as_ref(), deadline)? {
                 return Ok(None);
-            }
-            match (&self.p.listener, self.spin) {
-                (Some(l), false) => {
-                    l.timed_wait(|_| {}, deadline - now).map_err(err("wait"))?;
-                }
-                _ => core::hint::spin_loop(),
             }
         }
     }
@@ -438,27 +490,9 @@ where
     RxH: WireMessage,
     Rx: WireMessage,
 {
-    let node = NodeBuilder::new()
-        .config(config)
-        .signal_handling_mode(signals)
-        .create::<ipc::Service>()
-        .map_err(err("create node"))?;
-    let tx_ps = node
-        .service_builder(&tx.try_into().map_err(err(format!("service name {tx}")))?)
-        .publish_subscribe::<[Shm<Tx>]>()
-        .user_header::<Shm<TxH>>()
-        .subscriber_max_buffer_size(FLEET_BUFFER)
-        .open_or_create()
-        .map_err(err(format!("open service {tx}")))?;
-    let rx_ps = node
-        .service_builder(&rx.try_into().map_err(err(format!("service name {rx}")))?)
-        .publish_subscribe::<[Shm<Rx>]>()
-        .user_header::<Shm<RxH>>()
-        .subscriber_max_buffer_size(FLEET_BUFFER)
-        .open_or_create()
-        .map_err(err(format!("open service {rx}")))?;
-    let tx_ev = event_service(&node, &format!("{tx}/event"))?;
-    let rx_ev = event_service(&node, &format!("{rx}/event"))?;
+    let node = node(config, signals)?;
+    let (tx_ps, rx_ps) = (fleet_service(&node, tx)?, fleet_service(&node, rx)?);
+    let (tx_ev, rx_ev) = (event_service(&node, tx)?, event_service(&node, rx)?);
     let publisher = tx_ps
         .publisher_builder()
         .initial_max_slice_len(FLEET_INITIAL_SLICE)
@@ -481,6 +515,19 @@ where
     })
 }
 
+/// The pub/sub service `name` of a header `H` with a slice of `T`.
+fn fleet_service<H: WireMessage, T: WireMessage>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<PubSubFactory<ipc::Service, [Shm<T>], Shm<H>>, TransportError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<[Shm<T>]>()
+        .user_header::<Shm<H>>()
+        .subscriber_max_buffer_size(FLEET_BUFFER)
+        .open_or_create()
+        .map_err(err(format!("open service {name}")))
+}
+
 type PlantFleetPorts = FleetPorts<FleetStateMsg, RobotStateMsg, FleetCommand, RobotInput>;
 
 impl IpcPlantSide {
@@ -488,18 +535,11 @@ impl IpcPlantSide {
         let [cmd, _, state, _] = fleet_service_names(fleet);
         let p: PlantFleetPorts =
             fleet_ports(&self.cfg, &state, &cmd, !self.spin, SignalHandlingMode::HandleTerminationRequests)?;
-        let waitset = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-            .create::<ipc::Service>()
-            .map_err(err("create waitset"))?;
-        let _guard = match &p.listener {
-            Some(l) => Some(waitset.attach_notification(l).map_err(err("attach listener"))?),
-            None => None,
-        };
-        // The first call sweeps at once (dead nodes of a crashed predecessor).
-        let first = Instant::now().checked_sub(HOUSEKEEPING).unwrap_or_else(Instant::now);
-        let mut t = IpcFleetPlant { p: &p, waitset: &waitset, last_housekeeping: first };
-        body(&mut t)
+        with_waitset(p.listener.as_ref(), |waitset| {
+            // The first call sweeps at once (dead nodes of a crashed predecessor).
+            let first = Instant::now().checked_sub(HOUSEKEEPING).unwrap_or_else(Instant::now);
+            body(&mut IpcFleetPlant { p: &p, waitset, last_housekeeping: first })
+        })
     }
 }
 
@@ -525,23 +565,6 @@ impl IpcFleetPlant<'_> {
         self.p.notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
         Ok(true)
     }
-
-    /// Every 250 ms: the dead-node sweep and (spinning) the termination check.
-    fn housekeeping(&mut self, events: &mut dyn FnMut(PeerEvent)) {
-        if self.last_housekeeping.elapsed() < HOUSEKEEPING {
-            return;
-        }
-        self.last_housekeeping = Instant::now();
-        if self.p.listener.is_none()
-            && matches!(self.p.node.wait(Duration::ZERO), Err(NodeWaitFailure::TerminationRequest))
-        {
-            events(PeerEvent::TerminationRequested);
-        }
-        let nodes = self.p.node.try_cleanup_dead_nodes().cleanups;
-        if nodes > 0 {
-            events(PeerEvent::CleanedUp { nodes });
-        }
-    }
 }
 
 impl FleetPlantTransport for IpcFleetPlant<'_> {
@@ -554,45 +577,18 @@ impl FleetPlantTransport for IpcFleetPlant<'_> {
         if self.answer(handler)? {
             return Ok(true);
         }
-        self.housekeeping(events);
+        housekeeping(&self.p.node, &mut self.last_housekeeping, self.p.listener.is_none(), || true, events);
         let deadline = Instant::now() + timeout.min(HOUSEKEEPING);
-        match &self.p.listener {
-            Some(listener) => {
-                let wait = deadline.saturating_duration_since(Instant::now());
-                let r = self
-                    .waitset
-                    .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, wait)
-                    .map_err(err("wait"))?;
-                if r == WaitSetRunResult::TerminationRequest {
-                    events(PeerEvent::TerminationRequested);
-                }
-                listener
-                    .try_wait(|ev| match ev.id.as_value() {
-                        EV_CREATED => events(PeerEvent::Connected { count: ev.count, who: None }),
-                        EV_DROPPED => events(PeerEvent::Left { count: ev.count, who: None }),
-                        EV_DEAD => events(PeerEvent::Died { count: ev.count }),
-                        _ => {}
-                    })
-                    .map_err(err("listener"))?;
-                self.answer(handler)
-            }
-            None => loop {
-                if self.answer(handler)? {
-                    return Ok(true);
-                }
-                if Instant::now() >= deadline {
-                    return Ok(false);
-                }
-                core::hint::spin_loop();
-            },
-        }
+        let answered = wait_for(self.waitset, self.p.listener.as_ref(), deadline, None, events, || {
+            Ok(self.answer(handler)?.then_some(()))
+        })?;
+        Ok(answered.is_some())
     }
 }
 
 /// The controller side of one fleet over iceoryx2 (one sample each way per command).
 pub struct IpcFleetController {
     p: FleetPorts<FleetCommand, RobotInput, FleetStateMsg, RobotStateMsg>,
-    spin: bool,
     client: u64,
 }
 
@@ -600,10 +596,7 @@ impl IpcFleetController {
     /// Open (or create, if the plant is not up yet) the fleet's services, for
     /// the controller with id `client`.
     pub fn connect(fleet: &str, prefix: Option<&str>, spin: bool, client: u64) -> Result<Self, TransportError> {
-        let cfg = config(prefix)?;
-        let [cmd, _, state, _] = fleet_service_names(fleet);
-        let p = fleet_ports(&cfg, &cmd, &state, !spin, SignalHandlingMode::Disabled)?;
-        Ok(IpcFleetController { p, spin, client })
+        Ok(IpcFleetController { p: controller_ports(fleet_service_names(fleet), prefix, spin, fleet_ports)?, client })
     }
 }
 
@@ -631,15 +624,8 @@ impl FleetControllerTransport for IpcFleetController {
                     return Ok(Some(h));
                 }
             }
-            let now = Instant::now();
-            if now >= deadline {
+            if !wait_data(self.p.listener.as_ref(), deadline)? {
                 return Ok(None);
-            }
-            match (&self.p.listener, self.spin) {
-                (Some(l), false) => {
-                    l.timed_wait(|_| {}, deadline - now).map_err(err("wait"))?;
-                }
-                _ => core::hint::spin_loop(),
             }
         }
     }
