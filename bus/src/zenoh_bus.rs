@@ -211,29 +211,40 @@ impl PlantSide for ZenohPlantSide {
             .express(true)
             .wait()
             .map_err(zerr("declare publisher"))?;
-        let controllers = session
-            .liveliness()
-            .declare_subscriber(format!("spherebot/{robot}/alive/controller/*"))
-            .wait()
-            .map_err(zerr("declare liveliness subscriber"))?;
+        let controllers = controllers(session, robot)?;
         // Where the plant runs first, then the token controllers wait for: a
         // controller that sees the plant alive can also see where.
-        let _where = session
-            .liveliness()
-            .declare_token(plant_where_key(robot, &self.zid, &self.host))
-            .wait()
-            .map_err(zerr("declare liveliness token"))?;
-        let _token = session
-            .liveliness()
-            .declare_token(plant_alive_key(robot))
-            .wait()
-            .map_err(zerr("declare liveliness token"))?;
+        let _where = token(session, plant_where_key(robot, &self.zid, &self.host))?;
+        let _token = token(session, plant_alive_key(robot))?;
         let mut t = ZenohPlant { queryable, publisher, controllers, pending: None };
         body(&mut t)
     }
 
     fn run_fleet(&self, fleet: &str, body: FleetBody<'_>) -> Result<(), TransportError> {
         self.run_fleet_impl(fleet, body)
+    }
+}
+
+/// The liveliness subscriber to the controllers of robot or fleet `name`.
+fn controllers(session: &Session, name: &str) -> Result<Subscriber<FifoChannelHandler<Sample>>, TransportError> {
+    let key = format!("spherebot/{name}/alive/controller/*");
+    session.liveliness().declare_subscriber(key).wait().map_err(zerr("declare liveliness subscriber"))
+}
+
+/// A liveliness token on `key`.
+fn token(session: &Session, key: String) -> Result<LivelinessToken, TransportError> {
+    session.liveliness().declare_token(key).wait().map_err(zerr("declare liveliness token"))
+}
+
+/// The controllers that came or left since the last call, as peer events.
+fn peer_events(controllers: &Subscriber<FifoChannelHandler<Sample>>, events: &mut dyn FnMut(PeerEvent)) {
+    while let Ok(Some(s)) = controllers.try_recv() {
+        let who = Some(s.key_expr().to_string());
+        events(if s.kind() == SampleKind::Put {
+            PeerEvent::Connected { count: 1, who }
+        } else {
+            PeerEvent::Left { count: 1, who }
+        });
     }
 }
 
@@ -250,14 +261,7 @@ impl PlantTransport for ZenohPlant {
         timeout: Duration,
         events: &mut dyn FnMut(PeerEvent),
     ) -> Result<Option<Request>, TransportError> {
-        while let Ok(Some(s)) = self.controllers.try_recv() {
-            let who = Some(s.key_expr().to_string());
-            events(if s.kind() == SampleKind::Put {
-                PeerEvent::Connected { count: 1, who }
-            } else {
-                PeerEvent::Left { count: 1, who }
-            });
-        }
+        peer_events(&self.controllers, events);
         let Some(query) = self.queryable.recv_timeout(timeout).map_err(zerr("receive query"))? else {
             return Ok(None);
         };
@@ -279,19 +283,132 @@ impl PlantTransport for ZenohPlant {
     }
 }
 
-/// The controller side of one robot over Zenoh.
-pub struct ZenohController {
+/// What the controller sides of robots and fleets hold: the session, the
+/// querier of the plant's command key, the replies of the query in flight,
+/// the plant's liveliness and this controller's token.
+struct Querying {
     _session: Session,
     querier: Querier<'static>,
     pending: Option<FifoChannelHandler<Reply>>,
     plant_alive: Subscriber<FifoChannelHandler<Sample>>,
+    gone: Cell<bool>,
+    _token: LivelinessToken,
+}
+
+/// Wait (until `timeout` after `start`) for the liveliness token `key` of
+/// `what` (`plant`, `fleet plant`) `name`; past half a second, a log line
+/// names `endpoint` if given. Returns the subscriber, which goes on
+/// watching the token.
+fn wait_for_plant(
+    session: &Session,
+    key: String,
+    what: &str,
+    name: &str,
+    endpoint: Option<&str>,
+    start: Instant,
+    timeout: Duration,
+) -> Result<Subscriber<FifoChannelHandler<Sample>>, TransportError> {
+    let plant_alive = session
+        .liveliness()
+        .declare_subscriber(key)
+        .history(true)
+        .wait()
+        .map_err(zerr("declare liveliness subscriber"))?;
+    let mut tell = endpoint;
+    loop {
+        let left = timeout.saturating_sub(start.elapsed());
+        if left.is_zero() {
+            return Err(TransportError::NoPlant { robot: name.into(), secs: timeout.as_secs_f64() });
+        }
+        if let Some(endpoint) = tell.filter(|_| start.elapsed() > Duration::from_millis(500)) {
+            log::info!("waiting for plant `{name}` on {endpoint} (up to {:.0} s)…", timeout.as_secs_f64());
+            tell = None;
+        }
+        match plant_alive.recv_timeout(left.min(Duration::from_millis(500))) {
+            Ok(Some(s)) if s.kind() == SampleKind::Put => return Ok(plant_alive),
+            Ok(_) => {}
+            Err(e) => return Err(zerr(format!("wait for the {what}'s liveliness token"))(e)),
+        }
+    }
+}
+
+impl Querying {
+    /// Declare the querier of `key` and the token of controller `client` of `name`.
+    fn new(
+        session: Session,
+        plant_alive: Subscriber<FifoChannelHandler<Sample>>,
+        key: String,
+        name: &str,
+        client: u64,
+        timeout: Duration,
+    ) -> Result<Self, TransportError> {
+        let querier = session
+            .declare_querier(key)
+            .consolidation(ConsolidationMode::None)
+            .target(QueryTarget::BestMatching)
+            .timeout(timeout)
+            .wait()
+            .map_err(zerr("declare querier"))?;
+        let token = token(&session, format!("spherebot/{name}/alive/controller/{client:016x}"))?;
+        Ok(Querying { _session: session, querier, pending: None, plant_alive, gone: Cell::new(false), _token: token })
+    }
+
+    /// Send a query with `payload`; its replies are the pending ones.
+    fn query(&mut self, payload: Vec<u8>) -> Result<(), TransportError> {
+        self.pending = Some(self.querier.get().payload(payload).wait().map_err(zerr("query"))?);
+        Ok(())
+    }
+
+    /// The reply to the pending query, through `decode`, waiting at most
+    /// `timeout` (`None`: none came, or no query is pending).
+    fn reply<T>(
+        &mut self,
+        timeout: Duration,
+        decode: impl FnOnce(&[u8]) -> Result<T, TransportError>,
+    ) -> Result<Option<T>, TransportError> {
+        let Some(rx) = &self.pending else {
+            return Ok(None);
+        };
+        match rx.recv_timeout(timeout) {
+            Ok(Some(reply)) => match reply.result() {
+                Ok(sample) => {
+                    let s = decode(&sample.payload().to_bytes())?;
+                    self.pending = None;
+                    Ok(Some(s))
+                }
+                Err(e) => Err(TransportError::Bus {
+                    transport: "zenoh",
+                    op: "query".into(),
+                    source: format!("error reply: {}", e.payload().try_to_string().unwrap_or_default()).into(),
+                }),
+            },
+            Ok(None) => Ok(None),
+            Err(_) => {
+                // The query ended without a reply (no queryable matched yet): wait, let the client re-send.
+                self.pending = None;
+                std::thread::sleep(timeout.min(Duration::from_millis(20)));
+                Ok(None)
+            }
+        }
+    }
+
+    /// Has the plant's liveliness token gone?
+    fn plant_gone(&self) -> bool {
+        while let Ok(Some(s)) = self.plant_alive.try_recv() {
+            self.gone.set(s.kind() == SampleKind::Delete);
+        }
+        self.gone.get()
+    }
+}
+
+/// The controller side of one robot over Zenoh.
+pub struct ZenohController {
+    q: Querying,
     /// State publications (the realtime clock's, or observers' copies), in a
     /// ring that drops the oldest: a controller busy with its own commands
     /// must never back up Zenoh's receive task (which would stall the
     /// replies it waits for).
     periodic: Subscriber<RingChannelHandler<Sample>>,
-    gone: Cell<bool>,
-    _token: LivelinessToken,
 }
 
 impl ZenohController {
@@ -325,102 +442,38 @@ impl ZenohController {
         timeout: Duration,
     ) -> Result<Self, TransportError> {
         let start = Instant::now();
-        let plant_alive = session
-            .liveliness()
-            .declare_subscriber(format!("spherebot/{robot}/alive/plant"))
-            .history(true)
-            .wait()
-            .map_err(zerr("declare liveliness subscriber"))?;
-        let mut told = false;
-        loop {
-            let left = timeout.saturating_sub(start.elapsed());
-            if left.is_zero() {
-                return Err(TransportError::NoPlant { robot: robot.into(), secs: timeout.as_secs_f64() });
-            }
-            if !told && start.elapsed() > Duration::from_millis(500) {
-                log::info!("waiting for plant `{robot}` on {endpoint} (up to {:.0} s)…", timeout.as_secs_f64());
-                told = true;
-            }
-            match plant_alive.recv_timeout(left.min(Duration::from_millis(500))) {
-                Ok(Some(s)) if s.kind() == SampleKind::Put => break,
-                Ok(_) => {}
-                Err(e) => return Err(zerr("wait for the plant's liveliness token")(e)),
-            }
-        }
+        let plant_alive =
+            wait_for_plant(&session, plant_alive_key(robot), "plant", robot, Some(endpoint), start, timeout)?;
         let periodic = session
             .declare_subscriber(format!("spherebot/{robot}/state"))
             .with(RingChannel::new(64))
             .wait()
             .map_err(zerr("declare subscriber"))?;
-        let querier = session
-            .declare_querier(cmd_key(robot))
-            .consolidation(ConsolidationMode::None)
-            .target(QueryTarget::BestMatching)
-            .timeout(timeout)
-            .wait()
-            .map_err(zerr("declare querier"))?;
-        let token = session
-            .liveliness()
-            .declare_token(format!("spherebot/{robot}/alive/controller/{client:016x}"))
-            .wait()
-            .map_err(zerr("declare liveliness token"))?;
-        Ok(ZenohController {
-            _session: session,
-            querier,
-            pending: None,
-            plant_alive,
-            periodic,
-            gone: Cell::new(false),
-            _token: token,
-        })
+        let q = Querying::new(session, plant_alive, cmd_key(robot), robot, client, timeout)?;
+        Ok(ZenohController { q, periodic })
     }
 }
 
 impl ControllerTransport for ZenohController {
     fn send(&mut self, cmd: &Command) -> Result<(), TransportError> {
-        let rx = self.querier.get().payload(cmd.encode().to_vec()).wait().map_err(zerr("query"))?;
-        self.pending = Some(rx);
-        Ok(())
+        self.q.query(cmd.encode().to_vec())
     }
 
     fn recv(&mut self, timeout: Duration) -> Result<Option<StateMsg>, TransportError> {
         let decode = |b: &[u8]| {
             StateMsg::decode(b).map_err(|source| TransportError::Decode { transport: "zenoh", what: "state", source })
         };
-        let Some(rx) = &self.pending else {
+        if self.q.pending.is_none() {
             return match self.periodic.recv_timeout(timeout) {
                 Ok(Some(s)) => Ok(decode(&s.payload().to_bytes()).ok()),
                 _ => Ok(None),
             };
-        };
-        match rx.recv_timeout(timeout) {
-            Ok(Some(reply)) => match reply.result() {
-                Ok(sample) => {
-                    let s = decode(&sample.payload().to_bytes())?;
-                    self.pending = None;
-                    Ok(Some(s))
-                }
-                Err(e) => Err(TransportError::Bus {
-                    transport: "zenoh",
-                    op: "query".into(),
-                    source: format!("error reply: {}", e.payload().try_to_string().unwrap_or_default()).into(),
-                }),
-            },
-            Ok(None) => Ok(None),
-            Err(_) => {
-                // The query ended without a reply (no queryable matched yet): wait, let the client re-send.
-                self.pending = None;
-                std::thread::sleep(timeout.min(Duration::from_millis(20)));
-                Ok(None)
-            }
         }
+        self.q.reply(timeout, decode)
     }
 
     fn plant_gone(&self) -> bool {
-        while let Ok(Some(s)) = self.plant_alive.try_recv() {
-            self.gone.set(s.kind() == SampleKind::Delete);
-        }
-        self.gone.get()
+        self.q.plant_gone()
     }
 }
 
@@ -442,16 +495,8 @@ impl ZenohPlantSide {
     fn run_fleet_impl(&self, fleet: &str, body: FleetBody<'_>) -> Result<(), TransportError> {
         let session = &self.session;
         let queryable = session.declare_queryable(fleet_key(fleet)).wait().map_err(zerr("declare queryable"))?;
-        let controllers = session
-            .liveliness()
-            .declare_subscriber(format!("spherebot/{fleet}/alive/controller/*"))
-            .wait()
-            .map_err(zerr("declare liveliness subscriber"))?;
-        let _token = session
-            .liveliness()
-            .declare_token(fleet_alive_key(fleet))
-            .wait()
-            .map_err(zerr("declare liveliness token"))?;
+        let controllers = controllers(session, fleet)?;
+        let _token = token(session, fleet_alive_key(fleet))?;
         let mut t = ZenohFleetPlant { queryable, controllers };
         body(&mut t)
     }
@@ -469,14 +514,7 @@ impl FleetPlantTransport for ZenohFleetPlant {
         events: &mut dyn FnMut(PeerEvent),
         handler: &mut dyn FleetHandler,
     ) -> Result<bool, TransportError> {
-        while let Ok(Some(s)) = self.controllers.try_recv() {
-            let who = Some(s.key_expr().to_string());
-            events(if s.kind() == SampleKind::Put {
-                PeerEvent::Connected { count: 1, who }
-            } else {
-                PeerEvent::Left { count: 1, who }
-            });
-        }
+        peer_events(&self.controllers, events);
         let Some(query) = self.queryable.recv_timeout(timeout).map_err(zerr("receive query"))? else {
             return Ok(false);
         };
@@ -495,13 +533,8 @@ impl FleetPlantTransport for ZenohFleetPlant {
 
 /// The controller side of one fleet over Zenoh.
 pub struct ZenohFleetController {
-    _session: Session,
-    querier: Querier<'static>,
-    pending: Option<FifoChannelHandler<Reply>>,
-    plant_alive: Subscriber<FifoChannelHandler<Sample>>,
-    gone: Cell<bool>,
+    q: Querying,
     buf: Vec<u8>,
-    _token: LivelinessToken,
 }
 
 impl ZenohFleetController {
@@ -510,53 +543,16 @@ impl ZenohFleetController {
     pub fn connect(o: &ZenohOptions, fleet: &str, client: u64, timeout: Duration) -> Result<Self, TransportError> {
         let start = Instant::now();
         let session = ZenohController::open(o, timeout)?;
-        let plant_alive = session
-            .liveliness()
-            .declare_subscriber(fleet_alive_key(fleet))
-            .history(true)
-            .wait()
-            .map_err(zerr("declare liveliness subscriber"))?;
-        loop {
-            let left = timeout.saturating_sub(start.elapsed());
-            if left.is_zero() {
-                return Err(TransportError::NoPlant { robot: fleet.into(), secs: timeout.as_secs_f64() });
-            }
-            match plant_alive.recv_timeout(left.min(Duration::from_millis(500))) {
-                Ok(Some(s)) if s.kind() == SampleKind::Put => break,
-                Ok(_) => {}
-                Err(e) => return Err(zerr("wait for the fleet plant's liveliness token")(e)),
-            }
-        }
-        let querier = session
-            .declare_querier(fleet_key(fleet))
-            .consolidation(ConsolidationMode::None)
-            .target(QueryTarget::BestMatching)
-            .timeout(timeout)
-            .wait()
-            .map_err(zerr("declare querier"))?;
-        let token = session
-            .liveliness()
-            .declare_token(format!("spherebot/{fleet}/alive/controller/{client:016x}"))
-            .wait()
-            .map_err(zerr("declare liveliness token"))?;
-        Ok(ZenohFleetController {
-            _session: session,
-            querier,
-            pending: None,
-            plant_alive,
-            gone: Cell::new(false),
-            buf: Vec::new(),
-            _token: token,
-        })
+        let plant_alive = wait_for_plant(&session, fleet_alive_key(fleet), "fleet plant", fleet, None, start, timeout)?;
+        let q = Querying::new(session, plant_alive, fleet_key(fleet), fleet, client, timeout)?;
+        Ok(ZenohFleetController { q, buf: Vec::new() })
     }
 }
 
 impl FleetControllerTransport for ZenohFleetController {
     fn send(&mut self, cmd: &FleetCommand, entries: &[RobotInput]) -> Result<(), TransportError> {
         cmd.encode_into(entries, &mut self.buf);
-        let rx = self.querier.get().payload(self.buf.clone()).wait().map_err(zerr("query"))?;
-        self.pending = Some(rx);
-        Ok(())
+        self.q.query(self.buf.clone())
     }
 
     fn recv(
@@ -564,38 +560,20 @@ impl FleetControllerTransport for ZenohFleetController {
         timeout: Duration,
         entries: &mut Vec<RobotStateMsg>,
     ) -> Result<Option<FleetStateMsg>, TransportError> {
-        let Some(rx) = &self.pending else {
+        if self.q.pending.is_none() {
             std::thread::sleep(timeout);
             return Ok(None);
-        };
-        match rx.recv_timeout(timeout) {
-            Ok(Some(reply)) => match reply.result() {
-                Ok(sample) => {
-                    let h = FleetStateMsg::decode_into(&sample.payload().to_bytes(), entries)
-                        .map_err(|source| TransportError::FleetDecode { transport: "zenoh", what: "state", source })?;
-                    self.pending = None;
-                    Ok(Some(h))
-                }
-                Err(e) => Err(TransportError::Bus {
-                    transport: "zenoh",
-                    op: "query".into(),
-                    source: format!("error reply: {}", e.payload().try_to_string().unwrap_or_default()).into(),
-                }),
-            },
-            Ok(None) => Ok(None),
-            Err(_) => {
-                // The query ended without a reply (no queryable matched yet): wait, let the client re-send.
-                self.pending = None;
-                std::thread::sleep(timeout.min(Duration::from_millis(20)));
-                Ok(None)
-            }
         }
+        self.q.reply(timeout, |b| {
+            FleetStateMsg::decode_into(b, entries).map_err(|source| TransportError::FleetDecode {
+                transport: "zenoh",
+                what: "state",
+                source,
+            })
+        })
     }
 
     fn plant_gone(&self) -> bool {
-        while let Ok(Some(s)) = self.plant_alive.try_recv() {
-            self.gone.set(s.kind() == SampleKind::Delete);
-        }
-        self.gone.get()
+        self.q.plant_gone()
     }
 }
