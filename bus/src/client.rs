@@ -9,7 +9,7 @@ use spherebot_plant::{InitialConditions, Inputs, Params, SolverSettings};
 
 use crate::id::random_id;
 use crate::msg::{Command, StateMsg, Status, STATE_FLAG_PERIODIC};
-use crate::select::Transport;
+use crate::select::{Controller, Transport};
 use crate::transport::{ControllerTransport, TransportError};
 
 /// The plant's reply (a [`StateMsg`]).
@@ -100,28 +100,93 @@ impl ConnectOptions {
             resend: Duration::from_millis(200),
         }
     }
+
+    /// A new controller id and, for it, the controller side `C` of the
+    /// robot (`dyn ControllerTransport`) or fleet (`dyn FleetControllerTransport`).
+    pub(crate) fn open<C: Controller + ?Sized>(&self) -> Result<(Box<C>, u64), ClientError> {
+        let id = random_id();
+        let ex = self.transport.connect(&self.robot, id, self.timeout).map_err(|e| match e {
+            TransportError::NoPlant { robot, secs } => ClientError::Timeout { robot, secs },
+            e => ClientError::Transport(e),
+        })?;
+        Ok((ex, id))
+    }
 }
 
 /// A controller of one served robot.
 pub struct Client {
     ex: Box<dyn ControllerTransport>,
-    robot: String,
+    link: Lockstep,
     id: u64,
     session: u64,
     seq: u64,
-    timeout: Duration,
-    resend: Duration,
+}
+
+/// What both clients' lockstep exchanges need: the plant's name (robot or
+/// fleet), the longest wait for one reply and the re-send period.
+pub(crate) struct Lockstep {
+    pub(crate) name: String,
+    pub(crate) timeout: Duration,
+    pub(crate) resend: Duration,
+}
+
+impl Lockstep {
+    /// One lockstep exchange over `ex`: `send` the command, then `recv` until
+    /// what comes `is_reply`; an unanswered command is re-sent (a harmless
+    /// duplicate) every `resend`, and again when a plant that left is back.
+    pub(crate) fn exchange<X: ?Sized, M>(
+        &self,
+        ex: &mut X,
+        send: impl Fn(&mut X) -> Result<(), TransportError>,
+        mut recv: impl FnMut(&mut X, Duration) -> Result<Option<M>, TransportError>,
+        plant_gone: impl Fn(&X) -> bool,
+        is_reply: impl Fn(&M) -> bool,
+    ) -> Result<M, ClientError> {
+        let deadline = Instant::now() + self.timeout;
+        send(ex)?;
+        let mut last_send = Instant::now();
+        let mut was_gone = false;
+        loop {
+            // A plant that left (Zenoh liveliness) may come back within the timeout
+            // (a restart): then the command is sent again and the reply says so.
+            let gone = plant_gone(ex);
+            let now = Instant::now();
+            if now >= deadline {
+                if gone {
+                    return Err(ClientError::PlantGone(self.name.clone()));
+                }
+                return Err(ClientError::Timeout { robot: self.name.clone(), secs: self.timeout.as_secs_f64() });
+            }
+            if gone {
+                was_gone = true;
+                std::thread::sleep(Duration::from_millis(10));
+                continue;
+            }
+            if was_gone {
+                was_gone = false;
+                send(ex)?;
+                last_send = Instant::now();
+            }
+            let wait = (last_send + self.resend).saturating_duration_since(now).min(deadline - now);
+            match recv(ex, wait)? {
+                Some(m) if is_reply(&m) => return Ok(m),
+                Some(_) => {}
+                None => {
+                    if Instant::now() >= last_send + self.resend {
+                        send(ex)?;
+                        last_send = Instant::now();
+                    }
+                }
+            }
+        }
+    }
 }
 
 impl Client {
     /// Connect to a robot's plant. Zenoh waits (bounded by the timeout) for
     /// the plant's liveliness token; iceoryx2 opens or creates the services.
     pub fn connect(opts: &ConnectOptions) -> Result<Client, ClientError> {
-        let id = random_id();
-        let ex = opts.transport.connect(&opts.robot, id, opts.timeout).map_err(|e| match e {
-            TransportError::NoPlant { robot, secs } => ClientError::Timeout { robot, secs },
-            e => ClientError::Transport(e),
-        })?;
+        let (ex, id) = opts.open()?;
         Ok(Self::with_transport(ex, id, &opts.robot, opts.timeout, opts.resend))
     }
 
@@ -134,7 +199,7 @@ impl Client {
         timeout: Duration,
         resend: Duration,
     ) -> Client {
-        Client { ex, robot: robot.to_string(), id, session: 0, seq: 0, timeout, resend }
+        Client { ex, link: Lockstep { name: robot.to_string(), timeout, resend }, id, session: 0, seq: 0 }
     }
 
     /// This controller's id.
@@ -212,45 +277,13 @@ impl Client {
     /// Send any command (tests: malformed, duplicate, stale) and return the
     /// raw reply with its seq and client, whatever its status.
     pub fn exchange_raw(&mut self, cmd: &Command) -> Result<State, ClientError> {
-        let deadline = Instant::now() + self.timeout;
-        self.ex.send(cmd)?;
-        let mut last_send = Instant::now();
-        let mut was_gone = false;
-        loop {
-            // A plant that left (Zenoh liveliness) may come back within the timeout
-            // (a restart): then the command is sent again and the reply says so.
-            let gone = self.ex.plant_gone();
-            let now = Instant::now();
-            if now >= deadline {
-                if gone {
-                    return Err(ClientError::PlantGone(self.robot.clone()));
-                }
-                return Err(ClientError::Timeout { robot: self.robot.clone(), secs: self.timeout.as_secs_f64() });
-            }
-            if gone {
-                was_gone = true;
-                std::thread::sleep(Duration::from_millis(10));
-                continue;
-            }
-            if was_gone {
-                was_gone = false;
-                self.ex.send(cmd)?;
-                last_send = Instant::now();
-            }
-            let wait = (last_send + self.resend).saturating_duration_since(now).min(deadline - now);
-            match self.ex.recv(wait)? {
-                Some(s) if s.flags & STATE_FLAG_PERIODIC == 0 && s.client == cmd.client && s.seq == cmd.seq => {
-                    return Ok(s)
-                }
-                Some(_) => {}
-                None => {
-                    if Instant::now() >= last_send + self.resend {
-                        self.ex.send(cmd)?;
-                        last_send = Instant::now();
-                    }
-                }
-            }
-        }
+        self.link.exchange(
+            &mut *self.ex,
+            |ex| ex.send(cmd),
+            |ex, wait| ex.recv(wait),
+            |ex| ex.plant_gone(),
+            |s| s.flags & STATE_FLAG_PERIODIC == 0 && s.client == cmd.client && s.seq == cmd.seq,
+        )
     }
 
     /// The latest realtime-clock publication waiting (realtime plants), if any.

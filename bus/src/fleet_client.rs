@@ -5,25 +5,20 @@
 //! plant answers or the timeout passes), and exactly its reply is returned.
 //! After the first steps nothing is allocated: the entries' buffers are reused.
 
-use std::time::{Duration, Instant};
-
 use spherebot_plant::{InitialConditions, Inputs, Params, SolverSettings};
 
-use crate::client::{ClientError, ConnectOptions};
-use crate::id::random_id;
+use crate::client::{ClientError, ConnectOptions, Lockstep};
 use crate::msg::{FleetCommand, FleetKind, FleetStateMsg, RobotInput, RobotStateMsg, Status};
-use crate::transport::{FleetControllerTransport, TransportError};
+use crate::transport::FleetControllerTransport;
 
 /// A controller of one served fleet.
 pub struct FleetClient {
     ex: Box<dyn FleetControllerTransport>,
-    fleet: String,
+    link: Lockstep,
     id: u64,
     session: u64,
     seq: u64,
     robots: u32,
-    timeout: Duration,
-    resend: Duration,
     header: FleetStateMsg,
     states: Vec<RobotStateMsg>,
     inputs: Vec<RobotInput>,
@@ -33,35 +28,18 @@ impl FleetClient {
     /// Connect to a fleet plant (`opts.robot` is the fleet's name). Zenoh
     /// waits (bounded by the timeout) for the plant's liveliness token.
     pub fn connect(opts: &ConnectOptions) -> Result<FleetClient, ClientError> {
-        let id = random_id();
-        let ex = opts.transport.connect_fleet(&opts.robot, id, opts.timeout).map_err(|e| match e {
-            TransportError::NoPlant { robot, secs } => ClientError::Timeout { robot, secs },
-            e => ClientError::Transport(e),
-        })?;
-        Ok(Self::with_transport(ex, id, &opts.robot, opts.timeout, opts.resend))
-    }
-
-    /// Over a given controller transport, as controller `id`.
-    pub fn with_transport(
-        ex: Box<dyn FleetControllerTransport>,
-        id: u64,
-        fleet: &str,
-        timeout: Duration,
-        resend: Duration,
-    ) -> FleetClient {
-        FleetClient {
+        let (ex, id) = opts.open()?;
+        Ok(FleetClient {
             ex,
-            fleet: fleet.to_string(),
+            link: Lockstep { name: opts.robot.clone(), timeout: opts.timeout, resend: opts.resend },
             id,
             session: 0,
             seq: 0,
             robots: 0,
-            timeout,
-            resend,
             header: FleetStateMsg::default(),
             states: Vec::new(),
             inputs: Vec::new(),
-        }
+        })
     }
 
     /// This controller's id.
@@ -169,44 +147,15 @@ impl FleetClient {
     /// Send any command with its entries (tests: malformed, duplicate,
     /// stale) and keep the raw reply, whatever its status.
     pub fn exchange_raw(&mut self, cmd: &FleetCommand, entries: &[RobotInput]) -> Result<&FleetStateMsg, ClientError> {
-        let deadline = Instant::now() + self.timeout;
-        self.ex.send(cmd, entries)?;
-        let mut last_send = Instant::now();
-        let mut was_gone = false;
-        loop {
-            let gone = self.ex.plant_gone();
-            let now = Instant::now();
-            if now >= deadline {
-                if gone {
-                    return Err(ClientError::PlantGone(self.fleet.clone()));
-                }
-                return Err(ClientError::Timeout { robot: self.fleet.clone(), secs: self.timeout.as_secs_f64() });
-            }
-            if gone {
-                was_gone = true;
-                std::thread::sleep(Duration::from_millis(10));
-                continue;
-            }
-            if was_gone {
-                was_gone = false;
-                self.ex.send(cmd, entries)?;
-                last_send = Instant::now();
-            }
-            let wait = (last_send + self.resend).saturating_duration_since(now).min(deadline - now);
-            match self.ex.recv(wait, &mut self.states)? {
-                Some(h) if h.client == cmd.client && h.seq == cmd.seq => {
-                    self.header = h;
-                    return Ok(&self.header);
-                }
-                Some(_) => {}
-                None => {
-                    if Instant::now() >= last_send + self.resend {
-                        self.ex.send(cmd, entries)?;
-                        last_send = Instant::now();
-                    }
-                }
-            }
-        }
+        let states = &mut self.states;
+        self.header = self.link.exchange(
+            &mut *self.ex,
+            |ex| ex.send(cmd, entries),
+            |ex, wait| ex.recv(wait, states),
+            |ex| ex.plant_gone(),
+            |h| h.client == cmd.client && h.seq == cmd.seq,
+        )?;
+        Ok(&self.header)
     }
 
     fn exchange(&mut self, cmd: &FleetCommand, inputs: &[Inputs]) -> Result<(), ClientError> {

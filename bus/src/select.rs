@@ -31,34 +31,45 @@ impl Transport {
         })
     }
 
-    /// The controller side for robot `robot`, controller id `client`; waits
-    /// at most `timeout` for the plant where the transport can tell (Zenoh).
-    pub fn connect(
+    /// The controller side `C` (a robot's `dyn ControllerTransport`, a
+    /// fleet's `dyn FleetControllerTransport`) of robot or fleet `name`,
+    /// controller id `client`; waits at most `timeout` for the plant where
+    /// the transport can tell (Zenoh).
+    pub fn connect<C: Controller + ?Sized>(
         &self,
-        robot: &str,
+        name: &str,
         client: u64,
         timeout: Duration,
-    ) -> Result<Box<dyn ControllerTransport>, TransportError> {
-        Ok(match self {
-            Transport::Iceoryx2 { prefix, spin } => {
-                Box::new(IpcController::connect(robot, prefix.as_deref(), *spin, client)?)
-            }
-            Transport::Zenoh(z) => Box::new(ZenohController::connect(z, robot, client, timeout)?),
-        })
+    ) -> Result<Box<C>, TransportError> {
+        match self {
+            Transport::Iceoryx2 { prefix, spin } => C::iceoryx2(name, prefix.as_deref(), *spin, client),
+            Transport::Zenoh(z) => C::zenoh(z, name, client, timeout),
+        }
     }
+}
 
-    /// The controller side for fleet `fleet`, controller id `client` (as [`Transport::connect`]).
-    pub fn connect_fleet(
-        &self,
-        fleet: &str,
-        client: u64,
-        timeout: Duration,
-    ) -> Result<Box<dyn FleetControllerTransport>, TransportError> {
-        Ok(match self {
-            Transport::Iceoryx2 { prefix, spin } => {
-                Box::new(IpcFleetController::connect(fleet, prefix.as_deref(), *spin, client)?)
-            }
-            Transport::Zenoh(z) => Box::new(ZenohFleetController::connect(z, fleet, client, timeout)?),
-        })
+/// A controller side that [`Transport::connect`] opens on either bus.
+pub trait Controller {
+    /// Over iceoryx2 (see [`IpcController::connect`]).
+    fn iceoryx2(name: &str, prefix: Option<&str>, spin: bool, client: u64) -> Result<Box<Self>, TransportError>;
+    /// Over Zenoh (see [`ZenohController::connect`]).
+    fn zenoh(z: &ZenohOptions, name: &str, client: u64, timeout: Duration) -> Result<Box<Self>, TransportError>;
+}
+
+impl Controller for dyn ControllerTransport {
+    fn iceoryx2(robot: &str, prefix: Option<&str>, spin: bool, client: u64) -> Result<Box<Self>, TransportError> {
+        Ok(Box::new(IpcController::connect(robot, prefix, spin, client)?))
+    }
+    fn zenoh(z: &ZenohOptions, robot: &str, client: u64, timeout: Duration) -> Result<Box<Self>, TransportError> {
+        Ok(Box::new(ZenohController::connect(z, robot, client, timeout)?))
+    }
+}
+
+impl Controller for dyn FleetControllerTransport {
+    fn iceoryx2(fleet: &str, prefix: Option<&str>, spin: bool, client: u64) -> Result<Box<Self>, TransportError> {
+        Ok(Box::new(IpcFleetController::connect(fleet, prefix, spin, client)?))
+    }
+    fn zenoh(z: &ZenohOptions, fleet: &str, client: u64, timeout: Duration) -> Result<Box<Self>, TransportError> {
+        Ok(Box::new(ZenohFleetController::connect(z, fleet, client, timeout)?))
     }
 }
