@@ -86,6 +86,11 @@ pub fn service_names(robot: &str) -> [String; 4] {
     ]
 }
 
+/// A pub/sub service of single `T` messages.
+type Single<T> = PubSubFactory<ipc::Service, Shm<T>, ()>;
+/// A pub/sub service of a header `H` with a slice of `T`.
+type Sliced<H, T> = PubSubFactory<ipc::Service, [Shm<T>], Shm<H>>;
+
 /// Ports of one side. The service factories are held for the ports' life:
 /// each side keeps all four services alive (a spinning plant has no command
 /// listener, yet peers open `…/command/event`).
@@ -94,7 +99,7 @@ struct Ports<Tx: WireMessage, Rx: WireMessage> {
     notifier: Notifier<ipc::Service>,
     subscriber: Subscriber<ipc::Service, Shm<Rx>, ()>,
     listener: Option<Listener<ipc::Service>>,
-    _services: (PubSubFactory<ipc::Service, Shm<Tx>, ()>, PubSubFactory<ipc::Service, Shm<Rx>, ()>),
+    _services: (Single<Tx>, Single<Rx>),
     _events: (EventFactory<ipc::Service>, EventFactory<ipc::Service>),
     node: Node<ipc::Service>,
 }
@@ -138,10 +143,7 @@ fn ports<Tx: WireMessage, Rx: WireMessage>(
 }
 
 /// The pub/sub service `name` of single messages.
-fn service<T: WireMessage>(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<PubSubFactory<ipc::Service, Shm<T>, ()>, TransportError> {
+fn service<T: WireMessage>(node: &Node<ipc::Service>, name: &str) -> Result<Single<T>, TransportError> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<Shm<T>>()
         .subscriber_max_buffer_size(8)
@@ -471,8 +473,8 @@ where
     notifier: Notifier<ipc::Service>,
     subscriber: Subscriber<ipc::Service, [Shm<Rx>], Shm<RxH>>,
     listener: Option<Listener<ipc::Service>>,
-    _tx_service: PubSubFactory<ipc::Service, [Shm<Tx>], Shm<TxH>>,
-    _rx_service: PubSubFactory<ipc::Service, [Shm<Rx>], Shm<RxH>>,
+    _tx_service: Sliced<TxH, Tx>,
+    _rx_service: Sliced<RxH, Rx>,
     _events: (EventFactory<ipc::Service>, EventFactory<ipc::Service>),
     node: Node<ipc::Service>,
 }
@@ -519,7 +521,7 @@ where
 fn fleet_service<H: WireMessage, T: WireMessage>(
     node: &Node<ipc::Service>,
     name: &str,
-) -> Result<PubSubFactory<ipc::Service, [Shm<T>], Shm<H>>, TransportError> {
+) -> Result<Sliced<H, T>, TransportError> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<[Shm<T>]>()
         .user_header::<Shm<H>>()
