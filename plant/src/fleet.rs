@@ -47,9 +47,6 @@ pub enum FleetError {
         /// Robots in the fleet.
         robots: usize,
     },
-    /// The thread pool could not be built.
-    #[error("cannot start the fleet's threads: {0}")]
-    Pool(String),
     /// A robot index past the end.
     #[error("robot index {index} is out of range: the fleet has {robots} robots")]
     Index {
@@ -63,10 +60,15 @@ pub enum FleetError {
 /// The threads a fleet steps on, chosen by its caller ([`pool`]).
 pub type Pool = std::sync::Arc<rayon::ThreadPool>;
 
+/// The fleet's thread pool could not be started.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot start the fleet's threads: {0}")]
+pub struct PoolError(String);
+
 /// A pool of `threads` threads (0: one per core) to step fleets on.
-pub fn pool(threads: usize) -> Result<Pool, FleetError> {
+pub fn pool(threads: usize) -> Result<Pool, PoolError> {
     let p = rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(|i| format!("fleet-{i}")).build();
-    p.map(std::sync::Arc::new).map_err(|e| FleetError::Pool(e.to_string()))
+    p.map(std::sync::Arc::new).map_err(|e| PoolError(e.to_string()))
 }
 
 /// N plants stepped in lockstep.
@@ -160,7 +162,7 @@ impl Fleet {
             return Err(FleetError::InputCount { got: n, robots: self.len() });
         }
         let Fleet { plants, states, pool } = self;
-        let work = || {
+        let mut work = || {
             plants.par_iter_mut().zip(states.par_iter_mut()).enumerate().with_min_len(MIN_ROBOTS_PER_TASK).for_each(
                 |(i, (plant, state))| {
                     state.result = plant.step(dt, torque(i));

@@ -17,7 +17,7 @@ pub mod state;
 pub use compact::Compact;
 pub use dynamics::Model;
 pub use error::{BuildError, ParamError, SolverError, StepError};
-pub use fleet::{pool, Fleet, FleetError, Pool, RobotState};
+pub use fleet::{pool, Fleet, FleetError, Pool, PoolError, RobotState};
 pub use names::{Bounds, Causality, Depends, Field, Limit, N_INITIAL, N_INPUTS, N_PARAMS, N_SOLVER};
 pub use params::Params;
 pub use plant::{Plant, Snapshot, SnapshotError, StepReport, SNAPSHOT_MAGIC, SNAPSHOT_VERSION};
