@@ -182,55 +182,23 @@ fn plot_inner(
 
     type Get = fn(&Outputs) -> f64;
     // (b) posture angles.
-    {
-        let series: [(&str, Get, RGBColor); 4] = [
-            ("lean u", |o| o.lean, BLUE),
-            ("heading phi", |o| o.heading, RED),
-            ("swing alpha", |o| o.swing, GREEN),
-            ("tilt beta", |o| o.tilt, MAGENTA),
-        ];
-        let (lo, hi) = range(rows.iter().flat_map(|r| series.iter().map(|s| (s.1)(&r.1)).collect::<Vec<_>>()));
-        let mut ch = ChartBuilder::on(&panels[1])
-            .caption("posture angles", ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..t_end, lo..hi)?;
-        ch.configure_mesh().x_desc("t [s]").y_desc("angle [rad]").draw()?;
-        for (name, get, color) in series {
-            ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, get(&r.1))), color.stroke_width(2)))?
-                .label(name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-        }
-        ch.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
-    }
+    let posture: [(&str, Get, RGBColor); 4] = [
+        ("lean u", |o| o.lean, BLUE),
+        ("heading phi", |o| o.heading, RED),
+        ("swing alpha", |o| o.swing, GREEN),
+        ("tilt beta", |o| o.tilt, MAGENTA),
+    ];
+    time_panel(&panels[1], "posture angles", "angle [rad]", t_end, rows, &posture, None)?;
 
     // (c) gimbal swing rate.
-    {
-        let (lo, hi) = range(rows.iter().map(|r| r.1.swing_rate));
-        let mut ch = ChartBuilder::on(&panels[2])
-            .caption("gimbal swing rate", ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..t_end, lo..hi)?;
-        ch.configure_mesh().x_desc("t [s]").y_desc("swing_rate [rad/s]").draw()?;
-        ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, r.1.swing_rate)), BLUE.stroke_width(2)))?;
-    }
+    let swing: [(&str, Get, RGBColor); 1] = [("swing_rate", |o| o.swing_rate, BLUE)];
+    time_panel(&panels[2], "gimbal swing rate", "swing_rate [rad/s]", t_end, rows, &swing, None)?;
 
-    // (d) contact normal force, to judge the model's validity.
-    {
-        let (lo, hi) = range(rows.iter().map(|r| r.1.contact_fz));
-        let lo = lo.min(0.0);
-        let mut ch = ChartBuilder::on(&panels[3])
-            .caption("normal contact force (must stay > 0)", ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..t_end, lo..hi)?;
-        ch.configure_mesh().x_desc("t [s]").y_desc("contact_fz [N]").draw()?;
-        ch.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, r.1.contact_fz)), RED.stroke_width(2)))?;
-    }
+    // (d) contact normal force, to judge the model's validity (the axis always shows 0).
+    let (lo, hi) = range(rows.iter().map(|r| r.1.contact_fz));
+    let normal: [(&str, Get, RGBColor); 1] = [("contact_fz", |o| o.contact_fz, RED)];
+    let caption = "normal contact force (must stay > 0)";
+    time_panel(&panels[3], caption, "contact_fz [N]", t_end, rows, &normal, Some((lo.min(0.0), hi)))?;
 
     // (e) the axle direction m = R_S·e_y in world axes (from the quaternion):
     // the 3-D motion, smooth through the pole (m_z = ±1: axle vertical).

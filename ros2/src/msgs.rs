@@ -484,18 +484,23 @@ pub struct SimResult {
     /// Detail.
     pub error_message: String,
 }
-impl SimResult {
-    /// `RESULT_FEATURE_UNSUPPORTED`.
-    pub const FEATURE_UNSUPPORTED: u8 = 0;
-    /// `RESULT_OK`.
-    pub const OK: u8 = 1;
-    /// `RESULT_NOT_FOUND`.
-    pub const NOT_FOUND: u8 = 2;
-    /// `RESULT_INCORRECT_STATE`.
-    pub const INCORRECT_STATE: u8 = 3;
-    /// `RESULT_OPERATION_FAILED`.
-    pub const OPERATION_FAILED: u8 = 4;
+/// The `uint8` constants of a message, named as the `.msg` names them after `prefix`.
+macro_rules! constants {
+    ($ty:ident, $prefix:literal, $($name:ident = $v:literal,)*) => {
+        impl $ty {
+            $(#[doc = concat!("`", $prefix, stringify!($name), "`.")] pub const $name: u8 = $v;)*
+        }
+    };
 }
+constants!(
+    SimResult,
+    "RESULT_",
+    FEATURE_UNSUPPORTED = 0,
+    OK = 1,
+    NOT_FOUND = 2,
+    INCORRECT_STATE = 3,
+    OPERATION_FAILED = 4,
+);
 msg!(
     SimResult,
     "simulation_interfaces/msg/Result",
@@ -512,16 +517,7 @@ pub struct SimulationState {
     /// One of the `STATE_*` constants.
     pub state: u8,
 }
-impl SimulationState {
-    /// `STATE_STOPPED`.
-    pub const STOPPED: u8 = 0;
-    /// `STATE_PLAYING`.
-    pub const PLAYING: u8 = 1;
-    /// `STATE_PAUSED`.
-    pub const PAUSED: u8 = 2;
-    /// `STATE_QUITTING`.
-    pub const QUITTING: u8 = 3;
-}
+constants!(SimulationState, "STATE_", STOPPED = 0, PLAYING = 1, PAUSED = 2, QUITTING = 3,);
 msg!(
     SimulationState,
     "simulation_interfaces/msg/SimulationState",
