@@ -194,28 +194,25 @@ impl<const N: usize> Scalar for Dual<N> {
     }
 }
 
-impl<const N: usize> Add for Dual<N> {
-    type Output = Self;
-    #[inline(always)]
-    fn add(self, b: Self) -> Self {
-        let mut eps = self.eps;
-        for (e, be) in eps.iter_mut().zip(b.eps) {
-            *e += be;
+/// Sum and difference: value and tangents component by component.
+macro_rules! componentwise {
+    ($($trait:ident, $f:ident, $op:tt, $op_assign:tt;)*) => {$(
+        impl<const N: usize> $trait for Dual<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, b: Self) -> Self {
+                let mut eps = self.eps;
+                for (e, be) in eps.iter_mut().zip(b.eps) {
+                    *e $op_assign be;
+                }
+                Dual { re: self.re $op b.re, eps }
+            }
         }
-        Dual { re: self.re + b.re, eps }
-    }
+    )*};
 }
-
-impl<const N: usize> Sub for Dual<N> {
-    type Output = Self;
-    #[inline(always)]
-    fn sub(self, b: Self) -> Self {
-        let mut eps = self.eps;
-        for (e, be) in eps.iter_mut().zip(b.eps) {
-            *e -= be;
-        }
-        Dual { re: self.re - b.re, eps }
-    }
+componentwise! {
+    Add, add, +, +=;
+    Sub, sub, -, -=;
 }
 
 impl<const N: usize> Mul for Dual<N> {
