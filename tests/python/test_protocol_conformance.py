@@ -169,6 +169,12 @@ def test_robot_protocol(robot):
     check(r, "Ok", what="Get")
     assert r["time"] == 0.02
 
+    # An integrator limit: one internal step allowed, a step of 1 s needs more.
+    check(ask(seq=20, **{**reset_fields(), "solver_max_steps": 1}), "Ok", what="Reset with max_steps 1")
+    r = ask(seq=21, **{**step, "dt": 1.0})
+    check(r, "TooManySteps", 0, what="a step needing more internal steps than allowed")
+    assert math.isfinite(r["value"]) and r["time"] == 0.0, "value = the lean; the state stays"
+
 
 def test_fleet_protocol(fleet):
     transport, link = fleet
