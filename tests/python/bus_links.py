@@ -31,6 +31,18 @@ def _retry(open_service, timeout):
             time.sleep(0.05)
 
 
+def _iox_node(prefix, base):
+    """An iceoryx2 node under `prefix` (as `serve --iox-prefix`) and a builder of the services under `base`."""
+    import iceoryx2 as iox2
+
+    iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+    cfg = iox2.config.global_config()
+    if prefix:
+        cfg.global_cfg.prefix = iox2.FileName.new(prefix)
+    node = iox2.NodeBuilder.new().config(cfg).create(iox2.ServiceType.Ipc)
+    return node, lambda name: node.service_builder(iox2.ServiceName.new(base + name))
+
+
 def _key(command):
     """The (seq, client) of a Command's bytes, where the Command layout puts them."""
     lay = P.layouts["Command"]
@@ -49,7 +61,10 @@ def _answers(state, command):
 
 
 class ZenohLink:
-    def __init__(self, robot, endpoint, timeout=20.0):
+    # The query key and the plant's liveliness token under `spherebot/<name>/`.
+    KEY, ALIVE = "cmd", "alive/plant"
+
+    def __init__(self, name, endpoint, timeout=20.0):
         import zenoh
 
         conf = zenoh.Config()
@@ -58,11 +73,11 @@ class ZenohLink:
         conf.insert_json5("listen/endpoints", "[]")
         conf.insert_json5("connect/endpoints", f'["{endpoint}"]')
         self.session = zenoh.open(conf)
-        self.key, self.timeout = f"spherebot/{robot}/cmd", timeout
+        self.key, self.timeout = f"spherebot/{name}/{self.KEY}", timeout
         deadline = time.monotonic() + timeout
-        while not list(self.session.liveliness().get(f"spherebot/{robot}/alive/plant", timeout=1.0)):
+        while not list(self.session.liveliness().get(f"spherebot/{name}/{self.ALIVE}", timeout=1.0)):
             if time.monotonic() > deadline:
-                raise TimeoutError(f"plant {robot} not found on {endpoint}")
+                raise TimeoutError(f"spherebot/{name}/{self.ALIVE} not found on {endpoint}")
             time.sleep(0.1)
 
     def request_raw(self, payload):
@@ -92,13 +107,7 @@ class IoxLink:
         self.iox2, self.timeout = iox2, timeout
         self.cmd_type = P.layouts["Command"].ctype(P.messages["Command"]["type_name"])
         self.state_type = P.layouts["State"].ctype(P.messages["State"]["type_name"])
-        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
-        cfg = iox2.config.global_config()
-        if prefix:
-            cfg.global_cfg.prefix = iox2.FileName.new(prefix)
-        node = iox2.NodeBuilder.new().config(cfg).create(iox2.ServiceType.Ipc)
-        base = f"spherebot/{robot}"
-        service = lambda name: node.service_builder(iox2.ServiceName.new(base + name))  # noqa: E731
+        node, service = _iox_node(prefix, f"spherebot/{robot}")
         pubsub = lambda name, t: _retry(lambda: service(name).publish_subscribe(t).open(), timeout)  # noqa: E731
         event = lambda name: _retry(lambda: service(name).event().open(), timeout)  # noqa: E731
         self.publisher = pubsub("/command", self.cmd_type).publisher_builder().create()
@@ -155,21 +164,7 @@ def _fleet_answers(h, header):
 
 
 class ZenohFleetLink(ZenohLink):
-    def __init__(self, fleet, endpoint, timeout=20.0):
-        import zenoh
-
-        conf = zenoh.Config()
-        conf.insert_json5("mode", '"peer"')
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        conf.insert_json5("listen/endpoints", "[]")
-        conf.insert_json5("connect/endpoints", f'["{endpoint}"]')
-        self.session = zenoh.open(conf)
-        self.key, self.timeout = f"spherebot/{fleet}/fleet", timeout
-        deadline = time.monotonic() + timeout
-        while not list(self.session.liveliness().get(f"spherebot/{fleet}/alive/fleet", timeout=1.0)):
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"fleet {fleet} not found on {endpoint}")
-            time.sleep(0.1)
+    KEY, ALIVE = "fleet", "alive/fleet"
 
     def fleet_request(self, header, entries):
         size = P.messages["FleetState"]["size"]
@@ -189,13 +184,7 @@ class IoxFleetLink:
         self.iox2, self.timeout = iox2, timeout
         names = {m: P.messages[m]["type_name"] for m in ("FleetCommand", "RobotInput", "FleetState", "RobotState")}
         self.types = {m: P.layouts[m].ctype(n) for m, n in names.items()}
-        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
-        cfg = iox2.config.global_config()
-        if prefix:
-            cfg.global_cfg.prefix = iox2.FileName.new(prefix)
-        node = iox2.NodeBuilder.new().config(cfg).create(iox2.ServiceType.Ipc)
-        base = f"spherebot/{fleet}/fleet"
-        service = lambda name: node.service_builder(iox2.ServiceName.new(base + name))  # noqa: E731
+        node, service = _iox_node(prefix, f"spherebot/{fleet}/fleet")
         t = self.types
         # The plant creates its services after it announces itself: open them as they appear.
         cmd = _retry(lambda: service("/command").publish_subscribe(iox2.Slice[t["RobotInput"]])
