@@ -238,8 +238,9 @@ pub fn serve_fleet(
     let mut server = FleetServer::with_session(random_id()).on(pool);
     let mut bare = BareFleet { session: random_id() };
     let session = if kind == Server::Bare { bare.session } else { server.session() };
-    ctl.emit(&ServeEvent::Started { robot: fleet, session });
     let r = side.run_fleet(fleet, &mut |t| {
+        // Announced once the transport's services exist, as for a robot.
+        ctl.emit(&ServeEvent::Started { robot: fleet, session });
         let mut on_event = |event: PeerEvent| {
             if event == PeerEvent::TerminationRequested {
                 ctl.stop();

@@ -19,18 +19,6 @@ STATE_MAGIC = P.messages["State"]["magic"]
 FLAG_PERIODIC = 1
 
 
-def _retry(open_service, timeout):
-    """`open_service()`, tried again while the plant has not created the service yet (bounded)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        try:
-            return open_service()
-        except Exception:  # the wheel's open errors (DoesNotExist, ...) share no base class but Exception
-            if time.monotonic() > deadline:
-                raise
-            time.sleep(0.05)
-
-
 def _iox_node(prefix, base):
     """An iceoryx2 node under `prefix` (as `serve --iox-prefix`) and a builder of the services under `base`."""
     import iceoryx2 as iox2
@@ -108,12 +96,10 @@ class IoxLink:
         self.cmd_type = P.layouts["Command"].ctype(P.messages["Command"]["type_name"])
         self.state_type = P.layouts["State"].ctype(P.messages["State"]["type_name"])
         node, service = _iox_node(prefix, f"spherebot/{robot}")
-        pubsub = lambda name, t: _retry(lambda: service(name).publish_subscribe(t).open(), timeout)  # noqa: E731
-        event = lambda name: _retry(lambda: service(name).event().open(), timeout)  # noqa: E731
-        self.publisher = pubsub("/command", self.cmd_type).publisher_builder().create()
-        self.subscriber = pubsub("/state", self.state_type).subscriber_builder().create()
-        self.notifier = event("/command/event").notifier_builder().create()
-        self.listener = event("/state/event").listener_builder().create()
+        self.publisher = service("/command").publish_subscribe(self.cmd_type).open().publisher_builder().create()
+        self.subscriber = service("/state").publish_subscribe(self.state_type).open().subscriber_builder().create()
+        self.notifier = service("/command/event").event().open().notifier_builder().create()
+        self.listener = service("/state/event").event().open().listener_builder().create()
         self.node = node
 
     def request(self, command):
@@ -186,16 +172,13 @@ class IoxFleetLink:
         self.types = {m: P.layouts[m].ctype(n) for m, n in names.items()}
         node, service = _iox_node(prefix, f"spherebot/{fleet}/fleet")
         t = self.types
-        # The plant creates its services after it announces itself: open them as they appear.
-        cmd = _retry(lambda: service("/command").publish_subscribe(iox2.Slice[t["RobotInput"]])
-                     .user_header(t["FleetCommand"]).open(), timeout)
-        state = _retry(lambda: service("/state").publish_subscribe(iox2.Slice[t["RobotState"]])
-                       .user_header(t["FleetState"]).open(), timeout)
+        cmd = service("/command").publish_subscribe(iox2.Slice[t["RobotInput"]]).user_header(t["FleetCommand"]).open()
+        state = service("/state").publish_subscribe(iox2.Slice[t["RobotState"]]).user_header(t["FleetState"]).open()
         self.publisher = (cmd.publisher_builder().initial_max_slice_len(robots)
                           .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo).create())
         self.subscriber = state.subscriber_builder().create()
-        self.notifier = _retry(lambda: service("/command/event").event().open(), timeout).notifier_builder().create()
-        self.listener = _retry(lambda: service("/state/event").event().open(), timeout).listener_builder().create()
+        self.notifier = service("/command/event").event().open().notifier_builder().create()
+        self.listener = service("/state/event").event().open().listener_builder().create()
         self.node = node
 
     def fleet_request(self, header, entries):
