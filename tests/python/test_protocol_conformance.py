@@ -26,6 +26,7 @@ P = Protocol()
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release" / "spherebot"
 S = P.status
+ANSWERED = {"zenoh": set(), "iceoryx2": set()}  # status names each transport was seen to answer
 CMD = P.layouts["Command"]
 
 
@@ -121,7 +122,9 @@ def test_robot_protocol(robot):
 
     def ask(**f):
         f.setdefault("client", client)
-        return link.request(P.command(**f))
+        r = link.request(P.command(**f))
+        ANSWERED[transport].add(r["status"])
+        return r
 
     r = ask(seq=0, **reset_fields())
     check(r, "Ok", 0, 0.0, "Reset")
@@ -175,6 +178,21 @@ def test_robot_protocol(robot):
     check(r, "TooManySteps", 0, what="a step needing more internal steps than allowed")
     assert math.isfinite(r["value"]) and r["time"] == 0.0, "value = the lean; the state stays"
 
+    # A tolerance that dopri5 cannot meet with a smallest step of 20 ms.
+    check(ask(seq=30, **{**reset_fields(), "solver_rtol": 1e-14, "solver_atol": 1e-14, "solver_min_step": 0.02}),
+          "Ok", what="Reset with rtol 1e-14 and min_step 0.02")
+    r = ask(seq=31, **{**step, "dt": 0.1, "tau_drive": 3.0})
+    check(r, "Tolerance", 0, what="a tolerance the smallest step cannot meet")
+    assert math.isfinite(r["value"]) and r["time"] == 0.0, "value = the lean; the state stays"
+
+    # Slip: little friction and a hard drive. The step is carried out, with the warning.
+    slippery = reset_fields()
+    slippery["params"][P.field_index["friction_coefficient"] - first_param] = 0.001
+    check(ask(seq=40, **slippery), "Ok", what="Reset with friction 0.001")
+    r = ask(seq=41, **{**step, "tau_drive": 3.0})
+    check(r, "WarningContact", 2, what="slip")
+    assert r["time"] == 0.01 and 0.0 <= r["value"] <= 0.01, "carried out; value = the time of the slip"
+
 
 def test_fleet_protocol(fleet):
     transport, link = fleet
@@ -183,7 +201,9 @@ def test_fleet_protocol(fleet):
 
     def ask(entries=(), **h):
         h.setdefault("client", client)
-        return link.fleet_request(*fleet_command(h, entries))
+        h, e = link.fleet_request(*fleet_command(h, entries))
+        ANSWERED[transport].update([h["status"], *(x["status"] for x in e)])
+        return h, e
 
     h, e = ask(seq=0, robots=n, **{k: v for k, v in reset_fields().items() if k != "kind"},
                kind=P.fleet_kinds["Reset"])
@@ -215,3 +235,46 @@ def test_fleet_protocol(fleet):
     h, e = ask(torques, seq=4, **step)
     check(h, "Ok", what="the fleet goes on")
     assert [round(x["time"], 12) for x in e] == [0.03, 0.02, 0.03]
+
+    # ResetRobots: robot 1 starts again; the others keep their time.
+    reset_robots = dict(kind=P.fleet_kinds["ResetRobots"], session=session, robots=n,
+                        **{k: v for k, v in reset_fields().items() if k != "kind"})
+    h, e = ask([torques[0]], seq=5, first=1, **reset_robots)
+    check(h, "Ok", what="ResetRobots robot 1")
+    assert [round(x["time"], 12) for x in e] == [0.03, 0.0, 0.03]
+    check(ask(seq=6, first=1, **reset_robots)[0], "FleetSize", n, 1.0, "ResetRobots with no entries")
+    # (a refused command of the sequence uses its seq, as above)
+    check(ask([torques[0]] * 2, seq=7, first=2, **reset_robots)[0], "FleetSize", n, 4.0, "ResetRobots past the end")
+    h, e = ask(seq=8, kind=P.fleet_kinds["Get"], session=session, robots=n)
+    check(h, "Ok", what="fleet Get")
+    assert [round(x["time"], 12) for x in e] == [0.03, 0.0, 0.03], "the refused ResetRobots changed nothing"
+
+    # Per-robot integrator limits: with max_steps 1, a step of 1 s is TooManySteps for every robot.
+    limited = {k: v for k, v in reset_fields().items() if k != "kind"}
+    h, _ = ask(seq=10, robots=n, kind=P.fleet_kinds["Reset"], **{**limited, "solver_max_steps": 1})
+    check(h, "Ok", what="fleet Reset with max_steps 1")
+    session = h["session"]
+    h, e = ask(torques, seq=11, **{**step, "session": session, "dt": 1.0})
+    check(h, "Ok", what="fleet step of 1 s")
+    assert all(x["status"] == S["TooManySteps"] and x["time"] == 0.0 and math.isfinite(x["value"]) for x in e)
+    h, e = ask(seq=12, robots=n, kind=P.fleet_kinds["Reset"],
+               **{**limited, "solver_rtol": 1e-14, "solver_atol": 1e-14, "solver_min_step": 0.02})
+    session = h["session"]
+    h, e = ask([dict(tau_drive=3.0, tau_steer=0.0)] * n, seq=13, **{**step, "session": session, "dt": 0.1})
+    check(h, "Ok", what="fleet step past the tolerance")
+    assert all(x["status"] == S["Tolerance"] and x["time"] == 0.0 for x in e)
+    slippery = limited
+    slippery["params"][P.field_index["friction_coefficient"] - P.field_index["R"]] = 0.001
+    h, e = ask(seq=14, robots=n, kind=P.fleet_kinds["Reset"], **slippery)
+    session = h["session"]
+    h, e = ask([dict(tau_drive=3.0, tau_steer=0.0)] * n, seq=15, **{**step, "session": session})
+    check(h, "Ok", what="fleet step with slip")
+    assert all(x["status"] == S["WarningContact"] and x["detail"] == 2 and x["time"] == 0.01 for x in e)
+
+
+def test_every_documented_status_was_answered():
+    """Runs after the protocol tests: each transport answered every status of the page's table."""
+    documented = set(S.values())  # the retired code has no name, so it is not in S
+    for transport, seen in ANSWERED.items():
+        missing = sorted(name for name, code in S.items() if code in documented - seen)
+        assert not missing, f"{transport}: never answered {missing}"
