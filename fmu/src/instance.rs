@@ -12,7 +12,7 @@
 //!
 //! **Model Exchange.** The continuous states are the plant's 13
 //! singularity-free states (`spherebot_plant::names::STATES`), their
-//! derivatives [`QuatModel::derivative`], the function the plant's own
+//! derivatives [`Plant::state_derivative`], the function the plant's own
 //! integrators call. There are no event indicators: the equations are smooth
 //! everywhere (the state has no singularity), the inputs change only when
 //! the master sets them, and the contact-validity check is a warning, not a
@@ -32,20 +32,19 @@
 //! FMU shares with the library and their Jacobian.
 //!
 //! **Discrete states.** The Euler outputs' branch and windings
-//! ([`EulerTracker`]) advance at each fmi2CompletedIntegratorStep (and at
+//! ([`spherebot_plant::chartfree::EulerTracker`]) advance at each fmi2CompletedIntegratorStep (and at
 //! fmi2NewDiscreteStates), over the master's step from the last completed
 //! one, by the tracker's own step rule on the normalised linear
 //! interpolation of the quaternion between the two points. Between completed
 //! steps the Euler outputs follow the state on that branch
-//! ([`EulerTracker::follow`]).
+//! ([`spherebot_plant::chartfree::EulerTracker::follow`]).
 
 use std::mem::MaybeUninit;
 
-use spherebot_plant::chartfree::dual::Dual;
-use spherebot_plant::chartfree::model::{quaternion_of_angles, QState, IQ, N_OUTPUTS as N_CF_OUTPUTS};
-use spherebot_plant::chartfree::{EulerTracker, QuatModel, N_QSTATES};
-use spherebot_plant::names::{output, STATES};
-use spherebot_plant::state::check_contact;
+use spherebot_plant::chartfree::model::{QState, IQ};
+use spherebot_plant::chartfree::N_QSTATES;
+use spherebot_plant::continuous::{Known, Unknown, Unknowns, N_DIRECTIONS};
+use spherebot_plant::names::STATES;
 use spherebot_plant::{Compact, InitialConditions, Inputs, Integrator, Outputs, Params, Plant};
 
 use crate::error::FmuError;
@@ -271,15 +270,11 @@ pub struct Instance {
 const NO_VAR: u16 = u16::MAX;
 
 /// The resolved unknowns of a derivative call, with the value references
-/// they were resolved from and which equations they need.
+/// they were resolved from.
 #[derive(Debug)]
 struct DerivativeRefs {
     unknowns: Vec<u32>,
-    us: Vec<Unknown>,
-    /// Some unknown is an output: the output equations are evaluated.
-    needs_outputs: bool,
-    /// Some unknown is an Euler output: the tracker's chart is differentiated.
-    needs_euler: bool,
+    us: Unknowns,
 }
 
 /// Escape `#` as `##` (the FMI logger syntax reserves `#`).
@@ -873,106 +868,6 @@ impl Instance {
     }
 }
 
-/// What an unknown of a directional derivative is, resolved once per set of
-/// value references.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Unknown {
-    /// Chart-free output i (the order of the chart-free equations'
-    /// `OUTPUT_NAMES`).
-    ChartFree(usize),
-    /// Output k of `Outputs::FIELDS` that the chart-free equations do not
-    /// give: an Euler output of the tracker's chart.
-    Euler(usize),
-    /// Continuous state k.
-    State(usize),
-    /// Derivative of continuous state k.
-    Derivative(usize),
-}
-
-/// Direction index of a known: states 0..13, then the inputs 13, 14.
-fn known_direction(t: Target) -> Option<usize> {
-    match t {
-        Target::State(k) => Some(k),
-        Target::Input(k) => Some(N_QSTATES + k),
-        _ => None,
-    }
-}
-
-/// Index among the chart-free outputs of output `k` of `Outputs::FIELDS`,
-/// by name, if it is one.
-fn chart_free_index(k: usize) -> Option<usize> {
-    let name = Outputs::FIELDS[k].name;
-    spherebot_plant::chartfree::model::OUTPUT_NAMES.iter().position(|n| *n == name)
-}
-
-/// Index among the chart-free outputs of a name that is one.
-fn chart_free_named(name: &str) -> usize {
-    spherebot_plant::chartfree::model::OUTPUT_NAMES.iter().position(|n| *n == name).expect("a chart-free name")
-}
-
-/// The tangents (along N seeded directions) of the unknowns of `refs` at
-/// the current state, inputs and Euler branch, handed to `put` as (position
-/// among the unknowns, tangent). `seed(i)` is the seed of direction i
-/// (states 0..13, inputs 13, 14).
-fn tangents<const N: usize>(
-    model: &QuatModel,
-    y: &QState,
-    inputs: Inputs,
-    tracker: &EulerTracker,
-    refs: &DerivativeRefs,
-    seed: impl Fn(usize) -> [f64; N],
-    mut put: impl FnMut(usize, [f64; N]),
-) -> Result<(), spherebot_plant::chartfree::NonFiniteState> {
-    let mut ys = [Dual::<N>::new(0.0, [0.0; N]); N_QSTATES];
-    for (i, v) in ys.iter_mut().enumerate() {
-        *v = Dual::new(y[i], seed(i));
-    }
-    let us = [Dual::new(inputs.tau_drive, seed(N_QSTATES)), Dual::new(inputs.tau_steer, seed(N_QSTATES + 1))];
-    let (yd, cf) = if refs.needs_outputs {
-        model.derivative_and_outputs_dual(&ys, &us)?
-    } else {
-        // State derivatives and states only: the derivative alone (no output equations).
-        (model.derivative_dual(&ys, &us)?, [Dual::new(0.0, [0.0; N]); N_CF_OUTPUTS])
-    };
-    let euler = if refs.needs_euler {
-        use spherebot_plant::chartfree::model::IW;
-        Some(tracker.follow_dual([ys[IQ], ys[IQ + 1], ys[IQ + 2], ys[IQ + 3]], [ys[IW], ys[IW + 1], ys[IW + 2]]))
-    } else {
-        None
-    };
-    let sub = |a: [f64; N], b: [f64; N]| std::array::from_fn(|j| a[j] - b[j]);
-    for (i, u) in refs.us.iter().enumerate() {
-        let t = match *u {
-            Unknown::State(k) => ys[k].eps,
-            Unknown::Derivative(k) => yd[k].eps,
-            Unknown::ChartFree(c) => cf[c].eps,
-            Unknown::Euler(k) => {
-                let e = euler.as_ref().expect("computed when an Euler output is asked for");
-                match k {
-                    output::heading => e[0].eps,
-                    output::lean => e[1].eps,
-                    output::spin => e[2].eps,
-                    output::heading_rate => e[3].eps,
-                    output::lean_rate => e[4].eps,
-                    output::spin_rate => e[5].eps,
-                    output::swing => sub(e[2].eps, cf[chart_free_named("drive_angle")].eps),
-                    output::swing_rate => sub(e[5].eps, cf[chart_free_named("drive_rate")].eps),
-                    output::tau_drive => seed(N_QSTATES),
-                    output::tau_steer => seed(N_QSTATES + 1),
-                    _ => unreachable!("output {} is neither chart-free nor an Euler output", Outputs::FIELDS[k].name),
-                }
-            }
-        };
-        put(i, t);
-    }
-    debug_assert_eq!(cf.len(), N_CF_OUTPUTS);
-    Ok(())
-}
-
-fn norm4(q: [f64; 4]) -> f64 {
-    (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt()
-}
-
 /// Model Exchange and the directional derivatives: the version-agnostic
 /// model interface. Each method takes the calling function's name
 /// (`fname`, e.g. "fmi2GetDerivatives" or "fmi3GetContinuousStateDerivatives")
@@ -987,11 +882,10 @@ impl Instance {
         Ok(self.core.plant.as_mut().expect("built above"))
     }
 
-    /// ẏ at the current state and inputs: [`QuatModel::derivative`].
+    /// ẏ at the current state and inputs: [`Plant::state_derivative`].
     fn state_derivative(&mut self, func: &'static str) -> Result<QState, FmuError> {
         let (inputs, time) = (self.core.inputs, self.core.time);
-        let p = self.plant_mut(func)?;
-        p.quat_model().derivative(p.quat_state(), inputs).map_err(|source| FmuError::Equations { func, time, source })
+        self.plant_mut(func)?.state_derivative(inputs).map_err(|source| FmuError::Equations { func, time, source })
     }
 
     fn check_len(func: &'static str, what: &'static str, n: usize, expected: usize) -> Result<(), FmuError> {
@@ -1055,7 +949,7 @@ impl Instance {
     }
 
     /// The state derivatives at the current state and inputs
-    /// (fmi2GetDerivatives): [`QuatModel::derivative`], what the plant's
+    /// (fmi2GetDerivatives): [`Plant::state_derivative`], what the plant's
     /// integrators call.
     pub fn get_derivatives(&mut self, fname: &'static str, out: &mut [MaybeUninit<f64>]) -> Status {
         self.call(Func::GetDerivatives, fname, |s| {
@@ -1063,7 +957,7 @@ impl Instance {
             let (inputs, time) = (s.core.inputs, s.core.time);
             let p = s.plant_mut(fname)?;
             // Written straight from the model's result (the hot path of a master's integrator).
-            match p.quat_model().derivative(p.quat_state(), inputs) {
+            match p.state_derivative(inputs) {
                 Ok(d) => {
                     for (o, v) in out.iter_mut().zip(d) {
                         o.write(v);
@@ -1111,27 +1005,10 @@ impl Instance {
         })
     }
 
-    /// Advance the Euler tracker (the discrete states) from the last tracked
-    /// orientation to the current one, on the normalised linear
-    /// interpolation of the quaternion between them.
+    /// Advance the Euler tracker (the discrete states) to the current state:
+    /// [`Plant::track_to_state`].
     fn track(&mut self, func: &'static str) -> Result<(), FmuError> {
-        let p = self.plant_mut(func)?;
-        let mut snap = p.snapshot();
-        let [h, u, v] = snap.tracker.angles();
-        let mut qa = quaternion_of_angles(h, u, v);
-        let y = snap.state;
-        let qb = [y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]];
-        let nb = norm4(qb);
-        let qb = qb.map(|c| c / nb);
-        if qa.iter().zip(&qb).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
-            qa = qa.map(|c| -c);
-        }
-        snap.tracker.advance(0.0, 1.0, |t| {
-            let q = [0, 1, 2, 3].map(|i| (1.0 - t) * qa[i] + t * qb[i]);
-            let n = norm4(q);
-            q.map(|c| c / n)
-        });
-        p.restore(&snap).map_err(|_| FmuError::ZeroQuaternion { func })?;
+        self.plant_mut(func)?.track_to_state().map_err(|_| FmuError::ZeroQuaternion { func })?;
         self.outputs = None;
         Ok(())
     }
@@ -1139,18 +1016,12 @@ impl Instance {
     /// Renormalise the quaternion if its norm drifted by more than
     /// [`NORM_EVENT`]; true if the states changed.
     fn renormalise(&mut self, func: &'static str) -> Result<bool, FmuError> {
-        let p = self.plant_mut(func)?;
-        let mut snap = p.snapshot();
-        let n = norm4([snap.state[IQ], snap.state[IQ + 1], snap.state[IQ + 2], snap.state[IQ + 3]]);
-        if (n - 1.0).abs() <= NORM_EVENT {
-            return Ok(false);
+        let changed =
+            self.plant_mut(func)?.renormalise_beyond(NORM_EVENT).map_err(|_| FmuError::ZeroQuaternion { func })?;
+        if changed {
+            self.outputs = None;
         }
-        for c in &mut snap.state[IQ..IQ + 4] {
-            *c /= n;
-        }
-        p.restore(&snap).map_err(|_| FmuError::ZeroQuaternion { func })?;
-        self.outputs = None;
-        Ok(true)
+        Ok(changed)
     }
 
     /// Event iteration (fmi2NewDiscreteStates): the tracker advances to the
@@ -1180,15 +1051,10 @@ impl Instance {
             s.track(fname)?;
             let (inputs, time) = (s.core.inputs, s.core.time);
             let p = s.plant_mut(fname)?;
-            let y = *p.quat_state();
-            let mu = p.params().friction_coefficient;
-            let f = p.quat_model().contact_force(&y, inputs).map_err(|source| FmuError::Equations {
-                func: fname,
-                time,
-                source,
-            })?;
-            ev.enter_event_mode = (norm4([y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]]) - 1.0).abs() > NORM_EVENT;
-            match check_contact(time, f, mu) {
+            let contact =
+                p.contact_at(time, inputs).map_err(|source| FmuError::Equations { func: fname, time, source })?;
+            ev.enter_event_mode = p.quaternion_drift() > NORM_EVENT;
+            match contact {
                 None => {
                     s.contact_warned = false;
                     Ok(Status::Ok)
@@ -1218,21 +1084,23 @@ impl Instance {
         for vr in unknowns {
             let v = self.var_ref(*vr, fname)?;
             us.push(match v.target {
-                Target::Output(k) => chart_free_index(k).map_or(Unknown::Euler(k), Unknown::ChartFree),
+                Target::Output(k) => Unknown::Output(k),
                 Target::State(k) => Unknown::State(k),
                 Target::Derivative(k) => Unknown::Derivative(k),
                 _ => return Err(FmuError::NotAnUnknown { func: fname, vr: *vr, name: v.name }),
             });
         }
-        let needs_outputs = us.iter().any(|u| matches!(u, Unknown::ChartFree(_) | Unknown::Euler(_)));
-        let needs_euler = us.iter().any(|u| matches!(u, Unknown::Euler(_)));
-        Ok(DerivativeRefs { unknowns: unknowns.to_vec(), us, needs_outputs, needs_euler })
+        Ok(DerivativeRefs { unknowns: unknowns.to_vec(), us: Unknowns::new(us) })
     }
 
     /// The direction index of known `vr` (states 0..13, inputs 13, 14).
     fn known(&self, fname: &'static str, vr: u32) -> Result<usize, FmuError> {
         let v = self.var_ref(vr, fname)?;
-        known_direction(v.target).ok_or(FmuError::NotAKnown { func: fname, vr, name: v.name })
+        match v.target {
+            Target::State(k) => Ok(Known::State(k).direction()),
+            Target::Input(k) => Ok(Known::Input(k).direction()),
+            _ => Err(FmuError::NotAKnown { func: fname, vr, name: v.name }),
+        }
     }
 
     products! {
@@ -1260,7 +1128,7 @@ impl Instance {
             Self::check_len(fname, "dvUnknown", out.len(), unknowns.len())?;
             // The knowns and the seed first: the unknowns, once resolved, are
             // held out of `s` until the tangents are written.
-            let mut dir = [0.0; N_QSTATES + 2];
+            let mut dir = [0.0; N_DIRECTIONS];
             for (vr, v) in knowns.iter().zip(seed) {
                 let d = s.known(fname, *vr)?;
                 if !v.is_finite() {
@@ -1271,12 +1139,9 @@ impl Instance {
             let refs = s.resolved_refs(fname, unknowns)?;
             let (inputs, time) = (s.core.inputs, s.core.time);
             let p = s.plant_mut(fname)?;
-            let r = tangents::<1>(
-                p.quat_model(),
-                p.quat_state(),
+            let r = p.tangents::<1>(
                 inputs,
-                p.tracker(),
-                &refs,
+                &refs.us,
                 |i| [dir[i]],
                 |i, t| {
                     out[i].write(t[0]);
@@ -1291,7 +1156,7 @@ impl Instance {
     /// [`Instance::adjoint_derivative`] on checked arrays.
     pub(crate) fn adjoint(&mut self, fname: &'static str, product: Product<'_>) -> Status {
         let Product { unknowns, knowns, seed, out } = product;
-        const ND: usize = N_QSTATES + 2;
+        const ND: usize = N_DIRECTIONS;
         self.call(Func::GetDirectionalDerivative, fname, |s| {
             Self::check_len(fname, "seed", seed.len(), unknowns.len())?;
             Self::check_len(fname, "sensitivity", out.len(), knowns.len())?;
@@ -1309,7 +1174,7 @@ impl Instance {
             let mut g = [0.0; ND];
             let p = s.plant_mut(fname)?;
             let unit = |i: usize| std::array::from_fn(|j| if j == i { 1.0 } else { 0.0 });
-            let r = tangents::<ND>(p.quat_model(), p.quat_state(), inputs, p.tracker(), &refs, unit, |i, row| {
+            let r = p.tangents::<ND>(inputs, &refs.us, unit, |i, row| {
                 for (gd, rd) in g.iter_mut().zip(row) {
                     *gd += seed[i] * rd;
                 }

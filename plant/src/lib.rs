@@ -4,6 +4,7 @@
 
 pub mod chartfree;
 pub mod compact;
+pub mod continuous;
 pub mod dynamics;
 pub mod error;
 pub mod fleet;

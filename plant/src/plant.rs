@@ -1,13 +1,14 @@
 //! The plant: model + state + integrator memory, advanced by `step`.
 
 use crate::chartfree::euler::TRACKER_LEN;
-use crate::chartfree::model::{from_initial, QState, IB, IBD, ID, IDD, IQ, IW, IX, IY};
+use crate::chartfree::model::{from_initial, QState, IB, IBD, ID, IDD, IQ, IW, IX, IY, OUTPUT_OF};
 use crate::chartfree::{EulerTracker, QuatModel, TrackerBytesError, N_QSTATES};
 use crate::dynamics::Model;
 use crate::error::{BuildError, StepError};
+use crate::names::output;
 use crate::params::Params;
 use crate::solver::{advance, SolverMemory, SolverSettings};
-use crate::state::{ContactViolation, InitialConditions, Inputs, Outputs, State};
+use crate::state::{ContactViolation, InitialConditions, Inputs, Outputs, State, N_OUTPUTS};
 
 /// Everything that changes as the plant runs. Restoring a snapshot and
 /// stepping again reproduces the original run bit for bit.
@@ -319,46 +320,26 @@ impl Plant {
         // The state is always finite (construction, `step` and `restore` guarantee it),
         // so the chart-free outputs are too unless a value overflowed; then they are zero.
         let c = self.model.outputs(&self.snap.state, inp).unwrap_or_default();
-        Outputs {
-            x: c.x,
-            y: c.y,
-            heading: s.heading,
-            lean: s.lean,
-            spin: s.spin,
-            swing: s.swing,
-            tilt: c.tilt,
-            heading_rate: s.heading_rate,
-            lean_rate: s.lean_rate,
-            spin_rate: s.spin_rate,
-            swing_rate: s.swing_rate,
-            tilt_rate: c.tilt_rate,
-            vx: c.vx,
-            vy: c.vy,
-            q_w: c.q_w,
-            q_x: c.q_x,
-            q_y: c.q_y,
-            q_z: c.q_z,
-            pendulum_x: c.pendulum_x,
-            pendulum_y: c.pendulum_y,
-            pendulum_z: c.pendulum_z,
-            energy: c.energy,
-            contact_fx: c.contact_fx,
-            contact_fy: c.contact_fy,
-            contact_fz: c.contact_fz,
-            tau_drive: inp.tau_drive,
-            tau_steer: inp.tau_steer,
-            drive_angle: c.drive_angle,
-            drive_rate: c.drive_rate,
-            shell_wx: c.shell_wx,
-            shell_wy: c.shell_wy,
-            shell_wz: c.shell_wz,
-            imu_wx: c.imu_wx,
-            imu_wy: c.imu_wy,
-            imu_wz: c.imu_wz,
-            imu_ax: c.imu_ax,
-            imu_ay: c.imu_ay,
-            imu_az: c.imu_az,
+        // The chart-free outputs where names.rs puts them, then the chart's and the inputs.
+        let mut a = [0.0; N_OUTPUTS];
+        for (&k, v) in OUTPUT_OF.iter().zip(c.to_array()) {
+            a[k] = v;
         }
+        for (k, v) in [
+            (output::heading, s.heading),
+            (output::lean, s.lean),
+            (output::spin, s.spin),
+            (output::swing, s.swing),
+            (output::heading_rate, s.heading_rate),
+            (output::lean_rate, s.lean_rate),
+            (output::spin_rate, s.spin_rate),
+            (output::swing_rate, s.swing_rate),
+            (output::tau_drive, inp.tau_drive),
+            (output::tau_steer, inp.tau_steer),
+        ] {
+            a[k] = v;
+        }
+        Outputs::from_array(&a)
     }
 
     /// Everything needed to resume from this instant.

@@ -64,6 +64,7 @@ use nalgebra::Matrix5;
 use serde::{Deserialize, Serialize};
 
 use super::dual::{f, Dual, Mixed, Scalar};
+use crate::names::{Outputs, N_OUTPUTS as N_ALL_OUTPUTS};
 use crate::params::Params;
 use crate::state::{InitialConditions, Inputs};
 
@@ -109,9 +110,21 @@ macro_rules! chart_free_outputs {
         /// Number of chart-free outputs, in the order of [`OUTPUT_NAMES`].
         pub const N_OUTPUTS: usize = [$(stringify!($f)),*].len();
 
-        /// The chart-free outputs' public names, in the order of the fields of
-        /// [`ChartFreeOutputs`] and of [`ChartFreeOutputs::to_array`].
-        pub const OUTPUT_NAMES: [&str; N_OUTPUTS] = [$(stringify!($f)),*];
+        /// Index of each chart-free output in [`OUTPUT_NAMES`] and the array form.
+        #[allow(non_upper_case_globals)]
+        pub mod cf {
+            #[allow(non_camel_case_types, dead_code)]
+            enum Position { $($f),* }
+            $(
+                #[doc = concat!("Index of `", stringify!($f), "`.")]
+                pub const $f: usize = Position::$f as usize;
+            )*
+        }
+
+        /// For each chart-free output, its index in [`Outputs::FIELDS`]: every
+        /// field must be a public output name of `names.rs` (else this does not
+        /// compile), and its name is taken from there.
+        pub const OUTPUT_OF: [usize; N_OUTPUTS] = [$(crate::names::output::$f),*];
 
         impl ChartFreeOutputs {
             /// The outputs in the order of [`OUTPUT_NAMES`].
@@ -188,9 +201,35 @@ chart_free_outputs! {
     imu_az,
 }
 
+/// The chart-free outputs' public names, in the order of the fields of
+/// [`ChartFreeOutputs`] and of [`ChartFreeOutputs::to_array`] (from
+/// [`Outputs::FIELDS`] through [`OUTPUT_OF`]).
+pub const OUTPUT_NAMES: [&str; N_OUTPUTS] = {
+    let mut names = [""; N_OUTPUTS];
+    let mut i = 0;
+    while i < N_OUTPUTS {
+        names[i] = Outputs::FIELDS[OUTPUT_OF[i]].name;
+        i += 1;
+    }
+    names
+};
+
+/// For each output of [`Outputs::FIELDS`], its index among the chart-free
+/// outputs, or `None` for an output of the Euler chart.
+pub const CHART_FREE_OF: [Option<usize>; N_ALL_OUTPUTS] = {
+    let mut of = [None; N_ALL_OUTPUTS];
+    let mut i = 0;
+    while i < N_OUTPUTS {
+        of[OUTPUT_OF[i]] = Some(i);
+        i += 1;
+    }
+    of
+};
+
 /// Indices into [`OUTPUT_NAMES`] of the outputs whose finiteness the
 /// equations check (the others are states or their algebraic images).
-const CHECKED_OUTPUTS: [usize; 7] = [11, 12, 13, 14, 25, 26, 27];
+const CHECKED_OUTPUTS: [usize; 7] =
+    [cf::energy, cf::contact_fx, cf::contact_fy, cf::contact_fz, cf::imu_ax, cf::imu_ay, cf::imu_az];
 
 /// Everything the equations need at one state, in the gimbal basis.
 #[derive(Debug, Clone, Copy)]
