@@ -168,14 +168,19 @@ struct StateSlot {
 
 /// Every live handle. Handles of instances and states come from one counter,
 /// so a state handle is never a valid instance handle and no number returns.
+/// Each handle carries this loaded copy's random tag in its upper half, so
+/// that a handle of another copy of the library (loaded from another path
+/// into the same process) is unknown here, not another copy's instance.
 struct Registry {
+    /// This copy's tag, in the upper half of every handle (0 until the first handle).
+    tag: usize,
     next: usize,
     instances: BTreeMap<usize, Arc<Component>>,
     states: BTreeMap<usize, StateSlot>,
 }
 
 static REGISTRY: Mutex<Registry> =
-    Mutex::new(Registry { next: 1, instances: BTreeMap::new(), states: BTreeMap::new() });
+    Mutex::new(Registry { tag: 0, next: 1, instances: BTreeMap::new(), states: BTreeMap::new() });
 
 /// The registry, locked. The lock order is instance, then registry: a body
 /// running on a locked instance may lock the registry, so no code holds the
@@ -184,12 +189,31 @@ fn registry() -> MutexGuard<'static, Registry> {
     REGISTRY.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
+/// Bits of a handle below the tag.
+const COUNTER_BITS: u32 = usize::BITS / 2;
+
+/// A random, non-zero tag for this loaded copy: std's per-copy random hash
+/// keys (seeded from the OS), mixed with this copy's address and the time.
+fn copy_tag() -> usize {
+    use std::hash::{BuildHasher, Hash, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    (&REGISTRY as *const Mutex<Registry>).addr().hash(&mut h);
+    std::time::SystemTime::now().hash(&mut h);
+    let tag = (h.finish() as usize) & ((1 << (usize::BITS - COUNTER_BITS)) - 1);
+    tag.max(1)
+}
+
 impl Registry {
     fn issue(&mut self) -> usize {
-        let h = self.next;
-        // Wrapping at usize::MAX would take 584 years at one handle per nanosecond.
-        self.next = self.next.checked_add(1).expect("handle counter exhausted");
-        h
+        if self.tag == 0 {
+            self.tag = copy_tag();
+        }
+        let n = self.next;
+        // 2^32 handles at one per nanosecond take 4 s of nothing but
+        // instantiation; a master that does so gets a clean stop, not a reuse.
+        assert!(n < 1 << COUNTER_BITS, "handle counter exhausted");
+        self.next += 1;
+        (self.tag << COUNTER_BITS) | n
     }
 }
 

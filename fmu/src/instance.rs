@@ -572,6 +572,15 @@ impl Instance {
         })
     }
 
+    /// The independent variable's current value (FMI 3 reads it with
+    /// fmi3GetFloat64): legal wherever a get is.
+    pub fn get_time(&mut self, fname: &'static str, out: &mut MaybeUninit<f64>) -> Status {
+        self.call(Func::GetValues, fname, |s| {
+            out.write(s.core.time);
+            Ok(Status::Ok)
+        })
+    }
+
     /// fmi2GetInteger. `out` may be uninitialised memory of the master's.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [MaybeUninit<i32>]) -> Status {
         const F: &str = "fmi2GetInteger";

@@ -723,11 +723,21 @@ pub fn model_description_xml() -> String {
     x
 }
 
-/// documentation/index.html for the FMU archive.
+/// documentation/index.html for the FMI 2.0 archive.
 pub fn documentation_html() -> String {
+    documentation_html_of("2.0")
+}
+
+/// documentation/index.html for the archive of FMI `version` ("2.0", "3.0"),
+/// in FMI 2's function names.
+pub fn documentation_html_of(version: &str) -> String {
     let mut h = String::new();
-    h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>SphericalRobot FMU</title></head><body>\n");
-    h.push_str("<h1>SphericalRobot: FMI 2.0 Co-Simulation and Model Exchange FMU of the spherebot plant</h1>\n");
+    h.push_str(&format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>SphericalRobot FMI {version} FMU</title></head><body>\n"
+    ));
+    h.push_str(&format!(
+        "<h1>SphericalRobot: FMI {version} Co-Simulation and Model Exchange FMU of the spherebot plant</h1>\n"
+    ));
     h.push_str(
         "<p>A pendulum-driven spherical robot (shell, gimbal on the axle, counter-weight pendulum, drive and steer \
          motors) rolling without slipping on the plane Z = 0. Exact constrained Lagrangian dynamics with 5 degrees \

@@ -632,7 +632,7 @@ fn fmi3_bad_value_references_and_nan_are_refused_and_change_nothing() {
     assert_eq!(a.get_float64(&[x, 9999], &mut [0.0; 2]), Err(Fmi3Error::Error));
     assert!(logged(&["fmi3GetFloat64", "9999"]));
     assert_eq!(a.set_float64(&[9999], &[1.0]), Err(Fmi3Error::Error));
-    assert_eq!(a.get_float64(&[spherebot_plant::names::TIME_VR], &mut [0.0]), Err(Fmi3Error::Error), "time");
+    assert_eq!(a.set_float64(&[spherebot_plant::names::TIME_VR], &[1.0]), Err(Fmi3Error::Error), "time is not set");
     assert_eq!(a.get_int32(&[x], &mut [0]), Err(Fmi3Error::Error), "x is no Int32");
     assert_eq!(a.get_float64(&[x], &mut [0.0; 2]), Err(Fmi3Error::Error), "two values for one reference");
     // NaN and infinity: refused, nothing applied (neither value of the call).

@@ -159,11 +159,11 @@ fn bad_value_references_types_counts_and_nan_are_refused_and_not_applied() {
     assert_eq!(m.get(&[vr("x"), 9999]).0, ERROR);
     assert!(m.last().contains("fmi3GetFloat64: unknown value reference 9999"), "{}", m.last());
     assert_eq!(m.set(&[9999], &[1.0]), ERROR);
-    // time is the independent variable: never read or written through fmi3Get/SetFloat64.
+    // time is the independent variable: read with fmi3GetFloat64 (the current time), never set.
     let time_vr = spherebot_plant::names::TIME_VR;
-    assert_eq!(m.get(&[time_vr]).0, ERROR);
-    assert!(m.last().contains("independent variable time"), "{}", m.last());
+    assert_eq!(m.get(&[time_vr]), (OK, vec![0.0]));
     assert_eq!(m.set(&[time_vr], &[1.0]), ERROR);
+    assert!(m.last().contains("independent variable time"), "{}", m.last());
     // The Int32 `integrator` is not a Float64, and vice versa.
     assert_eq!(m.get(&[vr("integrator")]).0, ERROR);
     let mut i = [-7i32];
@@ -285,6 +285,18 @@ fn state_rollback_and_serialization_are_bit_identical_across_instances() {
 }
 
 #[test]
+fn time_reads_the_time_of_the_last_step() {
+    let m = I3::initialized("time-read");
+    let time_vr = spherebot_plant::names::TIME_VR;
+    assert_eq!(m.do_step(0.0, 0.5), OK);
+    let (s, v) = m.get(&[vr("x"), time_vr]);
+    assert_eq!((s, v[1]), (OK, 0.5), "{:?}", m.messages());
+    assert_eq!(v[0], m.outputs().x);
+    assert_eq!(m.do_step(0.5, 0.25), OK);
+    assert_eq!(m.get(&[time_vr]), (OK, vec![0.75]));
+}
+
+#[test]
 fn two_instances_are_independent() {
     let a = I3::initialized("two-a");
     let b = I3::initialized("two-b");
@@ -344,6 +356,60 @@ fn an_fmi2_handle_is_not_an_fmi3_instance() {
     // SAFETY: an FMI 3 handle given to an FMI 2 function (only looked up).
     assert_eq!(unsafe { lib2.fmi2EnterInitializationMode(m.c) }, fmi_sys::fmi2::fmi2Status_fmi2Error);
     assert_eq!(m.enter_init(), OK, "the FMI 2 call changed nothing");
+}
+
+#[test]
+fn a_handle_of_another_loaded_copy_is_refused() {
+    // A second copy of the binary, loaded from another path: its own statics, its own handles.
+    let copy = so3_path().with_file_name(format!("SphericalRobot-copy-{}.so", std::process::id()));
+    std::fs::copy(so3_path(), &copy).expect("copy the binary");
+    // SAFETY: the FMU's own library, under another name.
+    let other = unsafe { Fmi3Binding::new(&copy) }.expect("load the copy");
+    let a = I3::initialized("copy-a");
+    let t = CString::new(token()).unwrap();
+    let instantiate = || {
+        // SAFETY: valid strings for the call; no logger.
+        let c = unsafe {
+            other.fmi3InstantiateCoSimulation(
+                c"copy-b".as_ptr(),
+                t.as_ptr(),
+                ptr::null(),
+                false,
+                false,
+                false,
+                false,
+                ptr::null(),
+                0,
+                ptr::null_mut(),
+                None,
+                None,
+            )
+        };
+        assert!(!c.is_null());
+        // SAFETY: the copy's live instance.
+        assert_eq!(unsafe { other.fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0) }, OK);
+        c
+    };
+    // As many instances in the copy as the counter part of a's handle, so that with per-copy
+    // counters alone one of them would carry a's number; each in a state where a get is legal.
+    let low = (a.c as usize) & ((1usize << (usize::BITS / 2)) - 1);
+    assert!(low < 100_000, "a's handle counter {low}");
+    let mine: Vec<fmi3Instance> = (0..low.max(1)).map(|_| instantiate()).collect();
+    let vr_x = [vr("x")];
+    let mut x = [f64::NAN];
+    // SAFETY: a's live handle given to the other copy's function (only looked up); then each
+    // of the copy's own instances used and freed once.
+    unsafe {
+        assert_eq!(other.fmi3GetFloat64(a.c, vr_x.as_ptr(), 1, x.as_mut_ptr(), 1), ERROR, "a's handle in the copy");
+        assert_eq!(lib().fmi3GetFloat64(mine[0], vr_x.as_ptr(), 1, x.as_mut_ptr(), 1), ERROR, "the copy's in a's");
+        assert_eq!(other.fmi3GetFloat64(mine[0], vr_x.as_ptr(), 1, x.as_mut_ptr(), 1), OK, "the copy's own");
+        for c in mine {
+            other.fmi3FreeInstance(c);
+        }
+    }
+    assert_eq!(a.get(&vr_x).0, OK, "a is untouched");
+    drop(other);
+    let _ = std::fs::remove_file(copy);
 }
 
 #[test]

@@ -152,6 +152,9 @@ fn model_exchange_call_sequence_and_the_plants_own_derivatives() {
     assert_eq!(m.set(&[vr("tau_drive"), vr("tau_steer")], &[0.7, -0.2]), OK);
     // SAFETY: live instance.
     assert_eq!(unsafe { m.lib.fmi3SetTime(m.c, 0.25) }, OK);
+    // time reads what fmi3SetTime set, beside other variables.
+    let time_vr = spherebot_plant::names::TIME_VR;
+    assert_eq!(m.get(&[vr("tau_steer"), time_vr, vr("tau_drive")]), (OK, vec![-0.2, 0.25, 0.7]));
     let (s, d) = m.dx();
     assert_eq!(s, OK);
     let want = model.derivative(&y, Inputs::new(0.7, -0.2)).unwrap();

@@ -56,6 +56,9 @@ fn the_archive_has_the_fmi3_layout_and_stays_small() {
     assert_eq!(&so[..4], b"\x7fELF");
     let doc = String::from_utf8(e[2].1.clone()).unwrap();
     assert!(doc.contains(&token()) && !doc.contains("fmi2"), "the documentation speaks FMI 3");
+    assert!(!doc.contains("FMI 2.0"), "no FMI 2.0 in the FMI 3 page");
+    assert!(doc.contains("<title>SphericalRobot FMI 3.0 FMU</title>"), "the title names FMI 3.0");
+    assert!(doc.contains("<h1>SphericalRobot: FMI 3.0 Co-Simulation and Model Exchange FMU"), "the heading too");
 }
 
 #[test]

@@ -107,13 +107,13 @@ fn scalars(inst: &mut Instance, nvr: usize, n_values: usize, fname: &'static str
     }
 }
 
-/// `time` is the independent variable: never read or written with fmi3Get/SetFloat64.
+/// `time` is the independent variable: never written with fmi3SetFloat64.
 fn no_time(inst: &mut Instance, vrs: &[u32], fname: &'static str) -> Result<(), Status> {
     if vrs.contains(&TIME_VR) {
         Err(inst.fail(FmuError::Unsupported {
             func: fname,
-            why: "value reference 900 is the independent variable time, whose value the importer gives \
-                  (fmi3DoStep, fmi3SetTime)",
+            why: "value reference 900 is the independent variable time: it can be read but not set (the importer \
+                  gives it with fmi3DoStep and fmi3SetTime)",
         }))
     } else {
         Ok(())
@@ -442,9 +442,33 @@ unsafe fn get_or_set<'a, P: CArray<'a>>(
     })
 }
 
-/// fmi3GetFloat64's reading: never of `time`.
+/// fmi3GetFloat64's reading. `time` reads the instance's current time
+/// (CS: after the last fmi3DoStep; ME: the last fmi3SetTime), wherever a
+/// get is legal; only setting it is forbidden.
 fn get_float64(inst: &mut Instance, vrs: &[u32], out: &mut [MaybeUninit<f64>]) -> Status {
-    no_time(inst, vrs, "fmi3GetFloat64").map_or_else(|s| s, |()| inst.get_real(vrs, out))
+    if !vrs.contains(&TIME_VR) {
+        return inst.get_real(vrs, out);
+    }
+    let others: Vec<u32> = vrs.iter().copied().filter(|vr| *vr != TIME_VR).collect();
+    let mut values = vec![MaybeUninit::uninit(); others.len()];
+    let mut time = MaybeUninit::uninit();
+    for st in [inst.get_real(&others, &mut values), inst.get_time("fmi3GetFloat64", &mut time)] {
+        if st != Status::Ok {
+            return st;
+        }
+    }
+    // SAFETY: get_time returned OK, so it wrote `time`.
+    let time = unsafe { time.assume_init() };
+    let mut values = values.into_iter();
+    for (vr, o) in vrs.iter().zip(out) {
+        let v = match *vr {
+            TIME_VR => time,
+            // SAFETY: get_real returned OK, so it wrote every one of `values`.
+            _ => unsafe { values.next().expect("one value per other reference").assume_init() },
+        };
+        o.write(v);
+    }
+    Status::Ok
 }
 
 /// fmi3SetFloat64's applying: never of `time`.

@@ -225,8 +225,7 @@ pub fn model_description_xml() -> String {
 /// `documentation/index.html` of the FMI 3 archive: the FMI 2 page in FMI 3's
 /// words, with the instantiation token and platform of this archive.
 pub fn documentation_html() -> String {
-    rename(&vars::documentation_html())
-        .replace("FMI 2.0 Co-Simulation FMU", "FMI 3.0 FMU")
+    rename(&vars::documentation_html_of("3.0"))
         .replace(
             &format!("GUID <code>{}</code>", vars::guid()),
             &format!("instantiationToken <code>{}</code>", instantiation_token()),
