@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use spherebot_bus::serve::{serve_with, Server};
 use spherebot_bus::zenoh_bus::{self, ZenohMode, ZenohOptions};
-use spherebot_bus::{Client, Clock, ConnectOptions, FleetClient, ServeControl, ServeOptions, Transport};
+use spherebot_bus::{Client, ConnectOptions, FleetClient, ServeControl, ServeOptions, Transport};
 use spherebot_plant::{Fleet, Inputs, Plant, Scenario, SolverSettings};
 
 const DT: f64 = 1e-3;
@@ -98,7 +98,7 @@ fn measure(name: &str, t: Transport, n: usize, step: &Stats, step_out: &Stats) {
     };
     let spawn = |transport: Transport, robot: String, kind: Server| {
         let ctl = ctl.clone();
-        let opts = ServeOptions { transport, robot, robots: 1, clock: Clock::Lockstep };
+        let opts = ServeOptions::new(transport, robot);
         std::thread::spawn(move || serve_with(&opts, kind, &ctl).expect("serve"))
     };
     let handles = vec![
@@ -128,7 +128,7 @@ fn measure(name: &str, t: Transport, n: usize, step: &Stats, step_out: &Stats) {
 fn throughput(name: &str, t: Transport, robots: usize, secs: f64) {
     let ctl = ServeControl::silent();
     let robot = format!("tp-{}-{name}-{robots}", std::process::id());
-    let opts = ServeOptions { transport: t.clone(), robot, robots, clock: Clock::Lockstep };
+    let opts = ServeOptions { robots, ..ServeOptions::new(t.clone(), robot) };
     let names = opts.robot_names();
     let c = ctl.clone();
     let handles = vec![std::thread::spawn(move || spherebot_bus::serve(&opts, &c).expect("serve"))];
@@ -227,8 +227,9 @@ fn fleet_limit(robots: usize, secs: f64) -> f64 {
 fn fleet_batched(name: &str, t: Transport, robots: usize, secs: f64) -> (f64, Stats) {
     let ctl = ServeControl::silent();
     let fleet = format!("fleet-{}-{robots}-{}", std::process::id(), name.replace(' ', "_"));
-    let (c2, t2, f2) = (ctl.clone(), t.clone(), fleet.clone());
-    let h = std::thread::spawn(move || spherebot_bus::serve_fleet(&t2, &f2, Server::Plant, 0, &c2).expect("serve"));
+    let opts = ServeOptions::new(t.clone(), &fleet);
+    let c2 = ctl.clone();
+    let h = std::thread::spawn(move || spherebot_bus::serve_fleet(&opts, Server::Plant, 0, &c2).expect("serve"));
     let mut o = ConnectOptions::new(t.clone(), &fleet);
     o.timeout = Duration::from_secs(60);
     let mut c = FleetClient::connect(&o).expect("connect");

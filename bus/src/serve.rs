@@ -28,9 +28,22 @@ pub struct ServeOptions {
     pub robots: usize,
     /// Clock.
     pub clock: Clock,
+    /// The most internal steps a Reset may allow one Step (docs/protocol.md, "Step budget").
+    pub step_budget: u64,
 }
 
 impl ServeOptions {
+    /// One robot named `robot` on `transport`, in lockstep, with the default step budget.
+    pub fn new(transport: Transport, robot: impl Into<String>) -> Self {
+        ServeOptions {
+            transport,
+            robot: robot.into(),
+            robots: 1,
+            clock: Clock::Lockstep,
+            step_budget: crate::core::DEFAULT_STEP_BUDGET,
+        }
+    }
+
     /// The served robot names.
     pub fn robot_names(&self) -> Vec<String> {
         if self.robots <= 1 {
@@ -132,12 +145,13 @@ pub enum Server {
 pub fn serve_robot(
     t: &mut dyn PlantTransport,
     robot: &str,
-    clock: Clock,
+    (clock, step_budget): (Clock, u64),
     server_kind: Server,
     ctl: &ServeControl,
 ) -> Result<(), TransportError> {
     let mut server = PlantServer::with_session(random_id());
     server.realtime = matches!(clock, Clock::Realtime { .. });
+    server.step_budget = step_budget;
     ctl.emit(&ServeEvent::Started { robot, session: server.session() });
     let mut now = Instant::now;
     let mut ticker = Ticker::new(clock, now());
@@ -189,7 +203,7 @@ pub fn serve_with(opts: &ServeOptions, kind: Server, ctl: &ServeControl) -> Resu
     let side: Arc<dyn PlantSide> = Arc::from(opts.transport.plant_side()?);
     let mut handles = Vec::new();
     for name in opts.robot_names() {
-        let (side, robot_ctl, clock) = (side.clone(), ctl.clone(), opts.clock);
+        let (side, robot_ctl, clock) = (side.clone(), ctl.clone(), (opts.clock, opts.step_budget));
         let thread_name = name.clone();
         let h = std::thread::Builder::new().name(format!("plant-{name}")).spawn(move || {
             let r = side.run(&thread_name, &mut |t| serve_robot(t, &thread_name, clock, kind, &robot_ctl));
@@ -219,23 +233,25 @@ pub fn serve_with(opts: &ServeOptions, kind: Server, ctl: &ServeControl) -> Resu
     first
 }
 
-/// Serve one fleet (`robots` robots behind one fleet command/reply pair,
-/// named `fleet`) on the transport, until stopped. Lockstep only: the fleet
-/// is stepped by its commands, in parallel on a pool of `threads` threads
-/// (0: one per core) that this serve loop owns.
+/// Serve one fleet named `opts.robot` (its robots behind one fleet
+/// command/reply pair) on `opts.transport`, until stopped. Lockstep only
+/// (`opts.clock` and `opts.robots` are not used): the fleet is stepped by
+/// its commands, in parallel on a pool of `threads` threads (0: one per
+/// core) that this serve loop owns.
 pub fn serve_fleet(
-    transport: &Transport,
-    fleet: &str,
+    opts: &ServeOptions,
     kind: Server,
     threads: usize,
     ctl: &ServeControl,
 ) -> Result<(), TransportError> {
-    let side = transport.plant_side()?;
+    let fleet = opts.robot.as_str();
+    let side = opts.transport.plant_side()?;
     let pool = spherebot_plant::pool(threads).map_err(|e| TransportError::Spawn {
         robot: fleet.to_string(),
         source: std::io::Error::other(e.to_string()),
     })?;
     let mut server = FleetServer::with_session(random_id()).on(pool);
+    server.step_budget = opts.step_budget;
     let mut bare = BareFleet { session: random_id() };
     let session = if kind == Server::Bare { bare.session } else { server.session() };
     let r = side.run_fleet(fleet, &mut |t| {

@@ -129,6 +129,10 @@ pub struct ServeArgs {
     /// ros2: one simulation step (StepSimulation's unit, and the realtime tick), s.
     #[arg(long, default_value_t = 0.001)]
     pub step: f64,
+    /// The most internal integrator steps one Step may take: a Reset asking for more
+    /// (solver_max_steps) is refused. The default takes about 1 s on one core.
+    #[arg(long, default_value_t = spherebot_bus::core::DEFAULT_STEP_BUDGET)]
+    pub step_budget: u64,
 }
 
 /// Options of `spherebot drive`.
@@ -166,7 +170,16 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
     if a.fleet && clock != Clock::Lockstep {
         return Err("--fleet serves in lockstep only (--clock lockstep)".into());
     }
-    let opts = ServeOptions { transport: a.bus.transport(), robot: a.bus.robot.clone(), robots: a.robots, clock };
+    if a.step_budget == 0 {
+        return Err("--step-budget must be at least 1".into());
+    }
+    let opts = ServeOptions {
+        transport: a.bus.transport(),
+        robot: a.bus.robot.clone(),
+        robots: a.robots,
+        clock,
+        step_budget: a.step_budget,
+    };
     let quiet = a.quiet;
     let ctl = ServeControl::with_sink(move |e| show(e, quiet));
     // SIGINT/SIGTERM stop every robot, which then reports its summary (the
@@ -180,14 +193,8 @@ pub fn run_serve(a: ServeArgs) -> crate::CliResult {
     }
     install_logger(log::LevelFilter::Info, quiet);
     if a.fleet {
-        return spherebot_bus::serve_fleet(
-            &opts.transport,
-            &opts.robot,
-            spherebot_bus::serve::Server::Plant,
-            a.threads,
-            &ctl,
-        )
-        .map_err(|e| crate::CliError::caused("serving the fleet failed", e));
+        return spherebot_bus::serve_fleet(&opts, spherebot_bus::serve::Server::Plant, a.threads, &ctl)
+            .map_err(|e| crate::CliError::caused("serving the fleet failed", e));
     }
     spherebot_bus::serve(&opts, &ctl).map_err(|e| crate::CliError::caused("serving the plant failed", e))
 }

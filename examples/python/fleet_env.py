@@ -69,7 +69,7 @@ class FleetEnv:
         self.params = params or default_params
         self.initial = initial or default_initial
         # (integrator code, rtol, atol, max_step, min_step, max_steps): dopri5 as `spherebot simulate`.
-        self.solver = solver or (0, 1e-10, 1e-10, 0.0, 1e-12, 10_000_000)
+        self.solver = solver or (0, 1e-10, 1e-10, 0.0, 1e-12, 500_000)
         iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
         cfg = iox2.config.global_config()
         if prefix:

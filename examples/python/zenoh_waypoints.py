@@ -35,7 +35,7 @@ from waypoint_law import FixClock, WaypointController, add_run_arguments, parse_
 M_SHELL = 0.3 / (0.4 * 0.3 * 0.3)
 PARAMS = (0.3, 0.15, M_SHELL, 25.0 - 6.0 - M_SHELL, 6.0, 0.3, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 9.81, 0.0, 0.0, 1.0)
 SOLVER = dict(solver_integrator=0, solver_rtol=1e-10, solver_atol=1e-10, solver_max_step=0.0, solver_min_step=1e-12,
-              solver_max_steps=10_000_000)
+              solver_max_steps=500_000)
 OUT = {n: i for i, n in enumerate(msgs.OUTPUT_NAMES)}
 
 

@@ -497,9 +497,14 @@ macro_rules! solver_group {
             $( $(#[doc = $doc])* pub $f: $fty, )*
         }
 
+        impl $ty {
+            /// The declared defaults, as a constant.
+            pub const DEFAULT: $ty = $ty { $($f: $def),* };
+        }
+
         impl Default for $ty {
             fn default() -> Self {
-                $ty { $($f: $def),* }
+                Self::DEFAULT
             }
         }
 
@@ -670,8 +675,10 @@ solver_group! {
         /// Smallest step the adaptive integrator may take before it gives up, s, default 1e-12.
         min_step: f64 = 1e-12, None, "s", false, Bounds::POSITIVE,
             "smallest step dopri5 may take before it gives up";
-        /// Most internal steps (accepted or rejected) in one call of `step`, default 10 000 000.
-        max_steps: u64 = 10_000_000, None, "1", true, Bounds::at_least(1.0),
+        /// Most internal steps (accepted or rejected) in one call of `step`,
+        /// default 500 000: about 1 s of work for one step on one core
+        /// (docs/benchmarks.md), the bus plant's step budget.
+        max_steps: u64 = 500_000, None, "1", true, Bounds::at_least(1.0),
             "most internal steps (accepted or rejected) in one step";
     }
 }

@@ -56,7 +56,7 @@ fn defaults_and_bounds_are_declared() {
     p.validate().expect("defaults are valid");
     assert_eq!(InitialConditions::default(), InitialConditions::from_array(&[0.0; spherebot_plant::N_INITIAL]));
     let s = SolverSettings::default();
-    assert_eq!((s.rtol, s.atol, s.max_step, s.min_step, s.max_steps), (1e-10, 1e-10, 0.0, 1e-12, 10_000_000));
+    assert_eq!((s.rtol, s.atol, s.max_step, s.min_step, s.max_steps), (1e-10, 1e-10, 0.0, 1e-12, 500_000));
     assert!(SolverSettings::FIELDS.iter().all(|f| match f.default_value() {
         spherebot_plant::names::Value::Real(v) => f.bounds.contains(v),
         spherebot_plant::names::Value::Integer(v) => f.bounds.contains(v as f64),

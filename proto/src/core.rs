@@ -6,7 +6,9 @@
 
 use std::time::{Duration, Instant};
 
-use spherebot_plant::{BuildError, ContactViolation, InitialConditions, Inputs, ParamError, Params, Plant, StepError};
+use spherebot_plant::{
+    BuildError, ContactViolation, InitialConditions, Inputs, ParamError, Params, Plant, SolverSettings, StepError,
+};
 
 use crate::msg::{Command, Kind, StateMsg, Status, FORMAT_VERSION, N_INITIAL, N_PARAMS, STATE_FLAG_PERIODIC};
 
@@ -138,6 +140,16 @@ pub(crate) fn admit(session: u64, run: Option<Cursor>, cmd: (u64, u64, u64), res
     }
 }
 
+/// The plant's default step budget: the most internal integrator steps one
+/// Step may take (the default of [`SolverSettings::max_steps`]; about 1 s of
+/// work, docs/protocol.md). A Reset asking for more is refused.
+pub const DEFAULT_STEP_BUDGET: u64 = SolverSettings::DEFAULT.max_steps;
+
+/// A Reset's `max_steps` over the plant's step budget: (field, value) of its BadReset.
+pub(crate) fn over_budget(solver: &SolverSettings, budget: u64) -> Option<(u32, f64)> {
+    (solver.max_steps > budget).then_some((field::SOLVER_MAX_STEPS, solver.max_steps as f64))
+}
+
 /// The reply of a bare ping-pong server (benchmarks): Ok, echoing seq and client.
 pub fn bare_reply(cmd: &Command, session: u64) -> StateMsg {
     StateMsg { seq: cmd.seq, client: cmd.client, session, ..Default::default() }
@@ -165,13 +177,23 @@ pub struct PlantServer {
     /// Realtime clock: a Step command only sets the held torques (the clock
     /// steps the plant), and is answered with the current state.
     pub realtime: bool,
+    /// The most internal steps a Reset may allow one Step ([`DEFAULT_STEP_BUDGET`]).
+    pub step_budget: u64,
 }
 
 impl PlantServer {
     /// A server with no run, under the session id its caller chose (a
     /// random one per plant process: the protocol takes ids from its caller).
     pub fn with_session(session: u64) -> Self {
-        PlantServer { session, run: None, steps: 0, replies: 0, overruns: 0, realtime: false }
+        PlantServer {
+            session,
+            run: None,
+            steps: 0,
+            replies: 0,
+            overruns: 0,
+            realtime: false,
+            step_budget: DEFAULT_STEP_BUDGET,
+        }
     }
 
     /// This plant's session id.
@@ -310,6 +332,9 @@ impl PlantServer {
                 return r;
             }
         };
+        if let Some((detail, value)) = over_budget(&solver, self.step_budget) {
+            return StateMsg { detail, value, ..self.reply(cmd, Status::BadReset) };
+        }
         // The initial torques (finite, checked above): the Reset reply's
         // outputs (torques, contact force) are those of t = 0 under them, as
         // in the first row of `simulate`.

@@ -8,7 +8,10 @@
 
 use spherebot_plant::{Fleet, Inputs, Plant, Pool, RobotState, StepError};
 
-use crate::core::{admit, build_error_field, check_header, field, malformed_fields, step_status, Admission, Cursor};
+use crate::core::{
+    admit, build_error_field, check_header, field, malformed_fields, over_budget, step_status, Admission, Cursor,
+    DEFAULT_STEP_BUDGET,
+};
 use crate::msg::{
     FleetCommand, FleetKind, FleetStateMsg, RobotInput, RobotStateMsg, Status, MAX_FLEET_ROBOTS, N_INITIAL, N_PARAMS,
 };
@@ -73,6 +76,8 @@ pub struct FleetServer {
     pub steps: u64,
     /// Commands answered.
     pub replies: u64,
+    /// The most internal steps a Reset may allow one robot's step ([`DEFAULT_STEP_BUDGET`]).
+    pub step_budget: u64,
 }
 
 /// Robot `i`'s entry from its library state.
@@ -104,7 +109,7 @@ pub fn robot_entry(s: &RobotState) -> RobotStateMsg {
 impl FleetServer {
     /// A server with no run, under the session id its caller chose.
     pub fn with_session(session: u64) -> Self {
-        FleetServer { session, run: None, pool: None, steps: 0, replies: 0 }
+        FleetServer { session, run: None, pool: None, steps: 0, replies: 0, step_budget: DEFAULT_STEP_BUDGET }
     }
 
     /// The server stepping its fleets on the caller's `pool` (else on rayon's global pool).
@@ -201,10 +206,14 @@ impl FleetServer {
         let Some((params, init, solver)) = cmd.reset_contents() else {
             return Err(self.error(cmd, Status::BadReset, field::SOLVER_INTEGRATOR, cmd.solver_integrator as f64));
         };
-        Plant::new(params, init, solver).map_err(|e| {
+        let plant = Plant::new(params, init, solver).map_err(|e| {
             let (detail, value) = build_error_field(&e);
             self.error(cmd, Status::BadReset, detail, value)
-        })
+        })?;
+        match over_budget(&solver, self.step_budget) {
+            Some((detail, value)) => Err(self.error(cmd, Status::BadReset, detail, value)),
+            None => Ok(plant),
+        }
     }
 
     fn reset(&mut self, cmd: &FleetCommand, entries: Entries<'_>) -> FleetStateMsg {

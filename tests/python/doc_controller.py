@@ -35,7 +35,7 @@ def paper_fig3():
 
 
 SOLVER = dict(solver_integrator=0, solver_rtol=1e-10, solver_atol=1e-10, solver_max_step=0.0,
-              solver_min_step=1e-12, solver_max_steps=10_000_000)
+              solver_min_step=1e-12, solver_max_steps=500_000)
 
 
 def main():

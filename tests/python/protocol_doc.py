@@ -122,6 +122,8 @@ class Protocol:
         }
         self.struct_formats = {r["message"]: (code(r["struct format"]), int(r["size"])) for r in _by_header(t["python-struct-formats"])}
         self.outputs = [code(r["name"]) for r in _by_header(tables(model)["outputs"])]
+        budget = re.search(r"<!-- generated: step-budget -->\n.*?\*\*(\d+)\*\*", path.read_text(encoding="utf-8"), re.S)
+        self.step_budget = int(budget.group(1))
 
     def command(self, **values):
         """A Command's bytes with this page's magic and version unless given."""

@@ -10,6 +10,8 @@ reply is checked against what the page says it is.
 
 import math
 import os
+import threading
+import time
 import random
 import socket
 import struct
@@ -86,6 +88,7 @@ def robot(request):
     name = f"conf-{request.param}-{os.getpid()}"
     p, where = serve(request.param, name)
     link = ZenohLink(name, where) if request.param == "zenoh" else IoxLink(name, where)
+    link.name, link.where = name, where  # for a second controller
     yield request.param, link
     link.close()
     stop(p)
@@ -177,6 +180,11 @@ def test_robot_protocol(robot):
     r = ask(seq=21, **{**step, "dt": 1.0})
     check(r, "TooManySteps", 0, what="a step needing more internal steps than allowed")
     assert math.isfinite(r["value"]) and r["time"] == 0.0, "value = the lean; the state stays"
+
+    # The plant's step budget bounds what a Reset may ask (docs/protocol.md, "Step budget").
+    check(ask(seq=25, **{**reset_fields(), "solver_max_steps": P.step_budget + 1}), "BadReset",
+          P.field_index["max_steps"], float(P.step_budget + 1), "max_steps over the step budget")
+    check(ask(seq=26, **{**reset_fields(), "solver_max_steps": P.step_budget}), "Ok", what="max_steps = the budget")
 
     # A tolerance that dopri5 cannot meet with a smallest step of 20 ms.
     check(ask(seq=30, **{**reset_fields(), "solver_rtol": 1e-14, "solver_atol": 1e-14, "solver_min_step": 0.02}),
@@ -270,6 +278,8 @@ def test_fleet_protocol(fleet):
     h, e = ask([dict(tau_drive=3.0, tau_steer=0.0)] * n, seq=15, **{**step, "session": session})
     check(h, "Ok", what="fleet step with slip")
     assert all(x["status"] == S["WarningContact"] and x["detail"] == 2 and x["time"] == 0.01 for x in e)
+    h, _ = ask(seq=16, robots=n, kind=P.fleet_kinds["Reset"], **{**limited, "solver_max_steps": P.step_budget + 1})
+    check(h, "BadReset", P.field_index["max_steps"], float(P.step_budget + 1), "fleet max_steps over the step budget")
 
 
 def test_every_documented_status_was_answered():
@@ -278,3 +288,35 @@ def test_every_documented_status_was_answered():
     for transport, seen in ANSWERED.items():
         missing = sorted(name for name, code in S.items() if code in documented - seen)
         assert not missing, f"{transport}: never answered {missing}"
+
+
+def test_a_long_step_keeps_a_second_controller_waiting_at_most_the_budget(robot):
+    """A Step of 1e6 s at the default budget: TooManySteps, and meanwhile another controller is answered."""
+    transport, link = robot
+    name, where = link.name, link.where
+    other = ZenohLink(name, where) if transport == "zenoh" else IoxLink(name, where)
+    client = random.getrandbits(63) | 1
+    r = link.request(P.command(seq=0, client=client, **{**reset_fields(), "solver_max_steps": P.step_budget}))
+    check(r, "Ok", what="Reset at the budget")
+    long_step = P.command(seq=1, client=client, kind=P.kinds["Step"], session=r["session"], dt=1e6, tau_drive=1.0)
+    got = {}
+
+    def first():
+        t0 = time.monotonic()
+        got["long"] = link.request(long_step)
+        got["long_s"] = time.monotonic() - t0
+
+    th = threading.Thread(target=first)
+    th.start()
+    time.sleep(0.05)
+    t0 = time.monotonic()
+    r2 = other.request(P.command(seq=0, client=client ^ 4, kind=P.kinds["Get"], session=r["session"]))
+    waited = time.monotonic() - t0
+    th.join(timeout=60)
+    other.close()
+    check(got["long"], "TooManySteps", 0, what="the 1e6 s Step")
+    assert got["long"]["time"] == 0.0, "the state stays"
+    check(r2, "NeedsReset", what="the second controller, not the owner")
+    print(f"{transport}: the 1e6 s Step took {got['long_s']:.3f} s; the second controller waited {waited:.3f} s")
+    # A bound on liveness, not a benchmark: today's default budget takes about 1 s (docs/benchmarks.md).
+    assert waited < 10.0, f"the second controller waited {waited:.1f} s"

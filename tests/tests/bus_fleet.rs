@@ -12,7 +12,7 @@ use std::time::Duration;
 use spherebot_bus::msg::{FleetCommand, FleetKind, FleetStateMsg, RobotInput, FLEET_FORMAT_VERSION};
 use spherebot_bus::serve::{serve_fleet, Server};
 use spherebot_bus::zenoh_bus::{self, ZenohMode, ZenohOptions};
-use spherebot_bus::{ClientError, ConnectOptions, FleetClient, ServeControl, Status, Transport};
+use spherebot_bus::{ClientError, ConnectOptions, FleetClient, ServeControl, ServeOptions, Status, Transport};
 use spherebot_plant::{InitialConditions, Inputs, Plant, Scenario, SolverSettings};
 use spherebot_tests::{free_port, watchdog};
 
@@ -51,8 +51,8 @@ fn serve(zenoh: bool, spin: bool) -> Served {
     let t = transport(zenoh, spin);
     let fleet = format!("fleet-{}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst));
     let ctl = ServeControl::silent();
-    let (c2, t2, f2) = (ctl.clone(), t.clone(), fleet.clone());
-    let handle = std::thread::spawn(move || serve_fleet(&t2, &f2, Server::Plant, 0, &c2).expect("serve fleet"));
+    let (c2, o) = (ctl.clone(), ServeOptions::new(t.clone(), &fleet));
+    let handle = std::thread::spawn(move || serve_fleet(&o, Server::Plant, 0, &c2).expect("serve fleet"));
     Served { ctl, handle: Some(handle), transport: t, fleet }
 }
 
@@ -282,8 +282,8 @@ fn iceoryx2_restarted_fleet_plant_is_reported() {
     let fleet = format!("fleet-restart-{}", std::process::id());
     let start = || {
         let ctl = ServeControl::silent();
-        let (c2, t2, f2) = (ctl.clone(), t.clone(), fleet.clone());
-        let h = std::thread::spawn(move || serve_fleet(&t2, &f2, Server::Plant, 0, &c2).expect("serve fleet"));
+        let (c2, o) = (ctl.clone(), ServeOptions::new(t.clone(), &fleet));
+        let h = std::thread::spawn(move || serve_fleet(&o, Server::Plant, 0, &c2).expect("serve fleet"));
         Served { ctl, handle: Some(h), transport: t.clone(), fleet: fleet.clone() }
     };
     let served = start();

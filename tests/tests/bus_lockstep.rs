@@ -52,7 +52,7 @@ fn serve(zenoh: bool, spin: bool) -> Served {
 fn served(transport: Transport, robot: String, clock: Clock) -> Served {
     let ctl = ServeControl::silent();
     let c2 = ctl.clone();
-    let opts = ServeOptions { transport: transport.clone(), robot: robot.clone(), robots: 1, clock };
+    let opts = ServeOptions { clock, ..ServeOptions::new(transport.clone(), &robot) };
     let handle = std::thread::spawn(move || spherebot_bus::serve(&opts, &c2).expect("serve"));
     Served { ctl, handle: Some(handle), transport, robot }
 }

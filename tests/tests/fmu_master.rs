@@ -495,7 +495,7 @@ fn lean_through_the_pole_steps_on() {
 
 #[test]
 fn integrator_failure_discards_without_terminating() {
-    // rk4 with a 1 ns step: a 0.1 s step needs 1e8 sub-steps, over the limit of 1e7.
+    // rk4 with a 1 ns step: a 0.1 s step needs 1e8 sub-steps, over the default limit of 500 000.
     let m = Fmu::initialized("too-many-steps", |m| {
         set_lean(m);
         assert_eq!(m.set_integer(&[vr("integrator")], &[1]), OK);

@@ -7,7 +7,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use spherebot_plant::{Outputs, Plant, Scenario, SNAPSHOT_MAGIC, SNAPSHOT_VERSION};
+use spherebot_plant::names::Value;
+use spherebot_plant::{Outputs, Plant, Scenario, SolverSettings, SNAPSHOT_MAGIC, SNAPSHOT_VERSION};
 use spherebot_proto::core::field;
 use spherebot_proto::msg::{
     FleetKind, Kind, Status, WireField, WireType, COMMAND_FIELDS, COMMAND_MAGIC, COMMAND_SIZE, FLEET_COMMAND_FIELDS,
@@ -136,7 +137,7 @@ fn protocol_blocks() -> Vec<Block> {
     statuses.sort_by_key(|(c, _)| *c);
     let initial: Vec<&str> = spherebot_plant::InitialConditions::names().collect();
     let params: Vec<&str> = spherebot_plant::Params::names().collect();
-    let solver = ["integrator", "rtol", "atol", "max_step", "min_step", "max_steps"];
+    let solver: Vec<&str> = SolverSettings::FIELDS.iter().map(|f| f.name).collect();
     let mut index = Vec::new();
     for (i, n) in initial.iter().enumerate() {
         index.push([(field::INITIAL as usize + i).to_string(), format!("`initial[{i}]`"), format!("`{n}`")]);
@@ -197,6 +198,14 @@ fn protocol_blocks() -> Vec<Block> {
         b("fleet-state-layout", layout_of("FleetState")),
         b("robot-state-layout", layout_of("RobotState")),
         b(
+            "step-budget",
+            format!(
+                "The plant's default step budget is **{}** internal steps (`spherebot serve --step-budget N` sets \
+                 another).\n",
+                spherebot_proto::core::DEFAULT_STEP_BUDGET
+            ),
+        ),
+        b(
             "python-struct-formats",
             table(
                 ["message", "struct format", "size"],
@@ -248,7 +257,22 @@ fn model_blocks() -> Vec<Block> {
             ],
         ],
     );
-    vec![b("outputs", outputs), b("output-count", count), b("snapshot-format", formats)]
+    let number = |v: Value| match v {
+        Value::Integer(i) => i.to_string(),
+        Value::Real(x) if x != 0.0 && x.abs() < 1e-3 => format!("{x:e}"),
+        Value::Real(x) => x.to_string(),
+    };
+    let solver = table(
+        ["setting", "default", "bound", "meaning"],
+        SolverSettings::FIELDS.iter().map(|f| {
+            let default = match f.name {
+                "integrator" => format!("`{}`", SolverSettings::default().integrator.name()),
+                _ => number(f.default_value()),
+            };
+            [format!("`{}`", f.name), default, f.bounds.describe(), f.description.into()]
+        }),
+    );
+    vec![b("outputs", outputs), b("output-count", count), b("snapshot-format", formats), b("solver-settings", solver)]
 }
 
 /// The project crates each crate of the workspace depends on (normal

@@ -196,7 +196,7 @@ pub struct Dopri5 {
 impl Default for Dopri5 {
     /// The plant's defaults: rtol = atol = 1e-10, steps ≤ 50 ms, ≥ 1e-12 s.
     fn default() -> Self {
-        Dopri5 { rtol: 1e-10, atol: 1e-10, h_max: 0.05, h_min: 1e-12, max_steps: 10_000_000 }
+        Dopri5 { rtol: 1e-10, atol: 1e-10, h_max: 0.05, h_min: 1e-12, max_steps: 500_000 }
     }
 }
 
