@@ -120,8 +120,52 @@ enum Srv {
 }
 
 enum Event {
-    Command(Vec<u8>),
+    /// Effort commands are waiting in the [`Inbox`].
+    Commands,
     Service(Srv, Query),
+}
+
+/// The depth the effort-command subscription announces (KEEP_LAST): at most
+/// this many commands wait; a newer one drops the oldest.
+pub const COMMAND_DEPTH: usize = 10;
+
+/// An effort command longer than this is dropped unread (a `Float64MultiArray`
+/// of two values is under 100 bytes), so that a flood of large samples holds
+/// at most [`COMMAND_DEPTH`] × this many bytes.
+pub const MAX_COMMAND_BYTES: usize = 64 * 1024;
+
+/// At most this many service requests wait; one more is answered at once
+/// with `RESULT_OPERATION_FAILED` ("busy"), never dropped.
+pub const SERVICE_QUEUE: usize = 64;
+
+/// A `StepSimulation` runs in chunks of at most this much wall time (or one
+/// step, if a step takes longer); between chunks the node answers every
+/// waiting request and checks for a stop.
+pub const STEP_CHUNK: Duration = Duration::from_millis(2);
+
+/// The longest the idle node waits before it checks for a stop (SIGTERM).
+const STOP_POLL: Duration = Duration::from_millis(20);
+
+/// The effort commands waiting, oldest first, at most [`COMMAND_DEPTH`].
+#[derive(Default)]
+struct Inbox {
+    commands: std::collections::VecDeque<Vec<u8>>,
+    /// Dropped for the depth (oldest first) and for their size.
+    dropped_old: u64,
+    dropped_large: u64,
+}
+
+type SharedInbox = std::sync::Arc<std::sync::Mutex<Inbox>>;
+
+fn lock(inbox: &SharedInbox) -> std::sync::MutexGuard<'_, Inbox> {
+    inbox.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// A `StepSimulation` being carried out, in chunks between other requests.
+struct Stepping {
+    query: Query,
+    total: u64,
+    done: u64,
 }
 
 /// The graph part: node info and the entity counter.
@@ -273,7 +317,7 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
     let ns = |s: &str| format!("/{}/{s}", o.robot);
     let q10 = Qos::default_depth(10);
     let q1 = Qos::default_depth(1);
-    let mut topics = Topics {
+    let topics = Topics {
         radius: o.scenario.params.R,
         tf: g.publisher(&ns("tf"), TfMessage::TYPE_NAME, Qos::default_depth(100))?,
         tf_static: g.publisher(&ns("tf_static"), TfMessage::TYPE_NAME, q1)?,
@@ -286,16 +330,30 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
         frames,
     };
 
-    let (tx, rx) = mpsc::channel::<Event>();
-    // The effort-command subscription.
+    let (tx, rx) = mpsc::sync_channel::<Event>(SERVICE_QUEUE);
+    // The effort-command subscription: a KEEP_LAST ring of COMMAND_DEPTH, then a wake-up.
     let cmd_name = ns("effort_controller/commands");
     let cmd_ty = TypeInfo::of(&g.reg, "std_msgs/msg/Float64MultiArray")?;
     let cmd_key = rmw_zenoh::data_key_expr(o.domain_id, &cmd_name, &cmd_ty);
-    let txc = tx.clone();
+    let inbox = SharedInbox::default();
+    let (txc, sub_inbox) = (tx.clone(), inbox.clone());
     let _sub: Subscriber<()> = session
         .declare_subscriber(cmd_key.clone())
         .callback(move |s| {
-            let _ = txc.send(Event::Command(s.payload().to_bytes().to_vec()));
+            let payload = s.payload();
+            let mut b = lock(&sub_inbox);
+            if payload.len() > MAX_COMMAND_BYTES {
+                b.dropped_large += 1;
+                return;
+            }
+            if b.commands.len() == COMMAND_DEPTH {
+                b.commands.pop_front();
+                b.dropped_old += 1;
+            }
+            b.commands.push_back(payload.to_bytes().to_vec());
+            drop(b);
+            // A full queue already wakes the node; the commands wait in the inbox.
+            let _ = txc.try_send(Event::Commands);
         })
         .wait()
         .map_err(zerr(format!("declare subscriber {cmd_key}")))?;
@@ -321,7 +379,13 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
             .declare_queryable(key.clone())
             .complete(true)
             .callback(move |q| {
-                let _ = txs.send(Event::Service(kind, q));
+                if let Err(mpsc::TrySendError::Full(Event::Service(kind, q))) = txs.try_send(Event::Service(kind, q)) {
+                    // Never dropped: a full queue is answered at once.
+                    let msg = format!("busy: {SERVICE_QUEUE} requests are waiting; try again");
+                    if let Err(e) = answer(&q, respond(kind, fail(SimResult::OPERATION_FAILED, msg))) {
+                        log::error!("answering a request while busy failed: {e}");
+                    }
+                }
             })
             .wait()
             .map_err(zerr(format!("declare queryable {key}")))?;
@@ -355,19 +419,27 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
     let mut overruns = 0u64;
     // Realtime: how late each tick started (wall clock), for the stop summary.
     let (mut late_sum, mut late_max, mut ticks) = (Duration::ZERO, Duration::ZERO, 0u64);
-    let mut publish = |topics: &mut Topics, plant: &Plant| {
-        if let Err(e) = topics.publish(plant) {
-            log::error!("[{}] publishing the topics at t = {} s failed: {e}", o.robot, plant.time());
-        }
-    };
-    publish(&mut topics, &sim.plant);
+    let mut stepping: Option<Stepping> = None;
+    let mut node = Node { robot: &o.robot, topics, inbox, reported: (0, 0) };
+    node.publish(&sim.plant);
     while !ctl.stopping() && sim.state != SimulationState::QUITTING {
         let now = Instant::now();
         if now >= next_latch {
-            if let Err(e) = topics.publish_latched(sim.plant.time()) {
+            if let Err(e) = node.topics.publish_latched(sim.plant.time()) {
                 log::error!("[{}] publishing robot_description failed: {e}", o.robot);
             }
             next_latch = now + LATCH_PERIOD;
+        }
+        if let Some(job) = stepping.as_mut() {
+            // One chunk of the running StepSimulation, then every waiting request.
+            if let Some(result) = node.chunk(&mut sim, job) {
+                let job = stepping.take().expect("running");
+                answer(&job.query, StepSimulationResponse { result }.to_cdr())?;
+            }
+            while let Ok(ev) = rx.try_recv() {
+                node.on_event(ev, &mut sim, &mut stepping)?;
+            }
+            continue;
         }
         let playing = sim.state == SimulationState::PLAYING;
         if playing && now >= next_tick {
@@ -376,7 +448,7 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
             late_max = late_max.max(late);
             ticks += 1;
             match sim.one_step() {
-                Ok(()) => publish(&mut topics, &sim.plant),
+                Ok(()) => node.publish(&sim.plant),
                 Err(e) => {
                     log::error!("[{}] step at t = {} s failed: {e}; paused", o.robot, sim.plant.time());
                     sim.state = SimulationState::PAUSED;
@@ -390,35 +462,17 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
             continue;
         }
         let wait_until = if playing { next_tick.min(next_latch) } else { next_latch };
-        let wait = wait_until.saturating_duration_since(now).min(Duration::from_millis(250));
-        let ev = match rx.recv_timeout(wait) {
-            Ok(ev) => ev,
+        let wait = wait_until.saturating_duration_since(now).min(STOP_POLL);
+        match rx.recv_timeout(wait) {
+            Ok(ev) => node.on_event(ev, &mut sim, &mut stepping)?,
             Err(mpsc::RecvTimeoutError::Timeout) => continue,
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
-        };
-        match ev {
-            Event::Command(bytes) => match mapping::effort_command(&bytes) {
-                Ok([d, st]) => sim.torques = Inputs::new(d, st),
-                Err(e @ crate::CommandError::Cdr(_)) => {
-                    log::error!("[{}] malformed effort command ignored ({} bytes): {e}", o.robot, bytes.len())
-                }
-                Err(e) => log::error!("[{}] effort command refused: {e}", o.robot),
-            },
-            Event::Service(kind, q) => {
-                let payload = q.payload().map(|p| p.to_bytes().to_vec()).unwrap_or_default();
-                let reply = handle(kind, &payload, &mut sim, &mut topics, &mut publish, &o.robot);
-                let att = q.attachment().and_then(|a| Attachment::from_bytes(&a.to_bytes()).ok());
-                let mut r = q.reply(q.key_expr().clone(), reply);
-                if let Some(a) = att {
-                    // rmw_zenoh answers with the request's sequence number and the client's GID.
-                    let a = Attachment { source_timestamp: now_ns(), ..a };
-                    r = r.attachment(a.to_bytes().to_vec());
-                } else {
-                    log::error!("[{}] service request without an rmw_zenoh attachment", o.robot);
-                }
-                r.wait().map_err(zerr("reply"))?;
-            }
         }
+    }
+    if let Some(job) = stepping.take() {
+        let why = if ctl.stopping() { "the node is stopping" } else { "the simulation was set to QUITTING" };
+        let msg = format!("{why}: {} of {} steps done", job.done, job.total);
+        answer(&job.query, StepSimulationResponse { result: fail(SimResult::OPERATION_FAILED, msg) }.to_cdr())?;
     }
     log::info!("[{}] ros2 node stopped after {} steps, {overruns} overruns", o.robot, sim.steps);
     if ticks > 0 {
@@ -434,98 +488,279 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
     Ok(())
 }
 
-/// One service request → its CDR response.
-fn handle(
-    kind: Srv,
-    payload: &[u8],
-    sim: &mut Sim<'_>,
-    topics: &mut Topics,
-    publish: &mut dyn FnMut(&mut Topics, &Plant),
-    robot: &str,
-) -> Vec<u8> {
-    let bad = |e: &dyn std::fmt::Display| {
-        log::error!("[{robot}] malformed {kind:?} request: {e}");
-        fail(SimResult::OPERATION_FAILED, format!("malformed request: {e}"))
-    };
+/// Reply to a service request with `reply` (its CDR response), with the
+/// request's attachment as rmw_zenoh does: the request's sequence number and
+/// the client's GID.
+fn answer(q: &Query, reply: Vec<u8>) -> Result<(), TransportError> {
+    let att = q.attachment().and_then(|a| Attachment::from_bytes(&a.to_bytes()).ok());
+    let mut r = q.reply(q.key_expr().clone(), reply);
+    if let Some(a) = att {
+        let a = Attachment { source_timestamp: now_ns(), ..a };
+        r = r.attachment(a.to_bytes().to_vec());
+    } else {
+        log::error!("service request on {} without an rmw_zenoh attachment", q.key_expr());
+    }
+    r.wait().map_err(zerr("reply"))
+}
+
+/// The response of service `kind` that carries only `result` (a refusal).
+fn respond(kind: Srv, result: SimResult) -> Vec<u8> {
     match kind {
         Srv::Features => GetSimulatorFeaturesResponse {
-            features: SimulatorFeatures {
-                features: vec![
-                    SimulatorFeatures::SIMULATION_RESET,
-                    SimulatorFeatures::SIMULATION_RESET_TIME,
-                    SimulatorFeatures::SIMULATION_RESET_STATE,
-                    SimulatorFeatures::SIMULATION_STATE_GETTING,
-                    SimulatorFeatures::SIMULATION_STATE_SETTING,
-                    SimulatorFeatures::SIMULATION_STATE_PAUSE,
-                    SimulatorFeatures::STEP_SIMULATION_SINGLE,
-                    SimulatorFeatures::STEP_SIMULATION_MULTIPLE,
-                ],
-                spawn_formats: vec![],
-                custom_info: format!("spherebot plant, fixed step {} s", sim.step),
-            },
+            features: SimulatorFeatures { features: vec![], spawn_formats: vec![], custom_info: result.error_message },
         }
         .to_cdr(),
-        Srv::GetState => {
-            GetSimulationStateResponse { state: SimulationState { state: sim.state }, result: ok() }.to_cdr()
+        Srv::Step => StepSimulationResponse { result }.to_cdr(),
+        Srv::GetState => GetSimulationStateResponse { state: SimulationState { state: 0 }, result }.to_cdr(),
+        Srv::SetState => SetSimulationStateResponse { result }.to_cdr(),
+        Srv::Reset => ResetSimulationResponse { result }.to_cdr(),
+    }
+}
+
+/// The node's side of the loop: its topics and its inbox of effort commands.
+struct Node<'a> {
+    robot: &'a str,
+    topics: Topics,
+    inbox: SharedInbox,
+    /// The inbox's drop counts last logged.
+    reported: (u64, u64),
+}
+
+impl Node<'_> {
+    fn publish(&mut self, plant: &Plant) {
+        if let Err(e) = self.topics.publish(plant) {
+            log::error!("[{}] publishing the topics at t = {} s failed: {e}", self.robot, plant.time());
         }
-        Srv::Step => {
-            let result = match StepSimulationRequest::from_cdr(payload) {
-                Err(e) => bad(&e),
-                Ok(_) if sim.state != SimulationState::PAUSED => {
-                    fail(SimResult::INCORRECT_STATE, "StepSimulation needs the simulation paused")
-                }
-                Ok(StepSimulationRequest { steps: 0 }) => fail(SimResult::OPERATION_FAILED, "steps must be at least 1"),
-                Ok(StepSimulationRequest { steps }) => {
-                    let mut r = ok();
-                    for i in 0..steps {
-                        if let Err(e) = sim.one_step() {
-                            log::error!("[{robot}] step at t = {} s failed: {e}", sim.plant.time());
-                            r = fail(SimResult::OPERATION_FAILED, format!("step {} of {steps} failed: {e}", i + 1));
-                            break;
-                        }
-                        publish(topics, &sim.plant);
-                    }
-                    r
-                }
-            };
-            StepSimulationResponse { result }.to_cdr()
+    }
+
+    /// Carry out up to [`STEP_CHUNK`] of the running StepSimulation; its
+    /// result when it is over.
+    fn chunk(&mut self, sim: &mut Sim<'_>, job: &mut Stepping) -> Option<SimResult> {
+        let until = Instant::now() + STEP_CHUNK;
+        loop {
+            self.take_commands(sim);
+            if let Err(e) = sim.one_step() {
+                log::error!("[{}] step at t = {} s failed: {e}", self.robot, sim.plant.time());
+                return Some(fail(
+                    SimResult::OPERATION_FAILED,
+                    format!("step {} of {} failed: {e}", job.done + 1, job.total),
+                ));
+            }
+            job.done += 1;
+            self.publish(&sim.plant);
+            if job.done == job.total {
+                return Some(ok());
+            }
+            if Instant::now() >= until {
+                return None;
+            }
         }
-        Srv::SetState => {
-            let result = match SetSimulationStateRequest::from_cdr(payload) {
-                Err(e) => bad(&e),
-                Ok(r) if r.state.state == sim.state => fail(101, "already in the target state"),
-                Ok(r) => match r.state.state {
-                    SimulationState::PLAYING | SimulationState::PAUSED | SimulationState::QUITTING => {
-                        sim.state = r.state.state;
-                        ok()
+    }
+
+    /// Apply the waiting effort commands, oldest first (the last one holds).
+    fn take_commands(&mut self, sim: &mut Sim<'_>) {
+        let (commands, dropped) = {
+            let mut b = lock(&self.inbox);
+            (std::mem::take(&mut b.commands), (b.dropped_old, b.dropped_large))
+        };
+        if dropped != self.reported {
+            log::warn!(
+                "[{}] effort commands dropped: {} for the depth {COMMAND_DEPTH} (oldest first), {} over {MAX_COMMAND_BYTES} bytes",
+                self.robot,
+                dropped.0,
+                dropped.1
+            );
+            self.reported = dropped;
+        }
+        for bytes in commands {
+            match mapping::effort_command(&bytes) {
+                Ok([d, st]) => sim.torques = Inputs::new(d, st),
+                Err(e @ crate::CommandError::Cdr(_)) => {
+                    log::error!("[{}] malformed effort command ignored ({} bytes): {e}", self.robot, bytes.len())
+                }
+                Err(e) => log::error!("[{}] effort command refused: {e}", self.robot),
+            }
+        }
+    }
+
+    fn on_event(
+        &mut self,
+        ev: Event,
+        sim: &mut Sim<'_>,
+        stepping: &mut Option<Stepping>,
+    ) -> Result<(), TransportError> {
+        match ev {
+            Event::Commands => self.take_commands(sim),
+            Event::Service(kind, q) => {
+                self.take_commands(sim);
+                let payload = q.payload().map(|p| p.to_bytes().to_vec()).unwrap_or_default();
+                match self.handle(kind, &payload, sim, stepping)? {
+                    Outcome::Reply(reply) => answer(&q, reply)?,
+                    Outcome::Step(total) => *stepping = Some(Stepping { query: q, total, done: 0 }),
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// End the running StepSimulation (if any) with RESULT_OPERATION_FAILED, saying why.
+    fn cancel(&mut self, stepping: &mut Option<Stepping>, why: &str) -> Result<(), TransportError> {
+        if let Some(job) = stepping.take() {
+            let msg = format!("{why} after {} of {} steps", job.done, job.total);
+            log::info!("[{}] StepSimulation ended: {msg}", self.robot);
+            answer(&job.query, StepSimulationResponse { result: fail(SimResult::OPERATION_FAILED, msg) }.to_cdr())?;
+        }
+        Ok(())
+    }
+
+    /// One service request: its CDR response, or the steps of a
+    /// StepSimulation to carry out in chunks (answered when they are done).
+    fn handle(
+        &mut self,
+        kind: Srv,
+        payload: &[u8],
+        sim: &mut Sim<'_>,
+        stepping: &mut Option<Stepping>,
+    ) -> Result<Outcome, TransportError> {
+        let robot = self.robot;
+        let bad = |e: &dyn std::fmt::Display| {
+            log::error!("[{robot}] malformed {kind:?} request: {e}");
+            fail(SimResult::OPERATION_FAILED, format!("malformed request: {e}"))
+        };
+        let running = stepping.as_ref().map(|j| (j.done, j.total));
+        Ok(Outcome::Reply(match kind {
+            Srv::Features => GetSimulatorFeaturesResponse {
+                features: SimulatorFeatures {
+                    features: vec![
+                        SimulatorFeatures::SIMULATION_RESET,
+                        SimulatorFeatures::SIMULATION_RESET_TIME,
+                        SimulatorFeatures::SIMULATION_RESET_STATE,
+                        SimulatorFeatures::SIMULATION_STATE_GETTING,
+                        SimulatorFeatures::SIMULATION_STATE_SETTING,
+                        SimulatorFeatures::SIMULATION_STATE_PAUSE,
+                        SimulatorFeatures::STEP_SIMULATION_SINGLE,
+                        SimulatorFeatures::STEP_SIMULATION_MULTIPLE,
+                    ],
+                    spawn_formats: vec![],
+                    custom_info: format!("spherebot plant, fixed step {} s", sim.step),
+                },
+            }
+            .to_cdr(),
+            // PAUSED while a StepSimulation runs: the standard's state for stepping.
+            Srv::GetState => {
+                GetSimulationStateResponse { state: SimulationState { state: sim.state }, result: ok() }.to_cdr()
+            }
+            Srv::Step => {
+                let result = match StepSimulationRequest::from_cdr(payload) {
+                    Err(e) => bad(&e),
+                    Ok(_) if running.is_some() => {
+                        let (done, total) = running.expect("running");
+                        fail(
+                            SimResult::INCORRECT_STATE,
+                            format!("a StepSimulation is running ({done} of {total} steps done)"),
+                        )
                     }
-                    SimulationState::STOPPED => match sim.reset() {
-                        Ok(()) => {
-                            sim.state = SimulationState::STOPPED;
-                            publish(topics, &sim.plant);
+                    Ok(_) if sim.state != SimulationState::PAUSED => {
+                        fail(SimResult::INCORRECT_STATE, "StepSimulation needs the simulation paused")
+                    }
+                    Ok(StepSimulationRequest { steps: 0 }) => {
+                        fail(SimResult::OPERATION_FAILED, "steps must be at least 1")
+                    }
+                    Ok(StepSimulationRequest { steps }) => return Ok(Outcome::Step(steps)),
+                };
+                StepSimulationResponse { result }.to_cdr()
+            }
+            Srv::SetState => {
+                let result = match SetSimulationStateRequest::from_cdr(payload) {
+                    Err(e) => bad(&e),
+                    // PAUSED while stepping is the state already: the steps go on.
+                    Ok(r) if r.state.state == sim.state => fail(101, "already in the target state"),
+                    Ok(r) if r.state.state == SimulationState::PLAYING && running.is_some() => {
+                        let (done, total) = running.expect("running");
+                        fail(
+                            SimResult::INCORRECT_STATE,
+                            format!("a StepSimulation is running ({done} of {total} steps done): stop it first"),
+                        )
+                    }
+                    Ok(r) => match r.state.state {
+                        SimulationState::PLAYING | SimulationState::PAUSED => {
+                            sim.state = r.state.state;
                             ok()
                         }
-                        Err(e) => fail(102, e.to_string()),
+                        SimulationState::QUITTING => {
+                            self.cancel(stepping, "the simulation was set to QUITTING")?;
+                            sim.state = SimulationState::QUITTING;
+                            ok()
+                        }
+                        SimulationState::STOPPED => {
+                            self.cancel(stepping, "the simulation was set to STOPPED")?;
+                            match sim.reset() {
+                                Ok(()) => {
+                                    sim.state = SimulationState::STOPPED;
+                                    self.publish(&sim.plant);
+                                    ok()
+                                }
+                                Err(e) => fail(102, e.to_string()),
+                            }
+                        }
+                        s => fail(103, format!("unknown simulation state {s}")),
                     },
-                    s => fail(103, format!("unknown simulation state {s}")),
-                },
-            };
-            SetSimulationStateResponse { result }.to_cdr()
-        }
-        Srv::Reset => {
-            let result = match ResetSimulationRequest::from_cdr(payload) {
-                Err(e) => bad(&e),
-                // Nothing is spawned: SCOPE_SPAWNED alone is a no-op.
-                Ok(ResetSimulationRequest { scope: 4 }) => ok(),
-                Ok(_) => match sim.reset() {
-                    Ok(()) => {
-                        publish(topics, &sim.plant);
-                        ok()
+                };
+                SetSimulationStateResponse { result }.to_cdr()
+            }
+            Srv::Reset => {
+                let result = match ResetSimulationRequest::from_cdr(payload) {
+                    Err(e) => bad(&e),
+                    // Nothing is spawned: SCOPE_SPAWNED alone is a no-op.
+                    Ok(ResetSimulationRequest { scope: 4 }) => ok(),
+                    Ok(_) => {
+                        self.cancel(stepping, "the simulation was reset")?;
+                        match sim.reset() {
+                            Ok(()) => {
+                                self.publish(&sim.plant);
+                                ok()
+                            }
+                            Err(e) => fail(SimResult::OPERATION_FAILED, e.to_string()),
+                        }
                     }
-                    Err(e) => fail(SimResult::OPERATION_FAILED, e.to_string()),
-                },
-            };
-            ResetSimulationResponse { result }.to_cdr()
-        }
+                };
+                ResetSimulationResponse { result }.to_cdr()
+            }
+        }))
+    }
+}
+
+/// What a service request comes to.
+enum Outcome {
+    /// This response, now.
+    Reply(Vec<u8>),
+    /// A StepSimulation of this many steps, carried out in chunks.
+    Step(u64),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// docs/ros2.md's table of limits states these constants.
+    #[test]
+    fn the_limits_table_of_the_docs_is_the_code() {
+        let page =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/ros2.md")).expect("docs/ros2.md");
+        let block = page
+            .split("<!-- checked: ros2-limits -->\n")
+            .nth(1)
+            .and_then(|rest| rest.split("<!-- end: ros2-limits -->").next())
+            .expect("the ros2-limits block");
+        let values: Vec<&str> =
+            block.lines().skip(2).map(|l| l.trim_end_matches(" |").rsplit("| ").next().unwrap_or("")).collect();
+        let want = [
+            COMMAND_DEPTH.to_string(),
+            format!("{MAX_COMMAND_BYTES} bytes"),
+            SERVICE_QUEUE.to_string(),
+            format!("{} ms", STEP_CHUNK.as_millis()),
+            format!("{} ms", STOP_POLL.as_millis()),
+        ];
+        assert_eq!(values, want, "docs/ros2.md's ros2-limits table differs from ros2/src/node.rs");
     }
 }
