@@ -158,11 +158,20 @@ impl Lockstep {
                 return Err(ClientError::Timeout { robot: self.name.clone(), secs: self.timeout.as_secs_f64() });
             }
             if gone {
+                if !was_gone {
+                    // Reported at once; the wait goes on for a plant that comes back (a restart, a link outage).
+                    log::warn!(
+                        "plant `{}` left the bus (its liveliness token went); waiting up to {:.1} s for it to come back",
+                        self.name,
+                        (deadline - now).as_secs_f64()
+                    );
+                }
                 was_gone = true;
                 std::thread::sleep(Duration::from_millis(10));
                 continue;
             }
             if was_gone {
+                log::info!("plant `{}` is back on the bus; the command is sent again", self.name);
                 was_gone = false;
                 send(ex)?;
                 last_send = Instant::now();

@@ -378,3 +378,35 @@ fn iceoryx2_plant_stops_on_sigterm_with_its_summary() {
     let _w = watchdog(60, "iceoryx2 sigterm");
     signal_stops_with_summary(false, "-TERM");
 }
+
+#[test]
+fn zenoh_a_killed_plant_is_reported_at_once_and_the_rows_so_far_are_kept() {
+    let _w = watchdog(120, "zenoh plant killed mid-drive");
+    let b = bus(true);
+    let mut plant = serve(&b);
+    let out = scratch("spherebot-bus", &format!("killed-{}.csv", b.robot));
+    let mut a = vec!["drive".to_string()];
+    a.extend(b.args.iter().cloned());
+    a.extend(["--scenario", "paper-fig3", "--duration", "100000", "--timeout", "8", "--out"].map(String::from));
+    a.push(out.display().to_string());
+    let mut drive = spawn(&a, false);
+    std::thread::sleep(Duration::from_millis(1500));
+    plant.sigkill();
+    let killed = Instant::now();
+    let reported = loop {
+        if drive.log().contains(&format!("plant `{}` left the bus (its liveliness token went)", b.robot)) {
+            break killed.elapsed();
+        }
+        assert!(killed.elapsed() < Duration::from_secs(30), "no report of the plant leaving:\n{}", drive.log());
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let st = drive.child.wait().expect("drive ends");
+    let failed = killed.elapsed();
+    eprintln!("plant killed: reported after {reported:?}, the drive ended after {failed:?} (its timeout 8 s)");
+    // Within the Zenoh lease (10 s) plus 2 s; on one host the session's close is seen at once.
+    assert!(reported < Duration::from_secs(12), "reported after {reported:?}");
+    assert!(!st.success(), "the drive fails: {}", drive.log());
+    assert!(drive.log().contains("left the bus"), "{}", drive.log());
+    let rows = read_csv(&out);
+    assert!(rows.len() > 10, "the rows so far are written ({} rows)", rows.len());
+}
