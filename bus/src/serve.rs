@@ -151,7 +151,7 @@ pub fn serve_robot(
 ) -> Result<(), TransportError> {
     let mut server = PlantServer::with_session(random_id());
     server.realtime = matches!(clock, Clock::Realtime { .. });
-    server.step_budget = step_budget;
+    server.set_step_budget(step_budget);
     ctl.emit(&ServeEvent::Started { robot, session: server.session() });
     let mut now = Instant::now;
     let mut ticker = Ticker::new(clock, now());
@@ -188,7 +188,12 @@ pub fn serve_robot(
             t.publish(&state)?;
         }
     }
-    ctl.emit(&ServeEvent::Stopped { robot, replies: server.replies, steps: server.steps, overruns: server.overruns });
+    ctl.emit(&ServeEvent::Stopped {
+        robot,
+        replies: server.replies(),
+        steps: server.steps(),
+        overruns: server.overruns,
+    });
     Ok(())
 }
 

@@ -54,7 +54,7 @@ proptest! {
             Ok(c) => server.handle(&c),
             Err(_) => server.malformed(&b),
         };
-        prop_assert_eq!(server.replies, 1);
+        prop_assert_eq!(server.replies(), 1);
         prop_assert!(Status::from_u16(reply.status).is_some());
     }
 

@@ -162,14 +162,25 @@ impl Fleet {
             return Err(FleetError::InputCount { got: n, robots: self.len() });
         }
         let Fleet { plants, states, pool } = self;
+        let one = |i: usize, plant: &mut Plant, state: &mut RobotState| {
+            state.result = plant.step(dt, torque(i));
+            state.time = plant.time();
+            state.outputs = plant.outputs();
+        };
+        if plants.len() < MIN_ROBOTS_PER_TASK {
+            // Too few robots to split: stepped on the calling thread (no hand-off to a pool).
+            for (i, (plant, state)) in plants.iter_mut().zip(states.iter_mut()).enumerate() {
+                one(i, plant, state);
+            }
+            return Ok(&self.states);
+        }
         let mut work = || {
-            plants.par_iter_mut().zip(states.par_iter_mut()).enumerate().with_min_len(MIN_ROBOTS_PER_TASK).for_each(
-                |(i, (plant, state))| {
-                    state.result = plant.step(dt, torque(i));
-                    state.time = plant.time();
-                    state.outputs = plant.outputs();
-                },
-            )
+            plants
+                .par_iter_mut()
+                .zip(states.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_ROBOTS_PER_TASK)
+                .for_each(|(i, (plant, state))| one(i, plant, state))
         };
         match pool {
             Some(p) => p.install(work),

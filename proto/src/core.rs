@@ -6,11 +6,12 @@
 
 use std::time::{Duration, Instant};
 
-use spherebot_plant::{
-    BuildError, ContactViolation, InitialConditions, Inputs, ParamError, Params, Plant, SolverSettings, StepError,
-};
+use spherebot_plant::{BuildError, InitialConditions, ParamError, Params, Plant, SolverSettings, StepError};
 
-use crate::msg::{Command, Kind, StateMsg, Status, FORMAT_VERSION, N_INITIAL, N_PARAMS, STATE_FLAG_PERIODIC};
+use crate::fleet::{Entries, FleetHandler, FleetServer};
+use crate::msg::{
+    Command, FleetCommand, FleetKind, Kind, RobotInput, StateMsg, Status, FORMAT_VERSION, STATE_FLAG_PERIODIC,
+};
 
 /// The numbering of a command's values used by `StateMsg::detail` for
 /// [`Status::BadReset`] and [`Status::NonFinite`] (docs/protocol.md, "detail and value"):
@@ -155,30 +156,29 @@ pub fn bare_reply(cmd: &Command, session: u64) -> StateMsg {
     StateMsg { seq: cmd.seq, client: cmd.client, session, ..Default::default() }
 }
 
-struct Run {
-    plant: Plant,
-    client: u64,
-    last_seq: u64,
-    last_reply: StateMsg,
+/// One robot's plant behind the message protocol (docs/protocol.md): a
+/// robot is a fleet of one. Each [`Command`] is checked against its own
+/// header (magic, version, reserved fields, kind), then answered by a
+/// [`FleetServer`] of one robot (the one session/sequence state machine, the
+/// one reset, step and set-inputs path), and the fleet's reply and robot 0's
+/// entry are the [`StateMsg`]. What only a robot has, the realtime clock,
+/// is kept here.
+pub struct PlantServer {
+    fleet: FleetServer,
+    /// The last reply of the run, by (client, seq): a duplicate gets it back
+    /// unchanged, also after realtime-clock steps.
+    last: Option<StateMsg>,
+    /// Commands answered.
+    replies: u64,
+    /// Realtime-clock steps taken.
+    clock_steps: u64,
     /// Realtime clock: the error that halted this run's clock (status, value).
     fault: Option<(Status, f64)>,
-}
-
-/// One robot's plant behind the message protocol (docs/protocol.md).
-pub struct PlantServer {
-    session: u64,
-    run: Option<Run>,
-    /// Steps taken (for reports and tests).
-    pub steps: u64,
-    /// Commands answered.
-    pub replies: u64,
     /// Realtime clock: overruns so far (copied into every reply).
     pub overruns: u64,
     /// Realtime clock: a Step command only sets the held torques (the clock
     /// steps the plant), and is answered with the current state.
     pub realtime: bool,
-    /// The most internal steps a Reset may allow one Step ([`DEFAULT_STEP_BUDGET`]).
-    pub step_budget: u64,
 }
 
 impl PlantServer {
@@ -186,43 +186,59 @@ impl PlantServer {
     /// random one per plant process: the protocol takes ids from its caller).
     pub fn with_session(session: u64) -> Self {
         PlantServer {
-            session,
-            run: None,
-            steps: 0,
+            fleet: FleetServer::with_session(session),
+            last: None,
             replies: 0,
+            clock_steps: 0,
+            fault: None,
             overruns: 0,
             realtime: false,
-            step_budget: DEFAULT_STEP_BUDGET,
         }
     }
 
     /// This plant's session id.
     pub fn session(&self) -> u64 {
-        self.session
+        self.fleet.session()
+    }
+
+    /// The most internal steps a Reset may allow one Step ([`DEFAULT_STEP_BUDGET`]).
+    pub fn set_step_budget(&mut self, budget: u64) {
+        self.fleet.step_budget = budget;
+    }
+
+    /// Steps taken (for reports and tests).
+    pub fn steps(&self) -> u64 {
+        self.fleet.steps + self.clock_steps
+    }
+
+    /// Commands answered.
+    pub fn replies(&self) -> u64 {
+        self.replies
     }
 
     /// The plant of the current run.
     pub fn plant(&self) -> Option<&Plant> {
-        self.run.as_ref().map(|r| &r.plant)
+        self.fleet.fleet().map(|f| &f.plants()[0])
     }
 
     /// Realtime clock: the error that halted the current run's clock, if any.
     pub fn clock_fault(&self) -> Option<Status> {
-        self.run.as_ref().and_then(|r| r.fault.map(|f| f.0))
+        self.fault.map(|f| f.0)
     }
 
-    fn reply(&self, cmd: &Command, status: Status) -> StateMsg {
+    /// A reply with `status` to `(seq, client)`, carrying the current state.
+    fn reply(&self, (seq, client): (u64, u64), status: Status) -> StateMsg {
         let mut s = StateMsg {
             status: status as u16,
-            seq: cmd.seq,
-            session: self.session,
-            client: cmd.client,
+            seq,
+            session: self.session(),
+            client,
             overruns: self.overruns,
             ..Default::default()
         };
-        if let Some(r) = &self.run {
-            s.time = r.plant.time();
-            s.outputs = r.plant.outputs().to_array();
+        if let Some(p) = self.plant() {
+            s.time = p.time();
+            s.outputs = p.outputs().to_array();
         }
         s
     }
@@ -230,15 +246,12 @@ impl PlantServer {
     /// The current state as a reply to nobody (realtime publishing); it
     /// carries the clock's fault, if the clock halted.
     pub fn state_now(&self) -> StateMsg {
-        let mut s = self.reply(&Command::default(), Status::Ok);
+        let key = self.last.map_or((0, 0), |l| (l.seq, l.client));
+        let mut s = self.reply(key, Status::Ok);
         s.flags = STATE_FLAG_PERIODIC;
-        if let Some(r) = &self.run {
-            s.seq = r.last_seq;
-            s.client = r.client;
-            if let Some((status, value)) = r.fault {
-                s.status = status as u16;
-                s.value = value;
-            }
+        if let Some((status, value)) = self.fault {
+            s.status = status as u16;
+            s.value = value;
         }
         s
     }
@@ -248,20 +261,21 @@ impl PlantServer {
     /// Reset, and every later publication ([`PlantServer::state_now`]) and
     /// reply carries the error. Returns whether it stepped.
     pub fn clock_step(&mut self, dt: f64) -> bool {
-        let Some(run) = self.run.as_mut() else { return false };
-        if run.fault.is_some() {
+        if self.fault.is_some() {
             return false;
         }
-        let inputs: Inputs = run.plant.inputs();
-        match run.plant.step(dt, inputs) {
-            Ok(_) => {
-                self.steps += 1;
+        let Some(fleet) = self.fleet.fleet_mut() else { return false };
+        let held = fleet.plants()[0].inputs();
+        match fleet.step_with(dt, 1, |_| held).map(|s| s[0].result.clone()) {
+            Ok(Ok(_)) => {
+                self.clock_steps += 1;
                 true
             }
-            Err(e) => {
-                run.fault = Some(step_status(&e));
+            Ok(Err(e)) => {
+                self.fault = Some(step_status(&e));
                 false
             }
+            Err(_) => false,
         }
     }
 
@@ -270,120 +284,75 @@ impl PlantServer {
     pub fn malformed(&mut self, bytes: &[u8]) -> StateMsg {
         let (seq, client, detail, value) = malformed_fields(bytes, crate::msg::COMMAND_MAGIC);
         self.replies += 1;
-        let cmd = Command { seq, client, ..Default::default() };
-        StateMsg { detail, value, ..self.reply(&cmd, Status::Malformed) }
+        StateMsg { detail, value, ..self.reply((seq, client), Status::Malformed) }
     }
 
     /// Answer one command. Exactly one reply; at most one step.
     pub fn handle(&mut self, cmd: &Command) -> StateMsg {
         self.replies += 1;
+        let key = (cmd.seq, cmd.client);
         let kind = Kind::from_u16(cmd.kind);
         let header = (cmd.magic, cmd.version);
         if let Some((status, detail, value)) =
             check_header(crate::msg::COMMAND_MAGIC, header, (cmd.kind, kind.is_some()), &cmd.reserved())
         {
-            return StateMsg { detail, value, ..self.reply(cmd, status) };
+            return StateMsg { detail, value, ..self.reply(key, status) };
         }
         let kind = kind.expect("checked with the header");
-        let cursor = self.run.as_ref().map(|r| Cursor { client: r.client, last_seq: r.last_seq });
-        let run = match admit(self.session, cursor, (cmd.session, cmd.client, cmd.seq), kind == Kind::Reset) {
-            Admission::Duplicate => return self.run.as_ref().expect("a duplicate has a run").last_reply,
-            Admission::Reset => return self.reset(cmd),
-            Admission::Refused(status, value) => return StateMsg { value, ..self.reply(cmd, status) },
-            Admission::Next => self.run.as_ref().expect("admitted to a run"),
+        if let Some(last) = self.last.filter(|l| (l.seq, l.client) == key) {
+            return last;
+        }
+        let reset = kind == Kind::Reset;
+        // A halted clock answers every command of the run with its fault: asked as a Get, so
+        // that the sequence rules still apply and nothing changes. A realtime Step only holds
+        // its torques.
+        let kind = match kind {
+            Kind::Reset => FleetKind::Reset,
+            _ if self.fault.is_some() => FleetKind::Get,
+            Kind::Step if self.realtime => FleetKind::SetInputs,
+            Kind::Step => FleetKind::Step,
+            Kind::SetInputs => FleetKind::SetInputs,
+            Kind::Get => FleetKind::Get,
         };
-        let reply = match (kind, run.fault) {
-            (_, Some((status, value))) => {
-                let mut r = self.reply(cmd, status);
-                r.value = value;
-                r
-            }
-            (Kind::Step, None) if self.realtime => self.set_inputs(cmd),
-            (Kind::Step, None) => self.step(cmd),
-            (Kind::SetInputs, None) => self.set_inputs(cmd),
-            (Kind::Get | Kind::Reset, None) => self.reply(cmd, Status::Ok),
+        let torques = [RobotInput { tau_drive: cmd.tau_drive, tau_steer: cmd.tau_steer }];
+        let entries: &[RobotInput] = if kind == FleetKind::Get { &[] } else { &torques };
+        let fc = FleetCommand {
+            magic: crate::msg::FLEET_COMMAND_MAGIC,
+            version: cmd.version,
+            kind: kind as u16,
+            flags: 0,
+            count: entries.len() as u32,
+            seq: cmd.seq,
+            session: cmd.session,
+            client: cmd.client,
+            dt: cmd.dt,
+            robots: 1,
+            first: 0,
+            initial: cmd.initial,
+            params: cmd.params,
+            solver_integrator: cmd.solver_integrator,
+            _pad0: 0,
+            solver_rtol: cmd.solver_rtol,
+            solver_atol: cmd.solver_atol,
+            solver_max_step: cmd.solver_max_step,
+            solver_min_step: cmd.solver_min_step,
+            solver_max_steps: cmd.solver_max_steps,
         };
-        let run = self.run.as_mut().expect("checked above");
-        run.last_seq = cmd.seq;
-        run.last_reply = reply;
-        reply
-    }
-
-    fn reset(&mut self, cmd: &Command) -> StateMsg {
-        let values = cmd.initial.iter().chain(cmd.params.iter()).chain([&cmd.tau_drive, &cmd.tau_steer]);
-        if let Some((i, v)) = values.enumerate().find(|(_, v)| !v.is_finite()) {
-            let mut r = self.reply(cmd, Status::NonFinite);
-            r.detail =
-                if i < N_INITIAL + N_PARAMS { i as u32 } else { field::TAU_DRIVE + (i - N_INITIAL - N_PARAMS) as u32 };
-            r.value = *v;
-            return r;
+        let h = self.fleet.handle(&fc, Entries::Typed(entries));
+        let mut r = self.reply(key, Status::Ok);
+        if h.status != Status::Ok as u16 {
+            (r.status, r.detail, r.value) = (h.status, h.detail, h.value);
+        } else if reset {
+            self.fault = None;
+        } else if let Some((status, value)) = self.fault {
+            (r.status, r.value) = (status as u16, value);
+        } else if kind != FleetKind::Get {
+            let e = self.fleet.entry(0);
+            (r.status, r.detail, r.value, r.internal_steps) = (e.status, e.detail, e.value, e.internal_steps);
         }
-        let Some((params, init, solver)) = cmd.reset_contents() else {
-            let mut r = self.reply(cmd, Status::BadReset);
-            r.detail = field::SOLVER_INTEGRATOR;
-            r.value = cmd.solver_integrator as f64;
-            return r;
-        };
-        let mut plant = match Plant::new(params, init, solver) {
-            Ok(p) => p,
-            Err(e) => {
-                let mut r = self.reply(cmd, Status::BadReset);
-                (r.detail, r.value) = build_error_field(&e);
-                return r;
-            }
-        };
-        if let Some((detail, value)) = over_budget(&solver, self.step_budget) {
-            return StateMsg { detail, value, ..self.reply(cmd, Status::BadReset) };
-        }
-        // The initial torques (finite, checked above): the Reset reply's
-        // outputs (torques, contact force) are those of t = 0 under them, as
-        // in the first row of `simulate`.
-        if let Err(e) = plant.set_inputs(cmd.inputs()) {
-            return self.step_error(cmd, &e);
-        }
-        self.run =
-            Some(Run { plant, client: cmd.client, last_seq: cmd.seq, last_reply: StateMsg::default(), fault: None });
-        let reply = self.reply(cmd, Status::Ok);
-        self.run.as_mut().expect("just set").last_reply = reply;
-        reply
-    }
-
-    fn set_inputs(&mut self, cmd: &Command) -> StateMsg {
-        let run = self.run.as_mut().expect("checked by handle");
-        match run.plant.set_inputs(cmd.inputs()) {
-            Ok(()) => self.reply(cmd, Status::Ok),
-            Err(e) => self.step_error(cmd, &e),
-        }
-    }
-
-    fn step(&mut self, cmd: &Command) -> StateMsg {
-        let run = self.run.as_mut().expect("checked by handle");
-        match run.plant.step(cmd.dt, Inputs::new(cmd.tau_drive, cmd.tau_steer)) {
-            Ok(rep) => {
-                self.steps += 1;
-                let mut r = self.reply(cmd, Status::Ok);
-                r.internal_steps = rep.internal_steps;
-                if let Some(c) = rep.contact {
-                    r.status = Status::WarningContact as u16;
-                    let (d, t) = match c {
-                        ContactViolation::LiftOff { time, .. } => (1, time),
-                        ContactViolation::Slip { time, .. } => (2, time),
-                    };
-                    r.detail = d;
-                    r.value = t;
-                }
-                r
-            }
-            Err(e) => self.step_error(cmd, &e),
-        }
-    }
-
-    fn step_error(&self, cmd: &Command, e: &StepError) -> StateMsg {
-        let (status, value) = step_status(e);
-        let mut r = self.reply(cmd, status);
-        r.value = value;
-        if let StepError::NonFiniteInput { name, .. } = e {
-            r.detail = if *name == "tau_steer" { field::TAU_STEER } else { field::TAU_DRIVE };
+        // A command of the run's sequence (not a refused one): what a duplicate gets.
+        if self.fleet.last_key() == Some(key) {
+            self.last = Some(r);
         }
         r
     }
@@ -492,7 +461,7 @@ impl Ticker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use spherebot_plant::{Scenario, SolverSettings};
+    use spherebot_plant::{Inputs, Scenario, SolverSettings};
 
     fn fig3() -> Scenario {
         Scenario::builtin("paper-fig3").expect("builtin")
@@ -517,9 +486,9 @@ mod tests {
         assert_eq!(s.handle(&step(1, 0)).status, Status::NeedsReset as u16, "session 0 after a reset too");
         let a = s.handle(&step(1, 77));
         assert_eq!(a.status, Status::Ok as u16);
-        assert_eq!(s.steps, 1);
+        assert_eq!(s.steps(), 1);
         assert_eq!(s.handle(&step(1, 77)), a, "duplicate gets the stored reply");
-        assert_eq!(s.steps, 1, "never stepped twice");
+        assert_eq!(s.steps(), 1, "never stepped twice");
         assert_eq!(s.handle(&step(0, 77)).status, Status::StaleSeq as u16);
         assert_eq!(s.handle(&step(3, 77)).status, Status::SeqGap as u16);
         let mut bad = step(2, 77);
@@ -568,10 +537,10 @@ mod tests {
             (Status::Malformed as u16, u32::MAX, 100.0),
             "wrong size: the length"
         );
-        assert_eq!(s.steps, 1, "no malformed command stepped");
+        assert_eq!(s.steps(), 1, "no malformed command stepped");
         let b = s.handle(&step(4, 77));
         assert_eq!(b.status, Status::Ok as u16);
-        assert_eq!(s.steps, 2);
+        assert_eq!(s.steps(), 2);
         assert!((b.time - 0.02).abs() < 1e-15);
     }
 
@@ -584,7 +553,7 @@ mod tests {
         assert_eq!(s.handle(&reset_cmd(u64::MAX, 9)).status, Status::Ok as u16);
         let r = s.handle(&Command::step(0, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
         assert_eq!(r.status, Status::Ok as u16, "{r:?}");
-        assert_eq!(s.steps, 1);
+        assert_eq!(s.steps(), 1);
         // u64::MAX after 0 is one behind modulo 2^64: stale, not stepped.
         let r = s.handle(&Command::step(u64::MAX, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
         assert_eq!((r.status, r.value), (Status::StaleSeq as u16, 0.0));
@@ -593,7 +562,7 @@ mod tests {
         assert_eq!(r.status, Status::StaleSeq as u16);
         let r = s.handle(&Command::step((1 << 63) - 1, 3, 9, 0.01, Inputs::new(1.0, 0.0)));
         assert_eq!(r.status, Status::SeqGap as u16);
-        assert_eq!(s.steps, 1);
+        assert_eq!(s.steps(), 1);
         assert_eq!(s.handle(&Command::step(1, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::Ok as u16);
         assert_eq!(s.handle(&Command::step(3, 3, 9, 0.01, Inputs::new(1.0, 0.0))).status, Status::SeqGap as u16);
     }
@@ -710,7 +679,7 @@ mod tests {
         let mut clock = || at;
         let p = ticker.tick(&mut clock, &mut s).expect("due");
         assert_eq!(p.status, Status::TooManySteps as u16);
-        assert_eq!(s.steps, 0, "a halted clock does not step");
+        assert_eq!(s.steps(), 0, "a halted clock does not step");
         let r = s.handle(&Command::step(1, 1, 2, 0.01, Inputs::new(1.0, 0.0)));
         assert_eq!(r.status, Status::TooManySteps as u16, "replies carry the fault");
         let r = s.handle(&Command::reset(0, 2, &sc.params, &sc.initial, &sc.solver));
@@ -720,6 +689,6 @@ mod tests {
         let mut clock = || at;
         let p = ticker.tick(&mut clock, &mut s).expect("due");
         assert_eq!(p.status, Status::Ok as u16);
-        assert_eq!(s.steps, 1);
+        assert_eq!(s.steps(), 1);
     }
 }

@@ -128,6 +128,16 @@ impl FleetServer {
         self.run.as_ref().map(|r| &r.fleet)
     }
 
+    /// The fleet of the current run, to step outside the protocol (a robot's realtime clock).
+    pub(crate) fn fleet_mut(&mut self) -> Option<&mut Fleet> {
+        self.run.as_mut().map(|r| &mut r.fleet)
+    }
+
+    /// (seq, client) of the last command of the run's sequence.
+    pub(crate) fn last_key(&self) -> Option<(u64, u64)> {
+        self.run.as_ref().map(|r| (r.last_seq, r.client))
+    }
+
     fn reply(&self, cmd: &FleetCommand, status: Status) -> FleetStateMsg {
         FleetStateMsg {
             status: status as u16,
