@@ -236,9 +236,10 @@ impl PlantServer {
             overruns: self.overruns,
             ..Default::default()
         };
-        if let Some(p) = self.plant() {
-            s.time = p.time();
-            s.outputs = p.outputs().to_array();
+        // The state the fleet keeps after every change (no second evaluation of the outputs).
+        if let Some(f) = self.fleet.fleet() {
+            s.time = f.states()[0].time;
+            s.outputs = f.states()[0].outputs.to_array();
         }
         s
     }
