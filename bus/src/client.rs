@@ -5,7 +5,7 @@
 
 use std::time::{Duration, Instant};
 
-use spherebot_plant::{InitialConditions, Inputs, Params, SolverSettings};
+use spherebot_plant::{InitialConditions, Inputs, Outputs, Params, SolverSettings, Stepper};
 
 use crate::id::random_id;
 use crate::msg::{Command, StateMsg, Status, STATE_FLAG_PERIODIC};
@@ -320,5 +320,53 @@ impl Client {
                 Err(ClientError::Plant { status, code: r.status, seq: r.seq, value: r.value, reply: Box::new(r) })
             }
         }
+    }
+}
+
+/// A served plant as the project's plant-access trait ([`Stepper`]): the
+/// scenario driver (`spherebot drive`) and the closed loop (`spherebot
+/// control --transport`) step it as they step the library. Every reply
+/// carries the outputs, so reading them costs no message.
+pub struct BusStepper<'a> {
+    /// The client (connected; reset before the run).
+    pub client: &'a mut Client,
+    last: Outputs,
+    /// Steps the plant answered with `WarningContact`.
+    pub warnings: u64,
+    warning: Option<String>,
+}
+
+impl<'a> BusStepper<'a> {
+    /// Step the plant `client` reaches.
+    pub fn new(client: &'a mut Client) -> Self {
+        BusStepper { client, last: Outputs::default(), warnings: 0, warning: None }
+    }
+}
+
+impl Stepper for BusStepper<'_> {
+    type Error = ClientError;
+
+    fn set_inputs(&mut self, inputs: Inputs) -> Result<(), ClientError> {
+        self.last = self.client.set_inputs(inputs)?.outputs();
+        Ok(())
+    }
+
+    fn step(&mut self, dt: f64, inputs: Inputs) -> Result<(), ClientError> {
+        let s = self.client.step(dt, inputs)?;
+        if s.status == Status::WarningContact as u16 {
+            self.warnings += 1;
+            let what = if s.detail == 1 { "lift-off" } else { "slip" };
+            self.warning = Some(format!("the plant reported {what} at t = {} s", s.value));
+        }
+        self.last = s.outputs();
+        Ok(())
+    }
+
+    fn outputs(&mut self) -> Result<Outputs, ClientError> {
+        Ok(self.last)
+    }
+
+    fn contact_warning(&mut self) -> Option<String> {
+        self.warning.take()
     }
 }

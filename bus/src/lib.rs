@@ -20,7 +20,7 @@ pub mod fleet_client;
 pub mod select;
 pub mod serve;
 
-pub use client::{Client, ClientError, ConnectOptions, State};
+pub use client::{BusStepper, Client, ClientError, ConnectOptions, State};
 pub use fleet_client::FleetClient;
 pub use id::random_id;
 pub use msg::{Command, Kind, StateMsg, Status, COMMAND_SIZE, FORMAT_VERSION, STATE_SIZE};

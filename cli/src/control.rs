@@ -1,6 +1,6 @@
 //! `spherebot control`: the reference waypoint controller. The loop
-//! ([`spherebot_control::run_waypoints`]) is written once over
-//! [`PlantAccess`]; its plant is the library in-process (the default), an
+//! ([`spherebot_control::run_waypoints`]) is written once over the plant-access
+//! trait [`spherebot_plant::Stepper`]; its plant is the library in-process (the default), an
 //! FMU through the project's master (`--fmu`, FMI 2.0 Co-Simulation) or a
 //! served plant through the bus client (`--transport iceoryx2|zenoh`, as
 //! `spherebot drive` connects).
@@ -9,14 +9,12 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::{Args, ValueEnum};
-use spherebot_bus::{Client, ClientError, ConnectOptions};
-use spherebot_control::{
-    parse_waypoints, run_waypoints, ClosedLoopReport, ControlConfig, InProcess, PlantAccess, Reading, RunConfig,
-    RunError,
-};
-use spherebot_master::fmi2::{Instance, StatusKind};
-use spherebot_master::{BaseType, Fmu, Status};
-use spherebot_plant::{InitialConditions, Inputs, Outputs, Params, Plant, SolverSettings, N_OUTPUTS};
+use spherebot_bus::{BusStepper, Client, ConnectOptions};
+use spherebot_control::{parse_waypoints, run_waypoints, ClosedLoopReport, ControlConfig, RunConfig, RunError};
+use spherebot_master::fmi2::Instance;
+use spherebot_master::stepper::CoSimulation;
+use spherebot_master::Fmu;
+use spherebot_plant::{InitialConditions, Params, Plant, PlantStepper, SolverSettings};
 
 use crate::output;
 use crate::serve::{ReachArgs, TransportName};
@@ -96,7 +94,8 @@ pub fn run(mut a: ControlArgs) -> crate::CliResult {
         let what = format!("the FMU {}", path.display());
         let m = instantiate(&fmu, &params, &initial, &solver)
             .map_err(|e| CliError::caused(format!("setting up {what} failed"), e))?;
-        let mut plant = FmuPlant::new(&m).map_err(|e| CliError::caused(format!("setting up {what} failed"), e))?;
+        let mut plant =
+            CoSimulation::new(&m, 0.0).map_err(|e| CliError::caused(format!("setting up {what} failed"), e))?;
         let rep = run_waypoints(&mut plant, &wps, &cfg, |_, _| {}).map_err(|e| failed(&what, e))?;
         let _ = m.terminate();
         (rep, what)
@@ -113,12 +112,12 @@ pub fn run(mut a: ControlArgs) -> crate::CliResult {
         let mut opts = ConnectOptions::new(transport, &robot);
         opts.timeout = Duration::from_secs_f64(a.wait);
         let mut client = Client::connect(&opts)?;
-        let first = client.reset(&params, &initial, &solver)?;
-        let mut plant = BusPlant { client, last: first.outputs(), inputs: Inputs::new(0.0, 0.0), warning: None };
+        client.reset(&params, &initial, &solver)?;
+        let mut plant = BusStepper::new(&mut client);
         let rep = run_waypoints(&mut plant, &wps, &cfg, |_, _| {}).map_err(|e| failed(&what, e))?;
         (rep, what)
     } else {
-        let mut plant = InProcess::new(Plant::new(params, initial, solver)?);
+        let mut plant = PlantStepper::new(Plant::new(params, initial, solver)?);
         (run_waypoints(&mut plant, &wps, &cfg, |_, _| {})?, "the library (in-process)".to_string())
     };
     let out = &a.output;
@@ -198,115 +197,4 @@ fn instantiate(
     m.set_real_by_name(&["tau_drive", "tau_steer"], &[0.0, 0.0])?;
     m.exit_initialization_mode()?;
     Ok(m)
-}
-
-/// The FMU as the controller's plant: torques by `fmi2SetReal`, steps by
-/// `fmi2DoStep`, readings by `fmi2GetReal` of every output.
-struct FmuPlant<'a> {
-    m: &'a Instance,
-    in_vr: [u32; 2],
-    out_vr: Vec<u32>,
-    t: f64,
-    warning: Option<String>,
-}
-
-impl<'a> FmuPlant<'a> {
-    fn new(m: &'a Instance) -> Result<Self, spherebot_master::Error> {
-        let in_vr = [m.vr("tau_drive", BaseType::Real)?, m.vr("tau_steer", BaseType::Real)?];
-        let out_vr = m.vrs(&Outputs::names().collect::<Vec<_>>(), BaseType::Real)?;
-        Ok(FmuPlant { m, in_vr, out_vr, t: 0.0, warning: None })
-    }
-}
-
-/// Why a step of the FMU failed.
-#[derive(Debug, thiserror::Error)]
-enum FmuPlantError {
-    /// The master or the FMU refused a call.
-    #[error(transparent)]
-    Master(#[from] spherebot_master::Error),
-    /// `fmi2DoStep` returned `fmi2Discard`.
-    #[error("fmi2DoStep from t = {t} s was discarded (last successful time {last} s)")]
-    Discarded {
-        /// The communication point of the step.
-        t: f64,
-        /// `fmi2LastSuccessfulTime`.
-        last: f64,
-        /// The discarded call, with the FMU's messages.
-        #[source]
-        source: spherebot_master::Error,
-    },
-}
-
-impl PlantAccess for FmuPlant<'_> {
-    type Error = FmuPlantError;
-
-    fn read(&mut self) -> Result<Reading, FmuPlantError> {
-        let mut v = [0.0; N_OUTPUTS];
-        self.m.get_real(&self.out_vr, &mut v)?;
-        Ok(Reading::from_outputs(&Outputs::from_array(&v)))
-    }
-
-    fn apply(&mut self, i: Inputs) -> Result<(), FmuPlantError> {
-        self.m.set_real(&self.in_vr, &[i.tau_drive, i.tau_steer])?;
-        Ok(())
-    }
-
-    fn step(&mut self, dt: f64) -> Result<(), FmuPlantError> {
-        let t = self.t;
-        match self.m.do_step(t, dt, true) {
-            // The FMU's one warning of a step is the contact-validity check.
-            Ok(Status::Warning) => {
-                let text = self.m.messages().last().map(|m| m.text.clone()).unwrap_or_default();
-                self.warning = Some(format!("fmi2DoStep returned fmi2Warning: {text}"));
-            }
-            Ok(_) => {}
-            Err(source) if source.status() == Some(Status::Discard) => {
-                let last = self.m.real_status(StatusKind::LastSuccessfulTime)?;
-                return Err(FmuPlantError::Discarded { t, last, source });
-            }
-            Err(e) => return Err(e.into()),
-        }
-        self.t = t + dt;
-        Ok(())
-    }
-
-    fn contact_warning(&mut self) -> Option<String> {
-        self.warning.take()
-    }
-}
-
-/// A served plant as the controller's plant: every reply carries the outputs.
-struct BusPlant {
-    client: Client,
-    last: Outputs,
-    inputs: Inputs,
-    warning: Option<String>,
-}
-
-impl PlantAccess for BusPlant {
-    type Error = ClientError;
-
-    fn read(&mut self) -> Result<Reading, ClientError> {
-        Ok(Reading::from_outputs(&self.last))
-    }
-
-    fn apply(&mut self, inputs: Inputs) -> Result<(), ClientError> {
-        self.last = self.client.set_inputs(inputs)?.outputs();
-        self.inputs = inputs;
-        Ok(())
-    }
-
-    fn step(&mut self, dt: f64) -> Result<(), ClientError> {
-        let s = self.client.step(dt, self.inputs)?;
-        if s.status == spherebot_bus::Status::WarningContact as u16 {
-            let what = if s.detail == 1 { "lift-off" } else { "slip" };
-            self.warning = Some(format!("the plant reported {what} at t = {} s", s.value));
-        }
-        self.last = s.outputs();
-        Ok(())
-    }
-
-    fn contact_warning(&mut self) -> Option<String> {
-        self.warning.take()
-    }
 }

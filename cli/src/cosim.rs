@@ -15,12 +15,13 @@
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use spherebot_master::fmi2::{Instance, StatusKind};
 use spherebot_master::fmi3::Instance3;
 use spherebot_master::me::{MeDriver, MeError, MeInstance, MeStats};
-use spherebot_master::{BaseType, FmiVersion, Fmu, Interface3, Status};
+pub use spherebot_master::stepper::StepperError as CosimError;
+use spherebot_master::stepper::{input_vrs, CoSimulation, ModelExchange, Reals};
+use spherebot_master::{BaseType, FmiVersion, Fmu, Interface3};
 use spherebot_plant::chartfree::Dopri5;
-use spherebot_plant::{InitialConditions, Inputs, Integrator, Outputs, Params, Scenario, Stepper, N_OUTPUTS};
+use spherebot_plant::{InitialConditions, Integrator, Outputs, Params, Scenario};
 
 use crate::output;
 use crate::simulate::{Progress, ScenarioArgs};
@@ -58,42 +59,6 @@ pub struct CosimArgs {
     pub record: crate::simulate::RecordArgs,
 }
 
-/// Why a co-simulation failed.
-#[derive(Debug, thiserror::Error)]
-pub enum CosimError {
-    /// The master or the FMU refused a call.
-    #[error(transparent)]
-    Master(#[from] spherebot_master::Error),
-    /// `fmi2DoStep` or `fmi3DoStep` returned Discard.
-    #[error("DoStep from t = {t} s was discarded (last successful time {last} s, terminated = {terminated})")]
-    Discarded {
-        /// The communication point of the step.
-        t: f64,
-        /// `fmi2LastSuccessfulTime` / `lastSuccessfulTime`.
-        last: f64,
-        /// `fmi2Terminated` / `terminateSimulation`.
-        terminated: bool,
-        /// The discarded call, with the FMU's messages.
-        #[source]
-        source: spherebot_master::Error,
-    },
-    /// `fmi3DoStep` asked to terminate or returned early.
-    #[error("fmi3DoStep from t = {t} s ended the run: terminateSimulation = {terminate}, earlyReturn = {early} (at {last} s)")]
-    Stopped {
-        /// The communication point of the step.
-        t: f64,
-        /// `terminateSimulation`.
-        terminate: bool,
-        /// `earlyReturn`.
-        early: bool,
-        /// `lastSuccessfulTime`.
-        last: f64,
-    },
-    /// The Model Exchange integration failed.
-    #[error(transparent)]
-    ModelExchange(#[from] MeError),
-}
-
 struct Logger;
 
 impl log::Log for Logger {
@@ -117,37 +82,6 @@ struct RunInfo {
     warnings: u64,
     /// The integrator's counters (Model Exchange).
     me: Option<MeStats>,
-}
-
-/// Float64/Real access by name, for FMI 2 and FMI 3 alike.
-trait Reals {
-    fn real_vr(&self, name: &str) -> Result<u32, spherebot_master::Error>;
-    fn set_reals(&self, vr: &[u32], v: &[f64]) -> Result<Status, spherebot_master::Error>;
-    fn get_reals(&self, vr: &[u32], v: &mut [f64]) -> Result<Status, spherebot_master::Error>;
-}
-
-impl Reals for Instance {
-    fn real_vr(&self, name: &str) -> Result<u32, spherebot_master::Error> {
-        self.vr(name, BaseType::Real)
-    }
-    fn set_reals(&self, vr: &[u32], v: &[f64]) -> Result<Status, spherebot_master::Error> {
-        self.set_real(vr, v)
-    }
-    fn get_reals(&self, vr: &[u32], v: &mut [f64]) -> Result<Status, spherebot_master::Error> {
-        self.get_real(vr, v)
-    }
-}
-
-impl Reals for Instance3 {
-    fn real_vr(&self, name: &str) -> Result<u32, spherebot_master::Error> {
-        self.vr(name, BaseType::Float64)
-    }
-    fn set_reals(&self, vr: &[u32], v: &[f64]) -> Result<Status, spherebot_master::Error> {
-        self.set_float64(vr, v)
-    }
-    fn get_reals(&self, vr: &[u32], v: &mut [f64]) -> Result<Status, spherebot_master::Error> {
-        self.get_float64(vr, v)
-    }
 }
 
 /// Set the scenario's parameters and initial conditions (and, for Co-Simulation, the FMU's
@@ -220,8 +154,7 @@ fn run_fmu(
             let in_vr = input_vrs(&m)?;
             m.set_real(&in_vr, &[i0.tau_drive, i0.tau_steer])?;
             m.exit_initialization_mode()?;
-            let out_vr = output_vrs(&m)?;
-            let mut s = Cs2 { m: &m, in_vr, out_vr, t: 0.0, warnings: 0 };
+            let mut s = CoSimulation::new(&m, 0.0)?;
             plan.drive(&mut s, &mut row, &mut prog).map_err(|e| e.error)?;
             let warnings = s.warnings;
             m.terminate()?;
@@ -235,8 +168,7 @@ fn run_fmu(
             let in_vr = input_vrs(&m)?;
             m.set_float64(&in_vr, &[i0.tau_drive, i0.tau_steer])?;
             m.exit_initialization_mode()?;
-            let out_vr = output_vrs(&m)?;
-            let mut s = Cs3 { m: &m, in_vr, out_vr, t: 0.0, warnings: 0 };
+            let mut s = CoSimulation::new(&m, 0.0)?;
             plan.drive(&mut s, &mut row, &mut prog).map_err(|e| e.error)?;
             let warnings = s.warnings;
             m.terminate()?;
@@ -250,7 +182,7 @@ fn run_fmu(
             let in_vr = input_vrs(&m)?;
             m.set_real(&in_vr, &[i0.tau_drive, i0.tau_steer])?;
             m.exit_initialization_mode()?;
-            let stats = run_me(&m, md, sc, &plan, in_vr, &mut row, &mut prog)?;
+            let stats = run_me(&m, md, sc, &plan, &mut row, &mut prog)?;
             m.terminate()?;
             Ok(RunInfo { warnings: 0, me: Some(stats) })
         }
@@ -266,20 +198,11 @@ fn run_fmu(
             if actual != declared {
                 return Err(MeError::StateCount { declared, actual }.into());
             }
-            let stats = run_me(&m, md, sc, &plan, in_vr, &mut row, &mut prog)?;
+            let stats = run_me(&m, md, sc, &plan, &mut row, &mut prog)?;
             m.terminate()?;
             Ok(RunInfo { warnings: 0, me: Some(stats) })
         }
     }
-}
-
-fn input_vrs(m: &impl Reals) -> Result<[u32; 2], spherebot_master::Error> {
-    Ok([m.real_vr("tau_drive")?, m.real_vr("tau_steer")?])
-}
-
-/// Every public output: the FMU's outputs plus the inputs in force.
-fn output_vrs(m: &impl Reals) -> Result<Vec<u32>, spherebot_master::Error> {
-    Outputs::names().map(|n| m.real_vr(n)).collect()
 }
 
 /// The FMI 3 integrator setting, whatever integer type the model description gives it.
@@ -305,7 +228,6 @@ fn run_me<M: MeInstance + Reals>(
     md: &spherebot_master::ModelDescription,
     sc: &Scenario,
     plan: &Scenario,
-    in_vr: [u32; 2],
     row: &mut impl FnMut(f64, &Outputs),
     prog: &mut impl FnMut(f64),
 ) -> Result<MeStats, CosimError> {
@@ -318,134 +240,9 @@ fn run_me<M: MeInstance + Reals>(
         me_settings(sc),
         0.0,
     )?;
-    let out_vr = output_vrs(m)?;
-    let mut s = Me { d: driver, in_vr, out_vr };
+    let mut s = ModelExchange::new(driver)?;
     plan.drive(&mut s, row, prog).map_err(|e| e.error)?;
-    Ok(s.d.stats())
-}
-
-/// An FMI 2 Co-Simulation instance as a scenario stepper (communication points at the
-/// scenario's event times).
-struct Cs2<'a> {
-    m: &'a Instance,
-    in_vr: [u32; 2],
-    out_vr: Vec<u32>,
-    t: f64,
-    warnings: u64,
-}
-
-impl Stepper for Cs2<'_> {
-    type Error = CosimError;
-
-    fn set_inputs(&mut self, i: Inputs) -> Result<(), CosimError> {
-        self.m.set_real(&self.in_vr, &[i.tau_drive, i.tau_steer])?;
-        Ok(())
-    }
-
-    /// The inputs are already in force: `drive` sets them at t = 0 and at every switch.
-    fn step(&mut self, dt: f64, _inputs: Inputs) -> Result<(), CosimError> {
-        let (m, t) = (self.m, self.t);
-        match m.do_step(t, dt, true) {
-            Ok(Status::Warning) => self.warnings += 1,
-            Ok(_) => {}
-            Err(source) if source.status() == Some(Status::Discard) => {
-                let last = m.real_status(StatusKind::LastSuccessfulTime)?;
-                let terminated = m.boolean_status(StatusKind::Terminated)?;
-                let _ = m.terminate();
-                return Err(CosimError::Discarded { t, last, terminated, source });
-            }
-            Err(e) => return Err(e.into()),
-        }
-        self.t = t + dt;
-        Ok(())
-    }
-
-    fn outputs(&mut self) -> Result<Outputs, CosimError> {
-        let mut v = [0.0; N_OUTPUTS];
-        self.m.get_real(&self.out_vr, &mut v)?;
-        Ok(Outputs::from_array(&v))
-    }
-}
-
-/// An FMI 3 Co-Simulation instance as a scenario stepper.
-struct Cs3<'a> {
-    m: &'a Instance3,
-    in_vr: [u32; 2],
-    out_vr: Vec<u32>,
-    t: f64,
-    warnings: u64,
-}
-
-impl Stepper for Cs3<'_> {
-    type Error = CosimError;
-
-    fn set_inputs(&mut self, i: Inputs) -> Result<(), CosimError> {
-        self.m.set_float64(&self.in_vr, &[i.tau_drive, i.tau_steer])?;
-        Ok(())
-    }
-
-    fn step(&mut self, dt: f64, _inputs: Inputs) -> Result<(), CosimError> {
-        let (m, t) = (self.m, self.t);
-        let before = m.messages().len();
-        match m.do_step(t, dt, true) {
-            Ok(r) if r.terminate_simulation || r.early_return => {
-                return Err(CosimError::Stopped {
-                    t,
-                    terminate: r.terminate_simulation,
-                    early: r.early_return,
-                    last: r.last_successful_time,
-                })
-            }
-            Ok(_) => {
-                if m.messages().len() > before {
-                    self.warnings += 1;
-                }
-            }
-            Err(source) if source.status() == Some(Status::Discard) => {
-                let _ = m.terminate();
-                return Err(CosimError::Discarded { t, last: f64::NAN, terminated: false, source });
-            }
-            Err(e) => return Err(e.into()),
-        }
-        self.t = t + dt;
-        Ok(())
-    }
-
-    fn outputs(&mut self) -> Result<Outputs, CosimError> {
-        let mut v = [0.0; N_OUTPUTS];
-        self.m.get_float64(&self.out_vr, &mut v)?;
-        Ok(Outputs::from_array(&v))
-    }
-}
-
-/// A Model Exchange instance, integrated by the master, as a scenario stepper.
-struct Me<'a, M: MeInstance> {
-    d: MeDriver<'a, M>,
-    in_vr: [u32; 2],
-    out_vr: Vec<u32>,
-}
-
-impl<M: MeInstance + Reals> Stepper for Me<'_, M> {
-    type Error = CosimError;
-
-    /// An input switch is a discontinuity: the inputs change in Event Mode.
-    fn set_inputs(&mut self, i: Inputs) -> Result<(), CosimError> {
-        let vr = self.in_vr;
-        self.d.in_event_mode(|m| m.set_reals(&vr, &[i.tau_drive, i.tau_steer]).map(drop))?;
-        Ok(())
-    }
-
-    fn step(&mut self, dt: f64, _inputs: Inputs) -> Result<(), CosimError> {
-        let t_end = self.d.time() + dt;
-        self.d.advance_to(t_end)?;
-        Ok(())
-    }
-
-    fn outputs(&mut self) -> Result<Outputs, CosimError> {
-        let mut v = [0.0; N_OUTPUTS];
-        self.d.instance().get_reals(&self.out_vr, &mut v)?;
-        Ok(Outputs::from_array(&v))
-    }
+    Ok(s.driver().stats())
 }
 
 /// Run `spherebot cosim`.

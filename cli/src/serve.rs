@@ -5,10 +5,10 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
 use spherebot_bus::{
-    Client, ClientError, Clock, ConnectOptions, PeerEvent, ServeControl, ServeEvent, ServeOptions, Transport,
-    ZenohMode, ZenohOptions,
+    BusStepper, Client, Clock, ConnectOptions, PeerEvent, ServeControl, ServeEvent, ServeOptions, Transport, ZenohMode,
+    ZenohOptions,
 };
-use spherebot_plant::{Inputs, Outputs, Stepper};
+use spherebot_plant::Outputs;
 
 use crate::output;
 use crate::simulate::{Progress, ScenarioArgs};
@@ -300,7 +300,7 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
     let mut rows: Vec<(f64, Outputs)> = Vec::new();
     let out = &a.output;
     let mut progress = Progress::new(sc.duration, out.quiet);
-    let mut stepper = BusStepper { client: &mut client, last: Outputs::default(), warnings: 0 };
+    let mut stepper = BusStepper::new(&mut client);
     let result = sc.drive(&mut stepper, |t, o| rows.push((t, *o)), |t| progress.set(t));
     let warnings = stepper.warnings;
     progress.finish();
@@ -322,35 +322,6 @@ pub fn run_drive(a: DriveArgs) -> crate::CliResult {
     }
     out.report();
     Ok(())
-}
-
-/// A served plant as a scenario stepper: the outputs come with every reply.
-struct BusStepper<'a> {
-    client: &'a mut Client,
-    last: Outputs,
-    warnings: u64,
-}
-
-impl Stepper for BusStepper<'_> {
-    type Error = ClientError;
-
-    fn set_inputs(&mut self, inputs: Inputs) -> Result<(), ClientError> {
-        self.last = self.client.set_inputs(inputs)?.outputs();
-        Ok(())
-    }
-
-    fn step(&mut self, dt: f64, inputs: Inputs) -> Result<(), ClientError> {
-        let s = self.client.step(dt, inputs)?;
-        if s.status == spherebot_bus::Status::WarningContact as u16 {
-            self.warnings += 1;
-        }
-        self.last = s.outputs();
-        Ok(())
-    }
-
-    fn outputs(&mut self) -> Result<Outputs, ClientError> {
-        Ok(self.last)
-    }
 }
 
 /// Options of `spherebot urdf`.

@@ -2,7 +2,8 @@
 //!
 //! `cargo build --release --workspace --examples && target/release/examples/waypoints "3,0 3,3 0,3 0,0" [timeout]`
 
-use spherebot_control::{parse_waypoints, run_waypoints, InProcess, RunConfig};
+use spherebot_control::{parse_waypoints, run_waypoints, RunConfig};
+use spherebot_plant::PlantStepper;
 use spherebot_plant::{InitialConditions, Params, Plant, SolverSettings};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -12,7 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // RK4=1: fixed-step RK4 at 1 ms instead of the default dopri5.
     let solver = if std::env::var("RK4").is_ok() { SolverSettings::rk4(1e-3) } else { SolverSettings::default() };
     let plant = Plant::new(Params::default(), InitialConditions::default(), solver)?;
-    let mut sp = InProcess::new(plant);
+    let mut sp = PlantStepper::new(plant);
     let cfg = RunConfig { timeout, ..Default::default() };
     let rep = run_waypoints(&mut sp, &wps, &cfg, |_, _| {})?;
     println!("completed {} arrivals {:?}", rep.completed, rep.arrivals);

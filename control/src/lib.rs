@@ -10,5 +10,5 @@ pub mod sensors;
 
 pub use controller::{parse_waypoints, ControlConfig, Controller, WaypointError};
 pub use estimator::{Estimate, Estimator, EstimatorGains, InitialPose};
-pub use run::{run_waypoints, ClosedLoopReport, InProcess, PlantAccess, Reading, RunConfig, RunError};
+pub use run::{run_waypoints, ClosedLoopReport, Reading, RunConfig, RunError};
 pub use sensors::{Fix, FixClock, ImuEncoder, Sensors};

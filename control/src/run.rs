@@ -1,10 +1,11 @@
 //! The closed loop, written once: any plant the controller can reach
-//! through [`PlantAccess`] (the library in-process, an FMU through the
-//! project's master, a served plant through the bus client), driven by the
-//! [`Controller`] at a fixed control period.
+//! through the project's one plant-access trait, [`Stepper`] (the library,
+//! [`spherebot_plant::PlantStepper`]; an FMU through the project's master;
+//! a served plant through the bus client), driven by the [`Controller`] at a
+//! fixed control period.
 
 use spherebot_plant::state::check_contact;
-use spherebot_plant::{ContactViolation, Inputs, Outputs, Plant, StepError};
+use spherebot_plant::{Inputs, Outputs, Stepper};
 
 use crate::controller::{ControlConfig, Controller};
 use crate::estimator::{EstimatorGains, InitialPose};
@@ -29,61 +30,6 @@ impl Reading {
     /// `tilt`, `tilt_rate`, `x`, `y`): what a master or a bus client gets.
     pub fn from_outputs(o: &Outputs) -> Reading {
         Reading { sensors: ImuEncoder::from_outputs(o), position: Fix { x: o.x, y: o.y }, outputs: *o }
-    }
-}
-
-/// How the closed loop reaches a plant: read the sensors, apply torques,
-/// step. [`run_waypoints`] is written once over it; [`InProcess`] is the
-/// library's implementation, and `spherebot control` implements it for an FMU
-/// (`--fmu`, FMI 2.0 Co-Simulation through `spherebot-master`) and for a
-/// served plant (`--transport`, through the bus client).
-pub trait PlantAccess {
-    /// Why a call failed.
-    type Error: std::error::Error + 'static;
-    /// The plant now, with the torques last applied in force.
-    fn read(&mut self) -> Result<Reading, Self::Error>;
-    /// Put `inputs` in force from now on (no time passes).
-    fn apply(&mut self, inputs: Inputs) -> Result<(), Self::Error>;
-    /// Advance exactly `dt` seconds with the applied torques held.
-    fn step(&mut self, dt: f64) -> Result<(), Self::Error>;
-    /// A contact-validity violation (lift-off or slip) that the plant
-    /// reported inside the last step, described, if it reports them.
-    fn contact_warning(&mut self) -> Option<String> {
-        None
-    }
-}
-
-/// The in-process plant (the library).
-#[derive(Debug, Clone)]
-pub struct InProcess {
-    /// The plant.
-    pub plant: Plant,
-    warning: Option<ContactViolation>,
-}
-
-impl InProcess {
-    /// Wrap a plant.
-    pub fn new(plant: Plant) -> Self {
-        InProcess { plant, warning: None }
-    }
-}
-
-impl PlantAccess for InProcess {
-    type Error = StepError;
-    fn read(&mut self) -> Result<Reading, StepError> {
-        Ok(Reading::from_outputs(&self.plant.outputs()))
-    }
-    fn apply(&mut self, inputs: Inputs) -> Result<(), StepError> {
-        self.plant.set_inputs(inputs)
-    }
-    fn step(&mut self, dt: f64) -> Result<(), StepError> {
-        let inputs = self.plant.inputs();
-        let rep = self.plant.step(dt, inputs)?;
-        self.warning = rep.contact;
-        Ok(())
-    }
-    fn contact_warning(&mut self) -> Option<String> {
-        self.warning.take().map(|v| v.to_string())
     }
 }
 
@@ -173,12 +119,15 @@ pub enum RunError<E: std::error::Error + 'static> {
 
 /// Drive `plant` through `waypoints` until all are reached (by the true
 /// position, within the radius) or the timeout. `row` sees every control instant.
-pub fn run_waypoints<S: PlantAccess>(
+pub fn run_waypoints<S: Stepper>(
     plant: &mut S,
     waypoints: &[[f64; 2]],
     cfg: &RunConfig,
     mut row: impl FnMut(f64, &Outputs),
-) -> Result<ClosedLoopReport, RunError<S::Error>> {
+) -> Result<ClosedLoopReport, RunError<S::Error>>
+where
+    S::Error: std::error::Error + 'static,
+{
     let checks: [(&'static str, f64, bool, &'static str); 6] = [
         ("period", cfg.period, cfg.period > 0.0 && cfg.period.is_finite(), "finite and > 0"),
         ("fix_rate", cfg.fix_rate, cfg.fix_rate > 0.0 && cfg.fix_rate.is_finite(), "finite and > 0"),
@@ -208,9 +157,10 @@ pub fn run_waypoints<S: PlantAccess>(
     let n_steps = (cfg.timeout / cfg.period).ceil() as u64;
     let fail = |time: f64| move |source| RunError::Plant { time, source };
     let mut t = 0.0;
-    plant.apply(Inputs::new(0.0, 0.0)).map_err(fail(t))?;
+    let mut applied = Inputs::new(0.0, 0.0);
+    plant.set_inputs(applied).map_err(fail(t))?;
     for k in 0..=n_steps {
-        let now = plant.read().map_err(fail(t))?;
+        let now = Reading::from_outputs(&plant.outputs().map_err(fail(t))?);
         // True arrival (for the report; the controller sees only its estimate).
         while let Some(w) = waypoints.get(rep.arrivals.len()) {
             if (w[0] - now.position.x).hypot(w[1] - now.position.y) <= cfg.control.radius {
@@ -223,8 +173,9 @@ pub fn run_waypoints<S: PlantAccess>(
         let fix = fixes.poll(t, now.position.x, now.position.y);
         let inputs = ctl.update(&Sensors { t, imu: now.sensors, fix });
         // The record with the new inputs in force (the contact force depends on them).
-        plant.apply(inputs).map_err(fail(t))?;
-        let out = plant.read().map_err(fail(t))?.outputs;
+        plant.set_inputs(inputs).map_err(fail(t))?;
+        applied = inputs;
+        let out = plant.outputs().map_err(fail(t))?;
         record(&mut rep, t, &out, cfg.friction_coefficient);
         row(t, &out);
         rep.rows.push((t, out));
@@ -235,7 +186,7 @@ pub fn run_waypoints<S: PlantAccess>(
         if k == n_steps {
             break;
         }
-        plant.step(cfg.period).map_err(fail(t))?;
+        plant.step(cfg.period, applied).map_err(fail(t))?;
         if let Some(v) = plant.contact_warning() {
             rep.contact_violation.get_or_insert(format!("inside the step from t = {t} s: {v}"));
         }

@@ -1,12 +1,13 @@
 //! The three waypoint sets of the control tests, in-process, default parameters,
 //! default solver (dopri5), starting at rest at the origin, heading 0, lean0 = 0.
 
-use spherebot_control::{run_waypoints, ClosedLoopReport, InProcess, RunConfig};
+use spherebot_control::{run_waypoints, ClosedLoopReport, RunConfig};
+use spherebot_plant::PlantStepper;
 use spherebot_plant::{InitialConditions, Params, Plant, SolverSettings};
 
 fn run(wps: &[[f64; 2]], timeout: f64) -> ClosedLoopReport {
     let plant = Plant::new(Params::default(), InitialConditions::default(), SolverSettings::default()).unwrap();
-    let mut sp = InProcess::new(plant);
+    let mut sp = PlantStepper::new(plant);
     let cfg = RunConfig { timeout, ..Default::default() };
     let rep = run_waypoints(&mut sp, wps, &cfg, |_, _| {}).unwrap();
     eprintln!(
@@ -60,7 +61,7 @@ fn waypoint_behind_the_start_within_60_s() {
 #[test]
 fn bad_settings_are_refused_with_the_field_named() {
     let plant = Plant::new(Params::default(), InitialConditions::default(), SolverSettings::default()).unwrap();
-    let mut sp = InProcess::new(plant);
+    let mut sp = PlantStepper::new(plant);
     let cfg = RunConfig { fix_rate: 0.0, ..Default::default() };
     let e = run_waypoints(&mut sp, &[[1.0, 0.0]], &cfg, |_, _| {}).unwrap_err();
     assert!(e.to_string().contains("fix_rate"), "{e}");

@@ -63,6 +63,7 @@ pub mod fmi3;
 mod fmu;
 mod instance;
 pub mod me;
+pub mod stepper;
 
 pub use description::{BaseType, Causality, FmiVersion, ModelDescription, Variability, Variable};
 pub use error::{DescriptionError, Error, Message, Messages, Result, Status};

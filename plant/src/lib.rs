@@ -22,6 +22,8 @@ pub use fleet::{pool, Fleet, FleetError, Pool, PoolError, RobotState};
 pub use names::{Bounds, Causality, Depends, Field, Limit, N_INITIAL, N_INPUTS, N_PARAMS, N_SOLVER};
 pub use params::Params;
 pub use plant::{Plant, Snapshot, SnapshotError, StepReport, SNAPSHOT_MAGIC, SNAPSHOT_VERSION};
-pub use scenario::{DriveError, InputRow, InputSchedule, RunError, RunSummary, Scenario, ScenarioError, Stepper};
+pub use scenario::{
+    DriveError, InputRow, InputSchedule, PlantStepper, RunError, RunSummary, Scenario, ScenarioError, Stepper,
+};
 pub use solver::{Integrator, SolverMemory, SolverSettings};
 pub use state::{ContactViolation, InitialConditions, Inputs, Outputs, State, N_OUTPUTS, N_STATES};

@@ -318,7 +318,7 @@ impl Scenario {
     /// t = 0 and every output time (see [`Scenario::drive`]).
     pub fn run(&self, mut row: impl FnMut(f64, &Outputs), progress: impl FnMut(f64)) -> Result<RunSummary, RunError> {
         let plant = self.plant().map_err(|e| RunError::Build(e.into()))?;
-        let mut stepper = PlantStepper { plant, summary: RunSummary::default() };
+        let mut stepper = PlantStepper::new(plant);
         let mut rows = 0;
         let end = self
             .drive(
@@ -334,16 +334,25 @@ impl Scenario {
     }
 }
 
-/// What [`Scenario::drive`] steps: the plant itself, an FMU, a plant on a bus.
+/// How a run reaches a plant, wherever it is: the one plant-access trait of
+/// the scenario driver ([`Scenario::drive`]), `spherebot cosim`, `spherebot
+/// drive` and the closed loop of `spherebot-control`. Each backend has its
+/// adapter beside it: [`PlantStepper`] (the library), the FMU instances of
+/// `spherebot-master`, the bus client of `spherebot-bus`.
 pub trait Stepper {
     /// Why a call failed.
     type Error;
     /// Put these inputs in force without stepping (the outputs show them).
     fn set_inputs(&mut self, inputs: Inputs) -> Result<(), Self::Error>;
-    /// Advance exactly `dt` with `inputs` held.
+    /// Advance exactly `dt` with `inputs` held (the inputs last set).
     fn step(&mut self, dt: f64, inputs: Inputs) -> Result<(), Self::Error>;
     /// Every public output now.
     fn outputs(&mut self) -> Result<Outputs, Self::Error>;
+    /// A contact-validity violation (lift-off or slip) reported inside the
+    /// last step, described, if the backend reports them; taken once.
+    fn contact_warning(&mut self) -> Option<String> {
+        None
+    }
 }
 
 /// A [`Scenario::drive`] call failed at `time`.
@@ -355,9 +364,21 @@ pub struct DriveError<E> {
     pub error: E,
 }
 
-struct PlantStepper {
-    plant: Plant,
-    summary: RunSummary,
+/// The library's plant as a [`Stepper`], with a run's counters.
+#[derive(Debug, Clone)]
+pub struct PlantStepper {
+    /// The plant.
+    pub plant: Plant,
+    /// Internal steps and contact warnings so far.
+    pub summary: RunSummary,
+    warning: Option<ContactViolation>,
+}
+
+impl PlantStepper {
+    /// Step `plant`.
+    pub fn new(plant: Plant) -> Self {
+        PlantStepper { plant, summary: RunSummary::default(), warning: None }
+    }
 }
 
 impl Stepper for PlantStepper {
@@ -374,7 +395,12 @@ impl Stepper for PlantStepper {
             self.summary.contact_warnings += 1;
             self.summary.first_contact_warning.get_or_insert(c);
         }
+        self.warning = rep.contact;
         Ok(())
+    }
+
+    fn contact_warning(&mut self) -> Option<String> {
+        self.warning.take().map(|v| v.to_string())
     }
 
     fn outputs(&mut self) -> Result<Outputs, StepError> {
