@@ -267,6 +267,24 @@ pub type OutputField = Field<Outputs>;
 pub type InputField = Field<Inputs>;
 
 /// An optional row entry: `-` for none.
+/// `pub mod $m` with one `usize` constant per name: its position in the list
+/// (the index of a field in its table and array form).
+macro_rules! index_module {
+    ($(#[doc = $doc:expr])* $m:ident { $($f:ident),* }) => {
+        $(#[doc = $doc])*
+        #[allow(non_upper_case_globals)]
+        pub mod $m {
+            #[allow(non_camel_case_types, dead_code, clippy::upper_case_acronyms)]
+            enum Position { $($f),* }
+            $(
+                #[doc = concat!("Index of `", stringify!($f), "`.")]
+                pub const $f: usize = Position::$f as usize;
+            )*
+        }
+    };
+}
+pub(crate) use index_module;
+
 macro_rules! opt {
     (-) => {
         None
@@ -339,15 +357,9 @@ macro_rules! f64_group {
         #[doc = concat!("Number of fields of [`", stringify!($ty), "`].")]
         pub const $n: usize = [$(stringify!($f)),*].len();
 
-        #[doc = concat!("Index of each field of [`", stringify!($ty), "`] in its `FIELDS` table and array form.")]
-        #[allow(non_upper_case_globals)]
-        pub mod $idx {
-            #[allow(non_camel_case_types, dead_code, clippy::upper_case_acronyms)]
-            enum Position { $($f),* }
-            $(
-                #[doc = concat!("Index of `", stringify!($f), "`.")]
-                pub const $f: usize = Position::$f as usize;
-            )*
+        index_module! {
+            #[doc = concat!("Index of each field of [`", stringify!($ty), "`] in its `FIELDS` table and array form.")]
+            $idx { $($f),* }
         }
 
         impl $ty {
@@ -508,15 +520,9 @@ macro_rules! solver_group {
             }
         }
 
-        /// Index of each solver setting in [`SolverSettings::FIELDS`].
-        #[allow(non_upper_case_globals)]
-        pub mod solver {
-            #[allow(non_camel_case_types, dead_code)]
-            enum Position { $($f),* }
-            $(
-                #[doc = concat!("Index of `", stringify!($f), "`.")]
-                pub const $f: usize = Position::$f as usize;
-            )*
+        index_module! {
+            #[doc = "Index of each solver setting in [`SolverSettings::FIELDS`]."]
+            solver { $($f),* }
         }
 
         /// Number of solver settings.
@@ -716,13 +722,18 @@ pub struct StateName {
 }
 
 macro_rules! state_names {
-    ($($name:literal, $vr:literal, $dvr:literal, $unit:literal, $dunit:literal, $nom:expr, $desc:literal;)*) => {
+    ($($name:ident, $vr:literal, $dvr:literal, $unit:literal, $dunit:literal, $nom:expr, $desc:literal;)*) => {
+        index_module! {
+            #[doc = "Index of each continuous state (`state_<name>`) in [`STATES`] and the singularity-free state array (`crate::chartfree::model`'s `IX`, `IQ`, … are these)."]
+            qix { $($name),* }
+        }
+
         /// The 13 continuous states, in the order of the singularity-free
-        /// state ([`crate::chartfree::model`]'s `IX`, `IY`, `IQ`, … indices).
+        /// state ([`qix`]).
         pub const STATES: [StateName; N_QSTATES] = [
             $( StateName {
-                name: concat!("state_", $name),
-                der_name: concat!("der(state_", $name, ")"),
+                name: concat!("state_", stringify!($name)),
+                der_name: concat!("der(state_", stringify!($name), ")"),
                 vr: $vr,
                 der_vr: $dvr,
                 unit: $unit,
@@ -739,17 +750,17 @@ macro_rules! state_names {
 // absolute tolerance is applied to them alike, and x, y grow with the
 // distance rolled, which an integrator's relative tolerance then covers.
 state_names! {
-    "x", 500, 600, "m", "m/s", 1.0, "x of the shell centre C";
-    "y", 501, 601, "m", "m/s", 1.0, "y of the shell centre C";
-    "q_w", 502, 602, "1", "1/s", 1.0, "shell orientation quaternion as integrated (not normalised), w";
-    "q_x", 503, 603, "1", "1/s", 1.0, "shell orientation quaternion as integrated, x";
-    "q_y", 504, 604, "1", "1/s", 1.0, "shell orientation quaternion as integrated, y";
-    "q_z", 505, 605, "1", "1/s", 1.0, "shell orientation quaternion as integrated, z";
-    "drive_angle", 506, 606, "rad", "rad/s", 1.0, "the shell relative to the gimbal about the axle";
-    "tilt", 507, 607, "rad", "rad/s", 1.0, "pendulum tilt relative to the gimbal";
-    "shell_wx", 508, 608, "rad/s", "rad/s2", 1.0, "shell angular velocity, world x";
-    "shell_wy", 509, 609, "rad/s", "rad/s2", 1.0, "shell angular velocity, world y";
-    "shell_wz", 510, 610, "rad/s", "rad/s2", 1.0, "shell angular velocity, world z";
-    "drive_rate", 511, 611, "rad/s", "rad/s2", 1.0, "drive encoder rate";
-    "tilt_rate", 512, 612, "rad/s", "rad/s2", 1.0, "pendulum tilt rate";
+    x, 500, 600, "m", "m/s", 1.0, "x of the shell centre C";
+    y, 501, 601, "m", "m/s", 1.0, "y of the shell centre C";
+    q_w, 502, 602, "1", "1/s", 1.0, "shell orientation quaternion as integrated (not normalised), w";
+    q_x, 503, 603, "1", "1/s", 1.0, "shell orientation quaternion as integrated, x";
+    q_y, 504, 604, "1", "1/s", 1.0, "shell orientation quaternion as integrated, y";
+    q_z, 505, 605, "1", "1/s", 1.0, "shell orientation quaternion as integrated, z";
+    drive_angle, 506, 606, "rad", "rad/s", 1.0, "the shell relative to the gimbal about the axle";
+    tilt, 507, 607, "rad", "rad/s", 1.0, "pendulum tilt relative to the gimbal";
+    shell_wx, 508, 608, "rad/s", "rad/s2", 1.0, "shell angular velocity, world x";
+    shell_wy, 509, 609, "rad/s", "rad/s2", 1.0, "shell angular velocity, world y";
+    shell_wz, 510, 610, "rad/s", "rad/s2", 1.0, "shell angular velocity, world z";
+    drive_rate, 511, 611, "rad/s", "rad/s2", 1.0, "drive encoder rate";
+    tilt_rate, 512, 612, "rad/s", "rad/s2", 1.0, "pendulum tilt rate";
 }

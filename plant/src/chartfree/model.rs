@@ -64,7 +64,7 @@ use nalgebra::Matrix5;
 use serde::{Deserialize, Serialize};
 
 use super::dual::{f, Dual, Mixed, Scalar};
-use crate::names::{Outputs, N_OUTPUTS as N_ALL_OUTPUTS};
+use crate::names::{qix, Outputs, N_OUTPUTS as N_ALL_OUTPUTS};
 use crate::params::Params;
 use crate::state::{InitialConditions, Inputs};
 
@@ -74,21 +74,23 @@ pub use crate::names::N_QSTATES;
 pub type QState = [f64; N_QSTATES];
 
 /// Index of `x`.
-pub const IX: usize = 0;
+pub const IX: usize = qix::x;
 /// Index of `y`.
-pub const IY: usize = 1;
+pub const IY: usize = qix::y;
 /// Index of `q_w` (then `q_x`, `q_y`, `q_z`).
-pub const IQ: usize = 2;
+pub const IQ: usize = qix::q_w;
 /// Index of `drive_angle`.
-pub const ID: usize = 6;
+pub const ID: usize = qix::drive_angle;
 /// Index of `tilt`.
-pub const IB: usize = 7;
+pub const IB: usize = qix::tilt;
 /// Index of `shell_wx` (then `shell_wy`, `shell_wz`), world axes.
-pub const IW: usize = 8;
+pub const IW: usize = qix::shell_wx;
 /// Index of `drive_rate`.
-pub const IDD: usize = 11;
+pub const IDD: usize = qix::drive_rate;
 /// Index of `tilt_rate`.
-pub const IBD: usize = 12;
+pub const IBD: usize = qix::tilt_rate;
+// The quaternion and the angular velocity are read as runs from IQ and IW.
+const _: () = assert!(qix::q_z == IQ + 3 && qix::shell_wz == IW + 2);
 
 /// The equations gave a non-finite value (an overflow, or a non-finite or
 /// zero quaternion in the state).
@@ -110,15 +112,9 @@ macro_rules! chart_free_outputs {
         /// Number of chart-free outputs, in the order of [`OUTPUT_NAMES`].
         pub const N_OUTPUTS: usize = [$(stringify!($f)),*].len();
 
-        /// Index of each chart-free output in [`OUTPUT_NAMES`] and the array form.
-        #[allow(non_upper_case_globals)]
-        pub mod cf {
-            #[allow(non_camel_case_types, dead_code)]
-            enum Position { $($f),* }
-            $(
-                #[doc = concat!("Index of `", stringify!($f), "`.")]
-                pub const $f: usize = Position::$f as usize;
-            )*
+        crate::names::index_module! {
+            #[doc = "Index of each chart-free output in [`OUTPUT_NAMES`] and the array form."]
+            cf { $($f),* }
         }
 
         /// For each chart-free output, its index in [`Outputs::FIELDS`]: every
