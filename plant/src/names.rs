@@ -724,7 +724,7 @@ pub struct StateName {
 macro_rules! state_names {
     ($($name:ident, $vr:literal, $dvr:literal, $unit:literal, $dunit:literal, $nom:expr, $desc:literal;)*) => {
         index_module! {
-            #[doc = "Index of each continuous state (`state_<name>`) in [`STATES`] and the singularity-free state array (`crate::chartfree::model`'s `IX`, `IQ`, … are these)."]
+            #[doc = "Index of each continuous state (`state_<name>`) in [`STATES`] and the singularity-free state array (the `IX`, `IQ`, … of the chart-free model are these)."]
             qix { $($name),* }
         }
 

@@ -8,12 +8,12 @@
 
 use spherebot_plant::{Fleet, Inputs, Plant, Pool, RobotState, StepError};
 
-use crate::core::{
-    admit, build_error_field, check_header, field, malformed_fields, over_budget, step_status, Admission, Cursor,
-    DEFAULT_STEP_BUDGET,
-};
 use crate::msg::{
     FleetCommand, FleetKind, FleetStateMsg, RobotInput, RobotStateMsg, Status, MAX_FLEET_ROBOTS, N_INITIAL, N_PARAMS,
+};
+use crate::rules::{
+    admit, build_error_field, check_header, field, malformed_fields, over_budget, step_status, Admission, Cursor,
+    DEFAULT_STEP_BUDGET,
 };
 
 /// The entries of a fleet command as they arrived.

@@ -4,7 +4,8 @@
 //!   little-endian), their layout tables and their codec;
 //! - [`bindings`]: the C header and the Python module, generated from those tables;
 //! - [`core`]: the sans-IO plant server, one robot, and its realtime clock;
-//! - [`fleet`]: the sans-IO fleet server.
+//! - [`fleet`]: the sans-IO fleet server;
+//! - `rules` (private): what both servers check and answer (header, session and sequence, fields, budget).
 //!
 //! Nothing here opens a socket, reads a clock, draws a random number or
 //! starts a thread: the caller passes every message, every instant and every
@@ -19,6 +20,7 @@ pub mod msg;
 
 pub mod core;
 pub mod fleet;
+mod rules;
 
 pub use crate::core::{Clock, PlantServer};
 pub use fleet::FleetServer;
