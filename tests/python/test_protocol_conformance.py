@@ -55,8 +55,9 @@ def free_port():
         return s.getsockname()[1]
 
 
-def serve(transport, name, fleet=False):
-    """A `spherebot serve` and the arguments a link needs to reach it."""
+def serve(transport, name, fleet=False, tag=None):
+    """A `spherebot serve` and the arguments a link needs to reach it (iceoryx2: a prefix of this
+    process and `tag`)."""
     if not BIN.exists():
         pytest.fail(f"{BIN} missing: cargo build --release -p spherebot-cli", pytrace=False)
     args = ["serve", "--transport", transport, "--robot", name]
@@ -64,7 +65,7 @@ def serve(transport, name, fleet=False):
         where = f"tcp/127.0.0.1:{free_port()}"
         args += ["--endpoint", where]
     else:
-        where = f"sbconf{os.getpid()}{'f' if fleet else 'r'}_"
+        where = f"sbconf{os.getpid()}{tag or ('f' if fleet else 'r')}_"
         args += ["--iox-prefix", where]
     if fleet:
         args.append("--fleet")

@@ -12,7 +12,6 @@ transport); the long form is
 import glob
 import os
 import random
-import subprocess
 import time
 
 import pytest
@@ -20,20 +19,14 @@ import pytest
 from bus_links import IoxLink, ZenohLink
 from doc_controller import SOLVER, paper_fig3
 from protocol_doc import Protocol
+from test_ros2_bounded import rss_kb
 from test_ros2_node import Client, free_port, make_store, start_plant, wait_node
-from test_protocol_conformance import BIN, stop
+from test_protocol_conformance import serve, stop
 
 P = Protocol()
 STEPS = int(os.environ.get("SOAK_STEPS", "100000"))
 WARMUP = max(STEPS // 10, 1000)
 GROWTH_KB = 2 * 1024
-
-
-def rss_kb(pid):
-    for line in open(f"/proc/{pid}/status"):
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1])
-    raise AssertionError("no VmRSS")
 
 
 def leftovers(prefix):
@@ -49,15 +42,7 @@ def report(what, t0, before, after, n):
 @pytest.mark.parametrize("transport", ["iceoryx2", "zenoh"])
 def test_soak_bus(transport):
     name = f"soak-{transport}-{os.getpid()}"
-    args = [str(BIN), "serve", "--transport", transport, "--robot", name, "-q"]
-    if transport == "zenoh":
-        where = f"tcp/127.0.0.1:{free_port()}"
-        args += ["--endpoint", where]
-    else:
-        where = f"sbsoak{os.getpid()}_"
-        args += ["--iox-prefix", where]
-    p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert p.stdout.readline().startswith("serving")
+    p, where = serve(transport, name, tag="soak")
     link = ZenohLink(name, where) if transport == "zenoh" else IoxLink(name, where)
     try:
         client = random.getrandbits(63) | 1
