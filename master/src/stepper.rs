@@ -111,11 +111,6 @@ impl<'a, I: Reals> CoSimulation<'a, I> {
     pub fn new(m: &'a I, t: f64) -> Result<Self, Error> {
         Ok(CoSimulation { m, in_vr: input_vrs(m)?, out_vr: output_vrs(m)?, t, warnings: 0, warning: None })
     }
-
-    fn note_warning(&mut self, call: &str, text: Option<String>) {
-        self.warnings += 1;
-        self.warning = Some(format!("{call} returned a warning: {}", text.unwrap_or_default()));
-    }
 }
 
 fn read_outputs(m: &impl Reals, out_vr: &[u32]) -> Result<Outputs, Error> {
@@ -124,73 +119,70 @@ fn read_outputs(m: &impl Reals, out_vr: &[u32]) -> Result<Outputs, Error> {
     Ok(Outputs::from_array(&v))
 }
 
-impl Stepper for CoSimulation<'_, Instance> {
+/// One communication step of a Co-Simulation instance, as each FMI version
+/// does it: `Ok(Some(text))` when the step ended with a warning (the FMU's
+/// one warning of a step is the contact check).
+pub trait CoSimulationStep {
+    /// DoStep from `t` by `dt`.
+    fn co_simulation_step(&self, t: f64, dt: f64) -> Result<Option<String>, StepperError>;
+}
+
+impl CoSimulationStep for Instance {
+    fn co_simulation_step(&self, t: f64, dt: f64) -> Result<Option<String>, StepperError> {
+        match self.do_step(t, dt, true) {
+            Ok(Status::Warning) => {
+                Ok(Some(format!("fmi2DoStep returned a warning: {}", self.messages().last().map_or("", |m| &m.text))))
+            }
+            Ok(_) => Ok(None),
+            Err(source) if source.status() == Some(Status::Discard) => {
+                let last = self.real_status(StatusKind::LastSuccessfulTime)?;
+                let terminated = self.boolean_status(StatusKind::Terminated)?;
+                let _ = self.terminate();
+                Err(StepperError::Discarded { t, last, terminated, source })
+            }
+            Err(e) => Err(e.into()),
+        }
+    }
+}
+
+impl CoSimulationStep for Instance3 {
+    fn co_simulation_step(&self, t: f64, dt: f64) -> Result<Option<String>, StepperError> {
+        let before = self.messages().len();
+        match self.do_step(t, dt, true) {
+            Ok(r) if r.terminate_simulation || r.early_return => Err(StepperError::Stopped {
+                t,
+                terminate: r.terminate_simulation,
+                early: r.early_return,
+                last: r.last_successful_time,
+            }),
+            Ok(_) if self.messages().len() > before => {
+                Ok(Some(format!("fmi3DoStep returned a warning: {}", self.messages().last().map_or("", |m| &m.text))))
+            }
+            Ok(_) => Ok(None),
+            Err(source) if source.status() == Some(Status::Discard) => {
+                let _ = self.terminate();
+                Err(StepperError::Discarded { t, last: f64::NAN, terminated: false, source })
+            }
+            Err(e) => Err(e.into()),
+        }
+    }
+}
+
+impl<I: Reals + CoSimulationStep> Stepper for CoSimulation<'_, I> {
     type Error = StepperError;
 
     fn set_inputs(&mut self, i: Inputs) -> Result<(), StepperError> {
-        self.m.set_real(&self.in_vr, &[i.tau_drive, i.tau_steer])?;
+        self.m.set_reals(&self.in_vr, &[i.tau_drive, i.tau_steer])?;
         Ok(())
     }
 
     /// The inputs are already in force: they were set before the step.
     fn step(&mut self, dt: f64, _inputs: Inputs) -> Result<(), StepperError> {
-        let (m, t) = (self.m, self.t);
-        match m.do_step(t, dt, true) {
-            Ok(Status::Warning) => self.note_warning("fmi2DoStep", m.messages().last().map(|m| m.text.clone())),
-            Ok(_) => {}
-            Err(source) if source.status() == Some(Status::Discard) => {
-                let last = m.real_status(StatusKind::LastSuccessfulTime)?;
-                let terminated = m.boolean_status(StatusKind::Terminated)?;
-                let _ = m.terminate();
-                return Err(StepperError::Discarded { t, last, terminated, source });
-            }
-            Err(e) => return Err(e.into()),
+        if let Some(text) = self.m.co_simulation_step(self.t, dt)? {
+            self.warnings += 1;
+            self.warning = Some(text);
         }
-        self.t = t + dt;
-        Ok(())
-    }
-
-    fn outputs(&mut self) -> Result<Outputs, StepperError> {
-        Ok(read_outputs(self.m, &self.out_vr)?)
-    }
-
-    fn contact_warning(&mut self) -> Option<String> {
-        self.warning.take()
-    }
-}
-
-impl Stepper for CoSimulation<'_, Instance3> {
-    type Error = StepperError;
-
-    fn set_inputs(&mut self, i: Inputs) -> Result<(), StepperError> {
-        self.m.set_float64(&self.in_vr, &[i.tau_drive, i.tau_steer])?;
-        Ok(())
-    }
-
-    fn step(&mut self, dt: f64, _inputs: Inputs) -> Result<(), StepperError> {
-        let (m, t) = (self.m, self.t);
-        let before = m.messages().len();
-        match m.do_step(t, dt, true) {
-            Ok(r) if r.terminate_simulation || r.early_return => {
-                return Err(StepperError::Stopped {
-                    t,
-                    terminate: r.terminate_simulation,
-                    early: r.early_return,
-                    last: r.last_successful_time,
-                })
-            }
-            Ok(_) => {
-                if m.messages().len() > before {
-                    self.note_warning("fmi3DoStep", m.messages().last().map(|m| m.text.clone()));
-                }
-            }
-            Err(source) if source.status() == Some(Status::Discard) => {
-                let _ = m.terminate();
-                return Err(StepperError::Discarded { t, last: f64::NAN, terminated: false, source });
-            }
-            Err(e) => return Err(e.into()),
-        }
-        self.t = t + dt;
+        self.t += dt;
         Ok(())
     }
 
