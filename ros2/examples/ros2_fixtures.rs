@@ -18,6 +18,7 @@ fn main() {
         println!("{{\"kind\": \"hash\", \"type\": \"{t}\", \"hash\": \"{h}\"}}");
     }
     let stamp = Time { sec: 12, nanosec: 345_678_901 };
+    let id = Uuid { uuid: std::array::from_fn(|i| (i * 17) as u8) };
     let header = |f: &str| Header { stamp, frame_id: f.to_string() };
     let ts = TransformStamped {
         header: header("odom"),
@@ -120,6 +121,49 @@ fn main() {
             .to_cdr(),
         ),
         ("simulation_interfaces/srv/ResetSimulation_Request", ResetSimulationRequest { scope: 255 }.to_cdr()),
+        (
+            "action_msgs/msg/GoalStatusArray",
+            GoalStatusArray {
+                status_list: vec![
+                    GoalStatus { goal_info: GoalInfo { goal_id: id, stamp }, status: GoalStatus::EXECUTING },
+                    GoalStatus {
+                        goal_info: GoalInfo { goal_id: Uuid { uuid: [0xee; 16] }, stamp: Time { sec: 1, nanosec: 2 } },
+                        status: GoalStatus::ABORTED,
+                    },
+                ],
+            }
+            .to_cdr(),
+        ),
+        (
+            "action_msgs/srv/CancelGoal_Response",
+            CancelGoalResponse { return_code: 3, goals_canceling: vec![GoalInfo { goal_id: id, stamp }] }.to_cdr(),
+        ),
+        (
+            "simulation_interfaces/action/SimulateSteps_SendGoal_Request",
+            SimulateStepsSendGoalRequest { goal_id: id, goal: SimulateStepsGoal { steps: 1 << 63 } }.to_cdr(),
+        ),
+        (
+            "simulation_interfaces/action/SimulateSteps_SendGoal_Response",
+            SimulateStepsSendGoalResponse { accepted: true, stamp }.to_cdr(),
+        ),
+        (
+            "simulation_interfaces/action/SimulateSteps_GetResult_Response",
+            SimulateStepsGetResultResponse {
+                status: GoalStatus::CANCELED,
+                result: SimulateStepsResult {
+                    result: SimResult { result: 4, error_message: "canceled after 5 of 9 steps".into() },
+                },
+            }
+            .to_cdr(),
+        ),
+        (
+            "simulation_interfaces/action/SimulateSteps_FeedbackMessage",
+            SimulateStepsFeedbackMessage {
+                goal_id: id,
+                feedback: SimulateStepsFeedback { completed_steps: 5, remaining_steps: 4 },
+            }
+            .to_cdr(),
+        ),
     ];
     for (i, (t, b)) in msgs.iter().enumerate() {
         println!("{{\"kind\": \"cdr\", \"index\": {i}, \"type\": \"{t}\", \"cdr\": \"{}\"}}", hex(b));

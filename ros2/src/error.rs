@@ -3,8 +3,8 @@
 /// A definition file could not be read as an interface definition.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum IdlError {
-    /// A path is not `pkg/msg/Name.msg` or `pkg/srv/Name.srv`.
-    #[error("interface file path {0:?} is not pkg/msg/Name.msg or pkg/srv/Name.srv")]
+    /// A path is not `pkg/msg/Name.msg`, `pkg/srv/Name.srv` or `pkg/action/Name.action`.
+    #[error("interface file path {0:?} is not pkg/msg/Name.msg, pkg/srv/Name.srv or pkg/action/Name.action")]
     BadPath(String),
     /// A line could not be parsed.
     #[error("{type_name} line {line}: {reason}")]

@@ -1,4 +1,4 @@
-//! Interface definitions (`.msg` / `.srv` text kept in `ros2/interfaces/`),
+//! Interface definitions (`.msg` / `.srv` / `.action` text kept in `ros2/interfaces/`),
 //! their type descriptions and REP 2011 type hashes (RIHS01), and the
 //! `ros2msg` schema text that MCAP recordings carry.
 //!
@@ -12,6 +12,8 @@
 //! message is `<Srv>_Event { service_msgs/ServiceEventInfo info;
 //! <Srv>_Request[<=1] request; <Srv>_Response[<=1] response }`. An empty
 //! message has the one field `uint8 structure_needs_at_least_one_member`.
+//! An action is expanded into its messages and services as rosidl expands it
+//! ([`ACTION_PARTS`]); each generated service is hashed like any `.srv`.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -44,6 +46,11 @@ pub const DEFINITION_FILES: &[(&str, &str)] = definition_files![
     "sensor_msgs/msg/Imu.msg",
     "sensor_msgs/msg/JointState.msg",
     "service_msgs/msg/ServiceEventInfo.msg",
+    "action_msgs/msg/GoalInfo.msg",
+    "action_msgs/msg/GoalStatus.msg",
+    "action_msgs/msg/GoalStatusArray.msg",
+    "action_msgs/srv/CancelGoal.srv",
+    "simulation_interfaces/action/SimulateSteps.action",
     "simulation_interfaces/msg/Result.msg",
     "simulation_interfaces/msg/SimulationState.msg",
     "simulation_interfaces/msg/SimulatorFeatures.msg",
@@ -58,6 +65,7 @@ pub const DEFINITION_FILES: &[(&str, &str)] = definition_files![
     "std_msgs/msg/MultiArrayLayout.msg",
     "std_msgs/msg/String.msg",
     "tf2_msgs/msg/TFMessage.msg",
+    "unique_identifier_msgs/msg/UUID.msg",
 ];
 
 /// The value type of a field (REP 2011's `FIELD_TYPE_*` without the container suffix).
@@ -261,6 +269,125 @@ fn nested(name: &str, ty: &str, container: Container) -> Field {
     Field { name: name.into(), value: ValueType::Nested(ty.into()), container, string_capacity: 0 }
 }
 
+/// The parts of a `.srv` (2) or `.action` (3) text, split at its `---` lines.
+fn split_parts<const N: usize>(type_name: &str, text: &str) -> Result<[String; N], IdlError> {
+    let mut parts: [String; N] = std::array::from_fn(|_| String::new());
+    let mut i = 0;
+    for l in text.lines() {
+        if l.trim() == "---" {
+            i += 1;
+            if i == N {
+                return Err(IdlError::Syntax {
+                    type_name: type_name.into(),
+                    line: 0,
+                    reason: format!("more than {} '---' lines", N - 1),
+                });
+            }
+        } else {
+            parts[i].push_str(l);
+            parts[i].push('\n');
+        }
+    }
+    if i + 1 != N {
+        return Err(IdlError::Syntax {
+            type_name: type_name.into(),
+            line: 0,
+            reason: format!("{i} '---' lines, expected {}", N - 1),
+        });
+    }
+    Ok(parts)
+}
+
+fn insert(types: &mut BTreeMap<String, TypeDescription>, type_name: &str, fields: Vec<Field>, text: String) {
+    types.insert(type_name.into(), TypeDescription { type_name: type_name.into(), fields: non_empty(fields), text });
+}
+
+/// A service `tn` (`pkg/srv/Name`, or `pkg/action/Name_SendGoal`, …) from its
+/// request and response fields (and their text): `tn_Request`,
+/// `tn_Response`, `tn_Event` and the service type itself.
+fn add_service(
+    types: &mut BTreeMap<String, TypeDescription>,
+    tn: &str,
+    request: (Vec<Field>, String),
+    response: (Vec<Field>, String),
+) {
+    let (rq, rs, ev) = (format!("{tn}_Request"), format!("{tn}_Response"), format!("{tn}_Event"));
+    insert(types, &rq, request.0, request.1);
+    insert(types, &rs, response.0, response.1);
+    let ev_fields = vec![
+        nested("info", "service_msgs/msg/ServiceEventInfo", Container::Single),
+        nested("request", &rq, Container::BoundedSequence(1)),
+        nested("response", &rs, Container::BoundedSequence(1)),
+    ];
+    insert(types, &ev, ev_fields, String::new());
+    let srv_fields = vec![
+        nested("request_message", &rq, Container::Single),
+        nested("response_message", &rs, Container::Single),
+        nested("event_message", &ev, Container::Single),
+    ];
+    insert(types, tn, srv_fields, String::new());
+}
+
+/// The types rosidl makes of one `pkg/action/Name.action` (rosidl_parser's
+/// `Action`), as suffixes of `pkg/action/Name`: the three messages of the
+/// file, the two services and the feedback message, and the action type.
+pub const ACTION_PARTS: &[&str] = &["_Goal", "_Result", "_Feedback", "_SendGoal", "_GetResult", "_FeedbackMessage", ""];
+
+/// `unique_identifier_msgs/msg/UUID`, the goal id of every action.
+const UUID: &str = "unique_identifier_msgs/msg/UUID";
+
+/// Expand an action `tn` = `pkg/action/Name` as rosidl_parser does:
+/// `Name_Goal`, `Name_Result`, `Name_Feedback` (the three parts of the file);
+/// `Name_SendGoal` { `UUID goal_id`, `Name_Goal goal` } → { `bool accepted`,
+/// `builtin_interfaces/Time stamp` }; `Name_GetResult` { `UUID goal_id` } →
+/// { `int8 status`, `Name_Result result` }; `Name_FeedbackMessage`
+/// { `UUID goal_id`, `Name_Feedback feedback` }; and the action type
+/// (rosidl_generator_type_description): `goal`, `result`, `feedback`,
+/// `send_goal_service`, `get_result_service`, `feedback_message`.
+fn add_action(types: &mut BTreeMap<String, TypeDescription>, tn: &str, pkg: &str, text: &str) -> Result<(), IdlError> {
+    let [goal, result, feedback] = split_parts::<3>(tn, text)?;
+    let t = |suffix: &str| format!("{tn}{suffix}");
+    for (suffix, part) in [("_Goal", goal), ("_Result", result), ("_Feedback", feedback)] {
+        let fields = parse_msg(&t(suffix), pkg, &part)?;
+        insert(types, &t(suffix), fields, part);
+    }
+    let one = Container::Single;
+    let prim = |name: &str, p: (&'static str, u8)| Field {
+        name: name.into(),
+        value: ValueType::Primitive(p.0, p.1),
+        container: one,
+        string_capacity: 0,
+    };
+    add_service(
+        types,
+        &t("_SendGoal"),
+        (vec![nested("goal_id", UUID, one), nested("goal", &t("_Goal"), one)], String::new()),
+        (vec![prim("accepted", ("bool", 15)), nested("stamp", "builtin_interfaces/msg/Time", one)], String::new()),
+    );
+    add_service(
+        types,
+        &t("_GetResult"),
+        (vec![nested("goal_id", UUID, one)], String::new()),
+        (vec![prim("status", ("int8", 2)), nested("result", &t("_Result"), one)], String::new()),
+    );
+    insert(
+        types,
+        &t("_FeedbackMessage"),
+        vec![nested("goal_id", UUID, one), nested("feedback", &t("_Feedback"), one)],
+        String::new(),
+    );
+    let action_fields = vec![
+        nested("goal", &t("_Goal"), one),
+        nested("result", &t("_Result"), one),
+        nested("feedback", &t("_Feedback"), one),
+        nested("send_goal_service", &t("_SendGoal"), one),
+        nested("get_result_service", &t("_GetResult"), one),
+        nested("feedback_message", &t("_FeedbackMessage"), one),
+    ];
+    insert(types, tn, action_fields, String::new());
+    Ok(())
+}
+
 /// A `RIHS01` type hash (the 32 bytes of the SHA-256).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct TypeHash(pub [u8; 32]);
@@ -287,7 +414,9 @@ impl Registry {
         Self::from_files(DEFINITION_FILES.iter().copied())
     }
 
-    /// Parse definition files given as (`pkg/msg/Name.msg` or `pkg/srv/Name.srv`, text).
+    /// Parse definition files given as (`pkg/msg/Name.msg`, `pkg/srv/Name.srv`
+    /// or `pkg/action/Name.action`, text). An action is expanded as rosidl
+    /// expands it (see [`ACTION_PARTS`]).
     pub fn from_files<'a>(files: impl IntoIterator<Item = (&'a str, &'a str)>) -> Result<Self, IdlError> {
         let mut types = BTreeMap::new();
         for (path, text) in files {
@@ -296,6 +425,8 @@ impl Registry {
                 (s, "msg")
             } else if let Some(s) = path.strip_suffix(".srv") {
                 (s, "srv")
+            } else if let Some(s) = path.strip_suffix(".action") {
+                (s, "action")
             } else {
                 return Err(bad());
             };
@@ -305,49 +436,19 @@ impl Registry {
                 return Err(bad());
             }
             let tn = format!("{pkg}/{kind}/{name}");
-            if kind == "msg" {
-                let fields = non_empty(parse_msg(&tn, pkg, text)?);
-                types.insert(tn.clone(), TypeDescription { type_name: tn, fields, text: text.to_string() });
-                continue;
-            }
-            // A service: split at the `---` line.
-            let mut req = String::new();
-            let mut resp = String::new();
-            let mut seen = false;
-            for l in text.lines() {
-                if l.trim() == "---" {
-                    if seen {
-                        return Err(IdlError::Syntax { type_name: tn, line: 0, reason: "two '---' lines".into() });
-                    }
-                    seen = true;
-                } else if seen {
-                    resp.push_str(l);
-                    resp.push('\n');
-                } else {
-                    req.push_str(l);
-                    req.push('\n');
+            match kind {
+                "msg" => {
+                    let fields = non_empty(parse_msg(&tn, pkg, text)?);
+                    types.insert(tn.clone(), TypeDescription { type_name: tn, fields, text: text.to_string() });
                 }
+                "srv" => {
+                    let [req, resp] = split_parts::<2>(&tn, text)?;
+                    let rq_fields = parse_msg(&format!("{tn}_Request"), pkg, &req)?;
+                    let rs_fields = parse_msg(&format!("{tn}_Response"), pkg, &resp)?;
+                    add_service(&mut types, &tn, (rq_fields, req), (rs_fields, resp));
+                }
+                _ => add_action(&mut types, &tn, pkg, text)?,
             }
-            if !seen {
-                return Err(IdlError::Syntax { type_name: tn, line: 0, reason: "no '---' line".into() });
-            }
-            let (rq, rs, ev) = (format!("{tn}_Request"), format!("{tn}_Response"), format!("{tn}_Event"));
-            let rq_fields = non_empty(parse_msg(&rq, pkg, &req)?);
-            let rs_fields = non_empty(parse_msg(&rs, pkg, &resp)?);
-            types.insert(rq.clone(), TypeDescription { type_name: rq.clone(), fields: rq_fields, text: req });
-            types.insert(rs.clone(), TypeDescription { type_name: rs.clone(), fields: rs_fields, text: resp });
-            let ev_fields = vec![
-                nested("info", "service_msgs/msg/ServiceEventInfo", Container::Single),
-                nested("request", &rq, Container::BoundedSequence(1)),
-                nested("response", &rs, Container::BoundedSequence(1)),
-            ];
-            types.insert(ev.clone(), TypeDescription { type_name: ev.clone(), fields: ev_fields, text: String::new() });
-            let srv_fields = vec![
-                nested("request_message", &rq, Container::Single),
-                nested("response_message", &rs, Container::Single),
-                nested("event_message", &ev, Container::Single),
-            ];
-            types.insert(tn.clone(), TypeDescription { type_name: tn, fields: srv_fields, text: String::new() });
         }
         let reg = Registry { types };
         // Every nested type must resolve.
@@ -477,11 +578,11 @@ fn write_td(out: &mut String, td: &TypeDescription) {
 }
 
 /// The DDS type name rmw_zenoh puts in key expressions:
-/// `pkg/msg/Name` → `pkg::msg::dds_::Name_`.
+/// `pkg/msg/Name` → `pkg::msg::dds_::Name_` (and so for `srv` and `action`).
 pub fn dds_type_name(type_name: &str) -> Result<String, IdlError> {
     let parts: Vec<&str> = type_name.split('/').collect();
     match parts.as_slice() {
-        [pkg, kind @ ("msg" | "srv"), name] if !pkg.is_empty() && !name.is_empty() => {
+        [pkg, kind @ ("msg" | "srv" | "action"), name] if !pkg.is_empty() && !name.is_empty() => {
             Ok(format!("{pkg}::{kind}::dds_::{name}_"))
         }
         _ => Err(IdlError::UnknownType(type_name.to_string())),

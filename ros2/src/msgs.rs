@@ -554,6 +554,8 @@ impl SimulatorFeatures {
     pub const STEP_SIMULATION_SINGLE: u16 = 31;
     /// `STEP_SIMULATION_MULTIPLE`.
     pub const STEP_SIMULATION_MULTIPLE: u16 = 32;
+    /// `STEP_SIMULATION_ACTION`.
+    pub const STEP_SIMULATION_ACTION: u16 = 33;
 }
 msg!(
     SimulatorFeatures,
@@ -711,3 +713,299 @@ msg!(
 );
 
 result_response!(StepSimulationResponse, "StepSimulation", "Result.");
+
+/// `unique_identifier_msgs/msg/UUID`: a goal id.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct Uuid {
+    /// The 16 bytes.
+    pub uuid: [u8; 16],
+}
+msg!(
+    Uuid,
+    "unique_identifier_msgs/msg/UUID",
+    |s, w| {
+        for b in s.uuid {
+            w.u8(b);
+        }
+    },
+    |r| {
+        let mut uuid = [0u8; 16];
+        for b in uuid.iter_mut() {
+            *b = r.u8("UUID.uuid")?;
+        }
+        Uuid { uuid }
+    }
+);
+
+/// `action_msgs/msg/GoalInfo`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct GoalInfo {
+    /// The goal's id.
+    pub goal_id: Uuid,
+    /// When the goal was accepted (in a cancel request: cancel every goal accepted at or before it; 0 = none).
+    pub stamp: Time,
+}
+msg!(
+    GoalInfo,
+    "action_msgs/msg/GoalInfo",
+    |s, w| {
+        s.goal_id.write(w);
+        s.stamp.write(w);
+    },
+    |r| GoalInfo { goal_id: Uuid::read(r)?, stamp: Time::read(r)? }
+);
+
+/// A CDR `GoalInfo` takes at least this many bytes (16 + 4 + 4).
+const GOAL_INFO_BYTES: usize = 24;
+
+/// `action_msgs/msg/GoalStatus`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct GoalStatus {
+    /// The goal.
+    pub goal_info: GoalInfo,
+    /// One of the `STATUS_*` constants.
+    pub status: i8,
+}
+impl GoalStatus {
+    /// `STATUS_UNKNOWN`.
+    pub const UNKNOWN: i8 = 0;
+    /// `STATUS_ACCEPTED`.
+    pub const ACCEPTED: i8 = 1;
+    /// `STATUS_EXECUTING`.
+    pub const EXECUTING: i8 = 2;
+    /// `STATUS_CANCELING`.
+    pub const CANCELING: i8 = 3;
+    /// `STATUS_SUCCEEDED`.
+    pub const SUCCEEDED: i8 = 4;
+    /// `STATUS_CANCELED`.
+    pub const CANCELED: i8 = 5;
+    /// `STATUS_ABORTED`.
+    pub const ABORTED: i8 = 6;
+}
+msg!(
+    GoalStatus,
+    "action_msgs/msg/GoalStatus",
+    |s, w| {
+        s.goal_info.write(w);
+        w.u8(s.status as u8);
+    },
+    |r| GoalStatus { goal_info: GoalInfo::read(r)?, status: r.u8("GoalStatus.status")? as i8 }
+);
+
+/// `action_msgs/msg/GoalStatusArray`.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct GoalStatusArray {
+    /// Every goal the server keeps.
+    pub status_list: Vec<GoalStatus>,
+}
+msg!(
+    GoalStatusArray,
+    "action_msgs/msg/GoalStatusArray",
+    |s, w| {
+        w.len(s.status_list.len());
+        for g in &s.status_list {
+            g.write(w);
+        }
+    },
+    |r| {
+        let n = r.count("GoalStatusArray.status_list", GOAL_INFO_BYTES + 1)?;
+        GoalStatusArray { status_list: (0..n).map(|_| GoalStatus::read(r)).collect::<Result<_, _>>()? }
+    }
+);
+
+/// `action_msgs/srv/CancelGoal` request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CancelGoalRequest {
+    /// Which goals (zero id: every goal; non-zero stamp: every goal accepted at or before it).
+    pub goal_info: GoalInfo,
+}
+msg!(
+    CancelGoalRequest,
+    "action_msgs/srv/CancelGoal_Request",
+    |s, w| {
+        s.goal_info.write(w);
+    },
+    |r| CancelGoalRequest { goal_info: GoalInfo::read(r)? }
+);
+
+/// `action_msgs/srv/CancelGoal` response.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct CancelGoalResponse {
+    /// One of the `ERROR_*` constants.
+    pub return_code: i8,
+    /// The goals that are being cancelled.
+    pub goals_canceling: Vec<GoalInfo>,
+}
+impl CancelGoalResponse {
+    /// `ERROR_NONE`.
+    pub const ERROR_NONE: i8 = 0;
+    /// `ERROR_REJECTED`.
+    pub const ERROR_REJECTED: i8 = 1;
+    /// `ERROR_UNKNOWN_GOAL_ID`.
+    pub const ERROR_UNKNOWN_GOAL_ID: i8 = 2;
+    /// `ERROR_GOAL_TERMINATED`.
+    pub const ERROR_GOAL_TERMINATED: i8 = 3;
+}
+msg!(
+    CancelGoalResponse,
+    "action_msgs/srv/CancelGoal_Response",
+    |s, w| {
+        w.u8(s.return_code as u8);
+        w.len(s.goals_canceling.len());
+        for g in &s.goals_canceling {
+            g.write(w);
+        }
+    },
+    |r| {
+        let return_code = r.u8("CancelGoal_Response.return_code")? as i8;
+        let n = r.count("CancelGoal_Response.goals_canceling", GOAL_INFO_BYTES)?;
+        CancelGoalResponse {
+            return_code,
+            goals_canceling: (0..n).map(|_| GoalInfo::read(r)).collect::<Result<_, _>>()?,
+        }
+    }
+);
+
+/// `simulation_interfaces/action/SimulateSteps_Goal`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SimulateStepsGoal {
+    /// Steps to advance.
+    pub steps: u64,
+}
+msg!(
+    SimulateStepsGoal,
+    "simulation_interfaces/action/SimulateSteps_Goal",
+    |s, w| {
+        w.u64(s.steps);
+    },
+    |r| SimulateStepsGoal { steps: r.u64("SimulateSteps_Goal.steps")? }
+);
+
+/// `simulation_interfaces/action/SimulateSteps_Result`.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct SimulateStepsResult {
+    /// Result.
+    pub result: SimResult,
+}
+msg!(
+    SimulateStepsResult,
+    "simulation_interfaces/action/SimulateSteps_Result",
+    |s, w| {
+        s.result.write(w);
+    },
+    |r| SimulateStepsResult { result: SimResult::read(r)? }
+);
+
+/// `simulation_interfaces/action/SimulateSteps_Feedback`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SimulateStepsFeedback {
+    /// Steps done.
+    pub completed_steps: u64,
+    /// Steps still to do (`completed_steps + remaining_steps` = the goal's steps).
+    pub remaining_steps: u64,
+}
+msg!(
+    SimulateStepsFeedback,
+    "simulation_interfaces/action/SimulateSteps_Feedback",
+    |s, w| {
+        w.u64(s.completed_steps);
+        w.u64(s.remaining_steps);
+    },
+    |r| SimulateStepsFeedback {
+        completed_steps: r.u64("SimulateSteps_Feedback.completed_steps")?,
+        remaining_steps: r.u64("SimulateSteps_Feedback.remaining_steps")?,
+    }
+);
+
+/// `simulation_interfaces/action/SimulateSteps_SendGoal` request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SimulateStepsSendGoalRequest {
+    /// The client's id for the goal.
+    pub goal_id: Uuid,
+    /// The goal.
+    pub goal: SimulateStepsGoal,
+}
+msg!(
+    SimulateStepsSendGoalRequest,
+    "simulation_interfaces/action/SimulateSteps_SendGoal_Request",
+    |s, w| {
+        s.goal_id.write(w);
+        s.goal.write(w);
+    },
+    |r| SimulateStepsSendGoalRequest { goal_id: Uuid::read(r)?, goal: SimulateStepsGoal::read(r)? }
+);
+
+/// `simulation_interfaces/action/SimulateSteps_SendGoal` response.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SimulateStepsSendGoalResponse {
+    /// Accepted (then its status and result follow) or rejected.
+    pub accepted: bool,
+    /// When it was accepted.
+    pub stamp: Time,
+}
+msg!(
+    SimulateStepsSendGoalResponse,
+    "simulation_interfaces/action/SimulateSteps_SendGoal_Response",
+    |s, w| {
+        w.bool(s.accepted);
+        s.stamp.write(w);
+    },
+    |r| SimulateStepsSendGoalResponse {
+        accepted: r.u8("SimulateSteps_SendGoal_Response.accepted")? != 0,
+        stamp: Time::read(r)?,
+    }
+);
+
+/// `simulation_interfaces/action/SimulateSteps_GetResult` request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SimulateStepsGetResultRequest {
+    /// The goal.
+    pub goal_id: Uuid,
+}
+msg!(
+    SimulateStepsGetResultRequest,
+    "simulation_interfaces/action/SimulateSteps_GetResult_Request",
+    |s, w| {
+        s.goal_id.write(w);
+    },
+    |r| SimulateStepsGetResultRequest { goal_id: Uuid::read(r)? }
+);
+
+/// `simulation_interfaces/action/SimulateSteps_GetResult` response.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct SimulateStepsGetResultResponse {
+    /// The goal's final `GoalStatus::*` (`UNKNOWN` for an unknown goal).
+    pub status: i8,
+    /// Its result.
+    pub result: SimulateStepsResult,
+}
+msg!(
+    SimulateStepsGetResultResponse,
+    "simulation_interfaces/action/SimulateSteps_GetResult_Response",
+    |s, w| {
+        w.u8(s.status as u8);
+        s.result.write(w);
+    },
+    |r| SimulateStepsGetResultResponse {
+        status: r.u8("SimulateSteps_GetResult_Response.status")? as i8,
+        result: SimulateStepsResult::read(r)?,
+    }
+);
+
+/// `simulation_interfaces/action/SimulateSteps_FeedbackMessage`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SimulateStepsFeedbackMessage {
+    /// The goal.
+    pub goal_id: Uuid,
+    /// Its progress.
+    pub feedback: SimulateStepsFeedback,
+}
+msg!(
+    SimulateStepsFeedbackMessage,
+    "simulation_interfaces/action/SimulateSteps_FeedbackMessage",
+    |s, w| {
+        s.goal_id.write(w);
+        s.feedback.write(w);
+    },
+    |r| SimulateStepsFeedbackMessage { goal_id: Uuid::read(r)?, feedback: SimulateStepsFeedback::read(r)? }
+);

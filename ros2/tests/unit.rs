@@ -354,3 +354,210 @@ fn effort_commands() {
     // malformed CDR: a typed error, not a panic
     assert!(matches!(mapping::effort_command(&[0, 1, 0, 0, 9]), Err(CommandError::Cdr(_))));
 }
+
+// ---- simulation_interfaces/action/SimulateSteps and action_msgs ----------------
+
+fn field_summary(r: &Registry, t: &str) -> Vec<(String, u8, u64, String)> {
+    r.get(t)
+        .unwrap_or_else(|| panic!("{t} missing"))
+        .fields
+        .iter()
+        .map(|f| (f.name.clone(), f.type_id(), f.capacity(), f.nested_type_name().to_string()))
+        .collect()
+}
+
+fn f(name: &str, id: u8, cap: u64, nested: &str) -> (String, u8, u64, String) {
+    (name.into(), id, cap, nested.into())
+}
+
+#[test]
+fn action_file_expands_as_rosidl_expands_it() {
+    // rosidl_parser.definition.Action: the file's three parts, SendGoal,
+    // GetResult, FeedbackMessage, every name under pkg/action/; the goal id is
+    // unique_identifier_msgs/msg/UUID; written out here by hand.
+    let r = reg();
+    let a = "simulation_interfaces/action/SimulateSteps";
+    assert_eq!(field_summary(&r, &format!("{a}_Goal")), [f("steps", 9, 0, "")]);
+    assert_eq!(field_summary(&r, &format!("{a}_Result")), [f("result", 1, 0, "simulation_interfaces/msg/Result")]);
+    assert_eq!(
+        field_summary(&r, &format!("{a}_Feedback")),
+        [f("completed_steps", 9, 0, ""), f("remaining_steps", 9, 0, "")]
+    );
+    let uuid = "unique_identifier_msgs/msg/UUID";
+    assert_eq!(
+        field_summary(&r, &format!("{a}_SendGoal_Request")),
+        [f("goal_id", 1, 0, uuid), f("goal", 1, 0, &format!("{a}_Goal"))]
+    );
+    assert_eq!(
+        field_summary(&r, &format!("{a}_SendGoal_Response")),
+        [f("accepted", 15, 0, ""), f("stamp", 1, 0, "builtin_interfaces/msg/Time")]
+    );
+    assert_eq!(field_summary(&r, &format!("{a}_GetResult_Request")), [f("goal_id", 1, 0, uuid)]);
+    assert_eq!(
+        field_summary(&r, &format!("{a}_GetResult_Response")),
+        [f("status", 2, 0, ""), f("result", 1, 0, &format!("{a}_Result"))]
+    );
+    assert_eq!(
+        field_summary(&r, &format!("{a}_FeedbackMessage")),
+        [f("goal_id", 1, 0, uuid), f("feedback", 1, 0, &format!("{a}_Feedback"))]
+    );
+    // Each generated service is a service like any .srv: request, response, event.
+    for s in ["_SendGoal", "_GetResult"] {
+        let t = format!("{a}{s}");
+        assert_eq!(
+            field_summary(&r, &t),
+            [
+                f("request_message", 1, 0, &format!("{t}_Request")),
+                f("response_message", 1, 0, &format!("{t}_Response")),
+                f("event_message", 1, 0, &format!("{t}_Event")),
+            ]
+        );
+        assert_eq!(
+            field_summary(&r, &format!("{t}_Event")),
+            [
+                f("info", 1, 0, "service_msgs/msg/ServiceEventInfo"),
+                f("request", 97, 1, &format!("{t}_Request")),
+                f("response", 97, 1, &format!("{t}_Response")),
+            ]
+        );
+    }
+    let ty = TypeInfo::of(&r, &format!("{a}_SendGoal")).unwrap();
+    assert_eq!(ty.dds_name, "simulation_interfaces::action::dds_::SimulateSteps_SendGoal_");
+    assert_eq!(TypeInfo::of(&r, "action_msgs/srv/CancelGoal").unwrap().dds_name, "action_msgs::srv::dds_::CancelGoal_");
+    // action_msgs, constants skipped; UUID is uint8[16] (3 + 48).
+    assert_eq!(field_summary(&r, uuid), [f("uuid", 51, 16, "")]);
+    assert_eq!(
+        field_summary(&r, "action_msgs/msg/GoalStatus"),
+        [f("goal_info", 1, 0, "action_msgs/msg/GoalInfo"), f("status", 2, 0, "")]
+    );
+    assert_eq!(
+        field_summary(&r, "action_msgs/srv/CancelGoal_Response"),
+        [f("return_code", 2, 0, ""), f("goals_canceling", 145, 0, "action_msgs/msg/GoalInfo")]
+    );
+}
+
+#[test]
+fn action_hashable_json_by_hand() {
+    // The REP 2011 text of the goal (no references) and of the feedback
+    // message (UUID and the feedback, sorted by name), written by hand.
+    let r = reg();
+    let f = |n: &str, id: u8, cap: u64, nested: &str| {
+        format!("{{\"name\": \"{n}\", \"type\": {{\"type_id\": {id}, \"capacity\": {cap}, \"string_capacity\": 0, \"nested_type_name\": \"{nested}\"}}}}")
+    };
+    let goal = "simulation_interfaces/action/SimulateSteps_Goal";
+    assert_eq!(
+        r.hashable_json(goal).unwrap(),
+        format!(
+            "{{\"type_description\": {{\"type_name\": \"{goal}\", \"fields\": [{}]}}, \"referenced_type_descriptions\": []}}",
+            f("steps", 9, 0, "")
+        )
+    );
+    let fm = "simulation_interfaces/action/SimulateSteps_FeedbackMessage";
+    let fb = "simulation_interfaces/action/SimulateSteps_Feedback";
+    let uuid = "unique_identifier_msgs/msg/UUID";
+    assert_eq!(
+        r.hashable_json(fm).unwrap(),
+        format!(
+            "{{\"type_description\": {{\"type_name\": \"{fm}\", \"fields\": [{}, {}]}}, \"referenced_type_descriptions\": [{{\"type_name\": \"{fb}\", \"fields\": [{}, {}]}}, {{\"type_name\": \"{uuid}\", \"fields\": [{}]}}]}}",
+            f("goal_id", 1, 0, uuid),
+            f("feedback", 1, 0, fb),
+            f("completed_steps", 9, 0, ""),
+            f("remaining_steps", 9, 0, ""),
+            f("uuid", 51, 16, ""),
+        )
+    );
+}
+
+#[test]
+fn malformed_action_files_are_refused() {
+    let one_sep = Registry::from_files([("p/action/A.action", "uint8 a\n---\nuint8 b\n")]);
+    assert!(matches!(one_sep, Err(spherebot_ros2::IdlError::Syntax { .. })), "{one_sep:?}");
+    let three = Registry::from_files([("p/action/A.action", "uint8 a\n---\n---\n---\n")]);
+    assert!(matches!(three, Err(spherebot_ros2::IdlError::Syntax { .. })), "{three:?}");
+    let wrong_dir = Registry::from_files([("p/srv/A.action", "uint8 a\n---\n---\n")]);
+    assert!(matches!(wrong_dir, Err(spherebot_ros2::IdlError::BadPath(_))));
+    // Needs unique_identifier_msgs, builtin_interfaces and service_msgs.
+    let alone = Registry::from_files([("p/action/A.action", "uint8 a\n---\n---\n")]);
+    assert!(matches!(alone, Err(spherebot_ros2::IdlError::Unresolved { .. })), "{alone:?}");
+}
+
+#[test]
+fn action_cdr_by_hand() {
+    let id = Uuid { uuid: std::array::from_fn(|i| i as u8 + 1) };
+    // SendGoal request: 16 id bytes (no count: a fixed array), then the u64 at offset 16.
+    let rq = SimulateStepsSendGoalRequest { goal_id: id, goal: SimulateStepsGoal { steps: 0x0102 } };
+    let mut e = vec![0u8, 1, 0, 0];
+    e.extend(1..=16u8);
+    e.extend(0x0102u64.to_le_bytes());
+    assert_eq!(rq.to_cdr(), e);
+    assert_eq!(SimulateStepsSendGoalRequest::from_cdr(&e).unwrap(), rq);
+    // SendGoal response: bool, 3 bytes of padding, sec, nanosec.
+    let rs = SimulateStepsSendGoalResponse { accepted: true, stamp: Time { sec: 5, nanosec: 7 } };
+    assert_eq!(rs.to_cdr(), [0, 1, 0, 0, 1, 0, 0, 0, 5, 0, 0, 0, 7, 0, 0, 0]);
+    assert_eq!(SimulateStepsSendGoalResponse::from_cdr(&rs.to_cdr()).unwrap(), rs);
+    // GetResult response: int8 status (-1 would be ff), Result.result u8, pad to 4, string "ab".
+    let gr = SimulateStepsGetResultResponse {
+        status: GoalStatus::CANCELED,
+        result: SimulateStepsResult { result: SimResult { result: 4, error_message: "ab".into() } },
+    };
+    assert_eq!(gr.to_cdr(), [0, 1, 0, 0, 5, 4, 0, 0, 3, 0, 0, 0, b'a', b'b', 0]);
+    assert_eq!(SimulateStepsGetResultResponse::from_cdr(&gr.to_cdr()).unwrap(), gr);
+    // Feedback message: 16 id bytes, two u64.
+    let fm = SimulateStepsFeedbackMessage {
+        goal_id: id,
+        feedback: SimulateStepsFeedback { completed_steps: 3, remaining_steps: u64::MAX },
+    };
+    let mut e = vec![0u8, 1, 0, 0];
+    e.extend(1..=16u8);
+    e.extend(3u64.to_le_bytes());
+    e.extend([0xff; 8]);
+    assert_eq!(fm.to_cdr(), e);
+    // GoalStatusArray of one: count, id, sec, nanosec, status (29 bytes after the header).
+    let st = GoalStatusArray {
+        status_list: vec![GoalStatus {
+            goal_info: GoalInfo { goal_id: id, stamp: Time { sec: -1, nanosec: 2 } },
+            status: GoalStatus::EXECUTING,
+        }],
+    };
+    let mut e = vec![0u8, 1, 0, 0, 1, 0, 0, 0];
+    e.extend(1..=16u8);
+    e.extend([0xff, 0xff, 0xff, 0xff, 2, 0, 0, 0, 2]);
+    assert_eq!(st.to_cdr(), e);
+    assert_eq!(GoalStatusArray::from_cdr(&e).unwrap(), st);
+    // CancelGoal response: int8, pad to 4, count, one GoalInfo.
+    let cr = CancelGoalResponse {
+        return_code: CancelGoalResponse::ERROR_UNKNOWN_GOAL_ID,
+        goals_canceling: vec![GoalInfo { goal_id: id, stamp: Time { sec: 1, nanosec: 0 } }],
+    };
+    let mut e = vec![0u8, 1, 0, 0, 2, 0, 0, 0, 1, 0, 0, 0];
+    e.extend(1..=16u8);
+    e.extend([1, 0, 0, 0, 0, 0, 0, 0]);
+    assert_eq!(cr.to_cdr(), e);
+    assert_eq!(CancelGoalResponse::from_cdr(&e).unwrap(), cr);
+    // A status list that claims more entries than the bytes hold.
+    let mut bad = vec![0u8, 1, 0, 0, 2, 0, 0, 0];
+    bad.extend([0u8; 29]);
+    assert!(matches!(GoalStatusArray::from_cdr(&bad), Err(CdrError::SequenceTooLong { .. })));
+    for t in [
+        SimulateStepsSendGoalRequest::TYPE_NAME,
+        SimulateStepsSendGoalResponse::TYPE_NAME,
+        SimulateStepsGetResultRequest::TYPE_NAME,
+        SimulateStepsGetResultResponse::TYPE_NAME,
+        SimulateStepsFeedbackMessage::TYPE_NAME,
+        GoalStatusArray::TYPE_NAME,
+        CancelGoalRequest::TYPE_NAME,
+        CancelGoalResponse::TYPE_NAME,
+    ] {
+        assert!(reg().get(t).is_some(), "{t} has no definition");
+    }
+}
+
+proptest! {
+    #[test]
+    fn action_decoders_never_panic(data in proptest::collection::vec(any::<u8>(), 0..200)) {
+        let _ = GoalStatusArray::from_cdr(&data);
+        let _ = CancelGoalResponse::from_cdr(&data);
+        let _ = SimulateStepsSendGoalRequest::from_cdr(&data);
+        let _ = SimulateStepsGetResultResponse::from_cdr(&data);
+    }
+}

@@ -20,6 +20,8 @@ import xxhash
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+import ros2_action_types
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 EX = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release" / "examples"
@@ -59,7 +61,7 @@ def store():
             (_, v), = get_types_from_msg(text, f"simulation_interfaces/msg/{p.stem}_{part}").items()
             add[f"simulation_interfaces/srv/{p.stem}_{part}"] = v
     ts.register(add)
-    return ts
+    return ros2_action_types.register(ts)
 
 
 STANDARD = [
@@ -115,10 +117,37 @@ def test_published_hashes(fixtures):
 def test_simulation_interfaces_message_hashes_match_rosbags(fixtures, store):
     h = hashes(fixtures)
     names = [t for t in h if t.startswith("simulation_interfaces/") and not t.endswith("_Event")
-             and ("/msg/" in t or t.endswith(("_Request", "_Response")))]
+             and "/action/" not in t and ("/msg/" in t or t.endswith(("_Request", "_Response")))]
     assert len(names) == 3 + 2 * 5
     for t in names:
         assert h[t] == store.hash_rihs01(t), t
+
+
+ACTION_MSGS = ["unique_identifier_msgs/msg/UUID", "action_msgs/msg/GoalInfo", "action_msgs/msg/GoalStatus",
+               "action_msgs/msg/GoalStatusArray"]
+
+
+def test_action_msgs_hashes_match_rosbags_own_definitions(fixtures):
+    """rosbags' Jazzy store carries its own copies of these four definitions."""
+    h = hashes(fixtures)
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    for t in ACTION_MSGS:
+        assert h[t] == ts.hash_rihs01(t), t
+
+
+def test_action_message_hashes_match_rosbags(fixtures, store):
+    """Every message rosidl makes of SimulateSteps.action (field lists from
+    ros2_action_types, hashed by rosbags) and CancelGoal's request and response."""
+    h = hashes(fixtures)
+    names = list(ros2_action_types.parts()) + list(ros2_action_types.generated()) + [
+        "action_msgs/srv/CancelGoal_Request", "action_msgs/srv/CancelGoal_Response"]
+    assert len(names) == 3 + 5 + 2
+    for t in names:
+        assert h[t] == store.hash_rihs01(t), t
+    # and nothing else was generated under action/ but the two services, their events and the action type
+    a = ros2_action_types.ACTION
+    assert {t for t in h if "/action/" in t} == set(names[:8]) | {
+        f"{a}_SendGoal", f"{a}_GetResult", f"{a}_SendGoal_Event", f"{a}_GetResult_Event", a}
 
 
 def _field(name, type_id, capacity=0, nested=""):
@@ -181,6 +210,10 @@ def test_service_hashes(fixtures, store):
     for s in ["StepSimulation", "GetSimulatorFeatures", "GetSimulationState", "SetSimulationState", "ResetSimulation"]:
         t = f"simulation_interfaces/srv/{s}"
         assert h[t] == _srv_hash(store, t), t
+    # The action's services are services like any .srv (REP 2011).
+    a = ros2_action_types.ACTION
+    for t in ["action_msgs/srv/CancelGoal", f"{a}_SendGoal", f"{a}_GetResult"]:
+        assert h[t] == _srv_hash(store, t), t
 
 
 def _msgs(store):
@@ -231,6 +264,26 @@ def _msgs(store):
         m["simulation_interfaces/srv/GetSimulationState_Response"](
             state=m["simulation_interfaces/msg/SimulationState"](state=2), result=R(result=1, error_message="")),
         m["simulation_interfaces/srv/ResetSimulation_Request"](scope=255),
+    ] + _action_msgs(store, stamp)
+
+
+def _action_msgs(store, stamp):
+    m = store.types
+    a = ros2_action_types.ACTION
+    U, GI, GS = m["unique_identifier_msgs/msg/UUID"], m["action_msgs/msg/GoalInfo"], m["action_msgs/msg/GoalStatus"]
+    T = m["builtin_interfaces/msg/Time"]
+    gid = U(uuid=np.array([(i * 17) % 256 for i in range(16)], dtype=np.uint8))
+    R = m["simulation_interfaces/msg/Result"]
+    return [
+        m["action_msgs/msg/GoalStatusArray"](status_list=[
+            GS(goal_info=GI(goal_id=gid, stamp=stamp), status=2),
+            GS(goal_info=GI(goal_id=U(uuid=np.full(16, 0xee, dtype=np.uint8)), stamp=T(sec=1, nanosec=2)), status=6)]),
+        m["action_msgs/srv/CancelGoal_Response"](return_code=3, goals_canceling=[GI(goal_id=gid, stamp=stamp)]),
+        m[f"{a}_SendGoal_Request"](goal_id=gid, goal=m[f"{a}_Goal"](steps=2**63)),
+        m[f"{a}_SendGoal_Response"](accepted=True, stamp=stamp),
+        m[f"{a}_GetResult_Response"](status=5, result=m[f"{a}_Result"](
+            result=R(result=4, error_message="canceled after 5 of 9 steps"))),
+        m[f"{a}_FeedbackMessage"](goal_id=gid, feedback=m[f"{a}_Feedback"](completed_steps=5, remaining_steps=4)),
     ]
 
 
