@@ -24,9 +24,12 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use crate::mapping::{self, Frames, PlantSample};
 use crate::msgs::{
-    Clock, GetSimulationStateResponse, GetSimulatorFeaturesResponse, Imu, JointState, Odometry, ResetSimulationRequest,
-    ResetSimulationResponse, SetSimulationStateRequest, SetSimulationStateResponse, SimResult, SimulationState,
-    SimulatorFeatures, StepSimulationRequest, StepSimulationResponse, StringMsg, TfMessage,
+    CancelGoalRequest, CancelGoalResponse, Clock, GetSimulationStateResponse, GetSimulatorFeaturesResponse, GoalInfo,
+    GoalStatus, GoalStatusArray, Imu, JointState, Odometry, ResetSimulationRequest, ResetSimulationResponse,
+    SetSimulationStateRequest, SetSimulationStateResponse, SimResult, SimulateStepsFeedback,
+    SimulateStepsFeedbackMessage, SimulateStepsGetResultRequest, SimulateStepsGetResultResponse, SimulateStepsResult,
+    SimulateStepsSendGoalRequest, SimulateStepsSendGoalResponse, SimulationState, SimulatorFeatures,
+    StepSimulationRequest, StepSimulationResponse, StringMsg, TfMessage, Time,
 };
 use crate::rmw_zenoh::{self, Attachment, EntityKind, NodeInfo, Qos, TypeInfo};
 use crate::{Message, Registry};
@@ -40,6 +43,10 @@ use zenoh::{Session, Wait};
 use spherebot_bus::serve::ServeControl;
 use spherebot_bus::transport::TransportError;
 use spherebot_bus::zenoh_bus::{config, ZenohMode, ZenohOptions};
+
+mod goals;
+use goals::{Goals, Lookup};
+pub use goals::{FEEDBACK_PERIOD, RESULT_KEEP, RESULT_RETENTION, WAITING_RESULTS};
 
 /// The node's name (it lives in the namespace `/NAME`).
 pub const NODE_NAME: &str = "spherebot_plant";
@@ -109,7 +116,7 @@ impl Pub {
     }
 }
 
-/// The five simulation_interfaces services.
+/// The five simulation_interfaces services and the action's three.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Srv {
     Features,
@@ -117,7 +124,24 @@ enum Srv {
     GetState,
     SetState,
     Reset,
+    SendGoal,
+    CancelGoal,
+    GetResult,
 }
+
+/// The `SimulateSteps` action's name in the node's namespace (`/NAME/simulate_steps`),
+/// named as the `step_simulation` service is.
+pub const ACTION_NAME: &str = "simulate_steps";
+
+/// The action's endpoints under `/NAME/simulate_steps/`: (name, what, type),
+/// "service" or "topic".
+pub const ACTION_ENDPOINTS: [(&str, &str, &str); 5] = [
+    ("_action/send_goal", "service", "simulation_interfaces/action/SimulateSteps_SendGoal"),
+    ("_action/cancel_goal", "service", "action_msgs/srv/CancelGoal"),
+    ("_action/get_result", "service", "simulation_interfaces/action/SimulateSteps_GetResult"),
+    ("_action/feedback", "topic", "simulation_interfaces/action/SimulateSteps_FeedbackMessage"),
+    ("_action/status", "topic", "action_msgs/msg/GoalStatusArray"),
+];
 
 enum Event {
     /// Effort commands are waiting in the [`Inbox`].
@@ -161,11 +185,36 @@ fn lock(inbox: &SharedInbox) -> std::sync::MutexGuard<'_, Inbox> {
     inbox.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// A `StepSimulation` being carried out, in chunks between other requests.
+/// A `StepSimulation` or a `SimulateSteps` goal being carried out, in chunks
+/// between other requests.
 struct Stepping {
-    query: Query,
+    origin: Origin,
     total: u64,
     done: u64,
+}
+
+/// Who asked for the steps.
+enum Origin {
+    /// A `StepSimulation` request, answered when the steps end.
+    Service(Query),
+    /// The action's running goal (in [`Action::goals`]).
+    Goal,
+}
+
+impl Stepping {
+    fn what(&self) -> &'static str {
+        match self.origin {
+            Origin::Service(_) => "StepSimulation",
+            Origin::Goal => "SimulateSteps goal",
+        }
+    }
+}
+
+/// The action server: its two topics and its goals.
+struct Action {
+    feedback: Pub,
+    status: Pub,
+    goals: Goals<Query>,
 }
 
 /// The graph part: node info and the entity counter.
@@ -330,6 +379,14 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
         frames,
     };
 
+    // The action's topics: feedback as rclcpp's default, status volatile
+    // KEEP_LAST 1 (rcl_action's is TRANSIENT_LOCAL; see tf_static).
+    let action = Action {
+        feedback: g.publisher(&ns(&format!("{ACTION_NAME}/{}", ACTION_ENDPOINTS[3].0)), ACTION_ENDPOINTS[3].2, q10)?,
+        status: g.publisher(&ns(&format!("{ACTION_NAME}/{}", ACTION_ENDPOINTS[4].0)), ACTION_ENDPOINTS[4].2, q1)?,
+        goals: Goals::default(),
+    };
+
     let (tx, rx) = mpsc::sync_channel::<Event>(SERVICE_QUEUE);
     // The effort-command subscription: a KEEP_LAST ring of COMMAND_DEPTH, then a wake-up.
     let cmd_name = ns("effort_controller/commands");
@@ -368,10 +425,17 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
         (Srv::SetState, "set_simulation_state", "simulation_interfaces/srv/SetSimulationState"),
         (Srv::Reset, "reset_simulation", "simulation_interfaces/srv/ResetSimulation"),
     ];
+    let action_srv = |k: usize| (format!("{ACTION_NAME}/{}", ACTION_ENDPOINTS[k].0), ACTION_ENDPOINTS[k].2);
+    let (send_goal, cancel_goal, get_result) = (action_srv(0), action_srv(1), action_srv(2));
+    let services = services.iter().map(|(k, n, t)| (*k, n.to_string(), *t)).chain([
+        (Srv::SendGoal, send_goal.0, send_goal.1),
+        (Srv::CancelGoal, cancel_goal.0, cancel_goal.1),
+        (Srv::GetResult, get_result.0, get_result.1),
+    ]);
     let mut queryables: Vec<Queryable<()>> = Vec::new();
     let mut srv_tokens = Vec::new();
     for (kind, short, ty) in services {
-        let name = ns(short);
+        let name = ns(&short);
         let ty = TypeInfo::of(&g.reg, ty)?;
         let key = rmw_zenoh::data_key_expr(o.domain_id, &name, &ty);
         let txs = tx.clone();
@@ -420,7 +484,7 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
     // Realtime: how late each tick started (wall clock), for the stop summary.
     let (mut late_sum, mut late_max, mut ticks) = (Duration::ZERO, Duration::ZERO, 0u64);
     let mut stepping: Option<Stepping> = None;
-    let mut node = Node { robot: &o.robot, topics, inbox, reported: (0, 0) };
+    let mut node = Node { robot: &o.robot, topics, inbox, reported: (0, 0), action };
     node.publish(&sim.plant);
     while !ctl.stopping() && sim.state != SimulationState::QUITTING {
         let now = Instant::now();
@@ -430,11 +494,17 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
             }
             next_latch = now + LATCH_PERIOD;
         }
+        if node.action.goals.expire(now) {
+            node.publish_status();
+        }
         if let Some(job) = stepping.as_mut() {
-            // One chunk of the running StepSimulation, then every waiting request.
+            // One chunk of the running StepSimulation or goal, then every waiting request.
             if let Some(result) = node.chunk(&mut sim, job) {
                 let job = stepping.take().expect("running");
-                answer(&job.query, StepSimulationResponse { result }.to_cdr())?;
+                let status = if result.result == SimResult::OK { GoalStatus::SUCCEEDED } else { GoalStatus::ABORTED };
+                node.end(job, result, status)?;
+            } else if matches!(job.origin, Origin::Goal) && node.action.goals.feedback_due(Instant::now()) {
+                node.feedback(job);
             }
             while let Ok(ev) = rx.try_recv() {
                 node.on_event(ev, &mut sim, &mut stepping)?;
@@ -472,7 +542,7 @@ pub fn serve_ros2(o: &Ros2Options, ctl: &ServeControl) -> Result<(), Ros2Error> 
     if let Some(job) = stepping.take() {
         let why = if ctl.stopping() { "the node is stopping" } else { "the simulation was set to QUITTING" };
         let msg = format!("{why}: {} of {} steps done", job.done, job.total);
-        answer(&job.query, StepSimulationResponse { result: fail(SimResult::OPERATION_FAILED, msg) }.to_cdr())?;
+        node.end(job, fail(SimResult::OPERATION_FAILED, msg), GoalStatus::ABORTED)?;
     }
     log::info!("[{}] ros2 node stopped after {} steps, {overruns} overruns", o.robot, sim.steps);
     if ticks > 0 {
@@ -514,7 +584,22 @@ fn respond(kind: Srv, result: SimResult) -> Vec<u8> {
         Srv::GetState => GetSimulationStateResponse { state: SimulationState { state: 0 }, result }.to_cdr(),
         Srv::SetState => SetSimulationStateResponse { result }.to_cdr(),
         Srv::Reset => ResetSimulationResponse { result }.to_cdr(),
+        Srv::SendGoal => SimulateStepsSendGoalResponse { accepted: false, stamp: Time::default() }.to_cdr(),
+        Srv::CancelGoal => {
+            CancelGoalResponse { return_code: CancelGoalResponse::ERROR_REJECTED, goals_canceling: vec![] }.to_cdr()
+        }
+        Srv::GetResult => {
+            SimulateStepsGetResultResponse { status: GoalStatus::UNKNOWN, result: SimulateStepsResult { result } }
+                .to_cdr()
+        }
     }
+}
+
+/// Wall-clock time as a ROS time (goal stamps, as rclcpp's action server
+/// stamps them with a node clock without `use_sim_time`).
+fn wall_time() -> Time {
+    let ns = now_ns().max(0);
+    Time { sec: i32::try_from(ns / 1_000_000_000).unwrap_or(i32::MAX), nanosec: (ns % 1_000_000_000) as u32 }
 }
 
 /// The node's side of the loop: its topics and its inbox of effort commands.
@@ -524,6 +609,7 @@ struct Node<'a> {
     inbox: SharedInbox,
     /// The inbox's drop counts last logged.
     reported: (u64, u64),
+    action: Action,
 }
 
 impl Node<'_> {
@@ -594,23 +680,203 @@ impl Node<'_> {
             Event::Service(kind, q) => {
                 self.take_commands(sim);
                 let payload = q.payload().map(|p| p.to_bytes().to_vec()).unwrap_or_default();
-                match self.handle(kind, &payload, sim, stepping)? {
-                    Outcome::Reply(reply) => answer(&q, reply)?,
-                    Outcome::Step(total) => *stepping = Some(Stepping { query: q, total, done: 0 }),
+                match kind {
+                    Srv::SendGoal => self.send_goal(&q, &payload, sim, stepping)?,
+                    Srv::CancelGoal => self.cancel_goal(&q, &payload, stepping)?,
+                    Srv::GetResult => self.get_result(q, &payload)?,
+                    _ => match self.handle(kind, &payload, sim, stepping)? {
+                        Outcome::Reply(reply) => answer(&q, reply)?,
+                        Outcome::Step(total) => {
+                            *stepping = Some(Stepping { origin: Origin::Service(q), total, done: 0 })
+                        }
+                    },
                 }
             }
         }
         Ok(())
     }
 
-    /// End the running StepSimulation (if any) with RESULT_OPERATION_FAILED, saying why.
+    /// End the running StepSimulation or goal (if any) with
+    /// RESULT_OPERATION_FAILED, saying why (a goal ends ABORTED).
     fn cancel(&mut self, stepping: &mut Option<Stepping>, why: &str) -> Result<(), TransportError> {
         if let Some(job) = stepping.take() {
             let msg = format!("{why} after {} of {} steps", job.done, job.total);
-            log::info!("[{}] StepSimulation ended: {msg}", self.robot);
-            answer(&job.query, StepSimulationResponse { result: fail(SimResult::OPERATION_FAILED, msg) }.to_cdr())?;
+            log::info!("[{}] {} ended: {msg}", self.robot, job.what());
+            self.end(job, fail(SimResult::OPERATION_FAILED, msg), GoalStatus::ABORTED)?;
         }
         Ok(())
+    }
+
+    /// The steps of `job` are over with `result`: a StepSimulation is
+    /// answered; a goal ends with `status` (its last feedback, the status
+    /// topic, every `get_result` that waited for it).
+    fn end(&mut self, job: Stepping, result: SimResult, status: i8) -> Result<(), TransportError> {
+        match job.origin {
+            Origin::Service(ref q) => answer(q, StepSimulationResponse { result }.to_cdr()),
+            Origin::Goal => {
+                self.feedback(&job);
+                let (waiting, reply) = self.action.goals.end(status, result, Instant::now());
+                self.publish_status();
+                let reply = reply.to_cdr();
+                for q in waiting {
+                    answer(&q, reply.clone())?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Publish the running goal's feedback.
+    fn feedback(&mut self, job: &Stepping) {
+        let Some(goal_id) = self.action.goals.running() else { return };
+        let feedback = SimulateStepsFeedback { completed_steps: job.done, remaining_steps: job.total - job.done };
+        if let Err(e) = self.action.feedback.put(SimulateStepsFeedbackMessage { goal_id, feedback }.to_cdr()) {
+            log::error!("[{}] publishing the action feedback failed: {e}", self.robot);
+        }
+    }
+
+    /// Publish the goals' statuses (on every change).
+    fn publish_status(&mut self) {
+        let msg: GoalStatusArray = self.action.goals.status_array();
+        if let Err(e) = self.action.status.put(msg.to_cdr()) {
+            log::error!("[{}] publishing the action status failed: {e}", self.robot);
+        }
+    }
+
+    /// `send_goal`: one goal at a time, none while a StepSimulation runs
+    /// (rejected). An accepted goal that cannot run (the simulation is not
+    /// paused, or 0 steps) ends ABORTED at once with RESULT_OPERATION_FAILED
+    /// saying why; otherwise it runs in the StepSimulation's chunks.
+    fn send_goal(
+        &mut self,
+        q: &Query,
+        payload: &[u8],
+        sim: &Sim<'_>,
+        stepping: &mut Option<Stepping>,
+    ) -> Result<(), TransportError> {
+        let reject = || SimulateStepsSendGoalResponse { accepted: false, stamp: Time::default() }.to_cdr();
+        let req = match SimulateStepsSendGoalRequest::from_cdr(payload) {
+            Ok(r) => r,
+            Err(e) => {
+                log::error!("[{}] malformed SimulateSteps goal rejected: {e}", self.robot);
+                return answer(q, reject());
+            }
+        };
+        if let Some(job) = stepping.as_ref() {
+            log::info!(
+                "[{}] SimulateSteps goal rejected: a {} is running ({} of {} steps done)",
+                self.robot,
+                job.what(),
+                job.done,
+                job.total
+            );
+            return answer(q, reject());
+        }
+        if self.action.goals.known(&req.goal_id) {
+            log::warn!("[{}] SimulateSteps goal rejected: its goal id is in use", self.robot);
+            return answer(q, reject());
+        }
+        let info = GoalInfo { goal_id: req.goal_id, stamp: wall_time() };
+        answer(q, SimulateStepsSendGoalResponse { accepted: true, stamp: info.stamp }.to_cdr())?;
+        let now = Instant::now();
+        let refusal = if sim.state != SimulationState::PAUSED {
+            Some("SimulateSteps needs the simulation paused")
+        } else if req.goal.steps == 0 {
+            Some("steps must be at least 1")
+        } else {
+            None
+        };
+        // Every status change is published: ACCEPTED, then EXECUTING or ABORTED.
+        let accepted = GoalStatusArray {
+            status_list: self
+                .action
+                .goals
+                .status_array()
+                .status_list
+                .into_iter()
+                .chain([GoalStatus { goal_info: info, status: GoalStatus::ACCEPTED }])
+                .collect(),
+        };
+        if let Err(e) = self.action.status.put(accepted.to_cdr()) {
+            log::error!("[{}] publishing the action status failed: {e}", self.robot);
+        }
+        match refusal {
+            Some(why) => {
+                let result = fail(SimResult::OPERATION_FAILED, why);
+                self.action.goals.finished_at_once(info, GoalStatus::ABORTED, result, now);
+            }
+            None => {
+                self.action.goals.start(info, now);
+                *stepping = Some(Stepping { origin: Origin::Goal, total: req.goal.steps, done: 0 });
+            }
+        }
+        self.publish_status();
+        Ok(())
+    }
+
+    /// `cancel_goal`: the running goal, if the request names it, goes
+    /// CANCELING and ends CANCELED with RESULT_OPERATION_FAILED saying how
+    /// many steps were done.
+    fn cancel_goal(
+        &mut self,
+        q: &Query,
+        payload: &[u8],
+        stepping: &mut Option<Stepping>,
+    ) -> Result<(), TransportError> {
+        let req = match CancelGoalRequest::from_cdr(payload) {
+            Ok(r) => r,
+            Err(e) => {
+                log::error!("[{}] malformed cancel_goal request: {e}", self.robot);
+                return answer(q, respond(Srv::CancelGoal, ok()));
+            }
+        };
+        let reply = self.action.goals.cancel(&req.goal_info);
+        answer(q, reply.to_cdr())?;
+        if reply.goals_canceling.is_empty() {
+            return Ok(());
+        }
+        self.action.goals.canceling();
+        self.publish_status();
+        if let Some(job) = stepping.take() {
+            let msg = format!("canceled after {} of {} steps", job.done, job.total);
+            log::info!("[{}] SimulateSteps goal {msg}", self.robot);
+            self.end(job, fail(SimResult::OPERATION_FAILED, msg), GoalStatus::CANCELED)?;
+        }
+        Ok(())
+    }
+
+    /// `get_result`: a finished goal's status and result at once; for the
+    /// running goal, when it ends; an unknown goal id: STATUS_UNKNOWN.
+    fn get_result(&mut self, q: Query, payload: &[u8]) -> Result<(), TransportError> {
+        let req = match SimulateStepsGetResultRequest::from_cdr(payload) {
+            Ok(r) => r,
+            Err(e) => {
+                log::error!("[{}] malformed get_result request: {e}", self.robot);
+                let msg = format!("malformed request: {e}");
+                return answer(&q, respond(Srv::GetResult, fail(SimResult::OPERATION_FAILED, msg)));
+            }
+        };
+        match self.action.goals.lookup(&req.goal_id) {
+            Lookup::Done(r) => answer(&q, r.to_cdr()),
+            Lookup::Unknown => {
+                let msg = format!(
+                    "unknown goal id (results are kept {} s, at most {RESULT_KEEP} goals)",
+                    RESULT_RETENTION.as_secs()
+                );
+                answer(&q, respond(Srv::GetResult, fail(SimResult::NOT_FOUND, msg)))
+            }
+            Lookup::Running => match self.action.goals.wait(q) {
+                Ok(()) => Ok(()),
+                Err(q) => {
+                    let msg = format!("busy: {WAITING_RESULTS} get_result requests wait for this goal; try again");
+                    let r = SimulateStepsGetResultResponse {
+                        status: GoalStatus::EXECUTING,
+                        result: SimulateStepsResult { result: fail(SimResult::OPERATION_FAILED, msg) },
+                    };
+                    answer(&q, r.to_cdr())
+                }
+            },
+        }
     }
 
     /// One service request: its CDR response, or the steps of a
@@ -627,7 +893,7 @@ impl Node<'_> {
             log::error!("[{robot}] malformed {kind:?} request: {e}");
             fail(SimResult::OPERATION_FAILED, format!("malformed request: {e}"))
         };
-        let running = stepping.as_ref().map(|j| (j.done, j.total));
+        let running = stepping.as_ref().map(|j| (j.what(), j.done, j.total));
         Ok(Outcome::Reply(match kind {
             Srv::Features => GetSimulatorFeaturesResponse {
                 features: SimulatorFeatures {
@@ -640,6 +906,7 @@ impl Node<'_> {
                         SimulatorFeatures::SIMULATION_STATE_PAUSE,
                         SimulatorFeatures::STEP_SIMULATION_SINGLE,
                         SimulatorFeatures::STEP_SIMULATION_MULTIPLE,
+                        SimulatorFeatures::STEP_SIMULATION_ACTION,
                     ],
                     spawn_formats: vec![],
                     custom_info: format!("spherebot plant, fixed step {} s", sim.step),
@@ -654,11 +921,8 @@ impl Node<'_> {
                 let result = match StepSimulationRequest::from_cdr(payload) {
                     Err(e) => bad(&e),
                     Ok(_) if running.is_some() => {
-                        let (done, total) = running.expect("running");
-                        fail(
-                            SimResult::INCORRECT_STATE,
-                            format!("a StepSimulation is running ({done} of {total} steps done)"),
-                        )
+                        let (what, done, total) = running.expect("running");
+                        fail(SimResult::INCORRECT_STATE, format!("a {what} is running ({done} of {total} steps done)"))
                     }
                     Ok(_) if sim.state != SimulationState::PAUSED => {
                         fail(SimResult::INCORRECT_STATE, "StepSimulation needs the simulation paused")
@@ -676,10 +940,10 @@ impl Node<'_> {
                     // PAUSED while stepping is the state already: the steps go on.
                     Ok(r) if r.state.state == sim.state => fail(101, "already in the target state"),
                     Ok(r) if r.state.state == SimulationState::PLAYING && running.is_some() => {
-                        let (done, total) = running.expect("running");
+                        let (what, done, total) = running.expect("running");
                         fail(
                             SimResult::INCORRECT_STATE,
-                            format!("a StepSimulation is running ({done} of {total} steps done): stop it first"),
+                            format!("a {what} is running ({done} of {total} steps done): stop it first"),
                         )
                     }
                     Ok(r) => match r.state.state {
@@ -726,6 +990,10 @@ impl Node<'_> {
                 };
                 ResetSimulationResponse { result }.to_cdr()
             }
+            // The action's services are handled by send_goal, cancel_goal and get_result.
+            Srv::SendGoal | Srv::CancelGoal | Srv::GetResult => {
+                respond(kind, fail(SimResult::OPERATION_FAILED, "not a simulation_interfaces service"))
+            }
         }))
     }
 }
@@ -760,7 +1028,38 @@ mod tests {
             SERVICE_QUEUE.to_string(),
             format!("{} ms", STEP_CHUNK.as_millis()),
             format!("{} ms", STOP_POLL.as_millis()),
+            format!("{} ms", FEEDBACK_PERIOD.as_millis()),
+            format!("{} s", RESULT_RETENTION.as_secs()),
+            RESULT_KEEP.to_string(),
+            WAITING_RESULTS.to_string(),
         ];
         assert_eq!(values, want, "docs/ros2.md's ros2-limits table differs from ros2/src/node.rs");
+    }
+
+    /// docs/ros2.md's table of the action's endpoints is the node's, with
+    /// the names it declares and the type names it hashes.
+    #[test]
+    fn the_action_table_of_the_docs_is_the_code() {
+        let page =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/ros2.md")).expect("docs/ros2.md");
+        let block = page
+            .split("<!-- checked: ros2-action -->\n")
+            .nth(1)
+            .and_then(|rest| rest.split("<!-- end: ros2-action -->").next())
+            .expect("the ros2-action block");
+        let rows: Vec<Vec<String>> = block
+            .lines()
+            .skip(2)
+            .map(|l| l.trim_matches('|').split('|').map(|c| c.trim().trim_matches('`').to_string()).collect())
+            .collect();
+        let want: Vec<Vec<String>> = ACTION_ENDPOINTS
+            .iter()
+            .map(|(n, what, ty)| vec![format!("/NAME/{ACTION_NAME}/{n}"), what.to_string(), ty.to_string()])
+            .collect();
+        assert_eq!(rows, want, "docs/ros2.md's ros2-action table differs from ros2/src/node.rs");
+        let reg = Registry::builtin().expect("definitions");
+        for (_, _, ty) in ACTION_ENDPOINTS {
+            assert!(TypeInfo::of(&reg, ty).is_ok(), "{ty}");
+        }
     }
 }

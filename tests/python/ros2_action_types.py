@@ -39,7 +39,7 @@ def parts(a=ACTION):
     return {f"{a}_Goal": goal, f"{a}_Result": result, f"{a}_Feedback": feedback}
 
 
-def register(store, a=ACTION):
+def register(store, a=ACTION, cancel_goal=True):
     pkg, _, name = a.split("/")
     add = {}
     for t, text in parts(a).items():
@@ -48,9 +48,10 @@ def register(store, a=ACTION):
         add[t] = v
     for t, text in generated(a).items():
         add.update(get_types_from_msg(text, t))
-    req, resp = (IFACES / "action_msgs" / "srv" / "CancelGoal.srv").read_text().split("---\n")
-    for part, text in (("Request", req), ("Response", resp)):
-        ((_, v),) = get_types_from_msg(text, f"action_msgs/msg/CancelGoal_{part}").items()
-        add[f"action_msgs/srv/CancelGoal_{part}"] = v
+    if cancel_goal:
+        req, resp = (IFACES / "action_msgs" / "srv" / "CancelGoal.srv").read_text().split("---\n")
+        for part, text in (("Request", req), ("Response", resp)):
+            ((_, v),) = get_types_from_msg(text, f"action_msgs/msg/CancelGoal_{part}").items()
+            add[f"action_msgs/srv/CancelGoal_{part}"] = v
     store.register(add)
     return store

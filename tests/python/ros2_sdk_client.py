@@ -63,6 +63,11 @@ def open_sdk(port, messages_dir=IFACES):
     message_registry.clone_to_cache = no_clone
     with _opened:
         reg = message_registry.get_registry(str(messages_dir))
+        if Path(reg.messages_dir) != Path(messages_dir) and sdk.ZenohSession._instance is None:
+            # No session is open: start a registry of `messages_dir` (the
+            # SDK keeps one per process; test_ros2_action.py adds files).
+            message_registry._registry = None
+            reg = message_registry.get_registry(str(messages_dir))
         if Path(reg.messages_dir) != Path(messages_dir):
             raise RuntimeError(f"the SDK's registry already uses {reg.messages_dir}")
         session = sdk.ZenohSession.get_instance("127.0.0.1", port)
