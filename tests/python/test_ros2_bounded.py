@@ -1,13 +1,15 @@
 """No client can stall the ROS 2 node: a `StepSimulation` of 2^63 steps runs
 in chunks while the node answers other requests (docs/ros2.md, "Long
 requests"), the state change or reset that ends it, SIGTERM during it, and
-a flood of 8 MB effort commands against the node's RSS. The client is
+a flood of 8 MB effort commands against the node's RSS, and a full request
+queue answered "busy". The client is
 test_ros2_node.py's (eclipse-zenoh with rosbags' types, rmw_zenoh's keys).
 
     cargo build --release -p spherebot-cli
     .venv/bin/python -m pytest tests/python/test_ros2_bounded.py -s
 """
 
+import queue
 import struct
 import threading
 import time
@@ -66,7 +68,8 @@ def long_step(c, store, steps):
     def run():
         t0 = time.monotonic()
         out["result"] = call(c, "step_simulation", STEP, Req(steps=steps)).result
-        out["seconds"] = time.monotonic() - t0
+        out["t_end"] = time.monotonic()
+        out["seconds"] = out["t_end"] - t0
 
     th = threading.Thread(target=run, daemon=True)
     th.start()
@@ -198,3 +201,62 @@ def test_a_flood_of_large_commands_keeps_rss_bounded(store):
         err = stop(p)
         c.close()
     assert "dropped" in err and "over 65536 bytes" in err, err[-2000:]
+
+
+SERVICE_QUEUE = 64  # docs/ros2.md's limits table
+
+
+def test_a_full_request_queue_is_answered_busy_never_dropped(store):
+    """One step of 1e6 s holds the node (a chunk is at least one step): it
+    reaches the plant's step budget after about a second. 200 state queries
+    sent meanwhile: 64 wait and are answered after it, every other one is
+    answered at once RESULT_OPERATION_FAILED "busy"; none is dropped."""
+    port = free_port()
+    c = Client(store, port)
+    p = start_plant(port, "r1", "--step", "1e6")
+    try:
+        wait_node(c, "r1")
+        key, _ = c.service_key("r1", "get_simulation_state")
+        c.service_key("r1", "step_simulation")
+        th, out = long_step(c, store, 1)
+        time.sleep(0.1)
+        Req = store.types[f"{STATES}_Request"]
+        payload = bytes(store.serialize_cdr(Req(structure_needs_at_least_one_member=0), f"{STATES}_Request"))
+        replies = queue.Queue()
+        n = 200
+        for i in range(n):
+            c.s.get(key, lambda r, i=i: replies.put((i, time.monotonic(), r)), payload=payload,
+                    attachment=attachment(10_000 + i), timeout=60)
+        sent = time.monotonic()
+        got = []
+        while len(got) < n:
+            try:
+                got.append(replies.get(timeout=30))
+            except queue.Empty:
+                break
+        th.join(timeout=30)
+        assert "result" in out, "the long StepSimulation was answered"
+        step_end = out["t_end"]
+        busy, waited = [], []
+        for i, t, r in got:
+            assert r.ok is not None, r.err
+            att = bytes(r.ok.attachment)
+            assert struct.unpack("<q", att[:8])[0] == 10_000 + i, "each reply carries its request's sequence number"
+            m = store.deserialize_cdr(bytes(r.ok.payload), f"{STATES}_Response")
+            if m.result.result == OPERATION_FAILED:
+                assert m.result.error_message.startswith("busy: 64 requests are waiting"), m
+                busy.append(t)
+            else:
+                assert (m.result.result, m.state.state) == (OK, PAUSED), m
+                waited.append(t)
+        print(f"{n} GetSimulationState during one 1e6 s step ({out['seconds']:.2f} s): {len(waited)} waited, "
+              f"{len(busy)} answered busy; all sent {step_end - sent:.2f} s before the step ended")
+        assert sorted(i for i, _, _ in got) == list(range(n)), "every request answered once"
+        assert busy and max(busy) < step_end, "busy answers come at once, during the step"
+        assert len(waited) >= SERVICE_QUEUE
+        if sent < step_end:
+            assert len(waited) == SERVICE_QUEUE and len(busy) == n - SERVICE_QUEUE
+    finally:
+        err = stop(p)
+        c.close()
+    assert "panicked" not in err, err
