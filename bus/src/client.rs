@@ -42,6 +42,16 @@ pub enum ClientError {
     /// The plant left the bus (Zenoh liveliness).
     #[error("plant `{0}` left the bus")]
     PlantGone(String),
+    /// The plant's request queue stayed full: every try within the timeout
+    /// was answered `Busy` (Zenoh) or not delivered (iceoryx2), and no other
+    /// reply came. Nothing was done; the state is unchanged, the run goes on.
+    #[error("plant `{robot}` stayed busy (its request queue full) for {secs} s; nothing was done, send again later")]
+    Busy {
+        /// Robot (or fleet) name.
+        robot: String,
+        /// Timeout, s.
+        secs: f64,
+    },
     /// The plant answered with an error status.
     #[error("plant error at seq {seq}: {} (status {code}, value {value})", status.map(|s| s.describe()).unwrap_or("unknown status"))]
     Plant {
@@ -134,16 +144,28 @@ impl Lockstep {
     /// One lockstep exchange over `ex`: `send` the command, then `recv` until
     /// what comes `is_reply`; an unanswered command is re-sent (a harmless
     /// duplicate) every `resend`, and again when a plant that left is back.
+    /// A full request queue (a reply that `is_busy`, or a send refused with
+    /// [`TransportError::Busy`]) did nothing: the command is re-sent after
+    /// `resend` as well, and only when the timeout passes with no other
+    /// reply is it [`ClientError::Busy`].
     pub(crate) fn exchange<X: ?Sized, M>(
         &self,
         ex: &mut X,
         send: impl Fn(&mut X) -> Result<(), TransportError>,
         mut recv: impl FnMut(&mut X, Duration) -> Result<Option<M>, TransportError>,
         plant_gone: impl Fn(&X) -> bool,
-        is_reply: impl Fn(&M) -> bool,
+        (is_reply, is_busy): (impl Fn(&M) -> bool, impl Fn(&M) -> bool),
     ) -> Result<M, ClientError> {
         let deadline = Instant::now() + self.timeout;
-        send(ex)?;
+        let mut busy = false;
+        let send = |ex: &mut X, busy: &mut bool| match send(ex) {
+            Err(TransportError::Busy { .. }) => {
+                *busy = true;
+                Ok(())
+            }
+            r => r,
+        };
+        send(ex, &mut busy)?;
         let mut last_send = Instant::now();
         let mut was_gone = false;
         loop {
@@ -154,6 +176,9 @@ impl Lockstep {
             if now >= deadline {
                 if gone {
                     return Err(ClientError::PlantGone(self.name.clone()));
+                }
+                if busy {
+                    return Err(ClientError::Busy { robot: self.name.clone(), secs: self.timeout.as_secs_f64() });
                 }
                 return Err(ClientError::Timeout { robot: self.name.clone(), secs: self.timeout.as_secs_f64() });
             }
@@ -173,16 +198,18 @@ impl Lockstep {
             if was_gone {
                 log::info!("plant `{}` is back on the bus; the command is sent again", self.name);
                 was_gone = false;
-                send(ex)?;
+                send(ex, &mut busy)?;
                 last_send = Instant::now();
             }
             let wait = (last_send + self.resend).saturating_duration_since(now).min(deadline - now);
             match recv(ex, wait)? {
+                // Nothing was done: wait out `resend`, then send the same command again.
+                Some(m) if is_reply(&m) && is_busy(&m) => busy = true,
                 Some(m) if is_reply(&m) => return Ok(m),
                 Some(_) => {}
                 None => {
                     if Instant::now() >= last_send + self.resend {
-                        send(ex)?;
+                        send(ex, &mut busy)?;
                         last_send = Instant::now();
                     }
                 }
@@ -284,14 +311,18 @@ impl Client {
     }
 
     /// Send any command (tests: malformed, duplicate, stale) and return the
-    /// raw reply with its seq and client, whatever its status.
+    /// raw reply with its seq and client, whatever its status, except
+    /// [`Status::Busy`]: that is retried ([`ClientError::Busy`] once the timeout passes).
     pub fn exchange_raw(&mut self, cmd: &Command) -> Result<State, ClientError> {
         self.link.exchange(
             &mut *self.ex,
             |ex| ex.send(cmd),
             |ex, wait| ex.recv(wait),
             |ex| ex.plant_gone(),
-            |s| s.flags & STATE_FLAG_PERIODIC == 0 && s.client == cmd.client && s.seq == cmd.seq,
+            (
+                |s: &State| s.flags & STATE_FLAG_PERIODIC == 0 && s.client == cmd.client && s.seq == cmd.seq,
+                |s: &State| s.status == Status::Busy as u16,
+            ),
         )
     }
 

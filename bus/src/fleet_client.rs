@@ -145,7 +145,8 @@ impl FleetClient {
     }
 
     /// Send any command with its entries (tests: malformed, duplicate,
-    /// stale) and keep the raw reply, whatever its status.
+    /// stale) and keep the raw reply, whatever its status, except
+    /// [`Status::Busy`]: that is retried ([`ClientError::Busy`] once the timeout passes).
     pub fn exchange_raw(&mut self, cmd: &FleetCommand, entries: &[RobotInput]) -> Result<&FleetStateMsg, ClientError> {
         let states = &mut self.states;
         self.header = self.link.exchange(
@@ -153,7 +154,10 @@ impl FleetClient {
             |ex| ex.send(cmd, entries),
             |ex, wait| ex.recv(wait, states),
             |ex| ex.plant_gone(),
-            |h| h.client == cmd.client && h.seq == cmd.seq,
+            (
+                |h: &FleetStateMsg| h.client == cmd.client && h.seq == cmd.seq,
+                |h: &FleetStateMsg| h.status == Status::Busy as u16,
+            ),
         )?;
         Ok(&self.header)
     }

@@ -4,6 +4,23 @@
 //! on the command event (an idle plant uses no CPU) or, with `spin`, polls.
 //! It only moves messages: the protocol is the server's (spherebot-proto),
 //! the loop the serve module's.
+//!
+//! **Bounded, and no command lost.** Each pub/sub service buffers a fixed
+//! number of samples per publisher–subscriber connection
+//! ([`crate::bounds`]). The state services are streams: safe overflow on,
+//! a full buffer drops its oldest sample (KEEP_LAST). The command services
+//! are request queues and have **no** safe overflow: iceoryx2's safe
+//! overflow would replace a controller's oldest waiting command with its
+//! newest, without a word, and a controller waits for the reply to each.
+//! Instead the controllers' publishers discard a sample that does not fit
+//! (`BackpressureStrategy::DiscardData`, never block), `send` then counts 0
+//! recipients, and the controller learns it at once as
+//! [`TransportError::Busy`]: nothing was delivered, nothing was done (the
+//! client re-sends the same `seq` every `resend`). Why not a Busy reply from
+//! the plant, as over Zenoh: the plant's one thread is the one that is busy
+//! (that is why the buffer is full), and a second thread draining the buffer
+//! to answer Busy would be one more queue to bound; the sender's own `send`
+//! already knows, with no extra message.
 
 use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 use std::sync::Arc;
@@ -19,6 +36,7 @@ use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::waitset::{WaitSet, WaitSetRunResult};
 
+use crate::bounds::{IOX_COMMAND_BUFFER, IOX_FLEET_BUFFER, IOX_STATE_BUFFER};
 use crate::fleet::{Entries, FleetHandler};
 use crate::msg::{
     Command, FleetCommand, FleetStateMsg, RobotInput, RobotStateMsg, StateMsg, WireMessage, STATE_FLAG_PERIODIC,
@@ -99,9 +117,43 @@ struct Ports<Tx: WireMessage, Rx: WireMessage> {
     notifier: Notifier<ipc::Service>,
     subscriber: Subscriber<ipc::Service, Shm<Rx>, ()>,
     listener: Option<Listener<ipc::Service>>,
-    _services: (Single<Tx>, Single<Rx>),
+    services: (Single<Tx>, Single<Rx>),
     _events: (EventFactory<ipc::Service>, EventFactory<ipc::Service>),
     node: Node<ipc::Service>,
+}
+
+/// How a pub/sub service buffers: samples per publisher–subscriber
+/// connection, and whether a full buffer drops its oldest sample (safe
+/// overflow: a stream) or refuses the new one (a request queue).
+#[derive(Debug, Clone, Copy)]
+struct Depth {
+    buffer: usize,
+    safe_overflow: bool,
+}
+
+impl Depth {
+    /// The depth of service `name` (from [`service_names`] or
+    /// [`fleet_service_names`]): a request queue for `…/command`, else a stream.
+    fn of(name: &str, fleet: bool) -> Depth {
+        let command = name.ends_with("/command");
+        let buffer = match (fleet, command) {
+            (true, _) => IOX_FLEET_BUFFER,
+            (false, true) => IOX_COMMAND_BUFFER,
+            (false, false) => IOX_STATE_BUFFER,
+        };
+        Depth { buffer, safe_overflow: !command }
+    }
+}
+
+/// A sample sent to `delivered` subscribers of a service that has
+/// `subscribers`: none reached while a plant is there means its buffer for
+/// this controller is full (the plant is busy): [`TransportError::Busy`].
+/// No subscriber at all is a plant not up yet: the client re-sends anyway.
+fn delivered(delivered: usize, subscribers: usize, capacity: usize) -> Result<(), TransportError> {
+    if delivered == 0 && subscribers > 0 {
+        return Err(TransportError::Busy { transport: "iceoryx2", capacity });
+    }
+    Ok(())
 }
 
 fn node(config: &Config, signals: SignalHandlingMode) -> Result<Node<ipc::Service>, TransportError> {
@@ -134,32 +186,42 @@ fn ports<Tx: WireMessage, Rx: WireMessage>(
     let node = node(config, signals)?;
     let (tx_ps, rx_ps) = (service(&node, tx)?, service(&node, rx)?);
     let (tx_ev, rx_ev) = (event_service(&node, tx)?, event_service(&node, rx)?);
-    let publisher = tx_ps.publisher_builder().create().map_err(err("create publisher"))?;
+    // Never wait for a full subscriber buffer (see the module's documentation).
+    let publisher = tx_ps
+        .publisher_builder()
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()
+        .map_err(err("create publisher"))?;
     let subscriber = rx_ps.subscriber_builder().create().map_err(err("create subscriber"))?;
     let notifier = tx_ev.notifier_builder().create().map_err(err("create notifier"))?;
     let listener =
         if with_listener { Some(rx_ev.listener_builder().create().map_err(err("create listener"))?) } else { None };
-    Ok(Ports { publisher, notifier, subscriber, listener, _services: (tx_ps, rx_ps), _events: (tx_ev, rx_ev), node })
+    Ok(Ports { publisher, notifier, subscriber, listener, services: (tx_ps, rx_ps), _events: (tx_ev, rx_ev), node })
 }
 
-/// The pub/sub service `name` of single messages.
+/// The pub/sub service `name` of single messages, buffered as [`Depth::of`] says.
 fn service<T: WireMessage>(node: &Node<ipc::Service>, name: &str) -> Result<Single<T>, TransportError> {
+    let depth = Depth::of(name, false);
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<Shm<T>>()
-        .subscriber_max_buffer_size(8)
+        .subscriber_max_buffer_size(depth.buffer)
+        .enable_safe_overflow(depth.safe_overflow)
         .open_or_create()
         .map_err(err(format!("open service {name}")))
 }
 
+/// Send `value` and notify; returns the subscribers it reached (no notification when none).
 fn send<T: WireMessage>(
     publisher: &Publisher<ipc::Service, Shm<T>, ()>,
     notifier: &Notifier<ipc::Service>,
     value: T,
-) -> Result<(), TransportError> {
+) -> Result<usize, TransportError> {
     let sample = publisher.loan_uninit().map_err(err("loan"))?;
-    sample.write_payload(Shm(value)).send().map_err(err("send"))?;
-    notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
-    Ok(())
+    let reached = sample.write_payload(Shm(value)).send().map_err(err("send"))?;
+    if reached > 0 {
+        notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
+    }
+    Ok(reached)
 }
 
 /// A controller's ports by `open` (`ports`, `fleet_ports`) on the
@@ -396,11 +458,12 @@ impl PlantTransport for IpcPlant<'_> {
     }
 
     fn reply(&mut self, state: &StateMsg) -> Result<(), TransportError> {
-        send(&self.p.publisher, &self.p.notifier, *state)
+        // A stream (safe overflow): a slow controller loses its oldest states, never blocks the plant.
+        send(&self.p.publisher, &self.p.notifier, *state).map(drop)
     }
 
     fn publish(&mut self, state: &StateMsg) -> Result<(), TransportError> {
-        send(&self.p.publisher, &self.p.notifier, *state)
+        send(&self.p.publisher, &self.p.notifier, *state).map(drop)
     }
 }
 
@@ -423,7 +486,8 @@ impl IpcController {
 
 impl ControllerTransport for IpcController {
     fn send(&mut self, cmd: &Command) -> Result<(), TransportError> {
-        send(&self.p.publisher, &self.p.notifier, *cmd)
+        let reached = send(&self.p.publisher, &self.p.notifier, *cmd)?;
+        delivered(reached, self.p.services.0.dynamic_config().number_of_subscribers(), IOX_COMMAND_BUFFER)
     }
 
     fn recv(&mut self, timeout: Duration) -> Result<Option<StateMsg>, TransportError> {
@@ -458,8 +522,6 @@ pub fn fleet_service_names(fleet: &str) -> [String; 4] {
 
 /// Slice length the fleet publishers start with; they grow (power of two) for larger fleets.
 const FLEET_INITIAL_SLICE: usize = 128;
-/// Samples a fleet subscriber buffers (lockstep has one in flight, plus re-sent duplicates).
-const FLEET_BUFFER: usize = 4;
 
 /// Ports of one side of a fleet: the sent message is `[Tx]` with header `TxH`.
 struct FleetPorts<TxH, Tx, RxH, Rx>
@@ -499,6 +561,7 @@ where
         .publisher_builder()
         .initial_max_slice_len(FLEET_INITIAL_SLICE)
         .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
         .create()
         .map_err(err("create publisher"))?;
     let subscriber = rx_ps.subscriber_builder().create().map_err(err("create subscriber"))?;
@@ -522,10 +585,12 @@ fn fleet_service<H: WireMessage, T: WireMessage>(
     node: &Node<ipc::Service>,
     name: &str,
 ) -> Result<Sliced<H, T>, TransportError> {
+    let depth = Depth::of(name, true);
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<[Shm<T>]>()
         .user_header::<Shm<H>>()
-        .subscriber_max_buffer_size(FLEET_BUFFER)
+        .subscriber_max_buffer_size(depth.buffer)
+        .enable_safe_overflow(depth.safe_overflow)
         .open_or_create()
         .map_err(err(format!("open service {name}")))
 }
@@ -606,9 +671,11 @@ impl FleetControllerTransport for IpcFleetController {
     fn send(&mut self, cmd: &FleetCommand, entries: &[RobotInput]) -> Result<(), TransportError> {
         let mut s = self.p.publisher.loan_slice_uninit(entries.len()).map_err(err("loan"))?;
         *s.user_header_mut() = Shm(FleetCommand { count: entries.len() as u32, ..*cmd });
-        s.write_from_slice(Shm::wrap_slice(entries)).send().map_err(err("send"))?;
-        self.p.notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
-        Ok(())
+        let reached = s.write_from_slice(Shm::wrap_slice(entries)).send().map_err(err("send"))?;
+        if reached > 0 {
+            self.p.notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
+        }
+        delivered(reached, self.p._tx_service.dynamic_config().number_of_subscribers(), IOX_FLEET_BUFFER)
     }
 
     fn recv(

@@ -7,7 +7,7 @@
 // 3 transport: the transport interface and its error; id: session and client ids
 // 4 ipc, zenoh_bus: the transports, which only move messages
 // 5 select (which transport), serve (one serve loop, one spawner), client (one client)
-pub use spherebot_proto::{bindings, core, fleet, msg};
+pub use spherebot_proto::{bindings, bounds, core, fleet, msg};
 
 pub mod id;
 pub mod transport;

@@ -152,6 +152,7 @@ pub fn serve_robot(
     let mut server = PlantServer::with_session(random_id());
     server.realtime = matches!(clock, Clock::Realtime { .. });
     server.set_step_budget(step_budget);
+    t.serving(server.session());
     ctl.emit(&ServeEvent::Started { robot, session: server.session() });
     let mut now = Instant::now;
     let mut ticker = Ticker::new(clock, now());

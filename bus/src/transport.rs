@@ -72,6 +72,17 @@ pub enum TransportError {
     /// A robot thread panicked (a bug).
     #[error("the thread of robot `{0}` panicked")]
     Panicked(String),
+    /// The plant's request queue is full: the command was not delivered and
+    /// nothing was overwritten (iceoryx2: the subscriber's buffer for this
+    /// controller holds `capacity` commands, none taken yet). Nothing was
+    /// done; send again later (the client does, every `resend`).
+    #[error("{transport}: the plant's request queue is full ({capacity} commands); not delivered")]
+    Busy {
+        /// The transport.
+        transport: &'static str,
+        /// The queue's capacity.
+        capacity: usize,
+    },
 }
 
 impl TransportError {
@@ -142,6 +153,10 @@ pub trait PlantTransport {
     fn reply(&mut self, state: &StateMsg) -> Result<(), TransportError>;
     /// Publish a state that answers no command (realtime clock).
     fn publish(&mut self, state: &StateMsg) -> Result<(), TransportError>;
+    /// The session id of the plant this transport serves (called once, before
+    /// the first `recv`): a transport that answers a full queue by itself
+    /// ([`crate::core::busy_reply`], Zenoh) puts it in those replies.
+    fn serving(&mut self, _session: u64) {}
 }
 
 /// The body a [`PlantSide`] runs with a robot's open plant transport.

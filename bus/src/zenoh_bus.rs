@@ -4,12 +4,20 @@
 //! `…/alive/controller/<id>`) with a second one that says where the plant
 //! runs, `spherebot/<robot>/alive/plant/<zid>/<host>` (its session's Zenoh id
 //! and host name; [`alive_robots`] reads both), and, with the realtime clock, state
-//! publications on `spherebot/<robot>/state`. Queries and liveliness changes
-//! are handed from Zenoh's RX task to the robot's thread through FIFO
-//! channels: no physics and no logging on the RX task. It only moves bytes.
+//! publications on `spherebot/<robot>/state`. Queries are handed from
+//! Zenoh's RX task to the robot's thread through a bounded queue
+//! ([`crate::bounds::ZENOH_ROBOT_QUEUE`]): when it is full, the RX task
+//! answers the query at once with `Busy` ([`crate::core::busy_reply`]), so
+//! no query is dropped silently and the RX task never blocks (a blocked RX
+//! task stalls the whole session, liveliness included). Liveliness changes
+//! go through rings that drop the oldest. No physics and no logging on the
+//! RX task. It only moves bytes.
 
 use std::cell::Cell;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, TrySendError};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use zenoh::handlers::{FifoChannelHandler, RingChannel, RingChannelHandler};
@@ -20,6 +28,7 @@ use zenoh::query::{ConsolidationMode, Querier, Query, QueryTarget, Queryable, Re
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::{Session, Wait};
 
+use crate::bounds::{ZENOH_FLEET_QUEUE, ZENOH_LIVELINESS_DEPTH, ZENOH_ROBOT_QUEUE, ZENOH_STATE_DEPTH};
 use crate::fleet::{Entries, FleetHandler};
 use crate::msg::{Command, FleetCommand, FleetStateMsg, RobotInput, RobotStateMsg, StateMsg};
 use crate::transport::{
@@ -201,7 +210,9 @@ impl ZenohPlantSide {
 impl PlantSide for ZenohPlantSide {
     fn run(&self, robot: &str, body: PlantBody<'_>) -> Result<(), TransportError> {
         let session = &self.session;
-        let queryable = session.declare_queryable(cmd_key(robot)).wait().map_err(zerr("declare queryable"))?;
+        let queue = BoundedQueries::declare(session, cmd_key(robot), ZENOH_ROBOT_QUEUE, |bytes, session| {
+            crate::core::busy_reply(bytes, session, ZENOH_ROBOT_QUEUE).encode().to_vec()
+        })?;
         // Publications are the realtime clock's (and observers' copies): a slow
         // subscriber must not stall the plant, so congestion drops them; lockstep
         // replies travel as query replies, which are not dropped.
@@ -216,7 +227,7 @@ impl PlantSide for ZenohPlantSide {
         // controller that sees the plant alive can also see where.
         let _where = token(session, plant_where_key(robot, &self.zid, &self.host))?;
         let _token = token(session, plant_alive_key(robot))?;
-        let mut t = ZenohPlant { queryable, publisher, controllers, pending: None };
+        let mut t = ZenohPlant { queue, publisher, controllers, pending: None };
         body(&mut t)
     }
 
@@ -225,10 +236,69 @@ impl PlantSide for ZenohPlantSide {
     }
 }
 
-/// The liveliness subscriber to the controllers of robot or fleet `name`.
-fn controllers(session: &Session, name: &str) -> Result<Subscriber<FifoChannelHandler<Sample>>, TransportError> {
+/// A queryable whose queries wait in a bounded queue for the plant's
+/// thread. The queue is filled on Zenoh's RX task, which must never block:
+/// a query that finds it full is answered there and then with `busy(bytes,
+/// session)` (the plant's session, once [`BoundedQueries::session`] is set),
+/// never dropped silently. A query is small (its payload and a handle), and
+/// the queue's slots are allocated once: a flood costs at most `capacity`
+/// queries of memory.
+struct BoundedQueries {
+    _queryable: Queryable<()>,
+    rx: Receiver<Query>,
+    session: Arc<AtomicU64>,
+}
+
+impl BoundedQueries {
+    fn declare(
+        session: &Session,
+        key: String,
+        capacity: usize,
+        busy: impl Fn(&[u8], u64) -> Vec<u8> + Send + Sync + 'static,
+    ) -> Result<Self, TransportError> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Query>(capacity);
+        let id = Arc::new(AtomicU64::new(0));
+        let sid = id.clone();
+        let queryable = session
+            .declare_queryable(key)
+            .callback(move |query| match tx.try_send(query) {
+                Ok(()) => {}
+                Err(TrySendError::Full(query)) => {
+                    let bytes = query.payload().map(|p| p.to_bytes()).unwrap_or_default();
+                    let reply = busy(&bytes, sid.load(Ordering::Relaxed));
+                    // An error here is the querier's link going: nothing to answer.
+                    let _ = query.reply(query.key_expr().clone(), reply).wait();
+                }
+                // The plant's thread has ended (the queryable goes with it): the query ends unanswered.
+                Err(TrySendError::Disconnected(_)) => {}
+            })
+            .wait()
+            .map_err(zerr("declare queryable"))?;
+        Ok(BoundedQueries { _queryable: queryable, rx, session: id })
+    }
+
+    /// The next query, waiting at most `timeout`.
+    fn recv_timeout(&self, timeout: Duration) -> Option<Query> {
+        // Disconnected cannot be: the queryable's callback holds the sender.
+        self.rx.recv_timeout(timeout).ok()
+    }
+
+    /// The session id Busy replies carry.
+    fn session(&self, session: u64) {
+        self.session.store(session, Ordering::Relaxed);
+    }
+}
+
+/// The liveliness subscriber to the controllers of robot or fleet `name`
+/// (a ring of [`ZENOH_LIVELINESS_DEPTH`]: the oldest change is dropped, the RX task never waits).
+fn controllers(session: &Session, name: &str) -> Result<Subscriber<RingChannelHandler<Sample>>, TransportError> {
     let key = format!("spherebot/{name}/alive/controller/*");
-    session.liveliness().declare_subscriber(key).wait().map_err(zerr("declare liveliness subscriber"))
+    session
+        .liveliness()
+        .declare_subscriber(key)
+        .with(RingChannel::new(ZENOH_LIVELINESS_DEPTH))
+        .wait()
+        .map_err(zerr("declare liveliness subscriber"))
 }
 
 /// A liveliness token on `key`.
@@ -237,7 +307,7 @@ fn token(session: &Session, key: String) -> Result<LivelinessToken, TransportErr
 }
 
 /// The controllers that came or left since the last call, as peer events.
-fn peer_events(controllers: &Subscriber<FifoChannelHandler<Sample>>, events: &mut dyn FnMut(PeerEvent)) {
+fn peer_events(controllers: &Subscriber<RingChannelHandler<Sample>>, events: &mut dyn FnMut(PeerEvent)) {
     while let Ok(Some(s)) = controllers.try_recv() {
         let who = Some(s.key_expr().to_string());
         events(if s.kind() == SampleKind::Put {
@@ -249,9 +319,9 @@ fn peer_events(controllers: &Subscriber<FifoChannelHandler<Sample>>, events: &mu
 }
 
 struct ZenohPlant {
-    queryable: Queryable<FifoChannelHandler<Query>>,
+    queue: BoundedQueries,
     publisher: Publisher<'static>,
-    controllers: Subscriber<FifoChannelHandler<Sample>>,
+    controllers: Subscriber<RingChannelHandler<Sample>>,
     pending: Option<Query>,
 }
 
@@ -262,7 +332,7 @@ impl PlantTransport for ZenohPlant {
         events: &mut dyn FnMut(PeerEvent),
     ) -> Result<Option<Request>, TransportError> {
         peer_events(&self.controllers, events);
-        let Some(query) = self.queryable.recv_timeout(timeout).map_err(zerr("receive query"))? else {
+        let Some(query) = self.queue.recv_timeout(timeout) else {
             return Ok(None);
         };
         let bytes = query.payload().map(|p| p.to_bytes().to_vec()).unwrap_or_default();
@@ -281,6 +351,10 @@ impl PlantTransport for ZenohPlant {
     fn publish(&mut self, state: &StateMsg) -> Result<(), TransportError> {
         self.publisher.put(state.encode().to_vec()).wait().map_err(zerr("publish"))
     }
+
+    fn serving(&mut self, session: u64) {
+        self.queue.session(session);
+    }
 }
 
 /// What the controller sides of robots and fleets hold: the session, the
@@ -290,7 +364,7 @@ struct Querying {
     _session: Session,
     querier: Querier<'static>,
     pending: Option<FifoChannelHandler<Reply>>,
-    plant_alive: Subscriber<FifoChannelHandler<Sample>>,
+    plant_alive: Subscriber<RingChannelHandler<Sample>>,
     gone: Cell<bool>,
     _token: LivelinessToken,
 }
@@ -307,11 +381,12 @@ fn wait_for_plant(
     endpoint: Option<&str>,
     start: Instant,
     timeout: Duration,
-) -> Result<Subscriber<FifoChannelHandler<Sample>>, TransportError> {
+) -> Result<Subscriber<RingChannelHandler<Sample>>, TransportError> {
     let plant_alive = session
         .liveliness()
         .declare_subscriber(key)
         .history(true)
+        .with(RingChannel::new(ZENOH_LIVELINESS_DEPTH))
         .wait()
         .map_err(zerr("declare liveliness subscriber"))?;
     let mut tell = endpoint;
@@ -336,7 +411,7 @@ impl Querying {
     /// Declare the querier of `key` and the token of controller `client` of `name`.
     fn new(
         session: Session,
-        plant_alive: Subscriber<FifoChannelHandler<Sample>>,
+        plant_alive: Subscriber<RingChannelHandler<Sample>>,
         key: String,
         name: &str,
         client: u64,
@@ -446,7 +521,7 @@ impl ZenohController {
             wait_for_plant(&session, plant_alive_key(robot), "plant", robot, Some(endpoint), start, timeout)?;
         let periodic = session
             .declare_subscriber(format!("spherebot/{robot}/state"))
-            .with(RingChannel::new(64))
+            .with(RingChannel::new(ZENOH_STATE_DEPTH))
             .wait()
             .map_err(zerr("declare subscriber"))?;
         let q = Querying::new(session, plant_alive, cmd_key(robot), robot, client, timeout)?;
@@ -494,17 +569,22 @@ pub fn fleet_alive_key(fleet: &str) -> String {
 impl ZenohPlantSide {
     fn run_fleet_impl(&self, fleet: &str, body: FleetBody<'_>) -> Result<(), TransportError> {
         let session = &self.session;
-        let queryable = session.declare_queryable(fleet_key(fleet)).wait().map_err(zerr("declare queryable"))?;
+        let queue = BoundedQueries::declare(session, fleet_key(fleet), ZENOH_FLEET_QUEUE, |bytes, session| {
+            let mut out = Vec::new();
+            crate::fleet::busy_reply(bytes, session, ZENOH_FLEET_QUEUE)
+                .encode_into(&|_| RobotStateMsg::default(), &mut out);
+            out
+        })?;
         let controllers = controllers(session, fleet)?;
         let _token = token(session, fleet_alive_key(fleet))?;
-        let mut t = ZenohFleetPlant { queryable, controllers };
+        let mut t = ZenohFleetPlant { queue, controllers };
         body(&mut t)
     }
 }
 
 struct ZenohFleetPlant {
-    queryable: Queryable<FifoChannelHandler<Query>>,
-    controllers: Subscriber<FifoChannelHandler<Sample>>,
+    queue: BoundedQueries,
+    controllers: Subscriber<RingChannelHandler<Sample>>,
 }
 
 impl FleetPlantTransport for ZenohFleetPlant {
@@ -515,7 +595,8 @@ impl FleetPlantTransport for ZenohFleetPlant {
         handler: &mut dyn FleetHandler,
     ) -> Result<bool, TransportError> {
         peer_events(&self.controllers, events);
-        let Some(query) = self.queryable.recv_timeout(timeout).map_err(zerr("receive query"))? else {
+        self.queue.session(handler.session());
+        let Some(query) = self.queue.recv_timeout(timeout) else {
             return Ok(false);
         };
         let bytes = query.payload().map(|p| p.to_bytes()).unwrap_or_default();

@@ -79,12 +79,15 @@ class FleetEnv:
         service = self._node.service_builder
         cmd = service(iox2.ServiceName.new(base + "/command")).publish_subscribe(iox2.Slice[m.RobotInput])
         state = service(iox2.ServiceName.new(base + "/state")).publish_subscribe(iox2.Slice[m.RobotState])
-        self._cmd = cmd.user_header(m.FleetCommand).open_or_create()
+        # Commands are never overwritten (no safe overflow, docs/protocol.md "Bounded memory"): one that
+        # finds the plant's buffer full is not delivered, and `send` returns 0 (Busy at the sender).
+        self._cmd = cmd.user_header(m.FleetCommand).enable_safe_overflow(False).open_or_create()
         self._state = state.user_header(m.FleetState).open_or_create()
         self._cmd_event = service(iox2.ServiceName.new(base + "/command/event")).event().open_or_create()
         self._state_event = service(iox2.ServiceName.new(base + "/state/event")).event().open_or_create()
         self._pub = (self._cmd.publisher_builder().initial_max_slice_len(max(robots, 1))
-                     .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo).create())
+                     .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+                     .backpressure_strategy(iox2.BackpressureStrategy.DiscardData).create())
         self._sub = self._state.subscriber_builder().create()
         self._notifier = self._cmd_event.notifier_builder().create()
         self._listener = self._state_event.listener_builder().create()
@@ -103,8 +106,8 @@ class FleetEnv:
                            ctypes.sizeof(header))
             if len(entries):
                 ctypes.memmove(sample.payload().as_ptr(), ctypes.addressof(entries), ctypes.sizeof(entries))
-            sample.assume_init().send()
-            self._notifier.notify_with_custom_event_id(iox2.EventId.new(1))
+            if sample.assume_init().send():  # else the plant is busy (or not up): sent again below
+                self._notifier.notify_with_custom_event_id(iox2.EventId.new(1))
             resend = time.monotonic() + 0.2
             while time.monotonic() < resend:
                 s = self._sub.receive()

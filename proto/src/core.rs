@@ -18,6 +18,36 @@ pub fn bare_reply(cmd: &Command, session: u64) -> StateMsg {
     StateMsg { seq: cmd.seq, client: cmd.client, session, ..Default::default() }
 }
 
+/// The reply a transport gives at once, without the plant's thread, to
+/// command bytes that find the robot's request queue (of `capacity`) full:
+/// [`Status::Busy`] (`detail` = `capacity`) echoing `seq` and `client`,
+/// under the plant's `session`. What the plant would refuse whatever its
+/// state is refused as it would be (Malformed, BadVersion: the header
+/// checks, which need no state), so a controller of another version learns
+/// that first. `time`, `outputs` and `internal_steps` are 0: the state was
+/// not read (it is unchanged).
+pub fn busy_reply(bytes: &[u8], session: u64, capacity: usize) -> StateMsg {
+    let reply = |status: Status, (seq, client), detail, value| StateMsg {
+        status: status as u16,
+        seq,
+        client,
+        session,
+        detail,
+        value,
+        ..Default::default()
+    };
+    let Ok(cmd) = Command::decode(bytes) else {
+        let (seq, client, detail, value) = malformed_fields(bytes, crate::msg::COMMAND_MAGIC);
+        return reply(Status::Malformed, (seq, client), detail, value);
+    };
+    let kind = (cmd.kind, Kind::from_u16(cmd.kind).is_some());
+    let busy = (Status::Busy, capacity as u32, 0.0);
+    let header = (cmd.magic, cmd.version);
+    let (status, detail, value) =
+        check_header(crate::msg::COMMAND_MAGIC, header, kind, &cmd.reserved()).unwrap_or(busy);
+    reply(status, (cmd.seq, cmd.client), detail, value)
+}
+
 /// One robot's plant behind the message protocol (docs/protocol.md): a
 /// robot is a fleet of one. Each [`Command`] is checked against its own
 /// header (magic, version, reserved fields, kind), then answered by a
@@ -295,6 +325,25 @@ mod tests {
     fn reset_cmd(seq: u64, client: u64) -> Command {
         let sc = fig3();
         Command::reset(seq, client, &sc.params, &sc.initial, &sc.solver)
+    }
+
+    #[test]
+    fn busy_reply_echoes_the_header_and_keeps_the_header_checks() {
+        let step = Command::step(7, 77, 5, 0.01, Inputs::new(1.0, 0.0));
+        let r = busy_reply(&step.encode(), 77, 64);
+        assert_eq!((r.status, r.seq, r.client, r.session, r.detail), (Status::Busy as u16, 7, 5, 77, 64));
+        assert_eq!((r.time, r.internal_steps, r.flags), (0.0, 0, 0));
+        assert!(!Status::Busy.is_success());
+        let r = busy_reply(&Command { version: 3, ..step }.encode(), 77, 64);
+        assert_eq!((r.status, r.detail, r.seq), (Status::BadVersion as u16, 3, 7), "an old client learns its version");
+        let r = busy_reply(&Command { kind: 42, ..step }.encode(), 77, 64);
+        assert_eq!((r.status, r.detail, r.value), (Status::Malformed as u16, 6, 42.0));
+        let r = busy_reply(&step.encode()[..100], 77, 64);
+        assert_eq!((r.status, r.detail, r.value, r.seq, r.client), (Status::Malformed as u16, u32::MAX, 100.0, 7, 5));
+        // The code is new in version 4, and no retired code is reused.
+        assert_eq!(Status::Busy as u16, 23);
+        assert!(!crate::msg::RETIRED_STATUS_CODES.contains(&(Status::Busy as u16)));
+        assert_eq!(crate::msg::FORMAT_VERSION, 4);
     }
 
     #[test]

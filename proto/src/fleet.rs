@@ -58,6 +58,36 @@ pub trait FleetHandler {
     fn malformed(&mut self, bytes: &[u8]) -> FleetStateMsg;
     /// Entry `i` of the reply just made.
     fn entry(&self, i: usize) -> RobotStateMsg;
+    /// The session id replies carry (a transport's [`busy_reply`] uses it too).
+    fn session(&self) -> u64;
+}
+
+/// The reply a transport gives at once, without the plant's thread, to
+/// fleet command bytes that find the fleet's request queue (of `capacity`)
+/// full: [`Status::Busy`] (`detail` = `capacity`, no entries, `robots` 0)
+/// echoing `seq` and `client` under the plant's `session`; bytes that are
+/// not a fleet command, or a header the plant refuses whatever its state
+/// (Malformed, BadVersion), get that status, as [`crate::core::busy_reply`].
+pub fn busy_reply(bytes: &[u8], session: u64, capacity: usize) -> FleetStateMsg {
+    let reply = |status: Status, (seq, client), detail, value| FleetStateMsg {
+        status: status as u16,
+        seq,
+        client,
+        session,
+        detail,
+        value,
+        ..Default::default()
+    };
+    let Ok((cmd, _)) = FleetCommand::decode(bytes) else {
+        let (seq, client, detail, value) = malformed_fields(bytes, crate::msg::FLEET_COMMAND_MAGIC);
+        return reply(Status::Malformed, (seq, client), detail, value);
+    };
+    let kind = (cmd.kind, FleetKind::from_u16(cmd.kind).is_some());
+    let busy = (Status::Busy, capacity as u32, 0.0);
+    let header = (cmd.magic, cmd.version);
+    let (status, detail, value) =
+        check_header(crate::msg::FLEET_COMMAND_MAGIC, header, kind, &cmd.reserved()).unwrap_or(busy);
+    reply(status, (cmd.seq, cmd.client), detail, value)
 }
 
 struct FleetRun {
@@ -312,6 +342,10 @@ impl FleetHandler for FleetServer {
     fn entry(&self, i: usize) -> RobotStateMsg {
         self.run.as_ref().map(|r| robot_entry(&r.fleet.states()[i])).unwrap_or_default()
     }
+
+    fn session(&self) -> u64 {
+        self.session
+    }
 }
 
 /// A bare fleet echo (benchmarks): every command answered Ok with `count`
@@ -338,6 +372,9 @@ impl FleetHandler for BareFleet {
     }
     fn entry(&self, _i: usize) -> RobotStateMsg {
         RobotStateMsg::default()
+    }
+    fn session(&self) -> u64 {
+        self.session
     }
 }
 
@@ -432,6 +469,19 @@ mod tests {
         assert_eq!((s.entry(0).time, s.entry(2).time), (a.time, 0.0));
         let rr = FleetCommand { seq: 8, first: 3, ..rr };
         assert_eq!(s.handle(&rr, Entries::Typed(&u[..1])).status, Status::FleetSize as u16, "past the end");
+    }
+
+    #[test]
+    fn fleet_busy_reply_echoes_the_header() {
+        let u = [RobotInput { tau_drive: 1.0, tau_steer: 0.0 }; 3];
+        let mut b = Vec::new();
+        step_cmd(9, 77, 3, 3).encode_into(&u, &mut b);
+        let r = busy_reply(&b, 77, 8);
+        assert_eq!((r.status, r.seq, r.client, r.session, r.detail, r.count), (Status::Busy as u16, 9, 5, 77, 8, 0));
+        FleetCommand { version: 3, ..step_cmd(9, 77, 3, 3) }.encode_into(&u, &mut b);
+        assert_eq!(busy_reply(&b, 77, 8).status, Status::BadVersion as u16);
+        let r = busy_reply(&b[..b.len() - 1], 77, 8);
+        assert_eq!((r.status, r.seq, r.client), (Status::Malformed as u16, 9, 5));
     }
 
     #[test]

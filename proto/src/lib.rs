@@ -5,6 +5,7 @@
 //! - [`bindings`]: the C header and the Python module, generated from those tables;
 //! - [`core`]: the sans-IO plant server, one robot, and its realtime clock;
 //! - [`fleet`]: the sans-IO fleet server;
+//! - [`bounds`]: the request queue capacities and stream depths the transports keep;
 //! - `rules` (private): what both servers check and answer (header, session and sequence, fields, budget).
 //!
 //! Nothing here opens a socket, reads a clock, draws a random number or
@@ -16,6 +17,7 @@
 #![deny(unsafe_code)]
 
 pub mod bindings;
+pub mod bounds;
 pub mod msg;
 
 pub mod core;

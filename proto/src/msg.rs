@@ -22,8 +22,10 @@ pub const STATE_MAGIC: u32 = u32::from_le_bytes(*b"SBST");
 /// retired. 3: reserved fields (`flags`, `_pad…`) must be zero, a command
 /// with one that is not is [`Status::Malformed`] (`detail` = its byte
 /// offset); a seq behind the last one by less than 2^63 (mod 2^64) is
-/// [`Status::StaleSeq`]; the fleet messages share this version.
-pub const FORMAT_VERSION: u16 = 3;
+/// [`Status::StaleSeq`]; the fleet messages share this version. 4: status
+/// 23 ([`Status::Busy`]): a plant whose request queue is full answers it
+/// (nothing done, state unchanged, send again later).
+pub const FORMAT_VERSION: u16 = 4;
 /// Status codes that are retired: never sent, never reused (14 was the lean
 /// singularity of format version 1).
 pub const RETIRED_STATUS_CODES: [u16; 1] = [14];
@@ -280,11 +282,17 @@ pub enum Status {
     /// Fleet messages only: the command's fleet size (`robots`) or entry
     /// count does not fit (`detail` = the size or count expected, `value` = the one received).
     FleetSize = 22,
+    /// The plant's request queue is full ([`crate::bounds`]): nothing was
+    /// done, the state is unchanged; send again later (the same `seq` is
+    /// safe: it was not used). A reply of the transport, made without the
+    /// plant's thread: `time`, `outputs` and `internal_steps` are 0, `detail`
+    /// = the queue's capacity.
+    Busy = 23,
 }
 
 impl Status {
     /// Every status, in wire-value order.
-    pub const ALL: [Status; 14] = {
+    pub const ALL: [Status; 15] = {
         use Status::*;
         [
             Ok,
@@ -301,6 +309,7 @@ impl Status {
             NeedsReset,
             BadReset,
             FleetSize,
+            Busy,
         ]
     };
 
@@ -326,6 +335,7 @@ impl Status {
             Status::NeedsReset => "needs_reset",
             Status::BadReset => "bad_reset",
             Status::FleetSize => "fleet_size",
+            Status::Busy => "busy",
         }
     }
 
@@ -351,6 +361,9 @@ impl Status {
             Status::NeedsReset => "no run for this controller: reset needed",
             Status::BadReset => "reset rejected: invalid parameters, initial conditions or solver settings",
             Status::FleetSize => "fleet size or entry count does not fit the fleet",
+            Status::Busy => {
+                "the plant's request queue is full; nothing was done; the state is unchanged; send again later"
+            }
         }
     }
 }

@@ -96,7 +96,10 @@ class IoxLink:
         self.cmd_type = P.layouts["Command"].ctype(P.messages["Command"]["type_name"])
         self.state_type = P.layouts["State"].ctype(P.messages["State"]["type_name"])
         node, service = _iox_node(prefix, f"spherebot/{robot}")
-        self.publisher = service("/command").publish_subscribe(self.cmd_type).open().publisher_builder().create()
+        # A command that does not fit the plant's buffer is not delivered (`send_copy` returns 0:
+        # Busy at the sender, docs/protocol.md "Bounded memory") rather than waited for.
+        self.publisher = (service("/command").publish_subscribe(self.cmd_type).open().publisher_builder()
+                          .backpressure_strategy(iox2.BackpressureStrategy.DiscardData).create())
         self.subscriber = service("/state").publish_subscribe(self.state_type).open().subscriber_builder().create()
         self.notifier = service("/command/event").event().open().notifier_builder().create()
         self.listener = service("/state/event").event().open().listener_builder().create()
@@ -106,8 +109,8 @@ class IoxLink:
         iox2 = self.iox2
         deadline = time.monotonic() + self.timeout
         while time.monotonic() < deadline:
-            self.publisher.send_copy(self.cmd_type.from_buffer_copy(command))
-            self.notifier.notify_with_custom_event_id(iox2.EventId.new(1))
+            if self.publisher.send_copy(self.cmd_type.from_buffer_copy(command)):
+                self.notifier.notify_with_custom_event_id(iox2.EventId.new(1))
             resend = time.monotonic() + 0.1
             while time.monotonic() < resend:
                 sample = self.subscriber.receive()
@@ -175,24 +178,32 @@ class IoxFleetLink:
         cmd = service("/command").publish_subscribe(iox2.Slice[t["RobotInput"]]).user_header(t["FleetCommand"]).open()
         state = service("/state").publish_subscribe(iox2.Slice[t["RobotState"]]).user_header(t["FleetState"]).open()
         self.publisher = (cmd.publisher_builder().initial_max_slice_len(robots)
-                          .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo).create())
+                          .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+                          .backpressure_strategy(iox2.BackpressureStrategy.DiscardData).create())
         self.subscriber = state.subscriber_builder().create()
         self.notifier = service("/command/event").event().open().notifier_builder().create()
         self.listener = service("/state/event").event().open().listener_builder().create()
         self.node = node
 
+    def send(self, header, entries):
+        """Send the header as the sample's user header and the entries as its slice; the subscribers
+        reached (0: not delivered, the plant's buffer is full)."""
+        n = len(entries) // P.messages["RobotInput"]["size"]
+        sample = self.publisher.loan_slice_uninit(n)
+        ctypes.memmove(ctypes.addressof(sample.user_header().contents), header, len(header))
+        if n:
+            ctypes.memmove(sample.payload().as_ptr(), entries, len(entries))
+        reached = sample.assume_init().send()
+        if reached:
+            self.notifier.notify_with_custom_event_id(self.iox2.EventId.new(1))
+        return reached
+
     def fleet_request(self, header, entries):
         """Send the header as the sample's user header and the entries as its slice."""
         iox2 = self.iox2
-        n = len(entries) // P.messages["RobotInput"]["size"]
         deadline = time.monotonic() + self.timeout
         while time.monotonic() < deadline:
-            sample = self.publisher.loan_slice_uninit(n)
-            ctypes.memmove(ctypes.addressof(sample.user_header().contents), header, len(header))
-            if n:
-                ctypes.memmove(sample.payload().as_ptr(), entries, len(entries))
-            sample.assume_init().send()
-            self.notifier.notify_with_custom_event_id(iox2.EventId.new(1))
+            self.send(header, entries)
             resend = time.monotonic() + 0.2
             while time.monotonic() < resend:
                 s = self.subscriber.receive()

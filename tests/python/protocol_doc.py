@@ -124,6 +124,11 @@ class Protocol:
         self.outputs = [code(r["name"]) for r in _by_header(tables(model)["outputs"])]
         budget = re.search(r"<!-- generated: step-budget -->\n.*?\*\*(\d+)\*\*", path.read_text(encoding="utf-8"), re.S)
         self.step_budget = int(budget.group(1))
+        # (transport, "robot" | "fleet") -> how many commands the plant queues before Busy.
+        self.request_queues = {(r["transport"].lower(), r["what"].split()[0]): int(r["depth"])
+                               for r in _by_header(t["request-queues"])}
+        rss = re.search(r"<!-- generated: flood-rss-bound -->\n.*?\*\*(\d+)\*\*", path.read_text(encoding="utf-8"), re.S)
+        self.flood_rss_mib = int(rss.group(1))
 
     def command(self, **values):
         """A Command's bytes with this page's magic and version unless given."""

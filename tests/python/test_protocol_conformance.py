@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from bus_links import IoxFleetLink, IoxLink, ZenohFleetLink, ZenohLink, fleet_command
+from bus_links import IoxFleetLink, IoxLink, ZenohFleetLink, ZenohLink, fleet_command, fleet_reply
 from doc_controller import SOLVER, paper_fig3
 from protocol_doc import Protocol
 
@@ -29,6 +29,11 @@ ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release" / "spherebot"
 S = P.status
 ANSWERED = {"zenoh": set(), "iceoryx2": set()}  # status names each transport was seen to answer
+# iceoryx2 has no Busy reply: a full request queue refuses the sample, and the sender's `send` reports
+# it (0 subscribers reached; docs/protocol.md, "Bounded memory"). The flood test records each status a
+# transport raised at the sender here, and the last test requires exactly these there, not as replies.
+RAISED_AT_SENDER = {"zenoh": set(), "iceoryx2": {S["Busy"]}}
+AT_SENDER = {"zenoh": set(), "iceoryx2": set()}
 CMD = P.layouts["Command"]
 
 
@@ -283,12 +288,211 @@ def test_fleet_protocol(fleet):
     check(h, "BadReset", P.field_index["max_steps"], float(P.step_budget + 1), "fleet max_steps over the step budget")
 
 
+def rss_kb(pid):
+    for line in open(f"/proc/{pid}/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    raise AssertionError("no VmRSS")
+
+
+class Flood:
+    """One plant on one transport, a run at the step budget, and a second controller (`flooder`) that
+    sends commands without waiting for their replies while the plant is busy with a 1e6 s Step."""
+
+    def __init__(self, transport, fleet):
+        self.transport, self.fleet = transport, fleet
+        kind = "fleet" if fleet else "robot"
+        self.capacity = P.request_queues[(transport, kind)]
+        self.name = f"flood{kind}-{transport}-{os.getpid()}"
+        self.p, where = serve(transport, self.name, fleet=fleet, tag="flood" + kind[0])
+        if fleet:
+            make = ZenohFleetLink if transport == "zenoh" else IoxFleetLink
+        else:
+            make = ZenohLink if transport == "zenoh" else IoxLink
+        self.owner, self.flooder = make(self.name, where), make(self.name, where)
+        self.client = random.getrandbits(63) | 1
+        self.rounds = 0
+
+    def close(self):
+        self.owner.close()
+        self.flooder.close()
+        stop(self.p)
+
+    def _reset(self):
+        fields = {**reset_fields(), "solver_max_steps": P.step_budget}
+        if self.fleet:
+            fields["kind"] = P.fleet_kinds["Reset"]
+            h, _ = self.owner.fleet_request(*fleet_command(dict(seq=0, client=self.client, robots=1, **fields)))
+            return h
+        return self.owner.request(P.command(seq=0, client=self.client, **fields))
+
+    def _long_step(self, session):
+        if self.fleet:
+            return fleet_command(dict(kind=P.fleet_kinds["Step"], seq=1, client=self.client, session=session,
+                                      robots=1, dt=1e6), [dict(tau_drive=1.0, tau_steer=0.0)])
+        return P.command(seq=1, client=self.client, kind=P.kinds["Step"], session=session, dt=1e6, tau_drive=1.0)
+
+    def _flood_command(self, client, session):
+        """A Get of another controller: NeedsReset when the plant gets to it."""
+        if self.fleet:
+            return fleet_command(dict(kind=P.fleet_kinds["Get"], seq=1, client=client, session=session, robots=1))
+        return P.command(seq=1, client=client, kind=P.kinds["Get"], session=session)
+
+    def run(self, n):
+        """n commands sent while the plant steps; returns {client: status} of the answered (Zenoh) or
+        delivered (iceoryx2) ones, and the clients refused at the sender (iceoryx2)."""
+        r = self._reset()
+        check(r, "Ok", what="Reset at the budget")
+        self.session = session = r["session"]
+        self.rounds += 1
+        # Other controllers than the run's owner, new ones each round.
+        clients = [self.client ^ ((self.rounds << 24) + 2 * k + 2) for k in range(n)]
+        long_step = self._long_step(session)
+        cmds = [self._flood_command(c, session) for c in clients]
+        busy_step = threading.Thread(target=self._send_long_step, args=(long_step,))
+        busy_step.start()
+        time.sleep(0.1)  # the plant has taken the Step and is busy with it
+        t0 = time.monotonic()
+        if self.transport == "zenoh":
+            key = self.flooder.key
+            payloads = [b"".join(c) if self.fleet else c for c in cmds]
+            handlers = [self.flooder.session.get(key, payload=c, timeout=60.0) for c in payloads]
+            flood_s = time.monotonic() - t0
+            still_busy = busy_step.is_alive()
+            replies = {}
+            for c, h in zip(clients, handlers):
+                got = [self._state(x.ok.payload.to_bytes()) for x in h]
+                assert len(got) == 1, f"client {c:x}: {len(got)} replies, want exactly one"
+                assert (got[0]["seq"], got[0]["client"]) == (1, c), "a reply echoes seq and client"
+                replies[c] = got[0]
+            refused = []
+        else:
+            reached = [self._iox_send(c) for c in cmds]
+            flood_s = time.monotonic() - t0
+            still_busy = busy_step.is_alive()
+            refused = [c for c, k in zip(clients, reached) if k == 0]
+            replies = self._iox_replies({c for c, k in zip(clients, reached) if k})
+        busy_step.join(timeout=60)
+        assert still_busy, f"the plant finished its Step before the flood was sent ({flood_s:.3f} s)"
+        check(self.long_reply, "Ok" if self.fleet else "TooManySteps", what="the long Step")
+        return replies, refused, flood_s
+
+    def _state(self, b):
+        if self.fleet:
+            size = P.messages["FleetState"]["size"]
+            return fleet_reply(b[:size], b[size:])[0]
+        return P.state(b)
+
+    def _send_long_step(self, long_step):
+        if self.transport == "zenoh":
+            self.long_reply = self.owner.fleet_request(*long_step)[0] if self.fleet else self.owner.request(long_step)
+            return
+        # iceoryx2: sent once (re-sends would be answered too, and crowd the flooder's state buffer).
+        o = self.owner
+        if self.fleet:
+            assert o.send(*long_step) == 1
+        else:
+            assert o.publisher.send_copy(o.cmd_type.from_buffer_copy(long_step)) == 1
+            o.notifier.notify_with_custom_event_id(o.iox2.EventId.new(1))
+        # The owner's state buffer drops its oldest sample first, so the reply may be pushed out by the
+        # replies to the flood (sent to every subscriber): then the same command again gets the stored reply.
+        deadline = time.monotonic() + 3
+        self.long_reply = None
+        while self.long_reply is None and time.monotonic() < deadline:
+            sample = o.subscriber.receive()
+            if sample is None:
+                o.listener.timed_wait(o.iox2.Duration.from_millis(20))
+                continue
+            if self.fleet:
+                s = P.layouts["FleetState"].unpack(bytes(sample.user_header().contents))
+            else:
+                s = P.state(bytes(sample.payload().contents))
+            if (s["client"], s["seq"]) == (self.client, 1):
+                self.long_reply = s
+        if self.long_reply is None:
+            self.long_reply = o.fleet_request(*long_step)[0] if self.fleet else o.request(long_step)
+
+    def _iox_send(self, cmd):
+        f = self.flooder
+        if self.fleet:
+            return f.send(*cmd)
+        reached = f.publisher.send_copy(f.cmd_type.from_buffer_copy(cmd))
+        if reached:
+            f.notifier.notify_with_custom_event_id(f.iox2.EventId.new(1))
+        return reached
+
+    def _iox_replies(self, want):
+        """The flooder's replies to the delivered commands (its state buffer holds them all: the plant
+        answers at most `capacity` of them, after the long Step's reply, and the oldest is dropped first)."""
+        f, got = self.flooder, {}
+        deadline = time.monotonic() + 30
+        while set(got) != want and time.monotonic() < deadline:
+            sample = f.subscriber.receive()
+            if sample is None:
+                f.listener.timed_wait(f.iox2.Duration.from_millis(20))
+                continue
+            if self.fleet:
+                s = P.layouts["FleetState"].unpack(bytes(sample.user_header().contents))
+            else:
+                s = P.state(bytes(sample.payload().contents))
+            if s["client"] in want:
+                assert s["client"] not in got, "one reply per command"
+                got[s["client"]] = s
+        return got
+
+
+@pytest.mark.parametrize("fleet", [False, True], ids=["robot", "fleet"])
+@pytest.mark.parametrize("transport", ["zenoh", "iceoryx2"])
+def test_a_flood_is_answered_busy_never_dropped_and_the_rss_stays_bounded(transport, fleet):
+    """More commands than the request queue holds, while the plant is busy: each is answered exactly
+    once (NeedsReset when the plant gets to it, else Busy; iceoryx2: delivered and answered, or refused
+    at the sender), none lost; a second, larger flood leaves the plant's RSS within the page's bound."""
+    f = Flood(transport, fleet)
+    try:
+        n = 4 * f.capacity
+        replies, refused, flood_s = f.run(n)
+        statuses = [r["status"] for r in replies.values()]
+        ANSWERED[transport].update(statuses)
+        busy = statuses.count(S["Busy"]) + len(refused)
+        if refused:
+            AT_SENDER[transport].add(S["Busy"])
+        assert len(replies) + len(refused) == n, "every command answered or refused at the sender, none lost"
+        assert set(statuses) <= {S["NeedsReset"], S["Busy"]}, statuses
+        for r in replies.values():
+            if r["status"] == S["Busy"]:
+                assert r["detail"] == f.capacity, "Busy's detail is the queue's capacity"
+                assert r["session"] == f.session, "Busy carries the plant's session"
+        assert n - busy <= f.capacity, f"{n - busy} taken, more than the queue's {f.capacity}"
+        assert busy >= n - f.capacity, f"only {busy} of {n} Busy with a queue of {f.capacity}"
+        if transport == "iceoryx2":
+            assert S["Busy"] not in statuses, "iceoryx2: Busy is raised at the sender, never a reply"
+            assert len(replies) == f.capacity, "the buffer took exactly its capacity"
+        before = rss_kb(f.p.pid)
+        big = 1000 if transport == "zenoh" else 200
+        replies, refused, big_s = f.run(big)
+        after = rss_kb(f.p.pid)
+        assert len(replies) + len(refused) == big
+        big_busy = [r["status"] for r in replies.values()].count(S["Busy"]) + len(refused)
+        print(f"flood {transport} {'fleet' if fleet else 'robot'}: {n} commands in {flood_s:.3f} s, {busy} Busy "
+              f"(queue {f.capacity}); then {big} in {big_s:.3f} s, {big_busy} Busy; plant RSS {before} kB -> "
+              f"{after} kB ({after - before:+d} kB, bound {P.flood_rss_mib} MiB)")
+        assert after - before < P.flood_rss_mib * 1024, f"RSS grew by {after - before} kB"
+    finally:
+        f.close()
+
+
 def test_every_documented_status_was_answered():
-    """Runs after the protocol tests: each transport answered every status of the page's table."""
+    """Runs after the protocol tests: each transport answered every status of the page's table, except
+    those it raises at the sender (RAISED_AT_SENDER: iceoryx2's Busy), which the flood test saw raised."""
     documented = set(S.values())  # the retired code has no name, so it is not in S
     for transport, seen in ANSWERED.items():
-        missing = sorted(name for name, code in S.items() if code in documented - seen)
+        at_sender = RAISED_AT_SENDER[transport]
+        missing = sorted(name for name, code in S.items() if code in documented - seen - at_sender)
         assert not missing, f"{transport}: never answered {missing}"
+        unseen = sorted(name for name, code in S.items() if code in at_sender - AT_SENDER[transport])
+        assert not unseen, f"{transport}: never raised at the sender {unseen}"
+        answered = sorted(name for name, code in S.items() if code in at_sender & seen)
+        assert not answered, f"{transport}: answered {answered}, which it should raise at the sender"
 
 
 def test_a_long_step_keeps_a_second_controller_waiting_at_most_the_budget(robot):

@@ -322,3 +322,121 @@ fn transport_errors_keep_their_source_chain() {
     assert!(t.to_string().contains("iceoryx2"), "{t}");
     assert!(t.source().is_some(), "the transport error has iceoryx2's error as source: {t}");
 }
+
+/// A controller transport that answers `Busy` to the first `busy` sends
+/// (as a Zenoh plant with a full queue does), then Ok; counts the sends.
+struct BusyThenOk {
+    busy: u32,
+    sent: std::sync::Arc<AtomicU32>,
+    pending: Option<Command>,
+}
+
+impl spherebot_bus::transport::ControllerTransport for BusyThenOk {
+    fn send(&mut self, cmd: &Command) -> Result<(), spherebot_bus::TransportError> {
+        self.sent.fetch_add(1, Ordering::SeqCst);
+        self.pending = Some(*cmd);
+        Ok(())
+    }
+    fn recv(&mut self, timeout: Duration) -> Result<Option<spherebot_bus::StateMsg>, spherebot_bus::TransportError> {
+        let Some(c) = self.pending.take() else {
+            std::thread::sleep(timeout);
+            return Ok(None);
+        };
+        let n = self.sent.load(Ordering::SeqCst);
+        let status = if n <= self.busy { Status::Busy } else { Status::Ok };
+        Ok(Some(spherebot_bus::StateMsg {
+            status: status as u16,
+            seq: c.seq,
+            client: c.client,
+            session: 9,
+            ..Default::default()
+        }))
+    }
+}
+
+/// A Busy reply did nothing: the client re-sends the same command after
+/// `resend`, and only a timeout with nothing but Busy is `ClientError::Busy`.
+#[test]
+fn busy_is_resent_after_the_resend_period_and_reported_after_the_timeout() {
+    let _w = watchdog(60, "busy re-send");
+    let sent = std::sync::Arc::new(AtomicU32::new(0));
+    let ex = BusyThenOk { busy: 3, sent: sent.clone(), pending: None };
+    let mut c = Client::with_transport(Box::new(ex), 5, "busy", Duration::from_secs(5), Duration::from_millis(50));
+    let t0 = std::time::Instant::now();
+    let r = c.exchange_raw(&Command { seq: 1, client: 5, ..Default::default() }).expect("Ok after three Busy");
+    assert_eq!(r.status, Status::Ok as u16);
+    assert_eq!(sent.load(Ordering::SeqCst), 4, "the same command sent again after each Busy");
+    assert!(t0.elapsed() >= Duration::from_millis(150), "each re-send waits out the re-send period");
+
+    let sent = std::sync::Arc::new(AtomicU32::new(0));
+    let ex = BusyThenOk { busy: u32::MAX, sent: sent.clone(), pending: None };
+    let mut c = Client::with_transport(Box::new(ex), 5, "busy", Duration::from_millis(400), Duration::from_millis(50));
+    match c.exchange_raw(&Command { seq: 1, client: 5, ..Default::default() }) {
+        Err(ClientError::Busy { robot, secs }) => assert_eq!((robot.as_str(), secs), ("busy", 0.4)),
+        other => panic!("want ClientError::Busy, got {other:?}"),
+    }
+    let n = sent.load(Ordering::SeqCst);
+    assert!((5..=10).contains(&n), "re-sent every 50 ms for 400 ms, not in a busy loop: {n}");
+}
+
+/// iceoryx2: a controller's commands are never overwritten. While the plant
+/// is busy with a long Step, a controller that sends without waiting has
+/// `IOX_COMMAND_BUFFER` commands delivered (each answered), and the rest
+/// refused at its `send` (`TransportError::Busy`), none lost in between.
+#[test]
+fn iceoryx2_full_command_buffer_refuses_at_the_sender() {
+    use spherebot_bus::bounds::IOX_COMMAND_BUFFER;
+    use spherebot_bus::ipc::IpcController;
+    use spherebot_bus::transport::ControllerTransport;
+    use std::sync::atomic::AtomicBool;
+    use std::sync::Arc;
+    let _w = watchdog(120, "iceoryx2 full command buffer");
+    let served = serve(false, false);
+    let Transport::Iceoryx2 { prefix, .. } = served.transport.clone() else { unreachable!() };
+    let mut owner = connect(&served);
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    let solver = SolverSettings { max_steps: spherebot_bus::core::DEFAULT_STEP_BUDGET, ..sc.solver };
+    owner.reset(&sc.params, &sc.initial, &solver).expect("reset");
+    let session = owner.session();
+    let (go, started) = std::sync::mpsc::channel::<()>();
+    let stepped = Arc::new(AtomicBool::new(false));
+    let done = stepped.clone();
+    let robot = served.robot.clone();
+    // The flooder, on its own thread: the long Step blocks this one.
+    let flood = std::thread::spawn(move || {
+        let mut flooder = IpcController::connect(&robot, prefix.as_deref(), false, 0xf100d).expect("flooder");
+        started.recv().expect("go");
+        std::thread::sleep(Duration::from_millis(100));
+        let (mut delivered, mut refused) = (Vec::new(), 0);
+        for seq in 1..=4 * IOX_COMMAND_BUFFER as u64 {
+            match flooder.send(&Command { seq, session, client: 0xf100d, ..Default::default() }) {
+                Ok(()) => delivered.push(seq),
+                Err(spherebot_bus::TransportError::Busy { capacity, .. }) => {
+                    assert_eq!(capacity, IOX_COMMAND_BUFFER);
+                    refused += 1
+                }
+                Err(e) => panic!("send: {e}"),
+            }
+        }
+        assert!(!done.load(Ordering::SeqCst), "the plant was still busy with the long Step during the flood");
+        // Each delivered command is answered (NeedsReset: not the run's owner), in order.
+        let mut answered = Vec::new();
+        while answered.len() < delivered.len() {
+            let s = flooder.recv(Duration::from_secs(10)).expect("recv").expect("a reply to each delivered command");
+            assert_eq!(s.status, Status::NeedsReset as u16);
+            answered.push(s.seq);
+        }
+        (delivered, refused, answered)
+    });
+    go.send(()).expect("go");
+    let long = owner.step(1e6, Inputs::new(1.0, 0.0));
+    stepped.store(true, Ordering::SeqCst);
+    assert!(
+        matches!(long, Err(ClientError::Plant { status: Some(Status::TooManySteps), .. })),
+        "the long Step: {long:?}"
+    );
+    let (delivered, refused, answered) = flood.join().expect("flooder");
+    assert_eq!(delivered.len(), IOX_COMMAND_BUFFER, "the buffer took exactly its capacity");
+    assert_eq!(refused, 3 * IOX_COMMAND_BUFFER);
+    assert_eq!(answered, delivered);
+}

@@ -205,6 +205,16 @@ fn protocol_blocks() -> Vec<Block> {
                 spherebot_proto::core::DEFAULT_STEP_BUDGET
             ),
         ),
+        b("request-queues", bounds_table(&spherebot_proto::bounds::REQUEST_QUEUES)),
+        b("stream-depths", bounds_table(&spherebot_proto::bounds::STREAMS)),
+        b(
+            "flood-rss-bound",
+            format!(
+                "Under a flood of commands the plant's RSS grows by less than **{}** MiB (after a first flood \
+                 as warm-up).\n",
+                spherebot_proto::bounds::FLOOD_RSS_GROWTH_MIB
+            ),
+        ),
         b(
             "python-struct-formats",
             table(
@@ -213,6 +223,16 @@ fn protocol_blocks() -> Vec<Block> {
             ),
         ),
     ]
+}
+
+/// A table of request queues or streams (`spherebot_proto::bounds`).
+fn bounds_table(bounds: &[spherebot_proto::bounds::Bound]) -> String {
+    table(
+        ["transport", "what", "depth", "per", "when full"],
+        bounds
+            .iter()
+            .map(|b| [b.transport.into(), b.what.into(), b.depth.to_string(), b.per.into(), b.when_full.into()]),
+    )
 }
 
 fn model_blocks() -> Vec<Block> {
