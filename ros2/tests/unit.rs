@@ -561,3 +561,35 @@ proptest! {
         let _ = SimulateStepsGetResultResponse::from_cdr(&data);
     }
 }
+
+#[test]
+fn fibonacci_action_hashes_are_the_published_ones() {
+    // example_interfaces/action/Fibonacci (ros2/example_interfaces: goal
+    // `int32 order`, result and feedback `int32[] sequence`) expanded and
+    // hashed here; the expected values are the hashes in the key expressions
+    // rmw_zenoh_cpp (Jazzy) declares for a Fibonacci action server, as a
+    // third-party rmw_zenoh client's tests record them (the GoalStatusArray
+    // one is also rosbags').
+    let fib = "int32 order\n---\nint32[] sequence\n---\nint32[] sequence\n";
+    let files = spherebot_ros2::idl::DEFINITION_FILES
+        .iter()
+        .copied()
+        .chain([("example_interfaces/action/Fibonacci.action", fib)]);
+    let r = Registry::from_files(files).unwrap();
+    let a = "example_interfaces/action/Fibonacci";
+    for (t, want) in [
+        (format!("{a}_SendGoal"), "RIHS01_d1a57fb2a4afe8c21e34fb10db206f16ce6729b28531141472df92277c55b557"),
+        (format!("{a}_GetResult"), "RIHS01_1b0de0d5d29dc955d92f546706568428632771db13ec84c15ec1c1a59f424a57"),
+        (format!("{a}_FeedbackMessage"), "RIHS01_c1de71afd52e49a89c53d8262366884185bc0a02f78ce051c4e46b0a7fe59bb2"),
+        (
+            "action_msgs/srv/CancelGoal".into(),
+            "RIHS01_573d8b0a534451d7bc2ac8c5ffde8ac14b8593b7001175d0cd6516dcbeb8689a",
+        ),
+        (
+            "action_msgs/msg/GoalStatusArray".into(),
+            "RIHS01_6c1684b00f177d37438febe6e709fc4e2b0d4248dca4854946f9ed8b30cda83e",
+        ),
+    ] {
+        assert_eq!(r.type_hash(&t).unwrap().to_string(), want, "{t}");
+    }
+}

@@ -150,6 +150,33 @@ def test_action_message_hashes_match_rosbags(fixtures, store):
         f"{a}_SendGoal", f"{a}_GetResult", f"{a}_SendGoal_Event", f"{a}_GetResult_Event", a}
 
 
+# The hashes in the key expressions rmw_zenoh_cpp (Jazzy) declares for an
+# example_interfaces/action/Fibonacci server, as a third-party rmw_zenoh
+# client's tests record them (the status one is also rosbags'). Fibonacci.action
+# (ros2/example_interfaces): goal `int32 order`, result and feedback `int32[] sequence`.
+FIBONACCI = {
+    "_SendGoal": "RIHS01_d1a57fb2a4afe8c21e34fb10db206f16ce6729b28531141472df92277c55b557",
+    "_GetResult": "RIHS01_1b0de0d5d29dc955d92f546706568428632771db13ec84c15ec1c1a59f424a57",
+    "_FeedbackMessage": "RIHS01_c1de71afd52e49a89c53d8262366884185bc0a02f78ce051c4e46b0a7fe59bb2",
+    "action_msgs/srv/CancelGoal": "RIHS01_573d8b0a534451d7bc2ac8c5ffde8ac14b8593b7001175d0cd6516dcbeb8689a",
+}
+
+
+def test_the_action_expansion_rule_gives_the_published_fibonacci_hashes(store):
+    """ros2_action_types' expansion (which the SimulateSteps checks above
+    rest on) and _srv_hash give rmw_zenoh's values for Fibonacci."""
+    a = "example_interfaces/action/Fibonacci"
+    add = {}
+    texts = {f"{a}_Goal": "int32 order\n", f"{a}_Result": "int32[] sequence\n", f"{a}_Feedback": "int32[] sequence\n"}
+    for t, text in {**texts, **ros2_action_types.generated(a)}.items():
+        add.update(get_types_from_msg(text, t))
+    store.register(add)
+    assert _srv_hash(store, f"{a}_SendGoal") == FIBONACCI["_SendGoal"]
+    assert _srv_hash(store, f"{a}_GetResult") == FIBONACCI["_GetResult"]
+    assert store.hash_rihs01(f"{a}_FeedbackMessage") == FIBONACCI["_FeedbackMessage"]
+    assert _srv_hash(store, "action_msgs/srv/CancelGoal") == FIBONACCI["action_msgs/srv/CancelGoal"]
+
+
 def _field(name, type_id, capacity=0, nested=""):
     return {"name": name, "type": {"type_id": type_id, "capacity": capacity, "string_capacity": 0,
                                    "nested_type_name": nested}}
