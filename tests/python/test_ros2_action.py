@@ -74,7 +74,18 @@ class ActionClient:
         at.register(self.session.store, cancel_goal=False)
         self.T = self.session.store.types
         kw = dict(router_ip="127.0.0.1", router_port=port, node_name="sdk_action_client", namespace=f"/{ROBOT}")
+        self.kw = kw
         self.entities = []
+        self.make_clients()
+        self.feedback, self.status = queue.Queue(), queue.Queue()
+        for topic, t, q in ((f"{NS}/feedback", f"{A}_FeedbackMessage", self.feedback),
+                            (f"{NS}/status", "action_msgs/msg/GoalStatusArray", self.status)):
+            self.entities.append(self.subscribe(topic, t, q))
+
+    def make_clients(self):
+        """The service clients (again for a new plant process: an SDK querier
+        declared before did not reach a plant that connected later)."""
+        sdk, kw = self.sdk, self.kw
         hstore = at.register(make_store())
         gen = at.generated()
 
@@ -103,11 +114,6 @@ class ActionClient:
             snake = "".join("_" + c.lower() if c.isupper() else c for c in name).lstrip("_")
             setattr(self, attr, client(f"/{ROBOT}/{snake}", f"{SI}/{name}", request_definition=req,
                                        response_definition=resp))
-        self.kw = kw
-        self.feedback, self.status = queue.Queue(), queue.Queue()
-        for topic, t, q in ((f"{NS}/feedback", f"{A}_FeedbackMessage", self.feedback),
-                            (f"{NS}/status", "action_msgs/msg/GoalStatusArray", self.status)):
-            self.entities.append(self.subscribe(topic, t, q))
 
     def subscribe(self, topic, t, q):
         return self.sdk.ROS2Subscriber(topic=topic, msg_type=t, **self.kw,
@@ -363,3 +369,52 @@ def test_sigterm_ends_the_node_during_a_goal(env):
     print(f"SIGTERM during SimulateSteps(2^63): the process ended {took * 1e3:.0f} ms later; result {res}")
     assert res.status == ABORTED and "stopping" in res.result.result.error_message, res
     assert took < 0.1, f"SIGTERM took {took:.3f} s"
+
+
+def fresh_plant(c, port, *extra):
+    """Another plant process for the same robot, connecting to the SDK's session."""
+    p = start_plant(port, ROBOT, *extra)
+    deadline = time.time() + 30
+    while time.time() < deadline and not _listed(c, port):
+        time.sleep(0.2)
+    c.make_clients()
+    r = c.get_state.call(structure_needs_at_least_one_member=0)
+    if r is not None:
+        return p
+    err = stop(p)
+    raise AssertionError(f"the plant never answered: {err[-2000:]}")
+
+
+def _listed(c, port):
+    services = dict(c.sdk.get_service_names_and_types(router_ip="127.0.0.1", router_port=port))
+    return f"{NS}/get_result" in services and f"/{ROBOT}/get_simulation_state" in services
+
+
+def test_a_failing_step_and_quitting_abort_a_goal(env):
+    c, p, port = env
+    assert p.poll() is not None, "runs after the SIGTERM test"
+    # One step of 1e6 s exceeds the plant's step budget: the goal ends ABORTED saying so.
+    p1 = fresh_plant(c, port, "--step", "1e6")
+    try:
+        gid, r = c.goal(2)
+        assert r.accepted
+        res = c.get_result.call(goal_id=gid)
+        assert res.status == ABORTED and res.result.result.result == OPERATION_FAILED, res
+        assert res.result.result.error_message.startswith("step 1 of 2 failed: "), res
+    finally:
+        stop(p1)
+    # QUITTING ends the running goal (ABORTED) and then the node.
+    p2 = fresh_plant(c, port, "--step", "0.001")
+    try:
+        gid, r = c.goal(2**63)
+        assert r.accepted
+        done, out = c.result_later(gid)
+        time.sleep(0.3)
+        assert c.set(3) == OK  # QUITTING
+        assert done.wait(10)
+        res = out["r"]
+        assert res.status == ABORTED and "QUITTING" in res.result.result.error_message, res
+        p2.wait(timeout=10)
+    finally:
+        err = stop(p2)
+    assert "panicked" not in err, err
