@@ -393,8 +393,14 @@ fn iceoryx2_full_command_buffer_refuses_at_the_sender() {
     let _w = watchdog(120, "iceoryx2 full command buffer");
     let served = serve(false, false);
     let Transport::Iceoryx2 { prefix, .. } = served.transport.clone() else { unreachable!() };
-    let mut owner = connect(&served);
     let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    // The plant is up (a first controller's re-sends wait for it)...
+    connect(&served).reset(&sc.params, &sc.initial, &sc.solver).expect("the plant is up");
+    // ... so the owner needs no re-sends of the long Step: their replies would crowd the flooder's
+    // state buffer (8, the oldest dropped first).
+    let mut o = ConnectOptions::new(served.transport.clone(), &served.robot);
+    o.resend = Duration::from_secs(30);
+    let mut owner = Client::connect(&o).expect("connect");
     let solver = SolverSettings { max_steps: spherebot_bus::core::DEFAULT_STEP_BUDGET, ..sc.solver };
     owner.reset(&sc.params, &sc.initial, &solver).expect("reset");
     let session = owner.session();
