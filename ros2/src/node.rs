@@ -3,7 +3,9 @@
 //! the given endpoint (a router `rmw_zenohd` at `tcp/localhost:7447`, or
 //! another peer), the node's and every entity's liveliness token, topic
 //! publications with the 33-byte attachment, the effort-command
-//! subscription and the simulation_interfaces 2.1.0 services as queryables.
+//! subscription, the simulation_interfaces 2.1.0 services as queryables,
+//! and its `SimulateSteps` action (three services, two topics; the goals'
+//! bookkeeping in `node/goals.rs`), whose goals run in StepSimulation's chunks.
 //!
 //! Why not a layer-4 [`spherebot_bus::transport::PlantTransport`]: that interface
 //! carries the bus protocol's `Command` → `StateMsg` (one reply per command,
