@@ -405,12 +405,14 @@ fn iceoryx2_full_command_buffer_refuses_at_the_sender() {
     owner.reset(&sc.params, &sc.initial, &solver).expect("reset");
     let session = owner.session();
     let (go, started) = std::sync::mpsc::channel::<()>();
+    let (ready, flooder_ready) = std::sync::mpsc::channel::<()>();
     let stepped = Arc::new(AtomicBool::new(false));
     let done = stepped.clone();
     let robot = served.robot.clone();
     // The flooder, on its own thread: the long Step blocks this one.
     let flood = std::thread::spawn(move || {
         let mut flooder = IpcController::connect(&robot, prefix.as_deref(), false, 0xf100d).expect("flooder");
+        ready.send(()).expect("ready");
         started.recv().expect("go");
         std::thread::sleep(Duration::from_millis(100));
         let (mut delivered, mut refused) = (Vec::new(), 0);
@@ -434,6 +436,7 @@ fn iceoryx2_full_command_buffer_refuses_at_the_sender() {
         }
         (delivered, refused, answered)
     });
+    flooder_ready.recv().expect("the flooder is connected");
     go.send(()).expect("go");
     let long = owner.step(1e6, Inputs::new(1.0, 0.0));
     stepped.store(true, Ordering::SeqCst);
@@ -445,4 +448,76 @@ fn iceoryx2_full_command_buffer_refuses_at_the_sender() {
     assert_eq!(delivered.len(), IOX_COMMAND_BUFFER, "the buffer took exactly its capacity");
     assert_eq!(refused, 3 * IOX_COMMAND_BUFFER);
     assert_eq!(answered, delivered);
+}
+
+/// Zenoh: a plant whose request queue is full answers each further query
+/// at once, from Zenoh's receive task, with `Busy` (the query's seq and
+/// client, the plant's session, `detail` = the capacity); the queued ones
+/// are answered by the plant when its long Step ends. Every query gets
+/// exactly one reply.
+#[test]
+fn zenoh_full_queue_answers_busy_at_once() {
+    use spherebot_bus::bounds::ZENOH_ROBOT_QUEUE;
+    use spherebot_bus::zenoh_bus::{cmd_key, ZenohController};
+    use std::sync::atomic::AtomicBool;
+    use std::sync::Arc;
+    use zenoh::Wait;
+    let _w = watchdog(120, "zenoh full queue");
+    let served = serve(true, false);
+    let Transport::Zenoh(z) = served.transport.clone() else { unreachable!() };
+    let sc = Scenario::builtin("paper-fig3").expect("builtin");
+    // No re-sends of the long Step (each would be one more query in the queue).
+    let mut o = ConnectOptions::new(served.transport.clone(), &served.robot);
+    o.resend = Duration::from_secs(30);
+    let mut owner = Client::connect(&o).expect("connect");
+    let solver = SolverSettings { max_steps: spherebot_bus::core::DEFAULT_STEP_BUDGET, ..sc.solver };
+    owner.reset(&sc.params, &sc.initial, &solver).expect("reset");
+    let session = owner.session();
+    let (go, started) = std::sync::mpsc::channel::<()>();
+    let (ready, flooder_ready) = std::sync::mpsc::channel::<()>();
+    let stepped = Arc::new(AtomicBool::new(false));
+    let done = stepped.clone();
+    let key = cmd_key(&served.robot);
+    let flood = std::thread::spawn(move || {
+        let s = ZenohController::open(&z, Duration::from_secs(10)).expect("session");
+        let get = |client: u64| {
+            let cmd = Command { seq: 1, session, client, ..Default::default() };
+            s.get(&key).payload(cmd.encode().to_vec()).timeout(Duration::from_secs(30)).wait().expect("get")
+        };
+        // Until the queryable is reached (declarations take a moment to arrive).
+        while get(0x1).recv_timeout(Duration::from_secs(1)).ok().flatten().is_none() {}
+        ready.send(()).expect("ready");
+        started.recv().expect("go");
+        std::thread::sleep(Duration::from_millis(100));
+        let n = 4 * ZENOH_ROBOT_QUEUE as u64;
+        let pending: Vec<_> = (0..n).map(|k| (0x100 + k, get(0x100 + k))).collect();
+        assert!(!done.load(Ordering::SeqCst), "the plant was still busy with the long Step during the flood");
+        let mut busy = 0;
+        for (client, rx) in pending {
+            let replies: Vec<_> = rx.iter().collect();
+            assert_eq!(replies.len(), 1, "client {client:x}: exactly one reply");
+            let bytes = replies[0].result().expect("an Ok reply").payload().to_bytes().to_vec();
+            let r = spherebot_bus::StateMsg::decode(&bytes).expect("a State");
+            assert_eq!((r.seq, r.client, r.session), (1, client, session));
+            match r.status() {
+                Some(Status::Busy) => {
+                    assert_eq!((r.detail, r.time), (ZENOH_ROBOT_QUEUE as u32, 0.0));
+                    busy += 1
+                }
+                Some(Status::NeedsReset) => {}
+                other => panic!("client {client:x}: {other:?}"),
+            }
+        }
+        (n, busy)
+    });
+    flooder_ready.recv().expect("the flooder reaches the plant");
+    go.send(()).expect("go");
+    let long = owner.step(1e6, Inputs::new(1.0, 0.0));
+    stepped.store(true, Ordering::SeqCst);
+    assert!(
+        matches!(long, Err(ClientError::Plant { status: Some(Status::TooManySteps), .. })),
+        "the long Step: {long:?}"
+    );
+    let (n, busy) = flood.join().expect("flooder");
+    assert_eq!(busy, n - ZENOH_ROBOT_QUEUE as u64, "the queue took exactly its capacity, the rest were Busy");
 }
