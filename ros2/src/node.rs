@@ -720,8 +720,11 @@ impl Node<'_> {
                 let (waiting, reply) = self.action.goals.end(status, result, Instant::now());
                 self.publish_status();
                 let reply = reply.to_cdr();
+                // One failed reply (its client gone) neither ends the node nor skips the others.
                 for q in waiting {
-                    answer(&q, reply.clone())?;
+                    if let Err(e) = answer(&q, reply.clone()) {
+                        log::error!("[{}] answering a waiting get_result failed: {e}", self.robot);
+                    }
                 }
                 Ok(())
             }
