@@ -86,15 +86,22 @@ pub fn config(o: &ZenohOptions, plant: bool) -> Result<zenoh::Config, TransportE
             set(&mut c, "listen/endpoints", "[]")?;
             set(&mut c, "connect/endpoints", &ep)?;
             // Reconnect quickly to a restarted plant (defaults: 1 s, backing off to 4 s).
-            set(&mut c, "connect/retry", "{period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2}")?;
+            set(&mut c, "connect/retry", RETRY)?;
         }
         (ZenohMode::Client, _) => {
             set(&mut c, "mode", "\"client\"")?;
             set(&mut c, "connect/endpoints", &ep)?;
+            // A client whose router went (a restart, a link outage past the lease)
+            // reconnects by itself; retry every 100 ms backing off to 1 s, not 1 s
+            // to 4 s, so it is back within a second of the router (docs/fleets.md).
+            set(&mut c, "connect/retry", RETRY)?;
         }
     }
     Ok(c)
 }
+
+/// The reconnection period of controllers and client-mode plants (Zenoh's `connect/retry`).
+const RETRY: &str = "{period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2}";
 
 /// Key of a robot's command queryable.
 pub fn cmd_key(robot: &str) -> String {
@@ -656,5 +663,24 @@ impl FleetControllerTransport for ZenohFleetController {
 
     fn plant_gone(&self) -> bool {
         self.q.plant_gone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Client-mode sessions (plants and controllers) and peer controllers
+    /// reconnect every 100 ms … 1 s; a plant peer only listens.
+    #[test]
+    fn sessions_reconnect_quickly() {
+        for (mode, plant) in [(ZenohMode::Client, true), (ZenohMode::Client, false), (ZenohMode::Peer, false)] {
+            let c = config(&ZenohOptions { mode, ..Default::default() }, plant).expect("config");
+            let r: String = c.get_json("connect/retry").expect("retry").split_whitespace().collect();
+            assert!(
+                r.contains("\"period_init_ms\":100") && r.contains("\"period_max_ms\":1000"),
+                "{mode:?} {plant}: {r}"
+            );
+        }
     }
 }
