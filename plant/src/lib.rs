@@ -1,6 +1,8 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
-#![forbid(unsafe_code)]
+// `unsafe` only where `chartfree::lanes` calls its AVX2 functions after
+// detecting AVX2 (each such block carries a SAFETY comment).
+#![deny(unsafe_code)]
 
 pub mod chartfree;
 pub mod compact;

@@ -73,6 +73,41 @@ pub trait Scalar:
 /// `T = Dual<N>`).
 pub trait Mixed<T>: Add<T, Output = T> + Sub<T, Output = T> + Mul<T, Output = T> + Div<T, Output = T> {}
 
+/// A model parameter as the equations see it, for state scalar `T`:
+/// `P ∘ T → T` for the four operations, negation, and the parameter as a
+/// constant of `T`. `f64` is the parameter of the `f64` and dual paths (a
+/// blanket impl); a lane type is its own parameter (one robot per lane,
+/// [`super::lanes`]). Constants derived from parameters alone are computed
+/// in `f64` beforehand (`model::Coeffs`), so no `P ∘ P` is needed.
+pub trait Param<T>:
+    Copy + Neg<Output = Self> + Add<T, Output = T> + Sub<T, Output = T> + Mul<T, Output = T> + Div<T, Output = T>
+{
+    /// The parameter as a constant of `T`.
+    fn lift(self) -> T;
+}
+
+impl<T: Scalar> Param<T> for f64
+where
+    f64: Mixed<T>,
+{
+    #[inline(always)]
+    fn lift(self) -> T {
+        T::cst(self)
+    }
+}
+
+/// `T ∘ P → T` for the four operations: a [`Scalar`] combined with the
+/// parameter type `P` on the right (implemented for every such pair).
+pub trait WithParam<P>:
+    Scalar + Add<P, Output = Self> + Sub<P, Output = Self> + Mul<P, Output = Self> + Div<P, Output = Self>
+{
+}
+
+impl<T, P> WithParam<P> for T where
+    T: Scalar + Add<P, Output = T> + Sub<P, Output = T> + Mul<P, Output = T> + Div<P, Output = T>
+{
+}
+
 impl Mixed<f64> for f64 {}
 impl<const N: usize> Mixed<Dual<N>> for f64 {}
 
@@ -325,14 +360,6 @@ impl<const N: usize> Div<Dual<N>> for f64 {
 /// written with these.
 pub(crate) mod f {
     #[inline(always)]
-    pub(crate) fn add(a: f64, b: f64) -> f64 {
-        a + b
-    }
-    #[inline(always)]
-    pub(crate) fn sub(a: f64, b: f64) -> f64 {
-        a - b
-    }
-    #[inline(always)]
     pub(crate) fn mul(a: f64, b: f64) -> f64 {
         a * b
     }
@@ -371,23 +398,24 @@ pub(crate) fn cholesky_factor(m: &[[f64; 5]; 5]) -> Option<([[f64; 5]; 5], [f64;
     Some((l, inv))
 }
 
-/// x = (L Lᵀ)⁻¹ f, with the factor of [`cholesky_factor`].
+/// x = (L Lᵀ)⁻¹ f, with the factor of [`cholesky_factor`] (generic so that
+/// the lanes of `super::lanes` run the very same substitutions).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // index loops read as the textbook substitutions
-pub(crate) fn cholesky_substitute(l: &[[f64; 5]; 5], inv: &[f64; 5], f: &[f64; 5]) -> [f64; 5] {
-    let mut z = [0.0; 5];
+pub(crate) fn cholesky_substitute<T: Scalar>(l: &[[T; 5]; 5], inv: &[T; 5], f: &[T; 5]) -> [T; 5] {
+    let mut z = [T::cst(0.0); 5];
     for i in 0..5 {
         let mut s = f[i];
         for k in 0..i {
-            s -= l[i][k] * z[k];
+            s = s - l[i][k] * z[k];
         }
         z[i] = s * inv[i];
     }
-    let mut x = [0.0; 5];
+    let mut x = [T::cst(0.0); 5];
     for i in (0..5).rev() {
         let mut s = z[i];
         for k in i + 1..5 {
-            s -= l[k][i] * x[k];
+            s = s - l[k][i] * x[k];
         }
         x[i] = s * inv[i];
     }

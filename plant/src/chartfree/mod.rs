@@ -12,6 +12,7 @@
 //! | [`model`] | [`QuatModel`]: the state layout, the derivative f(state, inputs), contact force, energy, power and every chart-free output |
 //! | [`ode`] | RK4 and Dormand–Prince 5(4) with dense output, generic over the state length |
 //! | [`dual`] | the scalar types of the equations: `f64` and forward-mode dual numbers [`dual::Dual`] |
+//! | [`lanes`] | [`lanes::Lanes`]: several robots per value (one per lane), bit-identical per lane to the `f64` path, AVX2 chosen at run time |
 //! | [`ad`] | exact derivatives by AD: directional and adjoint products, Jacobians, `linearize` in minimal coordinates, the sensitivity of an RK4 step |
 //! | [`euler`] | [`EulerTracker`]: heading, lean, spin and their rates as a continuous branch, through exact and near passes |
 
@@ -30,6 +31,7 @@
 pub mod ad;
 pub mod dual;
 pub mod euler;
+pub mod lanes;
 pub mod model;
 pub mod ode;
 

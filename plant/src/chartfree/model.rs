@@ -63,7 +63,7 @@
 use nalgebra::Matrix5;
 use serde::{Deserialize, Serialize};
 
-use super::dual::{f, Dual, Mixed, Scalar};
+use super::dual::{Dual, Mixed, Param, Scalar, WithParam};
 use crate::names::{qix, Outputs, N_OUTPUTS as N_ALL_OUTPUTS};
 use crate::params::Params;
 use crate::state::{InitialConditions, Inputs};
@@ -224,7 +224,7 @@ pub const CHART_FREE_OF: [Option<usize>; N_ALL_OUTPUTS] = {
 
 /// Indices into [`OUTPUT_NAMES`] of the outputs whose finiteness the
 /// equations check (the others are states or their algebraic images).
-const CHECKED_OUTPUTS: [usize; 7] =
+pub(crate) const CHECKED_OUTPUTS: [usize; 7] =
     [cf::energy, cf::contact_fx, cf::contact_fy, cf::contact_fz, cf::imu_ax, cf::imu_ay, cf::imu_az];
 
 /// Everything the equations need at one state, in the gimbal basis.
@@ -329,60 +329,51 @@ pub fn speeds_dot_from_chart(c: &[f64; 12], acc: &[f64; 5]) -> [f64; 5] {
     [cp * h[0] - sp * h[1], sp * h[0] + cp * h[1], h[2], vdd - add, bdd]
 }
 
-/// The model in the singularity-free state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct QuatModel {
-    p: Params,
+/// Everything the equations need at one state, in the gimbal basis (a pure
+/// function of the state: no parameter enters).
+#[inline(always)]
+fn frame<T: Scalar>(y: &[T; N_QSTATES]) -> Frame<T>
+where
+    f64: Mixed<T>,
+{
+    let s = rotation_t([y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]]);
+    let (sd, cd) = y[ID].sin_cos();
+    let (sb, cb) = y[IB].sin_cos();
+    // Columns of R_G = R_S Ry(−d): (cd S0 + sd S2, S1, −sd S0 + cd S2).
+    let mut g = [[T::cst(0.0); 3]; 3];
+    for i in 0..3 {
+        g[0][i] = cd * s[i][0] + sd * s[i][2];
+        g[1][i] = s[i][1];
+        g[2][i] = cd * s[i][2] - sd * s[i][0];
+    }
+    let w = [y[IW], y[IW + 1], y[IW + 2]];
+    let z = [g[0][2], g[1][2], g[2][2]];
+    Frame { g, z, sb, cb, a: [dot(g[0], w), dot(g[1], w), dot(g[2], w), y[IDD], y[IBD]] }
 }
 
-impl QuatModel {
-    /// A model with these parameters (validate them first).
-    pub fn new(p: Params) -> Self {
-        QuatModel { p }
-    }
-
-    /// The parameters.
-    pub fn params(&self) -> &Params {
-        &self.p
-    }
-
-    #[inline(always)]
-    fn frame<T: Scalar>(&self, y: &[T; N_QSTATES]) -> Frame<T>
-    where
-        f64: Mixed<T>,
-    {
-        let s = rotation_t([y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]]);
-        let (sd, cd) = y[ID].sin_cos();
-        let (sb, cb) = y[IB].sin_cos();
-        // Columns of R_G = R_S Ry(−d): (cd S0 + sd S2, S1, −sd S0 + cd S2).
-        let mut g = [[T::cst(0.0); 3]; 3];
-        for i in 0..3 {
-            g[0][i] = cd * s[i][0] + sd * s[i][2];
-            g[1][i] = s[i][1];
-            g[2][i] = cd * s[i][2] - sd * s[i][0];
-        }
-        let w = [y[IW], y[IW + 1], y[IW + 2]];
-        let z = [g[0][2], g[1][2], g[2][2]];
-        Frame { g, z, sb, cb, a: [dot(g[0], w), dot(g[1], w), dot(g[2], w), y[IDD], y[IBD]] }
-    }
-
+/// The generic equations: the state scalar `T` (`f64`, [`Dual`], a lane
+/// type) and the parameter scalar `P` (`f64`, or the lane type for one
+/// robot per lane). Every expression is the one of the `f64` path in the
+/// same order; only the parameters' type is abstracted.
+impl<P: Copy> Coeffs<P> {
     /// Mass matrix (upper triangle) and right-hand side in the gimbal basis,
     /// and the velocity products reused by the outputs. `inp` = (τ_d, τ_s).
     #[inline(always)]
-    fn system<T: Scalar>(&self, fr: &Frame<T>, inp: [T; 2]) -> ([[T; 5]; 5], [T; 5], Bias<T>)
+    fn system<T: WithParam<P>>(&self, fr: &Frame<T>, inp: [T; 2]) -> ([[T; 5]; 5], [T; 5], Bias<T>)
     where
         f64: Mixed<T>,
+        P: Param<T>,
     {
-        let p = &self.p;
+        let p = self;
         let zero = T::cst(0.0);
-        let (r_s, l) = (p.R, p.l);
+        let (r_s, l) = (p.r, p.l);
         let (sb, cb) = (fr.sb, fr.cb);
         let z = fr.z;
         let [a1, a2, a3, a4, a5] = fr.a;
-        let (mp, is) = (p.m_pendulum, p.I_shell);
-        let mcr2 = f::mul(f::mul(f::add(p.m_shell, p.m_gimbal), r_s), r_s);
-        let (ig1, ig2, ig3) = (p.I_gimbal_x, p.I_gimbal_y, p.I_gimbal_z);
-        let (ip1, ip2, ip3) = (p.I_pendulum_x, p.I_pendulum_y, p.I_pendulum_z);
+        let (mp, is) = (p.mp, p.is);
+        let mcr2 = p.mcr2;
+        let [ig1, ig2, ig3] = p.ig;
+        let [ip1, ip2, ip3] = p.ip;
 
         // Angular velocities: gimbal (own axes), pendulum (gimbal axes, then own axes).
         let g = [a1, a2 - a4, a3];
@@ -415,7 +406,7 @@ impl QuatModel {
         // Pendulum rotational block on (ω̃₂ − ḋ, ω̃₃).
         let (c2, s2, cs) = (cb * cb, sb * sb, cb * sb);
         let k11 = ip2 * c2 + ip3 * s2;
-        let k12 = f::sub(ip2, ip3) * cs;
+        let k12 = p.ip23 * cs;
         let k22 = ip2 * s2 + ip3 * c2;
         let rho2 = rho[0] * rho[0] + rho[1] * rho[1] + rho[2] * rho[2];
         let (r2, r3) = (r[1], r[2]);
@@ -435,11 +426,11 @@ impl QuatModel {
         m[1][4] = -mp * rho[0] * r2;
         m[2][4] = -mp * rho[0] * r3;
         m[3][4] = zero;
-        m[4][4] = T::cst(f::add(ip1, f::mul(f::mul(mp, l), l)));
+        m[4][4] = p.m44.lift();
 
         let rh = cross(rho, h);
-        let drive = inp[0] - p.damping_drive * a4;
-        let steer = inp[1] - p.damping_steer * a5;
+        let drive = inp[0] - p.cd * a4;
+        let steer = inp[1] - p.cs * a5;
         let f = [
             -tg[0] - tpg[0] - mp * rh[0],
             -tg[1] - tpg[1] - mp * rh[1],
@@ -452,20 +443,247 @@ impl QuatModel {
 
     /// ξ = (R_Gᵀ ω̇, d̈, β̈) in the gimbal basis.
     #[inline(always)]
-    fn solve_frame<T: Scalar>(&self, fr: &Frame<T>, inp: [T; 2]) -> Result<([T; 5], Bias<T>), NonFiniteState>
+    fn solve_frame<T: WithParam<P>>(&self, fr: &Frame<T>, inp: [T; 2]) -> Result<([T; 5], Bias<T>), NonFiniteState>
     where
         f64: Mixed<T>,
+        P: Param<T>,
     {
         let (m, f, bias) = self.system(fr, inp);
-        // Cholesky: on duals the values' factor also solves the tangents (`Scalar::solve_spd5`).
+        // Cholesky: on duals the values' factor also solves the tangents
+        // (`Scalar::solve_spd5`); on lanes a lane that is not positive
+        // definite comes back NaN (never `None`).
         let xi = T::solve_spd5(&m, &f).ok_or(NonFiniteState)?;
         Ok((xi, bias))
     }
 
+    /// The state derivative without the finiteness check (`Err` only when
+    /// the 5×5 solve refuses, which it never does on lanes).
+    #[inline(always)]
+    pub(crate) fn derivative_raw<T: WithParam<P>>(
+        &self,
+        y: &[T; N_QSTATES],
+        u: [T; 2],
+    ) -> Result<[T; N_QSTATES], NonFiniteState>
+    where
+        f64: Mixed<T>,
+        P: Param<T>,
+    {
+        let fr = frame(y);
+        let (xi, _) = self.solve_frame(&fr, u)?;
+        let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
+        Ok(self.assemble(y, wd, xi))
+    }
+
+    #[inline(always)]
+    fn assemble<T: WithParam<P>>(&self, y: &[T; N_QSTATES], wd: [T; 3], xi: [T; 5]) -> [T; N_QSTATES]
+    where
+        f64: Mixed<T>,
+        P: Param<T>,
+    {
+        let r = self.r;
+        let (w0, w1, w2) = (y[IW], y[IW + 1], y[IW + 2]);
+        let (qw, qx, qy, qz) = (y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]);
+        // q̇ = ½ (0, ω) ⊗ q = ½ (−ω·v, qw ω + ω × v).
+        [
+            r * w1,
+            -r * w0,
+            -0.5 * (w0 * qx + w1 * qy + w2 * qz),
+            0.5 * (qw * w0 + w1 * qz - w2 * qy),
+            0.5 * (qw * w1 + w2 * qx - w0 * qz),
+            0.5 * (qw * w2 + w0 * qy - w1 * qx),
+            y[IDD],
+            y[IBD],
+            wd[0],
+            wd[1],
+            wd[2],
+            xi[3],
+            xi[4],
+        ]
+    }
+
+    #[inline(always)]
+    fn energy_t<T: WithParam<P>>(&self, fr: &Frame<T>) -> T
+    where
+        f64: Mixed<T>,
+        P: Param<T>,
+    {
+        let p = self;
+        let (sb, cb, z) = (fr.sb, fr.cb, fr.z);
+        let [a1, a2, a3, a4, a5] = fr.a;
+        let om = [a1, a2, a3];
+        let g = [a1, a2 - a4, a3];
+        let op = [a1 + a5, cb * g[1] + sb * g[2], cb * g[2] - sb * g[1]];
+        let r = [T::cst(0.0), p.l * sb, -p.l * cb];
+        let rz = [p.r * z[0], p.r * z[1], p.r * z[2]];
+        let rho = [rz[0], rz[1] + r[1], rz[2] + r[2]];
+        let vc = cross(om, rz);
+        let wr = cross(om, rho);
+        let vp = [wr[0] - r[2] * a4, wr[1] - r[2] * a5, wr[2] + r[1] * a5];
+        let t = 0.5
+            * (p.mc * dot(vc, vc)
+                + p.is * dot(om, om)
+                + p.ig[0] * g[0] * g[0]
+                + p.ig[1] * g[1] * g[1]
+                + p.ig[2] * g[2] * g[2]
+                + p.ip[0] * op[0] * op[0]
+                + p.ip[1] * op[1] * op[1]
+                + p.ip[2] * op[2] * op[2]
+                + p.mp * dot(vp, vp));
+        t + p.mpg * dot(z, r)
+    }
+
+    /// The state derivative and the outputs (order of [`OUTPUT_NAMES`])
+    /// without the finiteness check.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)] // two fixed-size arrays
+    pub(crate) fn derivative_and_outputs_raw<T: WithParam<P>>(
+        &self,
+        y: &[T; N_QSTATES],
+        inp: [T; 2],
+    ) -> Result<([T; N_QSTATES], [T; N_OUTPUTS]), NonFiniteState>
+    where
+        f64: Mixed<T>,
+        P: Param<T>,
+    {
+        let p = self;
+        let fr = frame(y);
+        let (xi, b) = self.solve_frame(&fr, inp)?;
+        let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
+        let yd = self.assemble(y, wd, xi);
+        let z = fr.z;
+        let om = [xi[0], xi[1], xi[2]];
+        // Accelerations in gimbal axes: a_C = R ξ × z; a_p = ξ × ρ + joints + bias.
+        let rz = [p.r * z[0], p.r * z[1], p.r * z[2]];
+        let ac = cross(om, rz);
+        let xr = cross(om, b.rho);
+        let (r2, r3) = (b.r[1], b.r[2]);
+        let ap = [xr[0] - r3 * xi[3] + b.bv[0], xr[1] - r3 * xi[4] + b.bv[1], xr[2] + r2 * xi[4] + b.bv[2]];
+        let mc = p.mc;
+        let mg = p.mtg;
+        let fg = [
+            mc * ac[0] + p.mp * ap[0] + mg * z[0],
+            mc * ac[1] + p.mp * ap[1] + mg * z[1],
+            mc * ac[2] + p.mp * ap[2] + mg * z[2],
+        ];
+        let f = to_world(&fr.g, fg);
+        let rw = to_world(&fr.g, b.r);
+        let qn = (y[IQ] * y[IQ] + y[IQ + 1] * y[IQ + 1] + y[IQ + 2] * y[IQ + 2] + y[IQ + 3] * y[IQ + 3]).sqrt();
+        // The frame is a pure function of y: the energy from it equals
+        // `energy(y)` bit for bit.
+        let out = [
+            y[IX],
+            y[IY],
+            yd[IX],
+            yd[IY],
+            y[IQ] / qn,
+            y[IQ + 1] / qn,
+            y[IQ + 2] / qn,
+            y[IQ + 3] / qn,
+            y[IX] + rw[0],
+            y[IY] + rw[1],
+            p.r + rw[2],
+            self.energy_t(&fr),
+            f[0],
+            f[1],
+            f[2],
+            y[IB],
+            y[IBD],
+            y[ID],
+            y[IDD],
+            y[IW],
+            y[IW + 1],
+            y[IW + 2],
+            fr.a[0],
+            fr.a[1] - fr.a[3],
+            fr.a[2],
+            ac[0] + p.g * z[0],
+            ac[1] + p.g * z[1],
+            ac[2] + p.g * z[2],
+        ];
+        Ok((yd, out))
+    }
+}
+
+/// The model in the singularity-free state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuatModel {
+    p: Params,
+    k: Coeffs<f64>,
+}
+
+/// The parameters as the equations read them, and the constants derived
+/// from them alone: `f64` for the `f64` and dual paths, a lane type (one
+/// robot per lane) for [`super::lanes`]. The derived constants are computed
+/// once in `f64` by [`Coeffs::new`] (the very operations, in the same order,
+/// the equations did inline before) and packed per lane from there, so every
+/// lane sees the bits of its own scalar model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Coeffs<P> {
+    pub(crate) r: P,
+    pub(crate) l: P,
+    pub(crate) mp: P,
+    pub(crate) is: P,
+    pub(crate) ig: [P; 3],
+    pub(crate) ip: [P; 3],
+    pub(crate) g: P,
+    pub(crate) cd: P,
+    pub(crate) cs: P,
+    /// (m_shell + m_gimbal)·R·R.
+    pub(crate) mcr2: P,
+    /// I_pendulum_y − I_pendulum_z.
+    pub(crate) ip23: P,
+    /// I_pendulum_x + m_pendulum·l·l.
+    pub(crate) m44: P,
+    /// m_shell + m_gimbal.
+    pub(crate) mc: P,
+    /// m_pendulum·g.
+    pub(crate) mpg: P,
+    /// total mass·g.
+    pub(crate) mtg: P,
+}
+
+impl Coeffs<f64> {
+    pub(crate) fn new(p: &Params) -> Self {
+        Coeffs {
+            r: p.R,
+            l: p.l,
+            mp: p.m_pendulum,
+            is: p.I_shell,
+            ig: [p.I_gimbal_x, p.I_gimbal_y, p.I_gimbal_z],
+            ip: [p.I_pendulum_x, p.I_pendulum_y, p.I_pendulum_z],
+            g: p.g,
+            cd: p.damping_drive,
+            cs: p.damping_steer,
+            mcr2: (p.m_shell + p.m_gimbal) * p.R * p.R,
+            ip23: p.I_pendulum_y - p.I_pendulum_z,
+            m44: p.I_pendulum_x + p.m_pendulum * p.l * p.l,
+            mc: p.m_shell + p.m_gimbal,
+            mpg: p.m_pendulum * p.g,
+            mtg: p.total_mass() * p.g,
+        }
+    }
+}
+
+impl QuatModel {
+    /// A model with these parameters (validate them first).
+    pub fn new(p: Params) -> Self {
+        QuatModel { p, k: Coeffs::new(&p) }
+    }
+
+    /// The parameters in the form the equations read them.
+    pub(crate) fn coeffs(&self) -> &Coeffs<f64> {
+        &self.k
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.p
+    }
+
     /// The derivative of the speeds, (ω̇ world, d̈, β̈).
     pub fn speeds_dot(&self, y: &QState, inp: Inputs) -> Result<[f64; 5], NonFiniteState> {
-        let fr = self.frame(y);
-        let (xi, _) = self.solve_frame(&fr, [inp.tau_drive, inp.tau_steer])?;
+        let fr = frame(y);
+        let (xi, _) = self.k.solve_frame(&fr, [inp.tau_drive, inp.tau_steer])?;
         let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
         let out = [wd[0], wd[1], wd[2], xi[3], xi[4]];
         if out.iter().all(|v| v.is_finite()) {
@@ -504,10 +722,7 @@ impl QuatModel {
     where
         f64: Mixed<T>,
     {
-        let fr = self.frame(y);
-        let (xi, _) = self.solve_frame(&fr, u)?;
-        let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
-        let out = self.assemble(y, wd, xi);
+        let out = self.k.derivative_raw(y, u)?;
         if out.iter().all(|v| v.is_finite()) {
             Ok(out)
         } else {
@@ -515,37 +730,11 @@ impl QuatModel {
         }
     }
 
-    #[inline(always)]
-    fn assemble<T: Scalar>(&self, y: &[T; N_QSTATES], wd: [T; 3], xi: [T; 5]) -> [T; N_QSTATES]
-    where
-        f64: Mixed<T>,
-    {
-        let r = self.p.R;
-        let (w0, w1, w2) = (y[IW], y[IW + 1], y[IW + 2]);
-        let (qw, qx, qy, qz) = (y[IQ], y[IQ + 1], y[IQ + 2], y[IQ + 3]);
-        // q̇ = ½ (0, ω) ⊗ q = ½ (−ω·v, qw ω + ω × v).
-        [
-            r * w1,
-            -r * w0,
-            -0.5 * (w0 * qx + w1 * qy + w2 * qz),
-            0.5 * (qw * w0 + w1 * qz - w2 * qy),
-            0.5 * (qw * w1 + w2 * qx - w0 * qz),
-            0.5 * (qw * w2 + w0 * qy - w1 * qx),
-            y[IDD],
-            y[IBD],
-            wd[0],
-            wd[1],
-            wd[2],
-            xi[3],
-            xi[4],
-        ]
-    }
-
     /// The reduced mass matrix M(q) of the state's own speeds (ω world, ḋ,
     /// β̇), so that the kinetic energy is ½ wᵀ M w.
     pub fn mass_matrix(&self, y: &QState) -> Matrix5<f64> {
-        let fr = self.frame(y);
-        let (m, _, _) = self.system(&fr, [0.0, 0.0]);
+        let fr = frame(y);
+        let (m, _, _) = self.k.system(&fr, [0.0, 0.0]);
         let mut mg = Matrix5::zeros();
         for i in 0..5 {
             for j in i..5 {
@@ -590,37 +779,7 @@ impl QuatModel {
 
     /// Total energy T + P (docs/model.md), J.
     pub fn energy(&self, y: &QState) -> f64 {
-        self.energy_t(&self.frame(y))
-    }
-
-    #[inline(always)]
-    fn energy_t<T: Scalar>(&self, fr: &Frame<T>) -> T
-    where
-        f64: Mixed<T>,
-    {
-        let p = &self.p;
-        let (sb, cb, z) = (fr.sb, fr.cb, fr.z);
-        let [a1, a2, a3, a4, a5] = fr.a;
-        let om = [a1, a2, a3];
-        let g = [a1, a2 - a4, a3];
-        let op = [a1 + a5, cb * g[1] + sb * g[2], cb * g[2] - sb * g[1]];
-        let r = [T::cst(0.0), p.l * sb, -p.l * cb];
-        let rz = [p.R * z[0], p.R * z[1], p.R * z[2]];
-        let rho = [rz[0], rz[1] + r[1], rz[2] + r[2]];
-        let vc = cross(om, rz);
-        let wr = cross(om, rho);
-        let vp = [wr[0] - r[2] * a4, wr[1] - r[2] * a5, wr[2] + r[1] * a5];
-        let t = 0.5
-            * (f::add(p.m_shell, p.m_gimbal) * dot(vc, vc)
-                + p.I_shell * dot(om, om)
-                + p.I_gimbal_x * g[0] * g[0]
-                + p.I_gimbal_y * g[1] * g[1]
-                + p.I_gimbal_z * g[2] * g[2]
-                + p.I_pendulum_x * op[0] * op[0]
-                + p.I_pendulum_y * op[1] * op[1]
-                + p.I_pendulum_z * op[2] * op[2]
-                + p.m_pendulum * dot(vp, vp));
-        t + f::mul(p.m_pendulum, p.g) * dot(z, r)
+        self.k.energy_t(&frame(y))
     }
 
     /// Power into the system by the motors less the damping losses, W (docs/model.md's dE/dt).
@@ -631,7 +790,7 @@ impl QuatModel {
 
     /// Pendulum centre of mass, world frame, m.
     pub fn pendulum_position(&self, y: &QState) -> [f64; 3] {
-        let fr = self.frame(y);
+        let fr = frame(y);
         let rw = to_world(&fr.g, [0.0, self.p.l * fr.sb, -self.p.l * fr.cb]);
         [y[IX] + rw[0], y[IY] + rw[1], self.p.R + rw[2]]
     }
@@ -675,61 +834,7 @@ impl QuatModel {
     where
         f64: Mixed<T>,
     {
-        let p = &self.p;
-        let fr = self.frame(y);
-        let (xi, b) = self.solve_frame(&fr, inp)?;
-        let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
-        let yd = self.assemble(y, wd, xi);
-        let z = fr.z;
-        let om = [xi[0], xi[1], xi[2]];
-        // Accelerations in gimbal axes: a_C = R ξ × z; a_p = ξ × ρ + joints + bias.
-        let rz = [p.R * z[0], p.R * z[1], p.R * z[2]];
-        let ac = cross(om, rz);
-        let xr = cross(om, b.rho);
-        let (r2, r3) = (b.r[1], b.r[2]);
-        let ap = [xr[0] - r3 * xi[3] + b.bv[0], xr[1] - r3 * xi[4] + b.bv[1], xr[2] + r2 * xi[4] + b.bv[2]];
-        let mc = f::add(p.m_shell, p.m_gimbal);
-        let mg = f::mul(p.total_mass(), p.g);
-        let fg = [
-            mc * ac[0] + p.m_pendulum * ap[0] + mg * z[0],
-            mc * ac[1] + p.m_pendulum * ap[1] + mg * z[1],
-            mc * ac[2] + p.m_pendulum * ap[2] + mg * z[2],
-        ];
-        let f = to_world(&fr.g, fg);
-        let rw = to_world(&fr.g, b.r);
-        let qn = (y[IQ] * y[IQ] + y[IQ + 1] * y[IQ + 1] + y[IQ + 2] * y[IQ + 2] + y[IQ + 3] * y[IQ + 3]).sqrt();
-        // The frame is a pure function of y: the energy from it equals
-        // `energy(y)` bit for bit.
-        let out = [
-            y[IX],
-            y[IY],
-            yd[IX],
-            yd[IY],
-            y[IQ] / qn,
-            y[IQ + 1] / qn,
-            y[IQ + 2] / qn,
-            y[IQ + 3] / qn,
-            y[IX] + rw[0],
-            y[IY] + rw[1],
-            p.R + rw[2],
-            self.energy_t(&fr),
-            f[0],
-            f[1],
-            f[2],
-            y[IB],
-            y[IBD],
-            y[ID],
-            y[IDD],
-            y[IW],
-            y[IW + 1],
-            y[IW + 2],
-            fr.a[0],
-            fr.a[1] - fr.a[3],
-            fr.a[2],
-            ac[0] + p.g * z[0],
-            ac[1] + p.g * z[1],
-            ac[2] + p.g * z[2],
-        ];
+        let (yd, out) = self.k.derivative_and_outputs_raw(y, inp)?;
         let finite = yd.iter().all(|v| v.is_finite()) && CHECKED_OUTPUTS.iter().all(|&i| out[i].is_finite());
         if finite {
             Ok((yd, out))
