@@ -13,6 +13,7 @@
 //! | [`ode`] | RK4 and Dormand–Prince 5(4) with dense output, generic over the state length |
 //! | [`dual`] | the scalar types of the equations: `f64` and forward-mode dual numbers [`dual::Dual`] |
 //! | [`lanes`] | [`lanes::Lanes`]: several robots per value (one per lane), bit-identical per lane to the `f64` path, AVX2 chosen at run time |
+//! | [`opcount`] | the operation count of one derivative (a counting scalar), for the roofline |
 //! | [`ad`] | exact derivatives by AD: directional and adjoint products, Jacobians, `linearize` in minimal coordinates, the sensitivity of an RK4 step |
 //! | [`euler`] | [`EulerTracker`]: heading, lean, spin and their rates as a continuous branch, through exact and near passes |
 
@@ -34,6 +35,7 @@ pub mod euler;
 pub mod lanes;
 pub mod model;
 pub mod ode;
+pub mod opcount;
 
 pub use euler::StepTrack;
 pub use euler::{EulerTracker, TrackerBytesError};
