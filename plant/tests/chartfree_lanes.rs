@@ -5,6 +5,7 @@
 //! torques per robot; the same for the 5×5 solve; and the run-time choice
 //! of the path follows `SPHEREBOT_SIMD`.
 
+use spherebot_plant::chartfree::dual::{Mixed, Scalar};
 use spherebot_plant::chartfree::lanes::{
     available_paths, derivative_and_outputs_lanes_on, derivative_lanes, derivative_lanes_on, path_for, simd_path,
     solve_spd5_lanes_on, F64x4, LaneModel, Lanes, SimdPath, SIMD_ENV,
@@ -193,7 +194,6 @@ fn random_system(rng: &mut Rng, c: &Case, i: usize) -> ([[f64; 5]; 5], [f64; 5])
 
 #[test]
 fn every_lane_of_the_5x5_solve_is_the_scalar_solve_bit_for_bit() {
-    use spherebot_plant::chartfree::dual::Scalar;
     let mut rng = Rng(0x5017_e5d5_0000_0019);
     let (mut solved, mut refused) = (0, 0);
     for path in available_paths() {
@@ -269,4 +269,73 @@ fn a_child_process_with_the_variable_off_takes_the_portable_path() {
         .status()
         .expect("run the test binary");
     assert!(status.success());
+}
+
+/// One classical RK4 step, generic so that the lanes and the scalar model
+/// run the very same arithmetic (`h2` = h/2, `h6` = h/6 given, as `f64 ∘ f64`
+/// does not resolve in a body bounded by `f64: Mixed<T>`).
+fn rk4_step<T: Scalar>(
+    y: &[T; N_QSTATES],
+    h: f64,
+    h2: f64,
+    h6: f64,
+    f: impl Fn(&[T; N_QSTATES]) -> [T; N_QSTATES],
+) -> [T; N_QSTATES]
+where
+    f64: Mixed<T>,
+{
+    let k1 = f(y);
+    let k2 = f(&std::array::from_fn(|i| y[i] + h2 * k1[i]));
+    let k3 = f(&std::array::from_fn(|i| y[i] + h2 * k2[i]));
+    let k4 = f(&std::array::from_fn(|i| y[i] + h * k3[i]));
+    std::array::from_fn(|i| y[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
+#[test]
+fn four_robots_coasting_through_the_pole_on_lanes_conserve_energy_and_match_the_scalar_runs() {
+    // The f64 coast test on lanes: random parameters (no damping), no
+    // torque, leans at and near the pole; 2000 RK4 steps of 1 ms. Every
+    // lane's trajectory equals its scalar run bit for bit, and its energy
+    // is conserved to the RK4 error.
+    let mut rng = Rng(0xc0a5_7000_0019_0007);
+    let params: [Params; 4] = std::array::from_fn(|_| {
+        let mut p = random_params(&mut rng);
+        p.damping_drive = 0.0;
+        p.damping_steer = 0.0;
+        p
+    });
+    let models = params.map(QuatModel::new);
+    let lanes = LaneModel::new(&params);
+    let y0: [QState; 4] = std::array::from_fn(|i| {
+        let mut c: [f64; 12] = std::array::from_fn(|_| rng.next(-1.0, 1.0));
+        c[2] = FRAC_PI_2 + [0.0, 1e-9, -1e-4, 0.3][i];
+        c[6] = rng.next(-0.5, 0.5);
+        from_chart(&c)
+    });
+    let (h, h2, h6) = (1e-3, 0.5e-3, 1e-3 / 6.0);
+    let zero_u = [F64x4::splat(0.0); 2];
+    for path in available_paths() {
+        let mut yl: [F64x4; N_QSTATES] = Lanes::pack(&y0);
+        let mut ys = y0;
+        let e0: [f64; 4] = std::array::from_fn(|i| models[i].energy(&y0[i]));
+        let mut worst: f64 = 0.0;
+        for _ in 0..2000 {
+            yl = rk4_step(&yl, h, h2, h6, |y| {
+                let d = derivative_lanes_on(path, &lanes, y, &zero_u);
+                assert_eq!(d.ok, [true; 4]);
+                d.yd
+            });
+            for i in 0..4 {
+                ys[i] = rk4_step(&ys[i], h, h2, h6, |y| models[i].derivative(y, Inputs::default()).expect("finite"));
+            }
+            let o = derivative_and_outputs_lanes_on(path, &lanes, &yl, &zero_u);
+            for i in 0..4 {
+                assert_eq!(bits(Lanes::lane(&yl, i)), bits(ys[i]), "{path:?}, robot {i}");
+                let scale = e0[i].abs() + params[i].m_pendulum * params[i].g * params[i].l;
+                worst = worst.max((o.out[11].0[i] - e0[i]).abs() / scale);
+            }
+        }
+        println!("{path:?}: 4 robots coasting 2 s through the pole, relative energy error {worst:.3e}");
+        assert!(worst < 1e-9, "{path:?}: energy error {worst:e}");
+    }
 }
