@@ -26,7 +26,8 @@ use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use iceoryx2::node::NodeWaitFailure;
+use iceoryx2::identifiers::UniqueNodeId;
+use iceoryx2::node::{NodeView, NodeWaitFailure};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -145,15 +146,44 @@ impl Depth {
     }
 }
 
-/// A sample sent to `delivered` subscribers of a service that has
-/// `subscribers`: none reached while a plant is there means its buffer for
-/// this controller is full (the plant is busy): [`TransportError::Busy`].
-/// No subscriber at all is a plant not up yet: the client re-sends anyway.
-fn delivered(delivered: usize, subscribers: usize, capacity: usize) -> Result<(), TransportError> {
-    if delivered == 0 && subscribers > 0 {
-        return Err(TransportError::Busy { transport: "iceoryx2", capacity });
+/// A command sent to `reached` subscribers, whose nodes are
+/// `subscriber_nodes` (listed only when none was reached): none reached
+/// while a live plant subscribes means its buffer for this controller is
+/// full, the plant is busy: [`TransportError::Busy`]. No subscriber, or
+/// only the ones of dead processes (a killed plant keeps its subscriber, and
+/// its full buffer, until its resources are cleaned up), is a plant not up:
+/// the client re-sends, as to a plant that has not started yet.
+fn delivered(
+    reached: usize,
+    config: &Config,
+    subscriber_nodes: impl FnOnce() -> Vec<UniqueNodeId>,
+    capacity: usize,
+) -> Result<(), TransportError> {
+    if reached > 0 {
+        return Ok(());
     }
-    Ok(())
+    let nodes = subscriber_nodes();
+    let mut alive = false;
+    if !nodes.is_empty() {
+        let _ = Node::<ipc::Service>::list(config, |state| match &state {
+            NodeState::Alive(v) if nodes.contains(v.id()) => {
+                alive = true;
+                CallbackProgression::Stop
+            }
+            _ => CallbackProgression::Continue,
+        });
+    }
+    match alive {
+        true => Err(TransportError::Busy { transport: "iceoryx2", capacity }),
+        false => Ok(()),
+    }
+}
+
+/// The node ids of every subscriber that `list` (a service's `list_subscribers`) reports.
+fn node_ids(list: impl FnOnce(&mut dyn FnMut(UniqueNodeId))) -> Vec<UniqueNodeId> {
+    let mut v = Vec::new();
+    list(&mut |id| v.push(id));
+    v
 }
 
 fn node(config: &Config, signals: SignalHandlingMode) -> Result<Node<ipc::Service>, TransportError> {
@@ -487,7 +517,15 @@ impl IpcController {
 impl ControllerTransport for IpcController {
     fn send(&mut self, cmd: &Command) -> Result<(), TransportError> {
         let reached = send(&self.p.publisher, &self.p.notifier, *cmd)?;
-        delivered(reached, self.p.services.0.dynamic_config().number_of_subscribers(), IOX_COMMAND_BUFFER)
+        let subscribers = || {
+            node_ids(|push| {
+                self.p.services.0.dynamic_config().list_subscribers(|d| {
+                    push(d.node_id);
+                    CallbackProgression::Continue
+                })
+            })
+        };
+        delivered(reached, self.p.node.config(), subscribers, IOX_COMMAND_BUFFER)
     }
 
     fn recv(&mut self, timeout: Duration) -> Result<Option<StateMsg>, TransportError> {
@@ -675,7 +713,15 @@ impl FleetControllerTransport for IpcFleetController {
         if reached > 0 {
             self.p.notifier.notify_with_custom_event_id(EventId::new(EV_DATA)).map_err(err("notify"))?;
         }
-        delivered(reached, self.p._tx_service.dynamic_config().number_of_subscribers(), IOX_FLEET_BUFFER)
+        let subscribers = || {
+            node_ids(|push| {
+                self.p._tx_service.dynamic_config().list_subscribers(|d| {
+                    push(d.node_id);
+                    CallbackProgression::Continue
+                })
+            })
+        };
+        delivered(reached, self.p.node.config(), subscribers, IOX_FLEET_BUFFER)
     }
 
     fn recv(
