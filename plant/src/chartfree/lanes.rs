@@ -13,7 +13,11 @@
 //! order; the parameter-derived constants are computed in `f64` per robot
 //! (`Coeffs::new`) and then packed. So each lane of [`derivative_lanes`]
 //! equals [`QuatModel::derivative`] of its robot bit for bit, on either
-//! path (tests/chartfree_lanes.rs).
+//! path (tests/chartfree_lanes.rs), on any CPU. (Across different CPUs the
+//! scalar bits themselves also depend on the platform libm's `sin`/`cos`,
+//! which may pick an implementation per CPU at load time, glibc's FMA
+//! variants for instance; both paths call the same one, so lane = scalar
+//! still holds.)
 //!
 //! **Branches on values.** The equations have exactly these, each handled
 //! per lane here: the positivity check of the Cholesky factorization (a
@@ -48,7 +52,8 @@ use super::dual::{cholesky_substitute, Mixed, Param, Scalar};
 use super::model::{Coeffs, NonFiniteState, QState, QuatModel, N_OUTPUTS, N_QSTATES};
 use crate::params::Params;
 
-/// `L` `f64`, one robot per lane; every operation is per lane.
+/// `L` `f64`, one robot per lane; every operation is per lane. Aligned to
+/// 32 bytes (one AVX2 register) whatever `L`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(32))]
 pub struct Lanes<const L: usize>(pub [f64; L]);
