@@ -31,8 +31,9 @@ pub struct RouterArgs {
     /// `spherebot list` shows the plants' addresses from it).
     #[arg(long)]
     pub no_admin_space: bool,
-    /// Link lease, ms: a silent session (power loss, cable pull) is dropped after this long
-    /// (Zenoh's default 10000).
+    /// Link lease the router announces, ms: its sessions drop a silent router after this long
+    /// (Zenoh's default 10000). The router drops a silent session (power loss, cable pull)
+    /// after that session's own lease (10 s for plants and controllers).
     #[arg(long, value_name = "MS")]
     pub lease_ms: Option<u64>,
     /// A Zenoh json5 config file as the base; `mode` is set to router and the options given here override it.
