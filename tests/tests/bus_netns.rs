@@ -363,7 +363,7 @@ fn robot_names(prefix: &str, n: usize, fleet: bool) -> Vec<String> {
     v
 }
 
-/// `plant `NAME` …` log lines of the driver from line `from` on, of the robots starting with `prefix`, containing `what`.
+/// The driver's `plant `NAME` …` log lines from line `from` on, of robots starting with `prefix`, containing `what`.
 fn plant_log(
     driver: &Proc,
     from: usize,
@@ -538,13 +538,16 @@ fn three_hosts_through_a_zenoh_router() {
     let gone_a = plant_log(&driver, from, "nsa-", "left the bus", 0, 0);
     let bound = (LEASE + Duration::from_secs(2)).as_secs_f64();
     let ((w0, w1), (e0, e1), (f0, f1)) = (span(t_cut, &gone_a), span(t_cut, &lost_a), span(t_cut, &lost_f));
-    let warned = gone_a.len();
+    let warned = match gone_a.len() {
+        0 => "none of A's controllers warned `left the bus` before its timeout".to_string(),
+        k => format!("{k} of A's controllers warned `left the bus` {w0:.2} … {w1:.2} s after"),
+    };
     let kinds =
         |v: &[(Instant, String)], k: &str| v.iter().filter(|(_, l)| l.split_whitespace().nth(3) == Some(k)).count();
     eprintln!(
-        "netns: hosts A and F lost mid-drive (links cut, processes SIGKILLed): {warned} of A's controllers warned \
-         `left the bus` {w0:.2} … {w1:.2} s after, errors {e0:.2} … {e1:.2} s after (PlantGone {}, Timeout {}); the fleet's 20 \
-         robots each reported {f0:.2} … {f1:.2} s after (PlantGone {}, Timeout {}); bound lease + 2 s = {bound:.0} s",
+        "netns: hosts A and F lost mid-drive (links cut, processes SIGKILLed): {warned}; errors {e0:.2} … {e1:.2} \
+         s after (PlantGone {}, Timeout {}); the fleet's 20 robots each reported {f0:.2} … {f1:.2} s after \
+         (PlantGone {}, Timeout {}); bound lease + 2 s = {bound:.0} s",
         kinds(&lost_a, "PlantGone"),
         kinds(&lost_a, "Timeout"),
         kinds(&lost_f, "PlantGone"),
@@ -664,7 +667,9 @@ fn three_hosts_through_a_zenoh_router() {
         assert!(replies >= n + 2, "{line}");
         dups += replies - n - 2;
     }
-    eprintln!("netns: plant B stepped each of its robots' steps exactly once; {dups} duplicates answered from the stored reply");
+    eprintln!(
+        "netns: plant B stepped each of its robots' steps once; {dups} duplicates answered from the stored reply"
+    );
 
     // The router stops cleanly on SIGTERM.
     // (To the router itself: `timeout`, its parent, would pass a signal on
