@@ -96,7 +96,9 @@ pub struct ConnectOptions {
     pub robot: String,
     /// Longest wait for one reply (and for the plant to appear).
     pub timeout: Duration,
-    /// Re-send an unanswered command after this long (duplicates are answered from the plant's memory).
+    /// Re-send an unanswered command after this long, then after twice as
+    /// long each time up to [`resend_ceiling`] (duplicates are answered from
+    /// the plant's memory).
     pub resend: Duration,
 }
 
@@ -132,6 +134,15 @@ pub struct Client {
     seq: u64,
 }
 
+/// The longest re-send period of [`Lockstep::exchange`]'s back-off from a
+/// first period `resend`: 2 s, or `resend` itself if that is longer.
+pub fn resend_ceiling(resend: Duration) -> Duration {
+    resend.max(RESEND_CEILING)
+}
+
+/// The ceiling of the re-send back-off for the default and any shorter first period.
+pub const RESEND_CEILING: Duration = Duration::from_secs(2);
+
 /// What both clients' lockstep exchanges need: the plant's name (robot or
 /// fleet), the longest wait for one reply and the re-send period.
 pub(crate) struct Lockstep {
@@ -143,10 +154,14 @@ pub(crate) struct Lockstep {
 impl Lockstep {
     /// One lockstep exchange over `ex`: `send` the command, then `recv` until
     /// what comes `is_reply`; an unanswered command is re-sent (a harmless
-    /// duplicate) every `resend`, and again when a plant that left is back.
+    /// duplicate) after `resend`, then after twice as long each time, up to
+    /// [`resend_ceiling`]`(resend)`, and at once when a plant that left is
+    /// back (the period starts again from `resend`). The back-off keeps
+    /// re-sends to a silent host from piling up in a router that has not yet
+    /// dropped it (TCP loses nothing, so each one waits there).
     /// A full request queue (a reply that `is_busy`, or a send refused with
-    /// [`TransportError::Busy`]) did nothing: the command is re-sent after
-    /// `resend` as well, and only when the timeout passes with no other
+    /// [`TransportError::Busy`]) did nothing: the command is re-sent on the
+    /// same schedule, and only when the timeout passes with no other
     /// reply is it [`ClientError::Busy`].
     pub(crate) fn exchange<X: ?Sized, M>(
         &self,
@@ -167,6 +182,8 @@ impl Lockstep {
         };
         send(ex, &mut busy)?;
         let mut last_send = Instant::now();
+        let mut period = self.resend;
+        let ceiling = resend_ceiling(self.resend);
         let mut was_gone = false;
         loop {
             // A plant that left (Zenoh liveliness) may come back within the timeout
@@ -200,17 +217,19 @@ impl Lockstep {
                 was_gone = false;
                 send(ex, &mut busy)?;
                 last_send = Instant::now();
+                period = self.resend;
             }
-            let wait = (last_send + self.resend).saturating_duration_since(now).min(deadline - now);
+            let wait = (last_send + period).saturating_duration_since(now).min(deadline - now);
             match recv(ex, wait)? {
-                // Nothing was done: wait out `resend`, then send the same command again.
+                // Nothing was done: wait out the period, then send the same command again.
                 Some(m) if is_reply(&m) && is_busy(&m) => busy = true,
                 Some(m) if is_reply(&m) => return Ok(m),
                 Some(_) => {}
                 None => {
-                    if Instant::now() >= last_send + self.resend {
+                    if Instant::now() >= last_send + period {
                         send(ex, &mut busy)?;
                         last_send = Instant::now();
+                        period = (period * 2).min(ceiling);
                     }
                 }
             }

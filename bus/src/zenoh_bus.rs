@@ -428,6 +428,12 @@ impl Querying {
             .declare_querier(key)
             .consolidation(ConsolidationMode::None)
             .target(QueryTarget::BestMatching)
+            // A command that meets a full queue (here, or in a router whose
+            // link to a silent plant host backs up) is dropped, not waited
+            // for: waiting would stall every other robot's traffic on the
+            // same link. The lockstep re-send covers a dropped command (same
+            // seq; a duplicate is answered from the plant's stored reply).
+            .congestion_control(CongestionControl::Drop)
             .timeout(timeout)
             .wait()
             .map_err(zerr("declare querier"))?;

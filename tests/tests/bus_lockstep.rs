@@ -355,7 +355,7 @@ impl spherebot_bus::transport::ControllerTransport for BusyThenOk {
 }
 
 /// A Busy reply did nothing: the client re-sends the same command after
-/// `resend`, and only a timeout with nothing but Busy is `ClientError::Busy`.
+/// `resend`, backing off, and only a timeout with nothing but Busy is `ClientError::Busy`.
 #[test]
 fn busy_is_resent_after_the_resend_period_and_reported_after_the_timeout() {
     let _w = watchdog(60, "busy re-send");
@@ -376,7 +376,17 @@ fn busy_is_resent_after_the_resend_period_and_reported_after_the_timeout() {
         other => panic!("want ClientError::Busy, got {other:?}"),
     }
     let n = sent.load(Ordering::SeqCst);
-    assert!((5..=10).contains(&n), "re-sent every 50 ms for 400 ms, not in a busy loop: {n}");
+    // Backed off: sent at 0, 50, 150 and 350 ms (then 750 ms, past the timeout).
+    assert!((3..=5).contains(&n), "re-sent after 50, 100, 200 ms within 400 ms, not in a busy loop: {n}");
+}
+
+/// The back-off doubles up to 2 s, or up to the first period if that is longer.
+#[test]
+fn the_resend_back_off_has_a_ceiling() {
+    use spherebot_bus::client::{resend_ceiling, RESEND_CEILING};
+    assert_eq!(RESEND_CEILING, Duration::from_secs(2));
+    assert_eq!(resend_ceiling(Duration::from_millis(200)), Duration::from_secs(2));
+    assert_eq!(resend_ceiling(Duration::from_secs(5)), Duration::from_secs(5));
 }
 
 /// iceoryx2: a controller's commands are never overwritten. While the plant
@@ -396,10 +406,13 @@ fn iceoryx2_full_command_buffer_refuses_at_the_sender() {
     let sc = Scenario::builtin("paper-fig3").expect("builtin");
     // The plant is up (a first controller's re-sends wait for it)...
     connect(&served).reset(&sc.params, &sc.initial, &sc.solver).expect("the plant is up");
-    // ... so the owner needs no re-sends of the long Step: their replies would crowd the flooder's
-    // state buffer (8, the oldest dropped first).
+    // ... so the owner needs no re-sends during the long Step (about 0.7 s): their replies would
+    // crowd the flooder's state buffer (8, the oldest dropped first). It does need one after it:
+    // the state stream is every controller's, and the flood's 8 replies, published right after
+    // the owner's, can push the owner's out of its own buffer before it reads it. The re-send
+    // gets the stored reply.
     let mut o = ConnectOptions::new(served.transport.clone(), &served.robot);
-    o.resend = Duration::from_secs(30);
+    o.resend = Duration::from_secs(2);
     let mut owner = Client::connect(&o).expect("connect");
     let solver = SolverSettings { max_steps: spherebot_bus::core::DEFAULT_STEP_BUDGET, ..sc.solver };
     owner.reset(&sc.params, &sc.initial, &solver).expect("reset");

@@ -489,11 +489,20 @@ fn three_hosts_through_a_zenoh_router() {
     let p2 = progress(&mut driver);
     std::thread::sleep((LEASE + Duration::from_secs(3)).saturating_sub(t_down.elapsed()));
     let p3 = progress(&mut driver);
-    eprintln!(
-        "netns: A's steps/s before the outage {:.0}, in it until B was dropped {:.0}, after {:.0}",
+    let rates = [
         (p1.1[0] - p0.1[0]) as f64 / secs(p0.0, p1.0),
         (p2.1[0] - p1.1[0]) as f64 / secs(p1.0, p2.0),
-        (p3.1[0] - p2.1[0]) as f64 / secs(p2.0, p3.0)
+        (p3.1[0] - p2.1[0]) as f64 / secs(p2.0, p3.0),
+    ];
+    eprintln!(
+        "netns: A's steps/s before the outage {:.0}, in it until B was dropped {:.0}, after {:.0}",
+        rates[0], rates[1], rates[2]
+    );
+    // Commands queued for the silent host B must not hold up A's on the same
+    // controller session and router (they once did: A's robots stopped).
+    assert!(
+        rates[1] > 0.5 * rates[0] && rates[2] > 0.5 * rates[0],
+        "A's robots slowed down by B's outage (steps/s before, during, after): {rates:?}"
     );
     let t_link = Instant::now();
     ip_ok(&["-n", &nb, "link", "set", &link(2), "up"]);

@@ -43,13 +43,12 @@ use spherebot_bus::{Client, ClientError, ConnectOptions, FleetClient, Transport,
 use spherebot_plant::{Inputs, Plant, Scenario};
 use spherebot_tests::netns::{dt, inputs, RowHash, FLEET_BASE, LOSS_TIMEOUT, OUTAGE_TIMEOUT};
 
-/// The controllers' re-send period. Not the default 200 ms: re-sends to a
-/// silent host queue up in the router (TCP loses nothing) until it drops the
-/// host, and with 200 ms from 50 controllers that backlog stalled the router
-/// for the other hosts' robots on the same controller session (a router
-/// behaviour not solved here, see docs/fleets.md). A plant that comes back
-/// is sent the command again at once anyway.
-const RESEND: Duration = Duration::from_secs(2);
+/// The controllers' re-send period: the client's default (200 ms, backing
+/// off to 2 s). Without the back-off, re-sends to a silent host queued up in
+/// the router (TCP loses nothing) until it dropped the host, and from 50
+/// controllers that backlog stalled the router for the other hosts' robots
+/// on the same controller session; this test is what showed it.
+const RESEND: Duration = Duration::from_millis(200);
 
 fn say(s: &str) {
     let mut o = std::io::stdout().lock();
