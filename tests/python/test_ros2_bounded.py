@@ -171,6 +171,16 @@ def test_sigterm_ends_the_node_during_a_long_step_simulation(store):
         c.close()
 
 
+def documented_rss_bound_mib():
+    """The node's RSS bound under a flood, as docs/ros2.md states it."""
+    import re
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "ros2.md").read_text()
+    m = re.search(r"the node's RSS grows by less than \*\*(\d+)\*\* MiB", doc)
+    assert m, "docs/ros2.md no longer states the node's RSS bound under a flood"
+    return int(m.group(1))
+
+
 def test_a_flood_of_large_commands_keeps_rss_bounded(store):
     port = free_port()
     c = Client(store, port)
@@ -193,8 +203,10 @@ def test_a_flood_of_large_commands_keeps_rss_bounded(store):
         assert r.result.result == OK
         print(f"20 commands of 8 MB during a StepSimulation: RSS {before} kB -> {after} kB "
               f"(+{(after - before) / 1024:.1f} MB); a state query then took {dt * 1e3:.1f} ms")
-        # docs/ros2.md: the inbox holds at most 10 commands of at most 64 KiB.
-        assert after - before < 64 * 1024, f"RSS grew by {(after - before) / 1024:.1f} MB"
+        # docs/ros2.md states the bound (the inbox holds at most 10 commands of
+        # at most 64 KiB; the rest is Zenoh's receive buffers, one sample each).
+        bound_mib = documented_rss_bound_mib()
+        assert after - before < bound_mib * 1024, f"RSS grew by {(after - before) / 1024:.1f} MB (bound {bound_mib} MiB)"
         assert set_state(c, store, STOPPED).result == OK
         th.join(timeout=10)
     finally:
