@@ -1,7 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
-// `unsafe` only where `chartfree::lanes` calls its AVX2 functions after
-// detecting AVX2 (each such block carries a SAFETY comment).
+// `unsafe` only where `chartfree::lanes` and `fleet::lanes` call their AVX2
+// functions after detecting AVX2 (each such block carries a SAFETY comment).
 #![deny(unsafe_code)]
 
 pub mod chartfree;
@@ -20,6 +20,7 @@ pub mod state;
 pub use compact::Compact;
 pub use dynamics::Model;
 pub use error::{BuildError, ParamError, SolverError, StepError};
+pub use fleet::lanes::{LaneFleet, LaneFleetError};
 pub use fleet::{pool, Fleet, FleetError, Pool, PoolError, RobotState};
 pub use names::{Bounds, Causality, Depends, Field, Limit, N_INITIAL, N_INPUTS, N_PARAMS, N_SOLVER};
 pub use params::Params;

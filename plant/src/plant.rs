@@ -2,7 +2,7 @@
 
 use crate::chartfree::euler::TRACKER_LEN;
 use crate::chartfree::model::{from_initial, QState, IB, IBD, ID, IDD, IQ, IW, IX, IY, OUTPUT_OF};
-use crate::chartfree::{EulerTracker, QuatModel, TrackerBytesError, N_QSTATES};
+use crate::chartfree::{ChartFreeOutputs, EulerTracker, QuatModel, TrackerBytesError, N_QSTATES};
 use crate::dynamics::Model;
 use crate::error::{BuildError, StepError};
 use crate::names::output;
@@ -281,23 +281,7 @@ impl Plant {
 
     /// The Euler-chart view of the current state with the angles of `tracker`.
     fn chart_state_with(&self, tracker: &EulerTracker) -> State {
-        let y = &self.snap.state;
-        let [heading, lean, spin] = tracker.angles();
-        let [heading_rate, lean_rate, spin_rate] = tracker.rates([y[IW], y[IW + 1], y[IW + 2]]);
-        State {
-            x: y[IX],
-            y: y[IY],
-            lean,
-            spin,
-            heading,
-            swing: spin - y[ID],
-            tilt: y[IB],
-            lean_rate,
-            spin_rate,
-            heading_rate,
-            swing_rate: spin_rate - y[IDD],
-            tilt_rate: y[IBD],
-        }
+        chart_of(&self.snap.state, tracker)
     }
 
     /// Every public output now, with the inputs of the last step.
@@ -316,30 +300,10 @@ impl Plant {
     }
 
     fn outputs_of(&self, s: &State) -> Outputs {
-        let inp = self.snap.inputs;
         // The state is always finite (construction, `step` and `restore` guarantee it),
         // so the chart-free outputs are too unless a value overflowed; then they are zero.
-        let c = self.model.outputs(&self.snap.state, inp).unwrap_or_default();
-        // The chart-free outputs where names.rs puts them, then the chart's and the inputs.
-        let mut a = [0.0; N_OUTPUTS];
-        for (&k, v) in OUTPUT_OF.iter().zip(c.to_array()) {
-            a[k] = v;
-        }
-        for (k, v) in [
-            (output::heading, s.heading),
-            (output::lean, s.lean),
-            (output::spin, s.spin),
-            (output::swing, s.swing),
-            (output::heading_rate, s.heading_rate),
-            (output::lean_rate, s.lean_rate),
-            (output::spin_rate, s.spin_rate),
-            (output::swing_rate, s.swing_rate),
-            (output::tau_drive, inp.tau_drive),
-            (output::tau_steer, inp.tau_steer),
-        ] {
-            a[k] = v;
-        }
-        Outputs::from_array(&a)
+        let c = self.model.outputs(&self.snap.state, self.snap.inputs).unwrap_or_default();
+        outputs_of(s, self.snap.inputs, &c)
     }
 
     /// Everything needed to resume from this instant.
@@ -359,7 +323,7 @@ impl Plant {
     }
 }
 
-fn check_inputs(inputs: Inputs) -> Result<(), StepError> {
+pub(crate) fn check_inputs(inputs: Inputs) -> Result<(), StepError> {
     if !inputs.tau_drive.is_finite() {
         return Err(StepError::NonFiniteInput { name: "tau_drive", value: inputs.tau_drive });
     }
@@ -367,4 +331,48 @@ fn check_inputs(inputs: Inputs) -> Result<(), StepError> {
         return Err(StepError::NonFiniteInput { name: "tau_steer", value: inputs.tau_steer });
     }
     Ok(())
+}
+
+/// The Euler-chart view of the singularity-free state `y` with the angles of `tracker`.
+pub(crate) fn chart_of(y: &QState, tracker: &EulerTracker) -> State {
+    let [heading, lean, spin] = tracker.angles();
+    let [heading_rate, lean_rate, spin_rate] = tracker.rates([y[IW], y[IW + 1], y[IW + 2]]);
+    State {
+        x: y[IX],
+        y: y[IY],
+        lean,
+        spin,
+        heading,
+        swing: spin - y[ID],
+        tilt: y[IB],
+        lean_rate,
+        spin_rate,
+        heading_rate,
+        swing_rate: spin_rate - y[IDD],
+        tilt_rate: y[IBD],
+    }
+}
+
+/// Every public output: the chart-free ones `c`, the chart's `s` and the inputs `inp`.
+pub(crate) fn outputs_of(s: &State, inp: Inputs, c: &ChartFreeOutputs) -> Outputs {
+    // The chart-free outputs where names.rs puts them, then the chart's and the inputs.
+    let mut a = [0.0; N_OUTPUTS];
+    for (&k, v) in OUTPUT_OF.iter().zip(c.to_array()) {
+        a[k] = v;
+    }
+    for (k, v) in [
+        (output::heading, s.heading),
+        (output::lean, s.lean),
+        (output::spin, s.spin),
+        (output::swing, s.swing),
+        (output::heading_rate, s.heading_rate),
+        (output::lean_rate, s.lean_rate),
+        (output::spin_rate, s.spin_rate),
+        (output::swing_rate, s.swing_rate),
+        (output::tau_drive, inp.tau_drive),
+        (output::tau_steer, inp.tau_steer),
+    ] {
+        a[k] = v;
+    }
+    Outputs::from_array(&a)
 }

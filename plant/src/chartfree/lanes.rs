@@ -327,7 +327,7 @@ fn all_finite<const L: usize>(v: &[Lanes<L>], mut ok: [bool; L]) -> [bool; L] {
 
 /// The generic block behind both paths.
 #[inline(always)]
-fn derivative_block<const L: usize>(
+pub(crate) fn derivative_block<const L: usize>(
     m: &LaneModel<L>,
     y: &[Lanes<L>; N_QSTATES],
     u: &[Lanes<L>; 2],
@@ -340,7 +340,11 @@ fn derivative_block<const L: usize>(
 }
 
 #[inline(always)]
-fn outputs_block<const L: usize>(m: &LaneModel<L>, y: &[Lanes<L>; N_QSTATES], u: &[Lanes<L>; 2]) -> LaneOutputs<L> {
+pub(crate) fn outputs_block<const L: usize>(
+    m: &LaneModel<L>,
+    y: &[Lanes<L>; N_QSTATES],
+    u: &[Lanes<L>; 2],
+) -> LaneOutputs<L> {
     match m.k.derivative_and_outputs_raw(y, *u) {
         Ok((yd, out)) => {
             let checked = super::model::CHECKED_OUTPUTS.map(|i| out[i]);

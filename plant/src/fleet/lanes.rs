@@ -1,0 +1,451 @@
+//! A fleet laid out for the vector units (issue 19): [`LaneFleet`] holds its
+//! robots' states and held inputs as structure of arrays in blocks of
+//! [`LANES`] robots (one robot per lane of [`F64x4`]), steps each block by
+//! one batched fixed-step RK4, and spreads the blocks over the caller's
+//! thread pool ([`LaneFleet::on`]; rayon's global pool when none is given).
+//!
+//! **Each robot equals its scalar [`Plant`] bit for bit.** A block step does,
+//! lane by lane, exactly what [`Plant::step`] followed by [`Plant::outputs`]
+//! does for the RK4 integrator (`solver::advance` and `ode::rk4`): the same
+//! checks in the same order (`dt`, the torques, `max_steps`), the derivative
+//! at the start of the call and at the four stages of every sub-step, the
+//! stage sums in the same order, the quaternion renormalisation of
+//! `HeldInputs::project` with its test per lane, the cubic Hermite
+//! interpolant per lane for the Euler tracker and for the contact check at
+//! each sub-step's end (first violation only), the time and the integrator's
+//! step count, then the outputs. The derivatives and outputs run on lanes
+//! ([`crate::chartfree::lanes`], each lane bit-identical to the `f64`
+//! model); the branches on values are per lane: a lane whose derivative is
+//! not finite stops there with [`StepError::Overflow`] (time and lean of its
+//! last good sub-step) and keeps its state, as [`Plant::step`] does, while
+//! the other lanes step on; the tracker, the interpolant and the contact
+//! test are scalar per lane. The last block is padded with copies of its
+//! first robot (same torques); the padding lanes are computed and ignored,
+//! so a remainder block gives the same results as a full one.
+//!
+//! The whole block step (all five derivatives, the outputs and the scalar
+//! fix-ups) is one function instantiated inside
+//! `#[target_feature(enable = "avx2")]` (no FMA) and plainly, chosen per
+//! fleet ([`LaneFleet::with_path`], default [`simd_path`]). Stepping
+//! allocates nothing: the results live in the fleet.
+//!
+//! Only fixed-step RK4 is laned, with one step length for the whole fleet
+//! (the `max_steps` limit may differ per robot): [`LaneFleet::new`] refuses
+//! other plants ([`LaneFleetError`]); step those with [`super::Fleet`].
+
+use rayon::prelude::*;
+
+use super::{FleetError, Pool, RobotState};
+use crate::chartfree::dual::Scalar;
+use crate::chartfree::lanes::{derivative_block, outputs_block, simd_path, F64x4, LaneModel, Lanes, SimdPath};
+use crate::chartfree::model::{QState, IQ, N_QSTATES};
+use crate::chartfree::{ChartFreeOutputs, Dense, EulerTracker};
+use crate::error::StepError;
+use crate::plant::{chart_of, check_inputs, outputs_of, Plant, Snapshot, StepReport};
+use crate::solver::{Integrator, SolverMemory};
+use crate::state::{check_contact, ContactViolation, Inputs};
+
+/// Robots per block (one per lane of [`F64x4`]).
+pub const LANES: usize = 4;
+
+/// Fewest blocks one rayon task steps (a block step is a few µs).
+const MIN_BLOCKS_PER_TASK: usize = 2;
+
+/// A lane fleet cannot be built from these plants.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LaneFleetError {
+    /// A robot's solver is not fixed-step RK4.
+    #[error("robot {robot} integrates with {integrator:?}: a lane fleet steps fixed-step RK4 only (use Fleet)")]
+    NotRk4 {
+        /// The robot.
+        robot: usize,
+        /// Its integrator.
+        integrator: Integrator,
+    },
+    /// A robot's RK4 step differs from robot 0's.
+    #[error("robot {robot} takes RK4 steps of {step} s, robot 0 of {first} s: a lane fleet has one step length")]
+    MixedStep {
+        /// The robot.
+        robot: usize,
+        /// Its step, s.
+        step: f64,
+        /// Robot 0's step, s.
+        first: f64,
+    },
+}
+
+/// Four robots' state, held inputs and integrator memory, lane `l` for
+/// robot `l` of the block.
+#[derive(Debug, Clone)]
+struct Block {
+    model: LaneModel<LANES>,
+    y: [F64x4; N_QSTATES],
+    time: [f64; LANES],
+    inputs: [Inputs; LANES],
+    tracker: [EulerTracker; LANES],
+    solver: [SolverMemory; LANES],
+    mu: [f64; LANES],
+    max_steps: [u64; LANES],
+    /// Real robots in the block (the other lanes copy robot 0 of the block).
+    real: usize,
+}
+
+impl Block {
+    fn of(chunk: &[Plant]) -> Self {
+        let pick = |l: usize| &chunk[if l < chunk.len() { l } else { 0 }];
+        let snap: [Snapshot; LANES] = std::array::from_fn(|l| pick(l).snapshot());
+        Block {
+            model: LaneModel::from_models(&std::array::from_fn(|l| *pick(l).quat_model())),
+            y: Lanes::pack(&snap.map(|s| s.state)),
+            time: snap.map(|s| s.time),
+            inputs: snap.map(|s| s.inputs),
+            tracker: snap.map(|s| s.tracker),
+            solver: snap.map(|s| s.solver),
+            mu: std::array::from_fn(|l| pick(l).params().friction_coefficient),
+            max_steps: std::array::from_fn(|l| pick(l).solver().max_steps),
+            real: chunk.len(),
+        }
+    }
+
+    fn snapshot(&self, l: usize) -> Snapshot {
+        Snapshot {
+            time: self.time[l],
+            state: Lanes::lane(&self.y, l),
+            tracker: self.tracker[l],
+            inputs: self.inputs[l],
+            solver: self.solver[l],
+        }
+    }
+}
+
+/// N robots on RK4, stepped in lockstep four to a block; each robot's
+/// results equal its own [`Plant`]'s (and so [`super::Fleet`]'s) bit for bit.
+#[derive(Debug, Clone)]
+pub struct LaneFleet {
+    blocks: Vec<Block>,
+    states: Vec<RobotState>,
+    /// The plants as given (parameters and settings; never stepped).
+    plants: Vec<Plant>,
+    h: f64,
+    path: SimdPath,
+    pool: Option<Pool>,
+}
+
+impl LaneFleet {
+    /// A lane fleet of these plants (robot `i` is `plants[i]`, in its
+    /// current state). Every plant must integrate with fixed-step RK4 at one
+    /// common step length.
+    pub fn new(plants: Vec<Plant>) -> Result<Self, LaneFleetError> {
+        let first = plants.first().map_or(0.0, |p| p.solver().step_limit());
+        for (robot, p) in plants.iter().enumerate() {
+            let s = p.solver();
+            if s.integrator != Integrator::Rk4 {
+                return Err(LaneFleetError::NotRk4 { robot, integrator: s.integrator });
+            }
+            if s.step_limit().to_bits() != first.to_bits() {
+                return Err(LaneFleetError::MixedStep { robot, step: s.step_limit(), first });
+            }
+        }
+        Ok(LaneFleet {
+            blocks: plants.chunks(LANES).map(Block::of).collect(),
+            states: plants.iter().map(RobotState::of).collect(),
+            plants,
+            h: first,
+            path: simd_path(),
+            pool: None,
+        })
+    }
+
+    /// The fleet stepping on `pool` (else on rayon's global pool).
+    pub fn on(mut self, pool: Option<Pool>) -> Self {
+        self.pool = pool;
+        self
+    }
+
+    /// The fleet stepping on instruction set `path` (the portable one where
+    /// the CPU lacks AVX2). Both give the same bits.
+    pub fn with_path(mut self, path: SimdPath) -> Self {
+        self.path = path;
+        self
+    }
+
+    /// The instruction set asked for ([`LaneFleet::with_path`]).
+    pub fn path(&self) -> SimdPath {
+        self.path
+    }
+
+    /// Number of robots.
+    pub fn len(&self) -> usize {
+        self.states.len()
+    }
+
+    /// No robots?
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+    }
+
+    /// Every robot's state after the last step.
+    pub fn states(&self) -> &[RobotState] {
+        &self.states
+    }
+
+    /// Robot `i`'s snapshot (what [`Plant::snapshot`] of its scalar run gives).
+    pub fn snapshot(&self, i: usize) -> Option<Snapshot> {
+        (i < self.len()).then(|| self.blocks[i / LANES].snapshot(i % LANES))
+    }
+
+    /// Robot `i` as a scalar [`Plant`] in its current state.
+    pub fn plant(&self, i: usize) -> Option<Plant> {
+        let snap = self.snapshot(i)?;
+        let mut p = self.plants[i].clone();
+        p.restore(&snap).expect("a lane fleet's state is always valid");
+        Some(p)
+    }
+
+    /// Advance every robot by `dt` with its torques (`torques[i]` for robot
+    /// `i`), the blocks in parallel. Each robot's result is its own, as in
+    /// [`super::Fleet::step`].
+    pub fn step(&mut self, dt: f64, torques: &[Inputs]) -> Result<&[RobotState], FleetError> {
+        self.step_with(dt, torques.len(), |i| torques[i])
+    }
+
+    /// [`LaneFleet::step`] with the torques read through `torque(i)`; `n`
+    /// must be the fleet's size.
+    pub fn step_with(
+        &mut self,
+        dt: f64,
+        n: usize,
+        torque: impl Fn(usize) -> Inputs + Sync,
+    ) -> Result<&[RobotState], FleetError> {
+        if n != self.len() {
+            return Err(FleetError::InputCount { got: n, robots: self.len() });
+        }
+        let LaneFleet { blocks, states, h, path, pool, .. } = self;
+        let (h, path) = (*h, *path);
+        let one = |b: usize, block: &mut Block, out: &mut [RobotState]| {
+            let u = std::array::from_fn(|l| torque(b * LANES + if l < block.real { l } else { 0 }));
+            step_block_on(path, block, dt, h, &u, out);
+        };
+        if blocks.len() < 2 * MIN_BLOCKS_PER_TASK {
+            for (b, (block, out)) in blocks.iter_mut().zip(states.chunks_mut(LANES)).enumerate() {
+                one(b, block, out);
+            }
+            return Ok(&self.states);
+        }
+        let mut work = || {
+            blocks
+                .par_iter_mut()
+                .zip(states.par_chunks_mut(LANES))
+                .enumerate()
+                .with_min_len(MIN_BLOCKS_PER_TASK)
+                .for_each(|(b, (block, out))| one(b, block, out))
+        };
+        match pool {
+            Some(p) => p.install(work),
+            None => work(),
+        }
+        Ok(&self.states)
+    }
+}
+
+/// [`step_block`] on `path` (the portable instantiation if the CPU lacks AVX2).
+#[allow(unsafe_code)] // the AVX2 call, after detection
+fn step_block_on(path: SimdPath, b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if path == SimdPath::Avx2 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the `avx2` target feature of the callee is present on
+            // this CPU (detected on the line above).
+            unsafe { step_block_avx2(b, dt, h_max, u, out) };
+            return;
+        }
+    }
+    let _ = path;
+    step_block(b, dt, h_max, u, out)
+}
+
+// Only `avx2` is enabled (never `fma`): the arithmetic stays unfused.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_block_avx2(b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
+    step_block(b, dt, h_max, u, out)
+}
+
+/// `Plant::step` then `Plant::outputs` for the four robots of a block;
+/// `out` holds the block's real robots.
+#[inline(always)]
+fn step_block(b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
+    // The checks of `Plant::step` and `solver::advance`, in their order.
+    let dt_ok = dt.is_finite() && dt > 0.0;
+    // The sub-step count of `ode::rk4` (= `solver::rk4_substeps`).
+    let n = if dt_ok { (dt / h_max * (1.0 - 1e-12)).ceil().max(1.0) as u64 } else { 0 };
+    let mut err: [Option<StepError>; LANES] = std::array::from_fn(|l| {
+        if !dt_ok {
+            Some(StepError::InvalidStep { dt })
+        } else if let Err(e) = check_inputs(u[l]) {
+            Some(e)
+        } else if n > b.max_steps[l] {
+            Some(StepError::TooManySteps { max: b.max_steps[l], time: b.time[l], lean: b.tracker[l].angles()[1] })
+        } else {
+            None
+        }
+    });
+    let mut contact = [None; LANES];
+    if err.iter().any(Option::is_none) {
+        contact = rk4_block(b, dt, n, u, &mut err);
+    }
+    // `Plant::outputs`: the chart-free outputs of the held inputs, zero where not finite.
+    let ul = [Lanes(b.inputs.map(|i| i.tau_drive)), Lanes(b.inputs.map(|i| i.tau_steer))];
+    let o = outputs_block(&b.model, &b.y, &ul);
+    for (l, s) in out.iter_mut().enumerate() {
+        let y: QState = Lanes::lane(&b.y, l);
+        let c =
+            if o.ok[l] { ChartFreeOutputs::from_array(&Lanes::lane(&o.out, l)) } else { ChartFreeOutputs::default() };
+        s.result = match err[l].take() {
+            Some(e) => Err(e),
+            None => Ok(StepReport { internal_steps: n, contact: contact[l] }),
+        };
+        s.time = b.time[l];
+        s.outputs = outputs_of(&chart_of(&y, &b.tracker[l]), b.inputs[l], &c);
+    }
+}
+
+/// Lanes whose derivative is not finite stop with `Overflow` at their last
+/// good sub-step (as `solver::advance` maps `OdeError::Rhs`).
+#[inline(always)]
+fn stop_failed(
+    ok: [bool; LANES],
+    active: &mut [bool; LANES],
+    err: &mut [Option<StepError>; LANES],
+    t_good: &[f64; LANES],
+    tr: &[EulerTracker; LANES],
+) {
+    for l in 0..LANES {
+        if active[l] && !ok[l] {
+            active[l] = false;
+            err[l] = Some(StepError::Overflow { time: t_good[l], lean: tr[l].angles()[1] });
+        }
+    }
+}
+
+/// `ode::rk4` with `solver::advance`'s step callback on the lanes without
+/// an error yet; the lanes that end without one are written back. Returns
+/// each lane's first contact violation.
+#[inline(always)]
+fn rk4_block(
+    b: &mut Block,
+    dt: f64,
+    n: u64,
+    u: &[Inputs; LANES],
+    err: &mut [Option<StepError>; LANES],
+) -> [Option<ContactViolation>; LANES] {
+    let h = dt / n as f64;
+    let ul = [Lanes(u.map(|i| i.tau_drive)), Lanes(u.map(|i| i.tau_steer))];
+    let m = &b.model;
+    let t0 = b.time;
+    let mut tr = b.tracker;
+    let mut t_good = t0;
+    let mut contact = [None; LANES];
+    let mut active: [bool; LANES] = std::array::from_fn(|l| err[l].is_none());
+    let mut cur = b.y;
+    let d = derivative_block(m, &cur, &ul);
+    stop_failed(d.ok, &mut active, err, &t_good, &tr);
+    let mut k1 = d.yd;
+    for i in 0..n {
+        if !active.contains(&true) {
+            break;
+        }
+        let t: [f64; LANES] = std::array::from_fn(|l| t0[l] + h * i as f64);
+        let d = derivative_block(m, &axpy(&cur, 0.5 * h, &[(1.0, &k1)]), &ul);
+        stop_failed(d.ok, &mut active, err, &t_good, &tr);
+        let k2 = d.yd;
+        let d = derivative_block(m, &axpy(&cur, 0.5 * h, &[(1.0, &k2)]), &ul);
+        stop_failed(d.ok, &mut active, err, &t_good, &tr);
+        let k3 = d.yd;
+        let d = derivative_block(m, &axpy(&cur, h, &[(1.0, &k3)]), &ul);
+        stop_failed(d.ok, &mut active, err, &t_good, &tr);
+        let k4 = d.yd;
+        let mut next = axpy(&cur, h / 6.0, &[(1.0, &k1), (2.0, &k2), (2.0, &k3), (1.0, &k4)]);
+        let t_next: [f64; LANES] =
+            std::array::from_fn(|l| if i + 1 == n { t0[l] + dt } else { t0[l] + h * (i + 1) as f64 });
+        let d = derivative_block(m, &next, &ul);
+        stop_failed(d.ok, &mut active, err, &t_good, &tr);
+        let mut kn = d.yd;
+        project(&mut next, &mut kn);
+        // The step callback per lane: the tracker on the interpolant, and the
+        // state at the sub-step's end for the contact check.
+        let mut yc = next;
+        let mut t1 = [0.0; LANES];
+        let mut want = false;
+        for l in 0..LANES {
+            if !active[l] {
+                continue;
+            }
+            let (c0, f0, c1, f1) =
+                (Lanes::lane(&cur, l), Lanes::lane(&k1, l), Lanes::lane(&next, l), Lanes::lane(&kn, l));
+            let dense = Dense::hermite(t[l], t_next[l] - t[l], &c0, &f0, &c1, &f1);
+            tr[l].advance(dense.t0(), dense.t1(), |s| dense.eval_slice::<4>(s, IQ));
+            t_good[l] = dense.t1();
+            t1[l] = dense.t1();
+            if contact[l].is_none() {
+                let e = dense.eval(dense.t1());
+                for (v, ek) in yc.iter_mut().zip(e) {
+                    v.0[l] = ek;
+                }
+                want = true;
+            }
+        }
+        if want {
+            // `QuatModel::contact_force` (skipped where not finite), then `check_contact`.
+            let o = outputs_block(m, &yc, &ul);
+            for l in 0..LANES {
+                if active[l] && contact[l].is_none() && o.ok[l] {
+                    let f = ChartFreeOutputs::from_array(&Lanes::lane(&o.out, l)).contact();
+                    contact[l] = check_contact(t1[l], f, b.mu[l]);
+                }
+            }
+        }
+        cur = next;
+        k1 = kn;
+    }
+    for l in 0..LANES {
+        if active[l] {
+            for (v, c) in b.y.iter_mut().zip(&cur) {
+                v.0[l] = c.0[l];
+            }
+            b.tracker[l] = tr[l];
+            b.solver[l].accepted += n;
+            b.time[l] += dt;
+            b.inputs[l] = u[l];
+        }
+    }
+    contact
+}
+
+/// `ode::axpy` on lanes: y + h·Σ c·k, the sum from 0 in the terms' order.
+#[inline(always)]
+fn axpy<const K: usize>(y: &[F64x4; N_QSTATES], h: f64, terms: &[(f64, &[F64x4; N_QSTATES]); K]) -> [F64x4; N_QSTATES] {
+    let mut out = *y;
+    for (i, o) in out.iter_mut().enumerate() {
+        let mut acc = F64x4::splat(0.0);
+        for (c, k) in terms {
+            acc = acc + *c * k[i];
+        }
+        *o = *o + h * acc;
+    }
+    out
+}
+
+/// `HeldInputs::project` per lane: the quaternion and its derivative scaled
+/// by 1/|q| where |q| is finite and > 0, left alone elsewhere.
+#[inline(always)]
+fn project(y: &mut [F64x4; N_QSTATES], dy: &mut [F64x4; N_QSTATES]) {
+    let n = (y[IQ] * y[IQ] + y[IQ + 1] * y[IQ + 1] + y[IQ + 2] * y[IQ + 2] + y[IQ + 3] * y[IQ + 3]).sqrt();
+    let s = 1.0 / n;
+    let ok = n.0.map(|v| v.is_finite() && v > 0.0);
+    let sel = |a: F64x4, b: F64x4| Lanes(std::array::from_fn(|l| if ok[l] { a.0[l] } else { b.0[l] }));
+    for i in IQ..IQ + 4 {
+        y[i] = sel(y[i] * s, y[i]);
+        dy[i] = sel(dy[i] * s, dy[i]);
+    }
+}

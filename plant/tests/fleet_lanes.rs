@@ -1,0 +1,235 @@
+//! The lane fleet (`fleet::lanes::LaneFleet`, issue 19): every robot of a
+//! SIMD fleet equals its own scalar `Plant` (RK4) bit for bit — result,
+//! time, every output, and the snapshot — on the AVX2 path and on the
+//! portable one, with random parameters, initial states (some at, near and
+//! through the pole) and random torques per robot; per-lane failures
+//! (non-finite torques, too many sub-steps, an overflowing robot, an invalid
+//! dt) are the scalar plant's and leave the robot as it was.
+
+use spherebot_plant::chartfree::lanes::{available_paths, SimdPath};
+use spherebot_plant::fleet::lanes::LaneFleetError;
+use spherebot_plant::{
+    pool, Fleet, InitialConditions, Inputs, LaneFleet, Params, Plant, RobotState, SolverSettings, StepError,
+};
+use std::f64::consts::FRAC_PI_2;
+
+/// A small deterministic generator (xorshift64*), uniform in [lo, hi).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let u = (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * u
+    }
+}
+
+/// Valid random parameters: every default scaled by a factor in [0.5, 2)
+/// (zero defaults replaced by a small positive value), redrawn until
+/// `Params::validate` accepts them.
+fn random_params(rng: &mut Rng) -> Params {
+    loop {
+        let mut p = Params::default();
+        for f in Params::FIELDS {
+            let v = (f.get)(&p);
+            let v = if v == 0.0 { rng.next(0.0, 0.05) } else { v * rng.next(0.5, 2.0) };
+            p.set_by_name(f.name, v).expect("a parameter name");
+        }
+        if p.validate().is_ok() {
+            return p;
+        }
+    }
+}
+
+/// Random initial conditions; robot `k % 4` = 0 starts exactly at the pole,
+/// 1 within 1e-6 of it, 2 heading through it (lean 1.55 rad, lean rate
+/// towards the pole), 3 anywhere.
+fn random_initial(rng: &mut Rng, k: usize) -> InitialConditions {
+    let mut r = |lo, hi| rng.next(lo, hi);
+    let lean0 = match k % 4 {
+        0 => FRAC_PI_2,
+        1 => FRAC_PI_2 + r(-1e-6, 1e-6),
+        2 => 1.55,
+        _ => r(-1.2, 1.2),
+    };
+    InitialConditions {
+        x0: r(-1.0, 1.0),
+        y0: r(-1.0, 1.0),
+        heading0: r(-3.0, 3.0),
+        lean0,
+        spin0: r(-3.0, 3.0),
+        swing0: r(-0.5, 0.5),
+        tilt0: r(-0.3, 0.3),
+        heading_rate0: r(-1.0, 1.0),
+        lean_rate0: if k % 4 == 2 { r(0.5, 2.0) } else { r(-1.0, 1.0) },
+        spin_rate0: r(-2.0, 2.0),
+        swing_rate0: r(-1.0, 1.0),
+        tilt_rate0: r(-0.5, 0.5),
+    }
+}
+
+fn plants(n: usize, seed: u64) -> Vec<Plant> {
+    let mut rng = Rng(seed);
+    (0..n)
+        .map(|k| {
+            let p = random_params(&mut rng);
+            let init = random_initial(&mut rng, k);
+            Plant::new(p, init, SolverSettings::rk4(1e-3)).expect("a valid plant")
+        })
+        .collect()
+}
+
+fn same(a: &RobotState, b: &RobotState) -> bool {
+    // (NaN != NaN: errors holding a NaN are compared by their text.)
+    (a.result == b.result || format!("{:?}", a.result) == format!("{:?}", b.result))
+        && a.time.to_bits() == b.time.to_bits()
+        && a.outputs.to_array().map(f64::to_bits) == b.outputs.to_array().map(f64::to_bits)
+}
+
+fn lane_fleets(ps: &[Plant], threads: usize) -> Vec<LaneFleet> {
+    let p = pool(threads).expect("a pool");
+    available_paths()
+        .into_iter()
+        .map(|path| LaneFleet::new(ps.to_vec()).expect("RK4 plants").with_path(path).on(Some(p.clone())))
+        .collect()
+}
+
+#[test]
+fn every_robot_of_a_lane_fleet_of_1001_equals_its_scalar_plant_over_rk4() {
+    // 1001 robots: 250 full blocks and one remainder block of one robot.
+    let n = 1001;
+    // 3 s simulated, not the issue's 10 s: this test (the scalar fleet and
+    // both lane paths, every output compared every step) took 14.7 s in
+    // release on the shared 2-core machine at 3 s, so 10 s would take ~50 s.
+    let steps = SECONDS * 1000.0;
+    let ps = plants(n, 0x019f_1ee7_1001);
+    let mut scalar = Fleet::new(ps.clone()).on(Some(pool(2).expect("a pool")));
+    let mut lanes = lane_fleets(&ps, 2);
+    assert!(lanes.iter().any(|f| f.path() == SimdPath::Portable));
+    let mut rng = Rng(0x0704_29e5);
+    let mut u = vec![Inputs::default(); n];
+    let mut contacts = 0usize;
+    for k in 0..steps as usize {
+        if k % 10 == 0 {
+            for v in u.iter_mut() {
+                *v = Inputs::new(rng.next(-0.5, 0.5), rng.next(-0.2, 0.2));
+            }
+        }
+        let want = scalar.step(1e-3, &u).expect("sizes");
+        contacts += want.iter().filter(|s| matches!(s.result, Ok(r) if r.contact.is_some())).count();
+        assert!(want.iter().all(|s| s.result.is_ok()), "step {k}: every scalar robot steps");
+        for f in lanes.iter_mut() {
+            let path = f.path();
+            let got = f.step(1e-3, &u).expect("sizes");
+            for (i, (g, w)) in got.iter().zip(want).enumerate() {
+                assert!(same(g, w), "{path:?} robot {i} step {k}: {g:?} != {w:?}");
+            }
+        }
+        if k % 1000 == 999 || k + 1 == steps as usize {
+            for f in &lanes {
+                for (i, p) in scalar.plants().iter().enumerate() {
+                    let s = f.snapshot(i).expect("a robot");
+                    assert_eq!(s.to_bytes(), p.snapshot().to_bytes(), "{:?} robot {i} step {k}", f.path());
+                }
+            }
+        }
+    }
+    // The pole robots did pass it (windings or pass state differ from a
+    // plain lean), and the lane fleet rebuilds scalar plants that go on alike.
+    let passed = scalar.plants().iter().filter(|p| p.tracker().angles()[1].abs() > 1.0).count();
+    println!(
+        "{n} robots, {SECONDS} s of RK4 at 1 ms on paths {:?}: bit-identical; {passed} robots lean beyond 1 rad, \
+         {contacts} robot-steps with a contact warning",
+        lanes.iter().map(LaneFleet::path).collect::<Vec<_>>()
+    );
+    let mut again = lanes[0].plant(1000).expect("robot 1000");
+    let mut alone = scalar.plant(1000).expect("robot 1000").clone();
+    assert_eq!(again.step(1e-3, u[1000]), alone.step(1e-3, u[1000]));
+    assert_eq!(again.snapshot().to_bytes(), alone.snapshot().to_bytes());
+}
+
+/// Simulated seconds of the 1001-robot test (see its comment for why not 10).
+const SECONDS: f64 = 3.0;
+
+#[test]
+fn lane_failures_are_the_scalar_plants_and_the_others_step_on() {
+    let n = 10;
+    let mut ps = plants(n, 0x19_fa11);
+    // Robot 5 may take one sub-step: a 10 ms step needs ten (TooManySteps).
+    ps[5] = {
+        let p = &ps[5];
+        let mut s = SolverSettings::rk4(1e-3);
+        s.max_steps = 1;
+        let mut init = random_initial(&mut Rng(5), 3);
+        init.lean0 = 0.2;
+        Plant::new(*p.params(), init, s).expect("plant")
+    };
+    // Robot 2 overflows: its spin rate squares past f64's range.
+    ps[2] = {
+        let mut init = random_initial(&mut Rng(2), 3);
+        init.spin_rate0 = 1e160;
+        Plant::new(*ps[2].params(), init, SolverSettings::rk4(1e-3)).expect("plant")
+    };
+    // Robot 7 slips: almost no friction and a strong drive.
+    ps[7] = {
+        let mut p = *ps[7].params();
+        p.friction_coefficient = 1e-3;
+        Plant::new(p, random_initial(&mut Rng(7), 3), SolverSettings::rk4(1e-3)).expect("plant")
+    };
+    let mut scalar = ps.clone();
+    let mut lanes = lane_fleets(&ps, 1);
+    let mut u: Vec<Inputs> = (0..n).map(|i| Inputs::new(0.1 * i as f64, -0.05)).collect();
+    u[9] = Inputs::new(f64::NAN, 0.0);
+    u[6] = Inputs::new(0.0, f64::INFINITY);
+    u[7] = Inputs::new(5.0, 1.0);
+    for (dt, k) in [(1e-2, 0), (1e-3, 1), (-1.0, 2), (2.5e-3, 3)] {
+        if k == 1 {
+            u[9] = Inputs::new(0.3, 0.0);
+        }
+        let want: Vec<RobotState> = scalar
+            .iter_mut()
+            .enumerate()
+            .map(|(i, p)| {
+                let result = p.step(dt, u[i]);
+                RobotState { result, time: p.time(), outputs: p.outputs() }
+            })
+            .collect();
+        for f in lanes.iter_mut() {
+            let got = f.step(dt, &u).expect("sizes").to_vec();
+            for i in 0..n {
+                assert!(same(&got[i], &want[i]), "{:?} robot {i} call {k}: {:?} != {:?}", f.path(), got[i], want[i]);
+                assert_eq!(f.snapshot(i).expect("robot").to_bytes(), scalar[i].snapshot().to_bytes());
+            }
+        }
+        match k {
+            0 => {
+                assert!(matches!(want[5].result, Err(StepError::TooManySteps { .. })));
+                assert!(matches!(want[2].result, Err(StepError::Overflow { .. })));
+                assert!(matches!(want[9].result, Err(StepError::NonFiniteInput { name: "tau_drive", .. })));
+                assert!(matches!(want[6].result, Err(StepError::NonFiniteInput { name: "tau_steer", .. })));
+                assert!(want[0].result.is_ok());
+                assert!(matches!(want[7].result, Ok(r) if r.contact.is_some()), "{:?}", want[7].result);
+            }
+            2 => assert!(want.iter().all(|s| matches!(s.result, Err(StepError::InvalidStep { .. })))),
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn only_rk4_at_one_step_length_is_laned() {
+    let mut ps = plants(6, 0x19_0bad);
+    let good = LaneFleet::new(ps.clone()).expect("RK4 at 1 ms");
+    assert_eq!(good.len(), 6);
+    let p = *ps[3].params();
+    let init = InitialConditions::default();
+    ps[3] = Plant::new(p, init, SolverSettings::dopri5(1e-8, 1e-8)).expect("plant");
+    assert!(matches!(LaneFleet::new(ps.clone()), Err(LaneFleetError::NotRk4 { robot: 3, .. })));
+    ps[3] = Plant::new(p, init, SolverSettings::rk4(5e-4)).expect("plant");
+    assert!(matches!(LaneFleet::new(ps), Err(LaneFleetError::MixedStep { robot: 3, .. })));
+    let mut empty = LaneFleet::new(Vec::new()).expect("no robots");
+    assert!(empty.is_empty());
+    assert!(empty.step(1e-3, &[]).expect("no robots").is_empty());
+}
