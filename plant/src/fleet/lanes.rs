@@ -372,30 +372,35 @@ fn rk4_block(
         stop_failed(d.ok, &mut active, err, &t_good, &tr);
         let mut kn = d.yd;
         project(&mut next, &mut kn);
-        // The step callback per lane: the tracker on the interpolant, and the
-        // state at the sub-step's end for the contact check.
-        let mut yc = next;
+        // The step callback: the tracker per lane on the interpolant of the
+        // quaternion (`Dense::hermite` of its four components: each
+        // component's interpolant is its own), and the state at the
+        // sub-step's end for the contact check, on lanes.
+        let hl: [f64; LANES] = std::array::from_fn(|l| t_next[l] - t[l]);
         let mut t1 = [0.0; LANES];
-        let mut want = false;
         for l in 0..LANES {
             if !active[l] {
                 continue;
             }
-            let (c0, f0, c1, f1) =
-                (Lanes::lane(&cur, l), Lanes::lane(&k1, l), Lanes::lane(&next, l), Lanes::lane(&kn, l));
-            let dense = Dense::hermite(t[l], t_next[l] - t[l], &c0, &f0, &c1, &f1);
-            tr[l].advance(dense.t0(), dense.t1(), |s| dense.eval_slice::<4>(s, IQ));
+            let q = |v: &[F64x4; N_QSTATES]| -> [f64; 4] { std::array::from_fn(|k| v[IQ + k].0[l]) };
+            let dense = Dense::hermite(t[l], hl[l], &q(&cur), &q(&k1), &q(&next), &q(&kn));
+            tr[l].advance(dense.t0(), dense.t1(), |s| dense.eval_slice::<4>(s, 0));
             t_good[l] = dense.t1();
             t1[l] = dense.t1();
-            if contact[l].is_none() {
-                let e = dense.eval(dense.t1());
-                for (v, ek) in yc.iter_mut().zip(e) {
-                    v.0[l] = ek;
-                }
-                want = true;
-            }
         }
+        let want = (0..LANES).any(|l| active[l] && contact[l].is_none());
         if want {
+            // `Dense::eval(t1)` of the whole state on lanes: `Dense::hermite`'s
+            // coefficients and `Dense::poly`, the same operations per lane.
+            let th = Lanes(std::array::from_fn(|l| (t1[l] - t[l]) / hl[l]));
+            let th1 = 1.0 - th;
+            let (hv, zero) = (Lanes(hl), F64x4::splat(0.0));
+            let yc: [F64x4; N_QSTATES] = std::array::from_fn(|i| {
+                let d = next[i] - cur[i];
+                let r2 = hv * k1[i] - d;
+                let r3 = d - hv * kn[i] - r2;
+                cur[i] + th * (d + th1 * (r2 + th * (r3 + th1 * zero)))
+            });
             // `QuatModel::contact_force` (skipped where not finite), then `check_contact`.
             let o = outputs_block(m, &yc, &ul);
             for l in 0..LANES {
