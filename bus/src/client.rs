@@ -134,7 +134,7 @@ pub struct Client {
     seq: u64,
 }
 
-/// The longest re-send period of [`Lockstep::exchange`]'s back-off from a
+/// The longest re-send period of the lockstep back-off ([`ConnectOptions::resend`]) from a
 /// first period `resend`: 2 s, or `resend` itself if that is longer.
 pub fn resend_ceiling(resend: Duration) -> Duration {
     resend.max(RESEND_CEILING)
