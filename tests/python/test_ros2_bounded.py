@@ -116,8 +116,10 @@ def test_a_long_step_simulation_leaves_the_node_answering(store):
         assert sim_time(c, store) > t1, "the steps go on"
         # PAUSED is the state already: no cancel. Another StepSimulation and PLAYING are refused.
         assert set_state(c, store, PAUSED).result == ALREADY
-        _, second = long_step(c, store, 5)
-        time.sleep(0.5)
+        th2, second = long_step(c, store, 5)
+        th2.join(timeout=30)
+        assert "result" in second, "a second StepSimulation was not answered within 30 s"
+        print(f"a second StepSimulation was refused in {second['seconds'] * 1e3:.1f} ms")
         assert second["result"].result == INCORRECT_STATE and "running" in second["result"].error_message
         r = set_state(c, store, PLAYING)
         assert r.result == INCORRECT_STATE, r
