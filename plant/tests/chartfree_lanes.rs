@@ -18,35 +18,8 @@ use std::f64::consts::FRAC_PI_2;
 #[path = "../benches/base/model.rs"]
 mod base;
 
-/// A small deterministic generator (xorshift64*), uniform in [lo, hi).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let u = (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * u
-    }
-}
-
-/// Valid random parameters: every default scaled by a factor in [0.5, 2)
-/// (zero defaults replaced by a small positive value), redrawn until
-/// `Params::validate` accepts them.
-fn random_params(rng: &mut Rng) -> Params {
-    loop {
-        let mut p = Params::default();
-        for f in Params::FIELDS {
-            let v = (f.get)(&p);
-            let v = if v == 0.0 { rng.next(0.0, 0.05) } else { v * rng.next(0.5, 2.0) };
-            p.set_by_name(f.name, v).expect("a parameter name");
-        }
-        if p.validate().is_ok() {
-            return p;
-        }
-    }
-}
+mod common;
+use common::{scaled_default_params as random_params, Rng};
 
 /// A random state: regular leans, exactly and nearly the pole, and leans
 /// through it; the quaternion off unit length; every ~50th state
@@ -54,17 +27,17 @@ fn random_params(rng: &mut Rng) -> Params {
 fn random_state(rng: &mut Rng, k: usize) -> QState {
     let mut c = [0.0; 12];
     for v in c.iter_mut() {
-        *v = rng.next(-2.0, 2.0);
+        *v = rng.range(-2.0, 2.0);
     }
     c[2] = match k % 5 {
         0 => FRAC_PI_2,
-        1 => FRAC_PI_2 + rng.next(-1e-7, 1e-7),
-        2 => rng.next(1.3, 1.9),
-        _ => rng.next(-1.2, 1.2),
+        1 => FRAC_PI_2 + rng.range(-1e-7, 1e-7),
+        2 => rng.range(1.3, 1.9),
+        _ => rng.range(-1.2, 1.2),
     };
-    c[6] = rng.next(-1.0, 1.0);
+    c[6] = rng.range(-1.0, 1.0);
     let mut y = from_chart(&c);
-    let s = rng.next(0.8, 1.25);
+    let s = rng.range(0.8, 1.25);
     for v in &mut y[2..6] {
         *v *= s;
     }
@@ -84,13 +57,13 @@ struct Case {
 }
 
 fn cases(n: usize, seed: u64) -> Vec<Case> {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     (0..n)
         .map(|k| {
             let params: [Params; 4] = std::array::from_fn(|_| random_params(&mut rng));
             let models = params.map(QuatModel::new);
             let y = std::array::from_fn(|i| random_state(&mut rng, 4 * k + i));
-            let u = std::array::from_fn(|_| Inputs::new(rng.next(-2.0, 2.0), rng.next(-2.0, 2.0)));
+            let u = std::array::from_fn(|_| Inputs::new(rng.range(-2.0, 2.0), rng.range(-2.0, 2.0)));
             Case { models, lanes: LaneModel::new(&params), y, u }
         })
         .collect()
@@ -185,16 +158,16 @@ fn the_scalar_path_is_still_the_f64_only_code_at_random_parameters() {
 fn random_system(rng: &mut Rng, c: &Case, i: usize) -> ([[f64; 5]; 5], [f64; 5]) {
     let mm = c.models[i].mass_matrix(&c.y[i]);
     let mut m: [[f64; 5]; 5] = std::array::from_fn(|r| std::array::from_fn(|s| mm[(r, s)]));
-    if rng.next(0.0, 1.0) < 0.125 {
-        let j = (rng.next(0.0, 5.0) as usize).min(4);
+    if rng.range(0.0, 1.0) < 0.125 {
+        let j = (rng.range(0.0, 5.0) as usize).min(4);
         m[j][j] = -m[j][j];
     }
-    (m, std::array::from_fn(|_| rng.next(-3.0, 3.0)))
+    (m, std::array::from_fn(|_| rng.range(-3.0, 3.0)))
 }
 
 #[test]
 fn every_lane_of_the_5x5_solve_is_the_scalar_solve_bit_for_bit() {
-    let mut rng = Rng(0x5017_e5d5_0000_0019);
+    let mut rng = Rng::new(0x5017_e5d5_0000_0019);
     let (mut solved, mut refused) = (0, 0);
     for path in available_paths() {
         for c in cases(1000, 0x5017_e5d5_0019_0004) {
@@ -297,7 +270,7 @@ fn four_robots_coasting_through_the_pole_on_lanes_conserve_energy_and_match_the_
     // torque, leans at and near the pole; 2000 RK4 steps of 1 ms. Every
     // lane's trajectory equals its scalar run bit for bit, and its energy
     // is conserved to the RK4 error.
-    let mut rng = Rng(0xc0a5_7000_0019_0007);
+    let mut rng = Rng::new(0xc0a5_7000_0019_0007);
     let params: [Params; 4] = std::array::from_fn(|_| {
         let mut p = random_params(&mut rng);
         p.damping_drive = 0.0;
@@ -307,9 +280,9 @@ fn four_robots_coasting_through_the_pole_on_lanes_conserve_energy_and_match_the_
     let models = params.map(QuatModel::new);
     let lanes = LaneModel::new(&params);
     let y0: [QState; 4] = std::array::from_fn(|i| {
-        let mut c: [f64; 12] = std::array::from_fn(|_| rng.next(-1.0, 1.0));
+        let mut c: [f64; 12] = std::array::from_fn(|_| rng.range(-1.0, 1.0));
         c[2] = FRAC_PI_2 + [0.0, 1e-9, -1e-4, 0.3][i];
-        c[6] = rng.next(-0.5, 0.5);
+        c[6] = rng.range(-0.5, 0.5);
         from_chart(&c)
     });
     let (h, h2, h6) = (1e-3, 0.5e-3, 1e-3 / 6.0);

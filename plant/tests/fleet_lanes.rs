@@ -9,45 +9,18 @@
 use spherebot_plant::chartfree::lanes::{available_paths, SimdPath};
 use spherebot_plant::fleet::lanes::LaneFleetError;
 use spherebot_plant::{
-    pool, Fleet, InitialConditions, Inputs, LaneFleet, Params, Plant, RobotState, SolverSettings, StepError,
+    pool, Fleet, InitialConditions, Inputs, LaneFleet, Plant, RobotState, SolverSettings, StepError,
 };
 use std::f64::consts::FRAC_PI_2;
 
-/// A small deterministic generator (xorshift64*), uniform in [lo, hi).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let u = (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * u
-    }
-}
-
-/// Valid random parameters: every default scaled by a factor in [0.5, 2)
-/// (zero defaults replaced by a small positive value), redrawn until
-/// `Params::validate` accepts them.
-fn random_params(rng: &mut Rng) -> Params {
-    loop {
-        let mut p = Params::default();
-        for f in Params::FIELDS {
-            let v = (f.get)(&p);
-            let v = if v == 0.0 { rng.next(0.0, 0.05) } else { v * rng.next(0.5, 2.0) };
-            p.set_by_name(f.name, v).expect("a parameter name");
-        }
-        if p.validate().is_ok() {
-            return p;
-        }
-    }
-}
+mod common;
+use common::{scaled_default_params as random_params, Rng};
 
 /// Random initial conditions; robot `k % 4` = 0 starts exactly at the pole,
 /// 1 within 1e-6 of it, 2 heading through it (lean 1.55 rad, lean rate
 /// towards the pole), 3 anywhere.
 fn random_initial(rng: &mut Rng, k: usize) -> InitialConditions {
-    let mut r = |lo, hi| rng.next(lo, hi);
+    let mut r = |lo, hi| rng.range(lo, hi);
     let lean0 = match k % 4 {
         0 => FRAC_PI_2,
         1 => FRAC_PI_2 + r(-1e-6, 1e-6),
@@ -71,7 +44,7 @@ fn random_initial(rng: &mut Rng, k: usize) -> InitialConditions {
 }
 
 fn plants(n: usize, seed: u64) -> Vec<Plant> {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     (0..n)
         .map(|k| {
             let p = random_params(&mut rng);
@@ -108,13 +81,13 @@ fn every_robot_of_a_lane_fleet_of_1001_equals_its_scalar_plant_over_rk4() {
     let mut scalar = Fleet::new(ps.clone()).on(Some(pool(2).expect("a pool")));
     let mut lanes = lane_fleets(&ps, 2);
     assert!(lanes.iter().any(|f| f.path() == SimdPath::Portable));
-    let mut rng = Rng(0x0704_29e5);
+    let mut rng = Rng::new(0x0704_29e5);
     let mut u = vec![Inputs::default(); n];
     let mut contacts = 0usize;
     for k in 0..steps as usize {
         if k % 10 == 0 {
             for v in u.iter_mut() {
-                *v = Inputs::new(rng.next(-0.5, 0.5), rng.next(-0.2, 0.2));
+                *v = Inputs::new(rng.range(-0.5, 0.5), rng.range(-0.2, 0.2));
             }
         }
         let want = scalar.step(1e-3, &u).expect("sizes");
@@ -162,13 +135,13 @@ fn lane_failures_are_the_scalar_plants_and_the_others_step_on() {
         let p = &ps[5];
         let mut s = SolverSettings::rk4(1e-3);
         s.max_steps = 1;
-        let mut init = random_initial(&mut Rng(5), 3);
+        let mut init = random_initial(&mut Rng::new(5), 3);
         init.lean0 = 0.2;
         Plant::new(*p.params(), init, s).expect("plant")
     };
     // Robot 2 overflows: its spin rate squares past f64's range.
     ps[2] = {
-        let mut init = random_initial(&mut Rng(2), 3);
+        let mut init = random_initial(&mut Rng::new(2), 3);
         init.spin_rate0 = 1e160;
         Plant::new(*ps[2].params(), init, SolverSettings::rk4(1e-3)).expect("plant")
     };
@@ -176,7 +149,7 @@ fn lane_failures_are_the_scalar_plants_and_the_others_step_on() {
     ps[7] = {
         let mut p = *ps[7].params();
         p.friction_coefficient = 1e-3;
-        Plant::new(p, random_initial(&mut Rng(7), 3), SolverSettings::rk4(1e-3)).expect("plant")
+        Plant::new(p, random_initial(&mut Rng::new(7), 3), SolverSettings::rk4(1e-3)).expect("plant")
     };
     let mut scalar = ps.clone();
     let mut lanes = lane_fleets(&ps, 1);

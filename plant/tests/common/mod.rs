@@ -71,6 +71,23 @@ pub fn random_params(rng: &mut Rng) -> Params {
     p
 }
 
+/// Valid random parameters near the defaults: every default scaled by a
+/// factor in [0.5, 2) (zero defaults replaced by a small positive value),
+/// redrawn until `Params::validate` accepts them.
+pub fn scaled_default_params(rng: &mut Rng) -> Params {
+    loop {
+        let mut p = Params::default();
+        for f in Params::FIELDS {
+            let v = (f.get)(&p);
+            let v = if v == 0.0 { rng.range(0.0, 0.05) } else { v * rng.range(0.5, 2.0) };
+            p.set_by_name(f.name, v).expect("a parameter name");
+        }
+        if p.validate().is_ok() {
+            return p;
+        }
+    }
+}
+
 /// Sup norm of a slice.
 pub fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
