@@ -327,7 +327,7 @@ fn all_finite<const L: usize>(v: &[Lanes<L>], mut ok: [bool; L]) -> [bool; L] {
 
 /// The generic block behind both paths.
 #[inline(always)]
-pub(crate) fn derivative_block<const L: usize>(
+fn derivative_block<const L: usize>(
     m: &LaneModel<L>,
     y: &[Lanes<L>; N_QSTATES],
     u: &[Lanes<L>; 2],
@@ -340,11 +340,7 @@ pub(crate) fn derivative_block<const L: usize>(
 }
 
 #[inline(always)]
-pub(crate) fn outputs_block<const L: usize>(
-    m: &LaneModel<L>,
-    y: &[Lanes<L>; N_QSTATES],
-    u: &[Lanes<L>; 2],
-) -> LaneOutputs<L> {
+fn outputs_block<const L: usize>(m: &LaneModel<L>, y: &[Lanes<L>; N_QSTATES], u: &[Lanes<L>; 2]) -> LaneOutputs<L> {
     match m.k.derivative_and_outputs_raw(y, *u) {
         Ok((yd, out)) => {
             let checked = super::model::CHECKED_OUTPUTS.map(|i| out[i]);
@@ -415,6 +411,8 @@ mod avx2 {
     use super::*;
 
     // Only `avx2` is enabled (never `fma`): the arithmetic stays unfused.
+    // Out of line, so the body is compiled once, not at every caller.
+    #[inline(never)]
     #[target_feature(enable = "avx2")]
     pub(super) fn derivative<const L: usize>(
         m: &LaneModel<L>,
@@ -424,6 +422,7 @@ mod avx2 {
         derivative_block(m, y, u)
     }
 
+    #[inline(never)]
     #[target_feature(enable = "avx2")]
     pub(super) fn outputs<const L: usize>(
         m: &LaneModel<L>,
@@ -436,6 +435,29 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     pub(super) fn solve<const L: usize>(m: &[[Lanes<L>; 5]; 5], f: &[Lanes<L>; 5]) -> [Lanes<L>; 5] {
         solve_spd5_block(m, f)
+    }
+}
+
+/// The baseline instantiations, out of line as the AVX2 ones.
+mod portable {
+    use super::*;
+
+    #[inline(never)]
+    pub(super) fn derivative<const L: usize>(
+        m: &LaneModel<L>,
+        y: &[Lanes<L>; N_QSTATES],
+        u: &[Lanes<L>; 2],
+    ) -> LaneDerivative<L> {
+        derivative_block(m, y, u)
+    }
+
+    #[inline(never)]
+    pub(super) fn outputs<const L: usize>(
+        m: &LaneModel<L>,
+        y: &[Lanes<L>; N_QSTATES],
+        u: &[Lanes<L>; 2],
+    ) -> LaneOutputs<L> {
+        outputs_block(m, y, u)
     }
 }
 
@@ -472,7 +494,7 @@ pub fn derivative_lanes_on<const L: usize>(
     y: &[Lanes<L>; N_QSTATES],
     u: &[Lanes<L>; 2],
 ) -> LaneDerivative<L> {
-    dispatch!(path, avx2::derivative(m, y, u), derivative_block(m, y, u))
+    dispatch!(path, avx2::derivative(m, y, u), portable::derivative(m, y, u))
 }
 
 /// The derivative and outputs of `L` robots on the path of [`simd_path`].
@@ -492,7 +514,7 @@ pub fn derivative_and_outputs_lanes_on<const L: usize>(
     y: &[Lanes<L>; N_QSTATES],
     u: &[Lanes<L>; 2],
 ) -> LaneOutputs<L> {
-    dispatch!(path, avx2::outputs(m, y, u), outputs_block(m, y, u))
+    dispatch!(path, avx2::outputs(m, y, u), portable::outputs(m, y, u))
 }
 
 /// M x = f for `L` symmetric 5×5 systems (upper triangles read) on `path`;

@@ -23,10 +23,13 @@
 //! first robot (same torques); the padding lanes are computed and ignored,
 //! so a remainder block gives the same results as a full one.
 //!
-//! The whole block step (all five derivatives, the outputs and the scalar
-//! fix-ups) is one function instantiated inside
-//! `#[target_feature(enable = "avx2")]` (no FMA) and plainly, chosen per
-//! fleet ([`LaneFleet::with_path`], default [`simd_path`]). Stepping
+//! The block step is one function; its derivatives and outputs (nearly all
+//! of the arithmetic) call the lane functions on the fleet's path
+//! ([`LaneFleet::with_path`], default [`simd_path`]): AVX2 without FMA, or
+//! the portable one. Each of those is compiled once per path and called out
+//! of line, which keeps the crate's build time down (inlining the derivative
+//! into every call site of both instantiations of the block step made the
+//! crate take almost five minutes to compile). Stepping
 //! allocates nothing: the results live in the fleet.
 //!
 //! Only fixed-step RK4 is laned, with one step length for the whole fleet
@@ -37,7 +40,9 @@ use rayon::prelude::*;
 
 use super::{FleetError, Pool, RobotState};
 use crate::chartfree::dual::Scalar;
-use crate::chartfree::lanes::{derivative_block, outputs_block, simd_path, F64x4, LaneModel, Lanes, SimdPath};
+use crate::chartfree::lanes::{
+    derivative_and_outputs_lanes_on, derivative_lanes_on, simd_path, F64x4, LaneModel, Lanes, SimdPath,
+};
 use crate::chartfree::model::{QState, IQ, N_QSTATES};
 use crate::chartfree::{ChartFreeOutputs, Dense, EulerTracker};
 use crate::error::StepError;
@@ -224,7 +229,7 @@ impl LaneFleet {
         let (h, path) = (*h, *path);
         let one = |b: usize, block: &mut Block, out: &mut [RobotState]| {
             let u = std::array::from_fn(|l| torque(b * LANES + if l < block.real { l } else { 0 }));
-            step_block_on(path, block, dt, h, &u, out);
+            step_block(path, block, dt, h, &u, out);
         };
         if blocks.len() < 2 * MIN_BLOCKS_PER_TASK {
             for (b, (block, out)) in blocks.iter_mut().zip(states.chunks_mut(LANES)).enumerate() {
@@ -248,33 +253,10 @@ impl LaneFleet {
     }
 }
 
-/// [`step_block`] on `path` (the portable instantiation if the CPU lacks AVX2).
-#[allow(unsafe_code)] // the AVX2 call, after detection
-fn step_block_on(path: SimdPath, b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if path == SimdPath::Avx2 && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the `avx2` target feature of the callee is present on
-            // this CPU (detected on the line above).
-            unsafe { step_block_avx2(b, dt, h_max, u, out) };
-            return;
-        }
-    }
-    let _ = path;
-    step_block(b, dt, h_max, u, out)
-}
-
-// Only `avx2` is enabled (never `fma`): the arithmetic stays unfused.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn step_block_avx2(b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
-    step_block(b, dt, h_max, u, out)
-}
-
 /// `Plant::step` then `Plant::outputs` for the four robots of a block;
-/// `out` holds the block's real robots.
-#[inline(always)]
-fn step_block(b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
+/// `out` holds the block's real robots. The derivatives and outputs run on
+/// `path` (each an out-of-line call into its instantiation).
+fn step_block(path: SimdPath, b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
     // The checks of `Plant::step` and `solver::advance`, in their order.
     let dt_ok = dt.is_finite() && dt > 0.0;
     // The sub-step count of `ode::rk4` (= `solver::rk4_substeps`).
@@ -292,11 +274,11 @@ fn step_block(b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut
     });
     let mut contact = [None; LANES];
     if err.iter().any(Option::is_none) {
-        contact = rk4_block(b, dt, n, u, &mut err);
+        contact = rk4_block(path, b, dt, n, u, &mut err);
     }
     // `Plant::outputs`: the chart-free outputs of the held inputs, zero where not finite.
     let ul = [Lanes(b.inputs.map(|i| i.tau_drive)), Lanes(b.inputs.map(|i| i.tau_steer))];
-    let o = outputs_block(&b.model, &b.y, &ul);
+    let o = derivative_and_outputs_lanes_on(path, &b.model, &b.y, &ul);
     for (l, s) in out.iter_mut().enumerate() {
         let y: QState = Lanes::lane(&b.y, l);
         let c =
@@ -331,8 +313,8 @@ fn stop_failed(
 /// `ode::rk4` with `solver::advance`'s step callback on the lanes without
 /// an error yet; the lanes that end without one are written back. Returns
 /// each lane's first contact violation.
-#[inline(always)]
 fn rk4_block(
+    path: SimdPath,
     b: &mut Block,
     dt: f64,
     n: u64,
@@ -348,7 +330,7 @@ fn rk4_block(
     let mut contact = [None; LANES];
     let mut active: [bool; LANES] = std::array::from_fn(|l| err[l].is_none());
     let mut cur = b.y;
-    let d = derivative_block(m, &cur, &ul);
+    let d = derivative_lanes_on(path, m, &cur, &ul);
     stop_failed(d.ok, &mut active, err, &t_good, &tr);
     let mut k1 = d.yd;
     for i in 0..n {
@@ -356,19 +338,19 @@ fn rk4_block(
             break;
         }
         let t: [f64; LANES] = std::array::from_fn(|l| t0[l] + h * i as f64);
-        let d = derivative_block(m, &axpy(&cur, 0.5 * h, &[(1.0, &k1)]), &ul);
+        let d = derivative_lanes_on(path, m, &axpy(&cur, 0.5 * h, &[(1.0, &k1)]), &ul);
         stop_failed(d.ok, &mut active, err, &t_good, &tr);
         let k2 = d.yd;
-        let d = derivative_block(m, &axpy(&cur, 0.5 * h, &[(1.0, &k2)]), &ul);
+        let d = derivative_lanes_on(path, m, &axpy(&cur, 0.5 * h, &[(1.0, &k2)]), &ul);
         stop_failed(d.ok, &mut active, err, &t_good, &tr);
         let k3 = d.yd;
-        let d = derivative_block(m, &axpy(&cur, h, &[(1.0, &k3)]), &ul);
+        let d = derivative_lanes_on(path, m, &axpy(&cur, h, &[(1.0, &k3)]), &ul);
         stop_failed(d.ok, &mut active, err, &t_good, &tr);
         let k4 = d.yd;
         let mut next = axpy(&cur, h / 6.0, &[(1.0, &k1), (2.0, &k2), (2.0, &k3), (1.0, &k4)]);
         let t_next: [f64; LANES] =
             std::array::from_fn(|l| if i + 1 == n { t0[l] + dt } else { t0[l] + h * (i + 1) as f64 });
-        let d = derivative_block(m, &next, &ul);
+        let d = derivative_lanes_on(path, m, &next, &ul);
         stop_failed(d.ok, &mut active, err, &t_good, &tr);
         let mut kn = d.yd;
         project(&mut next, &mut kn);
@@ -402,7 +384,7 @@ fn rk4_block(
                 cur[i] + th * (d + th1 * (r2 + th * (r3 + th1 * zero)))
             });
             // `QuatModel::contact_force` (skipped where not finite), then `check_contact`.
-            let o = outputs_block(m, &yc, &ul);
+            let o = derivative_and_outputs_lanes_on(path, m, &yc, &ul);
             for l in 0..LANES {
                 if active[l] && contact[l].is_none() && o.ok[l] {
                     let f = ChartFreeOutputs::from_array(&Lanes::lane(&o.out, l)).contact();
