@@ -206,3 +206,57 @@ fn only_rk4_at_one_step_length_is_laned() {
     assert!(empty.is_empty());
     assert!(empty.step(1e-3, &[]).expect("no robots").is_empty());
 }
+
+#[test]
+fn a_reset_robot_starts_over_and_its_block_steps_on_bit_for_bit() {
+    // 7 robots: blocks {0..3} and {4, 5, 6} (one padding lane).
+    let ps = plants(7, 0x19_7e5e7);
+    let fresh = plants(7, 0x19_f7e5);
+    let torque = |k: usize, i: usize| Inputs::new(0.4 * ((k + i) as f64).sin(), 0.3 * ((k * i) as f64).cos());
+    for mut fleet in lane_fleets(&ps, 2) {
+        let mut scalar = ps.clone();
+        let step_all = |fleet: &mut LaneFleet, scalar: &mut [Plant], k: usize| {
+            let u: Vec<Inputs> = (0..7).map(|i| torque(k, i)).collect();
+            fleet.step(2e-3, &u).expect("7 torques");
+            for (i, p) in scalar.iter_mut().enumerate() {
+                let _ = p.step(2e-3, u[i]);
+            }
+        };
+        for k in 0..50 {
+            step_all(&mut fleet, &mut scalar, k);
+        }
+        // Robots 2 (a full block) and 5 (the remainder block) start over, from other plants.
+        for i in [2, 5] {
+            let st = fleet.reset_robot(i, fresh[i].clone()).expect("an RK4 plant at 1 ms").clone();
+            scalar[i] = fresh[i].clone();
+            let want = RobotState { result: Ok(Default::default()), time: 0.0, outputs: fresh[i].outputs() };
+            assert!(same(&st, &want), "robot {i} after its reset: {st:?}");
+        }
+        for k in 50..120 {
+            step_all(&mut fleet, &mut scalar, k);
+            for (i, p) in scalar.iter().enumerate() {
+                let want = RobotState { result: Ok(Default::default()), time: p.time(), outputs: p.outputs() };
+                let got = &fleet.states()[i];
+                assert_eq!(got.time.to_bits(), want.time.to_bits(), "robot {i}, step {k}, path {:?}", fleet.path());
+                assert_eq!(
+                    got.outputs.to_array().map(f64::to_bits),
+                    want.outputs.to_array().map(f64::to_bits),
+                    "robot {i}, step {k}, path {:?}",
+                    fleet.path()
+                );
+                assert_eq!(fleet.snapshot(i).expect("robot").to_bytes(), p.snapshot().to_bytes(), "robot {i}");
+            }
+        }
+        // Refused: a robot past the end, a plant of another integrator or step.
+        let p = *ps[0].params();
+        let init = InitialConditions::default();
+        assert!(fleet.reset_robot(7, fresh[0].clone()).is_err());
+        let dopri = Plant::new(p, init, SolverSettings::dopri5(1e-8, 1e-8)).expect("plant");
+        assert!(matches!(
+            fleet.reset_robot(1, dopri),
+            Err(spherebot_plant::LaneFleetResetError::Solver(LaneFleetError::NotRk4 { robot: 1, .. }))
+        ));
+        let half = Plant::new(p, init, SolverSettings::rk4(5e-4)).expect("plant");
+        assert!(fleet.reset_robot(1, half).is_err());
+    }
+}

@@ -27,3 +27,4 @@ mod rules;
 pub use crate::core::{Clock, PlantServer};
 pub use fleet::FleetServer;
 pub use msg::{Command, Kind, StateMsg, Status, WireMessage, COMMAND_SIZE, FORMAT_VERSION, STATE_SIZE};
+pub use rules::step_status;

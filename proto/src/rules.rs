@@ -145,7 +145,10 @@ pub(crate) fn over_budget(solver: &SolverSettings, budget: u64) -> Option<(u32, 
     (solver.max_steps > budget).then_some((field::SOLVER_MAX_STEPS, solver.max_steps as f64))
 }
 
-pub(crate) fn step_status(e: &StepError) -> (Status, f64) {
+/// The protocol status of a failed step and the value it carries (dt, the
+/// torque, the lean): what the bus plants answer, and the status the Python
+/// package raises with.
+pub fn step_status(e: &StepError) -> (Status, f64) {
     match *e {
         StepError::InvalidStep { dt } => (Status::InvalidDt, dt),
         StepError::NonFiniteInput { value, .. } => (Status::NonFinite, value),

@@ -79,6 +79,17 @@ pub enum LaneFleetError {
     },
 }
 
+/// Why [`LaneFleet::reset_robot`] refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LaneFleetResetError {
+    /// No such robot.
+    #[error(transparent)]
+    Index(#[from] FleetError),
+    /// The plant does not integrate as the fleet does.
+    #[error(transparent)]
+    Solver(#[from] LaneFleetError),
+}
+
 /// Four robots' state, held inputs and integrator memory, lane `l` for
 /// robot `l` of the block.
 #[derive(Debug, Clone)]
@@ -205,6 +216,34 @@ impl LaneFleet {
         let mut p = self.plants[i].clone();
         p.restore(&snap).expect("a lane fleet's state is always valid");
         Some(p)
+    }
+
+    /// Replace robot `i`'s plant (a per-robot reset, e.g. a learning
+    /// environment's autoreset); the other robots go on from their states.
+    /// The plant must integrate as the fleet does (RK4, the same step).
+    pub fn reset_robot(&mut self, i: usize, plant: Plant) -> Result<&RobotState, LaneFleetResetError> {
+        let robots = self.len();
+        if i >= robots {
+            return Err(FleetError::Index { index: i, robots }.into());
+        }
+        let s = plant.solver();
+        if s.integrator != Integrator::Rk4 {
+            return Err(LaneFleetError::NotRk4 { robot: i, integrator: s.integrator }.into());
+        }
+        if s.step_limit().to_bits() != self.h.to_bits() {
+            return Err(LaneFleetError::MixedStep { robot: i, step: s.step_limit(), first: self.h }.into());
+        }
+        let b = i / LANES;
+        let range = b * LANES..(b * LANES + LANES).min(robots);
+        // The block's robots as plants in their current states, robot i replaced.
+        let chunk: Vec<Plant> = range
+            .clone()
+            .map(|j| if j == i { plant.clone() } else { self.plant(j).expect("a robot of the fleet") })
+            .collect();
+        self.blocks[b] = Block::of(&chunk);
+        self.states[i] = RobotState::of(&plant);
+        self.plants[i] = plant;
+        Ok(&self.states[i])
     }
 
     /// Advance every robot by `dt` with its torques (`torques[i]` for robot
