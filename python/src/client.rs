@@ -17,7 +17,7 @@ use pyo3::types::PyDict;
 use spherebot_bus::client::ConnectOptions;
 use spherebot_bus::msg::RobotStateMsg;
 use spherebot_bus::{ClientError, Status, Transport, ZenohMode, ZenohOptions};
-use spherebot_plant::{Outputs, N_OUTPUTS};
+use spherebot_plant::{Inputs, Outputs, N_OUTPUTS};
 
 use crate::{inputs, outputs_dict, param_err, raise, scenario_with, step_error_status};
 
@@ -187,6 +187,7 @@ fn reply_dict<'py>(py: Python<'py>, time: f64, o: &Outputs, status: u16) -> PyRe
 #[pyclass(module = "spherebot")]
 pub struct Client {
     worker: Worker<spherebot_bus::Client>,
+    held: Inputs,
 }
 
 #[pymethods]
@@ -206,7 +207,7 @@ impl Client {
     ) -> PyResult<Self> {
         let opts = options(transport_of(transport, endpoint, zenoh_mode, prefix, zenoh_config)?, robot, timeout)?;
         let worker = Worker::start(py, robot, move || spherebot_bus::Client::connect(&opts))?;
-        Ok(Client { worker })
+        Ok(Client { worker, held: Inputs::new(0.0, 0.0) })
     }
 
     /// Start a fresh run of ``scenario`` with the keyword overrides (names as
@@ -214,7 +215,7 @@ impl Client {
     /// Returns the outputs at t = 0.
     #[pyo3(signature = (scenario = "paper-fig3", **overrides))]
     fn reset<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         scenario: Option<&str>,
         overrides: Option<&Bound<'py, PyDict>>,
@@ -222,22 +223,32 @@ impl Client {
         let sc = scenario_with(scenario, overrides, false)?;
         let u = sc.inputs.at(0.0);
         let r = self.worker.run(py, move |c| c.reset_with_inputs(&sc.params, &sc.initial, &sc.solver, u))?;
+        self.held = u;
         reply_dict(py, r.time, &r.outputs(), r.status)
     }
 
-    /// One step of ``dt`` s with the torques held; returns ``t``, ``status``
-    /// (0, or 1 for a contact warning) and every output.
-    #[pyo3(signature = (dt, tau_drive = 0.0, tau_steer = 0.0))]
-    fn step<'py>(&self, py: Python<'py>, dt: f64, tau_drive: f64, tau_steer: f64) -> PyResult<Bound<'py, PyDict>> {
-        let u = inputs(tau_drive, tau_steer)?;
+    /// One step of ``dt`` s with the torques held (a torque not given keeps
+    /// the value last sent); returns ``t``, ``status`` (0, or 1 for a
+    /// contact warning) and every output.
+    #[pyo3(signature = (dt, tau_drive = None, tau_steer = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        dt: f64,
+        tau_drive: Option<f64>,
+        tau_steer: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let u = inputs(tau_drive.unwrap_or(self.held.tau_drive), tau_steer.unwrap_or(self.held.tau_steer))?;
         let r = self.worker.run(py, move |c| c.step(dt, u))?;
+        self.held = u;
         reply_dict(py, r.time, &r.outputs(), r.status)
     }
 
     /// Set the held torques without stepping.
-    fn set_inputs<'py>(&self, py: Python<'py>, tau_drive: f64, tau_steer: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn set_inputs<'py>(&mut self, py: Python<'py>, tau_drive: f64, tau_steer: f64) -> PyResult<Bound<'py, PyDict>> {
         let u = inputs(tau_drive, tau_steer)?;
         let r = self.worker.run(py, move |c| c.set_inputs(u))?;
+        self.held = u;
         reply_dict(py, r.time, &r.outputs(), r.status)
     }
 

@@ -36,12 +36,14 @@ impl Plant {
         Ok(Plant { plant, last: None })
     }
 
-    /// Advance ``dt`` seconds with the torques held (N·m). Returns the number
-    /// of internal steps; raises ``StepError`` (state unchanged) if refused.
+    /// Advance ``dt`` seconds with the torques (N·m) held; a torque not
+    /// given keeps its value (the scenario's at first). Returns the number of
+    /// internal steps; raises ``StepError`` (state unchanged) if refused.
     /// ``contact`` tells whether the step met lift-off or slip.
-    #[pyo3(signature = (dt, tau_drive = 0.0, tau_steer = 0.0))]
-    fn step(&mut self, py: Python<'_>, dt: f64, tau_drive: f64, tau_steer: f64) -> PyResult<u64> {
-        let u = inputs(tau_drive, tau_steer)?;
+    #[pyo3(signature = (dt, tau_drive = None, tau_steer = None))]
+    fn step(&mut self, py: Python<'_>, dt: f64, tau_drive: Option<f64>, tau_steer: Option<f64>) -> PyResult<u64> {
+        let held = self.plant.inputs();
+        let u = inputs(tau_drive.unwrap_or(held.tau_drive), tau_steer.unwrap_or(held.tau_steer))?;
         let plant = &mut self.plant;
         let r = if dt > DETACH_DT { py.detach(|| plant.step(dt, u)) } else { plant.step(dt, u) };
         match r {
@@ -61,6 +63,13 @@ impl Plant {
             spherebot_plant::ContactViolation::LiftOff { .. } => Some("lift-off"),
             spherebot_plant::ContactViolation::Slip { .. } => Some("slip"),
         }
+    }
+
+    /// The torques held now: (tau_drive, tau_steer), N·m.
+    #[getter]
+    fn inputs(&self) -> (f64, f64) {
+        let u = self.plant.inputs();
+        (u.tau_drive, u.tau_steer)
     }
 
     /// Simulated time, s.
