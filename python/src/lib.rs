@@ -194,6 +194,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<client::Client>()?;
     m.add_class::<client::FleetClient>()?;
     m.add_function(wrap_pyfunction!(simd_path, m)?)?;
+    m.add_function(wrap_pyfunction!(_bench_plant_steps, m)?)?;
+    m.add_function(wrap_pyfunction!(_bench_fleet_steps, m)?)?;
     Ok(())
 }
 
@@ -205,3 +207,49 @@ fn simd_path() -> &'static str {
         spherebot_plant::chartfree::lanes::SimdPath::Portable => "portable",
     }
 }
+
+/// The benchmarks' Rust baseline (tests/python/bench_python.py): seconds for
+/// `n` steps of `dt` of paper-fig3 on `integrator`, stepped in Rust.
+#[pyfunction]
+fn _bench_plant_steps(py: Python<'_>, n: u64, dt: f64, integrator: &str) -> PyResult<f64> {
+    let mut sc = load_scenario(Some("paper-fig3"))?;
+    sc.solver.integrator = Integrator::from_name(integrator).ok_or_else(|| param_err("rk4 or dopri5"))?;
+    let mut p = sc.plant().map_err(|e| param_err(e.to_string()))?;
+    let u = Inputs::new(1.0, 0.0);
+    Ok(py.detach(|| {
+        let t0 = std::time::Instant::now();
+        for _ in 0..n {
+            std::hint::black_box(p.step(dt, u)).ok();
+        }
+        t0.elapsed().as_secs_f64()
+    }))
+}
+
+/// The benchmarks' Rust baseline: seconds for `steps` steps of a fleet of
+/// `robots` paper-fig3 robots (the same fleet types `Fleet` uses), torques 1 N·m.
+#[pyfunction]
+fn _bench_fleet_steps(py: Python<'_>, robots: usize, steps: u64, dt: f64, integrator: &str, threads: usize) -> PyResult<f64> {
+    let mut sc = load_scenario(Some("paper-fig3"))?;
+    sc.solver.integrator = Integrator::from_name(integrator).ok_or_else(|| param_err("rk4 or dopri5"))?;
+    let p = sc.plant().map_err(|e| param_err(e.to_string()))?;
+    let pool = spherebot_plant::pool(threads).map_err(|e| param_err(e.to_string()))?;
+    let u = vec![Inputs::new(1.0, 0.0); robots];
+    let plants = vec![p; robots];
+    let mut lanes = (sc.solver.integrator == Integrator::Rk4)
+        .then(|| spherebot_plant::LaneFleet::new(plants.clone()).map(|f| f.on(Some(pool.clone()))))
+        .transpose()
+        .map_err(|e| param_err(e.to_string()))?;
+    let mut scalar = spherebot_plant::Fleet::new(plants).on(Some(pool));
+    Ok(py.detach(|| {
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            match lanes.as_mut() {
+                Some(f) => std::hint::black_box(f.step(dt, &u)).map(|_| ()),
+                None => std::hint::black_box(scalar.step(dt, &u)).map(|_| ()),
+            }
+            .ok();
+        }
+        t0.elapsed().as_secs_f64()
+    }))
+}
+

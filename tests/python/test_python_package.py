@@ -398,3 +398,54 @@ def test_the_wheel_installs_into_a_fresh_venv_and_the_readme_example_runs(tmp_pa
     r = subprocess.run([str(py), str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     print(r.stdout)
+
+
+# --- docs/python.md -------------------------------------------------------------
+
+
+def test_docs_python_examples(capsys):
+    """Every ```python block of docs/python.md, in order, in one namespace."""
+    text = (ROOT / "docs" / "python.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert len(blocks) >= 6
+    ns = {}
+    for k, code in enumerate(blocks):
+        exec(compile(code, f"docs/python.md block {k + 1}", "exec"), ns)
+    print(capsys.readouterr().out)
+
+
+def test_docs_observation_table_is_the_code():
+    import spherebot.gym as sg
+
+    text = (ROOT / "docs" / "python.md").read_text()
+    table = text[text.index("| entries | what |"):].split("\n\n")[0]
+    names = [n for row in table.splitlines()[2:] for n in re.findall(r"`(\w+)`", row.split("|")[1])]
+    assert tuple(names) == sg.OBSERVATIONS
+    assert f"a float32 `Box` of {len(sg.OBSERVATIONS)}" in text
+    for fact in (f"Period** {sg.PERIOD} s", f"{sg.FIX_RATE:.0f} Hz", f"within {sg.RADIUS} m", f"truncated at {sg.TIME_LIMIT:.0f} s",
+                 f"{sg.WAYPOINTS} waypoints", f"disc of {sg.SPREAD:.0f} m", f"Box([-{sg.MAX_TORQUE:.0f}, -{sg.MAX_TORQUE:.0f}], [{sg.MAX_TORQUE:.0f}, {sg.MAX_TORQUE:.0f}])",
+                 f"+{sg.REACHED_BONUS:.0f} on reaching", f"−{-sg.CONTACT_PENALTY:.0f} for each step"):
+        assert fact in text, fact
+
+
+def test_the_env_against_a_served_plant_is_the_in_process_env():
+    import gymnasium
+
+    import spherebot.gym  # noqa: F401
+
+    args, kw, name = bus("iceoryx2", "e")
+    plant = serve(args)
+    try:
+        remote = gymnasium.make("spherebot/Waypoints-v0", transport="iceoryx2", robot=name, timeout=10, **kw).unwrapped
+        local = gymnasium.make("spherebot/Waypoints-v0").unwrapped
+        a, _ = remote.reset(seed=5)
+        b, _ = local.reset(seed=5)
+        assert (a == b).all()
+        rng = np.random.default_rng(5)
+        for _ in range(200):
+            u = rng.uniform(-3, 3, size=2).astype(np.float32)
+            ra, rb = remote.step(u), local.step(u)
+            assert (ra[0] == rb[0]).all() and ra[1:4] == rb[1:4]
+    finally:
+        plant.terminate()
+        plant.wait(timeout=20)
