@@ -228,7 +228,14 @@ fn _bench_plant_steps(py: Python<'_>, n: u64, dt: f64, integrator: &str) -> PyRe
 /// The benchmarks' Rust baseline: seconds for `steps` steps of a fleet of
 /// `robots` paper-fig3 robots (the same fleet types `Fleet` uses), torques 1 N·m.
 #[pyfunction]
-fn _bench_fleet_steps(py: Python<'_>, robots: usize, steps: u64, dt: f64, integrator: &str, threads: usize) -> PyResult<f64> {
+fn _bench_fleet_steps(
+    py: Python<'_>,
+    robots: usize,
+    steps: u64,
+    dt: f64,
+    integrator: &str,
+    threads: usize,
+) -> PyResult<f64> {
     let mut sc = load_scenario(Some("paper-fig3"))?;
     sc.solver.integrator = Integrator::from_name(integrator).ok_or_else(|| param_err("rk4 or dopri5"))?;
     let p = sc.plant().map_err(|e| param_err(e.to_string()))?;
@@ -252,4 +259,3 @@ fn _bench_fleet_steps(py: Python<'_>, robots: usize, steps: u64, dt: f64, integr
         t0.elapsed().as_secs_f64()
     }))
 }
-
