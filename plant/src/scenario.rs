@@ -247,38 +247,46 @@ impl Scenario {
     }
 
     /// Every time an integration step must end at: the output times and the
-    /// input switch times, merged and sorted, ending at `duration`. Each
-    /// entry says whether a row is written there.
-    pub fn event_times(&self) -> Vec<(f64, bool)> {
+    /// input switch times, merged in order, ending at `duration`. Each entry
+    /// says whether a row is written there. Lazy: a run of 10^8 rows does not
+    /// hold 10^8 times in memory before its first step.
+    pub fn event_times(&self) -> impl Iterator<Item = (f64, bool)> + '_ {
         let n = (self.duration / self.output_interval * (1.0 - 1e-12)).ceil() as u64;
         // With an interval of 1/N s (0.01, 0.001, ...), k/N is the double
         // nearest to the exact time, so a CSV shows 0.35 rather than 0.35000000000000003.
         let per_second = (1.0 / self.output_interval).round();
         let exact_rate =
             per_second >= 1.0 && (1.0 / per_second - self.output_interval).abs() <= 1e-15 * self.output_interval;
-        let output_time = |k: u64| {
-            if exact_rate {
-                k as f64 / per_second
-            } else {
-                k as f64 * self.output_interval
-            }
+        let (interval, duration) = (self.output_interval, self.duration);
+        let output_time = move |k: u64| {
+            let t = if exact_rate { k as f64 / per_second } else { k as f64 * interval };
+            (t.min(duration), true)
         };
-        let mut ev: Vec<(f64, bool)> = (1..=n).map(|k| (output_time(k).min(self.duration), true)).collect();
-        for t in self.inputs.switch_times() {
-            if t < self.duration {
-                ev.push((t, false));
+        let mut switches: Vec<f64> = self.inputs.switch_times().into_iter().filter(|&t| t < duration).collect();
+        switches.sort_by(f64::total_cmp);
+        // The two ordered streams merged (an output first on a tie), then
+        // coincident times (a switch that falls on an output time) merged
+        // into the first of them.
+        let mut outputs = (1..=n).map(output_time).peekable();
+        let mut switches = switches.into_iter().map(|t| (t, false)).peekable();
+        let mut merged = std::iter::from_fn(move || match (outputs.peek(), switches.peek()) {
+            (Some(o), Some(s)) if s.0 < o.0 => switches.next(),
+            (Some(_), _) => outputs.next(),
+            (None, _) => switches.next(),
+        });
+        let mut pending = merged.next();
+        std::iter::from_fn(move || {
+            let mut cur = pending.take()?;
+            loop {
+                match merged.next() {
+                    Some((t, row)) if (t - cur.0).abs() <= 1e-12 * t.abs().max(1.0) => cur.1 |= row,
+                    next => {
+                        pending = next;
+                        return Some(cur);
+                    }
+                }
             }
-        }
-        ev.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // Merge coincident times (a switch that falls on an output time).
-        let mut out: Vec<(f64, bool)> = Vec::with_capacity(ev.len());
-        for (t, row) in ev {
-            match out.last_mut() {
-                Some(last) if (t - last.0).abs() <= 1e-12 * t.abs().max(1.0) => last.1 |= row,
-                _ => out.push((t, row)),
-            }
-        }
-        out
+        })
     }
 
     /// Step anything that can be stepped (the plant here, the FMU, a plant

@@ -47,7 +47,7 @@ fn table_lookup_is_piecewise_constant_and_right_continuous() {
 #[test]
 fn event_times_merge_outputs_and_switches() {
     let sc = Scenario::from_toml(TABLE, "x").unwrap();
-    let ev = sc.event_times();
+    let ev: Vec<(f64, bool)> = sc.event_times().collect();
     let times: Vec<f64> = ev.iter().map(|e| e.0).collect();
     assert_eq!(times.len(), 6, "{ev:?}"); // 0.01 0.015 0.02 0.03 0.04 0.05 (0.03 merged)
     assert_eq!(ev[1], (0.015, false));
@@ -206,4 +206,16 @@ fn default_settings_reproduce_a_far_tighter_run_of_fig3_to_1e_6() {
     let err = max_diff(&default_rows, &tight_rows);
     println!("paper-fig3 defaults vs tight: {err:e} (tight vs rk4 0.25 ms: {reference_check:e})");
     assert!(err < 1e-6, "default settings off by {err:e}");
+}
+
+/// The event times are produced as the run goes: a run of 10^9 rows starts
+/// at once (an eager list would need 16 GB before the first step).
+#[test]
+fn event_times_are_lazy() {
+    let mut sc = Scenario::builtin("paper-fig3").unwrap();
+    sc.duration = 1e7;
+    let t0 = std::time::Instant::now();
+    let first: Vec<(f64, bool)> = sc.event_times().take(3).collect();
+    assert_eq!(first, vec![(0.01, true), (0.02, true), (0.03, true)]);
+    assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
 }

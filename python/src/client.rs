@@ -326,6 +326,26 @@ impl FleetClient {
         replies_dict(py, r)
     }
 
+    /// Restart robots ``first`` … ``first + count − 1`` of the run from
+    /// ``scenario`` with the overrides (the others go on). Returns every
+    /// robot's ``status``, ``t`` and ``outputs``.
+    #[pyo3(signature = (first, count = 1, scenario = "paper-fig3", **overrides))]
+    fn reset_robots<'py>(
+        &self,
+        py: Python<'py>,
+        first: usize,
+        count: usize,
+        scenario: Option<&str>,
+        overrides: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let sc = scenario_with(scenario, overrides, false)?;
+        let u = vec![sc.inputs.at(0.0); count];
+        let r = self
+            .worker
+            .run(py, move |c| c.reset_robots(first, &sc.params, &sc.initial, &sc.solver, &u).map(replies))?;
+        replies_dict(py, r)
+    }
+
     /// One step of ``dt`` s for every robot, robot ``i`` with
     /// ``torques[i] = (tau_drive, tau_steer)`` (float64, shape (n, 2)).
     fn step<'py>(&self, py: Python<'py>, dt: f64, torques: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {

@@ -449,3 +449,32 @@ def test_the_env_against_a_served_plant_is_the_in_process_env():
     finally:
         plant.terminate()
         plant.wait(timeout=20)
+
+
+def test_the_vector_env_against_a_served_fleet_is_the_in_process_one():
+    import gymnasium
+
+    import spherebot.gym  # noqa: F401
+
+    args, kw, name = bus("iceoryx2", "v", fleet=True)
+    plant = serve(args)
+    n = 6
+    try:
+        make = lambda **k: gymnasium.make_vec("spherebot/Waypoints-v0", num_envs=n,
+                                               vectorization_mode="vector_entry_point", **k)
+        remote, local = make(transport="iceoryx2", fleet=name, timeout=10, **kw), make()
+        a, _ = remote.reset(seed=9)
+        b, _ = local.reset(seed=9)
+        assert (a == b).all()
+        rng = np.random.default_rng(9)
+        for k in range(150):
+            u = rng.uniform(-3, 3, size=(n, 2)).astype(np.float32)
+            ra, rb = remote.step(u), local.step(u)
+            assert all((x == y).all() for x, y in zip(ra[:4], rb[:4])), k
+            if k == 20:
+                # Force an autoreset of robots 1 and 4 (their next step starts them over).
+                for env in (remote, local):
+                    env.unwrapped._autoreset[[1, 4]] = True
+    finally:
+        plant.terminate()
+        plant.wait(timeout=20)

@@ -406,60 +406,47 @@ fn avx2_available() -> bool {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use super::*;
+/// One instantiation of the lane functions, each out of line (so its body
+/// is compiled once per instantiation, not at every caller), under the
+/// attributes given (a target feature).
+macro_rules! instantiation {
+    ($(#[$cfg:meta])* mod $name:ident $(, #[$feature:meta])?) => {
+        $(#[$cfg])*
+        mod $name {
+            use super::*;
 
-    // Only `avx2` is enabled (never `fma`): the arithmetic stays unfused.
-    // Out of line, so the body is compiled once, not at every caller.
-    #[inline(never)]
-    #[target_feature(enable = "avx2")]
-    pub(super) fn derivative<const L: usize>(
-        m: &LaneModel<L>,
-        y: &[Lanes<L>; N_QSTATES],
-        u: &[Lanes<L>; 2],
-    ) -> LaneDerivative<L> {
-        derivative_block(m, y, u)
-    }
+            #[inline(never)]
+            $(#[$feature])?
+            pub(super) fn derivative<const L: usize>(
+                m: &LaneModel<L>,
+                y: &[Lanes<L>; N_QSTATES],
+                u: &[Lanes<L>; 2],
+            ) -> LaneDerivative<L> {
+                derivative_block(m, y, u)
+            }
 
-    #[inline(never)]
-    #[target_feature(enable = "avx2")]
-    pub(super) fn outputs<const L: usize>(
-        m: &LaneModel<L>,
-        y: &[Lanes<L>; N_QSTATES],
-        u: &[Lanes<L>; 2],
-    ) -> LaneOutputs<L> {
-        outputs_block(m, y, u)
-    }
+            #[inline(never)]
+            $(#[$feature])?
+            pub(super) fn outputs<const L: usize>(
+                m: &LaneModel<L>,
+                y: &[Lanes<L>; N_QSTATES],
+                u: &[Lanes<L>; 2],
+            ) -> LaneOutputs<L> {
+                outputs_block(m, y, u)
+            }
 
-    #[target_feature(enable = "avx2")]
-    pub(super) fn solve<const L: usize>(m: &[[Lanes<L>; 5]; 5], f: &[Lanes<L>; 5]) -> [Lanes<L>; 5] {
-        solve_spd5_block(m, f)
-    }
+            $(#[$feature])?
+            pub(super) fn solve<const L: usize>(m: &[[Lanes<L>; 5]; 5], f: &[Lanes<L>; 5]) -> [Lanes<L>; 5] {
+                solve_spd5_block(m, f)
+            }
+        }
+    };
 }
 
-/// The baseline instantiations, out of line as the AVX2 ones.
-mod portable {
-    use super::*;
-
-    #[inline(never)]
-    pub(super) fn derivative<const L: usize>(
-        m: &LaneModel<L>,
-        y: &[Lanes<L>; N_QSTATES],
-        u: &[Lanes<L>; 2],
-    ) -> LaneDerivative<L> {
-        derivative_block(m, y, u)
-    }
-
-    #[inline(never)]
-    pub(super) fn outputs<const L: usize>(
-        m: &LaneModel<L>,
-        y: &[Lanes<L>; N_QSTATES],
-        u: &[Lanes<L>; 2],
-    ) -> LaneOutputs<L> {
-        outputs_block(m, y, u)
-    }
-}
+// Only `avx2` is enabled (never `fma`): the arithmetic stays unfused.
+instantiation!(#[cfg(target_arch = "x86_64")] mod avx2, #[target_feature(enable = "avx2")]);
+// The target's baseline (SSE2 on x86_64, NEON on aarch64).
+instantiation!(mod portable);
 
 /// Runs `avx` if `path` is [`SimdPath::Avx2`] and the CPU has AVX2, else `portable`.
 macro_rules! dispatch {
@@ -521,5 +508,5 @@ pub fn derivative_and_outputs_lanes_on<const L: usize>(
 /// a lane whose M is not positive definite is NaN.
 #[allow(unsafe_code)] // the AVX2 call of `dispatch!`, after detection
 pub fn solve_spd5_lanes_on<const L: usize>(path: SimdPath, m: &[[Lanes<L>; 5]; 5], f: &[Lanes<L>; 5]) -> [Lanes<L>; 5] {
-    dispatch!(path, avx2::solve(m, f), solve_spd5_block(m, f))
+    dispatch!(path, avx2::solve(m, f), portable::solve(m, f))
 }

@@ -25,7 +25,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from . import OUTPUTS, Client, Fleet, Plant, StepError
+from . import OUTPUTS, Client, Fleet, FleetClient, Plant, StepError
 
 #: The control period, s.
 PERIOD = 0.01
@@ -57,6 +57,8 @@ _PLANT = dict(scenario=None, friction_coefficient=1.0)
 # The fixes' period in control steps: a fix every 10th step.
 _FIX_EVERY = round(1.0 / (FIX_RATE * PERIOD))
 _LIMIT_STEPS = round(TIME_LIMIT / PERIOD)
+# The keywords of Client and FleetClient that an environment passes on.
+_BUS_KEYWORDS = ("endpoint", "zenoh_mode", "timeout", "prefix", "zenoh_config")
 # Status codes of the protocol (docs/protocol.md) a step can answer with.
 _OK, _WARNING_CONTACT = 0, 1
 
@@ -145,7 +147,7 @@ class _LocalRobot:
 
 class _BusRobot:
     def __init__(self, transport: str, robot: str, **kw):
-        bus = {k: kw.pop(k) for k in ("endpoint", "zenoh_mode", "timeout", "prefix", "zenoh_config") if k in kw}
+        bus = {k: kw.pop(k) for k in _BUS_KEYWORDS if k in kw}
         self.client = Client(transport, robot=robot, **bus)
         self._kw = {**_PLANT, **kw}
 
@@ -206,16 +208,58 @@ class WaypointsEnv(gymnasium.Env):
         return self._task.observe(out[None])[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._task.info(0)
 
 
+class _LocalFleet:
+    def __init__(self, n: int, threads: int, **kw):
+        integrator = kw.pop("integrator", "dopri5")
+        self.fleet = Fleet(n, integrator=integrator, threads=threads, **kw)
+        self._start = self.fleet.get_state(0)
+
+    def reset(self, rows) -> None:
+        for i in rows:
+            self.fleet.reset_robot(int(i), self._start)
+
+    def step(self, a) -> np.ndarray:
+        return self.fleet.step(PERIOD, a)
+
+    def outputs(self) -> np.ndarray:
+        return self.fleet.outputs()
+
+
+class _BusFleet:
+    def __init__(self, n: int, transport: str, fleet: str, **kw):
+        bus = {k: kw.pop(k) for k in _BUS_KEYWORDS if k in kw}
+        self.client = FleetClient(transport, fleet=fleet, **bus)
+        self._n, self._kw, self._out = n, kw, None
+
+    def reset(self, rows) -> None:
+        rows = list(rows)
+        if len(rows) == self._n:
+            self._out = self.client.reset(self._n, **self._kw)["outputs"]
+            return
+        for i in rows:
+            self._out = self.client.reset_robots(int(i), 1, **self._kw)["outputs"]
+
+    def step(self, a) -> np.ndarray:
+        r = self.client.step(PERIOD, a)
+        self._out = r["outputs"]
+        return r["status"]
+
+    def outputs(self) -> np.ndarray:
+        return self._out
+
+
 class WaypointsVectorEnv(VectorEnv):
     """``num_envs`` robots of the waypoint task on one ``Fleet`` (the
     plant's default solver; each robot bit-identical to ``WaypointsEnv``'s
-    own plant). Autoreset mode ``NEXT_STEP``. A robot whose step fails
-    (``Fleet.step``'s status other than 0 or 1) ends its episode
-    (terminated, ``info["error_status"]``)."""
+    own plant), or, with ``transport="zenoh"`` / ``"iceoryx2"``, on a served
+    fleet (``spherebot serve --fleet``, named by ``fleet=``) through
+    ``FleetClient``. Autoreset mode ``NEXT_STEP``. A robot whose step fails
+    (a status other than 0 or 1) ends its episode (terminated,
+    ``info["error_status"]``)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 1, threads: int = 0, **plant):
+    def __init__(self, num_envs: int = 1, threads: int = 0, transport: Optional[str] = None, fleet: str = "fleet", **plant):
         super().__init__()
         self.num_envs = num_envs
         self.single_observation_space = _observation_space()
@@ -223,9 +267,10 @@ class WaypointsVectorEnv(VectorEnv):
         self.observation_space = _observation_space((num_envs,))
         self.action_space = _action_space((num_envs,))
         kw = {**_PLANT, **plant}
-        integrator = kw.pop("integrator", "dopri5")
-        self.fleet = Fleet(num_envs, integrator=integrator, threads=threads, **kw)
-        self._start = self.fleet.get_state(0)
+        if transport is None:
+            self._robots = _LocalFleet(num_envs, threads, **kw)
+        else:
+            self._robots = _BusFleet(num_envs, transport, fleet, **kw)
         self._rngs = [np.random.default_rng() for _ in range(num_envs)]
         self._tasks = _Tasks(num_envs)
         self._started = False
@@ -235,9 +280,8 @@ class WaypointsVectorEnv(VectorEnv):
         if seed is not None:
             seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
             self._rngs = [np.random.default_rng(s) for s in seeds]
-        for i in range(self.num_envs):
-            self.fleet.reset_robot(i, self._start)
-        out = self.fleet.outputs()
+        self._robots.reset(range(self.num_envs))
+        out = self._robots.outputs()
         for i in range(self.num_envs):
             self._tasks.start(i, self._rngs[i], out[i])
         self._autoreset[:] = False
@@ -248,11 +292,11 @@ class WaypointsVectorEnv(VectorEnv):
         if not self._started:
             raise gymnasium.error.ResetNeeded("call reset() before step()")
         a = np.clip(np.asarray(actions, dtype=np.float64), -MAX_TORQUE, MAX_TORQUE)
-        status = self.fleet.step(PERIOD, a)
+        status = self._robots.step(a)
         reset = np.flatnonzero(self._autoreset)
-        for i in reset:
-            self.fleet.reset_robot(int(i), self._start)
-        out = self.fleet.outputs()
+        if len(reset):
+            self._robots.reset(reset)
+        out = self._robots.outputs()
         for i in reset:
             self._tasks.start(int(i), self._rngs[i], out[i])
         stepped = ~self._autoreset
