@@ -435,15 +435,25 @@ pub enum Value {
     Integer(i64),
 }
 
-/// How a solver setting's type shows as a [`Value`].
-pub trait AsValue {
+/// How a solver setting's type shows as a [`Value`], and back.
+pub trait AsValue: Sized {
     /// The value.
     fn as_value(&self) -> Value;
+    /// The setting of a value: `None` for a value of the wrong kind (a real
+    /// for an integer setting or the reverse), a negative count or an
+    /// unknown enumeration code. Bounds are [`SolverSettings::validate`]'s.
+    fn from_value(v: Value) -> Option<Self>;
 }
 
 impl AsValue for f64 {
     fn as_value(&self) -> Value {
         Value::Real(*self)
+    }
+    fn from_value(v: Value) -> Option<Self> {
+        match v {
+            Value::Real(x) => Some(x),
+            Value::Integer(_) => None,
+        }
     }
 }
 
@@ -451,11 +461,23 @@ impl AsValue for u64 {
     fn as_value(&self) -> Value {
         Value::Integer(i64::try_from(*self).unwrap_or(i64::MAX))
     }
+    fn from_value(v: Value) -> Option<Self> {
+        match v {
+            Value::Integer(n) => u64::try_from(n).ok(),
+            Value::Real(_) => None,
+        }
+    }
 }
 
 impl AsValue for Integrator {
     fn as_value(&self) -> Value {
         Value::Integer(self.code() as i64)
+    }
+    fn from_value(v: Value) -> Option<Self> {
+        match v {
+            Value::Integer(n) => i32::try_from(n).ok().and_then(Integrator::from_code),
+            Value::Real(_) => None,
+        }
     }
 }
 
@@ -476,6 +498,9 @@ pub struct SolverField {
     pub integer: bool,
     /// Read the setting.
     pub get: fn(&SolverSettings) -> Value,
+    /// Write the setting; `false` (nothing written) for a value
+    /// [`AsValue::from_value`] refuses.
+    pub set: fn(&mut SolverSettings, Value) -> bool,
 }
 
 impl SolverField {
@@ -539,6 +564,13 @@ macro_rules! solver_group {
                     bounds: $bounds,
                     integer: $integer,
                     get: |s| AsValue::as_value(&s.$f),
+                    set: |s, v| match AsValue::from_value(v) {
+                        Some(x) => {
+                            s.$f = x;
+                            true
+                        }
+                        None => false,
+                    },
                 }, )*
             ];
 

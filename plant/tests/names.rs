@@ -123,3 +123,37 @@ fn declared_dependencies_are_exact() {
         }
     }
 }
+
+/// Each solver setting's `set` writes what its `get` reads, and refuses a
+/// value of the other kind (nothing written).
+#[test]
+fn solver_settings_set_by_name_what_get_reads() {
+    use spherebot_plant::names::Value;
+    let other = SolverSettings {
+        integrator: spherebot_plant::Integrator::Rk4,
+        rtol: 1e-6,
+        atol: 1e-7,
+        max_step: 2e-3,
+        min_step: 1e-9,
+        max_steps: 1234,
+    };
+    let mut s = SolverSettings::default();
+    for f in SolverSettings::FIELDS {
+        let want = (f.get)(&other);
+        assert_ne!((f.get)(&s), want, "{}: the test needs a value other than the default", f.name);
+        let wrong = match want {
+            Value::Real(_) => Value::Integer(1),
+            Value::Integer(_) => Value::Real(1.0),
+        };
+        assert!(!(f.set)(&mut s, wrong), "{}", f.name);
+        assert_eq!(s, SolverSettings::default(), "{}: a refused value writes nothing", f.name);
+        assert!((f.set)(&mut s, want), "{}", f.name);
+        assert_eq!((f.get)(&s), want, "{}", f.name);
+        s = SolverSettings::default();
+    }
+    let mut s = SolverSettings::default();
+    let f = SolverSettings::field("max_steps").unwrap();
+    assert!(!(f.set)(&mut s, Value::Integer(-1)), "a negative count");
+    let f = SolverSettings::field("integrator").unwrap();
+    assert!(!(f.set)(&mut s, Value::Integer(7)), "an unknown integrator code");
+}

@@ -112,14 +112,10 @@ fn wait<R: Send>(py: Python<'_>, mut rx: mpsc::Receiver<R>) -> PyResult<R> {
 fn bus_error(e: &ClientError) -> PyErr {
     let kind = match e {
         ClientError::Plant { code, value, status, .. } | ClientError::Fleet { code, value, status, .. } => {
-            let msg = match e {
-                ClientError::Plant { .. } | ClientError::Fleet { .. } => e.to_string(),
-                _ => unreachable!(),
-            };
             if *status == Some(Status::BadReset) {
-                return param_err(msg);
+                return param_err(e.to_string());
             }
-            return step_error_status(*code, &msg, *value);
+            return step_error_status(*code, &e.to_string(), *value);
         }
         ClientError::Timeout { .. } => "timeout",
         ClientError::PlantGone(_) => "plant_gone",

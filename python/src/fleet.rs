@@ -8,7 +8,7 @@ use spherebot_plant::{Inputs, Integrator, LaneFleet, Plant, RobotState, StepErro
 
 use crate::{param_err, raise, scenario_with, step_error, type_name};
 
-enum Inner {
+pub(crate) enum Inner {
     /// RK4: four robots to a SIMD block.
     Lanes(LaneFleet),
     /// dopri5 (adaptive): one robot at a time per thread.
@@ -16,6 +16,22 @@ enum Inner {
 }
 
 impl Inner {
+    /// The fleet of `plants` on `pool`: lanes for RK4, one robot per task for dopri5.
+    pub(crate) fn new(plants: Vec<Plant>, pool: spherebot_plant::Pool) -> PyResult<Self> {
+        match plants.first().map(|p| p.solver().integrator) {
+            Some(Integrator::Dopri5) => Ok(Inner::Scalar(spherebot_plant::Fleet::new(plants).on(Some(pool)))),
+            _ => Ok(Inner::Lanes(LaneFleet::new(plants).map_err(|e| param_err(e.to_string()))?.on(Some(pool)))),
+        }
+    }
+
+    /// One step of every robot (`u.len()` is the fleet's size).
+    pub(crate) fn step(&mut self, dt: f64, u: &[Inputs]) -> Result<(), spherebot_plant::FleetError> {
+        match self {
+            Inner::Lanes(f) => f.step(dt, u).map(|_| ()),
+            Inner::Scalar(f) => f.step(dt, u).map(|_| ()),
+        }
+    }
+
     fn states(&self) -> &[RobotState] {
         match self {
             Inner::Lanes(f) => f.states(),
@@ -138,10 +154,7 @@ impl Fleet {
             return Err(e);
         }
         let inner = &mut self.inner;
-        let r = py.detach(|| match inner {
-            Inner::Lanes(f) => f.step(dt, &u).map(|_| ()),
-            Inner::Scalar(f) => f.step(dt, &u).map(|_| ()),
-        });
+        let r = py.detach(|| inner.step(dt, &u));
         self.torques = u;
         r.map_err(|e| param_err(e.to_string()))?;
         Ok(self.statuses().into_pyarray(py))

@@ -11,6 +11,7 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use pyo3::BoundObject;
+use spherebot_plant::names::Value;
 use spherebot_plant::{InitialConditions, Inputs, Integrator, Outputs, Params, Scenario, SolverSettings, StepError};
 
 mod client;
@@ -107,22 +108,30 @@ pub(crate) fn scenario_with(
         } else if let Some(f) = Inputs::field(key) {
             (f.set)(&mut torques, real(key, &v)?);
             torques_set = true;
-        } else if key == "integrator" {
-            let s: String = v.extract().map_err(|_| {
-                param_err(format!("`integrator` must be a string (dopri5 or rk4), got {}", type_name(&v)))
-            })?;
-            sc.solver.integrator = Integrator::from_name(&s)
-                .ok_or_else(|| param_err(format!("unknown integrator `{s}`: use dopri5 or rk4")))?;
-        } else if key == "max_steps" {
-            let n: i64 =
-                v.extract().map_err(|_| param_err(format!("`max_steps` must be an integer, got {}", type_name(&v))))?;
-            sc.solver.max_steps =
-                u64::try_from(n).map_err(|_| param_err(format!("`max_steps` = {n} is invalid: it must be >= 1")))?;
+        } else if let Some(f) = SolverSettings::field(key) {
+            // The integrator by its name; the other settings by the table's kind.
+            let value = if key == "integrator" {
+                let s: String = v.extract().map_err(|_| {
+                    param_err(format!("`integrator` must be a string (dopri5 or rk4), got {}", type_name(&v)))
+                })?;
+                let i = Integrator::from_name(&s)
+                    .ok_or_else(|| param_err(format!("unknown integrator `{s}`: use dopri5 or rk4")))?;
+                Value::Integer(i.code().into())
+            } else if f.integer {
+                Value::Integer(
+                    v.extract().map_err(|_| param_err(format!("`{key}` must be an integer, got {}", type_name(&v))))?,
+                )
+            } else {
+                Value::Real(real(key, &v)?)
+            };
+            if !(f.set)(&mut sc.solver, value) {
+                let shown = match value {
+                    Value::Real(x) => x.to_string(),
+                    Value::Integer(n) => n.to_string(),
+                };
+                return Err(param_err(format!("`{key}` = {shown} is invalid: it {}", f.bounds.describe())));
+            }
         } else if let Some(slot) = match key {
-            "rtol" => Some(&mut sc.solver.rtol),
-            "atol" => Some(&mut sc.solver.atol),
-            "max_step" => Some(&mut sc.solver.max_step),
-            "min_step" => Some(&mut sc.solver.min_step),
             "duration" if run => Some(&mut sc.duration),
             "output_interval" if run => Some(&mut sc.output_interval),
             _ => None,
@@ -226,7 +235,7 @@ fn _bench_plant_steps(py: Python<'_>, n: u64, dt: f64, integrator: &str) -> PyRe
 }
 
 /// The benchmarks' Rust baseline: seconds for `steps` steps of a fleet of
-/// `robots` paper-fig3 robots (the same fleet types `Fleet` uses), torques 1 N·m.
+/// `robots` paper-fig3 robots (the fleet `Fleet` steps), torques 1 N·m.
 #[pyfunction]
 fn _bench_fleet_steps(
     py: Python<'_>,
@@ -241,20 +250,11 @@ fn _bench_fleet_steps(
     let p = sc.plant().map_err(|e| param_err(e.to_string()))?;
     let pool = spherebot_plant::pool(threads).map_err(|e| param_err(e.to_string()))?;
     let u = vec![Inputs::new(1.0, 0.0); robots];
-    let plants = vec![p; robots];
-    let mut lanes = (sc.solver.integrator == Integrator::Rk4)
-        .then(|| spherebot_plant::LaneFleet::new(plants.clone()).map(|f| f.on(Some(pool.clone()))))
-        .transpose()
-        .map_err(|e| param_err(e.to_string()))?;
-    let mut scalar = spherebot_plant::Fleet::new(plants).on(Some(pool));
+    let mut fleet = fleet::Inner::new(vec![p; robots], pool)?;
     Ok(py.detach(|| {
         let t0 = std::time::Instant::now();
         for _ in 0..steps {
-            match lanes.as_mut() {
-                Some(f) => std::hint::black_box(f.step(dt, &u)).map(|_| ()),
-                None => std::hint::black_box(scalar.step(dt, &u)).map(|_| ()),
-            }
-            .ok();
+            std::hint::black_box(fleet.step(dt, &u)).ok();
         }
         t0.elapsed().as_secs_f64()
     }))

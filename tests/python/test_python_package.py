@@ -134,6 +134,10 @@ def test_unknown_and_out_of_bounds_names_are_parameter_errors():
         spherebot.Plant(R=-1)
     with pytest.raises(spherebot.ParameterError, match="`m_shell` must be a real number, got str"):
         spherebot.Plant(m_shell="heavy")
+    with pytest.raises(spherebot.ParameterError, match="`max_steps` = -3 is invalid: it must be finite and >= 1"):
+        spherebot.Plant(max_steps=-3)
+    with pytest.raises(spherebot.ParameterError, match="`max_steps` must be an integer, got float"):
+        spherebot.Plant(max_steps=2.5)
     with pytest.raises(spherebot.ParameterError, match="unknown integrator `euler`: use dopri5 or rk4"):
         spherebot.Plant(integrator="euler")
     with pytest.raises(spherebot.ParameterError, match="unknown scenario `fig9`: give a built-in name"):
