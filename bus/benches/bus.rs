@@ -5,8 +5,10 @@
 //! Plant and controller run on threads of this process; iceoryx2 still goes
 //! through shared memory and its event sockets, Zenoh through loopback TCP.
 //!
-//! Fleets: the compute limit is `Fleet::step` in-process over
-//! all cores (RK4, 1 ms steps, paper-fig3), measured in the same run; then
+//! Fleets: the compute limit is `AutoFleet::step` in-process over all cores
+//! (RK4, 1 ms steps, paper-fig3: four robots per SIMD block, what
+//! `serve --fleet` steps), measured in the same run before and after the bus
+//! runs, beside the scalar `Fleet::step` (the limit before the lanes); then
 //! batched lockstep (one fleet command and one reply per step, one
 //! controller thread sharing the cores with the fleet plant) over iceoryx2
 //! and Zenoh at 100 and 1000 robots, as robot-steps/s and as a percentage of
@@ -19,7 +21,7 @@ use std::time::{Duration, Instant};
 use spherebot_bus::serve::{serve_with, Server};
 use spherebot_bus::zenoh_bus::{self, ZenohMode, ZenohOptions};
 use spherebot_bus::{Client, ConnectOptions, FleetClient, ServeControl, ServeOptions, Transport};
-use spherebot_plant::{Fleet, Inputs, Plant, Scenario, SolverSettings};
+use spherebot_plant::{AutoFleet, Fleet, Inputs, Plant, Scenario, SolverSettings};
 
 const DT: f64 = 1e-3;
 
@@ -203,24 +205,36 @@ fn fleet_inputs(robots: usize, k: usize) -> Vec<Inputs> {
     (0..robots).map(|i| inputs(k + i)).collect()
 }
 
-/// The compute limit: `Fleet::step` in-process (all cores), robot-steps/s.
-fn fleet_limit(robots: usize, secs: f64) -> f64 {
-    let mut fleet = Fleet::new(rk4_fleet_plants(robots));
+/// In-process robot-steps/s of `step` (all cores) on `robots` robots for `secs`.
+fn in_process(name: &str, robots: usize, secs: f64, mut step: impl FnMut(&[Inputs])) -> f64 {
     let u = fleet_inputs(robots, 0);
     for _ in 0..10 {
-        fleet.step(DT, &u).expect("step");
+        step(&u);
     }
     let t0 = Instant::now();
     let mut k = 0u64;
     while t0.elapsed().as_secs_f64() < secs {
-        fleet.step(DT, &u).expect("step");
+        step(&u);
         k += 1;
     }
     let rate = (k * robots as u64) as f64 / t0.elapsed().as_secs_f64();
-    println!(
-        "Fleet::step in-process      N = {robots:4}: {k:7} fleet steps = {rate:9.0} robot-steps/s (compute limit)"
-    );
+    println!("{name:27} N = {robots:4}: {k:7} fleet steps = {rate:9.0} robot-steps/s");
     rate
+}
+
+/// The compute limit, `AutoFleet::step` in-process (lanes, all cores), and
+/// the scalar `Fleet::step`: (limit, scalar) robot-steps/s.
+fn fleet_limit(robots: usize, secs: f64) -> (f64, f64) {
+    let mut auto = AutoFleet::new(rk4_fleet_plants(robots));
+    assert!(auto.is_laned(), "an RK4 fleet steps on lanes");
+    let limit = in_process("AutoFleet::step (limit)", robots, secs, |u| {
+        auto.step(DT, u).expect("step");
+    });
+    let mut fleet = Fleet::new(rk4_fleet_plants(robots));
+    let scalar = in_process("Fleet::step (scalar)", robots, secs, |u| {
+        fleet.step(DT, u).expect("step");
+    });
+    (limit, scalar)
 }
 
 /// Batched lockstep over a transport: (robot-steps/s, median round trip s).
@@ -257,21 +271,23 @@ fn fleet_batched(name: &str, t: Transport, robots: usize, secs: f64) -> (f64, St
 fn fleets(prefix: &Option<String>, secs: f64) {
     let mut rows = Vec::new();
     for robots in [100, 1000] {
-        let limit = fleet_limit(robots, secs);
+        let before = fleet_limit(robots, secs);
         let ipc = fleet_batched("iceoryx2", Transport::Iceoryx2 { prefix: prefix.clone(), spin: false }, robots, secs);
         let zen = fleet_batched("zenoh", Transport::Zenoh(zopts()), robots, secs);
-        let limit2 = fleet_limit(robots, secs);
-        rows.push((robots, limit, limit2, ipc, zen));
+        let after = fleet_limit(robots, secs);
+        rows.push((robots, before, after, ipc, zen));
     }
     println!(
-        "\nbatched lockstep, RK4 1 ms, one controller; % of the compute limit (mean of the limit before and after)"
+        "\nbatched lockstep, RK4 1 ms, one controller; % of the compute limit (AutoFleet on lanes in-process, \
+         mean of before and after the bus runs); the scalar Fleet beside it"
     );
-    println!("| robots | compute limit (robot-steps/s) | batched iceoryx2 | batched Zenoh | RTT iceoryx2 (median / p99) | RTT Zenoh (median / p99) |");
-    println!("|---|---|---|---|---|---|");
-    for (robots, l1, l2, (ri, si), (rz, sz)) in rows {
-        let limit = 0.5 * (l1 + l2);
+    println!("| robots | compute limit (robot-steps/s) | scalar Fleet (limit ÷ scalar) | batched iceoryx2 | batched Zenoh | RTT iceoryx2 (median / p99) | RTT Zenoh (median / p99) |");
+    println!("|---|---|---|---|---|---|---|");
+    for (robots, (l1, s1), (l2, s2), (ri, si), (rz, sz)) in rows {
+        let (limit, scalar) = (0.5 * (l1 + l2), 0.5 * (s1 + s2));
         println!(
-            "| {robots} | {limit:.0} ({l1:.0} / {l2:.0}) | {ri:.0} = {:.1} % | {rz:.0} = {:.1} % | {} / {} | {} / {} |",
+            "| {robots} | {limit:.0} ({l1:.0} / {l2:.0}) | {scalar:.0} ({:.2}×) | {ri:.0} = {:.1} % | {rz:.0} = {:.1} % | {} / {} | {} / {} |",
+            limit / scalar,
             100.0 * ri / limit,
             100.0 * rz / limit,
             us(si.median).trim(),
@@ -284,11 +300,16 @@ fn fleets(prefix: &Option<String>, secs: f64) {
 
 fn main() {
     // `cargo bench` passes --bench; `cargo test --benches` runs this as a quick smoke test.
+    // `cargo bench --workspace --bench bus -- --fleets-only`: the fleet table alone.
     let quick = !std::env::args().any(|a| a == "--bench");
     let n = if quick { 200 } else { 20_000 };
     let nz = if quick { 200 } else { 5_000 };
     let secs = if quick { 0.2 } else { 2.0 };
     let prefix = Some(format!("sbbench{}_", std::process::id()));
+    if std::env::args().any(|a| a == "--fleets-only") {
+        fleets(&prefix, secs);
+        return;
+    }
     let step = plant_step_alone(n, false);
     println!("plant step alone (dt = 1 ms)            median {} p99 {}", us(step.median), us(step.p99));
     let step_out = plant_step_alone(n, true);

@@ -8,6 +8,7 @@
 //! [`Plant::step`] does); the others step on. Stepping allocates nothing:
 //! the results live in the fleet and are overwritten by each step.
 
+pub mod auto;
 pub mod lanes;
 
 use rayon::prelude::*;

@@ -20,6 +20,7 @@ pub mod state;
 pub use compact::Compact;
 pub use dynamics::Model;
 pub use error::{BuildError, ParamError, SolverError, StepError};
+pub use fleet::auto::AutoFleet;
 pub use fleet::lanes::{LaneFleet, LaneFleetError, LaneFleetResetError};
 pub use fleet::{pool, Fleet, FleetError, Pool, PoolError, RobotState};
 pub use names::{Bounds, Causality, Depends, Field, Limit, N_INITIAL, N_INPUTS, N_PARAMS, N_SOLVER};

@@ -73,9 +73,9 @@ fn lane_fleets(ps: &[Plant], threads: usize) -> Vec<LaneFleet> {
 fn every_robot_of_a_lane_fleet_of_1001_equals_its_scalar_plant_over_rk4() {
     // 1001 robots: 250 full blocks and one remainder block of one robot.
     let n = 1001;
-    // 3 s simulated, not the 10 s: this test (the scalar fleet and
-    // both lane paths, every output compared every step) took 14.7 s in
-    // release on the shared 2-core machine at 3 s, so 10 s would take ~50 s.
+    // 10 s simulated (10 000 steps; 26.6 s in release on the shared 2-core
+    // machine: the scalar fleet and both lane paths, every output compared
+    // every step).
     let steps = SECONDS * 1000.0;
     let ps = plants(n, 0x019f_1ee7_1001);
     let mut scalar = Fleet::new(ps.clone()).on(Some(pool(2).expect("a pool")));
@@ -123,8 +123,8 @@ fn every_robot_of_a_lane_fleet_of_1001_equals_its_scalar_plant_over_rk4() {
     assert_eq!(again.snapshot().to_bytes(), alone.snapshot().to_bytes());
 }
 
-/// Simulated seconds of the 1001-robot test (see its comment for why not 10).
-const SECONDS: f64 = 3.0;
+/// Simulated seconds of the 1001-robot test.
+const SECONDS: f64 = 10.0;
 
 #[test]
 fn lane_failures_are_the_scalar_plants_and_the_others_step_on() {
@@ -259,4 +259,83 @@ fn a_reset_robot_starts_over_and_its_block_steps_on_bit_for_bit() {
         let half = Plant::new(p, init, SolverSettings::rk4(5e-4)).expect("plant");
         assert!(fleet.reset_robot(1, half).is_err());
     }
+}
+
+#[test]
+fn set_inputs_on_lanes_is_the_scalar_fleets() {
+    // 6 robots: a full block and a remainder block of two.
+    let ps = plants(6, 0x19_5e71);
+    for mut lanes in lane_fleets(&ps, 2) {
+        let mut scalar = Fleet::new(ps.clone());
+        let torque = |k: usize, i: usize| Inputs::new(0.3 * ((k + 2 * i) as f64).cos(), 0.2 * ((k + i) as f64).sin());
+        for k in 0..40 {
+            // Every fourth round sets some robots' held torques between steps,
+            // robot 4 (lane 0 of the remainder block) among them, and tries a
+            // non-finite torque on robot 1, which must change nothing.
+            if k % 4 == 0 {
+                for i in [0, 3, 4, 5] {
+                    let u = Inputs::new(0.1 * k as f64 / 40.0, -0.05 * i as f64);
+                    let (g, w) =
+                        (lanes.set_inputs(i, u).expect("robot").clone(), scalar.set_inputs(i, u).expect("robot"));
+                    assert!(same(&g, w), "{:?} robot {i} round {k}: {g:?} != {w:?}", lanes.path());
+                }
+                let bad = Inputs::new(f64::NAN, 0.0);
+                let (g, w) =
+                    (lanes.set_inputs(1, bad).expect("robot").clone(), scalar.set_inputs(1, bad).expect("robot"));
+                assert!(g.result.is_err() && same(&g, w), "{g:?} != {w:?}");
+                assert!(lanes.set_inputs(6, bad).is_err() && scalar.set_inputs(6, bad).is_err());
+                for i in 0..6 {
+                    let s = lanes.snapshot(i).expect("robot").to_bytes();
+                    assert_eq!(s, scalar.plants()[i].snapshot().to_bytes(), "robot {i} round {k}");
+                }
+            }
+            let u: Vec<Inputs> = (0..6).map(|i| torque(k, i)).collect();
+            let (g, w) = (lanes.step(1e-3, &u).expect("6").to_vec(), scalar.step(1e-3, &u).expect("6"));
+            for (i, (g, w)) in g.iter().zip(w).enumerate() {
+                assert!(same(g, w), "{:?} robot {i} step {k}", lanes.path());
+            }
+        }
+    }
+}
+
+#[test]
+fn an_auto_fleet_lanes_what_it_can_and_turns_scalar_for_a_plant_the_lanes_cannot_carry() {
+    use spherebot_plant::AutoFleet;
+    let ps = plants(9, 0x19_a070);
+    assert!(AutoFleet::new(ps.clone()).is_laned(), "9 RK4 robots at 1 ms");
+    assert!(!AutoFleet::new(ps[..1].to_vec()).is_laned(), "one robot steps scalar");
+    let init = InitialConditions::default();
+    let dopri = |p: &Plant| Plant::new(*p.params(), init, SolverSettings::dopri5(1e-8, 1e-8)).expect("plant");
+    let mut mixed = ps.clone();
+    mixed[4] = dopri(&ps[4]);
+    assert!(!AutoFleet::new(mixed).is_laned(), "one dopri5 robot");
+
+    let mut auto = AutoFleet::new(ps.clone()).on(Some(pool(2).expect("a pool")));
+    let mut scalar = Fleet::new(ps.clone());
+    let torque = |k: usize, i: usize| Inputs::new(0.4 * ((k * i) as f64).sin(), 0.1 * ((k + i) as f64).cos());
+    let check = |auto: &mut AutoFleet, scalar: &mut Fleet, k: usize| {
+        let u: Vec<Inputs> = (0..9).map(|i| torque(k, i)).collect();
+        let g = auto.step(1e-3, &u).expect("9").to_vec();
+        let w = scalar.step(1e-3, &u).expect("9").to_vec();
+        for (i, (g, w)) in g.iter().zip(&w).enumerate() {
+            assert!(same(g, w), "robot {i} step {k} (laned: {})", auto.is_laned());
+            assert_eq!(auto.snapshot(i).expect("robot").to_bytes(), scalar.plants()[i].snapshot().to_bytes());
+        }
+    };
+    for k in 0..30 {
+        check(&mut auto, &mut scalar, k);
+    }
+    // A compatible reset keeps the lanes; a dopri5 plant makes the fleet
+    // scalar, every other robot going on from where it was.
+    auto.reset_robot(2, ps[7].clone()).expect("robot 2");
+    scalar.reset_robot(2, ps[7].clone()).expect("robot 2");
+    assert!(auto.is_laned());
+    auto.reset_robot(6, dopri(&ps[6])).expect("robot 6");
+    scalar.reset_robot(6, dopri(&ps[6])).expect("robot 6");
+    assert!(!auto.is_laned());
+    for k in 30..60 {
+        check(&mut auto, &mut scalar, k);
+    }
+    assert!(auto.reset_robot(9, ps[0].clone()).is_err());
+    assert_eq!(auto.inputs(3), Some(scalar.plants()[3].inputs()));
 }

@@ -109,8 +109,8 @@ impl PlantServer {
     }
 
     /// The plant of the current run.
-    pub fn plant(&self) -> Option<&Plant> {
-        self.fleet.fleet().map(|f| &f.plants()[0])
+    pub fn plant(&self) -> Option<Plant> {
+        self.fleet.fleet().and_then(|f| f.plant(0))
     }
 
     /// Realtime clock: the error that halted the current run's clock, if any.
@@ -158,7 +158,7 @@ impl PlantServer {
             return false;
         }
         let Some(fleet) = self.fleet.fleet_mut() else { return false };
-        let held = fleet.plants()[0].inputs();
+        let held = fleet.inputs(0).expect("a run has its robot");
         match fleet.step_with(dt, 1, |_| held).map(|s| s[0].result.clone()) {
             Ok(Ok(_)) => {
                 self.clock_steps += 1;

@@ -1,12 +1,13 @@
 //! Layer 2: the sans-IO fleet server. One [`FleetServer`] per served fleet
 //! turns each fleet command into exactly one fleet reply, steps the fleet at
-//! most once per command ([`spherebot_plant::Fleet::step`]: in parallel on
-//! the caller's pool, [`FleetServer::on`], without allocating), and answers duplicates from its memory.
+//! most once per command ([`spherebot_plant::AutoFleet::step`]: four robots
+//! per SIMD block for fixed-step RK4, in parallel on the caller's pool,
+//! [`FleetServer::on`], without allocating), and answers duplicates from its memory.
 //! The protocol is the per-robot one (docs/protocol.md) applied to the
 //! fleet as a whole: one session, one client, one sequence; each robot's
 //! own result is in its entry.
 
-use spherebot_plant::{Fleet, Inputs, Plant, Pool, RobotState, StepError};
+use spherebot_plant::{AutoFleet, Inputs, Plant, Pool, RobotState, StepError};
 
 use crate::msg::{
     FleetCommand, FleetKind, FleetStateMsg, RobotInput, RobotStateMsg, Status, MAX_FLEET_ROBOTS, N_INITIAL, N_PARAMS,
@@ -91,7 +92,7 @@ pub fn busy_reply(bytes: &[u8], session: u64, capacity: usize) -> FleetStateMsg 
 }
 
 struct FleetRun {
-    fleet: Fleet,
+    fleet: AutoFleet,
     client: u64,
     last_seq: u64,
     last_reply: FleetStateMsg,
@@ -154,12 +155,12 @@ impl FleetServer {
     }
 
     /// The fleet of the current run.
-    pub fn fleet(&self) -> Option<&Fleet> {
+    pub fn fleet(&self) -> Option<&AutoFleet> {
         self.run.as_ref().map(|r| &r.fleet)
     }
 
     /// The fleet of the current run, to step outside the protocol (a robot's realtime clock).
-    pub(crate) fn fleet_mut(&mut self) -> Option<&mut Fleet> {
+    pub(crate) fn fleet_mut(&mut self) -> Option<&mut AutoFleet> {
         self.run.as_mut().map(|r| &mut r.fleet)
     }
 
@@ -267,7 +268,7 @@ impl FleetServer {
             Ok(p) => p,
             Err(r) => return r,
         };
-        let mut fleet = Fleet::new(vec![plant; cmd.robots as usize]).on(self.pool.clone());
+        let mut fleet = AutoFleet::new(vec![plant; cmd.robots as usize]).on(self.pool.clone());
         for i in 0..entries.len() {
             fleet.set_inputs(i, entries.get(i)).expect("index in range, torques finite (checked)");
         }

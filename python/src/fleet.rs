@@ -4,41 +4,9 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use spherebot_plant::{Inputs, Integrator, LaneFleet, Plant, RobotState, StepError, N_OUTPUTS};
+use spherebot_plant::{AutoFleet, Inputs, Integrator, Plant, StepError, N_OUTPUTS};
 
 use crate::{param_err, raise, scenario_with, step_error, type_name};
-
-pub(crate) enum Inner {
-    /// RK4: four robots to a SIMD block.
-    Lanes(LaneFleet),
-    /// dopri5 (adaptive): one robot at a time per thread.
-    Scalar(spherebot_plant::Fleet),
-}
-
-impl Inner {
-    /// The fleet of `plants` on `pool`: lanes for RK4, one robot per task for dopri5.
-    pub(crate) fn new(plants: Vec<Plant>, pool: spherebot_plant::Pool) -> PyResult<Self> {
-        match plants.first().map(|p| p.solver().integrator) {
-            Some(Integrator::Dopri5) => Ok(Inner::Scalar(spherebot_plant::Fleet::new(plants).on(Some(pool)))),
-            _ => Ok(Inner::Lanes(LaneFleet::new(plants).map_err(|e| param_err(e.to_string()))?.on(Some(pool)))),
-        }
-    }
-
-    /// One step of every robot (`u.len()` is the fleet's size).
-    pub(crate) fn step(&mut self, dt: f64, u: &[Inputs]) -> Result<(), spherebot_plant::FleetError> {
-        match self {
-            Inner::Lanes(f) => f.step(dt, u).map(|_| ()),
-            Inner::Scalar(f) => f.step(dt, u).map(|_| ()),
-        }
-    }
-
-    fn states(&self) -> &[RobotState] {
-        match self {
-            Inner::Lanes(f) => f.states(),
-            Inner::Scalar(f) => f.states(),
-        }
-    }
-}
 
 /// ``n`` robots of one scenario, stepped together on a thread pool, each
 /// robot bit-identical to its own ``Plant``.
@@ -49,7 +17,7 @@ impl Inner {
 /// ``threads=0`` uses one thread per core.
 #[pyclass(module = "spherebot")]
 pub struct Fleet {
-    inner: Inner,
+    inner: AutoFleet,
     /// One robot's plant at the scenario's start (for `reset`).
     start: Plant,
     torques: Vec<Inputs>,
@@ -120,12 +88,7 @@ impl Fleet {
         start.set_inputs(sc.inputs.at(0.0)).map_err(|e| step_error(&e))?;
         let pool = spherebot_plant::pool(threads).map_err(|e| raise("SpherebotError", (e.to_string(),)))?;
         let plants = vec![start.clone(); n];
-        let inner = match sc.solver.integrator {
-            Integrator::Rk4 => {
-                Inner::Lanes(LaneFleet::new(plants).map_err(|e| param_err(e.to_string()))?.on(Some(pool)))
-            }
-            Integrator::Dopri5 => Inner::Scalar(spherebot_plant::Fleet::new(plants).on(Some(pool))),
-        };
+        let inner = AutoFleet::new(plants).on(Some(pool));
         Ok(Fleet { inner, start, torques: Vec::with_capacity(n) })
     }
 
@@ -154,7 +117,7 @@ impl Fleet {
             return Err(e);
         }
         let inner = &mut self.inner;
-        let r = py.detach(|| inner.step(dt, &u));
+        let r = py.detach(|| inner.step(dt, &u).map(|_| ()));
         self.torques = u;
         r.map_err(|e| param_err(e.to_string()))?;
         Ok(self.statuses().into_pyarray(py))
@@ -190,29 +153,22 @@ impl Fleet {
             let snap = spherebot_plant::Snapshot::from_bytes(b).map_err(|e| raise("StateError", (e.to_string(),)))?;
             p.restore(&snap).map_err(|e| raise("StateError", (e.to_string(),)))?;
         }
-        match &mut self.inner {
-            Inner::Lanes(f) => f.reset_robot(i, p).map(|_| ()).map_err(|e| param_err(e.to_string())),
-            Inner::Scalar(f) => f.reset_robot(i, p).map(|_| ()).map_err(|e| param_err(e.to_string())),
-        }
+        self.inner.reset_robot(i, p).map(|_| ()).map_err(|e| param_err(e.to_string()))
     }
 
     /// Robot ``i``'s whole state, in the format of ``Plant.get_state``.
     fn get_state<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
         let n = self.inner.states().len();
-        let snap = match &self.inner {
-            Inner::Lanes(f) => f.snapshot(i),
-            Inner::Scalar(f) => f.plant(i).map(|p| p.snapshot()),
-        }
-        .ok_or_else(|| param_err(format!("robot index {i} is out of range: the fleet has {n} robots")))?;
+        let snap = self
+            .inner
+            .snapshot(i)
+            .ok_or_else(|| param_err(format!("robot index {i} is out of range: the fleet has {n} robots")))?;
         Ok(pyo3::types::PyBytes::new(py, &snap.to_bytes()))
     }
 
     fn __repr__(&self) -> String {
-        let kind = match &self.inner {
-            Inner::Lanes(_) => "rk4, SIMD lanes",
-            Inner::Scalar(_) => "dopri5",
-        };
-        format!("Fleet(n={}, {kind})", self.inner.states().len())
+        let kind = if self.inner.is_laned() { "rk4, SIMD lanes" } else { "one robot per task" };
+        format!("Fleet(n={}, {kind})", self.inner.len())
     }
 }
 

@@ -250,7 +250,7 @@ fn _bench_fleet_steps(
     let p = sc.plant().map_err(|e| param_err(e.to_string()))?;
     let pool = spherebot_plant::pool(threads).map_err(|e| param_err(e.to_string()))?;
     let u = vec![Inputs::new(1.0, 0.0); robots];
-    let mut fleet = fleet::Inner::new(vec![p; robots], pool)?;
+    let mut fleet = spherebot_plant::AutoFleet::new(vec![p; robots]).on(Some(pool));
     Ok(py.detach(|| {
         let t0 = std::time::Instant::now();
         for _ in 0..steps {

@@ -185,6 +185,11 @@ impl LaneFleet {
         self
     }
 
+    /// The pool it steps on ([`LaneFleet::on`]).
+    pub fn pool(&self) -> Option<&Pool> {
+        self.pool.as_ref()
+    }
+
     /// The instruction set asked for ([`LaneFleet::with_path`]).
     pub fn path(&self) -> SimdPath {
         self.path
@@ -243,6 +248,28 @@ impl LaneFleet {
         self.blocks[b] = Block::of(&chunk);
         self.states[i] = RobotState::of(&plant);
         self.plants[i] = plant;
+        Ok(&self.states[i])
+    }
+
+    /// Set robot `i`'s held torques without stepping: what
+    /// [`super::Fleet::set_inputs`] does (non-finite torques are refused in
+    /// the robot's state and change nothing; the outputs are those of the
+    /// new torques).
+    pub fn set_inputs(&mut self, i: usize, inputs: Inputs) -> Result<&RobotState, FleetError> {
+        let robots = self.len();
+        let mut p = self.plant(i).ok_or(FleetError::Index { index: i, robots })?;
+        let result = p.set_inputs(inputs).map(|()| StepReport::default());
+        if result.is_ok() {
+            let b = &mut self.blocks[i / LANES];
+            b.inputs[i % LANES] = inputs;
+            if i.is_multiple_of(LANES) {
+                // The padding lanes copy robot 0 of the block.
+                for l in b.real..LANES {
+                    b.inputs[l] = inputs;
+                }
+            }
+        }
+        self.states[i] = RobotState { result, time: p.time(), outputs: p.outputs() };
         Ok(&self.states[i])
     }
 
