@@ -418,6 +418,7 @@ mod tests {
         assert_eq!(s.handle(&step_cmd(1, 12, 3, 3), e).status, Status::SessionMismatch as u16);
         let r = s.handle(&reset_cmd(0, 5, 3), Entries::Typed(&[]));
         assert_eq!((r.status, r.count, r.robots, r.session), (Status::Ok as u16, 3, 3, 77));
+        assert!(s.fleet().is_some_and(AutoFleet::is_laned), "an RK4 fleet is served on lanes");
         let a = s.handle(&step_cmd(1, 77, 3, 3), e);
         assert_eq!((a.status, a.count), (Status::Ok as u16, 3));
         assert_eq!(s.steps, 3);
