@@ -256,27 +256,32 @@ pub fn serve_fleet(
         robot: fleet.to_string(),
         source: std::io::Error::other(e.to_string()),
     })?;
-    let mut server = FleetServer::with_session(random_id()).on(pool);
+    let mut server = FleetServer::with_session(random_id()).on(pool.clone());
     server.step_budget = opts.step_budget;
     let mut bare = BareFleet { session: random_id() };
     let session = if kind == Server::Bare { bare.session } else { server.session() };
-    let r = side.run_fleet(fleet, &mut |t| {
-        // Announced once the transport's services exist, as for a robot.
-        ctl.emit(&ServeEvent::Started { robot: fleet, session });
-        let mut on_event = |event: PeerEvent| {
-            if event == PeerEvent::TerminationRequested {
-                ctl.stop();
+    // The loop runs on a thread of the pool: a fleet step then starts on the
+    // thread that received its command, and only the pool's other threads
+    // are woken for it (not every thread, with this one waiting on them).
+    let r = pool.install(|| {
+        side.run_fleet(fleet, &mut |t| {
+            // Announced once the transport's services exist, as for a robot.
+            ctl.emit(&ServeEvent::Started { robot: fleet, session });
+            let mut on_event = |event: PeerEvent| {
+                if event == PeerEvent::TerminationRequested {
+                    ctl.stop();
+                }
+                ctl.emit(&ServeEvent::Peer { robot: fleet, event: &event });
+            };
+            let handler: &mut dyn FleetHandler = match kind {
+                Server::Plant => &mut server,
+                Server::Bare => &mut bare,
+            };
+            while !ctl.stopping() {
+                t.serve_one(IDLE, &mut on_event, handler)?;
             }
-            ctl.emit(&ServeEvent::Peer { robot: fleet, event: &event });
-        };
-        let handler: &mut dyn FleetHandler = match kind {
-            Server::Plant => &mut server,
-            Server::Bare => &mut bare,
-        };
-        while !ctl.stopping() {
-            t.serve_one(IDLE, &mut on_event, handler)?;
-        }
-        Ok(())
+            Ok(())
+        })
     });
     ctl.emit(&ServeEvent::Stopped { robot: fleet, replies: server.replies, steps: server.steps, overruns: 0 });
     r

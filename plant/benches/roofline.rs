@@ -21,7 +21,8 @@
 //!   scalar `Plant` step run on one thread (against one core's peak); the
 //!   fleets of 1000 robots on a pool of every core (against the machine's).
 //!
-//! `cargo bench -p spherebot-plant --bench roofline`
+//! `cargo bench -p spherebot-plant --bench roofline`; its binary with
+//! `--derivatives N` only evaluates N derivatives (for cachegrind's counts).
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -60,6 +61,17 @@ fn main() {
     let model = QuatModel::new(sc.params);
     let y = from_initial(&sc.initial);
     let inp = Inputs::new(1.0, 0.3);
+    // `roofline --derivatives N`: N derivatives and nothing else, for an
+    // instruction and load count (valgrind --tool=cachegrind, run with N and
+    // with 0; the difference ÷ N is one derivative's).
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--derivatives") {
+        let n: u64 = args.get(i + 1).and_then(|v| v.parse().ok()).expect("--derivatives N");
+        for _ in 0..n {
+            black_box(model.derivative(black_box(&y), black_box(inp))).ok();
+        }
+        return;
+    }
     let d = derivative_ops(&model, &y, inp);
     let o = derivative_and_outputs_ops(&model, &y, inp);
     let step_flops = 5 * d.flops() + 2 * o.flops() + STAGE_FLOPS;
