@@ -12,8 +12,9 @@ use crate::{param_err, raise, scenario_with, step_error, type_name};
 /// robot bit-identical to its own ``Plant``.
 ///
 /// ``Fleet(n, scenario="paper-fig3", integrator="rk4", threads=0, **overrides)``:
-/// RK4 fleets step four robots per SIMD block (AVX2 where the CPU has it);
-/// ``integrator="dopri5"`` steps each robot with its adaptive solver.
+/// RK4 fleets of two robots or more step four robots per SIMD block (AVX2
+/// where the CPU has it); one robot, and ``integrator="dopri5"``, step each
+/// robot with its own solver.
 /// ``threads=0`` uses one thread per core.
 #[pyclass(module = "spherebot")]
 pub struct Fleet {

@@ -1,6 +1,6 @@
 //! A fleet laid out for the vector units (issue 19): [`LaneFleet`] holds its
 //! robots' states and held inputs as structure of arrays in blocks of
-//! [`LANES`] robots (one robot per lane of [`F64x4`]), steps each block by
+//! [`LANES`] robots (one robot per lane of [`Lanes`]), steps each block by
 //! one batched fixed-step RK4, and spreads the blocks over the caller's
 //! thread pool ([`LaneFleet::on`]; rayon's global pool when none is given).
 //!
@@ -41,7 +41,7 @@ use rayon::prelude::*;
 use super::{FleetError, Pool, RobotState};
 use crate::chartfree::dual::Scalar;
 use crate::chartfree::lanes::{
-    derivative_and_outputs_lanes_on, derivative_lanes_on, simd_path, F64x4, LaneModel, Lanes, SimdPath,
+    derivative_and_outputs_lanes_on, derivative_lanes_on, simd_path, LaneModel, Lanes, SimdPath,
 };
 use crate::chartfree::model::{QState, IQ, N_QSTATES};
 use crate::chartfree::{ChartFreeOutputs, Dense, EulerTracker};
@@ -50,8 +50,11 @@ use crate::plant::{chart_of, check_inputs, outputs_of, Plant, Snapshot, StepRepo
 use crate::solver::{Integrator, SolverMemory};
 use crate::state::{check_contact, ContactViolation, Inputs};
 
-/// Robots per block (one per lane of [`F64x4`]).
+/// Robots per block (one per lane of [`Lanes`]).
 pub const LANES: usize = 4;
+
+/// One value of every robot of a block.
+type V = Lanes<LANES>;
 
 /// Fewest blocks one rayon task steps (a block step is a few µs).
 const MIN_BLOCKS_PER_TASK: usize = 2;
@@ -95,7 +98,7 @@ pub enum LaneFleetResetError {
 #[derive(Debug, Clone)]
 struct Block {
     model: LaneModel<LANES>,
-    y: [F64x4; N_QSTATES],
+    y: [V; N_QSTATES],
     time: [f64; LANES],
     inputs: [Inputs; LANES],
     tracker: [EulerTracker; LANES],
@@ -430,7 +433,7 @@ fn rk4_block(
             if !active[l] {
                 continue;
             }
-            let q = |v: &[F64x4; N_QSTATES]| -> [f64; 4] { std::array::from_fn(|k| v[IQ + k].0[l]) };
+            let q = |v: &[V; N_QSTATES]| -> [f64; 4] { std::array::from_fn(|k| v[IQ + k].0[l]) };
             let dense = Dense::hermite(t[l], hl[l], &q(&cur), &q(&k1), &q(&next), &q(&kn));
             tr[l].advance(dense.t0(), dense.t1(), |s| dense.eval_slice::<4>(s, 0));
             t_good[l] = dense.t1();
@@ -442,8 +445,8 @@ fn rk4_block(
             // coefficients and `Dense::poly`, the same operations per lane.
             let th = Lanes(std::array::from_fn(|l| (t1[l] - t[l]) / hl[l]));
             let th1 = 1.0 - th;
-            let (hv, zero) = (Lanes(hl), F64x4::splat(0.0));
-            let yc: [F64x4; N_QSTATES] = std::array::from_fn(|i| {
+            let (hv, zero) = (Lanes(hl), V::splat(0.0));
+            let yc: [V; N_QSTATES] = std::array::from_fn(|i| {
                 let d = next[i] - cur[i];
                 let r2 = hv * k1[i] - d;
                 let r3 = d - hv * kn[i] - r2;
@@ -477,10 +480,10 @@ fn rk4_block(
 
 /// `ode::axpy` on lanes: y + h·Σ c·k, the sum from 0 in the terms' order.
 #[inline(always)]
-fn axpy<const K: usize>(y: &[F64x4; N_QSTATES], h: f64, terms: &[(f64, &[F64x4; N_QSTATES]); K]) -> [F64x4; N_QSTATES] {
+fn axpy<const K: usize>(y: &[V; N_QSTATES], h: f64, terms: &[(f64, &[V; N_QSTATES]); K]) -> [V; N_QSTATES] {
     let mut out = *y;
     for (i, o) in out.iter_mut().enumerate() {
-        let mut acc = F64x4::splat(0.0);
+        let mut acc = V::splat(0.0);
         for (c, k) in terms {
             acc = acc + *c * k[i];
         }
@@ -492,11 +495,11 @@ fn axpy<const K: usize>(y: &[F64x4; N_QSTATES], h: f64, terms: &[(f64, &[F64x4; 
 /// `HeldInputs::project` per lane: the quaternion and its derivative scaled
 /// by 1/|q| where |q| is finite and > 0, left alone elsewhere.
 #[inline(always)]
-fn project(y: &mut [F64x4; N_QSTATES], dy: &mut [F64x4; N_QSTATES]) {
+fn project(y: &mut [V; N_QSTATES], dy: &mut [V; N_QSTATES]) {
     let n = (y[IQ] * y[IQ] + y[IQ + 1] * y[IQ + 1] + y[IQ + 2] * y[IQ + 2] + y[IQ + 3] * y[IQ + 3]).sqrt();
     let s = 1.0 / n;
     let ok = n.0.map(|v| v.is_finite() && v > 0.0);
-    let sel = |a: F64x4, b: F64x4| Lanes(std::array::from_fn(|l| if ok[l] { a.0[l] } else { b.0[l] }));
+    let sel = |a: V, b: V| Lanes(std::array::from_fn(|l| if ok[l] { a.0[l] } else { b.0[l] }));
     for i in IQ..IQ + 4 {
         y[i] = sel(y[i] * s, y[i]);
         dy[i] = sel(dy[i] * s, dy[i]);
