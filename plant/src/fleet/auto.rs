@@ -31,12 +31,11 @@ pub enum AutoFleet {
 impl AutoFleet {
     /// A fleet of these plants (robot `i` is `plants[i]`), on lanes if it can be.
     pub fn new(plants: Vec<Plant>) -> Self {
-        if plants.len() >= MIN_LANED {
-            if let Ok(f) = LaneFleet::new(plants.clone()) {
-                return AutoFleet::Lanes(f);
-            }
+        if plants.len() >= MIN_LANED && LaneFleet::check(&plants).is_ok() {
+            AutoFleet::Lanes(LaneFleet::new(plants).expect("checked"))
+        } else {
+            AutoFleet::Scalar(Fleet::new(plants))
         }
-        AutoFleet::Scalar(Fleet::new(plants))
     }
 
     /// The fleet stepping on `pool` (else on rayon's global pool).
@@ -99,7 +98,8 @@ impl AutoFleet {
             return Err(FleetError::Index { index: i, robots });
         }
         if let AutoFleet::Lanes(f) = self {
-            if f.reset_robot(i, plant.clone()).is_ok() {
+            if f.carries(&plant) {
+                f.reset_robot(i, plant).expect("index and plant checked");
                 return Ok(&self.states()[i]);
             }
             let plants = (0..robots).map(|j| f.plant(j).expect("a robot of the fleet")).collect();

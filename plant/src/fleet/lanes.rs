@@ -155,16 +155,8 @@ impl LaneFleet {
     /// current state). Every plant must integrate with fixed-step RK4 at one
     /// common step length.
     pub fn new(plants: Vec<Plant>) -> Result<Self, LaneFleetError> {
+        Self::check(&plants)?;
         let first = plants.first().map_or(0.0, |p| p.solver().step_limit());
-        for (robot, p) in plants.iter().enumerate() {
-            let s = p.solver();
-            if s.integrator != Integrator::Rk4 {
-                return Err(LaneFleetError::NotRk4 { robot, integrator: s.integrator });
-            }
-            if s.step_limit().to_bits() != first.to_bits() {
-                return Err(LaneFleetError::MixedStep { robot, step: s.step_limit(), first });
-            }
-        }
         Ok(LaneFleet {
             blocks: plants.chunks(LANES).map(Block::of).collect(),
             states: plants.iter().map(RobotState::of).collect(),
@@ -173,6 +165,17 @@ impl LaneFleet {
             path: simd_path(),
             pool: None,
         })
+    }
+
+    /// Can these plants make a lane fleet ([`LaneFleet::new`]'s refusal, without building it)?
+    pub fn check(plants: &[Plant]) -> Result<(), LaneFleetError> {
+        let first = plants.first().map_or(0.0, |p| p.solver().step_limit());
+        plants.iter().enumerate().try_for_each(|(robot, p)| lane_compatible(robot, p, first))
+    }
+
+    /// Would [`LaneFleet::reset_robot`] take this plant (RK4 at the fleet's step)?
+    pub fn carries(&self, plant: &Plant) -> bool {
+        lane_compatible(0, plant, self.h).is_ok()
     }
 
     /// The fleet stepping on `pool` (else on rayon's global pool).
@@ -234,13 +237,7 @@ impl LaneFleet {
         if i >= robots {
             return Err(FleetError::Index { index: i, robots }.into());
         }
-        let s = plant.solver();
-        if s.integrator != Integrator::Rk4 {
-            return Err(LaneFleetError::NotRk4 { robot: i, integrator: s.integrator }.into());
-        }
-        if s.step_limit().to_bits() != self.h.to_bits() {
-            return Err(LaneFleetError::MixedStep { robot: i, step: s.step_limit(), first: self.h }.into());
-        }
+        lane_compatible(i, &plant, self.h)?;
         let b = i / LANES;
         let range = b * LANES..(b * LANES + LANES).min(robots);
         // The block's robots as plants in their current states, robot i replaced.
@@ -320,6 +317,18 @@ impl LaneFleet {
         }
         Ok(&self.states)
     }
+}
+
+/// Robot `robot`'s plant integrates as a lane fleet stepping RK4 at `h` does.
+fn lane_compatible(robot: usize, p: &Plant, h: f64) -> Result<(), LaneFleetError> {
+    let s = p.solver();
+    if s.integrator != Integrator::Rk4 {
+        return Err(LaneFleetError::NotRk4 { robot, integrator: s.integrator });
+    }
+    if s.step_limit().to_bits() != h.to_bits() {
+        return Err(LaneFleetError::MixedStep { robot, step: s.step_limit(), first: h });
+    }
+    Ok(())
 }
 
 /// `Plant::step` then `Plant::outputs` for the four robots of a block;
