@@ -7,12 +7,15 @@
 //!
 //! Fleets: the compute limit is `AutoFleet::step` in-process over all cores
 //! (RK4, 1 ms steps, paper-fig3: four robots per SIMD block, what
-//! `serve --fleet` steps), measured in the same run before and after the bus
-//! runs, beside the scalar `Fleet::step` (the limit before the lanes); then
-//! batched lockstep (one fleet command and one reply per step, one
-//! controller thread sharing the cores with the fleet plant) over iceoryx2
-//! and Zenoh at 100 and 1000 robots, as robot-steps/s and as a percentage of
-//! that limit, and the median latency of one batched round trip.
+//! `serve --fleet` steps), beside the scalar `Fleet::step` (the limit before
+//! the lanes); then batched lockstep (one fleet command and one reply per
+//! step, one controller thread sharing the cores with the fleet plant) over
+//! iceoryx2 and Zenoh at 100 and 1000 robots, as a percentage of that limit,
+//! and the bare echo of the same messages (`Server::Bare`) as the
+//! transport's own round trip b, with the share t / (t + b) that a fleet
+//! step t at the limit would get if it simply added to it. All of these are
+//! measured in interleaved rounds of short slices, every percentage against
+//! the limit of its own round: the machine drifts by more than the effects.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -222,78 +225,179 @@ fn in_process(name: &str, robots: usize, secs: f64, mut step: impl FnMut(&[Input
     rate
 }
 
-/// The compute limit, `AutoFleet::step` in-process (lanes, all cores), and
-/// the scalar `Fleet::step`: (limit, scalar) robot-steps/s.
-fn fleet_limit(robots: usize, secs: f64) -> (f64, f64) {
-    let mut auto = AutoFleet::new(rk4_fleet_plants(robots));
-    assert!(auto.is_laned(), "an RK4 fleet steps on lanes");
-    let limit = in_process("AutoFleet::step (limit)", robots, secs, |u| {
-        auto.step(DT, u).expect("step");
-    });
-    let mut fleet = Fleet::new(rk4_fleet_plants(robots));
-    let scalar = in_process("Fleet::step (scalar)", robots, secs, |u| {
-        fleet.step(DT, u).expect("step");
-    });
-    (limit, scalar)
+/// The in-process fleets of one size: the compute limit, `AutoFleet::step`
+/// (lanes, all cores), and the scalar `Fleet::step` beside it.
+struct InProcess {
+    auto: AutoFleet,
+    scalar: Fleet,
+    robots: usize,
 }
 
-/// Batched lockstep over a transport: (robot-steps/s, median round trip s).
-fn fleet_batched(name: &str, t: Transport, robots: usize, secs: f64) -> (f64, Stats) {
-    let ctl = ServeControl::silent();
-    let fleet = format!("fleet-{}-{robots}-{}", std::process::id(), name.replace(' ', "_"));
-    let opts = ServeOptions::new(t.clone(), &fleet);
-    let c2 = ctl.clone();
-    let h = std::thread::spawn(move || spherebot_bus::serve_fleet(&opts, Server::Plant, 0, &c2).expect("serve"));
-    let mut o = ConnectOptions::new(t.clone(), &fleet);
-    o.timeout = Duration::from_secs(60);
-    let mut c = FleetClient::connect(&o).expect("connect");
-    let sc = Scenario::builtin("paper-fig3").expect("builtin");
-    c.reset(robots, &sc.params, &sc.initial, &SolverSettings::rk4(DT), &[]).expect("reset");
-    let u = fleet_inputs(robots, 0);
-    for _ in 0..10 {
-        c.step(DT, &u).expect("step");
+impl InProcess {
+    fn new(robots: usize) -> Self {
+        let auto = AutoFleet::new(rk4_fleet_plants(robots));
+        assert!(auto.is_laned(), "an RK4 fleet steps on lanes");
+        InProcess { auto, scalar: Fleet::new(rk4_fleet_plants(robots)), robots }
     }
-    let mut rtt = Vec::new();
-    let t0 = Instant::now();
-    while t0.elapsed().as_secs_f64() < secs {
-        let s = Instant::now();
-        c.step(DT, &u).expect("step");
-        rtt.push(s.elapsed().as_secs_f64());
+
+    /// (limit, scalar) robot-steps/s, each for `secs`.
+    fn rates(&mut self, secs: f64) -> (f64, f64) {
+        let (robots, auto, scalar) = (self.robots, &mut self.auto, &mut self.scalar);
+        let limit = in_process("AutoFleet::step (limit)", robots, secs, |u| {
+            auto.step(DT, u).expect("step");
+        });
+        let scalar = in_process("Fleet::step (scalar)", robots, secs, |u| {
+            scalar.step(DT, u).expect("step");
+        });
+        (limit, scalar)
     }
-    let wall = t0.elapsed().as_secs_f64();
-    let rate = (rtt.len() * robots) as f64 / wall;
-    drop(c);
-    ctl.stop();
-    let _ = h.join();
-    (rate, stats(rtt))
 }
 
-fn fleets(prefix: &Option<String>, secs: f64) {
+/// One served fleet (`serve_fleet` on a thread of this process, the plant
+/// or the bare echo of the same messages) and its controller, kept up
+/// across the rounds.
+struct Served {
+    ctl: ServeControl,
+    handle: std::thread::JoinHandle<()>,
+    client: FleetClient,
+    inputs: Vec<Inputs>,
+}
+
+impl Served {
+    fn start(name: &str, t: Transport, kind: Server, robots: usize) -> Self {
+        let ctl = ServeControl::silent();
+        let fleet = format!("fleet-{}-{robots}-{}", std::process::id(), name.replace(' ', "_"));
+        let opts = ServeOptions::new(t.clone(), &fleet);
+        let c2 = ctl.clone();
+        let handle = std::thread::spawn(move || spherebot_bus::serve_fleet(&opts, kind, 0, &c2).expect("serve"));
+        let mut o = ConnectOptions::new(t, &fleet);
+        o.timeout = Duration::from_secs(60);
+        let mut client = FleetClient::connect(&o).expect("connect");
+        let sc = Scenario::builtin("paper-fig3").expect("builtin");
+        client.reset(robots, &sc.params, &sc.initial, &SolverSettings::rk4(DT), &[]).expect("reset");
+        let inputs = fleet_inputs(robots, 0);
+        for _ in 0..10 {
+            client.step(DT, &inputs).expect("step");
+        }
+        Served { ctl, handle, client, inputs }
+    }
+
+    /// Batched lockstep for `secs`: (robot-steps/s, round trips in s).
+    fn run(&mut self, secs: f64) -> (f64, Vec<f64>) {
+        let mut rtt = Vec::new();
+        let t0 = Instant::now();
+        while t0.elapsed().as_secs_f64() < secs {
+            let s = Instant::now();
+            self.client.step(DT, &self.inputs).expect("step");
+            rtt.push(s.elapsed().as_secs_f64());
+        }
+        let rate = (rtt.len() * self.inputs.len()) as f64 / t0.elapsed().as_secs_f64();
+        (rate, rtt)
+    }
+
+    fn stop(self) {
+        drop(self.client);
+        self.ctl.stop();
+        let _ = self.handle.join();
+    }
+}
+
+/// Median, least and greatest of `v`.
+fn spread(v: &[f64]) -> (f64, f64, f64) {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    (s[s.len() / 2], s[0], s[s.len() - 1])
+}
+
+fn pct((med, lo, hi): (f64, f64, f64)) -> String {
+    format!("{:.1} % ({:.1}–{:.1})", 100.0 * med, 100.0 * lo, 100.0 * hi)
+}
+
+/// The fleet table. The machine drifts (the limit alone moves by a fifth
+/// within a minute), so the figures are taken in `rounds` rounds of short
+/// slices, each round measuring the limit, both transports and their bare
+/// echoes back to back; every percentage is of the limit of its own round,
+/// and the table gives the median and the range over the rounds.
+fn fleets(prefix: &Option<String>, secs: f64, rounds: usize) {
+    let slice = secs / rounds as f64;
+    let ipc_t = || Transport::Iceoryx2 { prefix: prefix.clone(), spin: false };
     let mut rows = Vec::new();
     for robots in [100, 1000] {
-        let before = fleet_limit(robots, secs);
-        let ipc = fleet_batched("iceoryx2", Transport::Iceoryx2 { prefix: prefix.clone(), spin: false }, robots, secs);
-        let zen = fleet_batched("zenoh", Transport::Zenoh(zopts()), robots, secs);
-        let after = fleet_limit(robots, secs);
-        rows.push((robots, before, after, ipc, zen));
+        let mut local = InProcess::new(robots);
+        let mut ipc = Served::start("iceoryx2", ipc_t(), Server::Plant, robots);
+        let mut zen = Served::start("zenoh", Transport::Zenoh(zopts()), Server::Plant, robots);
+        let mut ipc_bare = Served::start("iceoryx2 bare", ipc_t(), Server::Bare, robots);
+        let mut zen_bare = Served::start("zenoh bare", Transport::Zenoh(zopts()), Server::Bare, robots);
+        let (mut limits, mut speedups) = (Vec::new(), Vec::new());
+        let (mut of_ipc, mut of_zen, mut share_ipc, mut share_zen) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut rtt_ipc, mut rtt_zen, mut bare_ipc, mut bare_zen) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..rounds {
+            let (limit, scalar) = local.rates(slice);
+            let (ri, ti) = ipc.run(slice);
+            let (rz, tz) = zen.run(slice);
+            let (_, bi) = ipc_bare.run(slice);
+            let (_, bz) = zen_bare.run(slice);
+            // One fleet step at the limit, t, and its share if it simply added
+            // to the bare echo's round trip of the same messages, b.
+            let t = robots as f64 / limit;
+            let (bi, bz) = (stats(bi).median, stats(bz).median);
+            limits.push(limit);
+            speedups.push(limit / scalar);
+            of_ipc.push(ri / limit);
+            of_zen.push(rz / limit);
+            share_ipc.push(t / (t + bi));
+            share_zen.push(t / (t + bz));
+            rtt_ipc.extend(ti);
+            rtt_zen.extend(tz);
+            bare_ipc.push(bi);
+            bare_zen.push(bz);
+        }
+        for s in [ipc, zen, ipc_bare, zen_bare] {
+            s.stop();
+        }
+        let (si, sz) = (stats(rtt_ipc), stats(rtt_zen));
+        let (bi, bz) = (spread(&bare_ipc).0, spread(&bare_zen).0);
+        rows.push((
+            robots,
+            spread(&limits),
+            spread(&speedups),
+            spread(&of_ipc),
+            spread(&of_zen),
+            spread(&share_ipc),
+            spread(&share_zen),
+            si,
+            sz,
+            bi,
+            bz,
+        ));
     }
     println!(
-        "\nbatched lockstep, RK4 1 ms, one controller; % of the compute limit (AutoFleet on lanes in-process, \
-         mean of before and after the bus runs); the scalar Fleet beside it"
+        "\nbatched lockstep, RK4 1 ms, one controller, {rounds} interleaved rounds of {slice:.2} s per figure; \
+         % of the compute limit (AutoFleet on lanes in-process) of the same round: median (range over the rounds); \
+         t / (t + b): the share left if one fleet step at the limit (t) simply added to the bare echo's round trip \
+         of the same messages (b)"
     );
-    println!("| robots | compute limit (robot-steps/s) | scalar Fleet (limit ÷ scalar) | batched iceoryx2 | batched Zenoh | RTT iceoryx2 (median / p99) | RTT Zenoh (median / p99) |");
-    println!("|---|---|---|---|---|---|---|");
-    for (robots, (l1, s1), (l2, s2), (ri, si), (rz, sz)) in rows {
-        let (limit, scalar) = (0.5 * (l1 + l2), 0.5 * (s1 + s2));
+    println!("| robots | compute limit (robot-steps/s) | limit ÷ scalar Fleet | batched iceoryx2 | batched Zenoh | t / (t + b) iceoryx2 | t / (t + b) Zenoh | RTT iceoryx2 (median / p99) | RTT Zenoh (median / p99) | bare echo RTT b, iceoryx2 / Zenoh (median) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for (robots, limit, speedup, oi, oz, ci, cz, si, sz, bi, bz) in rows {
         println!(
-            "| {robots} | {limit:.0} ({l1:.0} / {l2:.0}) | {scalar:.0} ({:.2}×) | {ri:.0} = {:.1} % | {rz:.0} = {:.1} % | {} / {} | {} / {} |",
-            limit / scalar,
-            100.0 * ri / limit,
-            100.0 * rz / limit,
+            "| {robots} | {:.0} ({:.0}–{:.0}) | {:.2}× ({:.2}–{:.2}) | {} | {} | {} | {} | {} / {} | {} / {} | {} / {} |",
+            limit.0,
+            limit.1,
+            limit.2,
+            speedup.0,
+            speedup.1,
+            speedup.2,
+            pct(oi),
+            pct(oz),
+            pct(ci),
+            pct(cz),
             us(si.median).trim(),
             us(si.p99).trim(),
             us(sz.median).trim(),
-            us(sz.p99).trim()
+            us(sz.p99).trim(),
+            us(bi).trim(),
+            us(bz).trim()
         );
     }
 }
@@ -306,8 +410,9 @@ fn main() {
     let nz = if quick { 200 } else { 5_000 };
     let secs = if quick { 0.2 } else { 2.0 };
     let prefix = Some(format!("sbbench{}_", std::process::id()));
+    let rounds = if quick { 2 } else { 7 };
     if std::env::args().any(|a| a == "--fleets-only") {
-        fleets(&prefix, secs);
+        fleets(&prefix, 2.0 * secs, rounds);
         return;
     }
     let step = plant_step_alone(n, false);
@@ -323,5 +428,5 @@ fn main() {
     for robots in [1, 10, 100] {
         throughput("zenoh", Transport::Zenoh(zopts()), robots, secs);
     }
-    fleets(&prefix, secs);
+    fleets(&prefix, 2.0 * secs, rounds);
 }
