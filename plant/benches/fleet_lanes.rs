@@ -1,7 +1,9 @@
 //! A fleet of 1000 robots on RK4 at 1 ms: the scalar `Fleet` (one
 //! `Plant::step` + `Plant::outputs` per robot, the baseline) against the
 //! `LaneFleet` (blocks of four robots on lanes) on the AVX2 path and on the
-//! portable one, in the same run, on a pool of 2 threads and of 1. The
+//! portable one, and on the AVX2 path without the factor shared between a
+//! step's outputs and the next step's first derivative, in the same run,
+//! on a pool of 2 threads and of 1. The
 //! variants are timed in interleaved rounds (so a load change on a shared
 //! machine hits them alike); each round steps every variant `STEPS` times
 //! and the best round of each counts. Prints robot-steps per second and the
@@ -61,7 +63,7 @@ fn main() {
     // `cargo bench` passes `--bench`; nothing else is read.
     let ps = plants();
     println!("fleet of {ROBOTS} robots, RK4 at 1 ms, best of {ROUNDS} interleaved rounds of {STEPS} steps");
-    println!("{:>8} {:>16} {:>16} {:>10}", "threads", "variant", "robot-steps/s", "vs scalar");
+    println!("{:>8} {:>24} {:>16} {:>10}", "threads", "variant", "robot-steps/s", "vs scalar");
     for threads in [2, 1] {
         let p = pool(threads).expect("a pool");
         let mut variants: Vec<(String, Variant)> =
@@ -72,6 +74,16 @@ fn main() {
             }
             let f = LaneFleet::new(ps.clone()).expect("RK4 plants").with_path(path).on(Some(p.clone()));
             variants.push((format!("LaneFleet {path:?}"), Variant::Lanes(f)));
+        }
+        // The same AVX2 fleet with each step's first derivative evaluated
+        // afresh, not from the factor of the last outputs at that state.
+        if available_paths().contains(&SimdPath::Avx2) {
+            let f = LaneFleet::new(ps.clone())
+                .expect("RK4 plants")
+                .with_path(SimdPath::Avx2)
+                .sharing_factor(false)
+                .on(Some(p.clone()));
+            variants.push(("LaneFleet Avx2 unshared".into(), Variant::Lanes(f)));
         }
         let mut best = vec![0.0f64; variants.len()];
         let mut k = 0;
@@ -86,7 +98,7 @@ fn main() {
             k += STEPS;
         }
         for ((name, _), b) in variants.iter().zip(&best) {
-            println!("{threads:>8} {name:>16} {b:>16.0} {:>10.2}", b / best[0]);
+            println!("{threads:>8} {name:>24} {b:>16.0} {:>10.2}", b / best[0]);
         }
     }
 }

@@ -12,7 +12,9 @@
 //!   sub-step's end, the outputs); the stage sums, the quaternion projection
 //!   and the contact interpolant add `STAGE_FLOPS` (counted from the code of
 //!   `fleet::lanes::rk4_block`, below); the Euler tracker (scalar, per
-//!   lane) is not counted.
+//!   lane) is not counted. The lane fleet takes the first of the 5
+//!   derivatives from the factor of the last outputs, taken at the same
+//!   state (`opcount::shared_derivative_ops`), so its count is smaller.
 //! - Peak: cores × f64 lanes (4 with AVX2, else 2) × 2 (an FMA is two
 //!   operations) × the clock from /proc/cpuinfo ("cpu MHz", the first
 //!   core). The physics uses no FMA (bit-identity with the scalar code), so
@@ -29,7 +31,7 @@ use std::time::Instant;
 
 use spherebot_plant::chartfree::dual::Scalar;
 use spherebot_plant::chartfree::model::{from_initial, N_QSTATES};
-use spherebot_plant::chartfree::opcount::{derivative_and_outputs_ops, derivative_ops};
+use spherebot_plant::chartfree::opcount::{derivative_and_outputs_ops, derivative_ops, shared_derivative_ops};
 use spherebot_plant::chartfree::{lanes, QuatModel};
 use spherebot_plant::{pool, Fleet, Inputs, LaneFleet, Plant, Scenario, SolverSettings};
 
@@ -75,6 +77,10 @@ fn main() {
     let d = derivative_ops(&model, &y, inp);
     let o = derivative_and_outputs_ops(&model, &y, inp);
     let step_flops = 5 * d.flops() + 2 * o.flops() + STAGE_FLOPS;
+    // The lane fleet takes a step's first derivative from the factor of the
+    // last outputs at the same state: one derivative is the shared one.
+    let sh = shared_derivative_ops(&model, &y, inp);
+    let lane_flops = 4 * d.flops() + sh.flops() + 2 * o.flops() + STAGE_FLOPS;
     println!("one derivative: {} flops ({d:?})", d.flops());
     println!("one derivative with outputs: {} flops", o.flops());
     println!(
@@ -83,6 +89,14 @@ fn main() {
         o.flops(),
         5 * d.sqrt + 2 * o.sqrt + 1,
         5 * d.sin_cos + 2 * o.sin_cos
+    );
+    println!(
+        "on the lane fleet: 4 × {} + {} (the first derivative, from the last outputs' factor) + 2 × {} + {STAGE_FLOPS} = {lane_flops} flops (and {} sqrt, {} sin_cos)",
+        d.flops(),
+        sh.flops(),
+        o.flops(),
+        4 * d.sqrt + 2 * o.sqrt + 1,
+        4 * d.sin_cos + 2 * o.sin_cos
     );
 
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -183,7 +197,7 @@ fn main() {
     row("scalar derivative, 1 thread", t_deriv, d.flops(), core_peak, "");
     row("scalar `Plant` RK4 step + outputs, 1 thread", t_step, step_flops, core_peak, "");
     row(&format!("scalar `Fleet`, {ROBOTS} robots, {cores} threads"), t_scalar, step_flops, peak, " per robot-step");
-    row(&format!("`LaneFleet`, {ROBOTS} robots, {cores} threads"), t_lanes, step_flops, peak, " per robot-step");
+    row(&format!("`LaneFleet`, {ROBOTS} robots, {cores} threads"), t_lanes, lane_flops, peak, " per robot-step");
     println!(
         "\nthe scalar derivative, {:.1} ns: its 2 sin_cos calls alone {:.1} ns ({:.0} %), a 5×5 SPD solve alone {:.1} ns ({:.0} %)",
         t_deriv * 1e9,

@@ -49,7 +49,7 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 use std::sync::OnceLock;
 
 use super::dual::{cholesky_substitute, Mixed, Param, Scalar};
-use super::model::{Coeffs, NonFiniteState, QState, QuatModel, N_OUTPUTS, N_QSTATES};
+use super::model::{Coeffs, NonFiniteState, QState, QuatModel, Torqueless, N_OUTPUTS, N_QSTATES};
 use crate::params::Params;
 
 /// `L` `f64`, one robot per lane; every operation is per lane. Aligned to
@@ -201,6 +201,16 @@ impl<const L: usize> Lanes<L> {
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // index loops read as the textbook factorization
 fn solve_spd5_block<const L: usize>(m: &[[Lanes<L>; 5]; 5], f: &[Lanes<L>; 5]) -> [Lanes<L>; 5] {
+    let (l, inv) = factor_block(m);
+    cholesky_substitute(&l, &inv, f)
+}
+
+/// The Cholesky factor of [`solve_spd5_block`] (L below the diagonal and
+/// the reciprocals of its diagonal; NaN in a lane not positive definite).
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // index loops read as the textbook factorization
+#[allow(clippy::type_complexity)] // the factor and its diagonal
+fn factor_block<const L: usize>(m: &[[Lanes<L>; 5]; 5]) -> ([[Lanes<L>; 5]; 5], [Lanes<L>; 5]) {
     let zero = Lanes::splat(0.0);
     let mut l = [[zero; 5]; 5];
     let mut inv = [zero; 5];
@@ -219,7 +229,7 @@ fn solve_spd5_block<const L: usize>(m: &[[Lanes<L>; 5]; 5], f: &[Lanes<L>; 5]) -
             l[i][j] = s * ij;
         }
     }
-    cholesky_substitute(&l, &inv, f)
+    (l, inv)
 }
 
 /// `L` robots' parameters, lane `i` from robot `i` (each validated by the
@@ -406,18 +416,63 @@ fn avx2_available() -> bool {
     }
 }
 
+/// What a second evaluation at the same state needs, whatever its torques:
+/// the gimbal axes, the Cholesky factor of the mass matrix and the
+/// right-hand side without the torques. The outputs at the end of a fleet
+/// step and the first derivative of the next step are taken at one state
+/// with different torques; this is what they share (the two `sin_cos`, the
+/// mass matrix and its factor), the bits of each unchanged.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LanePrepared<const L: usize> {
+    g: [[Lanes<L>; 3]; 3],
+    l: [[Lanes<L>; 5]; 5],
+    inv: [Lanes<L>; 5],
+    free: Torqueless<Lanes<L>>,
+}
+
+/// [`outputs_block`], and what it shares with a derivative at `y`.
+#[inline(always)]
+fn outputs_prepare_block<const L: usize>(
+    m: &LaneModel<L>,
+    y: &[Lanes<L>; N_QSTATES],
+    u: &[Lanes<L>; 2],
+) -> (LaneOutputs<L>, LanePrepared<L>) {
+    // The operations of `derivative_and_outputs_raw` on lanes: the frame and
+    // the torque-free system, the torques, the factor, the substitutions.
+    let pr = m.k.prepare(y);
+    let (l, inv) = factor_block(&pr.m);
+    let xi = cholesky_substitute(&l, &inv, &pr.free.forces(*u));
+    let (yd, out) = m.k.outputs_prepared(y, &pr, xi);
+    let checked = super::model::CHECKED_OUTPUTS.map(|i| out[i]);
+    let ok = all_finite(&checked, all_finite(&yd, [true; L]));
+    (LaneOutputs { yd, out, ok }, LanePrepared { g: pr.g(), l, inv, free: pr.free })
+}
+
+/// [`derivative_block`] at the state `p` was prepared at, with torques `u`.
+#[inline(always)]
+fn derivative_prepared_block<const L: usize>(
+    m: &LaneModel<L>,
+    y: &[Lanes<L>; N_QSTATES],
+    p: &LanePrepared<L>,
+    u: &[Lanes<L>; 2],
+) -> LaneDerivative<L> {
+    let xi = cholesky_substitute(&p.l, &p.inv, &p.free.forces(*u));
+    let yd = m.k.derivative_from(y, &p.g, xi);
+    LaneDerivative { yd, ok: all_finite(&yd, [true; L]) }
+}
+
 /// One instantiation of the lane functions, each out of line (so its body
 /// is compiled once per instantiation, not at every caller), under the
 /// attributes given (a target feature).
 macro_rules! instantiation {
     ($(#[$cfg:meta])* mod $name:ident $(, #[$feature:meta])?) => {
         $(#[$cfg])*
-        mod $name {
+        pub(crate) mod $name {
             use super::*;
 
             #[inline(never)]
             $(#[$feature])?
-            pub(super) fn derivative<const L: usize>(
+            pub(crate) fn derivative<const L: usize>(
                 m: &LaneModel<L>,
                 y: &[Lanes<L>; N_QSTATES],
                 u: &[Lanes<L>; 2],
@@ -427,12 +482,34 @@ macro_rules! instantiation {
 
             #[inline(never)]
             $(#[$feature])?
-            pub(super) fn outputs<const L: usize>(
+            pub(crate) fn outputs<const L: usize>(
                 m: &LaneModel<L>,
                 y: &[Lanes<L>; N_QSTATES],
                 u: &[Lanes<L>; 2],
             ) -> LaneOutputs<L> {
                 outputs_block(m, y, u)
+            }
+
+            #[inline(never)]
+            $(#[$feature])?
+            #[allow(clippy::type_complexity)] // the outputs and the shared part
+            pub(crate) fn outputs_prepare<const L: usize>(
+                m: &LaneModel<L>,
+                y: &[Lanes<L>; N_QSTATES],
+                u: &[Lanes<L>; 2],
+            ) -> (LaneOutputs<L>, LanePrepared<L>) {
+                outputs_prepare_block(m, y, u)
+            }
+
+            #[inline(never)]
+            $(#[$feature])?
+            pub(crate) fn derivative_prepared<const L: usize>(
+                m: &LaneModel<L>,
+                y: &[Lanes<L>; N_QSTATES],
+                p: &LanePrepared<L>,
+                u: &[Lanes<L>; 2],
+            ) -> LaneDerivative<L> {
+                derivative_prepared_block(m, y, p, u)
             }
 
             $(#[$feature])?

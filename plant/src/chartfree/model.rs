@@ -252,6 +252,32 @@ struct Bias<T> {
     bv: [T; 3],
 }
 
+/// The right-hand side of one state without the torques: its first three
+/// rows, and the terms of the drive and steer rows in their order of
+/// summation, so that [`Torqueless::forces`] gives the bits of the
+/// expression written out with the torques.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Torqueless<T> {
+    /// The rows of ω̃.
+    f: [T; 3],
+    /// c_d ḋ, then the three terms added to τ_d − c_d ḋ.
+    drive: [T; 4],
+    /// c_s β̇, then the term subtracted from and the one added to τ_s − c_s β̇.
+    steer: [T; 3],
+}
+
+impl<T: Scalar> Torqueless<T> {
+    /// The right-hand side with torques `inp` = (τ_d, τ_s):
+    /// (τ_d − c_d ḋ) + t_G,1 + t_P,1 + m_p r₃ h₀ and
+    /// (τ_s − c_s β̇) − t_P,0 + m_p (r₃ h₁ − r₂ h₂), summed left to right.
+    #[inline(always)]
+    pub(crate) fn forces(&self, inp: [T; 2]) -> [T; 5] {
+        let [cd, tg1, tp1, hd] = self.drive;
+        let [cs, tp0, hs] = self.steer;
+        [self.f[0], self.f[1], self.f[2], (inp[0] - cd) + tg1 + tp1 + hd, (inp[1] - cs) - tp0 + hs]
+    }
+}
+
 #[inline(always)]
 fn cross<T: Scalar>(a: [T; 3], b: [T; 3]) -> [T; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
@@ -364,6 +390,19 @@ impl<P: Copy> Coeffs<P> {
         f64: Mixed<T>,
         P: Param<T>,
     {
+        let (m, free, bias) = self.system_free(fr);
+        (m, free.forces(inp), bias)
+    }
+
+    /// [`Self::system`] without the torques: the mass matrix, the parts of
+    /// the right-hand side (the torques enter two of its rows, last but
+    /// one in each sum) and the velocity products.
+    #[inline(always)]
+    fn system_free<T: WithParam<P>>(&self, fr: &Frame<T>) -> ([[T; 5]; 5], Torqueless<T>, Bias<T>)
+    where
+        f64: Mixed<T>,
+        P: Param<T>,
+    {
         let p = self;
         let zero = T::cst(0.0);
         let (r_s, l) = (p.r, p.l);
@@ -429,16 +468,12 @@ impl<P: Copy> Coeffs<P> {
         m[4][4] = p.m44.lift();
 
         let rh = cross(rho, h);
-        let drive = inp[0] - p.cd * a4;
-        let steer = inp[1] - p.cs * a5;
-        let f = [
-            -tg[0] - tpg[0] - mp * rh[0],
-            -tg[1] - tpg[1] - mp * rh[1],
-            -tg[2] - tpg[2] - mp * rh[2],
-            drive + tg[1] + tpg[1] + mp * r3 * h[0],
-            steer - tpg[0] + mp * (r3 * h[1] - r2 * h[2]),
-        ];
-        (m, f, Bias { rho, r, bv })
+        let free = Torqueless {
+            f: [-tg[0] - tpg[0] - mp * rh[0], -tg[1] - tpg[1] - mp * rh[1], -tg[2] - tpg[2] - mp * rh[2]],
+            drive: [p.cd * a4, tg[1], tpg[1], mp * r3 * h[0]],
+            steer: [p.cs * a5, tpg[0], mp * (r3 * h[1] - r2 * h[2])],
+        };
+        (m, free, Bias { rho, r, bv })
     }
 
     /// ξ = (R_Gᵀ ω̇, d̈, β̈) in the gimbal basis.
@@ -470,8 +505,7 @@ impl<P: Copy> Coeffs<P> {
     {
         let fr = frame(y);
         let (xi, _) = self.solve_frame(&fr, u)?;
-        let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
-        Ok(self.assemble(y, wd, xi))
+        Ok(self.derivative_from(y, &fr.g, xi))
     }
 
     #[inline(always)]
@@ -545,9 +579,26 @@ impl<P: Copy> Coeffs<P> {
         f64: Mixed<T>,
         P: Param<T>,
     {
-        let p = self;
         let fr = frame(y);
         let (xi, b) = self.solve_frame(&fr, inp)?;
+        Ok(self.outputs_at(y, &fr, xi, &b))
+    }
+
+    /// The state derivative and the outputs from the solution ξ at `y`.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)] // two fixed-size arrays
+    fn outputs_at<T: WithParam<P>>(
+        &self,
+        y: &[T; N_QSTATES],
+        fr: &Frame<T>,
+        xi: [T; 5],
+        b: &Bias<T>,
+    ) -> ([T; N_QSTATES], [T; N_OUTPUTS])
+    where
+        f64: Mixed<T>,
+        P: Param<T>,
+    {
+        let p = self;
         let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
         let yd = self.assemble(y, wd, xi);
         let z = fr.z;
@@ -582,7 +633,7 @@ impl<P: Copy> Coeffs<P> {
             y[IX] + rw[0],
             y[IY] + rw[1],
             p.r + rw[2],
-            self.energy_t(&fr),
+            self.energy_t(fr),
             f[0],
             f[1],
             f[2],
@@ -600,7 +651,75 @@ impl<P: Copy> Coeffs<P> {
             ac[1] + p.g * z[1],
             ac[2] + p.g * z[2],
         ];
-        Ok((yd, out))
+        (yd, out)
+    }
+
+    /// What a derivative at `y` needs that the torques do not change: the
+    /// gimbal axes, the mass matrix, the right-hand side without the
+    /// torques and the velocity products (for [`super::lanes`], which
+    /// factors the matrix once for two evaluations at one state).
+    #[inline(always)]
+    pub(crate) fn prepare<T: WithParam<P>>(&self, y: &[T; N_QSTATES]) -> Prepared<T>
+    where
+        f64: Mixed<T>,
+        P: Param<T>,
+    {
+        let fr = frame(y);
+        let (m, free, bias) = self.system_free(&fr);
+        Prepared { fr, m, free, bias }
+    }
+
+    /// The state derivative and the outputs at the `y` of `pr` from its
+    /// solution ξ (the outputs of [`Self::derivative_and_outputs_raw`]).
+    #[inline(always)]
+    #[allow(clippy::type_complexity)] // two fixed-size arrays
+    pub(crate) fn outputs_prepared<T: WithParam<P>>(
+        &self,
+        y: &[T; N_QSTATES],
+        pr: &Prepared<T>,
+        xi: [T; 5],
+    ) -> ([T; N_QSTATES], [T; N_OUTPUTS])
+    where
+        f64: Mixed<T>,
+        P: Param<T>,
+    {
+        self.outputs_at(y, &pr.fr, xi, &pr.bias)
+    }
+
+    /// The state derivative at `y` from its solution ξ, with the gimbal
+    /// axes `g` (columns of R_G) of `y` (the derivative of
+    /// [`Self::derivative_raw`]).
+    #[inline(always)]
+    pub(crate) fn derivative_from<T: WithParam<P>>(
+        &self,
+        y: &[T; N_QSTATES],
+        g: &[[T; 3]; 3],
+        xi: [T; 5],
+    ) -> [T; N_QSTATES]
+    where
+        f64: Mixed<T>,
+        P: Param<T>,
+    {
+        let wd = to_world(g, [xi[0], xi[1], xi[2]]);
+        self.assemble(y, wd, xi)
+    }
+}
+
+/// [`Coeffs::prepare`]: one state's torque-free part of the equations.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Prepared<T> {
+    fr: Frame<T>,
+    /// The mass matrix in the gimbal basis (upper triangle).
+    pub(crate) m: [[T; 5]; 5],
+    /// The right-hand side without the torques.
+    pub(crate) free: Torqueless<T>,
+    bias: Bias<T>,
+}
+
+impl<T: Copy> Prepared<T> {
+    /// The gimbal axes in world components (columns of R_G).
+    pub(crate) fn g(&self) -> [[T; 3]; 3] {
+        self.fr.g
     }
 }
 

@@ -178,6 +178,23 @@ pub fn derivative_and_outputs_ops(model: &QuatModel, y: &QState, inp: Inputs) ->
     COUNT.with(|c| c.get())
 }
 
+/// The operations of a derivative at a state whose torque-free part and
+/// mass-matrix factor are already known (the lane fleet's first
+/// derivative of a step, which shares them with the last outputs at that
+/// state): the torques' two rows, the two substitutions, ω̇ to the world
+/// and the assembly of ẏ.
+pub fn shared_derivative_ops(model: &QuatModel, y: &QState, inp: Inputs) -> OpCount {
+    let yc: [Counted; N_QSTATES] = y.map(Counted);
+    let k = model.coeffs();
+    let pr = k.prepare(&yc);
+    // The factor's values do not change the count.
+    let (l, inv) = ([[Counted(0.5); 5]; 5], [Counted(1.0); 5]);
+    COUNT.with(|c| c.set(OpCount::default()));
+    let xi = cholesky_substitute(&l, &inv, &pr.free.forces([Counted(inp.tau_drive), Counted(inp.tau_steer)]));
+    let _ = k.derivative_from(&yc, &pr.g(), xi);
+    COUNT.with(|c| c.get())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -197,6 +214,10 @@ mod tests {
         assert_eq!(ca, derivative_ops(&m, &a, Inputs::new(1.0, 0.3)));
         assert!(ca.flops() > 100 && ca.sqrt == 5 && ca.sin_cos == 2 && ca.div >= 6);
         assert!(co.flops() > ca.flops());
+        let cs = shared_derivative_ops(&m, &a, Inputs::new(1.0, 0.3));
+        println!("sharing the factor: {cs:?}, {} flops", cs.flops());
+        // No square root or sin_cos is left, and at most a quarter of the work.
+        assert!(cs.sqrt == 0 && cs.sin_cos == 0 && cs.div == 0 && 4 * cs.flops() < ca.flops());
         // The counting scalar runs the very equations: same values.
         let yc = a.map(Counted);
         let d = m.derivative_t(&yc, [Counted(1.0), Counted(0.3)]).expect("regular");

@@ -40,9 +40,7 @@ use rayon::prelude::*;
 
 use super::{FleetError, Pool, RobotState};
 use crate::chartfree::dual::Scalar;
-use crate::chartfree::lanes::{
-    derivative_and_outputs_lanes_on, derivative_lanes_on, simd_path, LaneModel, Lanes, SimdPath,
-};
+use crate::chartfree::lanes::{simd_path, LaneDerivative, LaneModel, LaneOutputs, LanePrepared, Lanes, SimdPath};
 use crate::chartfree::model::{QState, IQ, N_QSTATES};
 use crate::chartfree::{ChartFreeOutputs, Dense, EulerTracker};
 use crate::error::StepError;
@@ -107,6 +105,9 @@ struct Block {
     max_steps: [u64; LANES],
     /// Real robots in the block (the other lanes copy robot 0 of the block).
     real: usize,
+    /// What the last outputs, taken at `y`, share with the next step's
+    /// first derivative (`None` in a new block: no outputs taken on lanes yet).
+    prepared: Option<LanePrepared<LANES>>,
 }
 
 impl Block {
@@ -123,6 +124,7 @@ impl Block {
             mu: std::array::from_fn(|l| pick(l).params().friction_coefficient),
             max_steps: std::array::from_fn(|l| pick(l).solver().max_steps),
             real: chunk.len(),
+            prepared: None,
         }
     }
 
@@ -148,6 +150,9 @@ pub struct LaneFleet {
     h: f64,
     path: SimdPath,
     pool: Option<Pool>,
+    /// Whether a step's first derivative reuses the factor of the last
+    /// outputs (off only to measure what that saves).
+    share: bool,
 }
 
 impl LaneFleet {
@@ -163,6 +168,7 @@ impl LaneFleet {
             plants,
             h: first,
             path: simd_path(),
+            share: true,
             pool: None,
         })
     }
@@ -188,6 +194,15 @@ impl LaneFleet {
     /// the CPU lacks AVX2). Both give the same bits.
     pub fn with_path(mut self, path: SimdPath) -> Self {
         self.path = path;
+        self
+    }
+
+    /// With `false`, every step evaluates its first derivative afresh
+    /// instead of from the factor of the last outputs at the same state
+    /// (the same bits; for the benchmark that measures the saving).
+    #[doc(hidden)]
+    pub fn sharing_factor(mut self, on: bool) -> Self {
+        self.share = on;
         self
     }
 
@@ -291,9 +306,12 @@ impl LaneFleet {
         if n != self.len() {
             return Err(FleetError::InputCount { got: n, robots: self.len() });
         }
-        let LaneFleet { blocks, states, h, path, pool, .. } = self;
-        let (h, path) = (*h, *path);
+        let LaneFleet { blocks, states, h, path, pool, share, .. } = self;
+        let (h, path, share) = (*h, *path, *share);
         let one = |b: usize, block: &mut Block, out: &mut [RobotState]| {
+            if !share {
+                block.prepared = None;
+            }
             let u = std::array::from_fn(|l| torque(b * LANES + if l < block.real { l } else { 0 }));
             step_block(path, block, dt, h, &u, out);
         };
@@ -334,7 +352,106 @@ fn lane_compatible(robot: usize, p: &Plant, h: f64) -> Result<(), LaneFleetError
 /// `Plant::step` then `Plant::outputs` for the four robots of a block;
 /// `out` holds the block's real robots. The derivatives and outputs run on
 /// `path` (each an out-of-line call into its instantiation).
+#[allow(unsafe_code)] // the AVX2 instantiation's call, after detection
 fn step_block(path: SimdPath, b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if path == SimdPath::Avx2 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the `avx2` target feature of the callee is present on
+            // this CPU (detected on the line above).
+            return unsafe { avx2::step_block(b, dt, h_max, u, out) };
+        }
+    }
+    portable::step_block(b, dt, h_max, u, out)
+}
+
+/// One instantiation of the block step under the attributes given (a
+/// target feature), calling the derivative and outputs of the same
+/// instantiation of `chartfree::lanes` (each out of line).
+macro_rules! block_instantiation {
+    ($(#[$cfg:meta])* mod $name:ident $(, #[$feature:meta])?) => {
+        $(#[$cfg])*
+        mod $name {
+            use super::*;
+            use crate::chartfree::lanes::$name as k;
+
+            /// The functions of `k`, for the block step of this module only.
+            struct K;
+
+            // SAFETY (every call below): `K` is used only inside this module's
+            // `step_block`, which has the target feature of `k`'s functions
+            // and is called only where the CPU has it (plain functions, with
+            // no feature, otherwise).
+            #[allow(unsafe_code, unused_unsafe)]
+            impl Kern for K {
+                #[inline(always)]
+                fn derivative(&self, m: &LaneModel<LANES>, y: &[V; N_QSTATES], u: &[V; 2]) -> LaneDerivative<LANES> {
+                    unsafe { k::derivative(m, y, u) }
+                }
+                #[inline(always)]
+                fn outputs(&self, m: &LaneModel<LANES>, y: &[V; N_QSTATES], u: &[V; 2]) -> LaneOutputs<LANES> {
+                    unsafe { k::outputs(m, y, u) }
+                }
+                #[inline(always)]
+                fn outputs_prepare(
+                    &self,
+                    m: &LaneModel<LANES>,
+                    y: &[V; N_QSTATES],
+                    u: &[V; 2],
+                ) -> (LaneOutputs<LANES>, LanePrepared<LANES>) {
+                    unsafe { k::outputs_prepare(m, y, u) }
+                }
+                #[inline(always)]
+                fn derivative_prepared(
+                    &self,
+                    m: &LaneModel<LANES>,
+                    y: &[V; N_QSTATES],
+                    p: &LanePrepared<LANES>,
+                    u: &[V; 2],
+                ) -> LaneDerivative<LANES> {
+                    unsafe { k::derivative_prepared(m, y, p, u) }
+                }
+            }
+
+            #[inline(never)]
+            $(#[$feature])?
+            pub(super) fn step_block(b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
+                step_block_with(&K, b, dt, h_max, u, out)
+            }
+        }
+    };
+}
+
+// Only `avx2` is enabled (never `fma`): the arithmetic stays unfused.
+block_instantiation!(#[cfg(target_arch = "x86_64")] mod avx2, #[target_feature(enable = "avx2")]);
+block_instantiation!(mod portable);
+
+/// The lane functions a block step calls (each out of line, in the
+/// instantiation of `chartfree::lanes` that matches the block step's).
+trait Kern {
+    /// `derivative_lanes`.
+    fn derivative(&self, m: &LaneModel<LANES>, y: &[V; N_QSTATES], u: &[V; 2]) -> LaneDerivative<LANES>;
+    /// `derivative_and_outputs_lanes`.
+    fn outputs(&self, m: &LaneModel<LANES>, y: &[V; N_QSTATES], u: &[V; 2]) -> LaneOutputs<LANES>;
+    /// The same outputs, and what they share with a derivative at `y`.
+    fn outputs_prepare(
+        &self,
+        m: &LaneModel<LANES>,
+        y: &[V; N_QSTATES],
+        u: &[V; 2],
+    ) -> (LaneOutputs<LANES>, LanePrepared<LANES>);
+    /// The derivative at the state `p` was prepared at (the bits of `derivative`).
+    fn derivative_prepared(
+        &self,
+        m: &LaneModel<LANES>,
+        y: &[V; N_QSTATES],
+        p: &LanePrepared<LANES>,
+        u: &[V; 2],
+    ) -> LaneDerivative<LANES>;
+}
+
+#[inline(always)]
+fn step_block_with(k: &impl Kern, b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
     // The checks of `Plant::step` and `solver::advance`, in their order.
     let dt_ok = dt.is_finite() && dt > 0.0;
     // The sub-step count of `ode::rk4` (= `solver::rk4_substeps`).
@@ -352,11 +469,12 @@ fn step_block(path: SimdPath, b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; L
     });
     let mut contact = [None; LANES];
     if err.iter().any(Option::is_none) {
-        contact = rk4_block(path, b, dt, n, u, &mut err);
+        contact = rk4_block(k, b, dt, n, u, &mut err);
     }
     // `Plant::outputs`: the chart-free outputs of the held inputs, zero where not finite.
     let ul = [Lanes(b.inputs.map(|i| i.tau_drive)), Lanes(b.inputs.map(|i| i.tau_steer))];
-    let o = derivative_and_outputs_lanes_on(path, &b.model, &b.y, &ul);
+    let (o, prepared) = k.outputs_prepare(&b.model, &b.y, &ul);
+    b.prepared = Some(prepared);
     for (l, s) in out.iter_mut().enumerate() {
         let y: QState = Lanes::lane(&b.y, l);
         let c =
@@ -391,8 +509,9 @@ fn stop_failed(
 /// `ode::rk4` with `solver::advance`'s step callback on the lanes without
 /// an error yet; the lanes that end without one are written back. Returns
 /// each lane's first contact violation.
+#[inline(always)]
 fn rk4_block(
-    path: SimdPath,
+    k: &impl Kern,
     b: &mut Block,
     dt: f64,
     n: u64,
@@ -408,7 +527,11 @@ fn rk4_block(
     let mut contact = [None; LANES];
     let mut active: [bool; LANES] = std::array::from_fn(|l| err[l].is_none());
     let mut cur = b.y;
-    let d = derivative_lanes_on(path, m, &cur, &ul);
+    // The last outputs were taken at this state: their factor serves here.
+    let d = match &b.prepared {
+        Some(p) => k.derivative_prepared(m, &cur, p, &ul),
+        None => k.derivative(m, &cur, &ul),
+    };
     stop_failed(d.ok, &mut active, err, &t_good, &tr);
     let mut k1 = d.yd;
     for i in 0..n {
@@ -416,19 +539,19 @@ fn rk4_block(
             break;
         }
         let t: [f64; LANES] = std::array::from_fn(|l| t0[l] + h * i as f64);
-        let d = derivative_lanes_on(path, m, &axpy(&cur, 0.5 * h, &[(1.0, &k1)]), &ul);
+        let d = k.derivative(m, &axpy(&cur, 0.5 * h, &[(1.0, &k1)]), &ul);
         stop_failed(d.ok, &mut active, err, &t_good, &tr);
         let k2 = d.yd;
-        let d = derivative_lanes_on(path, m, &axpy(&cur, 0.5 * h, &[(1.0, &k2)]), &ul);
+        let d = k.derivative(m, &axpy(&cur, 0.5 * h, &[(1.0, &k2)]), &ul);
         stop_failed(d.ok, &mut active, err, &t_good, &tr);
         let k3 = d.yd;
-        let d = derivative_lanes_on(path, m, &axpy(&cur, h, &[(1.0, &k3)]), &ul);
+        let d = k.derivative(m, &axpy(&cur, h, &[(1.0, &k3)]), &ul);
         stop_failed(d.ok, &mut active, err, &t_good, &tr);
         let k4 = d.yd;
         let mut next = axpy(&cur, h / 6.0, &[(1.0, &k1), (2.0, &k2), (2.0, &k3), (1.0, &k4)]);
         let t_next: [f64; LANES] =
             std::array::from_fn(|l| if i + 1 == n { t0[l] + dt } else { t0[l] + h * (i + 1) as f64 });
-        let d = derivative_lanes_on(path, m, &next, &ul);
+        let d = k.derivative(m, &next, &ul);
         stop_failed(d.ok, &mut active, err, &t_good, &tr);
         let mut kn = d.yd;
         project(&mut next, &mut kn);
@@ -462,7 +585,7 @@ fn rk4_block(
                 cur[i] + th * (d + th1 * (r2 + th * (r3 + th1 * zero)))
             });
             // `QuatModel::contact_force` (skipped where not finite), then `check_contact`.
-            let o = derivative_and_outputs_lanes_on(path, m, &yc, &ul);
+            let o = k.outputs(m, &yc, &ul);
             for l in 0..LANES {
                 if active[l] && contact[l].is_none() && o.ok[l] {
                     let f = ChartFreeOutputs::from_array(&Lanes::lane(&o.out, l)).contact();
