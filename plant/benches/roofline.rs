@@ -24,7 +24,9 @@
 //!   fleets of 1000 robots on a pool of every core (against the machine's).
 //!
 //! `cargo bench -p spherebot-plant --bench roofline`; its binary with
-//! `--derivatives N` only evaluates N derivatives (for cachegrind's counts).
+//! `--derivatives N` only evaluates N derivatives, and with
+//! `--fleet-steps N [--unshared | --scalar]` only steps a lane fleet (or
+//! the scalar fleet) N times on one thread (for cachegrind's counts).
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -58,6 +60,36 @@ fn best(rounds: usize, mut f: impl FnMut() -> f64) -> f64 {
     (0..rounds).map(|_| f()).fold(f64::INFINITY, f64::min)
 }
 
+enum FleetMode {
+    Lanes,
+    Unshared,
+    Scalar,
+}
+
+/// `--fleet-steps`: `n` steps of one fleet of ROBOTS robots on one thread.
+/// Out of line, so that its fleet instantiations leave `main`'s timed
+/// loops as they are.
+#[inline(never)]
+fn fleet_steps(plant: Plant, inp: Inputs, n: u64, mode: FleetMode) {
+    let (plants, one) = (vec![plant; ROBOTS], Some(pool(1).expect("a pool")));
+    let u = vec![inp; ROBOTS];
+    match mode {
+        FleetMode::Scalar => {
+            let mut scalar = Fleet::new(plants).on(one);
+            for _ in 0..n {
+                black_box(scalar.step(1e-3, &u).expect("sizes"));
+            }
+        }
+        FleetMode::Lanes | FleetMode::Unshared => {
+            let share = matches!(mode, FleetMode::Lanes);
+            let mut laned = LaneFleet::new(plants).expect("RK4 plants").sharing_factor(share).on(one);
+            for _ in 0..n {
+                black_box(laned.step(1e-3, &u).expect("sizes"));
+            }
+        }
+    }
+}
+
 fn main() {
     let sc = Scenario::builtin("paper-fig3").expect("builtin");
     let model = QuatModel::new(sc.params);
@@ -72,6 +104,23 @@ fn main() {
         for _ in 0..n {
             black_box(model.derivative(black_box(&y), black_box(inp))).ok();
         }
+        return;
+    }
+    // `roofline --fleet-steps N [--unshared | --scalar]`: N steps of a lane
+    // fleet (or of the scalar fleet) of ROBOTS robots on one thread and
+    // nothing else (cachegrind: the instructions per robot-step, with and
+    // without the shared factor, and of the scalar fleet).
+    if let Some(i) = args.iter().position(|a| a == "--fleet-steps") {
+        let n: u64 = args.get(i + 1).and_then(|v| v.parse().ok()).expect("--fleet-steps N");
+        let plant = Plant::new(sc.params, sc.initial, SolverSettings::rk4(1e-3)).expect("plant");
+        let mode = if args.iter().any(|a| a == "--scalar") {
+            FleetMode::Scalar
+        } else if args.iter().any(|a| a == "--unshared") {
+            FleetMode::Unshared
+        } else {
+            FleetMode::Lanes
+        };
+        fleet_steps(plant, inp, n, mode);
         return;
     }
     let d = derivative_ops(&model, &y, inp);
