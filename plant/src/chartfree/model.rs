@@ -382,23 +382,12 @@ where
 /// robot per lane). Every expression is the one of the `f64` path in the
 /// same order; only the parameters' type is abstracted.
 impl<P: Copy> Coeffs<P> {
-    /// Mass matrix (upper triangle) and right-hand side in the gimbal basis,
-    /// and the velocity products reused by the outputs. `inp` = (τ_d, τ_s).
+    /// Mass matrix (upper triangle) in the gimbal basis, the right-hand
+    /// side without the torques (they enter two of its rows,
+    /// [`Torqueless::forces`]) and the velocity products reused by the
+    /// outputs.
     #[inline(always)]
-    fn system<T: WithParam<P>>(&self, fr: &Frame<T>, inp: [T; 2]) -> ([[T; 5]; 5], [T; 5], Bias<T>)
-    where
-        f64: Mixed<T>,
-        P: Param<T>,
-    {
-        let (m, free, bias) = self.system_free(fr);
-        (m, free.forces(inp), bias)
-    }
-
-    /// [`Self::system`] without the torques: the mass matrix, the parts of
-    /// the right-hand side (the torques enter two of its rows, last but
-    /// one in each sum) and the velocity products.
-    #[inline(always)]
-    fn system_free<T: WithParam<P>>(&self, fr: &Frame<T>) -> ([[T; 5]; 5], Torqueless<T>, Bias<T>)
+    fn system<T: WithParam<P>>(&self, fr: &Frame<T>) -> ([[T; 5]; 5], Torqueless<T>, Bias<T>)
     where
         f64: Mixed<T>,
         P: Param<T>,
@@ -476,19 +465,18 @@ impl<P: Copy> Coeffs<P> {
         (m, free, Bias { rho, r, bv })
     }
 
-    /// ξ = (R_Gᵀ ω̇, d̈, β̈) in the gimbal basis.
+    /// ξ = (R_Gᵀ ω̇, d̈, β̈) in the gimbal basis at the state of `pr`, with
+    /// torques `inp` = (τ_d, τ_s).
     #[inline(always)]
-    fn solve_frame<T: WithParam<P>>(&self, fr: &Frame<T>, inp: [T; 2]) -> Result<([T; 5], Bias<T>), NonFiniteState>
+    fn solve<T: WithParam<P>>(&self, pr: &Prepared<T>, inp: [T; 2]) -> Result<[T; 5], NonFiniteState>
     where
         f64: Mixed<T>,
         P: Param<T>,
     {
-        let (m, f, bias) = self.system(fr, inp);
         // Cholesky: on duals the values' factor also solves the tangents
         // (`Scalar::solve_spd5`); on lanes a lane that is not positive
         // definite comes back NaN (never `None`).
-        let xi = T::solve_spd5(&m, &f).ok_or(NonFiniteState)?;
-        Ok((xi, bias))
+        T::solve_spd5(&pr.m, &pr.free.forces(inp)).ok_or(NonFiniteState)
     }
 
     /// The state derivative without the finiteness check (`Err` only when
@@ -503,9 +491,9 @@ impl<P: Copy> Coeffs<P> {
         f64: Mixed<T>,
         P: Param<T>,
     {
-        let fr = frame(y);
-        let (xi, _) = self.solve_frame(&fr, u)?;
-        Ok(self.derivative_from(y, &fr.g, xi))
+        let pr = self.prepare(y);
+        let xi = self.solve(&pr, u)?;
+        Ok(self.derivative_from(y, &pr.fr.g, xi))
     }
 
     #[inline(always)]
@@ -579,26 +567,28 @@ impl<P: Copy> Coeffs<P> {
         f64: Mixed<T>,
         P: Param<T>,
     {
-        let fr = frame(y);
-        let (xi, b) = self.solve_frame(&fr, inp)?;
-        Ok(self.outputs_at(y, &fr, xi, &b))
+        let pr = self.prepare(y);
+        let xi = self.solve(&pr, inp)?;
+        Ok(self.outputs_prepared(y, &pr, xi))
     }
 
-    /// The state derivative and the outputs from the solution ξ at `y`.
+    /// The state derivative and the outputs at the `y` of `pr` from its
+    /// solution ξ (the outputs of [`Self::derivative_and_outputs_raw`];
+    /// [`super::lanes`] calls it with its own factor of `pr.m`).
     #[inline(always)]
     #[allow(clippy::type_complexity)] // two fixed-size arrays
-    fn outputs_at<T: WithParam<P>>(
+    pub(crate) fn outputs_prepared<T: WithParam<P>>(
         &self,
         y: &[T; N_QSTATES],
-        fr: &Frame<T>,
+        pr: &Prepared<T>,
         xi: [T; 5],
-        b: &Bias<T>,
     ) -> ([T; N_QSTATES], [T; N_OUTPUTS])
     where
         f64: Mixed<T>,
         P: Param<T>,
     {
         let p = self;
+        let (fr, b) = (&pr.fr, &pr.bias);
         let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
         let yd = self.assemble(y, wd, xi);
         let z = fr.z;
@@ -656,8 +646,8 @@ impl<P: Copy> Coeffs<P> {
 
     /// What a derivative at `y` needs that the torques do not change: the
     /// gimbal axes, the mass matrix, the right-hand side without the
-    /// torques and the velocity products (for [`super::lanes`], which
-    /// factors the matrix once for two evaluations at one state).
+    /// torques and the velocity products. Every evaluation starts here;
+    /// [`super::lanes`] factors the matrix once for two of them at one state.
     #[inline(always)]
     pub(crate) fn prepare<T: WithParam<P>>(&self, y: &[T; N_QSTATES]) -> Prepared<T>
     where
@@ -665,25 +655,8 @@ impl<P: Copy> Coeffs<P> {
         P: Param<T>,
     {
         let fr = frame(y);
-        let (m, free, bias) = self.system_free(&fr);
+        let (m, free, bias) = self.system(&fr);
         Prepared { fr, m, free, bias }
-    }
-
-    /// The state derivative and the outputs at the `y` of `pr` from its
-    /// solution ξ (the outputs of [`Self::derivative_and_outputs_raw`]).
-    #[inline(always)]
-    #[allow(clippy::type_complexity)] // two fixed-size arrays
-    pub(crate) fn outputs_prepared<T: WithParam<P>>(
-        &self,
-        y: &[T; N_QSTATES],
-        pr: &Prepared<T>,
-        xi: [T; 5],
-    ) -> ([T; N_QSTATES], [T; N_OUTPUTS])
-    where
-        f64: Mixed<T>,
-        P: Param<T>,
-    {
-        self.outputs_at(y, &pr.fr, xi, &pr.bias)
     }
 
     /// The state derivative at `y` from its solution ξ, with the gimbal
@@ -801,9 +774,9 @@ impl QuatModel {
 
     /// The derivative of the speeds, (ω̇ world, d̈, β̈).
     pub fn speeds_dot(&self, y: &QState, inp: Inputs) -> Result<[f64; 5], NonFiniteState> {
-        let fr = frame(y);
-        let (xi, _) = self.k.solve_frame(&fr, [inp.tau_drive, inp.tau_steer])?;
-        let wd = to_world(&fr.g, [xi[0], xi[1], xi[2]]);
+        let pr = self.k.prepare(y);
+        let xi = self.k.solve(&pr, [inp.tau_drive, inp.tau_steer])?;
+        let wd = to_world(&pr.fr.g, [xi[0], xi[1], xi[2]]);
         let out = [wd[0], wd[1], wd[2], xi[3], xi[4]];
         if out.iter().all(|v| v.is_finite()) {
             Ok(out)
@@ -853,7 +826,7 @@ impl QuatModel {
     /// β̇), so that the kinetic energy is ½ wᵀ M w.
     pub fn mass_matrix(&self, y: &QState) -> Matrix5<f64> {
         let fr = frame(y);
-        let (m, _, _) = self.k.system(&fr, [0.0, 0.0]);
+        let (m, _, _) = self.k.system(&fr);
         let mut mg = Matrix5::zeros();
         for i in 0..5 {
             for j in i..5 {
