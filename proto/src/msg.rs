@@ -162,6 +162,7 @@ macro_rules! wire_struct {
         }
     ) => {
         $(#[$meta])*
+        #[derive(zerocopy::IntoBytes, zerocopy::FromBytes, zerocopy::Immutable, zerocopy::KnownLayout)]
         pub struct $name {
             $( $(#[doc = $doc])* pub $f: $t, )*
         }
@@ -178,15 +179,51 @@ macro_rules! wire_struct {
             }, )*
         ];
 
+        // One codec for every message; not every message is written (or
+        // appended, or read) both ways in this crate.
+        #[allow(dead_code)]
         impl $name {
-            /// Write every field at its offset, little-endian.
-            fn write_le(&self, b: &mut [u8]) {
+            /// Write every field at its offset, little-endian: the wire
+            /// form field by field (what a big-endian host runs, and what
+            /// the tests hold the copy of the bytes to).
+            fn write_fields(&self, b: &mut [u8]) {
                 $( Wire::put(&self.$f, &mut b[offset_of!($name, $f)..]); )*
             }
 
             /// Read every field from its offset (`b` has the message's size).
-            fn read_le(b: &[u8]) -> Self {
+            fn read_fields(b: &[u8]) -> Self {
                 $name { $( $f: Wire::take(&b[offset_of!($name, $f)..]), )* }
+            }
+
+            /// The wire form into the start of `b`. On a little-endian host
+            /// it is the value's bytes (`#[repr(C)]`, no implicit padding:
+            /// `IntoBytes` checks that when it compiles), copied at once.
+            fn write_le(&self, b: &mut [u8]) {
+                #[cfg(target_endian = "little")]
+                b[..size_of::<Self>()].copy_from_slice(zerocopy::IntoBytes::as_bytes(self));
+                #[cfg(not(target_endian = "little"))]
+                self.write_fields(b);
+            }
+
+            /// The wire form appended to `out`.
+            fn append_le(&self, out: &mut Vec<u8>) {
+                #[cfg(target_endian = "little")]
+                out.extend_from_slice(zerocopy::IntoBytes::as_bytes(self));
+                #[cfg(not(target_endian = "little"))]
+                {
+                    let at = out.len();
+                    out.resize(at + size_of::<Self>(), 0);
+                    self.write_fields(&mut out[at..]);
+                }
+            }
+
+            /// From the wire form at the start of `b` (long enough: the
+            /// message size was checked).
+            fn read_le(b: &[u8]) -> Self {
+                #[cfg(target_endian = "little")]
+                return zerocopy::FromBytes::read_from_bytes(&b[..size_of::<Self>()]).expect("message size checked");
+                #[cfg(not(target_endian = "little"))]
+                return Self::read_fields(b);
             }
         }
     };
@@ -977,10 +1014,10 @@ impl FleetCommand {
     /// payload), written into `out` (cleared first; its capacity is reused).
     pub fn encode_into(&self, entries: &[RobotInput], out: &mut Vec<u8>) {
         out.clear();
-        out.resize(FLEET_COMMAND_SIZE + entries.len() * ROBOT_INPUT_SIZE, 0);
-        FleetCommand { count: entries.len() as u32, ..*self }.write_le(out);
-        for (i, e) in entries.iter().enumerate() {
-            e.write_le(&mut out[FLEET_COMMAND_SIZE + i * ROBOT_INPUT_SIZE..]);
+        out.reserve(FLEET_COMMAND_SIZE + entries.len() * ROBOT_INPUT_SIZE);
+        FleetCommand { count: entries.len() as u32, ..*self }.append_le(out);
+        for e in entries {
+            e.append_le(out);
         }
     }
 
@@ -1013,10 +1050,10 @@ impl FleetStateMsg {
     /// = `entry(i)` (the Zenoh payload), written into `out` (cleared first).
     pub fn encode_into(&self, entry: &dyn Fn(usize) -> RobotStateMsg, out: &mut Vec<u8>) {
         out.clear();
-        out.resize(FLEET_STATE_SIZE + self.count as usize * ROBOT_STATE_SIZE, 0);
-        self.write_le(out);
+        out.reserve(FLEET_STATE_SIZE + self.count as usize * ROBOT_STATE_SIZE);
+        self.append_le(out);
         for i in 0..self.count as usize {
-            entry(i).write_le(&mut out[FLEET_STATE_SIZE + i * ROBOT_STATE_SIZE..]);
+            entry(i).append_le(out);
         }
     }
 
@@ -1035,9 +1072,15 @@ impl FleetStateMsg {
             return Err(FleetDecodeError::Count { got: b.len(), count: h.count, want });
         }
         entries.clear();
-        entries.extend(
-            (0..h.count as usize).map(|i| RobotStateMsg::read_le(&b[FLEET_STATE_SIZE + i * ROBOT_STATE_SIZE..])),
-        );
+        let b = &b[FLEET_STATE_SIZE..];
+        #[cfg(target_endian = "little")]
+        {
+            // The entries' bytes are their values: one copy into place.
+            entries.resize(h.count as usize, zerocopy::FromZeros::new_zeroed());
+            zerocopy::IntoBytes::as_mut_bytes(&mut entries[..]).copy_from_slice(b);
+        }
+        #[cfg(not(target_endian = "little"))]
+        entries.extend(b.chunks_exact(ROBOT_STATE_SIZE).map(RobotStateMsg::read_le));
         Ok(h)
     }
 }
@@ -1144,14 +1187,11 @@ mod tests {
     }
 
     #[test]
-    #[allow(unsafe_code)] // the crate's only unsafe: reading a message's bytes in a test (SAFETY below)
     fn encode_equals_memory_layout_and_round_trips() {
         let sc = spherebot_plant::Scenario::builtin("paper-fig3").expect("builtin");
         let c = Command::reset(7, 99, &sc.params, &sc.initial, &sc.solver);
         let bytes = c.encode();
-        // SAFETY: Command is repr(C), 336 bytes, without implicit padding
-        // (checked above), so all its bytes are initialised.
-        let mem: &[u8] = unsafe { core::slice::from_raw_parts((&c as *const Command).cast::<u8>(), COMMAND_SIZE) };
+        let mem = zerocopy::IntoBytes::as_bytes(&c);
         if cfg!(target_endian = "little") {
             assert_eq!(&bytes[..], mem);
         }
@@ -1160,6 +1200,39 @@ mod tests {
         s.outputs[spherebot_plant::names::output::tau_steer] = 42.0;
         assert_eq!(StateMsg::decode(&s.encode()), Ok(s));
         assert!(matches!(Command::decode(&bytes[..10]), Err(DecodeError::Size { .. })));
+    }
+
+    /// The codec every message goes through (on a little-endian host, the
+    /// value's bytes copied at once) is the wire form written and read field
+    /// by field at the offsets of the layout tables, for any bytes (every
+    /// bit pattern of these fields is a value; NaN payloads and signed zeros
+    /// included).
+    #[test]
+    fn codec_is_the_field_by_field_wire_form() {
+        use proptest::prelude::*;
+        use proptest::test_runner::{Config, TestRunner};
+        macro_rules! check {
+            ($($t:ty),*) => {$({
+                let mut runner = TestRunner::new(Config { cases: 256, ..Config::default() });
+                runner
+                    .run(&proptest::collection::vec(any::<u8>(), size_of::<$t>()), |wire| {
+                        let v = <$t>::read_le(&wire);
+                        let mut fields = vec![0u8; wire.len()];
+                        v.write_fields(&mut fields);
+                        prop_assert_eq!(&fields, &wire, "{}: read_le then the fields", stringify!($t));
+                        let f = <$t>::read_fields(&wire);
+                        let mut back = vec![0u8; wire.len()];
+                        f.write_le(&mut back);
+                        prop_assert_eq!(&back, &wire, "{}: the fields then write_le", stringify!($t));
+                        let mut appended = vec![7u8];
+                        f.append_le(&mut appended);
+                        prop_assert_eq!(&appended[1..], &wire[..], "{}: append_le", stringify!($t));
+                        Ok(())
+                    })
+                    .expect(stringify!($t));
+            })*};
+        }
+        check!(Command, StateMsg, FleetCommand, RobotInput, FleetStateMsg, RobotStateMsg);
     }
 
     #[test]
