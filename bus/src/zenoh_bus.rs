@@ -76,6 +76,7 @@ pub fn config(o: &ZenohOptions, plant: bool) -> Result<zenoh::Config, TransportE
     let ep = format!("[\"{}\"]", o.endpoint);
     let set = |c: &mut zenoh::Config, k: &str, v: &str| c.insert_json5(k, v).map_err(zerr(format!("config {k}")));
     set(&mut c, "scouting/multicast/enabled", "false")?;
+    set(&mut c, "transport/link/tx/queue/size/data", &TX_DATA_BATCHES.to_string())?;
     match (o.mode, plant) {
         (ZenohMode::Peer, true) => {
             set(&mut c, "mode", "\"peer\"")?;
@@ -99,6 +100,19 @@ pub fn config(o: &ZenohOptions, plant: bool) -> Result<zenoh::Config, TransportE
     }
     Ok(c)
 }
+
+/// Batches (of up to 64 KiB each) that the data-priority transmission
+/// queue of a link holds: Zenoh's largest, against its default of 2. A
+/// message longer than the queue is fragmented only as fast as the link's
+/// transmission task frees batches, and its sender waits batch by batch (a
+/// 1000-robot fleet reply is 336 KiB, six batches; docs/benchmarks.md has
+/// what that cost). The batches are allocated when first needed.
+pub const TX_DATA_BATCHES: usize = 16;
+
+// A 1000-robot fleet reply fits the queue whole.
+const _: () = assert!(
+    spherebot_proto::msg::FLEET_STATE_SIZE + 1000 * spherebot_proto::msg::ROBOT_STATE_SIZE <= TX_DATA_BATCHES * 65_535
+);
 
 /// The reconnection period of controllers and client-mode plants (Zenoh's `connect/retry`).
 const RETRY: &str = "{period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2}";
@@ -688,5 +702,21 @@ mod tests {
                 "{mode:?} {plant}: {r}"
             );
         }
+    }
+
+    /// Every session's data queue holds a 1000-robot fleet reply whole, and
+    /// docs/protocol.md's session settings say so.
+    #[test]
+    fn a_fleet_reply_fits_the_transmission_queue() {
+        for mode in [ZenohMode::Peer, ZenohMode::Client] {
+            for plant in [true, false] {
+                let c = config(&ZenohOptions { mode, ..Default::default() }, plant).expect("config");
+                let q = c.get_json("transport/link/tx/queue/size/data").expect("queue size");
+                assert_eq!(q, TX_DATA_BATCHES.to_string(), "{mode:?} {plant}");
+            }
+        }
+        let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/protocol.md")).expect("docs");
+        let row = format!("`transport/link/tx/queue/size/data` {TX_DATA_BATCHES} ");
+        assert!(doc.contains(&row), "docs/protocol.md does not say {row}");
     }
 }
