@@ -231,6 +231,12 @@ fn realtime(zenoh: bool) {
         assert!(t0.elapsed() < Duration::from_secs(20), "no realtime publications");
         if let Some(s) = client.poll_periodic(Duration::from_millis(200)).expect("poll") {
             assert_ne!(s.flags & spherebot_bus::msg::STATE_FLAG_PERIODIC, 0);
+            if seen == 0 && s.time <= r.time {
+                // A tick published before the command was answered (over Zenoh
+                // it comes on the subscriber, not with the reply, and may be
+                // read after it): it shows the torques before the command.
+                continue;
+            }
             assert!(s.time > last, "time advances: {} after {last}", s.time);
             assert_eq!(s.outputs[25], 0.7);
             last = s.time;
