@@ -76,7 +76,7 @@ pub fn config(o: &ZenohOptions, plant: bool) -> Result<zenoh::Config, TransportE
     let ep = format!("[\"{}\"]", o.endpoint);
     let set = |c: &mut zenoh::Config, k: &str, v: &str| c.insert_json5(k, v).map_err(zerr(format!("config {k}")));
     set(&mut c, "scouting/multicast/enabled", "false")?;
-    set(&mut c, "transport/link/tx/queue/size/data", &TX_DATA_BATCHES.to_string())?;
+    set(&mut c, TX_DATA_QUEUE_KEY, &TX_DATA_BATCHES.to_string())?;
     match (o.mode, plant) {
         (ZenohMode::Peer, true) => {
             set(&mut c, "mode", "\"peer\"")?;
@@ -108,6 +108,9 @@ pub fn config(o: &ZenohOptions, plant: bool) -> Result<zenoh::Config, TransportE
 /// 1000-robot fleet reply is 336 KiB, six batches; docs/benchmarks.md has
 /// what that cost). The batches are allocated when first needed.
 pub const TX_DATA_BATCHES: usize = 16;
+
+/// The Zenoh config key that [`TX_DATA_BATCHES`] is set under.
+pub const TX_DATA_QUEUE_KEY: &str = "transport/link/tx/queue/size/data";
 
 // A 1000-robot fleet reply fits the queue whole.
 const _: () = assert!(
@@ -711,12 +714,12 @@ mod tests {
         for mode in [ZenohMode::Peer, ZenohMode::Client] {
             for plant in [true, false] {
                 let c = config(&ZenohOptions { mode, ..Default::default() }, plant).expect("config");
-                let q = c.get_json("transport/link/tx/queue/size/data").expect("queue size");
+                let q = c.get_json(TX_DATA_QUEUE_KEY).expect("queue size");
                 assert_eq!(q, TX_DATA_BATCHES.to_string(), "{mode:?} {plant}");
             }
         }
         let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/protocol.md")).expect("docs");
-        let row = format!("`transport/link/tx/queue/size/data` {TX_DATA_BATCHES} ");
+        let row = format!("`{TX_DATA_QUEUE_KEY}` {TX_DATA_BATCHES} ");
         assert!(doc.contains(&row), "docs/protocol.md does not say {row}");
     }
 }

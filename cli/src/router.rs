@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use clap::Args;
-use spherebot_bus::zenoh_bus::{alive_robots, AliveRobot, ZenohController};
+use spherebot_bus::zenoh_bus::{self, alive_robots, AliveRobot, ZenohController};
 use spherebot_bus::{ZenohMode, ZenohOptions};
 use zenoh::Wait;
 
@@ -71,8 +71,8 @@ fn router_config(a: &RouterArgs) -> Result<zenoh::Config, crate::CliError> {
         set("connect/exit_on_failure", "false".into())?;
     }
     if !file {
-        // A fleet reply goes through the router whole (spherebot_bus::zenoh_bus::TX_DATA_BATCHES).
-        set("transport/link/tx/queue/size/data", spherebot_bus::zenoh_bus::TX_DATA_BATCHES.to_string())?;
+        // A fleet reply goes through the router whole, as through the plant's and controller's sessions.
+        set(zenoh_bus::TX_DATA_QUEUE_KEY, zenoh_bus::TX_DATA_BATCHES.to_string())?;
     }
     if a.multicast_scouting || !file {
         set("scouting/multicast/enabled", a.multicast_scouting.to_string())?;
@@ -287,10 +287,7 @@ mod tests {
         assert_eq!(c.get_json("scouting/multicast/enabled").expect("scouting"), "false");
         assert_eq!(c.get_json("adminspace/enabled").expect("admin"), "true");
         assert_eq!(c.get_json("transport/link/tx/lease").expect("lease"), "2000");
-        assert_eq!(
-            c.get_json("transport/link/tx/queue/size/data").expect("queue"),
-            spherebot_bus::zenoh_bus::TX_DATA_BATCHES.to_string()
-        );
+        assert_eq!(c.get_json(zenoh_bus::TX_DATA_QUEUE_KEY).expect("queue"), zenoh_bus::TX_DATA_BATCHES.to_string());
         let bad = RouterArgs { lease_ms: Some(0), ..a };
         assert!(router_config(&bad).is_err());
     }
