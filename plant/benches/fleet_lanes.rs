@@ -2,8 +2,9 @@
 //! `Plant::step` + `Plant::outputs` per robot, the baseline) against the
 //! `LaneFleet` (blocks of four robots on lanes) on the AVX2 path and on the
 //! portable one, and on the AVX2 path without the factor shared between a
-//! step's outputs and the next step's first derivative, in the same run,
-//! on a pool of 2 threads and of 1. The
+//! step's outputs and the next step's first derivative ("unshared") and
+//! with every contact check evaluating outputs of its own ("apart"), in
+//! the same run, on a pool of 2 threads and of 1. The
 //! variants are timed in interleaved rounds (so a load change on a shared
 //! machine hits them alike); each round steps every variant `STEPS` times
 //! and the best round of each counts. Prints robot-steps per second and the
@@ -84,6 +85,14 @@ fn main() {
                 .sharing_factor(false)
                 .on(Some(p.clone()));
             variants.push(("LaneFleet Avx2 unshared".into(), Variant::Lanes(f)));
+            // And with every contact check evaluating outputs of its own,
+            // not reading the outputs the step ends with.
+            let f = LaneFleet::new(ps.clone())
+                .expect("RK4 plants")
+                .with_path(SimdPath::Avx2)
+                .contact_from_end(false)
+                .on(Some(p.clone()));
+            variants.push(("LaneFleet Avx2 apart".into(), Variant::Lanes(f)));
         }
         let mut best = vec![0.0f64; variants.len()];
         let mut k = 0;

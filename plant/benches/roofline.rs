@@ -14,7 +14,10 @@
 //!   `fleet::lanes::rk4_block`, below); the Euler tracker (scalar, per
 //!   lane) is not counted. The lane fleet takes the first of the 5
 //!   derivatives from the factor of the last outputs, taken at the same
-//!   state (`opcount::shared_derivative_ops`), so its count is smaller.
+//!   state (`opcount::shared_derivative_ops`), and the contact check from
+//!   the outputs the step ends with wherever the interpolant gives the end
+//!   state exactly (the share it did so in the timed run is printed and
+//!   counted), so its count is smaller.
 //! - Peak: cores × f64 lanes (4 with AVX2, else 2) × 2 (an FMA is two
 //!   operations) × the clock from /proc/cpuinfo ("cpu MHz", the first
 //!   core). The physics uses no FMA (bit-identity with the scalar code), so
@@ -25,8 +28,9 @@
 //!
 //! `cargo bench -p spherebot-plant --bench roofline`; its binary with
 //! `--derivatives N` only evaluates N derivatives, and with
-//! `--fleet-steps N [--unshared | --scalar]` only steps a lane fleet (or
-//! the scalar fleet) N times on one thread (for cachegrind's counts).
+//! `--fleet-steps N [--unshared | --apart | --scalar]` only steps a lane
+//! fleet (without the shared factor, or with every contact check apart) or
+//! the scalar fleet N times on one thread (for cachegrind's counts).
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -63,6 +67,7 @@ fn best(rounds: usize, mut f: impl FnMut() -> f64) -> f64 {
 enum FleetMode {
     Lanes,
     Unshared,
+    Apart,
     Scalar,
 }
 
@@ -80,9 +85,11 @@ fn fleet_steps(plant: Plant, inp: Inputs, n: u64, mode: FleetMode) {
                 black_box(scalar.step(1e-3, &u).expect("sizes"));
             }
         }
-        FleetMode::Lanes | FleetMode::Unshared => {
-            let share = matches!(mode, FleetMode::Lanes);
-            let mut laned = LaneFleet::new(plants).expect("RK4 plants").sharing_factor(share).on(one);
+        FleetMode::Lanes | FleetMode::Unshared | FleetMode::Apart => {
+            let share = !matches!(mode, FleetMode::Unshared);
+            let end = !matches!(mode, FleetMode::Apart);
+            let mut laned =
+                LaneFleet::new(plants).expect("RK4 plants").sharing_factor(share).contact_from_end(end).on(one);
             for _ in 0..n {
                 black_box(laned.step(1e-3, &u).expect("sizes"));
             }
@@ -117,6 +124,8 @@ fn main() {
             FleetMode::Scalar
         } else if args.iter().any(|a| a == "--unshared") {
             FleetMode::Unshared
+        } else if args.iter().any(|a| a == "--apart") {
+            FleetMode::Apart
         } else {
             FleetMode::Lanes
         };
@@ -129,7 +138,6 @@ fn main() {
     // The lane fleet takes a step's first derivative from the factor of the
     // last outputs at the same state: one derivative is the shared one.
     let sh = shared_derivative_ops(&model, &y, inp);
-    let lane_flops = 4 * d.flops() + sh.flops() + 2 * o.flops() + STAGE_FLOPS;
     println!("one derivative: {} flops ({d:?})", d.flops());
     println!("one derivative with outputs: {} flops", o.flops());
     println!(
@@ -138,14 +146,6 @@ fn main() {
         o.flops(),
         5 * d.sqrt + 2 * o.sqrt + 1,
         5 * d.sin_cos + 2 * o.sin_cos
-    );
-    println!(
-        "on the lane fleet: 4 × {} + {} (the first derivative, from the last outputs' factor) + 2 × {} + {STAGE_FLOPS} = {lane_flops} flops (and {} sqrt, {} sin_cos)",
-        d.flops(),
-        sh.flops(),
-        o.flops(),
-        4 * d.sqrt + 2 * o.sqrt + 1,
-        4 * d.sin_cos + 2 * o.sin_cos
     );
 
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -230,6 +230,25 @@ fn main() {
             (t_scalar, t_lanes) = (t_scalar.min(a), t_lanes.min(b));
         }
     }
+    // Its contact checks: from the end outputs (no evaluation of their own)
+    // or apart (one more derivative with outputs).
+    let checks = laned.contact_checks();
+    let apart = checks.apart as f64 / (checks.apart + checks.from_end).max(1) as f64;
+    let lane_flops = 4 * d.flops() + sh.flops() + o.flops() + STAGE_FLOPS + (apart * o.flops() as f64).round() as u64;
+    println!(
+        "on the lane fleet: 4 × {} + {} (the first derivative, from the last outputs' factor) + {} + {STAGE_FLOPS} \
+         + {:.3} × {} (contact checks apart: {} of {}) = {lane_flops} flops (and {} sqrt, {} sin_cos, \
+         when no check is apart)",
+        d.flops(),
+        sh.flops(),
+        o.flops(),
+        apart,
+        o.flops(),
+        checks.apart,
+        checks.apart + checks.from_end,
+        4 * d.sqrt + o.sqrt + 1,
+        4 * d.sin_cos + o.sin_cos
+    );
 
     println!("\n| path | time | GFLOP/s | of its peak (FMA) | of its peak without FMA |");
     println!("|---|---|---|---|---|");

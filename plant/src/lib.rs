@@ -21,7 +21,7 @@ pub use compact::Compact;
 pub use dynamics::Model;
 pub use error::{BuildError, ParamError, SolverError, StepError};
 pub use fleet::auto::AutoFleet;
-pub use fleet::lanes::{LaneFleet, LaneFleetError, LaneFleetResetError};
+pub use fleet::lanes::{ContactChecks, LaneFleet, LaneFleetError, LaneFleetResetError};
 pub use fleet::{pool, Fleet, FleetError, Pool, PoolError, RobotState};
 pub use names::{Bounds, Causality, Depends, Field, Limit, N_INITIAL, N_INPUTS, N_PARAMS, N_SOLVER};
 pub use params::Params;

@@ -112,11 +112,17 @@ fn every_robot_of_a_lane_fleet_of_1001_equals_its_scalar_plant_over_rk4() {
     // The pole robots did pass it (windings or pass state differ from a
     // plain lean), and the lane fleet rebuilds scalar plants that go on alike.
     let passed = scalar.plants().iter().filter(|p| p.tracker().angles()[1].abs() > 1.0).count();
+    let checks = lanes[0].contact_checks();
     println!(
         "{n} robots, {SECONDS} s of RK4 at 1 ms on paths {:?}: bit-identical; {passed} robots lean beyond 1 rad, \
-         {contacts} robot-steps with a contact warning",
+         {contacts} robot-steps with a contact warning; contact checks {checks:?}",
         lanes.iter().map(LaneFleet::path).collect::<Vec<_>>()
     );
+    // Every robot-step checked its contact once (until its first warning),
+    // and nearly all of them on the outputs the step ended with.
+    assert!(checks.from_end + checks.apart <= (n * steps as usize) as u64, "{checks:?}");
+    assert!(checks.from_end > 99 * checks.apart, "{checks:?}");
+    assert!(lanes.iter().all(|f| f.contact_checks() == checks));
     let mut again = lanes[0].plant(1000).expect("robot 1000");
     let mut alone = scalar.plant(1000).expect("robot 1000").clone();
     assert_eq!(again.step(1e-3, u[1000]), alone.step(1e-3, u[1000]));
@@ -152,7 +158,10 @@ fn lane_failures_are_the_scalar_plants_and_the_others_step_on() {
         Plant::new(p, random_initial(&mut Rng::new(7), 3), SolverSettings::rk4(1e-3)).expect("plant")
     };
     let mut scalar = ps.clone();
+    // Each path as built, and with every contact check taking outputs of
+    // its own (the same bits).
     let mut lanes = lane_fleets(&ps, 1);
+    lanes.extend(lane_fleets(&ps, 1).into_iter().map(|f| f.contact_from_end(false)));
     let mut u: Vec<Inputs> = (0..n).map(|i| Inputs::new(0.1 * i as f64, -0.05)).collect();
     u[9] = Inputs::new(f64::NAN, 0.0);
     u[6] = Inputs::new(0.0, f64::INFINITY);
@@ -185,10 +194,18 @@ fn lane_failures_are_the_scalar_plants_and_the_others_step_on() {
                 assert!(want[0].result.is_ok());
                 assert!(matches!(want[7].result, Ok(r) if r.contact.is_some()), "{:?}", want[7].result);
             }
+            // One sub-step: the slip is found on the outputs the step ends with.
+            1 => assert!(matches!(want[7].result, Ok(r) if r.contact.is_some()), "{:?}", want[7].result),
             2 => assert!(want.iter().all(|s| matches!(s.result, Err(StepError::InvalidStep { .. })))),
             _ => {}
         }
     }
+    // Built as is, a fleet took its last sub-steps' checks from the end
+    // outputs (robot 7's slip among them: `contact` is first-violation-only
+    // within a step); told not to, it took none so.
+    let half = lanes.len() / 2;
+    assert!(lanes[..half].iter().all(|f| f.contact_checks().from_end > 0), "{:?}", lanes[0].contact_checks());
+    assert!(lanes[half..].iter().all(|f| f.contact_checks().from_end == 0 && f.contact_checks().apart > 0));
 }
 
 #[test]

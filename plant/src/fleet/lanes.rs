@@ -13,7 +13,11 @@
 //! `HeldInputs::project` with its test per lane, the cubic Hermite
 //! interpolant per lane for the Euler tracker and for the contact check at
 //! each sub-step's end (first violation only), the time and the integrator's
-//! step count, then the outputs. The derivatives and outputs run on lanes
+//! step count, then the outputs. Where the last sub-step's interpolant gives
+//! the end state bit for bit (nearly always: `y0 + (y1 − y0)` is `y1`
+//! wherever the subtraction is exact), its contact check reads the outputs
+//! the step ends with, which are the outputs it would evaluate
+//! ([`LaneFleet::contact_checks`] counts both kinds). The derivatives and outputs run on lanes
 //! ([`crate::chartfree::lanes`], each lane bit-identical to the `f64`
 //! model); the branches on values are per lane: a lane whose derivative is
 //! not finite stops there with [`StepError::Overflow`] (time and lean of its
@@ -108,6 +112,19 @@ struct Block {
     /// What the last outputs, taken at `y`, share with the next step's
     /// first derivative (`None` in a new block: no outputs taken on lanes yet).
     prepared: Option<LanePrepared<LANES>>,
+    /// Contact checks of real robots taken from the outputs at the end of
+    /// the step, and taken with outputs of their own ([`LaneFleet::contact_checks`]).
+    checks: ContactChecks,
+}
+
+/// How a lane fleet's contact checks were taken, counted per robot and sub-step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ContactChecks {
+    /// From the outputs the step ends with (the last sub-step's interpolated
+    /// state was the end state bit for bit).
+    pub from_end: u64,
+    /// With an output evaluation of their own.
+    pub apart: u64,
 }
 
 impl Block {
@@ -125,6 +142,7 @@ impl Block {
             max_steps: std::array::from_fn(|l| pick(l).solver().max_steps),
             real: chunk.len(),
             prepared: None,
+            checks: ContactChecks::default(),
         }
     }
 
@@ -153,6 +171,9 @@ pub struct LaneFleet {
     /// Whether a step's first derivative reuses the factor of the last
     /// outputs (off only to measure what that saves).
     share: bool,
+    /// Whether the last sub-step's contact check may take the outputs at
+    /// the step's end (off only to measure what that saves).
+    end_contact: bool,
 }
 
 impl LaneFleet {
@@ -169,6 +190,7 @@ impl LaneFleet {
             h: first,
             path: simd_path(),
             share: true,
+            end_contact: true,
             pool: None,
         })
     }
@@ -204,6 +226,24 @@ impl LaneFleet {
     pub fn sharing_factor(mut self, on: bool) -> Self {
         self.share = on;
         self
+    }
+
+    /// With `false`, every contact check evaluates outputs of its own, even
+    /// where the last sub-step's interpolated state is the step's end state
+    /// (the same bits; for the benchmark that measures the saving).
+    #[doc(hidden)]
+    pub fn contact_from_end(mut self, on: bool) -> Self {
+        self.end_contact = on;
+        self
+    }
+
+    /// How the contact checks since the fleet was built were taken (robots
+    /// of a block rebuilt by [`LaneFleet::reset_robot`] start again from 0).
+    pub fn contact_checks(&self) -> ContactChecks {
+        self.blocks.iter().fold(ContactChecks::default(), |a, b| ContactChecks {
+            from_end: a.from_end + b.checks.from_end,
+            apart: a.apart + b.checks.apart,
+        })
     }
 
     /// The pool it steps on ([`LaneFleet::on`]).
@@ -306,14 +346,14 @@ impl LaneFleet {
         if n != self.len() {
             return Err(FleetError::InputCount { got: n, robots: self.len() });
         }
-        let LaneFleet { blocks, states, h, path, pool, share, .. } = self;
-        let (h, path, share) = (*h, *path, *share);
+        let LaneFleet { blocks, states, h, path, pool, share, end_contact, .. } = self;
+        let (h, path, share, end_contact) = (*h, *path, *share, *end_contact);
         let one = |b: usize, block: &mut Block, out: &mut [RobotState]| {
             if !share {
                 block.prepared = None;
             }
             let u = std::array::from_fn(|l| torque(b * LANES + if l < block.real { l } else { 0 }));
-            step_block(path, block, dt, h, &u, out);
+            step_block(path, block, dt, h, &u, end_contact, out);
         };
         if blocks.len() < 2 * MIN_BLOCKS_PER_TASK {
             for (b, (block, out)) in blocks.iter_mut().zip(states.chunks_mut(LANES)).enumerate() {
@@ -353,16 +393,24 @@ fn lane_compatible(robot: usize, p: &Plant, h: f64) -> Result<(), LaneFleetError
 /// `out` holds the block's real robots. The derivatives and outputs run on
 /// `path` (each an out-of-line call into its instantiation).
 #[allow(unsafe_code)] // the AVX2 instantiation's call, after detection
-fn step_block(path: SimdPath, b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
+fn step_block(
+    path: SimdPath,
+    b: &mut Block,
+    dt: f64,
+    h_max: f64,
+    u: &[Inputs; LANES],
+    end_contact: bool,
+    out: &mut [RobotState],
+) {
     #[cfg(target_arch = "x86_64")]
     {
         if path == SimdPath::Avx2 && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the `avx2` target feature of the callee is present on
             // this CPU (detected on the line above).
-            return unsafe { avx2::step_block(b, dt, h_max, u, out) };
+            return unsafe { avx2::step_block(b, dt, h_max, u, end_contact, out) };
         }
     }
-    portable::step_block(b, dt, h_max, u, out)
+    portable::step_block(b, dt, h_max, u, end_contact, out)
 }
 
 /// One instantiation of the block step under the attributes given (a
@@ -415,8 +463,15 @@ macro_rules! block_instantiation {
 
             #[inline(never)]
             $(#[$feature])?
-            pub(super) fn step_block(b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
-                step_block_with(&K, b, dt, h_max, u, out)
+            pub(super) fn step_block(
+                b: &mut Block,
+                dt: f64,
+                h_max: f64,
+                u: &[Inputs; LANES],
+                end_contact: bool,
+                out: &mut [RobotState],
+            ) {
+                step_block_with(&K, b, dt, h_max, u, end_contact, out)
             }
         }
     };
@@ -451,7 +506,15 @@ trait Kern {
 }
 
 #[inline(always)]
-fn step_block_with(k: &impl Kern, b: &mut Block, dt: f64, h_max: f64, u: &[Inputs; LANES], out: &mut [RobotState]) {
+fn step_block_with(
+    k: &impl Kern,
+    b: &mut Block,
+    dt: f64,
+    h_max: f64,
+    u: &[Inputs; LANES],
+    end_contact: bool,
+    out: &mut [RobotState],
+) {
     // The checks of `Plant::step` and `solver::advance`, in their order.
     let dt_ok = dt.is_finite() && dt > 0.0;
     // The sub-step count of `ode::rk4` (= `solver::rk4_substeps`).
@@ -467,14 +530,24 @@ fn step_block_with(k: &impl Kern, b: &mut Block, dt: f64, h_max: f64, u: &[Input
             None
         }
     });
-    let mut contact = [None; LANES];
+    let (mut contact, mut at_end) = ([None; LANES], [None; LANES]);
     if err.iter().any(Option::is_none) {
-        contact = rk4_block(k, b, dt, n, u, &mut err);
+        (contact, at_end) = rk4_block(k, b, dt, n, u, end_contact, &mut err);
     }
     // `Plant::outputs`: the chart-free outputs of the held inputs, zero where not finite.
     let ul = [Lanes(b.inputs.map(|i| i.tau_drive)), Lanes(b.inputs.map(|i| i.tau_steer))];
     let (o, prepared) = k.outputs_prepare(&b.model, &b.y, &ul);
     b.prepared = Some(prepared);
+    // The last sub-step's contact check, where its interpolated state is the
+    // step's end state bit for bit: these outputs are the ones it would take.
+    for l in 0..LANES {
+        if let Some(t1) = at_end[l] {
+            if o.ok[l] {
+                let f = ChartFreeOutputs::from_array(&Lanes::lane(&o.out, l)).contact();
+                contact[l] = check_contact(t1, f, b.mu[l]);
+            }
+        }
+    }
     for (l, s) in out.iter_mut().enumerate() {
         let y: QState = Lanes::lane(&b.y, l);
         let c =
@@ -508,7 +581,8 @@ fn stop_failed(
 
 /// `ode::rk4` with `solver::advance`'s step callback on the lanes without
 /// an error yet; the lanes that end without one are written back. Returns
-/// each lane's first contact violation.
+/// each lane's first contact violation, and the lanes whose last check is
+/// left to the outputs at the step's end (with its time, [`Pending`]).
 #[inline(always)]
 fn rk4_block(
     k: &impl Kern,
@@ -516,8 +590,9 @@ fn rk4_block(
     dt: f64,
     n: u64,
     u: &[Inputs; LANES],
+    end_contact: bool,
     err: &mut [Option<StepError>; LANES],
-) -> [Option<ContactViolation>; LANES] {
+) -> ([Option<ContactViolation>; LANES], Pending) {
     let h = dt / n as f64;
     let ul = [Lanes(u.map(|i| i.tau_drive)), Lanes(u.map(|i| i.tau_steer))];
     let m = &b.model;
@@ -525,6 +600,7 @@ fn rk4_block(
     let mut tr = b.tracker;
     let mut t_good = t0;
     let mut contact = [None; LANES];
+    let mut at_end = [None; LANES];
     let mut active: [bool; LANES] = std::array::from_fn(|l| err[l].is_none());
     let mut cur = b.y;
     // The last outputs were taken at this state: their factor serves here.
@@ -584,12 +660,26 @@ fn rk4_block(
                 let r3 = d - hv * kn[i] - r2;
                 cur[i] + th * (d + th1 * (r2 + th * (r3 + th1 * zero)))
             });
-            // `QuatModel::contact_force` (skipped where not finite), then `check_contact`.
-            let o = k.outputs(m, &yc, &ul);
-            for l in 0..LANES {
-                if active[l] && contact[l].is_none() && o.ok[l] {
-                    let f = ChartFreeOutputs::from_array(&Lanes::lane(&o.out, l)).contact();
-                    contact[l] = check_contact(t1[l], f, b.mu[l]);
+            let checked: [bool; LANES] = std::array::from_fn(|l| active[l] && contact[l].is_none());
+            let real = checked[..b.real].iter().filter(|&&c| c).count() as u64;
+            let at_end_state = |l: usize| yc.iter().zip(&next).all(|(a, e)| a.0[l].to_bits() == e.0[l].to_bits());
+            if end_contact && i + 1 == n && (0..LANES).all(|l| !checked[l] || at_end_state(l)) {
+                // The last sub-step interpolates to its end state exactly
+                // (as it nearly always does): the outputs the step ends
+                // with are taken there with these torques, so they check it.
+                for l in (0..LANES).filter(|&l| checked[l]) {
+                    at_end[l] = Some(t1[l]);
+                }
+                b.checks.from_end += real;
+            } else {
+                b.checks.apart += real;
+                // `QuatModel::contact_force` (skipped where not finite), then `check_contact`.
+                let o = k.outputs(m, &yc, &ul);
+                for l in 0..LANES {
+                    if checked[l] && o.ok[l] {
+                        let f = ChartFreeOutputs::from_array(&Lanes::lane(&o.out, l)).contact();
+                        contact[l] = check_contact(t1[l], f, b.mu[l]);
+                    }
                 }
             }
         }
@@ -607,8 +697,12 @@ fn rk4_block(
             b.inputs[l] = u[l];
         }
     }
-    contact
+    (contact, at_end)
 }
+
+/// Per lane, the time at which the contact check is taken from the outputs
+/// at the end of the step ([`rk4_block`]).
+type Pending = [Option<f64>; LANES];
 
 /// `ode::axpy` on lanes: y + h·Σ c·k, the sum from 0 in the terms' order.
 #[inline(always)]
