@@ -353,7 +353,7 @@ impl LaneFleet {
                 block.prepared = None;
             }
             let u = std::array::from_fn(|l| torque(b * LANES + if l < block.real { l } else { 0 }));
-            step_block(path, block, dt, h, &u, end_contact, out);
+            step_block(path, block, &BlockCall { dt, h_max: h, u: &u, end_contact }, out);
         };
         if blocks.len() < 2 * MIN_BLOCKS_PER_TASK {
             for (b, (block, out)) in blocks.iter_mut().zip(states.chunks_mut(LANES)).enumerate() {
@@ -393,24 +393,28 @@ fn lane_compatible(robot: usize, p: &Plant, h: f64) -> Result<(), LaneFleetError
 /// `out` holds the block's real robots. The derivatives and outputs run on
 /// `path` (each an out-of-line call into its instantiation).
 #[allow(unsafe_code)] // the AVX2 instantiation's call, after detection
-fn step_block(
-    path: SimdPath,
-    b: &mut Block,
-    dt: f64,
-    h_max: f64,
-    u: &[Inputs; LANES],
-    end_contact: bool,
-    out: &mut [RobotState],
-) {
+fn step_block(path: SimdPath, b: &mut Block, call: &BlockCall, out: &mut [RobotState]) {
     #[cfg(target_arch = "x86_64")]
     {
         if path == SimdPath::Avx2 && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the `avx2` target feature of the callee is present on
             // this CPU (detected on the line above).
-            return unsafe { avx2::step_block(b, dt, h_max, u, end_contact, out) };
+            return unsafe { avx2::step_block(b, call, out) };
         }
     }
-    portable::step_block(b, dt, h_max, u, end_contact, out)
+    portable::step_block(b, call, out)
+}
+
+/// What a fleet step asks of one block.
+struct BlockCall<'a> {
+    /// The step, s.
+    dt: f64,
+    /// The fleet's RK4 step length, s.
+    h_max: f64,
+    /// The torques of the block's lanes (padding lanes: robot 0's).
+    u: &'a [Inputs; LANES],
+    /// Whether the last sub-step's contact check may read the end outputs.
+    end_contact: bool,
 }
 
 /// One instantiation of the block step under the attributes given (a
@@ -463,15 +467,8 @@ macro_rules! block_instantiation {
 
             #[inline(never)]
             $(#[$feature])?
-            pub(super) fn step_block(
-                b: &mut Block,
-                dt: f64,
-                h_max: f64,
-                u: &[Inputs; LANES],
-                end_contact: bool,
-                out: &mut [RobotState],
-            ) {
-                step_block_with(&K, b, dt, h_max, u, end_contact, out)
+            pub(super) fn step_block(b: &mut Block, call: &BlockCall, out: &mut [RobotState]) {
+                step_block_with(&K, b, call, out)
             }
         }
     };
@@ -506,15 +503,8 @@ trait Kern {
 }
 
 #[inline(always)]
-fn step_block_with(
-    k: &impl Kern,
-    b: &mut Block,
-    dt: f64,
-    h_max: f64,
-    u: &[Inputs; LANES],
-    end_contact: bool,
-    out: &mut [RobotState],
-) {
+fn step_block_with(k: &impl Kern, b: &mut Block, call: &BlockCall, out: &mut [RobotState]) {
+    let BlockCall { dt, h_max, u, .. } = *call;
     // The checks of `Plant::step` and `solver::advance`, in their order.
     let dt_ok = dt.is_finite() && dt > 0.0;
     // The sub-step count of `ode::rk4` (= `solver::rk4_substeps`).
@@ -532,7 +522,7 @@ fn step_block_with(
     });
     let (mut contact, mut at_end) = ([None; LANES], [None; LANES]);
     if err.iter().any(Option::is_none) {
-        (contact, at_end) = rk4_block(k, b, dt, n, u, end_contact, &mut err);
+        (contact, at_end) = rk4_block(k, b, call, n, &mut err);
     }
     // `Plant::outputs`: the chart-free outputs of the held inputs, zero where not finite.
     let ul = [Lanes(b.inputs.map(|i| i.tau_drive)), Lanes(b.inputs.map(|i| i.tau_steer))];
@@ -587,12 +577,11 @@ fn stop_failed(
 fn rk4_block(
     k: &impl Kern,
     b: &mut Block,
-    dt: f64,
+    call: &BlockCall,
     n: u64,
-    u: &[Inputs; LANES],
-    end_contact: bool,
     err: &mut [Option<StepError>; LANES],
 ) -> ([Option<ContactViolation>; LANES], Pending) {
+    let BlockCall { dt, u, end_contact, .. } = *call;
     let h = dt / n as f64;
     let ul = [Lanes(u.map(|i| i.tau_drive)), Lanes(u.map(|i| i.tau_steer))];
     let m = &b.model;
