@@ -77,22 +77,19 @@ fn main() {
             variants.push((format!("LaneFleet {path:?}"), Variant::Lanes(f)));
         }
         // The same AVX2 fleet with each step's first derivative evaluated
-        // afresh, not from the factor of the last outputs at that state.
+        // afresh, not from the factor of the last outputs at that state
+        // ("unshared"), and with every contact check evaluating outputs of
+        // its own, not reading the outputs the step ends with ("apart").
         if available_paths().contains(&SimdPath::Avx2) {
-            let f = LaneFleet::new(ps.clone())
-                .expect("RK4 plants")
-                .with_path(SimdPath::Avx2)
-                .sharing_factor(false)
-                .on(Some(p.clone()));
-            variants.push(("LaneFleet Avx2 unshared".into(), Variant::Lanes(f)));
-            // And with every contact check evaluating outputs of its own,
-            // not reading the outputs the step ends with.
-            let f = LaneFleet::new(ps.clone())
-                .expect("RK4 plants")
-                .with_path(SimdPath::Avx2)
-                .contact_from_end(false)
-                .on(Some(p.clone()));
-            variants.push(("LaneFleet Avx2 apart".into(), Variant::Lanes(f)));
+            for (name, share, end) in [("unshared", false, true), ("apart", true, false)] {
+                let f = LaneFleet::new(ps.clone())
+                    .expect("RK4 plants")
+                    .with_path(SimdPath::Avx2)
+                    .sharing_factor(share)
+                    .contact_from_end(end)
+                    .on(Some(p.clone()));
+                variants.push((format!("LaneFleet Avx2 {name}"), Variant::Lanes(f)));
+            }
         }
         let mut best = vec![0.0f64; variants.len()];
         let mut k = 0;
