@@ -1192,8 +1192,14 @@ mod tests {
         let c = Command::reset(7, 99, &sc.params, &sc.initial, &sc.solver);
         let bytes = c.encode();
         let mem = zerocopy::IntoBytes::as_bytes(&c);
+        // On a little-endian host `encode` copies these very bytes, so what
+        // this holds to the memory layout is the wire form written field by
+        // field at the layout tables' offsets.
+        let mut fields = vec![0u8; COMMAND_SIZE];
+        c.write_fields(&mut fields);
         if cfg!(target_endian = "little") {
             assert_eq!(&bytes[..], mem);
+            assert_eq!(&fields[..], mem, "the field-by-field wire form is the memory layout");
         }
         assert_eq!(Command::decode(&bytes), Ok(c));
         let mut s = StateMsg { seq: 3, session: 5, client: 9, time: 0.25, value: -1.5, ..Default::default() };

@@ -17,9 +17,9 @@
 //! the end state bit for bit (nearly always: `y0 + (y1 − y0)` is `y1`
 //! wherever the subtraction is exact), its contact check reads the outputs
 //! the step ends with, which are the outputs it would evaluate
-//! ([`LaneFleet::contact_checks`] counts both kinds). The derivatives and outputs run on lanes
-//! ([`crate::chartfree::lanes`], each lane bit-identical to the `f64`
-//! model); the branches on values are per lane: a lane whose derivative is
+//! ([`LaneFleet::contact_checks`] counts both kinds). The derivatives and
+//! outputs run on lanes ([`crate::chartfree::lanes`], each lane
+//! bit-identical to the `f64` model); the branches on values are per lane: a lane whose derivative is
 //! not finite stops there with [`StepError::Overflow`] (time and lean of its
 //! last good sub-step) and keeps its state, as [`Plant::step`] does, while
 //! the other lanes step on; the tracker, the interpolant and the contact
